@@ -1,0 +1,461 @@
+//! The learning configuration: `configs/wall_following.toml` holds the
+//! paper's setting and is embedded in the binary as the default.
+//!
+//! Unknown keys are rejected, and [`Config::validate`] checks every value
+//! before any work starts; errors name the file, the field and what was
+//! expected.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::problem::{Role, Variable};
+
+/// The embedded default configuration (the paper's setting).
+pub const DEFAULT_CONFIG_TOML: &str = include_str!("../configs/wall_following.toml");
+
+/// Name under which the embedded default is reported in messages.
+pub const DEFAULT_CONFIG_NAME: &str = "<embedded configs/wall_following.toml>";
+
+/// A configuration error: which file, which field, what was expected.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        /// The file.
+        file: String,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML for this schema (syntax, unknown key, type).
+    #[error("{file}: {message}")]
+    Parse {
+        /// The file.
+        file: String,
+        /// The parser's message, with line, column and key.
+        message: String,
+    },
+    /// A value is out of its allowed range.
+    #[error("{file}: field `{field}`: expected {expected}")]
+    Invalid {
+        /// The file (or the command-line flag that set the value).
+        file: String,
+        /// Dotted path of the field, e.g. `ga.population`.
+        field: String,
+        /// What was expected, and what was found.
+        expected: String,
+    },
+}
+
+/// The whole learning configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// The one seed every random stream derives from.
+    pub seed: u64,
+    /// δ of condition (3): the minimum `SF / max SF` of a valid rule, in (0, 1].
+    pub delta: f64,
+    /// The variables of Table 1, inputs then outputs in genome order.
+    pub variables: Vec<Variable>,
+    /// The wall-following scoring function (section 4).
+    pub wall_following: WallFollowingConfig,
+    /// The forward model that predicts the state SF scores.
+    pub forward_model: ForwardModelConfig,
+    /// The genetic algorithm (sections 3 and 5).
+    pub ga: GaConfig,
+    /// The island model.
+    pub islands: IslandConfig,
+}
+
+/// Parameters of SF, eqs. (9)–(12).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallFollowingConfig {
+    /// Desired distance to the followed (right) wall, metres from the body edge.
+    pub reference_distance_m: f64,
+    /// Maximum velocity of the robot, m/s.
+    pub max_velocity_m_s: f64,
+    /// Weight of the distance deviation, eq. (10) (paper: 100).
+    pub distance_weight: f64,
+    /// Weight of the velocity deviation, eq. (11) (paper: 10).
+    pub velocity_weight: f64,
+    /// Weight of the orientation deviation, eq. (12) (paper: 1).
+    pub orientation_weight: f64,
+}
+
+/// Parameters of the forward model (README, "The forward model").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForwardModelConfig {
+    /// Control period: how long the rule's angular velocity is applied, s.
+    pub control_period_s: f64,
+    /// Look-ahead after the control period, s: the robot keeps its new
+    /// heading and (if `hold_acceleration`) its acceleration.
+    pub horizon_s: f64,
+    /// Keep accelerating during the look-ahead (velocity saturates in
+    /// `[0, max_velocity_m_s]`); otherwise the velocity stays constant.
+    pub hold_acceleration: bool,
+}
+
+/// Parameters of the genetic algorithm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaConfig {
+    /// Population size (paper: 300).
+    pub population: usize,
+    /// Generations per rule (paper: 50).
+    pub generations: u32,
+    /// Probability that a pair is crossed (paper: 0.2).
+    pub crossover_probability: f64,
+    /// Per-gene mutation probability (paper: 0.4).
+    pub mutation_probability: f64,
+    /// Linear scaling multiple: the best scaled fitness is this many times
+    /// the average (Goldberg's C; 2.0 is usual).
+    pub scaling_multiple: f64,
+    /// Number of best individuals copied unchanged into the next generation.
+    pub elitism: usize,
+}
+
+/// Parameters of the island model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IslandConfig {
+    /// Number of islands K.
+    pub count: usize,
+    /// Generations between migrations M.
+    pub migration_interval: u32,
+    /// Number of migrants N each island sends.
+    pub migrants: usize,
+    /// Migration topology; only `ring` (island k sends to k+1 mod K).
+    pub topology: Topology,
+}
+
+/// Migration topology.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Topology {
+    /// Island k sends to island (k + 1) mod K.
+    Ring,
+}
+
+/// Names of the six wall-following variables, in the roles the problem needs.
+pub const WALL_FOLLOWING_VARIABLES: [(&str, Role); 6] = [
+    ("RD", Role::Input),
+    ("DQ", Role::Input),
+    ("orientation", Role::Input),
+    ("LV", Role::Input),
+    ("linear_acceleration", Role::Output),
+    ("angular_velocity", Role::Output),
+];
+
+impl Config {
+    /// Parses and validates a TOML text; `file` names it in errors.
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ConfigError> {
+        let cfg: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            file: file.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        cfg.validate(file)?;
+        Ok(cfg)
+    }
+
+    /// Reads, parses and validates a TOML file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        Self::from_toml_str(&text, &file)
+    }
+
+    /// The embedded default (the paper's setting).
+    pub fn embedded_default() -> Result<Self, ConfigError> {
+        Self::from_toml_str(DEFAULT_CONFIG_TOML, DEFAULT_CONFIG_NAME)
+    }
+
+    /// Input variables, in order.
+    pub fn inputs(&self) -> Vec<Variable> {
+        self.variables
+            .iter()
+            .filter(|v| v.role == Role::Input)
+            .cloned()
+            .collect()
+    }
+
+    /// Output variables, in order.
+    pub fn outputs(&self) -> Vec<Variable> {
+        self.variables
+            .iter()
+            .filter(|v| v.role == Role::Output)
+            .cloned()
+            .collect()
+    }
+
+    /// Checks every value; `file` names the source in errors.
+    pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
+        let bad = |field: &str, expected: String| ConfigError::Invalid {
+            file: file.to_string(),
+            field: field.to_string(),
+            expected,
+        };
+        if !(self.delta > 0.0 && self.delta <= 1.0) {
+            return Err(bad(
+                "delta",
+                format!("a value in (0, 1], got {}", self.delta),
+            ));
+        }
+        self.validate_variables(file)?;
+        let wf = &self.wall_following;
+        positive(
+            file,
+            "wall_following.reference_distance_m",
+            wf.reference_distance_m,
+        )?;
+        positive(file, "wall_following.max_velocity_m_s", wf.max_velocity_m_s)?;
+        for (field, w) in [
+            ("wall_following.distance_weight", wf.distance_weight),
+            ("wall_following.velocity_weight", wf.velocity_weight),
+            ("wall_following.orientation_weight", wf.orientation_weight),
+        ] {
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(bad(field, format!("a finite weight >= 0, got {w}")));
+            }
+        }
+        let fm = &self.forward_model;
+        positive(file, "forward_model.control_period_s", fm.control_period_s)?;
+        if !(fm.horizon_s.is_finite() && fm.horizon_s >= 0.0) {
+            return Err(bad(
+                "forward_model.horizon_s",
+                format!("a finite duration >= 0, got {}", fm.horizon_s),
+            ));
+        }
+        let ga = &self.ga;
+        if ga.population < 2 {
+            return Err(bad(
+                "ga.population",
+                format!("a population >= 2, got {}", ga.population),
+            ));
+        }
+        if ga.population > 1_000_000 {
+            return Err(bad(
+                "ga.population",
+                format!("a population <= 1000000, got {}", ga.population),
+            ));
+        }
+        if ga.generations < 1 {
+            return Err(bad("ga.generations", "at least 1 generation, got 0".into()));
+        }
+        probability(file, "ga.crossover_probability", ga.crossover_probability)?;
+        probability(file, "ga.mutation_probability", ga.mutation_probability)?;
+        if !(ga.scaling_multiple.is_finite() && ga.scaling_multiple > 1.0) {
+            return Err(bad(
+                "ga.scaling_multiple",
+                format!("a finite multiple > 1, got {}", ga.scaling_multiple),
+            ));
+        }
+        if ga.elitism >= ga.population {
+            return Err(bad(
+                "ga.elitism",
+                format!(
+                    "fewer elites than the population ({}), got {}",
+                    ga.population, ga.elitism
+                ),
+            ));
+        }
+        let isl = &self.islands;
+        if isl.count < 1 {
+            return Err(bad("islands.count", "at least 1 island, got 0".into()));
+        }
+        if isl.count > 4096 {
+            return Err(bad(
+                "islands.count",
+                format!("at most 4096 islands, got {}", isl.count),
+            ));
+        }
+        if isl.migration_interval < 1 {
+            return Err(bad(
+                "islands.migration_interval",
+                "at least 1 generation between migrations, got 0".into(),
+            ));
+        }
+        if isl.migrants > ga.population - ga.elitism {
+            return Err(bad(
+                "islands.migrants",
+                format!(
+                    "at most population - elitism = {} migrants, got {}",
+                    ga.population - ga.elitism,
+                    isl.migrants
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_variables(&self, file: &str) -> Result<(), ConfigError> {
+        let bad = |field: String, expected: String| ConfigError::Invalid {
+            file: file.to_string(),
+            field,
+            expected,
+        };
+        for (i, v) in self.variables.iter().enumerate() {
+            if let Err((field, expected)) = v.check() {
+                return Err(bad(
+                    format!("variables[{i}].{field}"),
+                    format!("{expected} (variable `{}`)", v.name),
+                ));
+            }
+            if self.variables[..i].iter().any(|w| w.name == v.name) {
+                return Err(bad(
+                    format!("variables[{i}].name"),
+                    format!("unique variable names, `{}` appears twice", v.name),
+                ));
+            }
+        }
+        for (name, role) in WALL_FOLLOWING_VARIABLES {
+            match self.variables.iter().position(|v| v.name == name) {
+                None => {
+                    return Err(bad(
+                        "variables".into(),
+                        format!("a variable named `{name}` with role {role:?}"),
+                    ));
+                }
+                Some(i) if self.variables[i].role != role => {
+                    return Err(bad(
+                        format!("variables[{i}].role"),
+                        format!("role {role:?} for `{name}`"),
+                    ));
+                }
+                Some(_) => {}
+            }
+        }
+        if self.variables.len() != WALL_FOLLOWING_VARIABLES.len() {
+            return Err(bad(
+                "variables".into(),
+                format!(
+                    "exactly the six wall-following variables (RD, DQ, orientation, LV, linear_acceleration, angular_velocity), got {}",
+                    self.variables.len()
+                ),
+            ));
+        }
+        let examples: usize = self.inputs().iter().map(Variable::steps).product();
+        let actions: usize = self.outputs().iter().map(Variable::steps).product();
+        if examples.saturating_mul(actions) > 1 << 31 {
+            return Err(bad(
+                "variables".into(),
+                format!(
+                    "at most 2^31 (example, action) pairs, got {examples} examples x {actions} actions; coarsen the precisions"
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn positive(file: &str, field: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::Invalid {
+            file: file.into(),
+            field: field.into(),
+            expected: format!("a finite value > 0, got {v}"),
+        })
+    }
+}
+
+fn probability(file: &str, field: &str, v: f64) -> Result<(), ConfigError> {
+    if (0.0..=1.0).contains(&v) {
+        Ok(())
+    } else {
+        Err(ConfigError::Invalid {
+            file: file.into(),
+            field: field.into(),
+            expected: format!("a probability in [0, 1], got {v}"),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn field_of(err: ConfigError) -> String {
+        match err {
+            ConfigError::Invalid { field, .. } => field,
+            other => panic!("expected Invalid, got {other}"),
+        }
+    }
+
+    fn with(edit: impl FnOnce(&mut Config)) -> Result<(), ConfigError> {
+        let mut c = Config::embedded_default().unwrap();
+        edit(&mut c);
+        c.validate("test.toml")
+    }
+
+    #[test]
+    fn embedded_default_is_the_papers_setting() {
+        let c = Config::embedded_default().unwrap();
+        assert_eq!(c.ga.population, 300);
+        assert_eq!(c.ga.generations, 50);
+        assert_eq!(c.ga.crossover_probability, 0.2);
+        assert_eq!(c.ga.mutation_probability, 0.4);
+        assert_eq!(c.wall_following.reference_distance_m, 0.51);
+        assert_eq!(c.wall_following.max_velocity_m_s, 0.61);
+        let examples: usize = c.inputs().iter().map(Variable::steps).product();
+        let actions: usize = c.outputs().iter().map(Variable::steps).product();
+        assert_eq!((examples, actions), (27_360, 697));
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        assert_eq!(field_of(with(|c| c.delta = 0.0).unwrap_err()), "delta");
+        assert_eq!(field_of(with(|c| c.delta = 1.5).unwrap_err()), "delta");
+        assert_eq!(
+            field_of(with(|c| c.ga.population = 1).unwrap_err()),
+            "ga.population"
+        );
+        assert_eq!(
+            field_of(with(|c| c.ga.generations = 0).unwrap_err()),
+            "ga.generations"
+        );
+        assert_eq!(
+            field_of(with(|c| c.ga.mutation_probability = 1.2).unwrap_err()),
+            "ga.mutation_probability"
+        );
+        assert_eq!(
+            field_of(with(|c| c.islands.count = 0).unwrap_err()),
+            "islands.count"
+        );
+        assert_eq!(
+            field_of(with(|c| c.variables[0].precision = 0.7).unwrap_err()),
+            "variables[0].precision"
+        );
+        assert_eq!(
+            field_of(with(|c| c.variables[2].upper = -500.0).unwrap_err()),
+            "variables[2].upper"
+        );
+        assert_eq!(
+            field_of(with(|c| c.variables[1].name = "RD".into()).unwrap_err()),
+            "variables[1].name"
+        );
+        assert_eq!(
+            field_of(with(|c| c.variables[4].role = Role::Input).unwrap_err()),
+            "variables[4].role"
+        );
+        assert_eq!(
+            field_of(with(|c| c.ga.elitism = 300).unwrap_err()),
+            "ga.elitism"
+        );
+    }
+
+    #[test]
+    fn unknown_keys_are_rejected() {
+        let text = DEFAULT_CONFIG_TOML.replace("[ga]", "[ga]\npopulaton = 3");
+        let err = Config::from_toml_str(&text, "x.toml").unwrap_err();
+        let msg = err.to_string();
+        assert!(msg.starts_with("x.toml:"), "{msg}");
+        assert!(msg.contains("populaton"), "{msg}");
+    }
+}

@@ -1,0 +1,360 @@
+//! Rule evaluation: the score table computed before learning, and the two
+//! evaluators of FF, validity and ASF (paper, section 3).
+//!
+//! * Condition (2) on the example grid is the genome's index box.
+//! * Condition (3): example `l` accepts action `a` when
+//!   `SF(l, a) > δ · max SF(l)`, and the best action(s) of an example always
+//!   pass, so every example can be covered (this also gives δ = 1 the
+//!   meaning "best action only").
+//! * A rule is *valid* when every example in its box accepts its action;
+//!   invalid rules are deleted from the population.
+//! * FF is the number of uncovered examples in the box of a valid rule
+//!   (0 for an invalid rule).
+//! * ASF, eq. (7), is the mean SF over the box. SF is summed as a
+//!   fixed-point integer (`round(SF · 2^k)`, `k` chosen from the number of
+//!   examples so sums fit 32 bits), which makes ASF exact and identical in
+//!   both evaluators.
+//!
+//! `grid` answers FF and validity with 2·2^NA reads of summed-area tables,
+//! whatever the number of examples; `scan` visits the examples one by one
+//! and works for any example set.
+
+mod grid;
+mod scan;
+
+use std::fmt;
+use std::str::FromStr;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::coverage::CoverageMask;
+use crate::ga::genome::GenomeLayout;
+use crate::problem::{ActionGrid, ExampleSet, Problem};
+
+use grid::GridTables;
+use scan::ScanTables;
+
+/// Errors while building an evaluator.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// The problem's SF returned a value outside `[0, 1]` or not finite.
+    #[error("SF of example {example}, action {action} is {value}; SF must be finite and in [0, 1]")]
+    BadScore {
+        /// Example index.
+        example: usize,
+        /// Action index.
+        action: usize,
+        /// The returned value.
+        value: f64,
+    },
+    /// The problem has no examples or no actions.
+    #[error("the problem has no examples or no actions")]
+    Empty,
+    /// The `grid` evaluator needs the full row-major grid of examples.
+    #[error("the grid evaluator needs the full grid of examples; use the scan evaluator")]
+    NotAGrid,
+    /// Too many examples for the `grid` evaluator's 16-bit tables.
+    #[error("the grid evaluator supports at most 65535 examples, got {0}; use the scan evaluator")]
+    TooManyExamples(usize),
+    /// The input layout has more variables than the grid evaluator handles.
+    #[error("the grid evaluator supports at most {max} input variables, got {got}")]
+    TooManyInputs {
+        /// Largest supported number.
+        max: usize,
+        /// Number given.
+        got: usize,
+    },
+}
+
+/// Which evaluator to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EvaluatorKind {
+    /// Summed-area tables over the example grid.
+    Grid,
+    /// A scan over the examples.
+    Scan,
+}
+
+impl fmt::Display for EvaluatorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Grid => "grid",
+            Self::Scan => "scan",
+        })
+    }
+}
+
+impl FromStr for EvaluatorKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "grid" => Ok(Self::Grid),
+            "scan" => Ok(Self::Scan),
+            other => Err(format!(
+                "unknown evaluator `{other}`, expected grid or scan"
+            )),
+        }
+    }
+}
+
+/// First-level fitness and validity of a rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Fitness {
+    /// Every example in the rule's box accepts its action (condition 3).
+    pub valid: bool,
+    /// FF: uncovered examples in the box of a valid rule; 0 if invalid.
+    pub ff: u32,
+}
+
+/// Per-example facts computed before learning.
+#[derive(Debug, Clone)]
+pub struct ScoreTable {
+    /// `max_a SF(l, a)` per example.
+    pub max_sf: Vec<f64>,
+    /// The first action reaching `max_sf`, per example.
+    pub best_action: Vec<u32>,
+    /// δ of condition (3).
+    pub delta: f64,
+    /// Fixed-point bits of the SF sums behind ASF.
+    pub sf_bits: u32,
+}
+
+/// The uncovered examples of one round, in the form the evaluator reads.
+#[derive(Debug, Clone)]
+pub struct RoundView {
+    covered: CoverageMask,
+    uncovered: Vec<u32>,
+    uncovered_sat: Option<Vec<u16>>,
+}
+
+impl RoundView {
+    /// The mask this view was built from.
+    pub fn covered(&self) -> &CoverageMask {
+        &self.covered
+    }
+
+    /// Indices of the uncovered examples, increasing.
+    pub fn uncovered(&self) -> &[u32] {
+        &self.uncovered
+    }
+}
+
+/// A rule evaluator over one problem's precomputed scores.
+#[derive(Debug)]
+pub struct Evaluator {
+    layout: GenomeLayout,
+    actions: ActionGrid,
+    examples: ExampleSet,
+    table: ScoreTable,
+    kind: EvaluatorKind,
+    tables: Tables,
+}
+
+#[derive(Debug)]
+enum Tables {
+    Grid(GridTables),
+    Scan(ScanTables),
+}
+
+impl Evaluator {
+    /// Computes the score table of `problem` and the tables of `kind`
+    /// (in parallel on the current rayon pool).
+    pub fn build<P: Problem + ?Sized>(
+        problem: &P,
+        delta: f64,
+        kind: EvaluatorKind,
+    ) -> Result<Self, EvalError> {
+        let inputs = problem.inputs();
+        let outputs = problem.outputs();
+        let examples = problem.examples().clone();
+        let actions = ActionGrid::new(outputs);
+        let layout = GenomeLayout::new(inputs, outputs);
+        let n_ex = examples.len();
+        let n_act = actions.len();
+        if n_ex == 0 || n_act == 0 || outputs.is_empty() {
+            return Err(EvalError::Empty);
+        }
+        if kind == EvaluatorKind::Grid {
+            if !examples.is_full_grid() {
+                return Err(EvalError::NotAGrid);
+            }
+            if n_ex > usize::from(u16::MAX) {
+                return Err(EvalError::TooManyExamples(n_ex));
+            }
+            if inputs.len() > grid::MAX_INPUTS {
+                return Err(EvalError::TooManyInputs {
+                    max: grid::MAX_INPUTS,
+                    got: inputs.len(),
+                });
+            }
+        }
+
+        let n_in = inputs.len();
+        let values: Vec<f64> = (0..n_ex)
+            .flat_map(|l| {
+                examples
+                    .example(l)
+                    .iter()
+                    .zip(inputs)
+                    .map(|(&i, v)| v.value(i))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        let mut idx = vec![0u16; outputs.len()];
+        let action_values: Vec<f64> = (0..n_act)
+            .flat_map(|a| {
+                actions.decode(a, &mut idx);
+                idx.iter()
+                    .zip(outputs)
+                    .map(|(&i, v)| v.value(i))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        let n_out = outputs.len();
+        let score = |l: usize, a: usize| {
+            problem.score(
+                &values[l * n_in..(l + 1) * n_in],
+                &action_values[a * n_out..(a + 1) * n_out],
+            )
+        };
+
+        // Pass 1: the best action and its score per example.
+        let best: Vec<(f64, u32)> = (0..n_ex)
+            .into_par_iter()
+            .map(|l| {
+                let mut best = (f64::NEG_INFINITY, 0u32);
+                for a in 0..n_act {
+                    let s = score(l, a);
+                    if !(0.0..=1.0).contains(&s) {
+                        return Err(EvalError::BadScore {
+                            example: l,
+                            action: a,
+                            value: s,
+                        });
+                    }
+                    if s > best.0 {
+                        best = (s, a as u32);
+                    }
+                }
+                Ok(best)
+            })
+            .collect::<Result<_, _>>()?;
+        let sf_bits = if n_ex <= usize::from(u16::MAX) {
+            (u32::MAX / n_ex as u32).ilog2().min(24)
+        } else {
+            24
+        };
+        let table = ScoreTable {
+            max_sf: best.iter().map(|b| b.0).collect(),
+            best_action: best.iter().map(|b| b.1).collect(),
+            delta,
+            sf_bits,
+        };
+
+        // Pass 2: per action, which examples accept it and the fixed-point SF.
+        let column = |a: usize, pass: &mut [bool], q: &mut [u32]| {
+            let scale = f64::from(1u32 << sf_bits);
+            for l in 0..n_ex {
+                let s = score(l, a);
+                let m = table.max_sf[l];
+                pass[l] = s > delta * m || s == m;
+                q[l] = (s * scale).round() as u32;
+            }
+        };
+        let tables = match kind {
+            EvaluatorKind::Grid => Tables::Grid(GridTables::build(examples.dims(), n_act, column)),
+            EvaluatorKind::Scan => Tables::Scan(ScanTables::build(n_ex, n_act, column)),
+        };
+        Ok(Self {
+            layout,
+            actions,
+            examples,
+            table,
+            kind,
+            tables,
+        })
+    }
+
+    /// Which evaluator this is.
+    pub fn kind(&self) -> EvaluatorKind {
+        self.kind
+    }
+
+    /// The genome layout of the problem.
+    pub fn layout(&self) -> &GenomeLayout {
+        &self.layout
+    }
+
+    /// The action grid of the problem.
+    pub fn actions(&self) -> &ActionGrid {
+        &self.actions
+    }
+
+    /// The examples.
+    pub fn examples(&self) -> &ExampleSet {
+        &self.examples
+    }
+
+    /// The per-example score facts.
+    pub fn table(&self) -> &ScoreTable {
+        &self.table
+    }
+
+    /// Prepares the uncovered examples of a round for fast counting.
+    pub fn view(&self, covered: &CoverageMask) -> RoundView {
+        let uncovered_sat = match &self.tables {
+            Tables::Grid(g) => Some(g.uncovered_sat(covered)),
+            Tables::Scan(_) => None,
+        };
+        RoundView {
+            covered: covered.clone(),
+            uncovered: covered.uncovered(),
+            uncovered_sat,
+        }
+    }
+
+    /// FF and validity of a well-formed genome against a round's view.
+    pub fn fitness(&self, view: &RoundView, genes: &[u16]) -> Fitness {
+        let action = self.layout.action(genes, &self.actions);
+        match &self.tables {
+            Tables::Grid(g) => g.fitness(view.uncovered_sat.as_deref(), genes, action),
+            Tables::Scan(s) => {
+                s.fitness(&self.examples, &self.layout, &view.covered, genes, action)
+            }
+        }
+    }
+
+    /// ASF, eq. (7): the mean SF over the examples the rule fires on.
+    pub fn asf(&self, genes: &[u16]) -> f64 {
+        let action = self.layout.action(genes, &self.actions);
+        let (sum, count) = match &self.tables {
+            Tables::Grid(g) => g.sf_sum(genes, action),
+            Tables::Scan(s) => s.sf_sum(&self.examples, &self.layout, genes, action),
+        };
+        if count == 0 {
+            0.0
+        } else {
+            sum as f64 / (count as f64 * f64::from(1u32 << self.table.sf_bits))
+        }
+    }
+
+    /// The examples a genome fires on (condition 2), increasing.
+    pub fn fired_examples(&self, genes: &[u16]) -> Vec<usize> {
+        (0..self.examples.len())
+            .filter(|&l| self.layout.fires_on(genes, self.examples.example(l)))
+            .collect()
+    }
+
+    /// The genome of a rule covering only example `l` with its best action.
+    pub fn seed_genome(&self, l: usize) -> Vec<u16> {
+        let mut act = vec![0u16; self.layout.n_variables() - self.layout.n_inputs()];
+        self.actions
+            .decode(self.table.best_action[l] as usize, &mut act);
+        self.layout.point(self.examples.example(l), &act)
+    }
+}
+
+#[cfg(test)]
+mod tests;

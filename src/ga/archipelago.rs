@@ -1,0 +1,120 @@
+//! Several islands evolving the same round in lockstep.
+//!
+//! Islands advance generation by generation; after every
+//! `migration_interval` generations (never after the last) each island's
+//! best `migrants` go to its ring neighbour `(k + 1) mod K`, which replaces
+//! its worst. Because exchanges happen only at these fixed boundaries and
+//! each island's stream depends only on (seed, round, island), the result
+//! does not depend on thread count or timing. The driver runs any subset of
+//! the K islands: the exchange callback routes emigrants to local or remote
+//! neighbours and returns the immigrants of the local islands.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::config::{GaConfig, IslandConfig};
+use crate::eval::{Evaluator, RoundView};
+use crate::ga::island::{Candidate, Island, island_rng};
+
+/// What every island of a round shares.
+#[derive(Debug, Clone, Copy)]
+pub struct RoundSpec<'a> {
+    /// The run's seed.
+    pub seed: u64,
+    /// Round number (0 for the first rule).
+    pub round: u32,
+    /// The uncovered examples.
+    pub view: &'a RoundView,
+    /// GA parameters.
+    pub ga: &'a GaConfig,
+    /// Island-model parameters (`count` is K).
+    pub islands: &'a IslandConfig,
+}
+
+/// One island's answer for a round.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IslandResult {
+    /// Island index.
+    pub island: u32,
+    /// Round number.
+    pub round: u32,
+    /// Its best rule.
+    pub candidate: Candidate,
+    /// Rule evaluations it spent.
+    pub evaluations: u64,
+}
+
+/// Emigrants of one island at a migration boundary.
+pub type Emigrants = (u32, Vec<Vec<u16>>);
+
+/// The generations after which islands exchange migrants.
+pub fn migration_generations(ga: &GaConfig, islands: &IslandConfig) -> Vec<u32> {
+    if islands.count < 2 || islands.migrants == 0 {
+        return Vec::new();
+    }
+    (1..ga.generations)
+        .filter(|g| islands.migration_interval > 0 && g % islands.migration_interval == 0)
+        .collect()
+}
+
+/// Runs the islands `ids` through one round. At each migration boundary
+/// `exchange(generation, emigrants)` receives `(from, genomes)` for every
+/// local island and returns `(to, genomes)` for every local island.
+pub fn run_islands<E>(
+    eval: &Evaluator,
+    spec: RoundSpec<'_>,
+    ids: &[u32],
+    mut exchange: impl FnMut(u32, Vec<Emigrants>) -> Result<Vec<Emigrants>, E>,
+) -> Result<Vec<IslandResult>, E> {
+    let mut islands: Vec<(u32, Island<'_>)> = ids
+        .par_iter()
+        .map(|&k| {
+            let rng = island_rng(spec.seed, spec.round, k);
+            (k, Island::new(eval, spec.view, spec.ga, rng))
+        })
+        .collect();
+    let mut done = 0u32;
+    let boundaries = migration_generations(spec.ga, spec.islands);
+    for stop in boundaries.iter().copied().chain([spec.ga.generations]) {
+        let steps = stop - done;
+        islands.par_iter_mut().for_each(|(_, isl)| {
+            for _ in 0..steps {
+                isl.step();
+            }
+        });
+        done = stop;
+        if stop == spec.ga.generations {
+            break;
+        }
+        let out: Vec<Emigrants> = islands
+            .iter_mut()
+            .map(|(k, isl)| (*k, isl.emigrants(spec.islands.migrants)))
+            .collect();
+        let incoming = exchange(stop, out)?;
+        for (to, genomes) in incoming {
+            if let Some((_, isl)) = islands.iter_mut().find(|(k, _)| *k == to) {
+                isl.immigrate(&genomes);
+            }
+        }
+    }
+    Ok(islands
+        .par_iter_mut()
+        .map(|(k, isl)| {
+            let candidate = isl.best();
+            IslandResult {
+                island: *k,
+                round: spec.round,
+                candidate,
+                evaluations: isl.evaluations(),
+            }
+        })
+        .collect())
+}
+
+/// The exchange of a ring when every island is local: island k's emigrants
+/// go to island (k + 1) mod K.
+pub fn ring_exchange(k_total: u32, out: Vec<Emigrants>) -> Vec<Emigrants> {
+    out.into_iter()
+        .map(|(from, genomes)| ((from + 1) % k_total, genomes))
+        .collect()
+}

@@ -1,0 +1,308 @@
+//! One island: a population evolving the next rule (paper, section 3,
+//! step 1), with its own random stream.
+//!
+//! Generation 0 is the initial population (evaluated, bad rules eliminated,
+//! scaled). Each later generation: elites are kept, the other places are
+//! filled by stochastic remainder selection, shuffled into pairs, crossed
+//! with probability `crossover_probability`, mutated, repaired, evaluated;
+//! bad rules are replaced by copies of the best rules; fitness is scaled.
+
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
+
+use crate::config::GaConfig;
+use crate::eval::{Evaluator, Fitness, RoundView};
+use crate::ga::operators::{linear_scaling, mutate, one_point_crossover, stochastic_remainder};
+
+/// A rule proposed for the final rule base: genome, FF and ASF.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Candidate {
+    /// Grid-index genome.
+    pub genes: Vec<u16>,
+    /// First-level fitness at the time it was found.
+    pub ff: u32,
+    /// Second-level fitness, eq. (7).
+    pub asf: f64,
+}
+
+impl Candidate {
+    /// Whether `self` beats `other`: higher FF, then higher ASF, then the
+    /// lexicographically smaller genome (a fixed tie-break).
+    pub fn beats(&self, other: &Candidate) -> bool {
+        (self.ff, self.asf)
+            .partial_cmp(&(other.ff, other.asf))
+            .map(|o| match o {
+                std::cmp::Ordering::Greater => true,
+                std::cmp::Ordering::Less => false,
+                std::cmp::Ordering::Equal => self.genes < other.genes,
+            })
+            .unwrap_or(false)
+    }
+}
+
+/// A random stream for `island` in `round`, derived from the run's seed
+/// alone: the same triple always gives the same stream, whatever ran
+/// before (so a round can be re-run anywhere, and a run resumed).
+pub fn island_rng(seed: u64, round: u32, island: u32) -> Xoshiro256PlusPlus {
+    let mut x = seed;
+    for word in [u64::from(round), u64::from(island)] {
+        x = splitmix64(x ^ splitmix64(word));
+    }
+    Xoshiro256PlusPlus::seed_from_u64(x)
+}
+
+fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// One island's population for one round.
+#[derive(Debug)]
+pub struct Island<'a> {
+    eval: &'a Evaluator,
+    view: &'a RoundView,
+    params: &'a GaConfig,
+    rng: Xoshiro256PlusPlus,
+    genes: Vec<u16>,
+    fit: Vec<Fitness>,
+    scaled: Vec<f64>,
+    generation: u32,
+    evaluations: u64,
+    // Scratch buffers reused across generations.
+    next: Vec<u16>,
+    parents: Vec<usize>,
+}
+
+impl<'a> Island<'a> {
+    /// Generation 0: `population` rules, each covering one randomly chosen
+    /// uncovered example with that example's best action (b = c at the
+    /// example's grid indices), evaluated, eliminated and scaled.
+    pub fn new(
+        eval: &'a Evaluator,
+        view: &'a RoundView,
+        params: &'a GaConfig,
+        rng: Xoshiro256PlusPlus,
+    ) -> Self {
+        let g = eval.layout().genes();
+        let n = params.population;
+        let mut island = Self {
+            eval,
+            view,
+            params,
+            rng,
+            genes: Vec::with_capacity(n * g),
+            fit: vec![Fitness::default(); n],
+            scaled: Vec::with_capacity(n),
+            generation: 0,
+            evaluations: 0,
+            next: Vec::with_capacity(n * g),
+            parents: Vec::with_capacity(n),
+        };
+        for _ in 0..n {
+            let seed = island.random_seed_genome();
+            island.genes.extend_from_slice(&seed);
+        }
+        for i in 0..n {
+            island.fit[i] = island.evaluate(i);
+        }
+        island.eliminate_and_refill();
+        island.scale();
+        island
+    }
+
+    fn random_seed_genome(&mut self) -> Vec<u16> {
+        let unc = self.view.uncovered();
+        let l = if unc.is_empty() {
+            self.rng.random_range(0..self.eval.examples().len())
+        } else {
+            unc[self.rng.random_range(0..unc.len())] as usize
+        };
+        self.eval.seed_genome(l)
+    }
+
+    fn genome(&self, i: usize) -> &[u16] {
+        let g = self.eval.layout().genes();
+        &self.genes[i * g..(i + 1) * g]
+    }
+
+    fn evaluate(&mut self, i: usize) -> Fitness {
+        self.evaluations += 1;
+        let g = self.eval.layout().genes();
+        self.eval
+            .fitness(self.view, &self.genes[i * g..(i + 1) * g])
+    }
+
+    /// Completed generations (0 after initialisation).
+    pub fn generation(&self) -> u32 {
+        self.generation
+    }
+
+    /// Rule evaluations so far.
+    pub fn evaluations(&self) -> u64 {
+        self.evaluations
+    }
+
+    /// Individuals from best to worst: valid first, then FF descending,
+    /// then index ascending.
+    fn ranking(&mut self) -> Vec<usize> {
+        let mut idx: Vec<usize> = (0..self.fit.len()).collect();
+        let fit = &self.fit;
+        idx.sort_by(|&a, &b| {
+            (fit[b].valid, fit[b].ff)
+                .cmp(&(fit[a].valid, fit[a].ff))
+                .then(a.cmp(&b))
+        });
+        idx
+    }
+
+    /// Step (c)/(iv): every rule that fires on an example rejecting its
+    /// action is replaced by a copy of the best valid rules, in rank order.
+    /// With no valid rule left, replacements are fresh seed rules.
+    fn eliminate_and_refill(&mut self) {
+        let ranking = self.ranking();
+        let valid: Vec<usize> = ranking
+            .iter()
+            .copied()
+            .filter(|&i| self.fit[i].valid)
+            .collect();
+        let g = self.eval.layout().genes();
+        let mut r = 0usize;
+        for i in 0..self.fit.len() {
+            if self.fit[i].valid {
+                continue;
+            }
+            if valid.is_empty() {
+                let seed = self.random_seed_genome();
+                self.genes[i * g..(i + 1) * g].copy_from_slice(&seed);
+                self.fit[i] = self.evaluate(i);
+            } else {
+                let src = valid[r % valid.len()];
+                r += 1;
+                self.genes.copy_within(src * g..(src + 1) * g, i * g);
+                self.fit[i] = self.fit[src];
+            }
+        }
+    }
+
+    fn scale(&mut self) {
+        let raw: Vec<f64> = self.fit.iter().map(|f| f64::from(f.ff)).collect();
+        linear_scaling(&raw, self.params.scaling_multiple, &mut self.scaled);
+    }
+
+    /// Runs one generation.
+    pub fn step(&mut self) {
+        let g = self.eval.layout().genes();
+        let n = self.params.population;
+        let elites = self.params.elitism.min(n);
+        let ranking = self.ranking();
+
+        self.next.clear();
+        for &e in &ranking[..elites] {
+            self.next.extend_from_slice(&self.genes[e * g..(e + 1) * g]);
+        }
+        let mut parents = std::mem::take(&mut self.parents);
+        stochastic_remainder(&self.scaled, n - elites, &mut self.rng, &mut parents);
+        // Shuffle the mating pool (Fisher–Yates) so copies are not paired together.
+        for i in (1..parents.len()).rev() {
+            let j = self.rng.random_range(0..=i);
+            parents.swap(i, j);
+        }
+        for &p in &parents {
+            self.next.extend_from_slice(&self.genes[p * g..(p + 1) * g]);
+        }
+        self.parents = parents;
+
+        let layout = self.eval.layout();
+        let offspring = &mut self.next[elites * g..];
+        let mut pairs = offspring.chunks_exact_mut(2 * g);
+        for pair in &mut pairs {
+            if self.rng.random_bool(self.params.crossover_probability) {
+                let (a, b) = pair.split_at_mut(g);
+                one_point_crossover(a, b, &mut self.rng);
+            }
+        }
+        for child in offspring.chunks_exact_mut(g) {
+            mutate(
+                child,
+                layout,
+                self.params.mutation_probability,
+                &mut self.rng,
+            );
+            layout.repair(child);
+        }
+
+        std::mem::swap(&mut self.genes, &mut self.next);
+        let elite_fit: Vec<Fitness> = ranking[..elites].iter().map(|&e| self.fit[e]).collect();
+        self.fit[..elites].copy_from_slice(&elite_fit);
+        for i in elites..n {
+            self.fit[i] = self.evaluate(i);
+        }
+        self.eliminate_and_refill();
+        self.scale();
+        self.generation += 1;
+    }
+
+    /// The best `n` rules, to send to the neighbour island.
+    pub fn emigrants(&mut self, n: usize) -> Vec<Vec<u16>> {
+        let ranking = self.ranking();
+        ranking
+            .iter()
+            .take(n)
+            .map(|&i| self.genome(i).to_vec())
+            .collect()
+    }
+
+    /// Replaces the worst rules by `migrants` (well-formed genomes), which
+    /// are evaluated here; then eliminates and rescales.
+    pub fn immigrate(&mut self, migrants: &[Vec<u16>]) {
+        let g = self.eval.layout().genes();
+        let ranking = self.ranking();
+        let layout = self.eval.layout();
+        let fitting: Vec<&Vec<u16>> = migrants.iter().filter(|m| layout.is_valid(m)).collect();
+        for (&slot, m) in ranking.iter().rev().zip(fitting) {
+            self.genes[slot * g..(slot + 1) * g].copy_from_slice(m);
+            self.fit[slot] = self.evaluate(slot);
+        }
+        self.eliminate_and_refill();
+        self.scale();
+    }
+
+    /// The rule to commit: highest FF, then highest ASF, then the smallest
+    /// genome. ASF is computed once per distinct genome of top FF.
+    pub fn best(&mut self) -> Candidate {
+        let top = self
+            .fit
+            .iter()
+            .filter(|f| f.valid)
+            .map(|f| f.ff)
+            .max()
+            .unwrap_or(0);
+        let mut tops: Vec<Vec<u16>> = (0..self.fit.len())
+            .filter(|&i| self.fit[i].valid && self.fit[i].ff == top)
+            .map(|i| self.genome(i).to_vec())
+            .collect();
+        tops.sort();
+        tops.dedup();
+        let mut best: Option<Candidate> = None;
+        for genes in tops {
+            self.evaluations += 1;
+            let asf = self.eval.asf(&genes);
+            let c = Candidate {
+                genes,
+                ff: top,
+                asf,
+            };
+            if best.as_ref().is_none_or(|b| c.beats(b)) {
+                best = Some(c);
+            }
+        }
+        best.unwrap_or_else(|| Candidate {
+            genes: self.genome(0).to_vec(),
+            ff: 0,
+            asf: 0.0,
+        })
+    }
+}

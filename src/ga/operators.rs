@@ -1,0 +1,254 @@
+//! The GA operators of section 3: linear fitness scaling, stochastic
+//! remainder selection without replacement, one-point crossover, ±p
+//! mutation. Each takes its random stream explicitly.
+
+use rand::{Rng, RngExt};
+
+use crate::ga::genome::GenomeLayout;
+
+/// Linear fitness scaling (Goldberg): `f' = α·f + β` with the average kept
+/// (`avg f' = avg f`) and the best scaled to `multiple × avg`; when that
+/// would make the worst negative, the worst is scaled to 0 instead. Equal
+/// fitnesses stay equal. Writes the scaled values into `out`.
+pub fn linear_scaling(raw: &[f64], multiple: f64, out: &mut Vec<f64>) {
+    out.clear();
+    if raw.is_empty() {
+        return;
+    }
+    let n = raw.len() as f64;
+    let avg = raw.iter().sum::<f64>() / n;
+    let max = raw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let min = raw.iter().copied().fold(f64::INFINITY, f64::min);
+    let (alpha, beta) = if max <= avg {
+        (1.0, 0.0)
+    } else if min > (multiple * avg - max) / (multiple - 1.0) {
+        let d = max - avg;
+        ((multiple - 1.0) * avg / d, avg * (max - multiple * avg) / d)
+    } else {
+        let d = avg - min;
+        (avg / d, -min * avg / d)
+    };
+    out.extend(raw.iter().map(|&f| (alpha * f + beta).max(0.0)));
+}
+
+/// Stochastic remainder selection without replacement: individual `i` is
+/// expected `e_i = n · f_i / Σf` times; it gets `⌊e_i⌋` copies, then the
+/// remaining places go by Bernoulli trials with probability `frac(e_i)`,
+/// each individual at most once, sweeping until full. With all fitnesses
+/// zero the places are drawn uniformly. Appends `n` indices to `out`.
+pub fn stochastic_remainder<R: Rng + ?Sized>(
+    fitness: &[f64],
+    n: usize,
+    rng: &mut R,
+    out: &mut Vec<usize>,
+) {
+    out.clear();
+    if fitness.is_empty() || n == 0 {
+        return;
+    }
+    let total: f64 = fitness.iter().sum();
+    if !(total > 0.0 && total.is_finite()) {
+        out.extend((0..n).map(|_| rng.random_range(0..fitness.len())));
+        return;
+    }
+    let mut frac = Vec::with_capacity(fitness.len());
+    for (i, &f) in fitness.iter().enumerate() {
+        let e = f * n as f64 / total;
+        let whole = e.floor();
+        for _ in 0..(whole as usize).min(n - out.len()) {
+            out.push(i);
+        }
+        frac.push(e - whole);
+    }
+    while out.len() < n {
+        let mut picked = false;
+        for (i, f) in frac.iter_mut().enumerate() {
+            if out.len() == n {
+                break;
+            }
+            if *f > 0.0 && rng.random::<f64>() < *f {
+                out.push(i);
+                *f = 0.0;
+                picked = true;
+            }
+        }
+        if !picked && frac.iter().all(|&f| f <= 0.0) {
+            // Rounding left places but no fractions: fill uniformly.
+            while out.len() < n {
+                out.push(rng.random_range(0..fitness.len()));
+            }
+        }
+    }
+}
+
+/// One-point crossover: a cut point `k ∈ 1..len` is drawn and the tails
+/// `a[k..]`, `b[k..]` are swapped. Genomes of fewer than two genes are left.
+pub fn one_point_crossover<R: Rng + ?Sized>(a: &mut [u16], b: &mut [u16], rng: &mut R) {
+    let len = a.len().min(b.len());
+    if len < 2 {
+        return;
+    }
+    let k = rng.random_range(1..len);
+    a[k..len].swap_with_slice(&mut b[k..len]);
+}
+
+/// Mutation: each gene, with probability `p`, takes one of three equally
+/// likely options: `+p_n`, `−p_n` (one grid step, clamped to the universe)
+/// or unchanged.
+pub fn mutate<R: Rng + ?Sized>(genes: &mut [u16], layout: &GenomeLayout, p: f64, rng: &mut R) {
+    for (g, gene) in genes.iter_mut().enumerate() {
+        if rng.random_bool(p) {
+            match rng.random_range(0..3u8) {
+                0 => *gene = (*gene + 1).min(layout.max_index(g)),
+                1 => *gene = gene.saturating_sub(1),
+                _ => {}
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::{Role, Variable};
+    use proptest::prelude::*;
+    use rand::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    fn rng() -> Xoshiro256PlusPlus {
+        Xoshiro256PlusPlus::seed_from_u64(7)
+    }
+
+    fn layout() -> GenomeLayout {
+        let v = |upper: f64, role| Variable {
+            name: "v".into(),
+            role,
+            lower: 0.0,
+            upper,
+            precision: 1.0,
+            unit: String::new(),
+        };
+        GenomeLayout::new(
+            &[v(5.0, Role::Input), v(3.0, Role::Input)],
+            &[v(8.0, Role::Output)],
+        )
+    }
+
+    #[test]
+    fn scaling_keeps_average_and_stretches_best() {
+        let raw = [1.0, 2.0, 3.0, 4.0, 10.0];
+        let mut s = Vec::new();
+        linear_scaling(&raw, 2.0, &mut s);
+        let avg = raw.iter().sum::<f64>() / 5.0;
+        let savg = s.iter().sum::<f64>() / 5.0;
+        assert!((avg - savg).abs() < 1e-9);
+        // The best would be stretched past 2 x avg unless the worst is clamped to 0.
+        assert!(s.iter().all(|&v| v >= 0.0));
+        assert!(s.windows(2).all(|w| w[0] <= w[1]));
+    }
+
+    #[test]
+    fn scaling_hits_the_multiple_when_possible() {
+        let raw = [4.0, 5.0, 6.0];
+        let mut s = Vec::new();
+        linear_scaling(&raw, 2.0, &mut s);
+        assert!((s[2] - 10.0).abs() < 1e-9, "{s:?}");
+        assert!((s.iter().sum::<f64>() - 15.0).abs() < 1e-9);
+        linear_scaling(&[3.0, 3.0], 2.0, &mut s);
+        assert_eq!(s, vec![3.0, 3.0]);
+    }
+
+    #[test]
+    fn remainder_gives_the_integer_parts_deterministically() {
+        // Expected counts 2, 1, 1 out of 4: all integer, no random part.
+        let mut out = Vec::new();
+        stochastic_remainder(&[2.0, 1.0, 1.0], 4, &mut rng(), &mut out);
+        assert_eq!(out, vec![0, 0, 1, 2]);
+        stochastic_remainder(&[0.0, 0.0], 3, &mut rng(), &mut out);
+        assert_eq!(out.len(), 3);
+    }
+
+    #[test]
+    fn remainder_fractional_parts_are_without_replacement() {
+        // Expected 0.5 each: every pick is a fractional pick, so no repeats.
+        let f = vec![1.0; 8];
+        let mut out = Vec::new();
+        let mut r = rng();
+        for _ in 0..100 {
+            stochastic_remainder(&f, 4, &mut r, &mut out);
+            let mut sorted = out.clone();
+            sorted.sort();
+            sorted.dedup();
+            assert_eq!(sorted.len(), 4);
+        }
+    }
+
+    #[test]
+    fn remainder_selection_frequency_follows_fitness() {
+        let f = [1.0, 3.0];
+        let mut counts = [0usize; 2];
+        let mut out = Vec::new();
+        let mut r = rng();
+        for _ in 0..2000 {
+            stochastic_remainder(&f, 3, &mut r, &mut out);
+            for &i in &out {
+                counts[i] += 1;
+            }
+        }
+        // Expected 0.75 and 2.25 per draw of 3.
+        let share = counts[1] as f64 / (counts[0] + counts[1]) as f64;
+        assert!((share - 0.75).abs() < 0.02, "{share}");
+    }
+
+    #[test]
+    fn crossover_swaps_tails() {
+        let mut a = vec![0u16; 6];
+        let mut b = vec![1u16; 6];
+        one_point_crossover(&mut a, &mut b, &mut rng());
+        let k = a.iter().position(|&x| x == 1).unwrap();
+        assert!(k >= 1);
+        assert!(a[..k].iter().all(|&x| x == 0) && a[k..].iter().all(|&x| x == 1));
+        assert!(b[..k].iter().all(|&x| x == 1) && b[k..].iter().all(|&x| x == 0));
+    }
+
+    #[test]
+    fn mutation_moves_genes_by_at_most_one_step_with_equal_odds() {
+        let l = layout();
+        let mut r = rng();
+        let mut moves = [0usize; 3];
+        for _ in 0..3000 {
+            let before = vec![2u16, 2, 1, 1, 4, 4];
+            let mut g = before.clone();
+            mutate(&mut g, &l, 1.0, &mut r);
+            for (x, y) in before.iter().zip(&g) {
+                let d = i32::from(*y) - i32::from(*x);
+                assert!(d.abs() <= 1);
+                moves[(d + 1) as usize] += 1;
+            }
+        }
+        for m in moves {
+            assert!((m as f64 / 18000.0 - 1.0 / 3.0).abs() < 0.02, "{moves:?}");
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn operators_then_repair_keep_terms_ordered_and_on_grid(
+            seed in any::<u64>(),
+            a in proptest::collection::vec(0u16..4, 6),
+            b in proptest::collection::vec(0u16..4, 6),
+        ) {
+            let l = layout();
+            let mut r = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let (mut a, mut b) = (a, b);
+            l.repair(&mut a);
+            l.repair(&mut b);
+            one_point_crossover(&mut a, &mut b, &mut r);
+            mutate(&mut a, &l, 0.4, &mut r);
+            mutate(&mut b, &l, 0.4, &mut r);
+            l.repair(&mut a);
+            l.repair(&mut b);
+            prop_assert!(l.is_valid(&a) && l.is_valid(&b));
+        }
+    }
+}

@@ -1,0 +1,54 @@
+//! # fuzzy-irl
+//!
+//! Learns fuzzy rule bases with the Iterative Rule Learning genetic
+//! algorithm of Mucientes, Moreno, Bugarín and Barro ("Design of a fuzzy
+//! controller in mobile robotics using genetic algorithms"): both the
+//! membership functions and the rules are learned, and δ trades the number
+//! of rules for their quality.
+//!
+//! ## How to use
+//! ```no_run
+//! use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, WallFollowing};
+//! let config = Config::embedded_default()?;
+//! let problem = WallFollowing::new(&config);
+//! let eval = Evaluator::build(&problem, config.delta, EvaluatorKind::Grid)?;
+//! let mut learner = Learner::new(&eval, InProcess::new(&eval, &config));
+//! learner.run(|_| Ok(()))?;
+//! println!("{} rules", learner.state().rules.len());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! ## Crate layout
+//! - [`problem`]: variables, example grids, the [`Problem`] trait, and the
+//!   wall-following problem with its forward model.
+//! - [`fuzzy`]: trapezoidal membership functions.
+//! - [`eval`]: the score table and the `grid` and `scan` evaluators.
+//! - [`ga`]: genome, operators, islands and the lockstep island driver.
+//! - [`irl`]: the coordinator's IRL loop and checkpoints.
+//! - [`transport`]: how the coordinator reaches islands (in-process here).
+//! - [`config`], [`coverage`], [`output`]: configuration, the covered mask,
+//!   output files.
+#![deny(missing_docs, missing_debug_implementations)]
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
+pub mod config;
+pub mod coverage;
+pub mod eval;
+pub mod fuzzy;
+pub mod ga;
+pub mod irl;
+pub mod output;
+pub mod problem;
+pub mod transport;
+
+pub use config::{Config, ConfigError};
+pub use coverage::CoverageMask;
+pub use eval::{EvalError, Evaluator, EvaluatorKind, Fitness};
+pub use ga::Candidate;
+pub use irl::{IrlError, LearnState, Learner, Stop};
+pub use problem::wall_following::WallFollowing;
+pub use problem::{Problem, Variable};
+pub use transport::{InProcess, Transport, TransportError};

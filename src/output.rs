@@ -1,0 +1,215 @@
+//! Output files of a learning run: `rules.json` (the rule base, with the
+//! configuration and seed that made it) and `learn.json` (the run's
+//! figures). Files are written to a temporary name and renamed, so a reader
+//! never sees half a file.
+
+use std::io::Write;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::Config;
+use crate::eval::Evaluator;
+use crate::fuzzy::Trapezoid;
+use crate::ga::island::Candidate;
+use crate::problem::Variable;
+
+/// Format tag of `rules.json`.
+pub const RULES_FORMAT: &str = "fuzzy-irl/rules/1";
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same
+/// directory, flushed to disk, then renamed over `path`.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// One input term of a rule: the trapezoid of Fig. 1.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InputTerm {
+    /// Variable name.
+    pub variable: String,
+    /// Left foot (eq. 4).
+    pub a: f64,
+    /// Left shoulder.
+    pub b: f64,
+    /// Right shoulder.
+    pub c: f64,
+    /// Right foot (eq. 5).
+    pub d: f64,
+}
+
+/// One crisp consequent of a rule.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OutputValue {
+    /// Variable name.
+    pub variable: String,
+    /// The crisp value.
+    pub value: f64,
+}
+
+/// One rule as written to `rules.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RuleRecord {
+    /// One term per input variable, in variable order; a term spanning the
+    /// whole universe means the rule ignores that variable.
+    pub inputs: Vec<InputTerm>,
+    /// One crisp value per output variable.
+    pub outputs: Vec<OutputValue>,
+    /// Examples this rule newly covered when committed.
+    pub ff: u32,
+    /// ASF, eq. (7).
+    pub asf: f64,
+    /// The grid-index genome (b, c per variable).
+    pub genes: Vec<u16>,
+}
+
+/// The content of `rules.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RulesFile {
+    /// [`RULES_FORMAT`].
+    pub format: String,
+    /// The problem learned.
+    pub problem: String,
+    /// The seed of the run.
+    pub seed: u64,
+    /// δ of the run.
+    pub delta: f64,
+    /// Number of islands K.
+    pub islands: usize,
+    /// Whether every example is covered.
+    pub complete: bool,
+    /// Number of examples.
+    pub examples_total: usize,
+    /// Number covered by the rules.
+    pub examples_covered: usize,
+    /// The variables (inputs, then outputs).
+    pub variables: Vec<Variable>,
+    /// The rules, in the order they were committed.
+    pub rules: Vec<RuleRecord>,
+    /// The configuration that made them.
+    pub config: Config,
+}
+
+impl RulesFile {
+    /// Decodes committed genomes into the file's records.
+    pub fn new(
+        problem: &str,
+        config: &Config,
+        eval: &Evaluator,
+        inputs: &[Variable],
+        outputs: &[Variable],
+        rules: &[Candidate],
+        examples_covered: usize,
+    ) -> Self {
+        let layout = eval.layout();
+        let records = rules
+            .iter()
+            .map(|r| RuleRecord {
+                inputs: inputs
+                    .iter()
+                    .enumerate()
+                    .map(|(j, v)| {
+                        let (b, c) = layout.input_range(&r.genes, j);
+                        let t = Trapezoid::from_grid(v, b, c);
+                        InputTerm {
+                            variable: v.name.clone(),
+                            a: t.a,
+                            b: t.b,
+                            c: t.c,
+                            d: t.d,
+                        }
+                    })
+                    .collect(),
+                outputs: outputs
+                    .iter()
+                    .enumerate()
+                    .map(|(k, v)| OutputValue {
+                        variable: v.name.clone(),
+                        value: v.value(layout.output_index(&r.genes, k)),
+                    })
+                    .collect(),
+                ff: r.ff,
+                asf: r.asf,
+                genes: r.genes.clone(),
+            })
+            .collect();
+        let examples_total = eval.examples().len();
+        Self {
+            format: RULES_FORMAT.into(),
+            problem: problem.into(),
+            seed: config.seed,
+            delta: config.delta,
+            islands: config.islands.count,
+            complete: examples_covered == examples_total,
+            examples_total,
+            examples_covered,
+            variables: inputs.iter().chain(outputs).cloned().collect(),
+            rules: records,
+            config: config.clone(),
+        }
+    }
+}
+
+/// The content of `learn.json`: the run's figures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LearnReport {
+    /// Number of committed rules.
+    pub rules: usize,
+    /// Number of examples.
+    pub examples_total: usize,
+    /// Examples covered by the rules.
+    pub examples_covered: usize,
+    /// Whether every example is covered (false after `--max-rules`).
+    pub complete: bool,
+    /// δ.
+    pub delta: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Number of islands K.
+    pub islands: usize,
+    /// `grid` or `scan`.
+    pub evaluator: String,
+    /// Rule evaluations spent over all islands and rounds.
+    pub rule_evaluations: u64,
+    /// Wall time of the learning rounds, s (including time before a resume).
+    pub wall_s: f64,
+    /// Wall time of the score-table precomputation of this process, s.
+    pub precompute_s: f64,
+    /// Peak resident memory of this process, bytes (0 if unknown).
+    pub peak_rss_bytes: u64,
+    /// Rayon threads used.
+    pub threads: usize,
+    /// Whether this run continued from a checkpoint.
+    pub resumed: bool,
+}
+
+/// Peak resident set size of this process (`VmHWM`), or 0 where unknown.
+pub fn peak_rss_bytes() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kb| kb.parse::<u64>().ok())
+        })
+        .map_or(0, |kb| kb * 1024)
+}
