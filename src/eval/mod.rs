@@ -357,4 +357,4 @@ impl Evaluator {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

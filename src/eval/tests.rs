@@ -1,9 +1,169 @@
 use super::*;
+use crate::config::Config;
 use crate::problem::toy::Toy;
+use crate::problem::wall_following::WallFollowing;
+use proptest::prelude::*;
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// The paper's setting on a coarser grid (840 examples, 81 actions).
+pub(crate) fn small_config() -> Config {
+    let mut c = Config::embedded_default().unwrap();
+    for (v, p) in c
+        .variables
+        .iter_mut()
+        .zip([0.6, 0.9, 150.0, 0.25, 0.25, 0.25])
+    {
+        v.precision = p;
+    }
+    c.validate("small").unwrap();
+    c
+}
+
+fn random_genome(layout: &GenomeLayout, steps: &[usize], rng: &mut Xoshiro256PlusPlus) -> Vec<u16> {
+    let mut g: Vec<u16> = (0..layout.genes())
+        .map(|i| rng.random_range(0..steps[i / 2] as u16))
+        .collect();
+    layout.repair(&mut g);
+    g
+}
+
+fn random_mask(n: usize, density: f64, rng: &mut Xoshiro256PlusPlus) -> CoverageMask {
+    let mut m = CoverageMask::new(n);
+    for l in 0..n {
+        if rng.random_bool(density) {
+            m.cover(l);
+        }
+    }
+    m
+}
+
+fn assert_evaluators_agree<P: Problem>(p: &P, delta: f64, seed: u64, trials: usize) {
+    let grid = Evaluator::build(p, delta, EvaluatorKind::Grid).unwrap();
+    let scan = Evaluator::build(p, delta, EvaluatorKind::Scan).unwrap();
+    let steps: Vec<usize> = p
+        .inputs()
+        .iter()
+        .chain(p.outputs())
+        .map(|v| v.steps())
+        .collect();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mask = random_mask(grid.examples().len(), rng.random_range(0.0..1.0), &mut rng);
+    let (gv, sv) = (grid.view(&mask), scan.view(&mask));
+    let mut valid = 0;
+    for t in 0..trials {
+        // Mix random boxes with point rules (which are often valid).
+        let genes = if t % 2 == 0 {
+            random_genome(grid.layout(), &steps, &mut rng)
+        } else {
+            let l = rng.random_range(0..grid.examples().len());
+            let mut g = grid.seed_genome(l);
+            for _ in 0..rng.random_range(0..4) {
+                crate::ga::operators::mutate(&mut g, grid.layout(), 0.5, &mut rng);
+                grid.layout().repair(&mut g);
+            }
+            g
+        };
+        let (fg, fs) = (grid.fitness(&gv, &genes), scan.fitness(&sv, &genes));
+        assert_eq!(fg, fs, "genes {genes:?}");
+        assert_eq!(
+            grid.asf(&genes).to_bits(),
+            scan.asf(&genes).to_bits(),
+            "genes {genes:?}"
+        );
+        valid += usize::from(fg.valid);
+    }
+    assert!(
+        valid > 0,
+        "no valid rule among {trials} trials: the test would prove nothing"
+    );
+}
 
 #[test]
-fn placeholder_builds() {
+fn toy_best_actions_are_the_ideal() {
     let t = Toy::new();
-    let e = Evaluator::build(&t, 0.5, EvaluatorKind::Grid).unwrap();
+    let e = Evaluator::build(&t, 1.0, EvaluatorKind::Grid).unwrap();
     assert_eq!(e.examples().len(), 55);
+    for l in 0..55 {
+        let x = t.inputs()[0].value(e.examples().example(l)[0]);
+        let a = e.table().best_action[l] as u16;
+        assert_eq!(t.outputs()[0].value(a), Toy::ideal(x));
+        assert_eq!(e.table().max_sf[l], 1.0);
+    }
+}
+
+#[test]
+fn validity_and_ff_by_hand_on_the_toy() {
+    let t = Toy::new();
+    let e = Evaluator::build(&t, 1.0, EvaluatorKind::Grid).unwrap();
+    let mask = CoverageMask::new(55);
+    let v = e.view(&mask);
+    // x in [0, 0.4], any y, u = 0.5 (index 6): valid, covers 25.
+    let left = vec![0, 4, 0, 4, 6, 6];
+    assert_eq!(
+        e.fitness(&v, &left),
+        Fitness {
+            valid: true,
+            ff: 25
+        }
+    );
+    assert_eq!(e.asf(&left), 1.0);
+    // Reaching x = 0.5 makes it invalid at delta = 1.
+    let wide = vec![0, 5, 0, 4, 6, 6];
+    assert_eq!(
+        e.fitness(&v, &wide),
+        Fitness {
+            valid: false,
+            ff: 0
+        }
+    );
+    // Covered examples do not count towards FF.
+    let mut m = CoverageMask::new(55);
+    for l in e.fired_examples(&[0, 0, 0, 4, 6, 6]) {
+        m.cover(l);
+    }
+    assert_eq!(e.fitness(&e.view(&m), &left).ff, 20);
+}
+
+#[test]
+fn low_delta_accepts_more_actions() {
+    let t = Toy::new();
+    let strict = Evaluator::build(&t, 1.0, EvaluatorKind::Scan).unwrap();
+    let lax = Evaluator::build(&t, 0.05, EvaluatorKind::Scan).unwrap();
+    let mask = CoverageMask::new(55);
+    // u = 0.25 next to the ideal 0.5: SF 1/3.5, ratio 0.29.
+    let near = vec![0, 4, 0, 4, 5, 5];
+    assert!(!strict.fitness(&strict.view(&mask), &near).valid);
+    assert!(lax.fitness(&lax.view(&mask), &near).valid);
+}
+
+#[test]
+fn grid_refuses_example_lists() {
+    let t = Toy::with_examples(&[vec![0, 0], vec![3, 2]]).unwrap();
+    assert!(matches!(
+        Evaluator::build(&t, 0.5, EvaluatorKind::Grid),
+        Err(EvalError::NotAGrid)
+    ));
+    let s = Evaluator::build(&t, 0.5, EvaluatorKind::Scan).unwrap();
+    let v = s.view(&CoverageMask::new(2));
+    assert_eq!(
+        s.fitness(&v, &s.seed_genome(1)),
+        Fitness { valid: true, ff: 1 }
+    );
+}
+
+#[test]
+fn evaluators_agree_on_the_small_wall_following_grid() {
+    let p = WallFollowing::new(&small_config());
+    for (i, delta) in [0.06, 0.3, 0.9].into_iter().enumerate() {
+        assert_evaluators_agree(&p, delta, 11 + i as u64, 400);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+    #[test]
+    fn evaluators_agree_on_random_toy_rules(seed in any::<u64>(), delta in 0.01f64..=1.0) {
+        assert_evaluators_agree(&Toy::new(), delta, seed, 200);
+    }
 }

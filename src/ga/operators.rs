@@ -34,7 +34,8 @@ pub fn linear_scaling(raw: &[f64], multiple: f64, out: &mut Vec<f64>) {
 /// Stochastic remainder selection without replacement: individual `i` is
 /// expected `e_i = n · f_i / Σf` times; it gets `⌊e_i⌋` copies, then the
 /// remaining places go by Bernoulli trials with probability `frac(e_i)`,
-/// each individual at most once, sweeping until full. With all fitnesses
+/// each individual at most once (Goldberg's draw: a uniformly chosen
+/// individual is accepted with probability `frac(e_i)`). With all fitnesses
 /// zero the places are drawn uniformly. Appends `n` indices to `out`.
 pub fn stochastic_remainder<R: Rng + ?Sized>(
     fitness: &[f64],
@@ -60,23 +61,21 @@ pub fn stochastic_remainder<R: Rng + ?Sized>(
         }
         frac.push(e - whole);
     }
+    // Remainder places: draw an individual uniformly, accept it with
+    // probability frac(e_i); each individual at most once. The fractions
+    // left always sum to at least the places left, so this ends quickly.
+    let mut left = frac.iter().filter(|&&f| f > 0.0).count();
     while out.len() < n {
-        let mut picked = false;
-        for (i, f) in frac.iter_mut().enumerate() {
-            if out.len() == n {
-                break;
-            }
-            if *f > 0.0 && rng.random::<f64>() < *f {
-                out.push(i);
-                *f = 0.0;
-                picked = true;
-            }
-        }
-        if !picked && frac.iter().all(|&f| f <= 0.0) {
+        if left == 0 {
             // Rounding left places but no fractions: fill uniformly.
-            while out.len() < n {
-                out.push(rng.random_range(0..fitness.len()));
-            }
+            out.push(rng.random_range(0..fitness.len()));
+            continue;
+        }
+        let j = rng.random_range(0..frac.len());
+        if frac[j] > 0.0 && rng.random::<f64>() < frac[j] {
+            out.push(j);
+            frac[j] = 0.0;
+            left -= 1;
         }
     }
 }

@@ -210,3 +210,6 @@ impl<'a, T: Transport> Learner<'a, T> {
         self.state
     }
 }
+
+#[cfg(test)]
+mod tests;
