@@ -21,7 +21,7 @@ pub const DEFAULT_CONFIG_NAME: &str = "<embedded configs/wall_following.toml>";
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
     /// The file could not be read.
-    #[error("{file}: cannot read: {source}")]
+    #[error("{file}: cannot read the file")]
     Io {
         /// The file.
         file: String,

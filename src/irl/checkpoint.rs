@@ -33,7 +33,7 @@ pub struct Checkpoint {
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
     /// The file could not be read or written.
-    #[error("{file}: {source}")]
+    #[error("{file}: cannot access the checkpoint")]
     Io {
         /// The file.
         file: String,
