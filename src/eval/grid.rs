@@ -13,7 +13,7 @@ use crate::coverage::CoverageMask;
 use crate::eval::Fitness;
 
 /// Most input variables the corner arrays are sized for.
-pub(super) const MAX_INPUTS: usize = 8;
+pub(super) const MAX_INPUTS: usize = 6;
 
 /// Wrapping integer cells of a summed-area table.
 trait Cell: Copy + Default + Send + Sync {
@@ -50,8 +50,6 @@ struct Geometry {
     size: usize,
     /// Padded cell of each example (the cell at `indices + 1`).
     cell_of_example: Vec<u32>,
-    /// Corner `m` (bit j set: upper side of dimension j) is subtracted.
-    negative: Vec<bool>,
 }
 
 impl Geometry {
@@ -76,16 +74,11 @@ impl Geometry {
                 cursor[j] = 0;
             }
         }
-        let n = dims.len() as u32;
-        let negative = (0..1usize << dims.len())
-            .map(|m| (n - m.count_ones()) % 2 == 1)
-            .collect();
         Self {
             padded,
             strides,
             size,
             cell_of_example,
-            negative,
         }
     }
 
@@ -104,34 +97,44 @@ impl Geometry {
         }
     }
 
-    /// The `2^NA` corner offsets of a genome's input box.
-    fn corners(&self, genes: &[u16], out: &mut [u32; 1 << MAX_INPUTS]) -> usize {
-        let n = self.strides.len();
-        let mut low = 0usize;
-        for j in 0..n {
-            low += usize::from(genes[2 * j]) * self.strides[j];
-        }
-        out[0] = low as u32;
-        for m in 1usize..1 << n {
-            let j = m.trailing_zeros() as usize;
-            let width = usize::from(genes[2 * j + 1]) + 1 - usize::from(genes[2 * j]);
-            out[m] = out[m & (m - 1)] + (width * self.strides[j]) as u32;
-        }
-        1 << n
-    }
-
-    fn box_sum<T: Cell>(&self, table: &[T], corners: &[u32]) -> T {
-        let mut plus = T::default();
-        let mut minus = T::default();
-        for (m, &c) in corners.iter().enumerate() {
-            let v = table[c as usize];
-            if self.negative[m] {
-                minus = minus.add(v);
+    /// Writes the corner offsets of a genome's input box into `out` and
+    /// returns how many there are, with the parity of the sign of corner 0.
+    /// A dimension whose box starts at index 0 has a lower side that reads
+    /// the zero padding, so only its upper side is kept: a box has
+    /// `2^f` corners, `f` = dimensions not starting at 0. Corner `m` takes
+    /// the upper side of the `k`-th such dimension when bit `k` is set.
+    fn corners(&self, genes: &[u16], out: &mut [u32; 1 << MAX_INPUTS]) -> (usize, u32) {
+        let mut base = 0usize;
+        let mut steps = [0usize; MAX_INPUTS];
+        let mut free = 0usize;
+        for (j, &s) in self.strides.iter().enumerate() {
+            let (lo, hi) = (usize::from(genes[2 * j]), usize::from(genes[2 * j + 1]));
+            if lo == 0 {
+                base += (hi + 1) * s;
             } else {
-                plus = plus.add(v);
+                base += lo * s;
+                steps[free] = (hi + 1 - lo) * s;
+                free += 1;
             }
         }
-        plus.sub(minus)
+        out[0] = base as u32;
+        let n = 1usize << free;
+        for m in 1..n {
+            let k = m.trailing_zeros() as usize;
+            out[m] = out[m & (m - 1)] + steps[k] as u32;
+        }
+        (n, free as u32)
+    }
+
+    /// Inclusion–exclusion over the corners: corner `m` is subtracted when
+    /// it takes the lower side of an odd number of dimensions.
+    fn box_sum<T: Cell>(table: &[T], corners: &[u32], free: u32) -> T {
+        let mut acc = [T::default(); 2];
+        for (m, &c) in corners.iter().enumerate() {
+            let lower_sides = free - (m as u32).count_ones();
+            acc[(lower_sides & 1) as usize] = acc[(lower_sides & 1) as usize].add(table[c as usize]);
+        }
+        acc[0].sub(acc[1])
     }
 }
 
@@ -186,26 +189,16 @@ impl GridTables {
         t
     }
 
-    pub(super) fn fitness(
-        &self,
-        uncovered: Option<&[u16]>,
-        genes: &[u16],
-        action: usize,
-    ) -> Fitness {
-        let mut corners = [0u32; 1 << MAX_INPUTS];
-        let n = self.geo.corners(genes, &mut corners);
-        let corners = &corners[..n];
+    pub(super) fn fitness(&self, uncovered: Option<&[u16]>, genes: &[u16], action: usize) -> Fitness {
         let size = self.geo.size;
-        let fails = self
-            .geo
-            .box_sum(&self.fails[action * size..(action + 1) * size], corners);
-        if fails != 0 {
-            return Fitness {
-                valid: false,
-                ff: 0,
-            };
+        let fails = &self.fails[action * size..(action + 1) * size];
+        let mut buf = [0u32; 1 << MAX_INPUTS];
+        let (n, free) = self.geo.corners(genes, &mut buf);
+        let corners = &buf[..n];
+        if Geometry::box_sum(fails, corners, free) != 0 {
+            return Fitness { valid: false, ff: 0 };
         }
-        let ff = uncovered.map_or(0, |u| self.geo.box_sum(u, corners));
+        let ff = uncovered.map_or(0, |u| Geometry::box_sum(u, corners, free));
         Fitness {
             valid: true,
             ff: u32::from(ff),
@@ -213,12 +206,11 @@ impl GridTables {
     }
 
     pub(super) fn sf_sum(&self, genes: &[u16], action: usize) -> (u64, u64) {
-        let mut corners = [0u32; 1 << MAX_INPUTS];
-        let n = self.geo.corners(genes, &mut corners);
         let size = self.geo.size;
-        let sum = self
-            .geo
-            .box_sum(&self.sf[action * size..(action + 1) * size], &corners[..n]);
+        let sf = &self.sf[action * size..(action + 1) * size];
+        let mut buf = [0u32; 1 << MAX_INPUTS];
+        let (n, free) = self.geo.corners(genes, &mut buf);
+        let sum = Geometry::box_sum(sf, &buf[..n], free);
         let count = (0..self.geo.strides.len())
             .map(|j| u64::from(genes[2 * j + 1] - genes[2 * j]) + 1)
             .product();

@@ -135,6 +135,11 @@ impl<'a> Island<'a> {
             .fitness(self.view, &self.genes[i * g..(i + 1) * g])
     }
 
+    /// The current population's genomes.
+    pub fn genomes(&self) -> impl Iterator<Item = &[u16]> {
+        self.genes.chunks_exact(self.eval.layout().genes())
+    }
+
     /// Completed generations (0 after initialisation).
     pub fn generation(&self) -> u32 {
         self.generation
