@@ -4,8 +4,8 @@
 //! `cargo bench --bench evaluators`; the figure is criterion's throughput
 //! (elements = rule evaluations).
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use fuzzy_irl::ga::{island_rng, Island};
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use fuzzy_irl::ga::{Island, island_rng};
 use fuzzy_irl::{Config, CoverageMask, Evaluator, EvaluatorKind, WallFollowing};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -50,7 +50,10 @@ fn random_population(eval: &Evaluator, n: usize) -> Vec<Vec<u16>> {
 fn bench(c: &mut Criterion) {
     let config = Config::embedded_default().expect("embedded config");
     let problem = WallFollowing::new(&config);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
     let mut group = c.benchmark_group("rule_evaluation");
     for kind in [EvaluatorKind::Grid, EvaluatorKind::Scan] {
         let eval = pool
@@ -61,30 +64,44 @@ fn bench(c: &mut Criterion) {
             covered.cover(l);
         }
         let view = eval.view(&covered);
-        let n = if kind == EvaluatorKind::Grid { 4096 } else { 64 };
+        let n = if kind == EvaluatorKind::Grid {
+            4096
+        } else {
+            64
+        };
         let sets = [
             ("ga_population", ga_population(&eval, &config, &covered)),
             ("random_rules", random_population(&eval, n)),
         ];
         for (name, genomes) in &sets {
-            let genomes = if kind == EvaluatorKind::Grid { genomes.clone() } else { genomes[..64].to_vec() };
+            let genomes = if kind == EvaluatorKind::Grid {
+                genomes.clone()
+            } else {
+                genomes[..64].to_vec()
+            };
             group.throughput(Throughput::Elements(genomes.len() as u64));
-            group.bench_with_input(BenchmarkId::new(format!("fitness/{name}"), kind), &genomes, |b, gs| {
-                b.iter(|| {
-                    let mut acc = 0u32;
-                    for g in gs {
-                        acc = acc.wrapping_add(eval.fitness(&view, black_box(g)).ff);
-                    }
-                    acc
-                })
-            });
+            group.bench_with_input(
+                BenchmarkId::new(format!("fitness/{name}"), kind),
+                &genomes,
+                |b, gs| {
+                    b.iter(|| {
+                        let mut acc = 0u32;
+                        for g in gs {
+                            acc = acc.wrapping_add(eval.fitness(&view, black_box(g)).ff);
+                        }
+                        acc
+                    })
+                },
+            );
         }
         let genomes = &sets[1].1;
         let genomes = &genomes[..if kind == EvaluatorKind::Grid { n } else { 64 }];
         group.throughput(Throughput::Elements(genomes.len() as u64));
-        group.bench_with_input(BenchmarkId::new("asf/random_rules", kind), genomes, |b, gs| {
-            b.iter(|| gs.iter().map(|g| eval.asf(black_box(g))).sum::<f64>())
-        });
+        group.bench_with_input(
+            BenchmarkId::new("asf/random_rules", kind),
+            genomes,
+            |b, gs| b.iter(|| gs.iter().map(|g| eval.asf(black_box(g))).sum::<f64>()),
+        );
     }
     group.finish();
 }

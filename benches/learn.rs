@@ -4,19 +4,24 @@
 //!
 //! `cargo bench --bench learn`.
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{Criterion, criterion_group, criterion_main};
 use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, WallFollowing};
 use std::time::Duration;
 
 fn bench(c: &mut Criterion) {
     let config = Config::embedded_default().expect("embedded config");
     let problem = WallFollowing::new(&config);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
     let eval = pool
         .install(|| Evaluator::build(&problem, config.delta, EvaluatorKind::Grid))
         .expect("evaluator");
     let mut group = c.benchmark_group("learn");
-    group.sample_size(10).measurement_time(Duration::from_secs(10));
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(10));
     group.bench_function("paper_delta_0.06_grid_1_thread", |b| {
         b.iter(|| {
             pool.install(|| {

@@ -58,7 +58,10 @@ fn learn_writes_rules_and_report() {
         "precompute_s",
         "peak_rss_bytes",
     ] {
-        assert!(report.get(field).is_some(), "learn.json lacks {field}: {report}");
+        assert!(
+            report.get(field).is_some(),
+            "learn.json lacks {field}: {report}"
+        );
     }
     assert_eq!(report["examples_total"], 840);
     assert_eq!(report["examples_covered"], 840);
@@ -70,7 +73,10 @@ fn learn_writes_rules_and_report() {
     assert!(list.len() > 3);
     for r in list {
         for t in r["inputs"].as_array().unwrap() {
-            let v: Vec<f64> = ["a", "b", "c", "d"].iter().map(|k| t[k].as_f64().unwrap()).collect();
+            let v: Vec<f64> = ["a", "b", "c", "d"]
+                .iter()
+                .map(|k| t[k].as_f64().unwrap())
+                .collect();
             assert!(v[0] <= v[1] && v[1] <= v[2] && v[2] <= v[3], "{t}");
         }
         assert_eq!(r["outputs"].as_array().unwrap().len(), 2);
@@ -106,7 +112,12 @@ fn resume_finishes_with_the_uninterrupted_bytes() {
     assert_eq!(report["rules"], 4);
     assert_eq!(report["complete"], false);
     assert!(report["examples_covered"].as_u64().unwrap() < 840);
-    let o = run(&["learn", "--quiet", "--resume", part.path().to_str().unwrap()]);
+    let o = run(&[
+        "learn",
+        "--quiet",
+        "--resume",
+        part.path().to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(
         read(&full.path().join("rules.json")),
@@ -124,7 +135,11 @@ fn assert_usage_error(args: &[&str], needles: &[&str], out: &Path) {
     for n in needles {
         assert!(err.contains(n), "args {args:?}: stderr lacks `{n}`: {err}");
     }
-    assert!(!out.exists(), "{} was written despite the error", out.display());
+    assert!(
+        !out.exists(),
+        "{} was written despite the error",
+        out.display()
+    );
 }
 
 #[test]
@@ -134,13 +149,37 @@ fn bad_configs_exit_2_naming_file_and_field_and_write_nothing() {
     let o = out.to_str().unwrap();
     let text = std::fs::read_to_string(small()).unwrap();
     let cases = [
-        ("unknown.toml", text.replace("[ga]", "[ga]\nmutation_rate = 0.3"), "mutation_rate"),
-        ("pop.toml", text.replace("population = 300", "population = 1"), "ga.population"),
-        ("prec.toml", text.replace("precision = 0.6", "precision = 0.7"), "variables[0].precision"),
-        ("prob.toml", text.replace("crossover_probability = 0.2", "crossover_probability = 2.0"), "ga.crossover_probability"),
-        ("delta.toml", text.replace("delta = 0.5", "delta = 0.0"), "delta"),
+        (
+            "unknown.toml",
+            text.replace("[ga]", "[ga]\nmutation_rate = 0.3"),
+            "mutation_rate",
+        ),
+        (
+            "pop.toml",
+            text.replace("population = 300", "population = 1"),
+            "ga.population",
+        ),
+        (
+            "prec.toml",
+            text.replace("precision = 0.6", "precision = 0.7"),
+            "variables[0].precision",
+        ),
+        (
+            "prob.toml",
+            text.replace("crossover_probability = 0.2", "crossover_probability = 2.0"),
+            "ga.crossover_probability",
+        ),
+        (
+            "delta.toml",
+            text.replace("delta = 0.5", "delta = 0.0"),
+            "delta",
+        ),
         ("syntax.toml", text.replace("[ga]", "[ga"), "syntax.toml"),
-        ("type.toml", text.replace("population = 300", "population = \"many\""), "population"),
+        (
+            "type.toml",
+            text.replace("population = 300", "population = \"many\""),
+            "population",
+        ),
     ];
     for (name, body, field) in cases {
         let path = dir.path().join(name);
@@ -150,11 +189,31 @@ fn bad_configs_exit_2_naming_file_and_field_and_write_nothing() {
     }
     let cfg = small();
     let c = cfg.to_str().unwrap();
-    assert_usage_error(&["learn", "--config", c, "--delta", "1.5", "--out", o], &["--delta", "delta"], &out);
-    assert_usage_error(&["learn", "--config", c, "--islands", "0", "--out", o], &["islands.count"], &out);
-    assert_usage_error(&["learn", "--config", "/nonexistent/x.toml", "--out", o], &["/nonexistent/x.toml"], &out);
-    assert_usage_error(&["learn", "--evaluator", "fast", "--out", o], &["fast"], &out);
-    assert_usage_error(&["learn", "--max-rules", "0", "--out", o], &["--max-rules"], &out);
+    assert_usage_error(
+        &["learn", "--config", c, "--delta", "1.5", "--out", o],
+        &["--delta", "delta"],
+        &out,
+    );
+    assert_usage_error(
+        &["learn", "--config", c, "--islands", "0", "--out", o],
+        &["islands.count"],
+        &out,
+    );
+    assert_usage_error(
+        &["learn", "--config", "/nonexistent/x.toml", "--out", o],
+        &["/nonexistent/x.toml"],
+        &out,
+    );
+    assert_usage_error(
+        &["learn", "--evaluator", "fast", "--out", o],
+        &["fast"],
+        &out,
+    );
+    assert_usage_error(
+        &["learn", "--max-rules", "0", "--out", o],
+        &["--max-rules"],
+        &out,
+    );
     let empty = dir.path().join("empty");
     std::fs::create_dir(&empty).unwrap();
     let o2 = run(&["learn", "--resume", empty.to_str().unwrap()]);
@@ -164,7 +223,13 @@ fn bad_configs_exit_2_naming_file_and_field_and_write_nothing() {
     let o3 = run(&["learn", "--resume", empty.to_str().unwrap()]);
     assert_eq!(o3.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o3.stderr).contains("not a fuzzy-irl checkpoint"));
-    let o4 = run(&["learn", "--resume", empty.to_str().unwrap(), "--delta", "0.2"]);
+    let o4 = run(&[
+        "learn",
+        "--resume",
+        empty.to_str().unwrap(),
+        "--delta",
+        "0.2",
+    ]);
     assert_eq!(o4.status.code(), Some(2));
 }
 
@@ -174,8 +239,16 @@ fn help_documents_every_flag() {
     assert!(o.status.success());
     let help = String::from_utf8_lossy(&o.stdout);
     for flag in [
-        "--config", "--delta", "--seed", "--islands", "--evaluator", "--max-rules", "--out",
-        "--resume", "--quiet", "--threads",
+        "--config",
+        "--delta",
+        "--seed",
+        "--islands",
+        "--evaluator",
+        "--max-rules",
+        "--out",
+        "--resume",
+        "--quiet",
+        "--threads",
     ] {
         assert!(help.contains(flag), "--help lacks {flag}: {help}");
     }

@@ -86,11 +86,11 @@ impl Geometry {
     fn prefix<T: Cell>(&self, table: &mut [T]) {
         for (j, &s) in self.strides.iter().enumerate() {
             let block = s * self.padded[j];
-            for base in (0..table.len()).step_by(block) {
+            for blk in table.chunks_exact_mut(block) {
                 for r in 1..self.padded[j] {
-                    let row = base + r * s;
-                    for k in row..row + s {
-                        table[k] = table[k].add(table[k - s]);
+                    let (prev, cur) = blk.split_at_mut(r * s);
+                    for (c, p) in cur[..s].iter_mut().zip(&prev[(r - 1) * s..]) {
+                        *c = c.add(*p);
                     }
                 }
             }
@@ -132,7 +132,8 @@ impl Geometry {
         let mut acc = [T::default(); 2];
         for (m, &c) in corners.iter().enumerate() {
             let lower_sides = free - (m as u32).count_ones();
-            acc[(lower_sides & 1) as usize] = acc[(lower_sides & 1) as usize].add(table[c as usize]);
+            acc[(lower_sides & 1) as usize] =
+                acc[(lower_sides & 1) as usize].add(table[c as usize]);
         }
         acc[0].sub(acc[1])
     }
@@ -189,14 +190,22 @@ impl GridTables {
         t
     }
 
-    pub(super) fn fitness(&self, uncovered: Option<&[u16]>, genes: &[u16], action: usize) -> Fitness {
+    pub(super) fn fitness(
+        &self,
+        uncovered: Option<&[u16]>,
+        genes: &[u16],
+        action: usize,
+    ) -> Fitness {
         let size = self.geo.size;
         let fails = &self.fails[action * size..(action + 1) * size];
         let mut buf = [0u32; 1 << MAX_INPUTS];
         let (n, free) = self.geo.corners(genes, &mut buf);
         let corners = &buf[..n];
         if Geometry::box_sum(fails, corners, free) != 0 {
-            return Fitness { valid: false, ff: 0 };
+            return Fitness {
+                valid: false,
+                ff: 0,
+            };
         }
         let ff = uncovered.map_or(0, |u| Geometry::box_sum(u, corners, free));
         Fitness {

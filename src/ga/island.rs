@@ -153,14 +153,19 @@ impl<'a> Island<'a> {
     /// Individuals from best to worst: valid first, then FF descending,
     /// then index ascending.
     fn ranking(&mut self) -> Vec<usize> {
-        let mut idx: Vec<usize> = (0..self.fit.len()).collect();
-        let fit = &self.fit;
-        idx.sort_by(|&a, &b| {
-            (fit[b].valid, fit[b].ff)
-                .cmp(&(fit[a].valid, fit[a].ff))
-                .then(a.cmp(&b))
-        });
-        idx
+        // Unique packed keys: (invalid, u32::MAX − FF, index) ascending.
+        let mut keys: Vec<u64> = self
+            .fit
+            .iter()
+            .enumerate()
+            .map(|(i, f)| {
+                (u64::from(!f.valid) << 63) | (u64::from(u32::MAX - f.ff) << 31) | i as u64
+            })
+            .collect();
+        keys.sort_unstable();
+        keys.into_iter()
+            .map(|k| (k & 0x7FFF_FFFF) as usize)
+            .collect()
     }
 
     /// Step (c)/(iv): every rule that fires on an example rejecting its

@@ -93,15 +93,17 @@ pub fn one_point_crossover<R: Rng + ?Sized>(a: &mut [u16], b: &mut [u16], rng: &
 
 /// Mutation: each gene, with probability `p`, takes one of three equally
 /// likely options: `+p_n`, `−p_n` (one grid step, clamped to the universe)
-/// or unchanged.
+/// or unchanged. Drawn as one uniform `u` per gene: `u < p/3` steps up,
+/// `p/3 ≤ u < 2p/3` steps down, otherwise the gene stays (the same
+/// distribution, one draw instead of two).
 pub fn mutate<R: Rng + ?Sized>(genes: &mut [u16], layout: &GenomeLayout, p: f64, rng: &mut R) {
+    let third = p / 3.0;
     for (g, gene) in genes.iter_mut().enumerate() {
-        if rng.random_bool(p) {
-            match rng.random_range(0..3u8) {
-                0 => *gene = (*gene + 1).min(layout.max_index(g)),
-                1 => *gene = gene.saturating_sub(1),
-                _ => {}
-            }
+        let u: f64 = rng.random();
+        if u < third {
+            *gene = (*gene + 1).min(layout.max_index(g));
+        } else if u < 2.0 * third {
+            *gene = gene.saturating_sub(1);
         }
     }
 }
@@ -218,6 +220,7 @@ mod tests {
         for _ in 0..3000 {
             let before = vec![2u16, 2, 1, 1, 4, 4];
             let mut g = before.clone();
+            // p = 1: every gene is mutated, so each option has probability 1/3.
             mutate(&mut g, &l, 1.0, &mut r);
             for (x, y) in before.iter().zip(&g) {
                 let d = i32::from(*y) - i32::from(*x);
