@@ -96,6 +96,19 @@ pub struct ForwardModelConfig {
     /// Keep accelerating during the look-ahead (velocity saturates in
     /// `[0, max_velocity_m_s]`); otherwise the velocity stays constant.
     pub hold_acceleration: bool,
+    /// When along the predicted path SF is taken.
+    pub evaluate_at: EvaluateAt,
+}
+
+/// When along the predicted path the forward model's state is scored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EvaluateAt {
+    /// At the end of the look-ahead, `control_period_s + horizon_s`.
+    HorizonEnd,
+    /// Where the path first reaches the reference distance, if it does
+    /// within the look-ahead; otherwise at its end.
+    ReferenceCrossing,
 }
 
 /// Parameters of the genetic algorithm.

@@ -47,13 +47,15 @@ impl Variable {
         ((self.upper - self.lower) / self.precision).round() as usize + 1
     }
 
-    /// The value of grid point `index`.
+    /// The value of grid point `index`, rounded to 1e-9 so that grid
+    /// values print as written (`0.6`, not `0.6000000000000001`).
     pub fn value(&self, index: u16) -> f64 {
         if usize::from(index) + 1 >= self.steps() {
-            // Exactly the upper bound, free of accumulated rounding.
+            // Exactly the upper bound.
             self.upper
         } else {
-            self.lower + f64::from(index) * self.precision
+            let v = self.lower + f64::from(index) * self.precision;
+            (v * 1e9).round() / 1e9
         }
     }
 

@@ -24,7 +24,7 @@
 //! the reference distance, the reference becomes `w/2` and the target
 //! velocity `v_max · w / (2·reference)`.
 
-use crate::config::{Config, ForwardModelConfig, WallFollowingConfig};
+use crate::config::{Config, EvaluateAt, ForwardModelConfig, WallFollowingConfig};
 use crate::problem::{ExampleSet, Problem, Variable};
 
 /// Tenths of a degree per radian.
@@ -109,17 +109,38 @@ impl WallFollowing {
         let left_wall = dq < dq_var.upper;
         let ld_m = dq * rd_m;
 
+        let reference = self.sf.reference_distance_m;
+        let width = rd_m + ld_m;
+        let (reference_m, target_velocity_m_s) = if left_wall && width < 2.0 * reference {
+            (width / 2.0, vmax * width / (2.0 * reference))
+        } else {
+            (reference, vmax)
+        };
+
         let theta1_rad = orientation_tenths_deg / TENTHS_DEG_PER_RAD - omega_rad_s * t;
+        let sin1 = theta1_rad.sin();
         let v0 = lv_m_s.clamp(0.0, vmax);
-        let (distance_m, velocity_m_s) = if self.model.hold_acceleration {
+        let hold = self.model.hold_acceleration;
+        let (first_m, first_v) = travel(v0, accel_m_s2, vmax, t);
+        let (mut distance_m, mut v) = if hold {
             travel(v0, accel_m_s2, vmax, t + h)
         } else {
-            let (d1, v1) = travel(v0, accel_m_s2, vmax, t);
-            (d1 + v1 * h, v1)
+            (first_m + first_v * h, first_v)
         };
-        let lateral_m = distance_m * theta1_rad.sin();
+        if self.model.evaluate_at == EvaluateAt::ReferenceCrossing && sin1 != 0.0 {
+            let to_crossing_m = (rd_m - reference_m) / sin1;
+            if (0.0..distance_m).contains(&to_crossing_m) {
+                distance_m = to_crossing_m;
+                v = if hold || to_crossing_m <= first_m {
+                    // v² = v₀² + 2·a·s while accelerating or braking.
+                    (v0 * v0 + 2.0 * accel_m_s2 * to_crossing_m).max(0.0).sqrt().min(vmax)
+                } else {
+                    first_v
+                };
+            }
+        }
+        let lateral_m = distance_m * sin1;
         let mut rd = rd_m - lateral_m;
-        let mut v = velocity_m_s;
         let mut collided = false;
         if rd < 0.0 {
             rd = 0.0;
@@ -130,14 +151,6 @@ impl WallFollowing {
             v = 0.0;
             collided = true;
         }
-
-        let reference = self.sf.reference_distance_m;
-        let width = rd_m + ld_m;
-        let (reference_m, target_velocity_m_s) = if left_wall && width < 2.0 * reference {
-            (width / 2.0, vmax * width / (2.0 * reference))
-        } else {
-            (reference, vmax)
-        };
         Prediction {
             rd_m: rd,
             velocity_m_s: v,
@@ -249,6 +262,26 @@ mod tests {
         let pr = p.predict(0.2, 2.7, 450.0, 0.6, 1.0, -1.0);
         assert!(pr.collided);
         assert_eq!((pr.rd_m, pr.velocity_m_s), (0.0, 0.0));
+    }
+
+    #[test]
+    fn reference_crossing_scores_the_state_where_the_path_meets_the_reference() {
+        let mut c = Config::embedded_default().unwrap();
+        c.forward_model.evaluate_at = EvaluateAt::ReferenceCrossing;
+        c.forward_model.hold_acceleration = true;
+        let p = WallFollowing::new(&c);
+        // 1 m out, heading 30 degrees towards the wall at full speed: crosses 0.51.
+        let pr = p.predict(1.01, 2.7, 300.0, 0.61, 0.0, 0.0);
+        assert!((pr.rd_m - 0.51).abs() < 1e-9, "{pr:?}");
+        assert!(!pr.collided);
+        assert!((pr.velocity_m_s - 0.61).abs() < 1e-12);
+        // Braking: v at the crossing follows v^2 = v0^2 + 2 a s (s = 1 m).
+        let pr = p.predict(1.01, 2.7, 300.0, 0.61, -0.125, 0.0);
+        let v = (0.61f64 * 0.61 - 2.0 * 0.125 * 1.0).sqrt();
+        assert!((pr.velocity_m_s - v).abs() < 1e-9, "{pr:?} vs {v}");
+        // Moving away never crosses: scored at the end of the look-ahead.
+        let pr = p.predict(1.01, 2.7, -300.0, 0.61, 0.0, 0.0);
+        assert!(pr.rd_m > 1.01);
     }
 
     #[test]
