@@ -10,7 +10,7 @@
 use rayon::prelude::*;
 
 use crate::coverage::CoverageMask;
-use crate::eval::Fitness;
+use crate::eval::{Fitness, Judge};
 
 /// Most input variables the corner arrays are sized for.
 pub(super) const MAX_INPUTS: usize = 6;
@@ -148,36 +148,46 @@ pub(super) struct GridTables {
 }
 
 impl GridTables {
-    /// Builds the tables; `column(a, pass, q)` fills, for action `a`, which
-    /// examples accept it and their fixed-point SF.
-    pub(super) fn build(
-        dims: &[usize],
-        n_actions: usize,
-        column: impl Fn(usize, &mut [bool], &mut [u32]) + Sync,
-    ) -> Self {
+    /// Empty tables for `n_actions` actions over the grid `dims`.
+    pub(super) fn new(dims: &[usize], n_actions: usize) -> Self {
         let geo = Geometry::new(dims);
-        let n_ex = geo.cell_of_example.len();
         let size = geo.size;
-        let mut fails = vec![0u16; n_actions * size];
-        let mut sf = vec![0u32; n_actions * size];
-        fails
+        Self {
+            geo,
+            fails: vec![0u16; n_actions * size],
+            sf: vec![0u32; n_actions * size],
+        }
+    }
+
+    /// Writes a chunk of examples starting at `start` into every action's
+    /// cells (before prefix sums).
+    pub(super) fn absorb(&mut self, start: usize, judge: &Judge<'_>) {
+        let size = self.geo.size;
+        let cells = &self.geo.cell_of_example[start..start + judge.len()];
+        self.fails
             .par_chunks_mut(size)
-            .zip(sf.par_chunks_mut(size))
+            .zip(self.sf.par_chunks_mut(size))
             .enumerate()
-            .for_each_init(
-                || (vec![false; n_ex], vec![0u32; n_ex]),
-                |(pass, q), (a, (f, s))| {
-                    column(a, pass, q);
-                    for l in 0..n_ex {
-                        let c = geo.cell_of_example[l] as usize;
-                        f[c] = u16::from(!pass[l]);
-                        s[c] = q[l];
-                    }
-                    geo.prefix(f);
-                    geo.prefix(s);
-                },
-            );
-        Self { geo, fails, sf }
+            .for_each(|(a, (f, s))| {
+                for (i, &c) in cells.iter().enumerate() {
+                    let (pass, q) = judge.judge(i, a);
+                    f[c as usize] = u16::from(!pass);
+                    s[c as usize] = q;
+                }
+            });
+    }
+
+    /// Turns the cells into summed-area tables.
+    pub(super) fn finish(&mut self) {
+        let size = self.geo.size;
+        let geo = &self.geo;
+        self.fails
+            .par_chunks_mut(size)
+            .zip(self.sf.par_chunks_mut(size))
+            .for_each(|(f, s)| {
+                geo.prefix(f);
+                geo.prefix(s);
+            });
     }
 
     /// The summed-area table of the uncovered examples.

@@ -108,6 +108,40 @@ pub struct Fitness {
     pub ff: u32,
 }
 
+/// Examples whose scores are computed together (a block of
+/// `CHUNK_EXAMPLES × actions` scores, 1.4 MB for the paper's 697 actions).
+const CHUNK_EXAMPLES: usize = 256;
+
+/// Condition (3) and the fixed-point SF for a chunk of examples.
+#[derive(Debug)]
+struct Judge<'a> {
+    /// `len × n_actions` scores, example-major.
+    block: &'a [f64],
+    /// Max SF of the chunk's examples.
+    max_sf: &'a [f64],
+    n_actions: usize,
+    delta: f64,
+    scale: f64,
+}
+
+impl Judge<'_> {
+    /// Number of examples in the chunk.
+    fn len(&self) -> usize {
+        self.max_sf.len()
+    }
+
+    /// Whether the chunk's example `i` accepts action `a`, and its
+    /// fixed-point SF.
+    fn judge(&self, i: usize, a: usize) -> (bool, u32) {
+        let s = self.block[i * self.n_actions + a];
+        let m = self.max_sf[i];
+        (
+            s > self.delta * m || s == m,
+            (s * self.scale).round() as u32,
+        )
+    }
+}
+
 /// Per-example facts computed before learning.
 #[derive(Debug, Clone)]
 pub struct ScoreTable {
@@ -220,52 +254,69 @@ impl Evaluator {
             )
         };
 
-        // Pass 1: the best action and its score per example.
-        let best: Vec<(f64, u32)> = (0..n_ex)
-            .into_par_iter()
-            .map(|l| {
-                let mut best = (f64::NEG_INFINITY, 0u32);
-                for a in 0..n_act {
-                    let s = score(l, a);
-                    if !(0.0..=1.0).contains(&s) {
-                        return Err(EvalError::BadScore {
-                            example: l,
-                            action: a,
-                            value: s,
-                        });
-                    }
-                    if s > best.0 {
-                        best = (s, a as u32);
-                    }
-                }
-                Ok(best)
-            })
-            .collect::<Result<_, _>>()?;
         let sf_bits = if n_ex <= usize::from(u16::MAX) {
             (u32::MAX / n_ex as u32).ilog2().min(24)
         } else {
             24
         };
+        let mut tables = match kind {
+            EvaluatorKind::Grid => Tables::Grid(GridTables::new(examples.dims(), n_act)),
+            EvaluatorKind::Scan => Tables::Scan(ScanTables::new(n_ex, n_act)),
+        };
+        let mut max_sf = vec![0.0f64; n_ex];
+        let mut best_action = vec![0u32; n_ex];
+        // One pass over SF, a chunk of examples at a time: the chunk's
+        // scores (all actions) stay in a block that fits in cache while
+        // the best action is found and every action's tables are filled.
+        let chunk = CHUNK_EXAMPLES.min(n_ex);
+        let mut block = vec![0.0f64; chunk * n_act];
+        for start in (0..n_ex).step_by(chunk) {
+            let len = chunk.min(n_ex - start);
+            block[..len * n_act]
+                .par_chunks_mut(n_act)
+                .zip(max_sf[start..start + len].par_iter_mut())
+                .zip(best_action[start..start + len].par_iter_mut())
+                .enumerate()
+                .try_for_each(|(i, ((row, m), b))| {
+                    let l = start + i;
+                    let mut best = (f64::NEG_INFINITY, 0u32);
+                    for (a, slot) in row.iter_mut().enumerate() {
+                        let s = score(l, a);
+                        if !(0.0..=1.0).contains(&s) {
+                            return Err(EvalError::BadScore {
+                                example: l,
+                                action: a,
+                                value: s,
+                            });
+                        }
+                        *slot = s;
+                        if s > best.0 {
+                            best = (s, a as u32);
+                        }
+                    }
+                    (*m, *b) = best;
+                    Ok(())
+                })?;
+            let judge = Judge {
+                block: &block[..len * n_act],
+                max_sf: &max_sf[start..start + len],
+                n_actions: n_act,
+                delta,
+                scale: f64::from(1u32 << sf_bits),
+            };
+            match &mut tables {
+                Tables::Grid(g) => g.absorb(start, &judge),
+                Tables::Scan(s) => s.absorb(start, &judge),
+            }
+        }
+        if let Tables::Grid(g) = &mut tables {
+            g.finish();
+        }
         let table = ScoreTable {
-            max_sf: best.iter().map(|b| b.0).collect(),
-            best_action: best.iter().map(|b| b.1).collect(),
+            max_sf,
+            best_action,
             delta,
             sf_bits,
-        };
-
-        // Pass 2: per action, which examples accept it and the fixed-point SF.
-        let column = |a: usize, pass: &mut [bool], q: &mut [u32]| {
-            let scale = f64::from(1u32 << sf_bits);
-            for l in 0..n_ex {
-                let s = score(l, a);
-                let m = table.max_sf[l];
-                pass[l] = s > delta * m || s == m;
-                q[l] = (s * scale).round() as u32;
-            }
-        };
-        let tables = match kind {
-            EvaluatorKind::Grid => Tables::Grid(GridTables::build(examples.dims(), n_act, column)),
-            EvaluatorKind::Scan => Tables::Scan(ScanTables::build(n_ex, n_act, column)),
         };
         Ok(Self {
             layout,

@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use crate::coverage::CoverageMask;
-use crate::eval::Fitness;
+use crate::eval::{Fitness, Judge};
 use crate::ga::genome::GenomeLayout;
 use crate::problem::ExampleSet;
 
@@ -18,33 +18,32 @@ pub(super) struct ScanTables {
 }
 
 impl ScanTables {
-    /// Builds the tables; `column(a, pass, q)` fills action `a`'s column.
-    pub(super) fn build(
-        n_ex: usize,
-        n_actions: usize,
-        column: impl Fn(usize, &mut [bool], &mut [u32]) + Sync,
-    ) -> Self {
+    /// Empty tables for `n_ex` examples and `n_actions` actions.
+    pub(super) fn new(n_ex: usize, n_actions: usize) -> Self {
         let words = n_ex.div_ceil(64);
-        let mut pass = vec![0u64; n_actions * words];
-        let mut q = vec![0u32; n_actions * n_ex];
-        pass.par_chunks_mut(words)
-            .zip(q.par_chunks_mut(n_ex))
-            .enumerate()
-            .for_each_init(
-                || vec![false; n_ex],
-                |ok, (a, (bits, qa))| {
-                    column(a, ok, qa);
-                    for (l, &p) in ok.iter().enumerate() {
-                        bits[l / 64] |= u64::from(p) << (l % 64);
-                    }
-                },
-            );
         Self {
             n_ex,
             words,
-            pass,
-            q,
+            pass: vec![0u64; n_actions * words],
+            q: vec![0u32; n_actions * n_ex],
         }
+    }
+
+    /// Writes a chunk of examples starting at `start` into every action's
+    /// column.
+    pub(super) fn absorb(&mut self, start: usize, judge: &Judge<'_>) {
+        self.pass
+            .par_chunks_mut(self.words)
+            .zip(self.q.par_chunks_mut(self.n_ex))
+            .enumerate()
+            .for_each(|(a, (bits, qa))| {
+                for i in 0..judge.len() {
+                    let l = start + i;
+                    let (pass, q) = judge.judge(i, a);
+                    bits[l / 64] |= u64::from(pass) << (l % 64);
+                    qa[l] = q;
+                }
+            });
     }
 
     fn accepts(&self, action: usize, l: usize) -> bool {

@@ -133,7 +133,10 @@ impl WallFollowing {
                 distance_m = to_crossing_m;
                 v = if hold || to_crossing_m <= first_m {
                     // v² = v₀² + 2·a·s while accelerating or braking.
-                    (v0 * v0 + 2.0 * accel_m_s2 * to_crossing_m).max(0.0).sqrt().min(vmax)
+                    (v0 * v0 + 2.0 * accel_m_s2 * to_crossing_m)
+                        .max(0.0)
+                        .sqrt()
+                        .min(vmax)
                 } else {
                     first_v
                 };
