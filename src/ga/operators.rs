@@ -111,6 +111,7 @@ pub fn mutate<R: Rng + ?Sized>(genes: &mut [u16], layout: &GenomeLayout, p: f64,
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fuzzy::Trapezoid;
     use crate::problem::{Role, Variable};
     use proptest::prelude::*;
     use rand::SeedableRng;
@@ -120,7 +121,7 @@ mod tests {
         Xoshiro256PlusPlus::seed_from_u64(7)
     }
 
-    fn layout() -> GenomeLayout {
+    fn variables() -> Vec<Variable> {
         let v = |upper: f64, role| Variable {
             name: "v".into(),
             role,
@@ -129,10 +130,16 @@ mod tests {
             precision: 1.0,
             unit: String::new(),
         };
-        GenomeLayout::new(
-            &[v(5.0, Role::Input), v(3.0, Role::Input)],
-            &[v(8.0, Role::Output)],
-        )
+        vec![
+            v(5.0, Role::Input),
+            v(3.0, Role::Input),
+            v(8.0, Role::Output),
+        ]
+    }
+
+    fn layout() -> GenomeLayout {
+        let vars = variables();
+        GenomeLayout::new(&vars[..2], &vars[2..])
     }
 
     #[test]
@@ -251,6 +258,14 @@ mod tests {
             l.repair(&mut a);
             l.repair(&mut b);
             prop_assert!(l.is_valid(&a) && l.is_valid(&b));
+            // Decoded terms are ordered trapezoids inside their universes.
+            let vars = variables();
+            for g in [&a, &b] {
+                for (j, v) in vars.iter().enumerate() {
+                    let t = Trapezoid::from_grid(v, g[2 * j], g[2 * j + 1]);
+                    prop_assert!(v.lower <= t.a && t.a <= t.b && t.b <= t.c && t.c <= t.d && t.d <= v.upper);
+                }
+            }
         }
     }
 }
