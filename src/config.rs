@@ -10,6 +10,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::problem::{Role, Variable};
+use crate::sim::SimulatorConfig;
 
 /// The embedded default configuration (the paper's setting).
 pub const DEFAULT_CONFIG_TOML: &str = include_str!("../configs/wall_following.toml");
@@ -66,6 +67,10 @@ pub struct Config {
     pub ga: GaConfig,
     /// The island model.
     pub islands: IslandConfig,
+    /// The simulated robot the learned controller is run on (optional;
+    /// defaults to a Nomad 200).
+    #[serde(default)]
+    pub simulator: SimulatorConfig,
 }
 
 /// Parameters of SF, eqs. (9)–(12).
@@ -275,6 +280,12 @@ impl Config {
                     "fewer elites than the population ({}), got {}",
                     ga.population, ga.elitism
                 ),
+            ));
+        }
+        if let Err((field, expected)) = self.simulator.check() {
+            return Err(bad(
+                &format!("simulator.{field}"),
+                format!("expected {expected}"),
             ));
         }
         let isl = &self.islands;

@@ -26,6 +26,8 @@
 //! - [`ga`]: genome, operators, islands and the lockstep island driver.
 //! - [`irl`]: the coordinator's IRL loop and checkpoints.
 //! - [`transport`]: how the coordinator reaches islands (in-process here).
+//! - [`sim`]: a Nomad 200-like robot with a sonar ring in polygon worlds.
+//! - [`controller`]: the learned fuzzy controller and a proportional baseline.
 //! - [`config`], [`coverage`], [`output`]: configuration, the covered mask,
 //!   output files.
 #![deny(missing_docs, missing_debug_implementations)]
@@ -35,6 +37,7 @@
 )]
 
 pub mod config;
+pub mod controller;
 pub mod coverage;
 pub mod eval;
 pub mod fuzzy;
@@ -42,6 +45,7 @@ pub mod ga;
 pub mod irl;
 pub mod output;
 pub mod problem;
+pub mod sim;
 pub mod transport;
 
 pub use config::{Config, ConfigError};

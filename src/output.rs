@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
 use crate::eval::Evaluator;
-use crate::fuzzy::Trapezoid;
+use crate::fuzzy::{Conjunction, FuzzyRule, RuleBase, Trapezoid};
 use crate::ga::island::Candidate;
 use crate::problem::Variable;
 
@@ -164,6 +164,186 @@ impl RulesFile {
             variables: inputs.iter().chain(outputs).cloned().collect(),
             rules: records,
             config: config.clone(),
+        }
+    }
+}
+
+/// An error in a `rules.json`: which file, which field, why.
+#[derive(Debug, thiserror::Error)]
+pub enum RulesError {
+    /// The file could not be read.
+    #[error("{file}: cannot read the file")]
+    Io {
+        /// The file.
+        file: String,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// Not JSON of this format.
+    #[error("{file}: not a fuzzy-irl rules file: {message}")]
+    Parse {
+        /// The file.
+        file: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// A value is not acceptable.
+    #[error("{file}: field `{field}`: {reason}")]
+    Invalid {
+        /// The file.
+        file: String,
+        /// Dotted path of the field.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+impl RulesFile {
+    /// Reads and checks a `rules.json`.
+    pub fn load(path: &Path) -> Result<Self, RulesError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| RulesError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        let rules: RulesFile = serde_json::from_str(&text).map_err(|e| RulesError::Parse {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        rules.validate(&file)?;
+        Ok(rules)
+    }
+
+    /// Checks the format tag, the variables and every rule's terms.
+    pub fn validate(&self, file: &str) -> Result<(), RulesError> {
+        let bad = |field: String, reason: String| RulesError::Invalid {
+            file: file.into(),
+            field,
+            reason,
+        };
+        if self.format != RULES_FORMAT {
+            return Err(bad(
+                "format".into(),
+                format!("expected {RULES_FORMAT:?}, got {:?}", self.format),
+            ));
+        }
+        self.config
+            .validate(&format!("{file} (field `config`)"))
+            .map_err(|e| bad("config".into(), e.to_string()))?;
+        for (i, v) in self.variables.iter().enumerate() {
+            v.check()
+                .map_err(|(f, e)| bad(format!("variables[{i}].{f}"), format!("expected {e}")))?;
+        }
+        let inputs: Vec<&Variable> = self
+            .variables
+            .iter()
+            .filter(|v| v.role == crate::problem::Role::Input)
+            .collect();
+        let outputs: Vec<&Variable> = self
+            .variables
+            .iter()
+            .filter(|v| v.role == crate::problem::Role::Output)
+            .collect();
+        if inputs.is_empty() || outputs.is_empty() {
+            return Err(bad(
+                "variables".into(),
+                "expected at least one input and one output".into(),
+            ));
+        }
+        for (r, rule) in self.rules.iter().enumerate() {
+            if rule.inputs.len() != inputs.len() {
+                return Err(bad(
+                    format!("rules[{r}].inputs"),
+                    format!("expected {} terms, got {}", inputs.len(), rule.inputs.len()),
+                ));
+            }
+            for (j, (t, v)) in rule.inputs.iter().zip(&inputs).enumerate() {
+                let field = format!("rules[{r}].inputs[{j}]");
+                if t.variable != v.name {
+                    return Err(bad(
+                        field,
+                        format!("expected variable `{}`, got `{}`", v.name, t.variable),
+                    ));
+                }
+                let ordered = [t.a, t.b, t.c, t.d].iter().all(|x| x.is_finite())
+                    && v.lower <= t.a
+                    && t.a <= t.b
+                    && t.b <= t.c
+                    && t.c <= t.d
+                    && t.d <= v.upper;
+                if !ordered {
+                    return Err(bad(
+                        field,
+                        format!(
+                            "expected lower <= a <= b <= c <= d <= upper in [{}, {}], got a={} b={} c={} d={}",
+                            v.lower, v.upper, t.a, t.b, t.c, t.d
+                        ),
+                    ));
+                }
+            }
+            if rule.outputs.len() != outputs.len() {
+                return Err(bad(
+                    format!("rules[{r}].outputs"),
+                    format!(
+                        "expected {} values, got {}",
+                        outputs.len(),
+                        rule.outputs.len()
+                    ),
+                ));
+            }
+            for (k, (o, v)) in rule.outputs.iter().zip(&outputs).enumerate() {
+                let field = format!("rules[{r}].outputs[{k}]");
+                if o.variable != v.name {
+                    return Err(bad(
+                        field,
+                        format!("expected variable `{}`, got `{}`", v.name, o.variable),
+                    ));
+                }
+                if !(o.value.is_finite() && v.lower <= o.value && o.value <= v.upper) {
+                    return Err(bad(
+                        field,
+                        format!(
+                            "expected a value in [{}, {}], got {}",
+                            v.lower, v.upper, o.value
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The rule base for inference.
+    pub fn rule_base(&self, conjunction: Conjunction) -> RuleBase {
+        let role = |r| {
+            self.variables
+                .iter()
+                .filter(|v| v.role == r)
+                .cloned()
+                .collect()
+        };
+        RuleBase {
+            inputs: role(crate::problem::Role::Input),
+            outputs: role(crate::problem::Role::Output),
+            rules: self
+                .rules
+                .iter()
+                .map(|r| FuzzyRule {
+                    antecedent: r
+                        .inputs
+                        .iter()
+                        .map(|t| Trapezoid {
+                            a: t.a,
+                            b: t.b,
+                            c: t.c,
+                            d: t.d,
+                        })
+                        .collect(),
+                    consequent: r.outputs.iter().map(|o| o.value).collect(),
+                })
+                .collect(),
+            conjunction,
         }
     }
 }

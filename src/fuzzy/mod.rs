@@ -1,9 +1,13 @@
 //! Fuzzy sets of the learned rules (paper, section 3, Fig. 1 and
 //! eqs. 4–5). Knows nothing of genetic algorithms.
 
+pub mod rule_base;
+
 use serde::{Deserialize, Serialize};
 
 use crate::problem::Variable;
+
+pub use rule_base::{Conjunction, FuzzyRule, RuleBase};
 
 /// A trapezoidal membership function `a ≤ b ≤ c ≤ d` (Fig. 1): 0 outside
 /// `(a, d)`, 1 on `[b, c]`, linear in between. When `a = b` (or `c = d`)

@@ -1,0 +1,134 @@
+//! Controllers for the simulator: the learned fuzzy rule base, and a
+//! hand-written proportional baseline to compare it with.
+
+use crate::config::Config;
+use crate::fuzzy::RuleBase;
+use crate::sim::{Command, Controller, Perception};
+
+/// The learned controller: inference over a rule base on (RD, DQ,
+/// orientation, LV), clamped to their universes (a wall not seen reads as
+/// the far end of RD's universe). When no rule fires it keeps the velocity
+/// and heading (zero acceleration and turn) and reports the fallback.
+#[derive(Debug, Clone)]
+pub struct FuzzyController {
+    rule_base: RuleBase,
+    /// Positions of RD, DQ, orientation, LV among the inputs.
+    input_pos: [usize; 4],
+    /// Positions of linear acceleration and angular velocity among the outputs.
+    output_pos: [usize; 2],
+    rd_max_m: f64,
+    dq_max: f64,
+    x: Vec<f64>,
+    y: Vec<f64>,
+}
+
+impl FuzzyController {
+    /// A controller over `rule_base`, whose variables must carry the
+    /// wall-following names (RD, DQ, orientation, LV, linear_acceleration,
+    /// angular_velocity); `None` if one is missing.
+    pub fn new(rule_base: RuleBase) -> Option<Self> {
+        let find =
+            |vars: &[crate::problem::Variable], n: &str| vars.iter().position(|v| v.name == n);
+        let i = &rule_base.inputs;
+        let o = &rule_base.outputs;
+        let input_pos = [
+            find(i, "RD")?,
+            find(i, "DQ")?,
+            find(i, "orientation")?,
+            find(i, "LV")?,
+        ];
+        let output_pos = [
+            find(o, "linear_acceleration")?,
+            find(o, "angular_velocity")?,
+        ];
+        let rd_max_m = i[input_pos[0]].upper;
+        let dq_max = i[input_pos[1]].upper;
+        let (ni, no) = (i.len(), o.len());
+        Some(Self {
+            rule_base,
+            input_pos,
+            output_pos,
+            rd_max_m,
+            dq_max,
+            x: vec![0.0; ni],
+            y: vec![0.0; no],
+        })
+    }
+
+    /// The rule base.
+    pub fn rule_base(&self) -> &RuleBase {
+        &self.rule_base
+    }
+}
+
+impl Controller for FuzzyController {
+    fn command(&mut self, p: &Perception) -> Command {
+        let [rd, dq, or, lv] = self.input_pos;
+        self.x[rd] = p.rd_m.min(self.rd_max_m);
+        self.x[dq] = p.dq(self.dq_max);
+        self.x[or] = p.orientation_tenths_deg;
+        self.x[lv] = p.lv_m_s;
+        if self.rule_base.infer(&self.x, &mut self.y) {
+            Command {
+                accel_m_s2: self.y[self.output_pos[0]],
+                omega_rad_s: self.y[self.output_pos[1]],
+                fallback: false,
+            }
+        } else {
+            Command {
+                accel_m_s2: 0.0,
+                omega_rad_s: 0.0,
+                fallback: true,
+            }
+        }
+    }
+}
+
+/// A hand-written baseline: turn rate proportional to the distance error
+/// and the orientation, target velocity reduced when badly oriented or
+/// close to a wall ahead-right, and a slow right turn when no wall is seen.
+#[derive(Debug, Clone)]
+pub struct ProportionalController {
+    reference_m: f64,
+    max_velocity_m_s: f64,
+    control_period_s: f64,
+    /// rad/s per metre of distance error.
+    pub k_distance: f64,
+    /// rad/s per radian of orientation.
+    pub k_orientation: f64,
+}
+
+impl ProportionalController {
+    /// The baseline for the reference distance, velocity and control
+    /// period of `config`.
+    pub fn new(config: &Config) -> Self {
+        Self {
+            reference_m: config.wall_following.reference_distance_m,
+            max_velocity_m_s: config.wall_following.max_velocity_m_s,
+            control_period_s: config.forward_model.control_period_s,
+            k_distance: 1.5,
+            k_orientation: 2.0,
+        }
+    }
+}
+
+impl Controller for ProportionalController {
+    fn command(&mut self, p: &Perception) -> Command {
+        let lost = !p.rd_m.is_finite() || p.rd_m > 3.0;
+        let theta = (p.orientation_tenths_deg / 10.0).to_radians();
+        let (omega, v_target) = if lost {
+            (-0.6, 0.5 * self.max_velocity_m_s)
+        } else {
+            let err = (p.rd_m - self.reference_m).clamp(-1.0, 1.0);
+            let omega = (self.k_orientation * theta - self.k_distance * err).clamp(-1.0, 1.0);
+            let slow = 1.0 - (theta.abs() / 45f64.to_radians()).min(1.0) * 0.6;
+            (omega, self.max_velocity_m_s * slow)
+        };
+        let accel = ((v_target - p.lv_m_s) / self.control_period_s).clamp(-1.0, 1.0);
+        Command {
+            accel_m_s2: accel,
+            omega_rad_s: omega,
+            fallback: false,
+        }
+    }
+}

@@ -1,0 +1,436 @@
+//! From sonar readings to the controller's inputs (paper, section 4): when
+//! a side's sonar points fit a straight line (total least squares), the
+//! distance and orientation come from that line; otherwise the distance is
+//! the minimum reading of that side's sensors and the orientation is that
+//! sensor's angle to the direction of travel.
+//!
+//! Robot frame: x ahead, y left. Distances are from the body's edge.
+//! Orientation is positive when approaching the right wall.
+
+use nalgebra::{Matrix2, SymmetricEigen};
+use serde::{Deserialize, Serialize};
+
+use crate::sim::geometry::Vec2;
+use crate::sim::sonar::SonarConfig;
+
+/// Which sensors serve each side, and the line-fit tolerance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PerceptionConfig {
+    /// Sensors of the right side (indices into the ring), for the minimum.
+    pub right_sensors: Vec<usize>,
+    /// Sensors of the left side, for the minimum.
+    pub left_sensors: Vec<usize>,
+    /// Sensors whose points are fitted with a line on the right.
+    pub right_line_sensors: Vec<usize>,
+    /// Sensors whose points are fitted with a line on the left.
+    pub left_line_sensors: Vec<usize>,
+    /// A side's points fit a line when every point is within this distance
+    /// of the least-squares line, m.
+    pub line_tolerance_m: f64,
+    /// Fewest echoes for a line fit.
+    pub min_line_points: usize,
+}
+
+impl Default for PerceptionConfig {
+    fn default() -> Self {
+        // With 16 sensors 22.5 degrees apart: the minimum looks at -22.5 ..
+        // -157.5 degrees, the line fit at -45 .. -135 (a wide beam seen at a
+        // grazing angle returns its nearest edge, far off its axis).
+        Self {
+            right_sensors: vec![9, 10, 11, 12, 13, 14, 15],
+            left_sensors: vec![1, 2, 3, 4, 5, 6, 7],
+            right_line_sensors: vec![10, 11, 12, 13, 14],
+            left_line_sensors: vec![2, 3, 4, 5, 6],
+            line_tolerance_m: 0.1,
+            min_line_points: 3,
+        }
+    }
+}
+
+impl PerceptionConfig {
+    /// Checks the values against the ring; returns the field and what was expected.
+    pub fn check(&self, sonar: &SonarConfig) -> Result<(), (&'static str, String)> {
+        for (field, list) in [
+            ("right_sensors", &self.right_sensors),
+            ("left_sensors", &self.left_sensors),
+            ("right_line_sensors", &self.right_line_sensors),
+            ("left_line_sensors", &self.left_line_sensors),
+        ] {
+            if list.is_empty() {
+                return Err((field, "at least one sensor".into()));
+            }
+            if let Some(k) = list.iter().find(|&&k| k >= sonar.count) {
+                return Err((
+                    field,
+                    format!("sensor indices below {}, got {k}", sonar.count),
+                ));
+            }
+        }
+        if !(self.line_tolerance_m.is_finite() && self.line_tolerance_m > 0.0) {
+            return Err((
+                "line_tolerance_m",
+                format!("a tolerance > 0, got {}", self.line_tolerance_m),
+            ));
+        }
+        if self.min_line_points < 2 {
+            return Err((
+                "min_line_points",
+                format!("at least 2, got {}", self.min_line_points),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What one side's sensors say.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SideEstimate {
+    /// Distance from the body's edge to the wall, m (`INFINITY`: no echo).
+    pub distance_m: f64,
+    /// Angle of the wall relative to the heading, radians: positive when the
+    /// wall ahead comes closer (for the right side: approaching it).
+    pub orientation_rad: f64,
+    /// Whether it came from a line fit.
+    pub fitted: bool,
+}
+
+/// The controller's view of the situation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Perception {
+    /// Right-hand distance RD, m (`INFINITY` when nothing is seen).
+    pub rd_m: f64,
+    /// Left-hand distance, m (`INFINITY` when nothing is seen).
+    pub ld_m: f64,
+    /// Orientation to the right wall, tenths of a degree (positive: approaching).
+    pub orientation_tenths_deg: f64,
+    /// Linear velocity (odometry), m/s.
+    pub lv_m_s: f64,
+    /// Whether the right wall was a fitted line.
+    pub right_fitted: bool,
+}
+
+impl Perception {
+    /// DQ = left distance / RD, eq. (8), clamped to `[0, dq_max]`.
+    pub fn dq(&self, dq_max: f64) -> f64 {
+        if !self.ld_m.is_finite() || self.rd_m <= 1e-9 {
+            dq_max
+        } else {
+            (self.ld_m / self.rd_m).clamp(0.0, dq_max)
+        }
+    }
+}
+
+/// Turns readings into a [`Perception`].
+#[derive(Debug, Clone)]
+pub struct Perceiver {
+    config: PerceptionConfig,
+    angles_rad: Vec<f64>,
+    body_radius_m: f64,
+    half_beam_rad: f64,
+}
+
+impl Perceiver {
+    /// A perceiver for a ring of `sonar` on a body of `body_radius_m`.
+    pub fn new(config: &PerceptionConfig, sonar: &SonarConfig, body_radius_m: f64) -> Self {
+        Self {
+            config: config.clone(),
+            angles_rad: (0..sonar.count)
+                .map(|k| sonar.sensor_angle_rad(k))
+                .collect(),
+            body_radius_m,
+            half_beam_rad: sonar.beam_width_deg.to_radians() / 2.0,
+        }
+    }
+
+    /// One side's estimate from `readings` (one per sensor). `right` selects
+    /// the side: orientation signs are mirrored for the left.
+    pub fn side(&self, readings: &[Option<f64>], right: bool) -> SideEstimate {
+        let c = &self.config;
+        let (sensors, line) = if right {
+            (&c.right_sensors, &c.right_line_sensors)
+        } else {
+            (&c.left_sensors, &c.left_line_sensors)
+        };
+        let echoes_of = |set: &[usize]| -> Vec<(usize, f64)> {
+            set.iter()
+                .filter_map(|&k| readings.get(k).copied().flatten().map(|r| (k, r)))
+                .collect()
+        };
+        let echoes = echoes_of(sensors);
+        let line_echoes = echoes_of(line);
+        if line_echoes.len() >= c.min_line_points {
+            if let Some(fit) = self.fit_side(&line_echoes) {
+                let distance_m = (fit.distance_to_origin - self.body_radius_m).max(0.0);
+                // Direction pointing ahead; its angle from the heading.
+                let d = if fit.direction.x < 0.0 {
+                    -fit.direction
+                } else {
+                    fit.direction
+                };
+                let psi = d.y.atan2(d.x);
+                return SideEstimate {
+                    distance_m,
+                    orientation_rad: if right { psi } else { -psi },
+                    fitted: true,
+                };
+            }
+        }
+        match echoes.iter().min_by(|a, b| a.1.total_cmp(&b.1)) {
+            Some(&(k, r)) => {
+                // A sensor at angle phi sees the wall it faces: 90 degrees minus
+                // its angle from the heading is how steeply it is approached.
+                let phi = self.angles_rad[k].abs();
+                SideEstimate {
+                    distance_m: r,
+                    orientation_rad: std::f64::consts::FRAC_PI_2 - phi,
+                    fitted: false,
+                }
+            }
+            None => SideEstimate {
+                distance_m: f64::INFINITY,
+                orientation_rad: 0.0,
+                fitted: false,
+            },
+        }
+    }
+
+    /// Fits a line to one side's echoes `(sensor, range)`. A sonar reports
+    /// the nearest echo within its cone, which for a straight wall comes
+    /// from the ray in the cone closest to the wall's normal. So points are
+    /// first placed on the beam axes, a line is fitted, then each point is
+    /// re-placed along the ray of its cone closest to that line's normal and
+    /// the line refitted (three times). The tolerance applies to the last fit.
+    fn fit_side(&self, echoes: &[(usize, f64)]) -> Option<LineFit> {
+        let place = |normal_angle: Option<f64>| -> Vec<Vec2> {
+            echoes
+                .iter()
+                .map(|&(k, r)| {
+                    let axis = self.angles_rad[k];
+                    let ray = match normal_angle {
+                        Some(beta) => {
+                            let off = crate::sim::robot::wrap_angle(beta - axis);
+                            axis + off.clamp(-self.half_beam_rad, self.half_beam_rad)
+                        }
+                        None => axis,
+                    };
+                    Vec2::new(axis.cos(), axis.sin()) * self.body_radius_m
+                        + Vec2::new(ray.cos(), ray.sin()) * r
+                })
+                .collect()
+        };
+        let mut fit = fit_line(&place(None), f64::INFINITY)?;
+        for _ in 0..3 {
+            // The normal from the robot's centre towards the line.
+            let centroid_side = place(None).iter().fold(Vec2::zeros(), |a, p| a + p);
+            let mut n = Vec2::new(-fit.direction.y, fit.direction.x);
+            if n.dot(&centroid_side) < 0.0 {
+                n = -n;
+            }
+            fit = fit_line(&place(Some(n.y.atan2(n.x))), f64::INFINITY)?;
+        }
+        (fit.max_residual <= self.config.line_tolerance_m).then_some(fit)
+    }
+
+    /// The controller's inputs from a full set of readings and the odometry.
+    pub fn perceive(&self, readings: &[Option<f64>], velocity_m_s: f64) -> Perception {
+        let right = self.side(readings, true);
+        let left = self.side(readings, false);
+        Perception {
+            rd_m: right.distance_m,
+            ld_m: left.distance_m,
+            orientation_tenths_deg: right.orientation_rad.to_degrees() * 10.0,
+            lv_m_s: velocity_m_s,
+            right_fitted: right.fitted,
+        }
+    }
+}
+
+/// A least-squares line through points.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineFit {
+    /// Unit direction.
+    pub direction: Vec2,
+    /// Distance from the origin (the robot's centre) to the line.
+    pub distance_to_origin: f64,
+    /// Largest distance of a point from the line.
+    pub max_residual: f64,
+}
+
+/// Total least squares: the line through the centroid along the principal
+/// axis of the points' scatter; `None` if a point is farther than
+/// `tolerance_m` from it or the points do not span a direction.
+pub fn fit_line(points: &[Vec2], tolerance_m: f64) -> Option<LineFit> {
+    if points.len() < 2 {
+        return None;
+    }
+    let n = points.len() as f64;
+    let c = points.iter().fold(Vec2::zeros(), |acc, p| acc + p) / n;
+    let mut cov = Matrix2::zeros();
+    for p in points {
+        let d = p - c;
+        cov += d * d.transpose();
+    }
+    let eig = SymmetricEigen::new(cov);
+    let (major, minor) = if eig.eigenvalues[0] >= eig.eigenvalues[1] {
+        (0, 1)
+    } else {
+        (1, 0)
+    };
+    if eig.eigenvalues[major] <= 1e-12 {
+        return None;
+    }
+    let direction: Vec2 = eig.eigenvectors.column(major).into_owned();
+    let normal: Vec2 = eig.eigenvectors.column(minor).into_owned();
+    let max_residual = points
+        .iter()
+        .map(|p| (p - c).dot(&normal).abs())
+        .fold(0.0, f64::max);
+    (max_residual <= tolerance_m).then_some(LineFit {
+        direction,
+        distance_to_origin: c.dot(&normal).abs(),
+        max_residual,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::geometry::Segment;
+    use crate::sim::robot::RobotState;
+    use crate::sim::sonar::SonarRing;
+    use rand::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    const R: f64 = 0.265;
+
+    fn perceive(walls: &[Segment], heading_deg: f64, noise: f64) -> Perception {
+        let sonar = SonarConfig {
+            noise_sd_m: noise,
+            ..SonarConfig::default()
+        };
+        let ring = SonarRing::new(&sonar, R);
+        let p = Perceiver::new(&PerceptionConfig::default(), &sonar, R);
+        let robot = RobotState {
+            position: Vec2::zeros(),
+            heading_rad: heading_deg.to_radians(),
+            velocity_m_s: 0.4,
+        };
+        let mut out = Vec::new();
+        ring.read(
+            walls,
+            &robot,
+            &mut Xoshiro256PlusPlus::seed_from_u64(5),
+            &mut out,
+        );
+        p.perceive(&out, 0.4)
+    }
+
+    fn wall(y: f64) -> Segment {
+        Segment {
+            a: Vec2::new(-30.0, y),
+            b: Vec2::new(30.0, y),
+        }
+    }
+
+    #[test]
+    fn straight_wall_gives_distance_and_orientation() {
+        // Wall 0.8 m to the right of the centre: RD = 0.8 - R.
+        for heading in [-20.0, -10.0, 0.0, 10.0, 20.0] {
+            let p = perceive(&[wall(-0.8)], heading, 0.0);
+            assert!(p.right_fitted, "heading {heading}: {p:?}");
+            let expected_rd = 0.8 - R;
+            assert!(
+                (p.rd_m - expected_rd).abs() < 0.01,
+                "heading {heading}: {p:?}"
+            );
+            // Heading right (negative) approaches the right wall: positive orientation.
+            assert!(
+                (p.orientation_tenths_deg + heading * 10.0).abs() < 10.0,
+                "heading {heading}: {p:?}"
+            );
+            // On the left, at most the same wall far behind.
+            assert!(p.ld_m > 3.0, "heading {heading}: {p:?}");
+        }
+    }
+
+    #[test]
+    fn noisy_straight_wall_still_fits() {
+        let p = perceive(&[wall(-0.8)], 5.0, 0.01);
+        assert!(p.right_fitted);
+        assert!((p.rd_m - 0.535).abs() < 0.08, "{p:?}");
+    }
+
+    #[test]
+    fn corridor_gives_both_distances() {
+        let p = perceive(&[wall(-0.8), wall(1.2)], 0.0, 0.0);
+        assert!((p.rd_m - 0.535).abs() < 0.01, "{p:?}");
+        assert!((p.ld_m - 0.935).abs() < 0.01, "{p:?}");
+        assert!((p.dq(2.7) - 0.935 / 0.535).abs() < 0.05);
+    }
+
+    #[test]
+    fn convex_corner_falls_back_to_the_nearest_sensor() {
+        // The wall on the right ends just behind the robot and turns away
+        // (a convex corner): the right points do not lie on one line.
+        let walls = [
+            Segment {
+                a: Vec2::new(-10.0, -0.8),
+                b: Vec2::new(-0.3, -0.8),
+            },
+            Segment {
+                a: Vec2::new(-0.3, -0.8),
+                b: Vec2::new(-0.3, -10.0),
+            },
+        ];
+        let sonar = SonarConfig {
+            noise_sd_m: 0.0,
+            ..SonarConfig::default()
+        };
+        let p = Perceiver::new(&PerceptionConfig::default(), &sonar, R);
+        let ring = SonarRing::new(&sonar, R);
+        let robot = RobotState {
+            position: Vec2::zeros(),
+            heading_rad: 0.0,
+            velocity_m_s: 0.4,
+        };
+        let mut out = Vec::new();
+        ring.read(
+            &walls,
+            &robot,
+            &mut Xoshiro256PlusPlus::seed_from_u64(5),
+            &mut out,
+        );
+        let right = p.side(&out, true);
+        assert!(!right.fitted, "{right:?} from {out:?}");
+        let (k, r) = PerceptionConfig::default()
+            .right_sensors
+            .iter()
+            .filter_map(|&k| out[k].map(|r| (k, r)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        assert_eq!(right.distance_m, r);
+        let phi = sonar.sensor_angle_rad(k).abs();
+        assert!((right.orientation_rad - (std::f64::consts::FRAC_PI_2 - phi)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn nothing_seen_is_infinitely_far() {
+        let p = perceive(&[], 0.0, 0.0);
+        assert!(p.rd_m.is_infinite() && p.ld_m.is_infinite());
+        assert_eq!(p.dq(2.7), 2.7);
+    }
+
+    #[test]
+    fn line_fit_recovers_a_known_line() {
+        let pts: Vec<Vec2> = (0..5)
+            .map(|i| Vec2::new(i as f64, 2.0 + 0.5 * i as f64))
+            .collect();
+        let f = fit_line(&pts, 1e-9).unwrap();
+        assert!((f.direction.y / f.direction.x - 0.5).abs() < 1e-9);
+        assert!((f.distance_to_origin - 2.0 / 1.25f64.sqrt()).abs() < 1e-9);
+        let mut bent = pts.clone();
+        bent[4].y += 0.5;
+        assert!(fit_line(&bent, 0.05).is_none());
+    }
+}

@@ -1,0 +1,210 @@
+//! A ring of ultrasonic sensors: each beam is a cone modelled by several
+//! rays (the nearest hit wins), with Gaussian range noise from a seeded
+//! stream. A reading beyond the range is "no echo".
+
+use rand::Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+use crate::sim::geometry::{Segment, cast, unit};
+use crate::sim::robot::RobotState;
+
+/// Sonar ring parameters (defaults: a Nomad 200's 16 Polaroid sensors).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SonarConfig {
+    /// Number of sensors; sensor `k` points at `k · spacing_deg` from the
+    /// heading (counter-clockwise: sensor 0 ahead, 4 left, 12 right).
+    pub count: usize,
+    /// Angle between neighbouring sensors, degrees.
+    pub spacing_deg: f64,
+    /// Shortest measurable range, m (closer echoes read as this).
+    pub min_range_m: f64,
+    /// Longest measurable range, m (farther: no echo).
+    pub max_range_m: f64,
+    /// Full width of a beam's cone, degrees.
+    pub beam_width_deg: f64,
+    /// Rays per beam, spread evenly over the cone.
+    pub rays_per_beam: usize,
+    /// Standard deviation of the Gaussian range noise, m.
+    pub noise_sd_m: f64,
+}
+
+impl Default for SonarConfig {
+    fn default() -> Self {
+        Self {
+            count: 16,
+            spacing_deg: 22.5,
+            min_range_m: 0.15,
+            max_range_m: 6.5,
+            beam_width_deg: 25.0,
+            rays_per_beam: 5,
+            noise_sd_m: 0.01,
+        }
+    }
+}
+
+impl SonarConfig {
+    /// Checks the values; returns the offending field and what was expected.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        if self.count < 4 || self.count > 64 {
+            return Err(("count", format!("4 to 64 sensors, got {}", self.count)));
+        }
+        if !(self.spacing_deg.is_finite() && self.spacing_deg > 0.0) {
+            return Err((
+                "spacing_deg",
+                format!("an angle > 0, got {}", self.spacing_deg),
+            ));
+        }
+        if !(self.min_range_m >= 0.0
+            && self.min_range_m < self.max_range_m
+            && self.max_range_m.is_finite())
+        {
+            return Err((
+                "max_range_m",
+                format!(
+                    "0 <= min_range_m < max_range_m, got {} and {}",
+                    self.min_range_m, self.max_range_m
+                ),
+            ));
+        }
+        if !(self.beam_width_deg >= 0.0 && self.beam_width_deg < 180.0) {
+            return Err((
+                "beam_width_deg",
+                format!("a width in [0, 180), got {}", self.beam_width_deg),
+            ));
+        }
+        if self.rays_per_beam < 1 || self.rays_per_beam > 64 {
+            return Err((
+                "rays_per_beam",
+                format!("1 to 64 rays, got {}", self.rays_per_beam),
+            ));
+        }
+        if !(self.noise_sd_m >= 0.0 && self.noise_sd_m.is_finite()) {
+            return Err((
+                "noise_sd_m",
+                format!("a standard deviation >= 0, got {}", self.noise_sd_m),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Angle of sensor `k` from the heading, radians.
+    pub fn sensor_angle_rad(&self, k: usize) -> f64 {
+        crate::sim::robot::wrap_angle((k as f64 * self.spacing_deg).to_radians())
+    }
+}
+
+/// A ring of sonars mounted on the body's edge.
+#[derive(Debug, Clone)]
+pub struct SonarRing {
+    config: SonarConfig,
+    body_radius_m: f64,
+    /// Ray offsets within a beam, radians.
+    offsets: Vec<f64>,
+    noise: Option<Normal<f64>>,
+}
+
+impl SonarRing {
+    /// A ring on a body of `body_radius_m`, from a checked configuration.
+    pub fn new(config: &SonarConfig, body_radius_m: f64) -> Self {
+        let n = config.rays_per_beam;
+        let half = config.beam_width_deg.to_radians() / 2.0;
+        let offsets = (0..n)
+            .map(|i| {
+                if n == 1 {
+                    0.0
+                } else {
+                    -half + 2.0 * half * i as f64 / (n - 1) as f64
+                }
+            })
+            .collect();
+        let noise = (config.noise_sd_m > 0.0)
+            .then(|| Normal::new(0.0, config.noise_sd_m).ok())
+            .flatten();
+        Self {
+            config: config.clone(),
+            body_radius_m,
+            offsets,
+            noise,
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SonarConfig {
+        &self.config
+    }
+
+    /// Reads every sensor: range from the transducer in metres, `None` for
+    /// no echo. Writes into `out` (one entry per sensor).
+    pub fn read<R: Rng + ?Sized>(
+        &self,
+        walls: &[Segment],
+        robot: &RobotState,
+        rng: &mut R,
+        out: &mut Vec<Option<f64>>,
+    ) {
+        out.clear();
+        let c = &self.config;
+        for k in 0..c.count {
+            let axis = robot.heading_rad + c.sensor_angle_rad(k);
+            let origin = robot.position + unit(axis) * self.body_radius_m;
+            let nearest = self
+                .offsets
+                .iter()
+                .filter_map(|o| cast(walls, &origin, &unit(axis + o), c.max_range_m))
+                .min_by(f64::total_cmp);
+            let reading = nearest.and_then(|r| {
+                let noisy = r + self.noise.map_or(0.0, |n| n.sample(rng));
+                (noisy <= c.max_range_m).then(|| noisy.max(c.min_range_m))
+            });
+            out.push(reading);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::geometry::Vec2;
+    use rand::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    #[test]
+    fn readings_see_a_wall_on_the_right_and_nothing_beyond_range() {
+        let walls = [Segment {
+            a: Vec2::new(-20.0, -1.0),
+            b: Vec2::new(20.0, -1.0),
+        }];
+        let cfg = SonarConfig {
+            noise_sd_m: 0.0,
+            ..SonarConfig::default()
+        };
+        let ring = SonarRing::new(&cfg, 0.265);
+        let robot = RobotState {
+            position: Vec2::zeros(),
+            heading_rad: 0.0,
+            velocity_m_s: 0.0,
+        };
+        let mut out = Vec::new();
+        ring.read(
+            &walls,
+            &robot,
+            &mut Xoshiro256PlusPlus::seed_from_u64(1),
+            &mut out,
+        );
+        assert_eq!(out.len(), 16);
+        // Sensor 12 points right (-90 degrees): 1 m minus the body radius.
+        assert!((out[12].unwrap() - 0.735).abs() < 1e-9, "{:?}", out[12]);
+        // The cone's edge rays make the oblique sensors read short of the axis.
+        let axis_45 = (1.0 - 0.265 * 45f64.to_radians().sin()) / 45f64.to_radians().sin();
+        assert!(out[14].unwrap() < axis_45);
+        // Ahead, the cone's lowest ray (-12.5 degrees) reaches the wall at 1/sin(12.5).
+        assert!((out[0].unwrap() - 1.0 / 12.5f64.to_radians().sin()).abs() < 1e-9);
+        // Left: nothing within 6.5 m.
+        assert_eq!(out[4], None);
+        for r in out.iter().flatten() {
+            assert!(*r >= 0.15 && *r <= 6.5);
+        }
+    }
+}
