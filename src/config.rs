@@ -103,6 +103,11 @@ pub struct ForwardModelConfig {
     pub hold_acceleration: bool,
     /// When along the predicted path SF is taken.
     pub evaluate_at: EvaluateAt,
+    /// A predicted path that reaches a wall scores SF = 0 (instead of SF of
+    /// the robot stopped at the wall), so condition (3) rejects every
+    /// colliding action wherever some action avoids the wall.
+    #[serde(default)]
+    pub collision_scores_zero: bool,
 }
 
 /// When along the predicted path the forward model's state is scored.

@@ -45,6 +45,7 @@ pub mod ga;
 pub mod irl;
 pub mod output;
 pub mod problem;
+pub mod seed;
 pub mod sim;
 pub mod transport;
 

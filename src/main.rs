@@ -9,6 +9,11 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use fuzzy_irl::config::DEFAULT_CONFIG_NAME;
+use fuzzy_irl::controller::{FuzzyController, ProportionalController};
+use fuzzy_irl::fuzzy::Conjunction;
+use fuzzy_irl::sim::batch::{run_batch, summarize, BatchSetup, EnvSummary};
+use fuzzy_irl::sim::svg::path_svg;
+use fuzzy_irl::sim::{Environment, RunMetrics};
 use fuzzy_irl::irl::checkpoint::{CHECKPOINT_FILE, CHECKPOINT_VERSION, Checkpoint};
 use fuzzy_irl::output::{LearnReport, RulesFile, peak_rss_bytes, write_atomic};
 use fuzzy_irl::{
@@ -29,6 +34,50 @@ struct Cli {
 enum Command {
     /// Learn a rule base (writes DIR/rules.json, DIR/learn.json, DIR/checkpoint.bin).
     Learn(LearnArgs),
+    /// Drive a learned controller in simulated environments (writes DIR/metrics.json, DIR/<env>.svg).
+    Simulate(SimulateArgs),
+    /// Learn with the default config, simulate 10 runs per shipped environment,
+    /// and print a table shaped like the paper's Table 2.
+    Reproduce(ReproduceArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct SimulateArgs {
+    /// The rule base (rules.json from `learn`); its config gives the robot,
+    /// reference distance and velocity. Not needed with --baseline.
+    #[arg(long, value_name = "PATH", required_unless_present = "baseline")]
+    rules: Option<PathBuf>,
+    /// An environment file (TOML); repeat for several. Default: the three shipped ones.
+    #[arg(long = "env", value_name = "PATH")]
+    envs: Vec<PathBuf>,
+    /// Runs per environment (different sonar-noise seeds).
+    #[arg(long, value_name = "N", default_value_t = 10)]
+    runs: usize,
+    /// Seed of the sonar-noise streams.
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    seed: u64,
+    /// Output directory.
+    #[arg(long, value_name = "DIR", default_value = "out/simulate")]
+    out: PathBuf,
+    /// Drive the hand-written proportional baseline instead of the rules.
+    #[arg(long)]
+    baseline: bool,
+    /// Conjunction of the fuzzy inference.
+    #[arg(long, value_name = "product|min", default_value = "product")]
+    conjunction: String,
+    /// No table on stdout.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Debug, clap::Args)]
+struct ReproduceArgs {
+    /// Output directory (learn/ and simulate/ inside).
+    #[arg(long, value_name = "DIR", default_value = "out/reproduce")]
+    out: PathBuf,
+    /// Worker threads (default: one per core).
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -102,6 +151,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Learn(args) => learn(args),
+        Command::Simulate(args) => simulate(args).map(|_| ()),
+        Command::Reproduce(args) => reproduce(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -279,5 +330,233 @@ fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), Failure
     let mut bytes = serde_json::to_vec_pretty(value).context("cannot encode JSON")?;
     bytes.push(b'\n');
     write_atomic(path, &bytes).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+/// The content of `metrics.json`.
+#[derive(Debug, serde::Serialize)]
+struct MetricsFile {
+    /// `fuzzy` or `baseline`.
+    controller: String,
+    /// The rules file driven, if any.
+    rules: Option<String>,
+    /// Number of rules driven (0 for the baseline).
+    rule_count: usize,
+    /// Runs per environment.
+    runs_per_env: usize,
+    /// Seed of the noise streams.
+    seed: u64,
+    /// Per environment: mean and standard deviation over its runs.
+    environments: Vec<EnvSummary>,
+    /// Every run.
+    runs: Vec<RunMetrics>,
+}
+
+fn simulate(args: SimulateArgs) -> Result<MetricsFile, Failure> {
+    let conjunction = match args.conjunction.as_str() {
+        "product" => Conjunction::Product,
+        "min" => Conjunction::Min,
+        other => {
+            return Err(usage(anyhow::anyhow!(
+                "--conjunction: expected product or min, got `{other}`"
+            )));
+        }
+    };
+    if args.runs == 0 {
+        return Err(usage(anyhow::anyhow!("--runs: expected at least 1 run, got 0")));
+    }
+    let rules = match &args.rules {
+        Some(p) => Some(RulesFile::load(p).map_err(usage)?),
+        None => None,
+    };
+    let config = match &rules {
+        Some(r) => r.config.clone(),
+        None => Config::embedded_default()?,
+    };
+    let radius = config.simulator.body_radius_m();
+    let envs = if args.envs.is_empty() {
+        Environment::shipped(radius).map_err(usage)?
+    } else {
+        args.envs
+            .iter()
+            .map(|p| Environment::load(p, radius))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(usage)?
+    };
+    for (i, e) in envs.iter().enumerate() {
+        if envs[..i].iter().any(|f| f.name == e.name) {
+            return Err(usage(anyhow::anyhow!(
+                "--env: two environments are named `{}`; names must differ (they name the output files)",
+                e.name
+            )));
+        }
+    }
+    let fuzzy = match (&rules, args.baseline) {
+        (Some(r), false) => Some(
+            FuzzyController::new(r.rule_base(conjunction)).ok_or_else(|| {
+                usage(anyhow::anyhow!(
+                    "{}: the rules do not use the wall-following variables RD, DQ, orientation, LV, linear_acceleration, angular_velocity",
+                    args.rules.as_ref().map_or(String::new(), |p| p.display().to_string())
+                ))
+            })?,
+        ),
+        _ => None,
+    };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
+    let setup = BatchSetup {
+        sim: &config.simulator,
+        control_period_s: config.forward_model.control_period_s,
+        max_velocity_m_s: config.wall_following.max_velocity_m_s,
+        rd_cap_m: config
+            .variables
+            .iter()
+            .find(|v| v.name == "RD")
+            .map_or(3.0, |v| v.upper),
+    };
+    let episodes = match &fuzzy {
+        Some(f) => run_batch(&envs, setup, args.runs, args.seed, || f.clone()),
+        None => run_batch(&envs, setup, args.runs, args.seed, || ProportionalController::new(&config)),
+    };
+    let label = if fuzzy.is_some() { "fuzzy" } else { "baseline" };
+    let rule_count = fuzzy.as_ref().map_or(0, |f| f.rule_base().rules.len());
+    let mut summaries = Vec::new();
+    let mut all = Vec::new();
+    for (env, eps) in envs.iter().zip(&episodes) {
+        let runs: Vec<RunMetrics> = eps.iter().map(|e| e.metrics.clone()).collect();
+        summaries.push(summarize(&env.name, &runs));
+        all.extend(runs);
+        if let Some(first) = eps.first() {
+            let m = &first.metrics;
+            let title = format!(
+                "{} · {label} controller{} · run 0: {} · {:.1} s · RD {:.0} cm · v {:.0} cm/s",
+                env.name,
+                if rule_count > 0 { format!(" ({rule_count} rules)") } else { String::new() },
+                if m.completed { "completed" } else if m.collisions > 0 { "collision" } else { "not completed" },
+                m.time_s,
+                m.avg_rd_cm,
+                m.avg_velocity_cm_s
+            );
+            let svg = path_svg(env, &first.path, &title);
+            let path = args.out.join(format!("{}.svg", env.name));
+            write_atomic(&path, svg.as_bytes()).with_context(|| format!("cannot write {}", path.display()))?;
+        }
+    }
+    let file = MetricsFile {
+        controller: label.into(),
+        rules: args.rules.as_ref().map(|p| p.display().to_string()),
+        rule_count,
+        runs_per_env: args.runs,
+        seed: args.seed,
+        environments: summaries,
+        runs: all,
+    };
+    write_json(&args.out.join("metrics.json"), &file)?;
+    if !args.quiet {
+        print_summary(&file);
+        println!("wrote {}", args.out.join("metrics.json").display());
+    }
+    Ok(file)
+}
+
+fn print_summary(m: &MetricsFile) {
+    println!(
+        "{} controller{}, {} runs per environment:",
+        m.controller,
+        if m.rule_count > 0 { format!(" ({} rules)", m.rule_count) } else { String::new() },
+        m.runs_per_env
+    );
+    println!(
+        "{:<6} {:>9} {:>10} {:>14} {:>16} {:>22} {:>12} {:>9}",
+        "env", "completed", "collisions", "time s", "RD cm", "velocity cm/s", "Δv cm/s", "no-rule"
+    );
+    for e in &m.environments {
+        println!(
+            "{:<6} {:>6}/{:<2} {:>10} {:>7.1} ± {:<4.1} {:>8.1} ± {:<4.1} {:>14.1} ± {:<4.1} {:>6.2} ± {:<4.2} {:>7}",
+            e.env,
+            e.completed_runs,
+            e.runs,
+            e.collisions,
+            e.time_s.mean,
+            e.time_s.std,
+            e.avg_rd_cm.mean,
+            e.avg_rd_cm.std,
+            e.avg_velocity_cm_s.mean,
+            e.avg_velocity_cm_s.std,
+            e.avg_velocity_change_cm_s.mean,
+            e.avg_velocity_change_cm_s.std,
+            e.no_rule_steps
+        );
+    }
+}
+
+/// The paper's Table 2: RD cm, velocity cm/s, velocity change cm/s, time s.
+const PAPER_TABLE2: [(&str, [f64; 4]); 3] = [
+    ("a", [70.0, 57.0, 4.23, 62.0]),
+    ("b", [65.0, 51.0, 4.59, 106.0]),
+    ("c", [63.0, 48.0, 5.48, 87.0]),
+];
+
+fn reproduce(args: ReproduceArgs) -> Result<(), Failure> {
+    let learn_dir = args.out.join("learn");
+    let learn_args = LearnArgs {
+        config: None,
+        delta: None,
+        seed: None,
+        islands: None,
+        evaluator: EvaluatorKind::Grid,
+        max_rules: None,
+        out: learn_dir.clone(),
+        resume: None,
+        threads: args.threads,
+        quiet: false,
+    };
+    learn(learn_args)?;
+    let sim = |baseline: bool, out: &str| SimulateArgs {
+        rules: Some(learn_dir.join("rules.json")),
+        envs: Vec::new(),
+        runs: 10,
+        seed: 1,
+        out: args.out.join(out),
+        baseline,
+        conjunction: "product".into(),
+        quiet: true,
+    };
+    let learned = simulate(sim(false, "simulate"))?;
+    let baseline = simulate(sim(true, "baseline"))?;
+    println!();
+    println!(
+        "Table 2 beside the paper: paper (δ = 0.06, 100 rules) | learned here ({} rules) | proportional baseline; 10 runs each",
+        learned.rule_count
+    );
+    println!(
+        "{:<4} {:>22} {:>26} {:>26} {:>22} {:>12}",
+        "env", "RD cm", "velocity cm/s", "velocity change cm/s", "time s", "completed"
+    );
+    for (name, paper) in PAPER_TABLE2 {
+        let ours = learned.environments.iter().find(|e| e.env == name);
+        let base = baseline.environments.iter().find(|e| e.env == name);
+        let (Some(o), Some(b)) = (ours, base) else { continue };
+        println!(
+            "({name}) {:>6.0} | {:>5.1} | {:>5.1} {:>8.0} | {:>5.1} | {:>5.1} {:>8.2} | {:>5.2} | {:>5.2} {:>6.0} | {:>5.1} | {:>5.1} {:>5}/{} | {}/{}",
+            paper[0],
+            o.avg_rd_cm.mean,
+            b.avg_rd_cm.mean,
+            paper[1],
+            o.avg_velocity_cm_s.mean,
+            b.avg_velocity_cm_s.mean,
+            paper[2],
+            o.avg_velocity_change_cm_s.mean,
+            b.avg_velocity_change_cm_s.mean,
+            paper[3],
+            o.time_s.mean,
+            b.time_s.mean,
+            o.completed_runs,
+            o.runs,
+            b.completed_runs,
+            b.runs
+        );
+    }
+    println!("outputs in {}", args.out.display());
     Ok(())
 }

@@ -7,7 +7,7 @@
 //! with probability `crossover_probability`, mutated, repaired, evaluated;
 //! bad rules are replaced by copies of the best rules; fitness is scaled.
 
-use rand::{RngExt, SeedableRng};
+use rand::RngExt;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
@@ -45,18 +45,7 @@ impl Candidate {
 /// alone: the same triple always gives the same stream, whatever ran
 /// before (so a round can be re-run anywhere, and a run resumed).
 pub fn island_rng(seed: u64, round: u32, island: u32) -> Xoshiro256PlusPlus {
-    let mut x = seed;
-    for word in [u64::from(round), u64::from(island)] {
-        x = splitmix64(x ^ splitmix64(word));
-    }
-    Xoshiro256PlusPlus::seed_from_u64(x)
-}
-
-fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    crate::seed::stream(seed, round, island)
 }
 
 /// One island's population for one round.

@@ -18,7 +18,8 @@
 //! 4. `RD' = RD − D·sin θ₁`, `LD' = LD + D·sin θ₁`;
 //! 5. a path that reaches a wall (`RD' < 0`, or `LD' < 0` with a left wall)
 //!    ends there: the distance is clamped at the wall and the velocity is 0;
-//! 6. SF of eqs. (9)–(12) on `(RD', v(T+H), θ₁)`.
+//! 6. SF of eqs. (9)–(12) on `(RD', v(T+H), θ₁)`; with
+//!    `collision_scores_zero`, a path that reached a wall scores 0.
 //!
 //! Corridor rule: with a left wall and free width `w = RD + LD` below twice
 //! the reference distance, the reference becomes `w/2` and the target
@@ -166,6 +167,9 @@ impl WallFollowing {
 
     /// SF, eqs. (9)–(12), of a predicted state.
     pub fn score_prediction(&self, p: &Prediction) -> f64 {
+        if p.collided && self.model.collision_scores_zero {
+            return 0.0;
+        }
         let p_rd = self.inputs[self.input_pos[0]].precision;
         let p_or = self.inputs[self.input_pos[2]].precision;
         let p_lv = self.inputs[self.input_pos[3]].precision;

@@ -91,7 +91,23 @@ pub struct Environment {
     pub description: Option<String>,
 }
 
+/// The environments shipped in `configs/environments/` (embedded), as
+/// (file name, text).
+pub const SHIPPED: [(&str, &str); 3] = [
+    ("configs/environments/a.toml", include_str!("../../configs/environments/a.toml")),
+    ("configs/environments/b.toml", include_str!("../../configs/environments/b.toml")),
+    ("configs/environments/c.toml", include_str!("../../configs/environments/c.toml")),
+];
+
 impl Environment {
+    /// The shipped environments, parsed and checked.
+    pub fn shipped(body_radius_m: f64) -> Result<Vec<Self>, EnvError> {
+        SHIPPED
+            .iter()
+            .map(|(file, text)| Self::from_toml_str(text, file, body_radius_m))
+            .collect()
+    }
+
     /// Parses and checks an environment; `file` names it in errors and
     /// `body_radius_m` is the robot's, for the start-inside-a-wall check.
     pub fn from_toml_str(text: &str, file: &str, body_radius_m: f64) -> Result<Self, EnvError> {
@@ -261,6 +277,20 @@ closed = true
             Err(EnvError::Invalid { field, .. }) => field,
             other => panic!("expected Invalid, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn shipped_environments_parse() {
+        let envs = Environment::shipped(0.265).unwrap();
+        let names: Vec<&str> = envs.iter().map(|e| e.name.as_str()).collect();
+        assert_eq!(names, ["a", "b", "c"]);
+        // (b): the block's perimeter is 50 m (the path around it about 54 m).
+        let block: f64 = Environment { wall: vec![envs[1].wall[0].clone()], ..envs[1].clone() }
+            .segments()
+            .iter()
+            .map(Segment::length)
+            .sum();
+        assert!((block - 50.0).abs() < 1e-9);
     }
 
     #[test]

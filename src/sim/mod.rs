@@ -3,6 +3,7 @@
 //! (Table 2, Fig. 4). Knows nothing of genetic algorithms: a controller is
 //! anything that maps a [`Perception`] to a [`Command`].
 
+pub mod batch;
 pub mod environment;
 pub mod episode;
 pub mod geometry;

@@ -34,13 +34,14 @@ pub struct PerceptionConfig {
 
 impl Default for PerceptionConfig {
     fn default() -> Self {
-        // With 16 sensors 22.5 degrees apart: the minimum looks at -22.5 ..
-        // -157.5 degrees, the line fit at -45 .. -135 (a wide beam seen at a
-        // grazing angle returns its nearest edge, far off its axis).
+        // With 16 sensors 22.5 degrees apart. Right: the line fit uses the
+        // sensors from ahead (0) to -135 degrees, so a wall ahead (a concave
+        // corner) breaks the fit; the minimum then also sees ahead, and a
+        // wall ahead reads as a steep approach. Left: only the distance is used.
         Self {
-            right_sensors: vec![9, 10, 11, 12, 13, 14, 15],
+            right_sensors: vec![0, 15, 14, 13, 12, 11, 10, 9],
             left_sensors: vec![1, 2, 3, 4, 5, 6, 7],
-            right_line_sensors: vec![10, 11, 12, 13, 14],
+            right_line_sensors: vec![0, 15, 14, 13, 12, 11, 10],
             left_line_sensors: vec![2, 3, 4, 5, 6],
             line_tolerance_m: 0.1,
             min_line_points: 3,
@@ -179,7 +180,8 @@ impl Perceiver {
         match echoes.iter().min_by(|a, b| a.1.total_cmp(&b.1)) {
             Some(&(k, r)) => {
                 // A sensor at angle phi sees the wall it faces: 90 degrees minus
-                // its angle from the heading is how steeply it is approached.
+                // its angle from the heading is how steeply it is approached
+                // (90 degrees for the sensor straight ahead).
                 let phi = self.angles_rad[k].abs();
                 SideEstimate {
                     distance_m: r,

@@ -1,0 +1,135 @@
+//! Many runs over several environments, in parallel, and their summary
+//! (mean and standard deviation per environment, as in Table 2).
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::sim::episode::{run_episode, Episode, RunMetrics, RunSetup};
+use crate::sim::{Controller, Environment, SimulatorConfig};
+use rand::Rng;
+
+/// Mean and standard deviation of one metric.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Stat {
+    /// Mean.
+    pub mean: f64,
+    /// Population standard deviation.
+    pub std: f64,
+}
+
+impl Stat {
+    /// Of a list of values (0, 0 for none).
+    pub fn of(values: &[f64]) -> Self {
+        if values.is_empty() {
+            return Self { mean: 0.0, std: 0.0 };
+        }
+        let n = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+        Self { mean, std: var.sqrt() }
+    }
+}
+
+/// The runs of one environment, summarised.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnvSummary {
+    /// Environment name.
+    pub env: String,
+    /// Number of runs.
+    pub runs: usize,
+    /// Runs completed.
+    pub completed_runs: usize,
+    /// Runs ended by a collision.
+    pub collisions: u32,
+    /// Simulated time, s.
+    pub time_s: Stat,
+    /// Mean right distance, cm.
+    pub avg_rd_cm: Stat,
+    /// Mean velocity, cm/s.
+    pub avg_velocity_cm_s: Stat,
+    /// Mean velocity change per control iteration, cm/s.
+    pub avg_velocity_change_cm_s: Stat,
+    /// Control iterations.
+    pub steps: Stat,
+    /// Iterations without a firing rule, summed over runs.
+    pub no_rule_steps: usize,
+}
+
+/// Summarises the runs of `env`.
+pub fn summarize(env: &str, runs: &[RunMetrics]) -> EnvSummary {
+    let col = |f: fn(&RunMetrics) -> f64| Stat::of(&runs.iter().map(f).collect::<Vec<_>>());
+    EnvSummary {
+        env: env.into(),
+        runs: runs.len(),
+        completed_runs: runs.iter().filter(|r| r.completed).count(),
+        collisions: runs.iter().map(|r| r.collisions).sum(),
+        time_s: col(|r| r.time_s),
+        avg_rd_cm: col(|r| r.avg_rd_cm),
+        avg_velocity_cm_s: col(|r| r.avg_velocity_cm_s),
+        avg_velocity_change_cm_s: col(|r| r.avg_velocity_change_cm_s),
+        steps: col(|r| r.steps as f64),
+        no_rule_steps: runs.iter().map(|r| r.no_rule_steps).sum(),
+    }
+}
+
+/// What every run of a batch shares.
+#[derive(Debug, Clone, Copy)]
+pub struct BatchSetup<'a> {
+    /// Robot and sensors.
+    pub sim: &'a SimulatorConfig,
+    /// Control period, s.
+    pub control_period_s: f64,
+    /// Velocity limit, m/s.
+    pub max_velocity_m_s: f64,
+    /// Cap of the right distance in `avg_rd_cm`, m.
+    pub rd_cap_m: f64,
+}
+
+/// Runs `runs` episodes in each environment, in parallel; run `r` of
+/// environment `e` draws its sonar noise from a stream derived from
+/// `(seed, e, r)`. `make` builds a fresh controller per run. Episodes come
+/// back grouped by environment, in run order.
+pub fn run_batch<C: Controller>(
+    envs: &[Environment],
+    setup: BatchSetup<'_>,
+    runs: usize,
+    seed: u64,
+    make: impl Fn() -> C + Sync,
+) -> Vec<Vec<Episode>> {
+    envs.iter()
+        .enumerate()
+        .map(|(e, env)| {
+            (0..runs)
+                .into_par_iter()
+                .map(|r| {
+                    let run_seed = crate::seed::stream(seed, e as u32, r as u32).next_u64();
+                    let mut c = make();
+                    run_episode(
+                        RunSetup {
+                            env,
+                            sim: setup.sim,
+                            control_period_s: setup.control_period_s,
+                            max_velocity_m_s: setup.max_velocity_m_s,
+                            rd_cap_m: setup.rd_cap_m,
+                        },
+                        &mut c,
+                        r,
+                        run_seed,
+                    )
+                })
+                .collect()
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stats_are_population_mean_and_std() {
+        let s = Stat::of(&[1.0, 3.0]);
+        assert_eq!((s.mean, s.std), (2.0, 1.0));
+        assert_eq!(Stat::of(&[]).mean, 0.0);
+    }
+}
