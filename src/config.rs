@@ -101,24 +101,14 @@ pub struct ForwardModelConfig {
     /// Keep accelerating during the look-ahead (velocity saturates in
     /// `[0, max_velocity_m_s]`); otherwise the velocity stays constant.
     pub hold_acceleration: bool,
-    /// When along the predicted path SF is taken.
-    pub evaluate_at: EvaluateAt,
+    /// How long the rule's angular velocity acts, s (at least one control
+    /// period; the heading is kept afterwards).
+    pub turn_s: f64,
     /// A predicted path that reaches a wall scores SF = 0 (instead of SF of
     /// the robot stopped at the wall), so condition (3) rejects every
     /// colliding action wherever some action avoids the wall.
     #[serde(default)]
     pub collision_scores_zero: bool,
-}
-
-/// When along the predicted path the forward model's state is scored.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EvaluateAt {
-    /// At the end of the look-ahead, `control_period_s + horizon_s`.
-    HorizonEnd,
-    /// Where the path first reaches the reference distance, if it does
-    /// within the look-ahead; otherwise at its end.
-    ReferenceCrossing,
 }
 
 /// Parameters of the genetic algorithm.
@@ -252,6 +242,15 @@ impl Config {
             return Err(bad(
                 "forward_model.horizon_s",
                 format!("a finite duration >= 0, got {}", fm.horizon_s),
+            ));
+        }
+        if !(fm.turn_s.is_finite() && fm.turn_s >= fm.control_period_s) {
+            return Err(bad(
+                "forward_model.turn_s",
+                format!(
+                    "a duration >= control_period_s ({}), got {}",
+                    fm.control_period_s, fm.turn_s
+                ),
             ));
         }
         let ga = &self.ga;

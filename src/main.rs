@@ -11,11 +11,11 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use fuzzy_irl::config::DEFAULT_CONFIG_NAME;
 use fuzzy_irl::controller::{FuzzyController, ProportionalController};
 use fuzzy_irl::fuzzy::Conjunction;
-use fuzzy_irl::sim::batch::{run_batch, summarize, BatchSetup, EnvSummary};
-use fuzzy_irl::sim::svg::path_svg;
-use fuzzy_irl::sim::{Environment, RunMetrics};
 use fuzzy_irl::irl::checkpoint::{CHECKPOINT_FILE, CHECKPOINT_VERSION, Checkpoint};
 use fuzzy_irl::output::{LearnReport, RulesFile, peak_rss_bytes, write_atomic};
+use fuzzy_irl::sim::batch::{BatchSetup, EnvSummary, run_batch, summarize};
+use fuzzy_irl::sim::svg::path_svg;
+use fuzzy_irl::sim::{Environment, RunMetrics};
 use fuzzy_irl::{
     Config, ConfigError, Evaluator, EvaluatorKind, InProcess, LearnState, Learner, Problem, Stop,
     WallFollowing,
@@ -363,7 +363,9 @@ fn simulate(args: SimulateArgs) -> Result<MetricsFile, Failure> {
         }
     };
     if args.runs == 0 {
-        return Err(usage(anyhow::anyhow!("--runs: expected at least 1 run, got 0")));
+        return Err(usage(anyhow::anyhow!(
+            "--runs: expected at least 1 run, got 0"
+        )));
     }
     let rules = match &args.rules {
         Some(p) => Some(RulesFile::load(p).map_err(usage)?),
@@ -416,7 +418,9 @@ fn simulate(args: SimulateArgs) -> Result<MetricsFile, Failure> {
     };
     let episodes = match &fuzzy {
         Some(f) => run_batch(&envs, setup, args.runs, args.seed, || f.clone()),
-        None => run_batch(&envs, setup, args.runs, args.seed, || ProportionalController::new(&config)),
+        None => run_batch(&envs, setup, args.runs, args.seed, || {
+            ProportionalController::new(&config)
+        }),
     };
     let label = if fuzzy.is_some() { "fuzzy" } else { "baseline" };
     let rule_count = fuzzy.as_ref().map_or(0, |f| f.rule_base().rules.len());
@@ -431,15 +435,26 @@ fn simulate(args: SimulateArgs) -> Result<MetricsFile, Failure> {
             let title = format!(
                 "{} · {label} controller{} · run 0: {} · {:.1} s · RD {:.0} cm · v {:.0} cm/s",
                 env.name,
-                if rule_count > 0 { format!(" ({rule_count} rules)") } else { String::new() },
-                if m.completed { "completed" } else if m.collisions > 0 { "collision" } else { "not completed" },
+                if rule_count > 0 {
+                    format!(" ({rule_count} rules)")
+                } else {
+                    String::new()
+                },
+                if m.completed {
+                    "completed"
+                } else if m.collisions > 0 {
+                    "collision"
+                } else {
+                    "not completed"
+                },
                 m.time_s,
                 m.avg_rd_cm,
                 m.avg_velocity_cm_s
             );
             let svg = path_svg(env, &first.path, &title);
             let path = args.out.join(format!("{}.svg", env.name));
-            write_atomic(&path, svg.as_bytes()).with_context(|| format!("cannot write {}", path.display()))?;
+            write_atomic(&path, svg.as_bytes())
+                .with_context(|| format!("cannot write {}", path.display()))?;
         }
     }
     let file = MetricsFile {
@@ -463,7 +478,11 @@ fn print_summary(m: &MetricsFile) {
     println!(
         "{} controller{}, {} runs per environment:",
         m.controller,
-        if m.rule_count > 0 { format!(" ({} rules)", m.rule_count) } else { String::new() },
+        if m.rule_count > 0 {
+            format!(" ({} rules)", m.rule_count)
+        } else {
+            String::new()
+        },
         m.runs_per_env
     );
     println!(
@@ -536,7 +555,9 @@ fn reproduce(args: ReproduceArgs) -> Result<(), Failure> {
     for (name, paper) in PAPER_TABLE2 {
         let ours = learned.environments.iter().find(|e| e.env == name);
         let base = baseline.environments.iter().find(|e| e.env == name);
-        let (Some(o), Some(b)) = (ours, base) else { continue };
+        let (Some(o), Some(b)) = (ours, base) else {
+            continue;
+        };
         println!(
             "({name}) {:>6.0} | {:>5.1} | {:>5.1} {:>8.0} | {:>5.1} | {:>5.1} {:>8.2} | {:>5.2} | {:>5.2} {:>6.0} | {:>5.1} | {:>5.1} {:>5}/{} | {}/{}",
             paper[0],

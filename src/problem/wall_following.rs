@@ -8,24 +8,28 @@
 //! right (and, when `DQ` is below its upper end, a parallel wall on its left
 //! at `LD = DQ · RD`). With orientation `θ` (positive: approaching the right
 //! wall), velocity `v₀ = min(LV, v_max)`, and the action
-//! (linear acceleration `a`, angular velocity `ω`, positive counter-clockwise):
+//! (linear acceleration `a`, angular velocity `ω`, positive counter-clockwise),
+//! over the look-ahead `t ∈ [0, T + H]` (`T = control_period_s`,
+//! `H = horizon_s`):
 //!
-//! 1. heading after one control period `T`: `θ₁ = θ − ω·T`;
-//! 2. velocity `v(t) = clamp(v₀ + a·t, 0, v_max)` for `t ∈ [0, T + H]` when
-//!    `hold_acceleration` (otherwise `v(t) = v(T)` after `T`);
-//! 3. travelled distance `D = ∫₀^{T+H} v(t) dt` (closed form), with the
-//!    heading `θ₁` over the whole path ("turn, then go");
-//! 4. `RD' = RD − D·sin θ₁`, `LD' = LD + D·sin θ₁`;
-//! 5. a path that reaches a wall (`RD' < 0`, or `LD' < 0` with a left wall)
-//!    ends there: the distance is clamped at the wall and the velocity is 0;
-//! 6. SF of eqs. (9)–(12) on `(RD', v(T+H), θ₁)`; with
-//!    `collision_scores_zero`, a path that reached a wall scores 0.
+//! 1. heading `θ(t) = θ − ω·min(t, turn_s)`;
+//! 2. velocity `v(t) = clamp(v₀ + a·t, 0, v_max)` (`hold_acceleration`;
+//!    otherwise `a` acts for `T` only);
+//! 3. lateral displacement towards the right wall `y(t) = ∫ v sin θ dt`
+//!    (midpoint rule, steps ≤ 50 ms);
+//! 4. `RD' = RD − y(T+H)`; the path collides if `RD − max y < 0`, or, with
+//!    a left wall, `LD + min y < 0`; a colliding path stops at the wall
+//!    (`v' = 0`), and with `collision_scores_zero` it scores 0;
+//! 5. SF of eqs. (9)–(12) on `(RD', v(T+H), θ(T+H))`.
 //!
 //! Corridor rule: with a left wall and free width `w = RD + LD` below twice
 //! the reference distance, the reference becomes `w/2` and the target
 //! velocity `v_max · w / (2·reference)`.
+//!
+//! The motion does not depend on RD or DQ, so it is computed once per grid
+//! (orientation, LV, acceleration, angular velocity) and cached.
 
-use crate::config::{Config, EvaluateAt, ForwardModelConfig, WallFollowingConfig};
+use crate::config::{Config, ForwardModelConfig, WallFollowingConfig};
 use crate::problem::{ExampleSet, Problem, Variable};
 
 /// Tenths of a degree per radian.
@@ -43,6 +47,25 @@ pub struct WallFollowing {
     input_pos: [usize; 4],
     /// Positions of linear acceleration, angular velocity among the outputs.
     output_pos: [usize; 2],
+    /// [`Motion`] of every grid (orientation, LV, acceleration, angular
+    /// velocity), row-major in that order.
+    motions: Vec<Motion>,
+}
+
+/// How the robot moves over the look-ahead, relative to a straight wall on
+/// its right: lateral displacement towards that wall (positive: closer).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Motion {
+    /// Lateral displacement at the end, m.
+    pub lateral_end_m: f64,
+    /// Largest lateral displacement along the path (closest to the right wall), m.
+    pub lateral_max_m: f64,
+    /// Smallest lateral displacement along the path (closest to the left wall), m.
+    pub lateral_min_m: f64,
+    /// Velocity at the end, m/s.
+    pub velocity_end_m_s: f64,
+    /// Heading relative to the wall at the end, rad (positive: approaching).
+    pub theta_end_rad: f64,
 }
 
 /// The state the forward model predicts.
@@ -80,7 +103,7 @@ impl WallFollowing {
             pos(&outputs, "angular_velocity"),
         ];
         let examples = ExampleSet::full_grid(&inputs);
-        Self {
+        let mut p = Self {
             inputs,
             outputs,
             examples,
@@ -88,6 +111,91 @@ impl WallFollowing {
             model: cfg.forward_model.clone(),
             input_pos,
             output_pos,
+            motions: Vec::new(),
+        };
+        let [or, lv, acc, om] = p.motion_vars();
+        let mut motions = Vec::with_capacity(or.steps() * lv.steps() * acc.steps() * om.steps());
+        for i in 0..or.steps() as u16 {
+            for j in 0..lv.steps() as u16 {
+                for k in 0..acc.steps() as u16 {
+                    for l in 0..om.steps() as u16 {
+                        motions.push(p.motion(
+                            or.value(i) / TENTHS_DEG_PER_RAD,
+                            lv.value(j),
+                            acc.value(k),
+                            om.value(l),
+                        ));
+                    }
+                }
+            }
+        }
+        p.motions = motions;
+        p
+    }
+
+    /// The variables a [`Motion`] depends on: orientation, LV, linear
+    /// acceleration, angular velocity.
+    fn motion_vars(&self) -> [&Variable; 4] {
+        [
+            &self.inputs[self.input_pos[2]],
+            &self.inputs[self.input_pos[3]],
+            &self.outputs[self.output_pos[0]],
+            &self.outputs[self.output_pos[1]],
+        ]
+    }
+
+    /// The cached motion when all four values lie exactly on their grids.
+    fn cached_motion(&self, values: [f64; 4]) -> Option<&Motion> {
+        let mut index = 0usize;
+        for (var, x) in self.motion_vars().into_iter().zip(values) {
+            let i = var.nearest_index(x);
+            if var.value(i) != x {
+                return None;
+            }
+            index = index * var.steps() + usize::from(i);
+        }
+        self.motions.get(index)
+    }
+
+    /// The motion part of the prediction, which does not depend on RD or DQ:
+    /// heading `θ(t) = θ₀ − ω·min(t, turn_s)`, velocity
+    /// `v(t) = clamp(v₀ + a·t, 0, v_max)` (with `hold_acceleration`; else `a`
+    /// acts for one control period only), integrated with the midpoint rule
+    /// in steps of at most 50 ms over `control_period_s + horizon_s`.
+    pub fn motion(
+        &self,
+        theta0_rad: f64,
+        v0_m_s: f64,
+        accel_m_s2: f64,
+        omega_rad_s: f64,
+    ) -> Motion {
+        let vmax = self.sf.max_velocity_m_s;
+        let t_ctrl = self.model.control_period_s;
+        let total = t_ctrl + self.model.horizon_s;
+        let turn = self.model.turn_s.min(total);
+        let accel_until = if self.model.hold_acceleration {
+            total
+        } else {
+            t_ctrl
+        };
+        let v0 = v0_m_s.clamp(0.0, vmax);
+        let velocity = |t: f64| (v0 + accel_m_s2 * t.min(accel_until)).clamp(0.0, vmax);
+        let heading = |t: f64| theta0_rad - omega_rad_s * t.min(turn);
+        let n = (total / 0.05).ceil().max(1.0) as usize;
+        let dt = total / n as f64;
+        let (mut lateral, mut max, mut min) = (0.0f64, 0.0f64, 0.0f64);
+        for i in 0..n {
+            let tm = (i as f64 + 0.5) * dt;
+            lateral += velocity(tm) * heading(tm).sin() * dt;
+            max = max.max(lateral);
+            min = min.min(lateral);
+        }
+        Motion {
+            lateral_end_m: lateral,
+            lateral_max_m: max,
+            lateral_min_m: min,
+            velocity_end_m_s: velocity(total),
+            theta_end_rad: heading(total),
         }
     }
 
@@ -103,13 +211,21 @@ impl WallFollowing {
         accel_m_s2: f64,
         omega_rad_s: f64,
     ) -> Prediction {
+        let m = self.motion(
+            orientation_tenths_deg / TENTHS_DEG_PER_RAD,
+            lv_m_s,
+            accel_m_s2,
+            omega_rad_s,
+        );
+        self.predict_with(rd_m, dq, &m)
+    }
+
+    /// The prediction from a situation's distances and a computed motion.
+    pub fn predict_with(&self, rd_m: f64, dq: f64, m: &Motion) -> Prediction {
         let vmax = self.sf.max_velocity_m_s;
-        let t = self.model.control_period_s;
-        let h = self.model.horizon_s;
         let dq_var = &self.inputs[self.input_pos[1]];
         let left_wall = dq < dq_var.upper;
         let ld_m = dq * rd_m;
-
         let reference = self.sf.reference_distance_m;
         let width = rd_m + ld_m;
         let (reference_m, target_velocity_m_s) = if left_wall && width < 2.0 * reference {
@@ -117,48 +233,22 @@ impl WallFollowing {
         } else {
             (reference, vmax)
         };
-
-        let theta1_rad = orientation_tenths_deg / TENTHS_DEG_PER_RAD - omega_rad_s * t;
-        let sin1 = theta1_rad.sin();
-        let v0 = lv_m_s.clamp(0.0, vmax);
-        let hold = self.model.hold_acceleration;
-        let (first_m, first_v) = travel(v0, accel_m_s2, vmax, t);
-        let (mut distance_m, mut v) = if hold {
-            travel(v0, accel_m_s2, vmax, t + h)
-        } else {
-            (first_m + first_v * h, first_v)
-        };
-        if self.model.evaluate_at == EvaluateAt::ReferenceCrossing && sin1 != 0.0 {
-            let to_crossing_m = (rd_m - reference_m) / sin1;
-            if (0.0..distance_m).contains(&to_crossing_m) {
-                distance_m = to_crossing_m;
-                v = if hold || to_crossing_m <= first_m {
-                    // v² = v₀² + 2·a·s while accelerating or braking.
-                    (v0 * v0 + 2.0 * accel_m_s2 * to_crossing_m)
-                        .max(0.0)
-                        .sqrt()
-                        .min(vmax)
-                } else {
-                    first_v
-                };
-            }
-        }
-        let lateral_m = distance_m * sin1;
-        let mut rd = rd_m - lateral_m;
+        let mut rd = rd_m - m.lateral_end_m;
+        let mut v = m.velocity_end_m_s;
         let mut collided = false;
-        if rd < 0.0 {
+        if rd_m - m.lateral_max_m < 0.0 {
             rd = 0.0;
             v = 0.0;
             collided = true;
-        } else if left_wall && ld_m + lateral_m < 0.0 {
-            rd = rd_m + ld_m;
+        } else if left_wall && ld_m + m.lateral_min_m < 0.0 {
+            rd = width;
             v = 0.0;
             collided = true;
         }
         Prediction {
             rd_m: rd,
             velocity_m_s: v,
-            orientation_tenths_deg: theta1_rad * TENTHS_DEG_PER_RAD,
+            orientation_tenths_deg: m.theta_end_rad * TENTHS_DEG_PER_RAD,
             collided,
             reference_m,
             target_velocity_m_s,
@@ -177,29 +267,6 @@ impl WallFollowing {
         let a2 = self.sf.velocity_weight * (p.target_velocity_m_s - p.velocity_m_s).abs() / p_lv;
         let a3 = self.sf.orientation_weight * p.orientation_tenths_deg.abs() / p_or;
         1.0 / (a1 + a2 + a3 + 1.0)
-    }
-}
-
-/// Distance travelled in `duration_s` and the final velocity, with
-/// `v(t) = clamp(v0 + a·t, 0, vmax)` and `0 ≤ v0 ≤ vmax`.
-fn travel(v0: f64, a: f64, vmax: f64, duration_s: f64) -> (f64, f64) {
-    let free = |t: f64| v0 * t + 0.5 * a * t * t;
-    if a > 0.0 {
-        let t_sat = (vmax - v0) / a;
-        if duration_s <= t_sat {
-            (free(duration_s), v0 + a * duration_s)
-        } else {
-            (free(t_sat) + vmax * (duration_s - t_sat), vmax)
-        }
-    } else if a < 0.0 {
-        let t_stop = v0 / -a;
-        if duration_s <= t_stop {
-            (free(duration_s), v0 + a * duration_s)
-        } else {
-            (free(t_stop), 0.0)
-        }
-    } else {
-        (v0 * duration_s, v0)
     }
 }
 
@@ -223,7 +290,10 @@ impl Problem for WallFollowing {
     fn score(&self, inputs: &[f64], outputs: &[f64]) -> f64 {
         let [rd, dq, or, lv] = self.input_pos.map(|i| inputs[i]);
         let [acc, omega] = self.output_pos.map(|i| outputs[i]);
-        let p = self.predict(rd, dq, or, lv, acc, omega);
+        let p = match self.cached_motion([or, lv, acc, omega]) {
+            Some(m) => self.predict_with(rd, dq, m),
+            None => self.predict(rd, dq, or, lv, acc, omega),
+        };
         self.score_prediction(&p)
     }
 }
@@ -234,17 +304,6 @@ mod tests {
 
     fn problem() -> WallFollowing {
         WallFollowing::new(&Config::embedded_default().unwrap())
-    }
-
-    #[test]
-    fn travel_saturates_and_stops() {
-        assert_eq!(travel(0.5, 0.0, 0.61, 2.0), (1.0, 0.5));
-        let (d, v) = travel(0.0, 1.0, 0.61, 2.0);
-        assert!((v - 0.61).abs() < 1e-12);
-        assert!((d - (0.5 * 0.61 * 0.61 + 0.61 * (2.0 - 0.61))).abs() < 1e-12);
-        let (d, v) = travel(0.5, -1.0, 0.61, 2.0);
-        assert_eq!(v, 0.0);
-        assert!((d - 0.125).abs() < 1e-12);
     }
 
     #[test]
@@ -272,26 +331,6 @@ mod tests {
     }
 
     #[test]
-    fn reference_crossing_scores_the_state_where_the_path_meets_the_reference() {
-        let mut c = Config::embedded_default().unwrap();
-        c.forward_model.evaluate_at = EvaluateAt::ReferenceCrossing;
-        c.forward_model.hold_acceleration = true;
-        let p = WallFollowing::new(&c);
-        // 1 m out, heading 30 degrees towards the wall at full speed: crosses 0.51.
-        let pr = p.predict(1.01, 2.7, 300.0, 0.61, 0.0, 0.0);
-        assert!((pr.rd_m - 0.51).abs() < 1e-9, "{pr:?}");
-        assert!(!pr.collided);
-        assert!((pr.velocity_m_s - 0.61).abs() < 1e-12);
-        // Braking: v at the crossing follows v^2 = v0^2 + 2 a s (s = 1 m).
-        let pr = p.predict(1.01, 2.7, 300.0, 0.61, -0.125, 0.0);
-        let v = (0.61f64 * 0.61 - 2.0 * 0.125 * 1.0).sqrt();
-        assert!((pr.velocity_m_s - v).abs() < 1e-9, "{pr:?} vs {v}");
-        // Moving away never crosses: scored at the end of the look-ahead.
-        let pr = p.predict(1.01, 2.7, -300.0, 0.61, 0.0, 0.0);
-        assert!(pr.rd_m > 1.01);
-    }
-
-    #[test]
     fn corridor_halves_the_reference_and_slows_down() {
         let p = problem();
         // RD 0.4, LD 0.3*0.4... use DQ 1.2: LD 0.48, width 0.88 < 1.02.
@@ -315,7 +354,10 @@ mod tests {
             for a in [-1.0, 0.0, 1.0] {
                 for w in [-1.0, 0.0, 1.0] {
                     let s = p.score(&x, &[a, w]);
-                    assert!(s > 0.0 && s <= 1.0, "{s}");
+                    assert!((0.0..=1.0).contains(&s), "{s}");
+                    // The cached motion gives exactly the direct prediction.
+                    let direct = p.score_prediction(&p.predict(x[0], x[1], x[2], x[3], a, w));
+                    assert_eq!(s.to_bits(), direct.to_bits());
                 }
             }
         }

@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::sim::episode::{run_episode, Episode, RunMetrics, RunSetup};
+use crate::sim::episode::{Episode, RunMetrics, RunSetup, run_episode};
 use crate::sim::{Controller, Environment, SimulatorConfig};
 use rand::Rng;
 
@@ -21,12 +21,18 @@ impl Stat {
     /// Of a list of values (0, 0 for none).
     pub fn of(values: &[f64]) -> Self {
         if values.is_empty() {
-            return Self { mean: 0.0, std: 0.0 };
+            return Self {
+                mean: 0.0,
+                std: 0.0,
+            };
         }
         let n = values.len() as f64;
         let mean = values.iter().sum::<f64>() / n;
         let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
-        Self { mean, std: var.sqrt() }
+        Self {
+            mean,
+            std: var.sqrt(),
+        }
     }
 }
 

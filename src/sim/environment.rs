@@ -94,9 +94,18 @@ pub struct Environment {
 /// The environments shipped in `configs/environments/` (embedded), as
 /// (file name, text).
 pub const SHIPPED: [(&str, &str); 3] = [
-    ("configs/environments/a.toml", include_str!("../../configs/environments/a.toml")),
-    ("configs/environments/b.toml", include_str!("../../configs/environments/b.toml")),
-    ("configs/environments/c.toml", include_str!("../../configs/environments/c.toml")),
+    (
+        "configs/environments/a.toml",
+        include_str!("../../configs/environments/a.toml"),
+    ),
+    (
+        "configs/environments/b.toml",
+        include_str!("../../configs/environments/b.toml"),
+    ),
+    (
+        "configs/environments/c.toml",
+        include_str!("../../configs/environments/c.toml"),
+    ),
 ];
 
 impl Environment {
@@ -285,11 +294,14 @@ closed = true
         let names: Vec<&str> = envs.iter().map(|e| e.name.as_str()).collect();
         assert_eq!(names, ["a", "b", "c"]);
         // (b): the block's perimeter is 50 m (the path around it about 54 m).
-        let block: f64 = Environment { wall: vec![envs[1].wall[0].clone()], ..envs[1].clone() }
-            .segments()
-            .iter()
-            .map(Segment::length)
-            .sum();
+        let block: f64 = Environment {
+            wall: vec![envs[1].wall[0].clone()],
+            ..envs[1].clone()
+        }
+        .segments()
+        .iter()
+        .map(Segment::length)
+        .sum();
         assert!((block - 50.0).abs() < 1e-9);
     }
 

@@ -25,6 +25,11 @@ pub struct PerceptionConfig {
     pub right_line_sensors: Vec<usize>,
     /// Sensors whose points are fitted with a line on the left.
     pub left_line_sensors: Vec<usize>,
+    /// Sensors that check a right-hand line fit: an echo clearly nearer than
+    /// the fitted wall along their beam (a wall ahead: a concave corner)
+    /// rejects the fit.
+    #[serde(default)]
+    pub right_check_sensors: Vec<usize>,
     /// A side's points fit a line when every point is within this distance
     /// of the least-squares line, m.
     pub line_tolerance_m: f64,
@@ -34,15 +39,19 @@ pub struct PerceptionConfig {
 
 impl Default for PerceptionConfig {
     fn default() -> Self {
-        // With 16 sensors 22.5 degrees apart. Right: the line fit uses the
-        // sensors from ahead (0) to -135 degrees, so a wall ahead (a concave
-        // corner) breaks the fit; the minimum then also sees ahead, and a
-        // wall ahead reads as a steep approach. Left: only the distance is used.
+        // With 16 sensors 22.5 degrees apart. Right: the line is fitted to
+        // the sensors beside the robot (-45 to -135 degrees) and checked by
+        // those ahead (0 and -22.5): a wall ahead nearer than the fitted one
+        // (a concave corner) rejects the fit. The minimum then also looks
+        // ahead, so a wall ahead reads as a steep approach. Left: only the
+        // distance is used, from the sensors beside the robot (45 to 135
+        // degrees), so a wall behind does not read as a corridor.
         Self {
             right_sensors: vec![0, 15, 14, 13, 12, 11, 10, 9],
-            left_sensors: vec![1, 2, 3, 4, 5, 6, 7],
-            right_line_sensors: vec![0, 15, 14, 13, 12, 11, 10],
+            left_sensors: vec![2, 3, 4, 5, 6],
+            right_line_sensors: vec![14, 13, 12, 11, 10],
             left_line_sensors: vec![2, 3, 4, 5, 6],
+            right_check_sensors: vec![0, 15],
             line_tolerance_m: 0.1,
             min_line_points: 3,
         }
@@ -67,6 +76,12 @@ impl PerceptionConfig {
                     format!("sensor indices below {}, got {k}", sonar.count),
                 ));
             }
+        }
+        if let Some(k) = self.right_check_sensors.iter().find(|&&k| k >= sonar.count) {
+            return Err((
+                "right_check_sensors",
+                format!("sensor indices below {}, got {k}", sonar.count),
+            ));
         }
         if !(self.line_tolerance_m.is_finite() && self.line_tolerance_m > 0.0) {
             return Err((
@@ -161,7 +176,15 @@ impl Perceiver {
         let echoes = echoes_of(sensors);
         let line_echoes = echoes_of(line);
         if line_echoes.len() >= c.min_line_points {
-            if let Some(fit) = self.fit_side(&line_echoes) {
+            let checks = if right {
+                echoes_of(&c.right_check_sensors)
+            } else {
+                Vec::new()
+            };
+            if let Some(fit) = self
+                .fit_side(&line_echoes)
+                .filter(|f| checks.iter().all(|&(k, r)| !self.nearer_than_line(f, k, r)))
+            {
                 let distance_m = (fit.distance_to_origin - self.body_radius_m).max(0.0);
                 // Direction pointing ahead; its angle from the heading.
                 let d = if fit.direction.x < 0.0 {
@@ -195,6 +218,27 @@ impl Perceiver {
                 fitted: false,
             },
         }
+    }
+
+    /// Whether sensor `k`'s echo `r` is clearly nearer than the fitted line
+    /// along its cone (something stands between the robot and that wall).
+    fn nearer_than_line(&self, fit: &LineFit, k: usize, r: f64) -> bool {
+        let axis = self.angles_rad[k];
+        let from = Vec2::new(axis.cos(), axis.sin()) * self.body_radius_m;
+        // Normal from the robot's centre towards the line.
+        let mut n = Vec2::new(-fit.direction.y, fit.direction.x);
+        if n.dot(&fit.point) < 0.0 {
+            n = -n;
+        }
+        let beta = n.y.atan2(n.x);
+        let off = crate::sim::robot::wrap_angle(beta - axis);
+        let ray = axis + off.clamp(-self.half_beam_rad, self.half_beam_rad);
+        let u = Vec2::new(ray.cos(), ray.sin());
+        // The echo, placed along that ray, is on the robot's side of the
+        // line by more than the tolerance (measured across the line, so a
+        // grazing beam's long range does not magnify small angle errors).
+        let gap = fit.distance_to_origin - n.dot(&from);
+        gap - r * n.dot(&u) > self.config.line_tolerance_m
     }
 
     /// Fits a line to one side's echoes `(sensor, range)`. A sonar reports
@@ -253,6 +297,8 @@ impl Perceiver {
 pub struct LineFit {
     /// Unit direction.
     pub direction: Vec2,
+    /// A point of the line (the points' centroid).
+    pub point: Vec2,
     /// Distance from the origin (the robot's centre) to the line.
     pub distance_to_origin: f64,
     /// Largest distance of a point from the line.
@@ -290,6 +336,7 @@ pub fn fit_line(points: &[Vec2], tolerance_m: f64) -> Option<LineFit> {
         .fold(0.0, f64::max);
     (max_residual <= tolerance_m).then_some(LineFit {
         direction,
+        point: c,
         distance_to_origin: c.dot(&normal).abs(),
         max_residual,
     })
@@ -414,6 +461,46 @@ mod tests {
         assert_eq!(right.distance_m, r);
         let phi = sonar.sensor_angle_rad(k).abs();
         assert!((right.orientation_rad - (std::f64::consts::FRAC_PI_2 - phi)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_wall_ahead_rejects_the_fit_and_reads_as_a_steep_approach() {
+        // Right wall 0.535 m from the body, a wall across the way 0.7 m ahead:
+        // the fit is rejected, the right sensor is still the nearest.
+        let walls = [
+            wall(-0.8),
+            Segment {
+                a: Vec2::new(0.965, -5.0),
+                b: Vec2::new(0.965, 5.0),
+            },
+        ];
+        let p = perceive(&walls, 0.0, 0.0);
+        assert!(!p.right_fitted, "{p:?}");
+        assert!(
+            (p.rd_m - 0.535).abs() < 1e-9 && p.orientation_tenths_deg == 0.0,
+            "{p:?}"
+        );
+        // 0.4 m ahead, the wall ahead is the nearest: a head-on approach.
+        let walls = [
+            wall(-0.8),
+            Segment {
+                a: Vec2::new(0.665, -5.0),
+                b: Vec2::new(0.665, 5.0),
+            },
+        ];
+        let p = perceive(&walls, 0.0, 0.0);
+        assert!(!p.right_fitted, "{p:?}");
+        assert!((p.orientation_tenths_deg - 900.0).abs() < 1e-9, "{p:?}");
+        // Far ahead (4 m), the same wall does not disturb the fit.
+        let far = [
+            wall(-0.8),
+            Segment {
+                a: Vec2::new(4.265, -5.0),
+                b: Vec2::new(4.265, 5.0),
+            },
+        ];
+        let p = perceive(&far, 0.0, 0.0);
+        assert!(p.right_fitted, "{p:?}");
     }
 
     #[test]
