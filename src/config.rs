@@ -87,6 +87,10 @@ pub struct WallFollowingConfig {
     pub velocity_weight: f64,
     /// Weight of the orientation deviation, eq. (12) (paper: 1).
     pub orientation_weight: f64,
+    /// In a corridor the target velocity is
+    /// `max_velocity_m_s · max(width / (2 · reference), corridor_velocity_floor)`.
+    #[serde(default)]
+    pub corridor_velocity_floor: f64,
 }
 
 /// Parameters of the forward model (README, "The forward model").
@@ -101,9 +105,14 @@ pub struct ForwardModelConfig {
     /// Keep accelerating during the look-ahead (velocity saturates in
     /// `[0, max_velocity_m_s]`); otherwise the velocity stays constant.
     pub hold_acceleration: bool,
-    /// How long the rule's angular velocity acts, s (at least one control
-    /// period; the heading is kept afterwards).
+    /// How long the rule's angular velocity acts when it turns away from
+    /// parallel to the wall, s (at least one control period; the heading
+    /// is kept afterwards).
     pub turn_s: f64,
+    /// A turn towards parallel to the wall goes on until the robot is
+    /// parallel (as a controller would keep turning), however long it takes.
+    #[serde(default)]
+    pub turn_until_parallel: bool,
     /// A predicted path that reaches a wall scores SF = 0 (instead of SF of
     /// the robot stopped at the wall), so condition (3) rejects every
     /// colliding action wherever some action avoids the wall.
@@ -235,6 +244,12 @@ impl Config {
             if !(w.is_finite() && w >= 0.0) {
                 return Err(bad(field, format!("a finite weight >= 0, got {w}")));
             }
+        }
+        if !(0.0..=1.0).contains(&wf.corridor_velocity_floor) {
+            return Err(bad(
+                "wall_following.corridor_velocity_floor",
+                format!("a fraction in [0, 1], got {}", wf.corridor_velocity_floor),
+            ));
         }
         let fm = &self.forward_model;
         positive(file, "forward_model.control_period_s", fm.control_period_s)?;

@@ -12,7 +12,8 @@
 //! over the look-ahead `t ∈ [0, T + H]` (`T = control_period_s`,
 //! `H = horizon_s`):
 //!
-//! 1. heading `θ(t) = θ − ω·min(t, turn_s)`;
+//! 1. heading `θ(t) = θ − ω·min(t, turn_s)`; with `turn_until_parallel`, a
+//!    turn towards parallel (`θ·ω > 0`) goes on until `θ(t) = 0` instead;
 //! 2. velocity `v(t) = clamp(v₀ + a·t, 0, v_max)` (`hold_acceleration`;
 //!    otherwise `a` acts for `T` only);
 //! 3. lateral displacement towards the right wall `y(t) = ∫ v sin θ dt`
@@ -24,7 +25,7 @@
 //!
 //! Corridor rule: with a left wall and free width `w = RD + LD` below twice
 //! the reference distance, the reference becomes `w/2` and the target
-//! velocity `v_max · w / (2·reference)`.
+//! velocity `v_max · max(w / (2·reference), corridor_velocity_floor)`.
 //!
 //! The motion does not depend on RD or DQ, so it is computed once per grid
 //! (orientation, LV, acceleration, angular velocity) and cached.
@@ -180,7 +181,16 @@ impl WallFollowing {
         };
         let v0 = v0_m_s.clamp(0.0, vmax);
         let velocity = |t: f64| (v0 + accel_m_s2 * t.min(accel_until)).clamp(0.0, vmax);
-        let heading = |t: f64| theta0_rad - omega_rad_s * t.min(turn);
+        let aligning = self.model.turn_until_parallel && theta0_rad * omega_rad_s > 0.0;
+        let heading = |t: f64| {
+            if aligning {
+                // Turning towards parallel: stop there.
+                let th = theta0_rad - omega_rad_s * t;
+                if theta0_rad > 0.0 { th.max(0.0) } else { th.min(0.0) }
+            } else {
+                theta0_rad - omega_rad_s * t.min(turn)
+            }
+        };
         let n = (total / 0.05).ceil().max(1.0) as usize;
         let dt = total / n as f64;
         let (mut lateral, mut max, mut min) = (0.0f64, 0.0f64, 0.0f64);
@@ -229,7 +239,8 @@ impl WallFollowing {
         let reference = self.sf.reference_distance_m;
         let width = rd_m + ld_m;
         let (reference_m, target_velocity_m_s) = if left_wall && width < 2.0 * reference {
-            (width / 2.0, vmax * width / (2.0 * reference))
+            let fraction = (width / (2.0 * reference)).max(self.sf.corridor_velocity_floor);
+            (width / 2.0, vmax * fraction)
         } else {
             (reference, vmax)
         };
