@@ -549,8 +549,12 @@ fn reproduce(args: ReproduceArgs) -> Result<(), Failure> {
         learned.rule_count
     );
     println!(
-        "{:<4} {:>22} {:>26} {:>26} {:>22} {:>12}",
+        "{:<4} {:^22} {:^24} {:^24} {:^22} {:^12}",
         "env", "RD cm", "velocity cm/s", "velocity change cm/s", "time s", "completed"
+    );
+    println!(
+        "{:<4} {:^22} {:^24} {:^24} {:^22} {:^12}",
+        "", "paper|ours|base", "paper|ours|base", "paper|ours|base", "paper|ours|base", "ours|base"
     );
     for (name, paper) in PAPER_TABLE2 {
         let ours = learned.environments.iter().find(|e| e.env == name);

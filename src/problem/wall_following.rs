@@ -186,7 +186,11 @@ impl WallFollowing {
             if aligning {
                 // Turning towards parallel: stop there.
                 let th = theta0_rad - omega_rad_s * t;
-                if theta0_rad > 0.0 { th.max(0.0) } else { th.min(0.0) }
+                if theta0_rad > 0.0 {
+                    th.max(0.0)
+                } else {
+                    th.min(0.0)
+                }
             } else {
                 theta0_rad - omega_rad_s * t.min(turn)
             }

@@ -1,0 +1,231 @@
+//! End-to-end tests of `fuzzy-irl simulate` through the binary.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
+
+const ROOM: &str = r#"
+name = "room"
+max_time_s = 40.0
+[start]
+x_m = 2.0
+y_m = 0.8
+heading_deg = 0.0
+[[wall]]
+points_m = [[0.0, 0.0], [7.0, 0.0], [7.0, 4.0], [0.0, 4.0]]
+closed = true
+"#;
+
+fn run(args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(args: &[&str]) -> Output {
+    let o = run(args);
+    assert!(
+        o.status.success(),
+        "{args:?} failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+fn small_rules(dir: &Path) -> PathBuf {
+    let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml");
+    let out = dir.join("learn");
+    ok(&[
+        "learn",
+        "--quiet",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    out.join("rules.json")
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
+}
+
+#[test]
+fn simulate_writes_metrics_and_a_path_picture_deterministically() {
+    let dir = tempfile::tempdir().unwrap();
+    let room = dir.path().join("room.toml");
+    std::fs::write(&room, ROOM).unwrap();
+    let rules = small_rules(dir.path());
+    let out = |name: &str| dir.path().join(name);
+    for name in ["s1", "s2"] {
+        ok(&[
+            "simulate",
+            "--quiet",
+            "--rules",
+            rules.to_str().unwrap(),
+            "--env",
+            room.to_str().unwrap(),
+            "--runs",
+            "3",
+            "--seed",
+            "7",
+            "--out",
+            out(name).to_str().unwrap(),
+        ]);
+    }
+    let m = json(&out("s1").join("metrics.json"));
+    assert_eq!(m["controller"], "fuzzy");
+    assert_eq!(m["runs_per_env"], 3);
+    let runs = m["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 3);
+    for r in runs {
+        for field in [
+            "env",
+            "run",
+            "completed",
+            "collisions",
+            "time_s",
+            "avg_rd_cm",
+            "avg_velocity_cm_s",
+            "avg_velocity_change_cm_s",
+            "steps",
+            "no_rule_steps",
+        ] {
+            assert!(r.get(field).is_some(), "run lacks {field}: {r}");
+        }
+        assert_eq!(r["env"], "room");
+        let steps = r["steps"].as_f64().unwrap();
+        assert!((r["time_s"].as_f64().unwrap() - steps * 0.25).abs() < 1e-9);
+        assert!(r["avg_velocity_cm_s"].as_f64().unwrap() <= 61.0 + 1e-9);
+    }
+    let env = &m["environments"][0];
+    assert_eq!(env["env"], "room");
+    assert_eq!(env["runs"], 3);
+    assert!(env["time_s"]["mean"].is_number() && env["time_s"]["std"].is_number());
+    // Different noise seeds per run: the runs are not all the same.
+    let rds: Vec<f64> = runs
+        .iter()
+        .map(|r| r["avg_rd_cm"].as_f64().unwrap())
+        .collect();
+    assert!(rds.windows(2).any(|w| w[0] != w[1]), "{rds:?}");
+    // Same seed, same bytes.
+    assert_eq!(
+        std::fs::read(out("s1").join("metrics.json")).unwrap(),
+        std::fs::read(out("s2").join("metrics.json")).unwrap()
+    );
+    let svg = std::fs::read_to_string(out("s1").join("room.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("<circle") && svg.contains("<line"));
+}
+
+#[test]
+fn baseline_runs_on_the_shipped_environments_by_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("b");
+    ok(&[
+        "simulate",
+        "--quiet",
+        "--baseline",
+        "--runs",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let m = json(&out.join("metrics.json"));
+    assert_eq!(m["controller"], "baseline");
+    let names: Vec<&str> = m["environments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["env"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["a", "b", "c"]);
+    for n in names {
+        assert!(out.join(format!("{n}.svg")).exists());
+    }
+}
+
+#[test]
+fn bad_environments_and_rules_exit_2_naming_the_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let cases = [
+        (
+            "one_point.toml",
+            ROOM.replace(
+                "[[0.0, 0.0], [7.0, 0.0], [7.0, 4.0], [0.0, 4.0]]",
+                "[[0.0, 0.0]]",
+            ),
+            "wall[0].points_m",
+        ),
+        (
+            "zero.toml",
+            ROOM.replace("[7.0, 0.0], [7.0, 4.0]", "[7.0, 0.0], [7.0, 0.0]"),
+            "zero-length",
+        ),
+        (
+            "inside.toml",
+            ROOM.replace("y_m = 0.8", "y_m = 0.1"),
+            "start",
+        ),
+        (
+            "unknown.toml",
+            ROOM.replace("closed = true", "closed = true\nfriction = 0.3"),
+            "friction",
+        ),
+        (
+            "missing.toml",
+            ROOM.replace("max_time_s = 40.0\n", ""),
+            "max_time_s",
+        ),
+        (
+            "time.toml",
+            ROOM.replace("max_time_s = 40.0", "max_time_s = 0.0"),
+            "max_time_s",
+        ),
+    ];
+    for (name, body, needle) in cases {
+        let p = dir.path().join(name);
+        std::fs::write(&p, body).unwrap();
+        let o = run(&[
+            "simulate",
+            "--baseline",
+            "--env",
+            p.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(name) && err.contains(needle), "{name}: {err}");
+        assert!(!out.exists());
+    }
+    let bad_rules = dir.path().join("rules.json");
+    std::fs::write(&bad_rules, "{\"format\": \"something else\"}").unwrap();
+    let o = run(&[
+        "simulate",
+        "--rules",
+        bad_rules.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("rules.json"));
+    let o = run(&["simulate", "--out", out.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "--rules is required without --baseline"
+    );
+    let o = run(&[
+        "simulate",
+        "--baseline",
+        "--runs",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!out.exists());
+}
