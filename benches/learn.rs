@@ -1,6 +1,6 @@
 //! A whole learning run with the paper's GA parameters (population 300,
-//! 50 generations, one island) at δ = 0.06 on one thread, and the score-table
-//! precomputation, both single thread.
+//! 50 generations, one island) at the paper's δ = 0.06 and at the default
+//! δ, and the score-table precomputation, all single thread.
 //!
 //! `cargo bench --bench learn`.
 
@@ -15,22 +15,26 @@ fn bench(c: &mut Criterion) {
         .num_threads(1)
         .build()
         .expect("pool");
-    let eval = pool
-        .install(|| Evaluator::build(&problem, config.delta, EvaluatorKind::Grid))
-        .expect("evaluator");
     let mut group = c.benchmark_group("learn");
     group
         .sample_size(10)
-        .measurement_time(Duration::from_secs(10));
-    group.bench_function("paper_delta_0.06_grid_1_thread", |b| {
-        b.iter(|| {
-            pool.install(|| {
-                let mut l = Learner::new(&eval, InProcess::new(&eval, &config));
-                l.run(|_| Ok(())).expect("run");
-                l.state().rules.len()
+        .measurement_time(Duration::from_secs(20));
+    for delta in [0.06, config.delta] {
+        let mut cfg = config.clone();
+        cfg.delta = delta;
+        let eval = pool
+            .install(|| Evaluator::build(&problem, delta, EvaluatorKind::Grid))
+            .expect("evaluator");
+        group.bench_function(format!("paper_ga_delta_{delta}_grid_1_thread"), |b| {
+            b.iter(|| {
+                pool.install(|| {
+                    let mut l = Learner::new(&eval, InProcess::new(&eval, &cfg));
+                    l.run(|_| Ok(())).expect("run");
+                    l.state().rules.len()
+                })
             })
-        })
-    });
+        });
+    }
     group.bench_function("precompute_grid_1_thread", |b| {
         b.iter(|| {
             pool.install(|| Evaluator::build(&problem, config.delta, EvaluatorKind::Grid))

@@ -225,32 +225,15 @@ impl Evaluator {
             }
         }
 
-        let n_in = inputs.len();
-        let values: Vec<f64> = (0..n_ex)
-            .flat_map(|l| {
-                examples
-                    .example(l)
-                    .iter()
-                    .zip(inputs)
-                    .map(|(&i, v)| v.value(i))
-                    .collect::<Vec<_>>()
-            })
-            .collect();
-        let mut idx = vec![0u16; outputs.len()];
-        let action_values: Vec<f64> = (0..n_act)
-            .flat_map(|a| {
-                actions.decode(a, &mut idx);
-                idx.iter()
-                    .zip(outputs)
-                    .map(|(&i, v)| v.value(i))
-                    .collect::<Vec<_>>()
-            })
-            .collect();
         let n_out = outputs.len();
+        let mut action_indices = vec![0u16; n_act * n_out];
+        for (a, idx) in action_indices.chunks_exact_mut(n_out).enumerate() {
+            actions.decode(a, idx);
+        }
         let score = |l: usize, a: usize| {
-            problem.score(
-                &values[l * n_in..(l + 1) * n_in],
-                &action_values[a * n_out..(a + 1) * n_out],
+            problem.score_grid(
+                examples.example(l),
+                &action_indices[a * n_out..(a + 1) * n_out],
             )
         };
 

@@ -283,6 +283,24 @@ pub trait Problem: Sync {
     fn examples(&self) -> &ExampleSet;
     /// SF of the action `outputs` on the example `inputs` (values, not indices).
     fn score(&self, inputs: &[f64], outputs: &[f64]) -> f64;
+
+    /// SF on grid points given as indices (input indices of an example,
+    /// output indices of an action). The default converts to values and
+    /// calls [`Problem::score`]; a problem may answer faster from tables,
+    /// but must return the same value.
+    fn score_grid(&self, example: &[u16], action: &[u16]) -> f64 {
+        let x: Vec<f64> = example
+            .iter()
+            .zip(self.inputs())
+            .map(|(&i, v)| v.value(i))
+            .collect();
+        let y: Vec<f64> = action
+            .iter()
+            .zip(self.outputs())
+            .map(|(&i, v)| v.value(i))
+            .collect();
+        self.score(&x, &y)
+    }
 }
 
 #[cfg(test)]

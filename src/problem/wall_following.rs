@@ -285,7 +285,42 @@ impl WallFollowing {
     }
 }
 
+impl WallFollowing {
+    /// SF from grid indices, with the cached motion.
+    fn score_indices(&self, example: &[u16], action: &[u16]) -> f64 {
+        let [or, lv, acc, om] = self.motion_vars();
+        let (io, il) = (example[self.input_pos[2]], example[self.input_pos[3]]);
+        let (ia, iw) = (action[self.output_pos[0]], action[self.output_pos[1]]);
+        let index = ((usize::from(io) * lv.steps() + usize::from(il)) * acc.steps()
+            + usize::from(ia))
+            * om.steps()
+            + usize::from(iw);
+        let rd = self.inputs[self.input_pos[0]].value(example[self.input_pos[0]]);
+        let dq = self.inputs[self.input_pos[1]].value(example[self.input_pos[1]]);
+        match self.motions.get(index) {
+            Some(m) if usize::from(io) < or.steps() => {
+                self.score_prediction(&self.predict_with(rd, dq, m))
+            }
+            _ => {
+                let p = self.predict(
+                    rd,
+                    dq,
+                    or.value(io),
+                    lv.value(il),
+                    acc.value(ia),
+                    om.value(iw),
+                );
+                self.score_prediction(&p)
+            }
+        }
+    }
+}
+
 impl Problem for WallFollowing {
+    fn score_grid(&self, example: &[u16], action: &[u16]) -> f64 {
+        self.score_indices(example, action)
+    }
+
     fn name(&self) -> &str {
         "wall_following"
     }
@@ -373,6 +408,11 @@ mod tests {
                     // The cached motion gives exactly the direct prediction.
                     let direct = p.score_prediction(&p.predict(x[0], x[1], x[2], x[3], a, w));
                     assert_eq!(s.to_bits(), direct.to_bits());
+                    let idx = [
+                        p.outputs()[0].nearest_index(a),
+                        p.outputs()[1].nearest_index(w),
+                    ];
+                    assert_eq!(p.score_grid(ex.example(l), &idx).to_bits(), s.to_bits());
                 }
             }
         }
