@@ -132,3 +132,95 @@ impl Controller for ProportionalController {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fuzzy::{Conjunction, FuzzyRule, Trapezoid};
+    use crate::sim::Perception;
+
+    fn perception(rd_m: f64, orientation_tenths_deg: f64) -> Perception {
+        Perception {
+            rd_m,
+            ld_m: f64::INFINITY,
+            orientation_tenths_deg,
+            lv_m_s: 0.3,
+            right_fitted: true,
+        }
+    }
+
+    fn one_rule_controller() -> FuzzyController {
+        let config = Config::embedded_default().unwrap();
+        let inputs = config.inputs();
+        let outputs = config.outputs();
+        // RD in [0, 1] (any DQ, orientation, LV) -> accelerate 0.5, turn right 0.2.
+        let full = |v: &crate::problem::Variable| Trapezoid {
+            a: v.lower,
+            b: v.lower,
+            c: v.upper,
+            d: v.upper,
+        };
+        let mut antecedent: Vec<Trapezoid> = inputs.iter().map(full).collect();
+        antecedent[0] = Trapezoid {
+            a: 0.0,
+            b: 0.0,
+            c: 1.0,
+            d: 1.2,
+        };
+        let rb = RuleBase {
+            inputs,
+            outputs,
+            rules: vec![FuzzyRule {
+                antecedent,
+                consequent: vec![0.5, -0.2],
+            }],
+            conjunction: Conjunction::Product,
+        };
+        FuzzyController::new(rb).unwrap()
+    }
+
+    #[test]
+    fn fuzzy_controller_maps_perception_to_the_rule_outputs() {
+        let mut c = one_rule_controller();
+        let cmd = c.command(&perception(0.5, 0.0));
+        assert_eq!(
+            (cmd.accel_m_s2, cmd.omega_rad_s, cmd.fallback),
+            (0.5, -0.2, false)
+        );
+    }
+
+    #[test]
+    fn no_firing_rule_falls_back_to_holding_course() {
+        let mut c = one_rule_controller();
+        // Nothing seen on the right: RD reads as 3 m, outside the rule.
+        let cmd = c.command(&perception(f64::INFINITY, 0.0));
+        assert_eq!(
+            (cmd.accel_m_s2, cmd.omega_rad_s, cmd.fallback),
+            (0.0, 0.0, true)
+        );
+    }
+
+    #[test]
+    fn fuzzy_controller_needs_the_wall_following_variables() {
+        let mut rb = one_rule_controller().rule_base().clone();
+        rb.inputs[1].name = "LD".into();
+        assert!(FuzzyController::new(rb).is_none());
+    }
+
+    #[test]
+    fn baseline_turns_away_when_approaching_and_towards_when_far() {
+        let mut b = ProportionalController::new(&Config::embedded_default().unwrap());
+        assert!(
+            b.command(&perception(0.51, 300.0)).omega_rad_s > 0.0,
+            "approaching: turn left"
+        );
+        assert!(
+            b.command(&perception(1.2, 0.0)).omega_rad_s < 0.0,
+            "far: turn right"
+        );
+        assert!(
+            b.command(&perception(f64::INFINITY, 0.0)).omega_rad_s < 0.0,
+            "lost: search right"
+        );
+    }
+}

@@ -393,3 +393,67 @@ pub fn peak_rss_bytes() -> u64 {
         })
         .map_or(0, |kb| kb * 1024)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::EvaluatorKind;
+    use crate::problem::Problem;
+
+    fn file() -> RulesFile {
+        let config = crate::eval::tests::small_config();
+        let wf = crate::WallFollowing::new(&config);
+        let eval = Evaluator::build(&wf, config.delta, EvaluatorKind::Grid).unwrap();
+        let rule = Candidate {
+            genes: eval.seed_genome(123),
+            ff: 1,
+            asf: 0.5,
+        };
+        RulesFile::new(
+            wf.name(),
+            &config,
+            &eval,
+            wf.inputs(),
+            wf.outputs(),
+            &[rule],
+            1,
+        )
+    }
+
+    fn field(f: &RulesFile) -> String {
+        match f.validate("r.json") {
+            Err(RulesError::Invalid { field, .. }) => field,
+            other => panic!("expected Invalid, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_written_file_validates_and_round_trips() {
+        let f = file();
+        f.validate("r.json").unwrap();
+        let back: RulesFile = serde_json::from_str(&serde_json::to_string(&f).unwrap()).unwrap();
+        assert_eq!(back, f);
+        let rb = f.rule_base(Conjunction::Product);
+        assert_eq!(rb.rules.len(), 1);
+        assert_eq!(rb.inputs.len(), 4);
+    }
+
+    #[test]
+    fn validation_names_the_bad_field() {
+        let mut f = file();
+        f.format = "other".into();
+        assert_eq!(field(&f), "format");
+        let mut f = file();
+        f.rules[0].inputs[2].b = f.rules[0].inputs[2].d + 1.0;
+        assert_eq!(field(&f), "rules[0].inputs[2]");
+        let mut f = file();
+        f.rules[0].outputs[1].value = 7.0;
+        assert_eq!(field(&f), "rules[0].outputs[1]");
+        let mut f = file();
+        f.rules[0].inputs.pop();
+        assert_eq!(field(&f), "rules[0].inputs");
+        let mut f = file();
+        f.rules[0].outputs[0].variable = "speed".into();
+        assert_eq!(field(&f), "rules[0].outputs[0]");
+    }
+}
