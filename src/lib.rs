@@ -25,7 +25,10 @@
 //! - [`eval`]: the score table and the `grid` and `scan` evaluators.
 //! - [`ga`]: genome, operators, islands and the lockstep island driver.
 //! - [`irl`]: the coordinator's IRL loop and checkpoints.
-//! - [`transport`]: how the coordinator reaches islands (in-process here).
+//! - [`transport`]: how the coordinator reaches islands (the trait, the
+//!   in-process implementation, the messages).
+//! - [`ipc`]: the iceoryx2 transport and the worker loop (the core does not
+//!   use it).
 //! - [`sim`]: a Nomad 200-like robot with a sonar ring in polygon worlds.
 //! - [`controller`]: the learned fuzzy controller and a proportional baseline.
 //! - [`config`], [`coverage`], [`output`]: configuration, the covered mask,
@@ -42,6 +45,7 @@ pub mod coverage;
 pub mod eval;
 pub mod fuzzy;
 pub mod ga;
+pub mod ipc;
 pub mod irl;
 pub mod output;
 pub mod problem;

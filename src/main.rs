@@ -11,6 +11,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use fuzzy_irl::config::DEFAULT_CONFIG_NAME;
 use fuzzy_irl::controller::{FuzzyController, ProportionalController};
 use fuzzy_irl::fuzzy::Conjunction;
+use fuzzy_irl::ipc::IceoryxTransport;
 use fuzzy_irl::irl::checkpoint::{CHECKPOINT_FILE, CHECKPOINT_VERSION, Checkpoint};
 use fuzzy_irl::output::{LearnReport, RulesFile, peak_rss_bytes, write_atomic};
 use fuzzy_irl::sim::batch::{BatchSetup, EnvSummary, run_batch, summarize};
@@ -18,8 +19,9 @@ use fuzzy_irl::sim::svg::path_svg;
 use fuzzy_irl::sim::{Environment, RunMetrics};
 use fuzzy_irl::{
     Config, ConfigError, Evaluator, EvaluatorKind, InProcess, LearnState, Learner, Problem, Stop,
-    WallFollowing,
+    Transport, WallFollowing,
 };
+use std::time::Duration;
 
 /// Learns fuzzy controllers with the Iterative Rule Learning genetic
 /// algorithm of Mucientes et al.
@@ -116,6 +118,17 @@ struct LearnArgs {
     /// Worker threads (default: one per core). The result does not depend on it.
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
+    /// Worker processes (`fuzzy-irl-worker`) sharing the islands over
+    /// iceoryx2; 0 (default) runs the islands in this process. The result
+    /// does not depend on it.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    workers: u32,
+    /// The worker executable (default: `fuzzy-irl-worker` beside this one).
+    #[arg(long, value_name = "PATH")]
+    worker_bin: Option<PathBuf>,
+    /// Run id naming the iceoryx2 services (default: made from the process id and time).
+    #[arg(long, value_name = "ID")]
+    run_id: Option<String>,
     /// No progress bar or summary.
     #[arg(long)]
     quiet: bool,
@@ -224,11 +237,148 @@ fn run_learn(
     let eval = Evaluator::build(&problem, config.delta, args.evaluator).map_err(usage)?;
     let precompute_s = t0.elapsed().as_secs_f64();
 
+    if args.workers == 0 {
+        let transport = InProcess::new(&eval, &config);
+        return drive(
+            args,
+            &config,
+            &problem,
+            &eval,
+            transport,
+            state,
+            prior_wall_s,
+            precompute_s,
+            out,
+        );
+    }
+    let run_id = match &args.run_id {
+        Some(id) => {
+            fuzzy_irl::ipc::check_run_id(id)
+                .map_err(|e| usage(anyhow::anyhow!("--run-id: {e}")))?;
+            id.clone()
+        }
+        None => format!(
+            "{}-{}",
+            std::process::id(),
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_nanos())
+        ),
+    };
+    let worker_bin = match &args.worker_bin {
+        Some(p) => p.clone(),
+        None => std::env::current_exe()
+            .context("cannot locate this executable")?
+            .with_file_name("fuzzy-irl-worker"),
+    };
+    if !worker_bin.is_file() {
+        return Err(usage(anyhow::anyhow!(
+            "--worker-bin: no worker executable at {} (build it with `cargo build --release --workspace`)",
+            worker_bin.display()
+        )));
+    }
+    let transport = IceoryxTransport::new(&run_id, args.workers, config.clone(), args.evaluator)
+        .context("cannot open the iceoryx2 services")?;
+    let mut children = Children(Vec::new());
+    for i in 0..args.workers {
+        let child = std::process::Command::new(&worker_bin)
+            .args([
+                "--run-id",
+                &run_id,
+                "--index",
+                &i.to_string(),
+                "--workers",
+                &args.workers.to_string(),
+            ])
+            .args(if args.quiet {
+                &["--quiet"][..]
+            } else {
+                &[][..]
+            })
+            .spawn()
+            .with_context(|| format!("cannot start {}", worker_bin.display()))?;
+        children.0.push(child);
+    }
+    transport
+        .wait_for_workers(Duration::from_secs(30))
+        .context("the workers did not connect")?;
+    let result = drive(
+        args,
+        &config,
+        &problem,
+        &eval,
+        transport,
+        state,
+        prior_wall_s,
+        precompute_s,
+        out,
+    );
+    children.finish();
+    result
+}
+
+/// Worker processes, killed if still running when dropped.
+#[derive(Debug)]
+struct Children(Vec<std::process::Child>);
+
+impl Children {
+    /// Waits up to 5 s for the workers to exit (after `Stop`), then kills the rest.
+    fn finish(&mut self) {
+        let deadline = Instant::now() + Duration::from_secs(5);
+        for c in &mut self.0 {
+            while Instant::now() < deadline {
+                if let Ok(Some(_)) = c.try_wait() {
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        }
+    }
+}
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            if let Ok(None) = c.try_wait() {
+                let _ = c.kill();
+            }
+            let _ = c.wait();
+        }
+    }
+}
+
+/// Stops the workers when the coordinator's transport is done with.
+trait Finish {
+    fn finish(&self) {}
+}
+
+impl Finish for InProcess<'_> {}
+
+impl Finish for IceoryxTransport {
+    fn finish(&self) {
+        if let Err(e) = self.stop() {
+            eprintln!("warning: could not tell the workers to stop: {e}");
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn drive<T: Transport + Finish>(
+    args: &LearnArgs,
+    config: &Config,
+    problem: &WallFollowing,
+    eval: &Evaluator,
+    transport: T,
+    state: Option<LearnState>,
+    prior_wall_s: f64,
+    precompute_s: f64,
+    out: &Path,
+) -> Result<(), Failure> {
+    let config = config.clone();
     let resumed = state.is_some();
-    let transport = InProcess::new(&eval, &config);
     let learner = match state {
-        Some(s) => Learner::resume(&eval, transport, s).map_err(usage)?,
-        None => Learner::new(&eval, transport),
+        Some(s) => Learner::resume(eval, transport, s).map_err(usage)?,
+        None => Learner::new(eval, transport),
     };
     let mut learner = learner.max_rules(args.max_rules);
 
@@ -262,15 +412,17 @@ fn run_learn(
             .save(&checkpoint_path)
             .map_err(|e| e.to_string())
         })
-        .context("learning failed")?;
+        .context("learning failed");
     let wall_s = prior_wall_s + t1.elapsed().as_secs_f64();
     bar.finish_and_clear();
-    let state = learner.into_state();
+    let (state, transport) = learner.into_parts();
+    transport.finish();
+    let stop = stop?;
 
     let rules = RulesFile::new(
         problem.name(),
         &config,
-        &eval,
+        eval,
         problem.inputs(),
         problem.outputs(),
         &state.rules,
@@ -528,6 +680,9 @@ fn reproduce(args: ReproduceArgs) -> Result<(), Failure> {
         out: learn_dir.clone(),
         resume: None,
         threads: args.threads,
+        workers: 0,
+        worker_bin: None,
+        run_id: None,
         quiet: false,
     };
     learn(learn_args)?;

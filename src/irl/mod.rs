@@ -209,6 +209,11 @@ impl<'a, T: Transport> Learner<'a, T> {
     pub fn into_state(self) -> LearnState {
         self.state
     }
+
+    /// Ends the run, giving back the state and the transport.
+    pub fn into_parts(self) -> (LearnState, T) {
+        (self.state, self.transport)
+    }
 }
 
 #[cfg(test)]

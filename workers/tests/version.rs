@@ -1,4 +1,4 @@
-//! The worker binary builds and answers.
+//! The worker binary builds, answers and checks its arguments.
 
 use std::process::Command;
 
@@ -14,10 +14,34 @@ fn worker_reports_its_version() {
 }
 
 #[test]
-fn worker_rejects_unknown_arguments_with_code_2() {
+fn worker_rejects_bad_arguments_with_code_2() {
+    let bin = env!("CARGO_BIN_EXE_fuzzy-irl-worker");
+    for args in [
+        &["--bogus"][..],
+        &["--run-id", "x", "--index", "2", "--workers", "2"][..],
+        &["--run-id", "a/b", "--index", "0", "--workers", "1"][..],
+    ] {
+        let o = Command::new(bin).args(args).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+    }
+}
+
+#[test]
+fn worker_without_a_coordinator_exits_on_its_own() {
+    let id = format!("orphan-{}", std::process::id());
     let o = Command::new(env!("CARGO_BIN_EXE_fuzzy-irl-worker"))
-        .arg("--bogus")
+        .args([
+            "--run-id",
+            &id,
+            "--index",
+            "0",
+            "--workers",
+            "1",
+            "--orphan-timeout-s",
+            "0.5",
+        ])
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(2));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("coordinator is gone"));
 }

@@ -1,0 +1,591 @@
+//! The island model across processes over iceoryx2 shared memory.
+//!
+//! The core (problem, GA, IRL) does not use this module: the coordinator
+//! talks to its islands through [`crate::transport::Transport`], which
+//! [`IceoryxTransport`] implements; a worker process runs [`run_worker`].
+//!
+//! # Protocol
+//! Every service name starts with `fuzzy-irl/<run id>/`, so two runs on one
+//! host never see each other's messages. All payloads are byte slices
+//! holding bincode ([`crate::transport::messages`]); no heap type lives in
+//! shared memory.
+//! - `coord` (coordinator → workers): [`CoordMsg::Start`] carries the round,
+//!   the covered mask, the configuration and evaluator, and which worker
+//!   runs which island (island `k` on worker `k mod N`); [`CoordMsg::Stop`]
+//!   ends the workers.
+//! - `migrate` (worker ↔ worker): [`Migration`]s tagged with round and
+//!   generation; each worker keeps those addressed to its islands.
+//! - `result` (workers → coordinator): [`ResultMsg`], the best candidate of
+//!   each of a worker's islands.
+//!
+//! Each pub-sub service has an event service beside it (`…-ev`); a sender
+//! notifies after sending and a receiver blocks in `Listener::timed_wait`
+//! (no busy loop), draining the subscriber after each wake-up or timeout.
+//! Every decoded message is checked (round, generation, island numbers,
+//! genomes inside the grid); a bad one is dropped and logged, never applied.
+
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+use iceoryx2::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::config::Config;
+use crate::coverage::CoverageMask;
+use crate::eval::{Evaluator, EvaluatorKind};
+use crate::ga::archipelago::{Emigrants, IslandResult, RoundSpec, run_islands};
+use crate::problem::wall_following::WallFollowing;
+use crate::transport::messages::{Migration, decode, encode};
+use crate::transport::{RoundStart, Transport, TransportError};
+
+/// Messages from the coordinator to the workers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum CoordMsg {
+    /// Run a round.
+    Start(StartMsg),
+    /// Exit.
+    Stop,
+}
+
+/// Everything a worker needs to run its islands of one round.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StartMsg {
+    /// Round number.
+    pub round: u32,
+    /// Examples covered so far.
+    pub covered: CoverageMask,
+    /// The run's configuration.
+    pub config: Config,
+    /// The evaluator to use.
+    pub evaluator: EvaluatorKind,
+    /// `workers[k]` is the worker that runs island `k`.
+    pub workers: Vec<u32>,
+}
+
+/// A worker's answer for a round.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResultMsg {
+    /// The worker.
+    pub worker: u32,
+    /// The round.
+    pub round: u32,
+    /// One result per island the worker ran.
+    pub results: Vec<IslandResult>,
+}
+
+/// Errors of the iceoryx2 transport.
+#[derive(Debug, thiserror::Error)]
+pub enum IpcError {
+    /// An iceoryx2 call failed.
+    #[error("iceoryx2: {0}")]
+    Iceoryx(String),
+    /// A message could not be encoded.
+    #[error("message: {0}")]
+    Message(String),
+    /// Waited too long.
+    #[error("timed out after {seconds:.1} s waiting for {what}")]
+    Timeout {
+        /// What was awaited.
+        what: String,
+        /// How long.
+        seconds: f64,
+    },
+    /// The configuration sent by the coordinator cannot be used.
+    #[error("bad setup: {0}")]
+    Setup(String),
+}
+
+impl From<IpcError> for TransportError {
+    fn from(e: IpcError) -> Self {
+        match e {
+            IpcError::Timeout { what, seconds } => TransportError::Timeout { what, seconds },
+            other => TransportError::Io(other.to_string()),
+        }
+    }
+}
+
+fn ice(e: impl std::fmt::Debug) -> IpcError {
+    IpcError::Iceoryx(format!("{e:?}"))
+}
+
+/// Checks a run id: ASCII letters, digits, `-`, `_`, `.`; 1 to 64 characters.
+pub fn check_run_id(id: &str) -> Result<(), String> {
+    let ok = !id.is_empty()
+        && id.len() <= 64
+        && id
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "expected 1 to 64 ASCII letters, digits, '-', '_' or '.', got {id:?}"
+        ))
+    }
+}
+
+/// Largest message a worker or the coordinator sends, bytes.
+const MAX_MESSAGE_BYTES: usize = 1 << 20;
+/// Samples a subscriber can hold before the oldest is overwritten.
+const BUFFER: usize = 256;
+
+type Pub = iceoryx2::port::publisher::Publisher<ipc::Service, [u8], ()>;
+type Sub = iceoryx2::port::subscriber::Subscriber<ipc::Service, [u8], ()>;
+type PubSubFactory =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [u8], ()>;
+type Notifier = iceoryx2::port::notifier::Notifier<ipc::Service>;
+type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
+
+/// One pub-sub channel with its wake-up event.
+#[derive(Debug)]
+struct Channel {
+    service: PubSubFactory,
+    publisher: Option<Pub>,
+    subscriber: Option<Sub>,
+    notifier: Option<Notifier>,
+    listener: Option<Listener>,
+}
+
+impl Channel {
+    fn open(
+        node: &Node<ipc::Service>,
+        name: &str,
+        peers: usize,
+        publish: bool,
+        listen: bool,
+    ) -> Result<Self, IpcError> {
+        let svc_name = ServiceName::new(name).map_err(ice)?;
+        let service = node
+            .service_builder(&svc_name)
+            .publish_subscribe::<[u8]>()
+            .max_publishers(peers)
+            .max_subscribers(peers)
+            .max_nodes(peers)
+            .subscriber_max_buffer_size(BUFFER)
+            .history_size(0)
+            .open_or_create()
+            .map_err(ice)?;
+        let publisher = if publish {
+            Some(
+                service
+                    .publisher_builder()
+                    .initial_max_slice_len(4096)
+                    .allocation_strategy(AllocationStrategy::PowerOfTwo)
+                    .create()
+                    .map_err(ice)?,
+            )
+        } else {
+            None
+        };
+        let subscriber = if listen {
+            Some(
+                service
+                    .subscriber_builder()
+                    .buffer_size(BUFFER)
+                    .create()
+                    .map_err(ice)?,
+            )
+        } else {
+            None
+        };
+        let ev_name = ServiceName::new(&format!("{name}-ev")).map_err(ice)?;
+        let event = node
+            .service_builder(&ev_name)
+            .event()
+            .max_notifiers(peers)
+            .max_listeners(peers)
+            .max_nodes(peers)
+            .open_or_create()
+            .map_err(ice)?;
+        let notifier = if publish {
+            Some(event.notifier_builder().create().map_err(ice)?)
+        } else {
+            None
+        };
+        let listener = if listen {
+            Some(event.listener_builder().create().map_err(ice)?)
+        } else {
+            None
+        };
+        Ok(Self {
+            service,
+            publisher,
+            subscriber,
+            notifier,
+            listener,
+        })
+    }
+
+    fn send<T: Serialize>(&self, msg: &T) -> Result<(), IpcError> {
+        let bytes = encode(msg).map_err(|e| IpcError::Message(e.to_string()))?;
+        if bytes.len() > MAX_MESSAGE_BYTES {
+            return Err(IpcError::Message(format!(
+                "message of {} bytes exceeds {MAX_MESSAGE_BYTES}",
+                bytes.len()
+            )));
+        }
+        let (Some(publisher), Some(notifier)) = (&self.publisher, &self.notifier) else {
+            return Err(IpcError::Message(
+                "this process does not send on this channel".into(),
+            ));
+        };
+        let sample = publisher.loan_slice_uninit(bytes.len()).map_err(ice)?;
+        let sample = sample.write_from_slice(&bytes);
+        sample.send().map_err(ice)?;
+        notifier.notify().map_err(ice)?;
+        Ok(())
+    }
+
+    /// Decodes every waiting message; undecodable ones are logged and dropped.
+    fn drain<T: for<'de> Deserialize<'de>>(&self, who: &str) -> Result<Vec<T>, IpcError> {
+        let mut out = Vec::new();
+        if let Some(sub) = &self.subscriber {
+            while let Some(sample) = sub.receive().map_err(ice)? {
+                match decode::<T>(sample.payload()) {
+                    Ok(m) => out.push(m),
+                    Err(e) => eprintln!(
+                        "{who}: dropped a bad message ({} bytes): {e}",
+                        sample.payload().len()
+                    ),
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// Blocks until notified or `timeout` passes.
+    fn wait(&self, timeout: Duration) -> Result<(), IpcError> {
+        if let Some(l) = &self.listener {
+            l.timed_wait(|_| {}, timeout).map_err(ice)?;
+        }
+        Ok(())
+    }
+}
+
+/// The services of one run.
+#[derive(Debug)]
+struct Services {
+    coord: Channel,
+    migrate: Channel,
+    result: Channel,
+}
+
+/// Service-name prefix of a run.
+pub fn prefix(run_id: &str) -> String {
+    format!("fuzzy-irl/{run_id}")
+}
+
+impl Services {
+    /// `peers` bounds the processes per service (workers + coordinator + spare).
+    fn open(
+        node: &Node<ipc::Service>,
+        run_id: &str,
+        peers: usize,
+        coordinator: bool,
+    ) -> Result<Self, IpcError> {
+        let p = prefix(run_id);
+        let worker = !coordinator;
+        Ok(Self {
+            coord: Channel::open(node, &format!("{p}/coord"), peers, coordinator, worker)?,
+            migrate: Channel::open(node, &format!("{p}/migrate"), peers, worker, worker)?,
+            result: Channel::open(node, &format!("{p}/result"), peers, worker, coordinator)?,
+        })
+    }
+}
+
+fn node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
+    // iceoryx2 logs warnings (e.g. "no config file, using defaults") at
+    // start; keep errors only unless IOX2_LOG_LEVEL says otherwise.
+    set_log_level_from_env_or(LogLevel::Error);
+    let node_name = NodeName::new(name).map_err(ice)?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .create::<ipc::Service>()
+        .map_err(ice)
+}
+
+/// Processes a service may have: workers, the coordinator, and spares for
+/// tools and tests.
+fn peers(workers: usize) -> usize {
+    workers + 4
+}
+
+/// The coordinator's side: runs rounds on worker processes.
+#[derive(Debug)]
+pub struct IceoryxTransport {
+    _node: Node<ipc::Service>,
+    services: Services,
+    config: Config,
+    evaluator: EvaluatorKind,
+    workers: u32,
+    round_timeout: Duration,
+}
+
+impl IceoryxTransport {
+    /// Opens the run's services as coordinator for `workers` workers.
+    pub fn new(
+        run_id: &str,
+        workers: u32,
+        config: Config,
+        evaluator: EvaluatorKind,
+    ) -> Result<Self, IpcError> {
+        let node = node(&format!("fuzzy-irl-coordinator-{run_id}"))?;
+        let services = Services::open(&node, run_id, peers(workers as usize), true)?;
+        Ok(Self {
+            _node: node,
+            services,
+            config,
+            evaluator,
+            workers,
+            round_timeout: Duration::from_secs(600),
+        })
+    }
+
+    /// Waits until `workers` workers listen on the run's services, or fails
+    /// after `timeout`.
+    pub fn wait_for_workers(&self, timeout: Duration) -> Result<(), IpcError> {
+        let start = Instant::now();
+        loop {
+            let n = self
+                .services
+                .coord
+                .service
+                .dynamic_config()
+                .number_of_subscribers();
+            if n >= self.workers as usize {
+                return Ok(());
+            }
+            if start.elapsed() > timeout {
+                return Err(IpcError::Timeout {
+                    what: format!("{} worker(s) to connect ({n} did)", self.workers),
+                    seconds: timeout.as_secs_f64(),
+                });
+            }
+            // Waiting for other processes to start: the only sleep, outside any round.
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Tells every worker to exit.
+    pub fn stop(&self) -> Result<(), IpcError> {
+        self.services.coord.send(&CoordMsg::Stop)
+    }
+}
+
+impl Transport for IceoryxTransport {
+    fn run_round(&mut self, start: &RoundStart) -> Result<Vec<IslandResult>, TransportError> {
+        let k = self.config.islands.count as u32;
+        let msg = StartMsg {
+            round: start.round,
+            covered: start.covered.clone(),
+            config: self.config.clone(),
+            evaluator: self.evaluator,
+            workers: (0..k).map(|i| i % self.workers).collect(),
+        };
+        self.services.coord.send(&CoordMsg::Start(msg))?;
+        let began = Instant::now();
+        let mut results: Vec<Option<IslandResult>> = vec![None; k as usize];
+        while results.iter().any(Option::is_none) {
+            for m in self.services.result.drain::<ResultMsg>("coordinator")? {
+                if m.round != start.round {
+                    continue;
+                }
+                for r in m.results {
+                    let ok = r.round == start.round
+                        && r.island < k
+                        && r.island % self.workers == m.worker;
+                    if ok {
+                        let i = r.island as usize;
+                        results[i] = Some(r);
+                    } else {
+                        eprintln!(
+                            "coordinator: dropped a result for island {} from worker {}",
+                            r.island, m.worker
+                        );
+                    }
+                }
+            }
+            if results.iter().all(Option::is_some) {
+                break;
+            }
+            if began.elapsed() > self.round_timeout {
+                return Err(IpcError::Timeout {
+                    what: format!("the results of round {}", start.round),
+                    seconds: self.round_timeout.as_secs_f64(),
+                }
+                .into());
+            }
+            self.services.result.wait(Duration::from_millis(100))?;
+        }
+        Ok(results.into_iter().flatten().collect())
+    }
+}
+
+/// How a worker ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WorkerExit {
+    /// The coordinator said stop.
+    Stopped,
+    /// The coordinator went away.
+    CoordinatorGone,
+}
+
+/// Runs worker `index` of run `run_id` until the coordinator stops it or
+/// disappears (no coordinator publisher for `orphan_timeout`).
+pub fn run_worker(
+    run_id: &str,
+    index: u32,
+    workers: u32,
+    orphan_timeout: Duration,
+) -> Result<WorkerExit, IpcError> {
+    let node = node(&format!("fuzzy-irl-worker-{run_id}-{index}"))?;
+    let services = Services::open(&node, run_id, peers(workers as usize), false)?;
+    let who = format!("worker {index}");
+    let mut cache: Option<(Config, EvaluatorKind, Evaluator)> = None;
+    let mut pending: HashMap<(u32, u32, u32), Vec<Vec<u16>>> = HashMap::new();
+    let mut last_seen = Instant::now();
+    loop {
+        let msgs = services.coord.drain::<CoordMsg>(&who)?;
+        // The coordinator is the only publisher on `coord`.
+        if services
+            .coord
+            .service
+            .dynamic_config()
+            .number_of_publishers()
+            > 0
+        {
+            last_seen = Instant::now();
+        }
+        for m in msgs {
+            match m {
+                CoordMsg::Stop => return Ok(WorkerExit::Stopped),
+                CoordMsg::Start(start) => {
+                    last_seen = Instant::now();
+                    let results =
+                        run_worker_round(&services, &who, index, &start, &mut cache, &mut pending)?;
+                    services.result.send(&ResultMsg {
+                        worker: index,
+                        round: start.round,
+                        results,
+                    })?;
+                }
+            }
+        }
+        if last_seen.elapsed() > orphan_timeout {
+            return Ok(WorkerExit::CoordinatorGone);
+        }
+        services.coord.wait(Duration::from_millis(100))?;
+    }
+}
+
+fn run_worker_round(
+    services: &Services,
+    who: &str,
+    index: u32,
+    start: &StartMsg,
+    cache: &mut Option<(Config, EvaluatorKind, Evaluator)>,
+    pending: &mut HashMap<(u32, u32, u32), Vec<Vec<u16>>>,
+) -> Result<Vec<IslandResult>, IpcError> {
+    let fresh = !matches!(cache, Some((c, k, _)) if *c == start.config && *k == start.evaluator);
+    if fresh {
+        start
+            .config
+            .validate("<coordinator>")
+            .map_err(|e| IpcError::Setup(e.to_string()))?;
+        let problem = WallFollowing::new(&start.config);
+        let eval = Evaluator::build(&problem, start.config.delta, start.evaluator)
+            .map_err(|e| IpcError::Setup(e.to_string()))?;
+        *cache = Some((start.config.clone(), start.evaluator, eval));
+    }
+    let Some((config, _, eval)) = cache.as_ref() else {
+        return Err(IpcError::Setup("no evaluator".into()));
+    };
+    if start.covered.len() != eval.examples().len() {
+        return Err(IpcError::Setup(format!(
+            "mask of {} examples for a problem of {}",
+            start.covered.len(),
+            eval.examples().len()
+        )));
+    }
+    let k = config.islands.count as u32;
+    if start.workers.len() != k as usize {
+        return Err(IpcError::Setup(
+            "island assignment does not match the island count".into(),
+        ));
+    }
+    let mine: Vec<u32> = (0..k)
+        .filter(|&i| start.workers[i as usize] == index)
+        .collect();
+    pending.retain(|&(round, _, _), _| round >= start.round);
+    let view = eval.view(&start.covered);
+    let spec = RoundSpec {
+        seed: config.seed,
+        round: start.round,
+        view: &view,
+        ga: &config.ga,
+        islands: &config.islands,
+    };
+    let layout = eval.layout().clone();
+    let round = start.round;
+    let exchange = |generation: u32, out: Vec<Emigrants>| -> Result<Vec<Emigrants>, IpcError> {
+        let mut incoming = Vec::new();
+        for (from, genomes) in out {
+            let to = (from + 1) % k;
+            if mine.contains(&to) {
+                incoming.push((to, genomes));
+            } else {
+                services.migrate.send(&Migration {
+                    round,
+                    generation,
+                    from,
+                    to,
+                    genomes,
+                })?;
+            }
+        }
+        // Wait for the migrants of local islands whose neighbour is remote.
+        let needed: Vec<u32> = mine
+            .iter()
+            .copied()
+            .filter(|to| !mine.contains(&((to + k - 1) % k)))
+            .collect();
+        let began = Instant::now();
+        loop {
+            for m in services.migrate.drain::<Migration>(who)? {
+                let plausible = m.round >= round
+                    && m.to < k
+                    && m.from == (m.to + k - 1) % k
+                    && m.genomes.len() <= config.ga.population
+                    && m.genomes.iter().all(|g| layout.is_valid(g));
+                if plausible {
+                    pending.insert((m.round, m.generation, m.to), m.genomes);
+                } else {
+                    eprintln!(
+                        "{who}: dropped an implausible migration (round {}, island {} -> {})",
+                        m.round, m.from, m.to
+                    );
+                }
+            }
+            if needed
+                .iter()
+                .all(|to| pending.contains_key(&(round, generation, *to)))
+            {
+                break;
+            }
+            if began.elapsed() > Duration::from_secs(600) {
+                return Err(IpcError::Timeout {
+                    what: format!("migrants of round {round}, generation {generation}"),
+                    seconds: 600.0,
+                });
+            }
+            services.migrate.wait(Duration::from_millis(100))?;
+        }
+        for to in needed {
+            if let Some(g) = pending.remove(&(round, generation, to)) {
+                incoming.push((to, g));
+            }
+        }
+        Ok(incoming)
+    };
+    run_islands(eval, spec, &mine, exchange)
+}
