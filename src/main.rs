@@ -129,6 +129,9 @@ struct LearnArgs {
     /// Run id naming the iceoryx2 services (default: made from the process id and time).
     #[arg(long, value_name = "ID")]
     run_id: Option<String>,
+    /// How long to wait for the workers to connect, s.
+    #[arg(long, value_name = "S", default_value_t = 30.0)]
+    connect_timeout_s: f64,
     /// No progress bar or summary.
     #[arg(long)]
     quiet: bool,
@@ -277,9 +280,23 @@ fn run_learn(
             worker_bin.display()
         )));
     }
-    let transport = IceoryxTransport::new(&run_id, args.workers, config.clone(), args.evaluator)
-        .context("cannot open the iceoryx2 services")?;
+    let secret = run_secret(&run_id);
+    let transport = IceoryxTransport::new(
+        &run_id,
+        args.workers,
+        config.clone(),
+        args.evaluator,
+        secret,
+    )
+    .context("cannot open the iceoryx2 services")?;
     let mut children = Children(Vec::new());
+    if !args.quiet {
+        eprintln!(
+            "coordinator: run {run_id}, starting {} worker(s) from {}",
+            args.workers,
+            worker_bin.display()
+        );
+    }
     for i in 0..args.workers {
         let child = std::process::Command::new(&worker_bin)
             .args([
@@ -295,13 +312,15 @@ fn run_learn(
             } else {
                 &[][..]
             })
+            .env(fuzzy_irl::ipc::SECRET_ENV, secret.to_string())
             .spawn()
             .with_context(|| format!("cannot start {}", worker_bin.display()))?;
+        if !args.quiet {
+            eprintln!("coordinator: worker {i} is pid {}", child.id());
+        }
         children.0.push(child);
     }
-    transport
-        .wait_for_workers(Duration::from_secs(30))
-        .context("the workers did not connect")?;
+    wait_for_workers(&transport, &mut children, args.connect_timeout_s)?;
     let result = drive(
         args,
         &config,
@@ -315,6 +334,54 @@ fn run_learn(
     );
     children.finish();
     result
+}
+
+/// A per-run secret from the run id, the time and the process id.
+fn run_secret(run_id: &str) -> u64 {
+    use std::hash::{BuildHasher, Hasher};
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write(run_id.as_bytes());
+    h.write_u32(std::process::id());
+    h.write_u128(
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos()),
+    );
+    h.finish()
+}
+
+/// Waits until every worker listens, failing if one exits first or the
+/// time runs out.
+fn wait_for_workers(
+    transport: &IceoryxTransport,
+    children: &mut Children,
+    timeout_s: f64,
+) -> Result<(), Failure> {
+    let start = Instant::now();
+    let want = children.0.len();
+    loop {
+        let n = transport.connected_workers();
+        if n >= want {
+            return Ok(());
+        }
+        for (i, c) in children.0.iter_mut().enumerate() {
+            if let Ok(Some(status)) = c.try_wait() {
+                return Err(anyhow::anyhow!(
+                    "worker {i} (pid {}) exited with {status} before connecting",
+                    c.id()
+                )
+                .into());
+            }
+        }
+        if start.elapsed().as_secs_f64() > timeout_s {
+            return Err(anyhow::anyhow!(
+                "only {n} of {want} worker(s) connected within {timeout_s} s (--connect-timeout-s)"
+            )
+            .into());
+        }
+        // Waiting for other processes to start: outside any round.
+        std::thread::sleep(Duration::from_millis(20));
+    }
 }
 
 /// Worker processes, killed if still running when dropped.
@@ -683,6 +750,7 @@ fn reproduce(args: ReproduceArgs) -> Result<(), Failure> {
         workers: 0,
         worker_bin: None,
         run_id: None,
+        connect_timeout_s: 30.0,
         quiet: false,
     };
     learn(learn_args)?;

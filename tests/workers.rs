@@ -54,18 +54,33 @@ impl Drop for Guard {
     }
 }
 
-fn learn(out: &Path, workers: u32, test: &str) -> Vec<u8> {
-    let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml");
-    let child = Command::new(BIN)
-        .args(["learn", "--quiet", "--islands", "3", "--config"])
-        .arg(&cfg)
+fn small() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml")
+}
+
+fn coordinator(out: &Path, workers: u32, id: &str, extra: &[&str]) -> Command {
+    let mut c = Command::new(BIN);
+    c.args(["learn", "--islands", "3", "--config"])
+        .arg(small())
         .arg("--out")
         .arg(out)
-        .args(["--workers", &workers.to_string(), "--run-id", &run_id(test)])
+        .args(["--workers", &workers.to_string(), "--run-id", id])
         .arg("--worker-bin")
         .arg(worker_bin())
+        .args(extra)
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
+        .stderr(Stdio::piped());
+    c
+}
+
+fn learn(out: &Path, workers: u32, test: &str) -> Vec<u8> {
+    learn_with(out, workers, test, &[])
+}
+
+fn learn_with(out: &Path, workers: u32, test: &str, extra: &[&str]) -> Vec<u8> {
+    let mut args = vec!["--quiet"];
+    args.extend(extra);
+    let child = coordinator(out, workers, &run_id(test), &args)
         .spawn()
         .unwrap();
     let o = Guard(Some(child)).wait(Duration::from_secs(120));
@@ -119,4 +134,185 @@ fn a_missing_worker_binary_is_a_clear_error() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/worker"));
+}
+
+#[test]
+fn a_worker_that_never_connects_fails_the_run_after_the_timeout() {
+    let dir = tempfile::tempdir().unwrap();
+    let fake = dir.path().join("silent-worker");
+    std::fs::write(&fake, "#!/bin/sh\nsleep 30\n").unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let o = Command::new(BIN)
+        .args([
+            "learn",
+            "--quiet",
+            "--workers",
+            "1",
+            "--connect-timeout-s",
+            "0.5",
+            "--worker-bin",
+        ])
+        .arg(&fake)
+        .arg("--out")
+        .arg(dir.path().join("o"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("0 of 1 worker(s) connected within 0.5 s"),
+        "{err}"
+    );
+}
+
+/// Publishes garbage and plausible-but-wrong messages on a running run's
+/// services until it ends; the rule base must not change.
+#[test]
+fn garbage_on_the_services_does_not_change_the_result() {
+    use fuzzy_irl::ipc::{CoordMsg, ResultMsg, StartMsg, publish_raw};
+    use fuzzy_irl::transport::messages::{Migration, encode};
+    let dir = tempfile::tempdir().unwrap();
+    let clean = learn_with(&dir.path().join("clean"), 0, "gclean", &["--delta", "0.9"]);
+    let id = run_id("garbage");
+    let out = dir.path().join("dirty");
+    let child = coordinator(&out, 2, &id, &["--quiet", "--delta", "0.9"])
+        .spawn()
+        .unwrap();
+    let mut guard = Guard(Some(child));
+    let mut config = fuzzy_irl::Config::load(&small()).unwrap();
+    config.islands.count = 3;
+    let covered = fuzzy_irl::CoverageMask::new(840);
+    let messages = vec![
+        vec![0xff; 7],
+        vec![],
+        encode(&CoordMsg::Stop).unwrap()[..0].to_vec(),
+        encode(&Migration {
+            round: 0,
+            generation: 10,
+            from: 0,
+            to: 1,
+            tag: 1,
+            genomes: vec![vec![999; 12]],
+        })
+        .unwrap(),
+        encode(&Migration {
+            round: 3,
+            generation: 10,
+            from: 2,
+            to: 0,
+            tag: 7,
+            genomes: vec![vec![0; 12]],
+        })
+        .unwrap(),
+        encode(&ResultMsg {
+            worker: 0,
+            round: 1,
+            digest: 42,
+            results: vec![],
+        })
+        .unwrap(),
+        encode(&CoordMsg::Start(StartMsg {
+            round: 5,
+            covered,
+            config,
+            evaluator: fuzzy_irl::EvaluatorKind::Grid,
+            workers: vec![0, 1, 0],
+            secret: 0,
+        }))
+        .unwrap(),
+    ];
+    let mut injected_while_running = 0;
+    let start = Instant::now();
+    loop {
+        let running = guard.0.as_mut().unwrap().try_wait().unwrap().is_none();
+        if !running {
+            break;
+        }
+        // Services exist once the coordinator has opened them; until then opening may fail.
+        if publish_raw(&id, 2, &messages).is_ok() {
+            injected_while_running += 1;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "the run did not end"
+        );
+        std::thread::sleep(Duration::from_millis(30));
+    }
+    let o = guard.wait(Duration::from_secs(10));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(injected_while_running > 0, "no garbage reached the run");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("dropped"),
+        "nothing was reported dropped: {err}"
+    );
+    assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
+}
+
+/// A coordinator killed with SIGKILL leaves no worker running, and
+/// `learn --resume` finishes the run with the uninterrupted bytes.
+#[test]
+fn workers_outlive_no_dead_coordinator_and_resume_finishes_the_run() {
+    use std::io::BufRead;
+    let dir = tempfile::tempdir().unwrap();
+    let clean = learn_with(&dir.path().join("clean"), 0, "kclean", &["--delta", "0.9"]);
+    let out = dir.path().join("killed");
+    let mut child = coordinator(&out, 2, &run_id("kill"), &["--delta", "0.9"])
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let mut guard = Guard(Some(child));
+    // Keep draining stderr (the progress bar writes there) and pick out the workers' pids.
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            if let Some(p) = line.split("is pid ").nth(1) {
+                let _ = tx.send(p.trim().parse::<u32>().unwrap());
+            }
+        }
+    });
+    let pids: Vec<u32> = (0..2)
+        .map(|_| {
+            rx.recv_timeout(Duration::from_secs(30))
+                .expect("the coordinator names its workers")
+        })
+        .collect();
+    // Let it commit a few rules, then kill it.
+    let start = Instant::now();
+    while !out.join("checkpoint.bin").exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no checkpoint appeared"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let mut c = guard.0.take().unwrap();
+    c.kill().unwrap();
+    c.wait().unwrap();
+    let alive = |pid: u32| {
+        std::fs::read_to_string(format!("/proc/{pid}/stat"))
+            .map(|s| !s.split(") ").nth(1).unwrap_or("").starts_with('Z'))
+            .unwrap_or(false)
+    };
+    let start = Instant::now();
+    while pids.iter().any(|&p| alive(p)) {
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "workers {pids:?} outlived the coordinator"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let o = Command::new(BIN)
+        .args(["learn", "--quiet", "--workers", "2", "--resume"])
+        .arg(&out)
+        .arg("--worker-bin")
+        .arg(worker_bin())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
 }

@@ -27,6 +27,7 @@
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
+use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -60,6 +61,28 @@ pub struct StartMsg {
     pub evaluator: EvaluatorKind,
     /// `workers[k]` is the worker that runs island `k`.
     pub workers: Vec<u32>,
+    /// The run's secret, known to the coordinator and the workers it
+    /// starts (environment variable [`SECRET_ENV`]); a start without it is
+    /// dropped. Not security, but it keeps a stray or misbehaving process
+    /// that publishes plausible messages from driving the workers.
+    pub secret: u64,
+}
+
+/// Environment variable through which the coordinator hands its workers
+/// the run's secret.
+pub const SECRET_ENV: &str = "FUZZY_IRL_RUN_SECRET";
+
+impl StartMsg {
+    /// A digest of what the round's results depend on (round, mask,
+    /// configuration, evaluator, assignment), echoed in every result, so a
+    /// result computed for another start is never applied.
+    pub fn digest(&self) -> u64 {
+        let bytes = encode(self).unwrap_or_default();
+        // FNV-1a: stable across processes and builds.
+        bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+    }
 }
 
 /// A worker's answer for a round.
@@ -69,6 +92,8 @@ pub struct ResultMsg {
     pub worker: u32,
     /// The round.
     pub round: u32,
+    /// [`StartMsg::digest`] of the start it answers.
+    pub digest: u64,
     /// One result per island the worker ran.
     pub results: Vec<IslandResult>,
 }
@@ -93,6 +118,9 @@ pub enum IpcError {
     /// The configuration sent by the coordinator cannot be used.
     #[error("bad setup: {0}")]
     Setup(String),
+    /// The coordinator process is gone.
+    #[error("the coordinator is gone")]
+    CoordinatorGone,
 }
 
 impl From<IpcError> for TransportError {
@@ -318,6 +346,7 @@ pub struct IceoryxTransport {
     config: Config,
     evaluator: EvaluatorKind,
     workers: u32,
+    secret: u64,
     round_timeout: Duration,
 }
 
@@ -328,6 +357,7 @@ impl IceoryxTransport {
         workers: u32,
         config: Config,
         evaluator: EvaluatorKind,
+        secret: u64,
     ) -> Result<Self, IpcError> {
         let node = node(&format!("fuzzy-irl-coordinator-{run_id}"))?;
         let services = Services::open(&node, run_id, peers(workers as usize), true)?;
@@ -337,33 +367,18 @@ impl IceoryxTransport {
             config,
             evaluator,
             workers,
+            secret,
             round_timeout: Duration::from_secs(600),
         })
     }
 
-    /// Waits until `workers` workers listen on the run's services, or fails
-    /// after `timeout`.
-    pub fn wait_for_workers(&self, timeout: Duration) -> Result<(), IpcError> {
-        let start = Instant::now();
-        loop {
-            let n = self
-                .services
-                .coord
-                .service
-                .dynamic_config()
-                .number_of_subscribers();
-            if n >= self.workers as usize {
-                return Ok(());
-            }
-            if start.elapsed() > timeout {
-                return Err(IpcError::Timeout {
-                    what: format!("{} worker(s) to connect ({n} did)", self.workers),
-                    seconds: timeout.as_secs_f64(),
-                });
-            }
-            // Waiting for other processes to start: the only sleep, outside any round.
-            std::thread::sleep(Duration::from_millis(20));
-        }
+    /// Workers listening on the run's services now.
+    pub fn connected_workers(&self) -> usize {
+        self.services
+            .coord
+            .service
+            .dynamic_config()
+            .number_of_subscribers()
     }
 
     /// Tells every worker to exit.
@@ -381,13 +396,19 @@ impl Transport for IceoryxTransport {
             config: self.config.clone(),
             evaluator: self.evaluator,
             workers: (0..k).map(|i| i % self.workers).collect(),
+            secret: self.secret,
         };
+        let digest = msg.digest();
         self.services.coord.send(&CoordMsg::Start(msg))?;
         let began = Instant::now();
         let mut results: Vec<Option<IslandResult>> = vec![None; k as usize];
         while results.iter().any(Option::is_none) {
             for m in self.services.result.drain::<ResultMsg>("coordinator")? {
-                if m.round != start.round {
+                if m.round != start.round || m.digest != digest {
+                    eprintln!(
+                        "coordinator: dropped a result of worker {} for another start (round {})",
+                        m.worker, m.round
+                    );
                     continue;
                 }
                 for r in m.results {
@@ -421,6 +442,54 @@ impl Transport for IceoryxTransport {
     }
 }
 
+/// Watches whether the run's coordinator process is alive, through
+/// iceoryx2's node monitoring (a killed process's node reads as dead).
+#[derive(Debug)]
+struct CoordinatorWatch {
+    name: String,
+    last_alive: Instant,
+    last_check: Instant,
+    orphan_timeout: Duration,
+}
+
+impl CoordinatorWatch {
+    fn new(run_id: &str, orphan_timeout: Duration) -> Self {
+        Self {
+            name: format!("fuzzy-irl-coordinator-{run_id}"),
+            last_alive: Instant::now(),
+            last_check: Instant::now(),
+            orphan_timeout,
+        }
+    }
+
+    /// True once no live coordinator node has been seen for the timeout;
+    /// looks at the node list at most every 200 ms.
+    fn gone(&mut self) -> bool {
+        if self.last_check.elapsed() >= Duration::from_millis(200) {
+            self.last_check = Instant::now();
+            let mut alive = false;
+            let _ =
+                Node::<ipc::Service>::list(iceoryx2::config::Config::global_config(), |state| {
+                    if let NodeState::Alive(view) = &state {
+                        if view
+                            .details()
+                            .as_ref()
+                            .is_some_and(|d| d.name().as_str() == self.name)
+                        {
+                            alive = true;
+                            return CallbackProgression::Stop;
+                        }
+                    }
+                    CallbackProgression::Continue
+                });
+            if alive {
+                self.last_alive = Instant::now();
+            }
+        }
+        self.last_alive.elapsed() > self.orphan_timeout
+    }
+}
+
 /// How a worker ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WorkerExit {
@@ -430,12 +499,14 @@ pub enum WorkerExit {
     CoordinatorGone,
 }
 
-/// Runs worker `index` of run `run_id` until the coordinator stops it or
-/// disappears (no coordinator publisher for `orphan_timeout`).
+/// Runs worker `index` of run `run_id` (whose starts carry `secret`) until
+/// the coordinator stops it or disappears (no coordinator publisher for
+/// `orphan_timeout`).
 pub fn run_worker(
     run_id: &str,
     index: u32,
     workers: u32,
+    secret: u64,
     orphan_timeout: Duration,
 ) -> Result<WorkerExit, IpcError> {
     let node = node(&format!("fuzzy-irl-worker-{run_id}-{index}"))?;
@@ -443,35 +514,49 @@ pub fn run_worker(
     let who = format!("worker {index}");
     let mut cache: Option<(Config, EvaluatorKind, Evaluator)> = None;
     let mut pending: HashMap<(u32, u32, u32), Vec<Vec<u16>>> = HashMap::new();
-    let mut last_seen = Instant::now();
+    let mut watch = CoordinatorWatch::new(run_id, orphan_timeout);
     loop {
-        let msgs = services.coord.drain::<CoordMsg>(&who)?;
-        // The coordinator is the only publisher on `coord`.
-        if services
-            .coord
-            .service
-            .dynamic_config()
-            .number_of_publishers()
-            > 0
-        {
-            last_seen = Instant::now();
-        }
-        for m in msgs {
-            match m {
+        for m in services.coord.drain::<CoordMsg>(&who)? {
+            let start = match m {
                 CoordMsg::Stop => return Ok(WorkerExit::Stopped),
-                CoordMsg::Start(start) => {
-                    last_seen = Instant::now();
-                    let results =
-                        run_worker_round(&services, &who, index, &start, &mut cache, &mut pending)?;
-                    services.result.send(&ResultMsg {
-                        worker: index,
-                        round: start.round,
-                        results,
-                    })?;
+                CoordMsg::Start(start) if start.secret != secret => {
+                    eprintln!(
+                        "{who}: dropped a start of round {} without the run's secret",
+                        start.round
+                    );
+                    continue;
                 }
-            }
+                CoordMsg::Start(start) => start,
+            };
+            let round = run_worker_round(
+                &services,
+                &who,
+                index,
+                &start,
+                &mut cache,
+                &mut pending,
+                &mut watch,
+            );
+            let results = match round {
+                Ok(r) => r,
+                Err(IpcError::Setup(e)) => {
+                    eprintln!(
+                        "{who}: dropped an unusable start of round {}: {e}",
+                        start.round
+                    );
+                    continue;
+                }
+                Err(IpcError::CoordinatorGone) => return Ok(WorkerExit::CoordinatorGone),
+                Err(e) => return Err(e),
+            };
+            services.result.send(&ResultMsg {
+                worker: index,
+                round: start.round,
+                digest: start.digest(),
+                results,
+            })?;
         }
-        if last_seen.elapsed() > orphan_timeout {
+        if watch.gone() {
             return Ok(WorkerExit::CoordinatorGone);
         }
         services.coord.wait(Duration::from_millis(100))?;
@@ -485,6 +570,7 @@ fn run_worker_round(
     start: &StartMsg,
     cache: &mut Option<(Config, EvaluatorKind, Evaluator)>,
     pending: &mut HashMap<(u32, u32, u32), Vec<Vec<u16>>>,
+    watch: &mut CoordinatorWatch,
 ) -> Result<Vec<IslandResult>, IpcError> {
     let fresh = !matches!(cache, Some((c, k, _)) if *c == start.config && *k == start.evaluator);
     if fresh {
@@ -527,6 +613,7 @@ fn run_worker_round(
     };
     let layout = eval.layout().clone();
     let round = start.round;
+    let tag = start.digest();
     let exchange = |generation: u32, out: Vec<Emigrants>| -> Result<Vec<Emigrants>, IpcError> {
         let mut incoming = Vec::new();
         for (from, genomes) in out {
@@ -539,6 +626,7 @@ fn run_worker_round(
                     generation,
                     from,
                     to,
+                    tag,
                     genomes,
                 })?;
             }
@@ -554,6 +642,7 @@ fn run_worker_round(
             for m in services.migrate.drain::<Migration>(who)? {
                 let plausible = m.round >= round
                     && m.to < k
+                    && (m.round > round || m.tag == tag)
                     && m.from == (m.to + k - 1) % k
                     && m.genomes.len() <= config.ga.population
                     && m.genomes.iter().all(|g| layout.is_valid(g));
@@ -572,6 +661,9 @@ fn run_worker_round(
             {
                 break;
             }
+            if watch.gone() {
+                return Err(IpcError::CoordinatorGone);
+            }
             if began.elapsed() > Duration::from_secs(600) {
                 return Err(IpcError::Timeout {
                     what: format!("migrants of round {round}, generation {generation}"),
@@ -588,4 +680,30 @@ fn run_worker_round(
         Ok(incoming)
     };
     run_islands(eval, spec, &mine, exchange)
+}
+
+/// Publishes `messages` raw byte strings on each of the run's channels, as
+/// a misbehaving process would (for isolation tests and diagnostics). The
+/// services must exist; `workers` is the run's worker count.
+pub fn publish_raw(run_id: &str, workers: u32, messages: &[Vec<u8>]) -> Result<(), IpcError> {
+    let node = node(&format!("fuzzy-irl-intruder-{run_id}"))?;
+    let p = prefix(run_id);
+    for name in ["coord", "migrate", "result"] {
+        let ch = Channel::open(
+            &node,
+            &format!("{p}/{name}"),
+            peers(workers as usize),
+            true,
+            false,
+        )?;
+        let (Some(publisher), Some(notifier)) = (&ch.publisher, &ch.notifier) else {
+            continue;
+        };
+        for m in messages {
+            let sample = publisher.loan_slice_uninit(m.len()).map_err(ice)?;
+            sample.write_from_slice(m).send().map_err(ice)?;
+            notifier.notify().map_err(ice)?;
+        }
+    }
+    Ok(())
 }

@@ -25,6 +25,9 @@ pub struct Migration {
     pub from: u32,
     /// Receiving island.
     pub to: u32,
+    /// Identifies the round start the migrants belong to (a digest), so
+    /// migrants of another start are never applied.
+    pub tag: u64,
     /// Grid-index genomes.
     pub genomes: Vec<Vec<u16>>,
 }
@@ -65,7 +68,7 @@ mod tests {
         #[test]
         fn migration_round_trips(round in any::<u32>(), generation in any::<u32>(),
                                  genomes in proptest::collection::vec(proptest::collection::vec(any::<u16>(), 12), 0..6)) {
-            let m = Migration { round, generation, from: 1, to: 2, genomes };
+            let m = Migration { round, generation, from: 1, to: 2, tag: 9, genomes };
             let back: Migration = decode(&encode(&m).unwrap()).unwrap();
             prop_assert_eq!(back, m);
         }

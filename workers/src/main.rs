@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
-use fuzzy_irl::ipc::{WorkerExit, check_run_id, run_worker};
+use fuzzy_irl::ipc::{SECRET_ENV, WorkerExit, check_run_id, run_worker};
 
 /// A worker of a `fuzzy-irl learn --workers N` run.
 #[derive(Debug, Parser)]
@@ -59,10 +59,21 @@ fn main() -> ExitCode {
             std::process::id()
         );
     }
+    let secret = match std::env::var(SECRET_ENV) {
+        Ok(v) => match v.parse::<u64>() {
+            Ok(s) => s,
+            Err(_) => {
+                eprintln!("error: {SECRET_ENV}: expected an unsigned integer, got {v:?}");
+                return ExitCode::from(2);
+            }
+        },
+        Err(_) => 0,
+    };
     match run_worker(
         &args.run_id,
         args.index,
         args.workers,
+        secret,
         Duration::from_secs_f64(args.orphan_timeout_s),
     ) {
         Ok(exit) => {
