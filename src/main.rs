@@ -115,7 +115,8 @@ struct LearnArgs {
     /// and islands are used; outputs go to DIR).
     #[arg(long, value_name = "DIR")]
     resume: Option<PathBuf>,
-    /// Worker threads (default: one per core). The result does not depend on it.
+    /// Threads (default: one per core; with --workers, each worker gets
+    /// cores / N). The result does not depend on it.
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
     /// Worker processes (`fuzzy-irl-worker`) sharing the islands over
@@ -297,6 +298,11 @@ fn run_learn(
             worker_bin.display()
         );
     }
+    // Share the cores between the workers unless told otherwise.
+    let worker_threads = args.threads.unwrap_or_else(|| {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        (cores / args.workers as usize).max(1)
+    });
     for i in 0..args.workers {
         let child = std::process::Command::new(&worker_bin)
             .args([
@@ -306,6 +312,8 @@ fn run_learn(
                 &i.to_string(),
                 "--workers",
                 &args.workers.to_string(),
+                "--threads",
+                &worker_threads.to_string(),
             ])
             .args(if args.quiet {
                 &["--quiet"][..]
@@ -321,6 +329,9 @@ fn run_learn(
         children.0.push(child);
     }
     wait_for_workers(&transport, &mut children, args.connect_timeout_s)?;
+    transport
+        .prepare_workers(Duration::from_secs(600))
+        .context("the workers could not get ready")?;
     let result = drive(
         args,
         &config,
@@ -414,9 +425,13 @@ impl Drop for Children {
     }
 }
 
-/// Stops the workers when the coordinator's transport is done with.
+/// Stops the workers when the coordinator's transport is done with, and
+/// reports its messaging cost.
 trait Finish {
     fn finish(&self) {}
+    fn messaging_s_per_round(&self) -> Option<f64> {
+        None
+    }
 }
 
 impl Finish for InProcess<'_> {}
@@ -426,6 +441,9 @@ impl Finish for IceoryxTransport {
         if let Err(e) = self.stop() {
             eprintln!("warning: could not tell the workers to stop: {e}");
         }
+    }
+    fn messaging_s_per_round(&self) -> Option<f64> {
+        Some(self.messaging_per_round_s())
     }
 }
 
@@ -484,6 +502,7 @@ fn drive<T: Transport + Finish>(
     bar.finish_and_clear();
     let (state, transport) = learner.into_parts();
     transport.finish();
+    let messaging_s_per_round = transport.messaging_s_per_round();
     let stop = stop?;
 
     let rules = RulesFile::new(
@@ -510,6 +529,8 @@ fn drive<T: Transport + Finish>(
         peak_rss_bytes: peak_rss_bytes(),
         threads: rayon::current_num_threads(),
         resumed,
+        workers: args.workers,
+        messaging_s_per_round,
     };
     write_json(&out.join("rules.json"), &rules)?;
     write_json(&out.join("learn.json"), &report)?;

@@ -379,6 +379,11 @@ pub struct LearnReport {
     pub threads: usize,
     /// Whether this run continued from a checkpoint.
     pub resumed: bool,
+    /// Worker processes (0: islands in this process).
+    pub workers: u32,
+    /// With workers: mean time per round outside the workers' computation
+    /// (messages and wake-ups), s.
+    pub messaging_s_per_round: Option<f64>,
 }
 
 /// Peak resident set size of this process (`VmHWM`), or 0 where unknown.

@@ -9,14 +9,15 @@
 //! host never see each other's messages. All payloads are byte slices
 //! holding bincode ([`crate::transport::messages`]); no heap type lives in
 //! shared memory.
-//! - `coord` (coordinator → workers): [`CoordMsg::Start`] carries the round,
+//! - `coord` (coordinator → workers): [`CoordMsg::Prepare`] has the workers
+//!   build their score tables before the first round; [`CoordMsg::Start`] carries the round,
 //!   the covered mask, the configuration and evaluator, and which worker
 //!   runs which island (island `k` on worker `k mod N`); [`CoordMsg::Stop`]
 //!   ends the workers.
 //! - `migrate` (worker ↔ worker): [`Migration`]s tagged with round and
 //!   generation; each worker keeps those addressed to its islands.
-//! - `result` (workers → coordinator): [`ResultMsg`], the best candidate of
-//!   each of a worker's islands.
+//! - `result` (workers → coordinator): [`WorkerMsg::Ready`], then per round
+//!   a [`ResultMsg`], the best candidate of each of a worker's islands.
 //!
 //! Each pub-sub service has an event service beside it (`…-ev`); a sender
 //! notifies after sending and a receiver blocks in `Listener::timed_wait`
@@ -42,10 +43,32 @@ use crate::transport::{RoundStart, Transport, TransportError};
 /// Messages from the coordinator to the workers.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum CoordMsg {
+    /// Build the score tables for this configuration now, and say
+    /// [`WorkerMsg::Ready`] (so the rounds do not include them).
+    Prepare {
+        /// The run's configuration.
+        config: Config,
+        /// The evaluator to use.
+        evaluator: EvaluatorKind,
+        /// The run's secret.
+        secret: u64,
+    },
     /// Run a round.
     Start(StartMsg),
     /// Exit.
     Stop,
+}
+
+/// Messages from a worker to the coordinator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum WorkerMsg {
+    /// The worker's score tables are built.
+    Ready {
+        /// The worker.
+        worker: u32,
+    },
+    /// A round's results.
+    Result(ResultMsg),
 }
 
 /// Everything a worker needs to run its islands of one round.
@@ -94,6 +117,9 @@ pub struct ResultMsg {
     pub round: u32,
     /// [`StartMsg::digest`] of the start it answers.
     pub digest: u64,
+    /// Seconds the worker spent on the round, from receiving the start to
+    /// sending this (evolution, plus waiting for migrants).
+    pub compute_s: f64,
     /// One result per island the worker ran.
     pub results: Vec<IslandResult>,
 }
@@ -348,6 +374,8 @@ pub struct IceoryxTransport {
     workers: u32,
     secret: u64,
     round_timeout: Duration,
+    rounds: u64,
+    messaging_s: f64,
 }
 
 impl IceoryxTransport {
@@ -369,6 +397,8 @@ impl IceoryxTransport {
             workers,
             secret,
             round_timeout: Duration::from_secs(600),
+            rounds: 0,
+            messaging_s: 0.0,
         })
     }
 
@@ -379,6 +409,53 @@ impl IceoryxTransport {
             .service
             .dynamic_config()
             .number_of_subscribers()
+    }
+
+    /// Mean time per round spent outside the workers' computation: the
+    /// coordinator's wall time of a round minus the longest worker's
+    /// `compute_s` (sending the start, waking up, receiving the results).
+    pub fn messaging_per_round_s(&self) -> f64 {
+        if self.rounds == 0 {
+            0.0
+        } else {
+            self.messaging_s / self.rounds as f64
+        }
+    }
+
+    /// Has every worker build its score tables, and waits until all say
+    /// they are ready (or `timeout` passes).
+    pub fn prepare_workers(&self, timeout: Duration) -> Result<(), IpcError> {
+        self.services.coord.send(&CoordMsg::Prepare {
+            config: self.config.clone(),
+            evaluator: self.evaluator,
+            secret: self.secret,
+        })?;
+        let began = Instant::now();
+        let mut ready = vec![false; self.workers as usize];
+        while ready.iter().any(|r| !r) {
+            for m in self.services.result.drain::<WorkerMsg>("coordinator")? {
+                if let WorkerMsg::Ready { worker } = m {
+                    if let Some(r) = ready.get_mut(worker as usize) {
+                        *r = true;
+                    }
+                }
+            }
+            if ready.iter().all(|r| *r) {
+                break;
+            }
+            if began.elapsed() > timeout {
+                return Err(IpcError::Timeout {
+                    what: format!(
+                        "the workers to build their score tables ({} of {} ready)",
+                        ready.iter().filter(|r| **r).count(),
+                        self.workers
+                    ),
+                    seconds: timeout.as_secs_f64(),
+                });
+            }
+            self.services.result.wait(Duration::from_millis(100))?;
+        }
+        Ok(())
     }
 
     /// Tells every worker to exit.
@@ -402,8 +479,10 @@ impl Transport for IceoryxTransport {
         self.services.coord.send(&CoordMsg::Start(msg))?;
         let began = Instant::now();
         let mut results: Vec<Option<IslandResult>> = vec![None; k as usize];
+        let mut compute_s = 0.0f64;
         while results.iter().any(Option::is_none) {
-            for m in self.services.result.drain::<ResultMsg>("coordinator")? {
+            for m in self.services.result.drain::<WorkerMsg>("coordinator")? {
+                let WorkerMsg::Result(m) = m else { continue };
                 if m.round != start.round || m.digest != digest {
                     eprintln!(
                         "coordinator: dropped a result of worker {} for another start (round {})",
@@ -411,6 +490,7 @@ impl Transport for IceoryxTransport {
                     );
                     continue;
                 }
+                compute_s = compute_s.max(m.compute_s);
                 for r in m.results {
                     let ok = r.round == start.round
                         && r.island < k
@@ -438,6 +518,8 @@ impl Transport for IceoryxTransport {
             }
             self.services.result.wait(Duration::from_millis(100))?;
         }
+        self.rounds += 1;
+        self.messaging_s += (began.elapsed().as_secs_f64() - compute_s).max(0.0);
         Ok(results.into_iter().flatten().collect())
     }
 }
@@ -519,6 +601,19 @@ pub fn run_worker(
         for m in services.coord.drain::<CoordMsg>(&who)? {
             let start = match m {
                 CoordMsg::Stop => return Ok(WorkerExit::Stopped),
+                CoordMsg::Prepare { secret: s, .. } if s != secret => {
+                    eprintln!("{who}: dropped a prepare without the run's secret");
+                    continue;
+                }
+                CoordMsg::Prepare {
+                    config, evaluator, ..
+                } => {
+                    match prepare(&mut cache, &config, evaluator) {
+                        Ok(()) => services.result.send(&WorkerMsg::Ready { worker: index })?,
+                        Err(e) => eprintln!("{who}: dropped an unusable prepare: {e}"),
+                    }
+                    continue;
+                }
                 CoordMsg::Start(start) if start.secret != secret => {
                     eprintln!(
                         "{who}: dropped a start of round {} without the run's secret",
@@ -528,6 +623,7 @@ pub fn run_worker(
                 }
                 CoordMsg::Start(start) => start,
             };
+            let began = Instant::now();
             let round = run_worker_round(
                 &services,
                 &who,
@@ -549,12 +645,13 @@ pub fn run_worker(
                 Err(IpcError::CoordinatorGone) => return Ok(WorkerExit::CoordinatorGone),
                 Err(e) => return Err(e),
             };
-            services.result.send(&ResultMsg {
+            services.result.send(&WorkerMsg::Result(ResultMsg {
                 worker: index,
                 round: start.round,
                 digest: start.digest(),
+                compute_s: began.elapsed().as_secs_f64(),
                 results,
-            })?;
+            }))?;
         }
         if watch.gone() {
             return Ok(WorkerExit::CoordinatorGone);
@@ -563,6 +660,26 @@ pub fn run_worker(
     }
 }
 
+/// Builds (or keeps) the score tables for `config` and `evaluator`.
+fn prepare(
+    cache: &mut Option<(Config, EvaluatorKind, Evaluator)>,
+    config: &Config,
+    evaluator: EvaluatorKind,
+) -> Result<(), IpcError> {
+    let fresh = !matches!(cache, Some((c, k, _)) if c == config && *k == evaluator);
+    if fresh {
+        config
+            .validate("<coordinator>")
+            .map_err(|e| IpcError::Setup(e.to_string()))?;
+        let problem = WallFollowing::new(config);
+        let eval = Evaluator::build(&problem, config.delta, evaluator)
+            .map_err(|e| IpcError::Setup(e.to_string()))?;
+        *cache = Some((config.clone(), evaluator, eval));
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
 fn run_worker_round(
     services: &Services,
     who: &str,
@@ -572,17 +689,7 @@ fn run_worker_round(
     pending: &mut HashMap<(u32, u32, u32), Vec<Vec<u16>>>,
     watch: &mut CoordinatorWatch,
 ) -> Result<Vec<IslandResult>, IpcError> {
-    let fresh = !matches!(cache, Some((c, k, _)) if *c == start.config && *k == start.evaluator);
-    if fresh {
-        start
-            .config
-            .validate("<coordinator>")
-            .map_err(|e| IpcError::Setup(e.to_string()))?;
-        let problem = WallFollowing::new(&start.config);
-        let eval = Evaluator::build(&problem, start.config.delta, start.evaluator)
-            .map_err(|e| IpcError::Setup(e.to_string()))?;
-        *cache = Some((start.config.clone(), start.evaluator, eval));
-    }
+    prepare(cache, &start.config, start.evaluator)?;
     let Some((config, _, eval)) = cache.as_ref() else {
         return Err(IpcError::Setup("no evaluator".into()));
     };

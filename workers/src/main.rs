@@ -25,6 +25,9 @@ struct Args {
     /// Exit when no coordinator has been seen for this long, s.
     #[arg(long, value_name = "S", default_value_t = 5.0)]
     orphan_timeout_s: f64,
+    /// Threads for this worker's islands (default: one per core).
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
     /// Print nothing but errors.
     #[arg(long)]
     quiet: bool,
@@ -58,6 +61,19 @@ fn main() -> ExitCode {
             args.run_id,
             std::process::id()
         );
+    }
+    if let Some(n) = args.threads {
+        if n == 0 {
+            eprintln!("error: --threads: expected at least 1 thread, got 0");
+            return ExitCode::from(2);
+        }
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+        {
+            eprintln!("error: cannot start {n} threads: {e}");
+            return ExitCode::from(1);
+        }
     }
     let secret = match std::env::var(SECRET_ENV) {
         Ok(v) => match v.parse::<u64>() {

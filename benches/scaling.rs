@@ -1,0 +1,95 @@
+//! Scaling of the island model on this machine: the paper's configuration
+//! with K = 2 islands, in-process and with 1 and 2 worker processes, with
+//! the `grid` evaluator (a whole run) and the `scan` evaluator (3 rules,
+//! `--max-rules`). Prints a table: learning wall time (rounds only, from
+//! `learn.json`), speedup against 1 worker, parallel efficiency, and the
+//! mean time per round spent in messaging. Each figure is the median of
+//! three runs.
+//!
+//! `cargo bench --bench scaling` (needs the worker: `cargo build --release --workspace`).
+
+use std::path::Path;
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
+
+/// Median of three runs (this machine's timings vary by ±20 % run to run).
+fn run(out: &Path, evaluator: &str, workers: u32) -> (f64, Option<f64>, u64) {
+    let mut runs: Vec<(f64, Option<f64>, u64)> =
+        (0..3).map(|_| run_once(out, evaluator, workers)).collect();
+    runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    runs[1]
+}
+
+fn run_once(out: &Path, evaluator: &str, workers: u32) -> (f64, Option<f64>, u64) {
+    let mut c = Command::new(BIN);
+    c.args([
+        "learn",
+        "--quiet",
+        "--islands",
+        "2",
+        "--evaluator",
+        evaluator,
+    ])
+    .args(["--workers", &workers.to_string()])
+    .arg("--out")
+    .arg(out);
+    if evaluator == "scan" {
+        c.args(["--max-rules", "3"]);
+    }
+    let o = c.output().expect("fuzzy-irl runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("learn.json")).expect("learn.json"))
+            .expect("JSON");
+    (
+        report["wall_s"].as_f64().unwrap_or(f64::NAN),
+        report["messaging_s_per_round"].as_f64(),
+        report["rules"].as_u64().unwrap_or(0),
+    )
+}
+
+fn main() {
+    let worker = Path::new(BIN).with_file_name("fuzzy-irl-worker");
+    if !worker.is_file() {
+        eprintln!("build the worker first: cargo build --release --workspace");
+        std::process::exit(1);
+    }
+    let dir = std::env::temp_dir().join(format!("fuzzy-irl-scaling-{}", std::process::id()));
+    println!(
+        "| evaluator | mode | rules | wall s | speedup vs 1 worker | efficiency | messaging ms/round |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for evaluator in ["grid", "scan"] {
+        let rows: Vec<(String, u32, (f64, Option<f64>, u64))> =
+            [(0u32, "in-process"), (1, "1 worker"), (2, "2 workers")]
+                .iter()
+                .map(|&(w, name)| {
+                    (
+                        name.to_string(),
+                        w,
+                        run(&dir.join(format!("{evaluator}-{w}")), evaluator, w),
+                    )
+                })
+                .collect();
+        let one = rows[1].2.0;
+        for (name, w, (wall, msg, rules)) in &rows {
+            let speedup = one / wall;
+            let efficiency = if *w > 0 {
+                format!("{:.2}", speedup / f64::from(*w))
+            } else {
+                "–".into()
+            };
+            let msg = msg.map_or("–".into(), |m| format!("{:.3}", m * 1e3));
+            println!(
+                "| {evaluator} | {name} | {rules} | {wall:.2} | {speedup:.2} | {efficiency} | {msg} |"
+            );
+        }
+        let overhead = rows[2].2.0 / rows[0].2.0 - 1.0;
+        println!(
+            "| {evaluator} | 2 workers vs in-process | | | | | {:+.0} % wall time |",
+            overhead * 100.0
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
