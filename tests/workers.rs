@@ -170,7 +170,7 @@ fn a_worker_that_never_connects_fails_the_run_after_the_timeout() {
 /// services until it ends; the rule base must not change.
 #[test]
 fn garbage_on_the_services_does_not_change_the_result() {
-    use fuzzy_irl::ipc::{CoordMsg, ResultMsg, StartMsg, publish_raw};
+    use fuzzy_irl::ipc::{CoordMsg, ResultMsg, StartMsg, WorkerMsg, publish_raw};
     use fuzzy_irl::transport::messages::{Migration, encode};
     let dir = tempfile::tempdir().unwrap();
     let clean = learn_with(&dir.path().join("clean"), 0, "gclean", &["--delta", "0.9"]);
@@ -205,13 +205,15 @@ fn garbage_on_the_services_does_not_change_the_result() {
             genomes: vec![vec![0; 12]],
         })
         .unwrap(),
-        encode(&ResultMsg {
+        encode(&WorkerMsg::Result(ResultMsg {
             worker: 0,
             round: 1,
             digest: 42,
+            compute_s: 0.0,
             results: vec![],
-        })
+        }))
         .unwrap(),
+        encode(&WorkerMsg::Ready { worker: 7 }).unwrap(),
         encode(&CoordMsg::Start(StartMsg {
             round: 5,
             covered,
