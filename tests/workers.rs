@@ -140,7 +140,7 @@ fn a_missing_worker_binary_is_a_clear_error() {
 fn a_worker_that_never_connects_fails_the_run_after_the_timeout() {
     let dir = tempfile::tempdir().unwrap();
     let fake = dir.path().join("silent-worker");
-    std::fs::write(&fake, "#!/bin/sh\nsleep 30\n").unwrap();
+    std::fs::write(&fake, "#!/bin/sh\nexec sleep 30\n").unwrap();
     use std::os::unix::fs::PermissionsExt;
     std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
     let o = Command::new(BIN)
