@@ -241,19 +241,18 @@ fn run_learn(
     let eval = Evaluator::build(&problem, config.delta, args.evaluator).map_err(usage)?;
     let precompute_s = t0.elapsed().as_secs_f64();
 
+    let prepared = Prepared {
+        args,
+        config: &config,
+        problem: &problem,
+        eval: &eval,
+        state,
+        prior_wall_s,
+        precompute_s,
+        out,
+    };
     if args.workers == 0 {
-        let transport = InProcess::new(&eval, &config);
-        return drive(
-            args,
-            &config,
-            &problem,
-            &eval,
-            transport,
-            state,
-            prior_wall_s,
-            precompute_s,
-            out,
-        );
+        return drive(prepared, InProcess::new(&eval, &config));
     }
     let run_id = match &args.run_id {
         Some(id) => {
@@ -332,17 +331,7 @@ fn run_learn(
     transport
         .prepare_workers(Duration::from_secs(600))
         .context("the workers could not get ready")?;
-    let result = drive(
-        args,
-        &config,
-        &problem,
-        &eval,
-        transport,
-        state,
-        prior_wall_s,
-        precompute_s,
-        out,
-    );
+    let result = drive(prepared, transport);
     children.finish();
     result
 }
@@ -448,17 +437,30 @@ impl Finish for IceoryxTransport {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn drive<T: Transport + Finish>(
-    args: &LearnArgs,
-    config: &Config,
-    problem: &WallFollowing,
-    eval: &Evaluator,
-    transport: T,
+/// What a learning run has ready before its first round, whatever the transport.
+struct Prepared<'a> {
+    args: &'a LearnArgs,
+    config: &'a Config,
+    problem: &'a WallFollowing,
+    eval: &'a Evaluator,
     state: Option<LearnState>,
     prior_wall_s: f64,
     precompute_s: f64,
-    out: &Path,
-) -> Result<(), Failure> {
+    out: &'a Path,
+}
+
+/// Runs the rounds through `transport` and writes the outputs.
+fn drive<T: Transport + Finish>(run: Prepared<'_>, transport: T) -> Result<(), Failure> {
+    let Prepared {
+        args,
+        config,
+        problem,
+        eval,
+        state,
+        prior_wall_s,
+        precompute_s,
+        out,
+    } = run;
     let config = config.clone();
     let resumed = state.is_some();
     let learner = match state {
