@@ -318,3 +318,69 @@ fn workers_outlive_no_dead_coordinator_and_resume_finishes_the_run() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
 }
+
+/// A worker killed with SIGKILL in the middle of the run: the coordinator
+/// notices, re-runs the round on the surviving worker, and the rule base is
+/// the one of a run without the fault.
+#[test]
+fn a_killed_worker_does_not_change_the_result() {
+    use std::io::BufRead;
+    let dir = tempfile::tempdir().unwrap();
+    let clean = learn_with(&dir.path().join("clean"), 0, "wclean", &["--delta", "0.9"]);
+    let out = dir.path().join("faulty");
+    let mut child = coordinator(&out, 2, &run_id("wkill"), &["--delta", "0.9"])
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let mut guard = Guard(Some(child));
+    let (tx, rx) = std::sync::mpsc::channel();
+    let log = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            if let Some(p) = line.split("is pid ").nth(1) {
+                let _ = tx.send(p.trim().parse::<u32>().unwrap());
+            }
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    let pids: Vec<u32> = (0..2)
+        .map(|_| {
+            rx.recv_timeout(Duration::from_secs(30))
+                .expect("the coordinator names its workers")
+        })
+        .collect();
+    let start = Instant::now();
+    while !out.join("checkpoint.bin").exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no checkpoint appeared"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let kill = Command::new("kill")
+        .args(["-9", &pids[1].to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let mut c = guard.0.take().unwrap();
+    let began = Instant::now();
+    let status = loop {
+        if let Some(s) = c.try_wait().unwrap() {
+            break s;
+        }
+        if began.elapsed() > Duration::from_secs(120) {
+            let _ = c.kill();
+            panic!("the run did not finish after the worker was killed");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let log = log.join().unwrap();
+    assert!(status.success(), "{log}");
+    assert!(log.contains("worker 1 is gone"), "{log}");
+    assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
+}

@@ -147,6 +147,9 @@ pub enum IpcError {
     /// The coordinator process is gone.
     #[error("the coordinator is gone")]
     CoordinatorGone,
+    /// A newer message from the coordinator ends the round in progress.
+    #[error("superseded by a newer start")]
+    Superseded,
 }
 
 impl From<IpcError> for TransportError {
@@ -376,6 +379,8 @@ pub struct IceoryxTransport {
     round_timeout: Duration,
     rounds: u64,
     messaging_s: f64,
+    run_id: String,
+    dead: Vec<bool>,
 }
 
 impl IceoryxTransport {
@@ -399,6 +404,8 @@ impl IceoryxTransport {
             round_timeout: Duration::from_secs(600),
             rounds: 0,
             messaging_s: 0.0,
+            run_id: run_id.to_string(),
+            dead: vec![false; workers as usize],
         })
     }
 
@@ -467,19 +474,11 @@ impl IceoryxTransport {
 impl Transport for IceoryxTransport {
     fn run_round(&mut self, start: &RoundStart) -> Result<Vec<IslandResult>, TransportError> {
         let k = self.config.islands.count as u32;
-        let msg = StartMsg {
-            round: start.round,
-            covered: start.covered.clone(),
-            config: self.config.clone(),
-            evaluator: self.evaluator,
-            workers: (0..k).map(|i| i % self.workers).collect(),
-            secret: self.secret,
-        };
-        let digest = msg.digest();
-        self.services.coord.send(&CoordMsg::Start(msg))?;
         let began = Instant::now();
-        let mut results: Vec<Option<IslandResult>> = vec![None; k as usize];
         let mut compute_s = 0.0f64;
+        let (mut assignment, mut digest) = self.send_start(start)?;
+        let mut results: Vec<Option<IslandResult>> = vec![None; k as usize];
+        let mut last_check = Instant::now();
         while results.iter().any(Option::is_none) {
             for m in self.services.result.drain::<WorkerMsg>("coordinator")? {
                 let WorkerMsg::Result(m) = m else { continue };
@@ -494,7 +493,7 @@ impl Transport for IceoryxTransport {
                 for r in m.results {
                     let ok = r.round == start.round
                         && r.island < k
-                        && r.island % self.workers == m.worker;
+                        && assignment[r.island as usize] == m.worker;
                     if ok {
                         let i = r.island as usize;
                         results[i] = Some(r);
@@ -509,6 +508,16 @@ impl Transport for IceoryxTransport {
             if results.iter().all(Option::is_some) {
                 break;
             }
+            if last_check.elapsed() >= Duration::from_millis(200) {
+                last_check = Instant::now();
+                if self.notice_dead_workers() {
+                    // Re-run the whole round on the survivors: every island's
+                    // work is a function of (seed, round, island, mask), so the
+                    // answer is the same.
+                    (assignment, digest) = self.send_start(start)?;
+                    results = vec![None; k as usize];
+                }
+            }
             if began.elapsed() > self.round_timeout {
                 return Err(IpcError::Timeout {
                     what: format!("the results of round {}", start.round),
@@ -522,6 +531,64 @@ impl Transport for IceoryxTransport {
         self.messaging_s += (began.elapsed().as_secs_f64() - compute_s).max(0.0);
         Ok(results.into_iter().flatten().collect())
     }
+}
+
+impl IceoryxTransport {
+    /// Sends the round's start with islands spread over the live workers;
+    /// returns the assignment and the start's digest.
+    fn send_start(&self, start: &RoundStart) -> Result<(Vec<u32>, u64), IpcError> {
+        let k = self.config.islands.count as u32;
+        let alive: Vec<u32> = (0..self.workers)
+            .filter(|&w| !self.dead[w as usize])
+            .collect();
+        if alive.is_empty() {
+            return Err(IpcError::Setup("every worker has died".into()));
+        }
+        let workers: Vec<u32> = (0..k).map(|i| alive[i as usize % alive.len()]).collect();
+        let msg = StartMsg {
+            round: start.round,
+            covered: start.covered.clone(),
+            config: self.config.clone(),
+            evaluator: self.evaluator,
+            workers: workers.clone(),
+            secret: self.secret,
+        };
+        let digest = msg.digest();
+        self.services.coord.send(&CoordMsg::Start(msg))?;
+        Ok((workers, digest))
+    }
+
+    /// Marks workers whose node is no longer alive; true if one newly died.
+    fn notice_dead_workers(&mut self) -> bool {
+        let alive = alive_node_names();
+        let mut newly = false;
+        for w in 0..self.workers {
+            if !self.dead[w as usize] && !alive.contains(&worker_node_name(&self.run_id, w)) {
+                eprintln!("coordinator: worker {w} is gone; its islands move to the others");
+                self.dead[w as usize] = true;
+                newly = true;
+            }
+        }
+        newly
+    }
+}
+
+/// Names of the iceoryx2 nodes whose processes are alive.
+fn alive_node_names() -> Vec<String> {
+    let mut names = Vec::new();
+    let _ = Node::<ipc::Service>::list(iceoryx2::config::Config::global_config(), |state| {
+        if let NodeState::Alive(view) = &state {
+            if let Some(d) = view.details().as_ref() {
+                names.push(d.name().as_str().to_string());
+            }
+        }
+        CallbackProgression::Continue
+    });
+    names
+}
+
+fn worker_node_name(run_id: &str, index: u32) -> String {
+    format!("fuzzy-irl-worker-{run_id}-{index}")
 }
 
 /// Watches whether the run's coordinator process is alive, through
@@ -591,14 +658,16 @@ pub fn run_worker(
     secret: u64,
     orphan_timeout: Duration,
 ) -> Result<WorkerExit, IpcError> {
-    let node = node(&format!("fuzzy-irl-worker-{run_id}-{index}"))?;
+    let node = node(&worker_node_name(run_id, index))?;
     let services = Services::open(&node, run_id, peers(workers as usize), false)?;
     let who = format!("worker {index}");
     let mut cache: Option<(Config, EvaluatorKind, Evaluator)> = None;
     let mut pending: HashMap<(u32, u32, u32), Vec<Vec<u16>>> = HashMap::new();
     let mut watch = CoordinatorWatch::new(run_id, orphan_timeout);
+    let mut inbox: std::collections::VecDeque<CoordMsg> = std::collections::VecDeque::new();
     loop {
-        for m in services.coord.drain::<CoordMsg>(&who)? {
+        inbox.extend(services.coord.drain::<CoordMsg>(&who)?);
+        while let Some(m) = inbox.pop_front() {
             let start = match m {
                 CoordMsg::Stop => return Ok(WorkerExit::Stopped),
                 CoordMsg::Prepare { secret: s, .. } if s != secret => {
@@ -632,6 +701,7 @@ pub fn run_worker(
                 &mut cache,
                 &mut pending,
                 &mut watch,
+                &mut inbox,
             );
             let results = match round {
                 Ok(r) => r,
@@ -643,6 +713,7 @@ pub fn run_worker(
                     continue;
                 }
                 Err(IpcError::CoordinatorGone) => return Ok(WorkerExit::CoordinatorGone),
+                Err(IpcError::Superseded) => continue,
                 Err(e) => return Err(e),
             };
             services.result.send(&WorkerMsg::Result(ResultMsg {
@@ -688,6 +759,7 @@ fn run_worker_round(
     cache: &mut Option<(Config, EvaluatorKind, Evaluator)>,
     pending: &mut HashMap<(u32, u32, u32), Vec<Vec<u16>>>,
     watch: &mut CoordinatorWatch,
+    inbox: &mut std::collections::VecDeque<CoordMsg>,
 ) -> Result<Vec<IslandResult>, IpcError> {
     prepare(cache, &start.config, start.evaluator)?;
     let Some((config, _, eval)) = cache.as_ref() else {
@@ -770,6 +842,14 @@ fn run_worker_round(
             }
             if watch.gone() {
                 return Err(IpcError::CoordinatorGone);
+            }
+            // A new start (a worker died and islands moved) or a stop ends this round.
+            inbox.extend(services.coord.drain::<CoordMsg>(who)?);
+            if inbox.iter().any(|m| {
+                matches!(m, CoordMsg::Stop)
+                    || matches!(m, CoordMsg::Start(s) if s.secret == start.secret)
+            }) {
+                return Err(IpcError::Superseded);
             }
             if began.elapsed() > Duration::from_secs(600) {
                 return Err(IpcError::Timeout {
