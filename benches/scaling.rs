@@ -13,15 +13,17 @@ use std::process::Command;
 
 const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
 
+/// Learning wall time (s), messaging per round (s), rules.
+type Figures = (f64, Option<f64>, u64);
+
 /// Median of three runs (this machine's timings vary by ±20 % run to run).
-fn run(out: &Path, evaluator: &str, workers: u32) -> (f64, Option<f64>, u64) {
-    let mut runs: Vec<(f64, Option<f64>, u64)> =
-        (0..3).map(|_| run_once(out, evaluator, workers)).collect();
+fn run(out: &Path, evaluator: &str, workers: u32) -> Figures {
+    let mut runs: Vec<Figures> = (0..3).map(|_| run_once(out, evaluator, workers)).collect();
     runs.sort_by(|a, b| a.0.total_cmp(&b.0));
     runs[1]
 }
 
-fn run_once(out: &Path, evaluator: &str, workers: u32) -> (f64, Option<f64>, u64) {
+fn run_once(out: &Path, evaluator: &str, workers: u32) -> Figures {
     let mut c = Command::new(BIN);
     c.args([
         "learn",
@@ -61,7 +63,7 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|---|");
     for evaluator in ["grid", "scan"] {
-        let rows: Vec<(String, u32, (f64, Option<f64>, u64))> =
+        let rows: Vec<(String, u32, Figures)> =
             [(0u32, "in-process"), (1, "1 worker"), (2, "2 workers")]
                 .iter()
                 .map(|&(w, name)| {

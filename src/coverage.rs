@@ -53,7 +53,7 @@ impl CoverageMask {
         if words.len() != len.div_ceil(64) {
             return None;
         }
-        if len % 64 != 0 {
+        if !len.is_multiple_of(64) {
             let last = words.last().copied().unwrap_or(0);
             if last >> (len % 64) != 0 {
                 return None;

@@ -441,10 +441,10 @@ impl IceoryxTransport {
         let mut ready = vec![false; self.workers as usize];
         while ready.iter().any(|r| !r) {
             for m in self.services.result.drain::<WorkerMsg>("coordinator")? {
-                if let WorkerMsg::Ready { worker } = m {
-                    if let Some(r) = ready.get_mut(worker as usize) {
-                        *r = true;
-                    }
+                if let WorkerMsg::Ready { worker } = m
+                    && let Some(r) = ready.get_mut(worker as usize)
+                {
+                    *r = true;
                 }
             }
             if ready.iter().all(|r| *r) {
@@ -577,10 +577,10 @@ impl IceoryxTransport {
 fn alive_node_names() -> Vec<String> {
     let mut names = Vec::new();
     let _ = Node::<ipc::Service>::list(iceoryx2::config::Config::global_config(), |state| {
-        if let NodeState::Alive(view) = &state {
-            if let Some(d) = view.details().as_ref() {
-                names.push(d.name().as_str().to_string());
-            }
+        if let NodeState::Alive(view) = &state
+            && let Some(d) = view.details().as_ref()
+        {
+            names.push(d.name().as_str().to_string());
         }
         CallbackProgression::Continue
     });
@@ -619,15 +619,14 @@ impl CoordinatorWatch {
             let mut alive = false;
             let _ =
                 Node::<ipc::Service>::list(iceoryx2::config::Config::global_config(), |state| {
-                    if let NodeState::Alive(view) = &state {
-                        if view
+                    if let NodeState::Alive(view) = &state
+                        && view
                             .details()
                             .as_ref()
                             .is_some_and(|d| d.name().as_str() == self.name)
-                        {
-                            alive = true;
-                            return CallbackProgression::Stop;
-                        }
+                    {
+                        alive = true;
+                        return CallbackProgression::Stop;
                     }
                     CallbackProgression::Continue
                 });

@@ -249,16 +249,15 @@ impl Environment {
                 .iter()
                 .map(|s| s.distance(&start))
                 .min_by(f64::total_cmp)
+                && d < body_radius_m
             {
-                if d < body_radius_m {
-                    return Err(bad(
-                        "start".into(),
-                        format!(
-                            "the robot's body (radius {body_radius_m} m) at ({}, {}) overlaps wall[{i}] ({d:.3} m from its centre)",
-                            self.start.x_m, self.start.y_m
-                        ),
-                    ));
-                }
+                return Err(bad(
+                    "start".into(),
+                    format!(
+                        "the robot's body (radius {body_radius_m} m) at ({}, {}) overlaps wall[{i}] ({d:.3} m from its centre)",
+                        self.start.x_m, self.start.y_m
+                    ),
+                ));
             }
         }
         Ok(())
