@@ -219,12 +219,26 @@ fn learn(args: LearnArgs) -> Result<(), Failure> {
             "--max-rules: expected at least 1 rule, got 0"
         )));
     }
+    // Check the process flags before anything is written.
+    let worker = if args.workers > 0 {
+        Some(worker_setup(&args)?)
+    } else {
+        None
+    };
+    if args.workers > 0 {
+        if !(args.connect_timeout_s.is_finite() && args.connect_timeout_s > 0.0) {
+            return Err(usage(anyhow::anyhow!(
+                "--connect-timeout-s: expected a time > 0, got {}",
+                args.connect_timeout_s
+            )));
+        }
+    }
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(n) = args.threads {
         pool = pool.num_threads(n);
     }
     let pool = pool.build().context("cannot start the thread pool")?;
-    pool.install(|| run_learn(&args, config, state, prior_wall_s, &out))
+    pool.install(|| run_learn(&args, config, state, prior_wall_s, &out, worker))
 }
 
 fn run_learn(
@@ -233,6 +247,7 @@ fn run_learn(
     state: Option<LearnState>,
     prior_wall_s: f64,
     out: &Path,
+    worker: Option<(String, PathBuf)>,
 ) -> Result<(), Failure> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create output directory {}", out.display()))?;
@@ -251,35 +266,9 @@ fn run_learn(
         precompute_s,
         out,
     };
-    if args.workers == 0 {
+    let Some((run_id, worker_bin)) = worker else {
         return drive(prepared, InProcess::new(&eval, &config));
-    }
-    let run_id = match &args.run_id {
-        Some(id) => {
-            fuzzy_irl::ipc::check_run_id(id)
-                .map_err(|e| usage(anyhow::anyhow!("--run-id: {e}")))?;
-            id.clone()
-        }
-        None => format!(
-            "{}-{}",
-            std::process::id(),
-            std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0, |d| d.as_nanos())
-        ),
     };
-    let worker_bin = match &args.worker_bin {
-        Some(p) => p.clone(),
-        None => std::env::current_exe()
-            .context("cannot locate this executable")?
-            .with_file_name("fuzzy-irl-worker"),
-    };
-    if !worker_bin.is_file() {
-        return Err(usage(anyhow::anyhow!(
-            "--worker-bin: no worker executable at {} (build it with `cargo build --release --workspace`)",
-            worker_bin.display()
-        )));
-    }
     let secret = run_secret(&run_id);
     let transport = IceoryxTransport::new(
         &run_id,
@@ -334,6 +323,38 @@ fn run_learn(
     let result = drive(prepared, transport);
     children.finish();
     result
+}
+
+/// The run id (given or made from the process id and time) and the worker
+/// executable (given or beside this one), checked.
+fn worker_setup(args: &LearnArgs) -> Result<(String, PathBuf), Failure> {
+    let run_id = match &args.run_id {
+        Some(id) => {
+            fuzzy_irl::ipc::check_run_id(id)
+                .map_err(|e| usage(anyhow::anyhow!("--run-id: {e}")))?;
+            id.clone()
+        }
+        None => format!(
+            "{}-{}",
+            std::process::id(),
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_nanos())
+        ),
+    };
+    let worker_bin = match &args.worker_bin {
+        Some(p) => p.clone(),
+        None => std::env::current_exe()
+            .context("cannot locate this executable")?
+            .with_file_name("fuzzy-irl-worker"),
+    };
+    if !worker_bin.is_file() {
+        return Err(usage(anyhow::anyhow!(
+            "--worker-bin: no worker executable at {} (build it with `cargo build --release --workspace`)",
+            worker_bin.display()
+        )));
+    }
+    Ok((run_id, worker_bin))
 }
 
 /// A per-run secret from the run id, the time and the process id.
