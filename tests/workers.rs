@@ -135,13 +135,24 @@ fn a_missing_worker_binary_is_a_clear_error() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/worker"));
     let o = Command::new(BIN)
-        .args(["learn", "--quiet", "--workers", "1", "--run-id", "no spaces", "--out"])
+        .args([
+            "learn",
+            "--quiet",
+            "--workers",
+            "1",
+            "--run-id",
+            "no spaces",
+            "--out",
+        ])
         .arg(dir.path().join("o"))
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--run-id"));
-    assert!(!dir.path().join("o").exists(), "a usage error wrote the output directory");
+    assert!(
+        !dir.path().join("o").exists(),
+        "a usage error wrote the output directory"
+    );
 }
 
 #[test]
