@@ -271,22 +271,22 @@ fn garbage_on_the_services_does_not_change_the_result() {
     assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
 }
 
-/// A coordinator killed with SIGKILL leaves no worker running, and
-/// `learn --resume` finishes the run with the uninterrupted bytes.
-#[test]
-fn workers_outlive_no_dead_coordinator_and_resume_finishes_the_run() {
+/// A running coordinator with 2 workers, after its first checkpoint: the
+/// guard, the workers' pids, and a thread collecting its stderr (which is
+/// drained all along: the progress bar writes there).
+fn running_after_first_rule(
+    out: &Path,
+    id: &str,
+) -> (Guard, Vec<u32>, std::thread::JoinHandle<String>) {
     use std::io::BufRead;
-    let dir = tempfile::tempdir().unwrap();
-    let clean = learn_with(&dir.path().join("clean"), 0, "kclean", &["--delta", "0.9"]);
-    let out = dir.path().join("killed");
-    let mut child = coordinator(&out, 2, &run_id("kill"), &["--delta", "0.9"])
+    let mut child = coordinator(out, 2, id, &["--delta", "0.9"])
         .spawn()
         .unwrap();
     let stderr = child.stderr.take().unwrap();
-    let mut guard = Guard(Some(child));
-    // Keep draining stderr (the progress bar writes there) and pick out the workers' pids.
+    let guard = Guard(Some(child));
     let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
+    let log = std::thread::spawn(move || {
+        let mut all = String::new();
         for line in std::io::BufReader::new(stderr)
             .lines()
             .map_while(Result::ok)
@@ -294,7 +294,10 @@ fn workers_outlive_no_dead_coordinator_and_resume_finishes_the_run() {
             if let Some(p) = line.split("is pid ").nth(1) {
                 let _ = tx.send(p.trim().parse::<u32>().unwrap());
             }
+            all.push_str(&line);
+            all.push('\n');
         }
+        all
     });
     let pids: Vec<u32> = (0..2)
         .map(|_| {
@@ -302,7 +305,6 @@ fn workers_outlive_no_dead_coordinator_and_resume_finishes_the_run() {
                 .expect("the coordinator names its workers")
         })
         .collect();
-    // Let it commit a few rules, then kill it.
     let start = Instant::now();
     while !out.join("checkpoint.bin").exists() {
         assert!(
@@ -311,6 +313,17 @@ fn workers_outlive_no_dead_coordinator_and_resume_finishes_the_run() {
         );
         std::thread::sleep(Duration::from_millis(10));
     }
+    (guard, pids, log)
+}
+
+/// A coordinator killed with SIGKILL leaves no worker running, and
+/// `learn --resume` finishes the run with the uninterrupted bytes.
+#[test]
+fn workers_outlive_no_dead_coordinator_and_resume_finishes_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let clean = learn_with(&dir.path().join("clean"), 0, "kclean", &["--delta", "0.9"]);
+    let out = dir.path().join("killed");
+    let (mut guard, pids, _log) = running_after_first_rule(&out, &run_id("kill"));
     let mut c = guard.0.take().unwrap();
     c.kill().unwrap();
     c.wait().unwrap();
@@ -343,44 +356,10 @@ fn workers_outlive_no_dead_coordinator_and_resume_finishes_the_run() {
 /// the one of a run without the fault.
 #[test]
 fn a_killed_worker_does_not_change_the_result() {
-    use std::io::BufRead;
     let dir = tempfile::tempdir().unwrap();
     let clean = learn_with(&dir.path().join("clean"), 0, "wclean", &["--delta", "0.9"]);
     let out = dir.path().join("faulty");
-    let mut child = coordinator(&out, 2, &run_id("wkill"), &["--delta", "0.9"])
-        .spawn()
-        .unwrap();
-    let stderr = child.stderr.take().unwrap();
-    let mut guard = Guard(Some(child));
-    let (tx, rx) = std::sync::mpsc::channel();
-    let log = std::thread::spawn(move || {
-        let mut all = String::new();
-        for line in std::io::BufReader::new(stderr)
-            .lines()
-            .map_while(Result::ok)
-        {
-            if let Some(p) = line.split("is pid ").nth(1) {
-                let _ = tx.send(p.trim().parse::<u32>().unwrap());
-            }
-            all.push_str(&line);
-            all.push('\n');
-        }
-        all
-    });
-    let pids: Vec<u32> = (0..2)
-        .map(|_| {
-            rx.recv_timeout(Duration::from_secs(30))
-                .expect("the coordinator names its workers")
-        })
-        .collect();
-    let start = Instant::now();
-    while !out.join("checkpoint.bin").exists() {
-        assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "no checkpoint appeared"
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    let (mut guard, pids, log) = running_after_first_rule(&out, &run_id("wkill"));
     let kill = Command::new("kill")
         .args(["-9", &pids[1].to_string()])
         .status()
