@@ -38,6 +38,9 @@ enum Command {
     Learn(LearnArgs),
     /// Drive a learned controller in simulated environments (writes DIR/metrics.json, DIR/<env>.svg).
     Simulate(SimulateArgs),
+    /// Coordinate workers started by hand: like `learn --workers N --run-id ID`,
+    /// but waits for N `fuzzy-irl-worker --run-id ID` to join instead of starting them.
+    Coordinator(LearnArgs),
     /// Learn with the default config, simulate 10 runs per shipped environment,
     /// and print a table shaped like the paper's Table 2.
     Reproduce(ReproduceArgs),
@@ -133,6 +136,9 @@ struct LearnArgs {
     /// How long to wait for the workers to connect, s.
     #[arg(long, value_name = "S", default_value_t = 30.0)]
     connect_timeout_s: f64,
+    /// Set by `fuzzy-irl coordinator`: wait for workers started by hand.
+    #[arg(skip)]
+    manual: bool,
     /// No progress bar or summary.
     #[arg(long)]
     quiet: bool,
@@ -168,6 +174,20 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Learn(args) => learn(args),
+        Command::Coordinator(mut args) => {
+            args.manual = true;
+            if args.run_id.is_none() || args.workers == 0 {
+                Err(usage(anyhow::anyhow!(
+                    "coordinator: expected --run-id ID and --workers N (N >= 1)"
+                )))
+            } else {
+                if args.connect_timeout_s == 30.0 {
+                    // People start workers by hand: give them time.
+                    args.connect_timeout_s = 600.0;
+                }
+                learn(args)
+            }
+        }
         Command::Simulate(args) => simulate(args).map(|_| ()),
         Command::Reproduce(args) => reproduce(args),
     };
@@ -270,7 +290,7 @@ fn run_learn(
         return drive(prepared, InProcess::new(&eval, &config));
     };
     let secret = run_secret(&run_id);
-    let transport = IceoryxTransport::new(
+    let mut transport = IceoryxTransport::new(
         &run_id,
         args.workers,
         config.clone(),
@@ -279,7 +299,15 @@ fn run_learn(
     )
     .context("cannot open the iceoryx2 services")?;
     let mut children = Children(Vec::new());
-    if !args.quiet {
+    if args.manual {
+        eprintln!(
+            "coordinator: run {run_id} waiting for {} worker(s): start each with `fuzzy-irl-worker --run-id {run_id}`",
+            args.workers
+        );
+        transport
+            .admit_workers(Duration::from_secs_f64(args.connect_timeout_s))
+            .context("the workers did not join")?;
+    } else if !args.quiet {
         eprintln!(
             "coordinator: run {run_id}, starting {} worker(s) from {}",
             args.workers,
@@ -291,7 +319,8 @@ fn run_learn(
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         (cores / args.workers as usize).max(1)
     });
-    for i in 0..args.workers {
+    let spawned = if args.manual { 0 } else { args.workers };
+    for i in 0..spawned {
         let child = std::process::Command::new(&worker_bin)
             .args([
                 "--run-id",
@@ -316,7 +345,10 @@ fn run_learn(
         }
         children.0.push(child);
     }
-    wait_for_workers(&transport, &mut children, args.connect_timeout_s)?;
+    if !args.manual {
+        transport.set_worker_pids(children.0.iter().map(std::process::Child::id).collect());
+        wait_for_workers(&transport, &mut children, args.connect_timeout_s)?;
+    }
     transport
         .prepare_workers(Duration::from_secs(600))
         .context("the workers could not get ready")?;
@@ -348,7 +380,14 @@ fn worker_setup(args: &LearnArgs) -> Result<(String, PathBuf), Failure> {
             .context("cannot locate this executable")?
             .with_file_name("fuzzy-irl-worker"),
     };
-    if !worker_bin.is_file() {
+    if args.workers > fuzzy_irl::ipc::MAX_WORKERS {
+        return Err(usage(anyhow::anyhow!(
+            "--workers: expected at most {} workers, got {}",
+            fuzzy_irl::ipc::MAX_WORKERS,
+            args.workers
+        )));
+    }
+    if !args.manual && !worker_bin.is_file() {
         return Err(usage(anyhow::anyhow!(
             "--worker-bin: no worker executable at {} (build it with `cargo build --release --workspace`)",
             worker_bin.display()
@@ -795,6 +834,7 @@ fn reproduce(args: ReproduceArgs) -> Result<(), Failure> {
         worker_bin: None,
         run_id: None,
         connect_timeout_s: 30.0,
+        manual: false,
         quiet: false,
     };
     learn(learn_args)?;

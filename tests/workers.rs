@@ -251,7 +251,7 @@ fn garbage_on_the_services_does_not_change_the_result() {
             break;
         }
         // Services exist once the coordinator has opened them; until then opening may fail.
-        if publish_raw(&id, 2, &messages).is_ok() {
+        if publish_raw(&id, &messages).is_ok() {
             injected_while_running += 1;
         }
         assert!(
@@ -381,4 +381,59 @@ fn a_killed_worker_does_not_change_the_result() {
     assert!(status.success(), "{log}");
     assert!(log.contains("worker 1 is gone"), "{log}");
     assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
+}
+
+/// The manual launch: `fuzzy-irl coordinator` waits for workers started by
+/// hand with only the run id, admits them, and gives the in-process bytes.
+#[test]
+fn workers_started_by_hand_join_the_coordinator() {
+    let dir = tempfile::tempdir().unwrap();
+    let in_process = learn(&dir.path().join("w0"), 0, "hand0");
+    let id = run_id("hand");
+    let out = dir.path().join("hand");
+    let coord = Command::new(BIN)
+        .args([
+            "coordinator",
+            "--quiet",
+            "--islands",
+            "3",
+            "--workers",
+            "2",
+            "--run-id",
+            &id,
+        ])
+        .args(["--connect-timeout-s", "60", "--config"])
+        .arg(small())
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let coord = Guard(Some(coord));
+    let spawn_worker = || {
+        Guard(Some(
+            Command::new(worker_bin())
+                .args(["--run-id", &id, "--join-timeout-s", "60"])
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap(),
+        ))
+    };
+    let w1 = spawn_worker();
+    let w2 = spawn_worker();
+    let o = coord.wait(Duration::from_secs(120));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("waiting for 2 worker(s)"));
+    for w in [w1, w2] {
+        let wo = w.wait(Duration::from_secs(30));
+        assert!(
+            wo.status.success(),
+            "{}",
+            String::from_utf8_lossy(&wo.stderr)
+        );
+        assert!(String::from_utf8_lossy(&wo.stderr).contains("admitted as worker"));
+    }
+    assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), in_process);
 }

@@ -57,6 +57,17 @@ pub enum CoordMsg {
     Start(StartMsg),
     /// Exit.
     Stop,
+    /// Admits a worker that said [`WorkerMsg::Hello`].
+    Welcome {
+        /// The worker's nonce from its hello.
+        nonce: u64,
+        /// Its index.
+        index: u32,
+        /// The number of workers.
+        workers: u32,
+        /// The run's secret.
+        secret: u64,
+    },
 }
 
 /// Messages from a worker to the coordinator.
@@ -69,6 +80,13 @@ pub enum WorkerMsg {
     },
     /// A round's results.
     Result(ResultMsg),
+    /// A worker started by hand asks to join.
+    Hello {
+        /// Its process id.
+        pid: u32,
+        /// A number to recognise the answer by.
+        nonce: u64,
+    },
 }
 
 /// Everything a worker needs to run its islands of one round.
@@ -361,10 +379,14 @@ fn node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
         .map_err(ice)
 }
 
+/// Most workers a run may have.
+pub const MAX_WORKERS: u32 = 60;
+
 /// Processes a service may have: workers, the coordinator, and spares for
-/// tools and tests.
-fn peers(workers: usize) -> usize {
-    workers + 4
+/// tools and tests. The same for every run, so a worker that joins without
+/// knowing N opens the services with the creator's limits.
+fn peers() -> usize {
+    MAX_WORKERS as usize + 4
 }
 
 /// The coordinator's side: runs rounds on worker processes.
@@ -381,6 +403,7 @@ pub struct IceoryxTransport {
     messaging_s: f64,
     run_id: String,
     dead: Vec<bool>,
+    pids: Vec<u32>,
 }
 
 impl IceoryxTransport {
@@ -393,7 +416,7 @@ impl IceoryxTransport {
         secret: u64,
     ) -> Result<Self, IpcError> {
         let node = node(&format!("fuzzy-irl-coordinator-{run_id}"))?;
-        let services = Services::open(&node, run_id, peers(workers as usize), true)?;
+        let services = Services::open(&node, run_id, peers(), true)?;
         Ok(Self {
             _node: node,
             services,
@@ -406,7 +429,56 @@ impl IceoryxTransport {
             messaging_s: 0.0,
             run_id: run_id.to_string(),
             dead: vec![false; workers as usize],
+            pids: Vec::new(),
         })
+    }
+
+    /// Records the process ids of the workers started for this run (worker
+    /// `i` is `pids[i]`), so their deaths can be noticed.
+    pub fn set_worker_pids(&mut self, pids: Vec<u32>) {
+        self.pids = pids;
+    }
+
+    /// Admits `workers` workers started by hand: answers each new
+    /// [`WorkerMsg::Hello`] with its index, until all have joined or
+    /// `timeout` passes. Prints each admission.
+    pub fn admit_workers(&mut self, timeout: Duration) -> Result<(), IpcError> {
+        let began = Instant::now();
+        let mut pids: Vec<u32> = Vec::new();
+        while pids.len() < self.workers as usize {
+            for m in self.services.result.drain::<WorkerMsg>("coordinator")? {
+                let WorkerMsg::Hello { pid, nonce } = m else {
+                    continue;
+                };
+                let index = match pids.iter().position(|&p| p == pid) {
+                    Some(i) => i as u32,
+                    None if pids.len() < self.workers as usize => {
+                        pids.push(pid);
+                        eprintln!("coordinator: worker {} is pid {pid}", pids.len() - 1);
+                        (pids.len() - 1) as u32
+                    }
+                    None => continue,
+                };
+                self.services.coord.send(&CoordMsg::Welcome {
+                    nonce,
+                    index,
+                    workers: self.workers,
+                    secret: self.secret,
+                })?;
+            }
+            if pids.len() == self.workers as usize {
+                break;
+            }
+            if began.elapsed() > timeout {
+                return Err(IpcError::Timeout {
+                    what: format!("{} worker(s) to join ({} did)", self.workers, pids.len()),
+                    seconds: timeout.as_secs_f64(),
+                });
+            }
+            self.services.result.wait(Duration::from_millis(100))?;
+        }
+        self.pids = pids;
+        Ok(())
     }
 
     /// Workers listening on the run's services now.
@@ -563,7 +635,10 @@ impl IceoryxTransport {
         let alive = alive_node_names();
         let mut newly = false;
         for w in 0..self.workers {
-            if !self.dead[w as usize] && !alive.contains(&worker_node_name(&self.run_id, w)) {
+            let Some(&pid) = self.pids.get(w as usize) else {
+                continue;
+            };
+            if !self.dead[w as usize] && !alive.contains(&worker_node_name(&self.run_id, pid)) {
                 eprintln!("coordinator: worker {w} is gone; its islands move to the others");
                 self.dead[w as usize] = true;
                 newly = true;
@@ -587,8 +662,8 @@ fn alive_node_names() -> Vec<String> {
     names
 }
 
-fn worker_node_name(run_id: &str, index: u32) -> String {
-    format!("fuzzy-irl-worker-{run_id}-{index}")
+fn worker_node_name(run_id: &str, pid: u32) -> String {
+    format!("fuzzy-irl-worker-{run_id}-pid{pid}")
 }
 
 /// Watches whether the run's coordinator process is alive, through
@@ -647,23 +722,90 @@ pub enum WorkerExit {
     CoordinatorGone,
 }
 
+/// Joins run `run_id` as a worker started by hand: says hello (again every
+/// second) until the coordinator admits it, then works as [`run_worker`]
+/// with the index, worker count and secret it was given. Waits up to
+/// `join_timeout` for a coordinator.
+pub fn join_and_run_worker(
+    run_id: &str,
+    join_timeout: Duration,
+    orphan_timeout: Duration,
+) -> Result<WorkerExit, IpcError> {
+    let pid = std::process::id();
+    let node = node(&worker_node_name(run_id, pid))?;
+    let services = Services::open(&node, run_id, peers(), false)?;
+    let nonce = u64::from(pid).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as u64);
+    let began = Instant::now();
+    let mut last_hello: Option<Instant> = None;
+    loop {
+        if last_hello.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+            services.result.send(&WorkerMsg::Hello { pid, nonce })?;
+            last_hello = Some(Instant::now());
+        }
+        let mut batch: std::collections::VecDeque<CoordMsg> =
+            services.coord.drain::<CoordMsg>("joining worker")?.into();
+        while let Some(m) = batch.pop_front() {
+            if let CoordMsg::Welcome {
+                nonce: n,
+                index,
+                workers,
+                secret,
+            } = m
+            {
+                if n == nonce {
+                    eprintln!("fuzzy-irl-worker: admitted as worker {index} of {workers}");
+                    // What came after the welcome (e.g. the prepare) is for us too.
+                    return serve(&services, run_id, index, secret, orphan_timeout, batch);
+                }
+            }
+        }
+        if began.elapsed() > join_timeout {
+            return Err(IpcError::Timeout {
+                what: format!("a coordinator of run {run_id} to admit this worker"),
+                seconds: join_timeout.as_secs_f64(),
+            });
+        }
+        services.coord.wait(Duration::from_millis(100))?;
+    }
+}
+
 /// Runs worker `index` of run `run_id` (whose starts carry `secret`) until
 /// the coordinator stops it or disappears (no coordinator publisher for
 /// `orphan_timeout`).
 pub fn run_worker(
     run_id: &str,
     index: u32,
-    workers: u32,
     secret: u64,
     orphan_timeout: Duration,
 ) -> Result<WorkerExit, IpcError> {
-    let node = node(&worker_node_name(run_id, index))?;
-    let services = Services::open(&node, run_id, peers(workers as usize), false)?;
+    let node = node(&worker_node_name(run_id, std::process::id()))?;
+    let services = Services::open(&node, run_id, peers(), false)?;
+    serve(
+        &services,
+        run_id,
+        index,
+        secret,
+        orphan_timeout,
+        Default::default(),
+    )
+}
+
+/// The worker's loop over the coordinator's messages.
+fn serve(
+    services: &Services,
+    run_id: &str,
+    index: u32,
+    secret: u64,
+    orphan_timeout: Duration,
+    mut inbox: std::collections::VecDeque<CoordMsg>,
+) -> Result<WorkerExit, IpcError> {
     let who = format!("worker {index}");
     let mut cache: Option<(Config, EvaluatorKind, Evaluator)> = None;
     let mut pending: HashMap<(u32, u32, u32), Vec<Vec<u16>>> = HashMap::new();
     let mut watch = CoordinatorWatch::new(run_id, orphan_timeout);
-    let mut inbox: std::collections::VecDeque<CoordMsg> = std::collections::VecDeque::new();
     loop {
         inbox.extend(services.coord.drain::<CoordMsg>(&who)?);
         while let Some(m) = inbox.pop_front() {
@@ -690,10 +832,11 @@ pub fn run_worker(
                     continue;
                 }
                 CoordMsg::Start(start) => start,
+                CoordMsg::Welcome { .. } => continue,
             };
             let began = Instant::now();
             let round = run_worker_round(
-                &services,
+                services,
                 &who,
                 index,
                 &start,
@@ -870,18 +1013,12 @@ fn run_worker_round(
 
 /// Publishes `messages` raw byte strings on each of the run's channels, as
 /// a misbehaving process would (for isolation tests and diagnostics). The
-/// services must exist; `workers` is the run's worker count.
-pub fn publish_raw(run_id: &str, workers: u32, messages: &[Vec<u8>]) -> Result<(), IpcError> {
+/// services must exist.
+pub fn publish_raw(run_id: &str, messages: &[Vec<u8>]) -> Result<(), IpcError> {
     let node = node(&format!("fuzzy-irl-intruder-{run_id}"))?;
     let p = prefix(run_id);
     for name in ["coord", "migrate", "result"] {
-        let ch = Channel::open(
-            &node,
-            &format!("{p}/{name}"),
-            peers(workers as usize),
-            true,
-            false,
-        )?;
+        let ch = Channel::open(&node, &format!("{p}/{name}"), peers(), true, false)?;
         let (Some(publisher), Some(notifier)) = (&ch.publisher, &ch.notifier) else {
             continue;
         };

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
-use fuzzy_irl::ipc::{SECRET_ENV, WorkerExit, check_run_id, run_worker};
+use fuzzy_irl::ipc::{SECRET_ENV, WorkerExit, check_run_id, join_and_run_worker, run_worker};
 
 /// A worker of a `fuzzy-irl learn --workers N` run.
 #[derive(Debug, Parser)]
@@ -16,12 +16,17 @@ struct Args {
     /// Run id of the coordinator to join (names the iceoryx2 services).
     #[arg(long, value_name = "ID")]
     run_id: String,
-    /// This worker's index, 0 .. N−1.
-    #[arg(long, value_name = "I")]
-    index: u32,
-    /// Number of workers N of the run.
-    #[arg(long, value_name = "N")]
-    workers: u32,
+    /// This worker's index, 0 .. N−1, when started by the coordinator
+    /// (with --workers). Without it the worker asks the coordinator
+    /// (`fuzzy-irl coordinator`) to admit it.
+    #[arg(long, value_name = "I", requires = "workers")]
+    index: Option<u32>,
+    /// Number of workers N of the run (with --index).
+    #[arg(long, value_name = "N", requires = "index")]
+    workers: Option<u32>,
+    /// How long a worker started by hand waits to be admitted, s.
+    #[arg(long, value_name = "S", default_value_t = 120.0)]
+    join_timeout_s: f64,
     /// Exit when no coordinator has been seen for this long, s.
     #[arg(long, value_name = "S", default_value_t = 5.0)]
     orphan_timeout_s: f64,
@@ -39,10 +44,18 @@ fn main() -> ExitCode {
         eprintln!("error: --run-id: {e}");
         return ExitCode::from(2);
     }
-    if args.workers == 0 || args.index >= args.workers {
+    if let (Some(index), Some(workers)) = (args.index, args.workers) {
+        if workers == 0 || index >= workers {
+            eprintln!(
+                "error: --index: expected 0 <= index < workers, got index {index} of {workers} workers"
+            );
+            return ExitCode::from(2);
+        }
+    }
+    if !(args.join_timeout_s.is_finite() && args.join_timeout_s > 0.0) {
         eprintln!(
-            "error: --index: expected 0 <= index < workers, got index {} of {} workers",
-            args.index, args.workers
+            "error: --join-timeout-s: expected a time > 0, got {}",
+            args.join_timeout_s
         );
         return ExitCode::from(2);
     }
@@ -52,28 +65,6 @@ fn main() -> ExitCode {
             args.orphan_timeout_s
         );
         return ExitCode::from(2);
-    }
-    if !args.quiet {
-        eprintln!(
-            "fuzzy-irl-worker {} of {} joining run {} (pid {})",
-            args.index,
-            args.workers,
-            args.run_id,
-            std::process::id()
-        );
-    }
-    if let Some(n) = args.threads {
-        if n == 0 {
-            eprintln!("error: --threads: expected at least 1 thread, got 0");
-            return ExitCode::from(2);
-        }
-        if let Err(e) = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-        {
-            eprintln!("error: cannot start {n} threads: {e}");
-            return ExitCode::from(1);
-        }
     }
     let secret = match std::env::var(SECRET_ENV) {
         Ok(v) => match v.parse::<u64>() {
@@ -85,25 +76,45 @@ fn main() -> ExitCode {
         },
         Err(_) => 0,
     };
-    match run_worker(
-        &args.run_id,
-        args.index,
-        args.workers,
-        secret,
-        Duration::from_secs_f64(args.orphan_timeout_s),
-    ) {
+    let orphan = Duration::from_secs_f64(args.orphan_timeout_s);
+    let who = args
+        .index
+        .map_or_else(|| "(joining)".to_string(), |i| i.to_string());
+    if !args.quiet {
+        match (args.index, args.workers) {
+            (Some(i), Some(n)) => eprintln!(
+                "fuzzy-irl-worker {i} of {n} joining run {} (pid {})",
+                args.run_id,
+                std::process::id()
+            ),
+            _ => eprintln!(
+                "fuzzy-irl-worker asking to join run {} (pid {})",
+                args.run_id,
+                std::process::id()
+            ),
+        }
+    }
+    let outcome = match args.index {
+        Some(index) => run_worker(&args.run_id, index, secret, orphan),
+        None => join_and_run_worker(
+            &args.run_id,
+            Duration::from_secs_f64(args.join_timeout_s),
+            orphan,
+        ),
+    };
+    match outcome {
         Ok(exit) => {
             if !args.quiet {
                 let why = match exit {
                     WorkerExit::Stopped => "stopped by the coordinator",
                     WorkerExit::CoordinatorGone => "the coordinator is gone",
                 };
-                eprintln!("fuzzy-irl-worker {}: {why}", args.index);
+                eprintln!("fuzzy-irl-worker {who}: {why}");
             }
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("fuzzy-irl-worker {}: error: {e}", args.index);
+            eprintln!("fuzzy-irl-worker {who}: error: {e}");
             ExitCode::from(1)
         }
     }
