@@ -245,13 +245,11 @@ fn learn(args: LearnArgs) -> Result<(), Failure> {
     } else {
         None
     };
-    if args.workers > 0 {
-        if !(args.connect_timeout_s.is_finite() && args.connect_timeout_s > 0.0) {
-            return Err(usage(anyhow::anyhow!(
-                "--connect-timeout-s: expected a time > 0, got {}",
-                args.connect_timeout_s
-            )));
-        }
+    if args.workers > 0 && !(args.connect_timeout_s.is_finite() && args.connect_timeout_s > 0.0) {
+        return Err(usage(anyhow::anyhow!(
+            "--connect-timeout-s: expected a time > 0, got {}",
+            args.connect_timeout_s
+        )));
     }
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(n) = args.threads {

@@ -754,12 +754,11 @@ pub fn join_and_run_worker(
                 workers,
                 secret,
             } = m
+                && n == nonce
             {
-                if n == nonce {
-                    eprintln!("fuzzy-irl-worker: admitted as worker {index} of {workers}");
-                    // What came after the welcome (e.g. the prepare) is for us too.
-                    return serve(&services, run_id, index, secret, orphan_timeout, batch);
-                }
+                eprintln!("fuzzy-irl-worker: admitted as worker {index} of {workers}");
+                // What came after the welcome (e.g. the prepare) is for us too.
+                return serve(&services, run_id, index, secret, orphan_timeout, batch);
             }
         }
         if began.elapsed() > join_timeout {

@@ -44,13 +44,13 @@ fn main() -> ExitCode {
         eprintln!("error: --run-id: {e}");
         return ExitCode::from(2);
     }
-    if let (Some(index), Some(workers)) = (args.index, args.workers) {
-        if workers == 0 || index >= workers {
-            eprintln!(
-                "error: --index: expected 0 <= index < workers, got index {index} of {workers} workers"
-            );
-            return ExitCode::from(2);
-        }
+    if let (Some(index), Some(workers)) = (args.index, args.workers)
+        && (workers == 0 || index >= workers)
+    {
+        eprintln!(
+            "error: --index: expected 0 <= index < workers, got index {index} of {workers} workers"
+        );
+        return ExitCode::from(2);
     }
     if !(args.join_timeout_s.is_finite() && args.join_timeout_s > 0.0) {
         eprintln!(
