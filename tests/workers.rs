@@ -119,36 +119,19 @@ fn two_runs_at_the_same_time_do_not_mix() {
 #[test]
 fn a_missing_worker_binary_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
-    let o = Command::new(BIN)
-        .args([
-            "learn",
-            "--quiet",
-            "--workers",
-            "1",
-            "--worker-bin",
-            "/nonexistent/worker",
-            "--out",
-        ])
-        .arg(dir.path().join("o"))
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/worker"));
-    let o = Command::new(BIN)
-        .args([
-            "learn",
-            "--quiet",
-            "--workers",
-            "1",
-            "--run-id",
-            "no spaces",
-            "--out",
-        ])
-        .arg(dir.path().join("o"))
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--run-id"));
+    for (flag, value) in [
+        ("--worker-bin", "/nonexistent/worker"),
+        ("--run-id", "no spaces"),
+    ] {
+        let o = Command::new(BIN)
+            .args(["learn", "--quiet", "--workers", "1", flag, value, "--out"])
+            .arg(dir.path().join("o"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{flag}: {err}");
+        assert!(err.contains(flag) && err.contains(value), "{flag}: {err}");
+    }
     assert!(
         !dir.path().join("o").exists(),
         "a usage error wrote the output directory"
