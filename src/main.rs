@@ -17,6 +17,7 @@ use fuzzy_irl::output::{LearnReport, RulesFile, peak_rss_bytes, write_atomic};
 use fuzzy_irl::sim::batch::{BatchSetup, EnvSummary, run_batch, summarize};
 use fuzzy_irl::sim::svg::path_svg;
 use fuzzy_irl::sim::{Environment, RunMetrics};
+use fuzzy_irl::transport::Fallback;
 use fuzzy_irl::{
     Config, ConfigError, Evaluator, EvaluatorKind, InProcess, LearnState, Learner, Problem, Stop,
     Transport, WallFollowing,
@@ -296,6 +297,13 @@ fn run_learn(
         secret,
     )
     .context("cannot open the iceoryx2 services")?;
+    let stale = transport.stale_cleanup();
+    if !args.quiet && stale.removed + stale.failed > 0 {
+        eprintln!(
+            "coordinator: removed the resources of {} dead iceoryx2 node(s) of crashed runs ({} could not be removed)",
+            stale.removed, stale.failed
+        );
+    }
     let mut children = Children(Vec::new());
     if args.manual {
         eprintln!(
@@ -350,6 +358,16 @@ fn run_learn(
     transport
         .prepare_workers(Duration::from_secs(600))
         .context("the workers could not get ready")?;
+    let quiet = args.quiet;
+    let transport = Fallback::new(
+        transport,
+        InProcess::new(&eval, &config),
+        move |why: &str| {
+            if !quiet {
+                eprintln!("coordinator: {why}; the islands now run in the coordinator");
+            }
+        },
+    );
     let result = drive(prepared, transport);
     children.finish();
     result
@@ -483,14 +501,14 @@ trait Finish {
 
 impl Finish for InProcess<'_> {}
 
-impl Finish for IceoryxTransport {
+impl Finish for Fallback<'_, IceoryxTransport, InProcess<'_>> {
     fn finish(&self) {
-        if let Err(e) = self.stop() {
+        if let Err(e) = self.primary().stop() {
             eprintln!("warning: could not tell the workers to stop: {e}");
         }
     }
     fn messaging_s_per_round(&self) -> Option<f64> {
-        Some(self.messaging_per_round_s())
+        Some(self.primary().messaging_per_round_s())
     }
 }
 

@@ -80,16 +80,23 @@ fn learn(out: &Path, workers: u32, test: &str) -> Vec<u8> {
 fn learn_with(out: &Path, workers: u32, test: &str, extra: &[&str]) -> Vec<u8> {
     let mut args = vec!["--quiet"];
     args.extend(extra);
-    let child = coordinator(out, workers, &run_id(test), &args)
-        .spawn()
-        .unwrap();
+    let id = run_id(test);
+    let child = coordinator(out, workers, &id, &args).spawn().unwrap();
     let o = Guard(Some(child)).wait(Duration::from_secs(120));
     assert!(
         o.status.success(),
         "workers {workers}: {}",
         String::from_utf8_lossy(&o.stderr)
     );
+    assert_nothing_left(&id);
     std::fs::read(out.join("rules.json")).unwrap()
+}
+
+/// No iceoryx2 node (alive or dead) or service of run `id` remains: no
+/// node files, ports or shared-memory segments are left behind.
+fn assert_nothing_left(id: &str) {
+    let left = fuzzy_irl::ipc::leftovers(id).unwrap();
+    assert!(left.is_empty(), "run {id} left {left:?}");
 }
 
 #[test]
@@ -145,12 +152,15 @@ fn a_worker_that_never_connects_fails_the_run_after_the_timeout() {
     std::fs::write(&fake, "#!/bin/sh\nexec sleep 30\n").unwrap();
     use std::os::unix::fs::PermissionsExt;
     std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let id = run_id("silent");
     let o = Command::new(BIN)
         .args([
             "learn",
             "--quiet",
             "--workers",
             "1",
+            "--run-id",
+            &id,
             "--connect-timeout-s",
             "0.5",
             "--worker-bin",
@@ -166,6 +176,7 @@ fn a_worker_that_never_connects_fails_the_run_after_the_timeout() {
         err.contains("0 of 1 worker(s) connected within 0.5 s"),
         "{err}"
     );
+    assert_nothing_left(&id);
 }
 
 /// Publishes garbage and plausible-but-wrong messages on a running run's
@@ -296,6 +307,13 @@ fn running_after_first_rule(
         );
         std::thread::sleep(Duration::from_millis(10));
     }
+    // The check that nothing is left behind can see a live run.
+    let live = fuzzy_irl::ipc::leftovers(id).unwrap();
+    assert!(
+        live.iter().any(|l| l.starts_with("alive node"))
+            && live.iter().any(|l| l.starts_with("service")),
+        "{live:?}"
+    );
     (guard, pids, log)
 }
 
@@ -306,7 +324,8 @@ fn workers_outlive_no_dead_coordinator_and_resume_finishes_the_run() {
     let dir = tempfile::tempdir().unwrap();
     let clean = learn_with(&dir.path().join("clean"), 0, "kclean", &["--delta", "0.9"]);
     let out = dir.path().join("killed");
-    let (mut guard, pids, _log) = running_after_first_rule(&out, &run_id("kill"));
+    let id = run_id("kill");
+    let (mut guard, pids, _log) = running_after_first_rule(&out, &id);
     let mut c = guard.0.take().unwrap();
     c.kill().unwrap();
     c.wait().unwrap();
@@ -332,6 +351,8 @@ fn workers_outlive_no_dead_coordinator_and_resume_finishes_the_run() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
+    // The resumed run's coordinator removed the dead coordinator's node.
+    assert_nothing_left(&id);
 }
 
 /// A worker killed with SIGKILL in the middle of the run: the coordinator
@@ -339,15 +360,43 @@ fn workers_outlive_no_dead_coordinator_and_resume_finishes_the_run() {
 /// the one of a run without the fault.
 #[test]
 fn a_killed_worker_does_not_change_the_result() {
+    let log = kill_workers_mid_run("wkill", &[1]);
+    assert!(log.contains("worker 1 is gone"), "{log}");
+    assert!(!log.contains("run in the coordinator"), "{log}");
+}
+
+/// Both workers killed: the coordinator runs the islands itself, with the
+/// same rule base.
+#[test]
+fn with_every_worker_killed_the_coordinator_finishes_the_run() {
+    let log = kill_workers_mid_run("wall", &[0, 1]);
+    assert!(
+        log.contains("the islands now run in the coordinator"),
+        "{log}"
+    );
+}
+
+/// Kills the workers `which` with SIGKILL after the first rule of a 2-worker
+/// run; checks that the run finishes with the bytes of a fault-free run and
+/// leaves nothing behind; returns the coordinator's log.
+fn kill_workers_mid_run(test: &str, which: &[usize]) -> String {
     let dir = tempfile::tempdir().unwrap();
-    let clean = learn_with(&dir.path().join("clean"), 0, "wclean", &["--delta", "0.9"]);
+    let clean = learn_with(
+        &dir.path().join("clean"),
+        0,
+        &format!("{test}clean"),
+        &["--delta", "0.9"],
+    );
     let out = dir.path().join("faulty");
-    let (mut guard, pids, log) = running_after_first_rule(&out, &run_id("wkill"));
-    let kill = Command::new("kill")
-        .args(["-9", &pids[1].to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
+    let id = run_id(test);
+    let (mut guard, pids, log) = running_after_first_rule(&out, &id);
+    for &w in which {
+        let kill = Command::new("kill")
+            .args(["-9", &pids[w].to_string()])
+            .status()
+            .unwrap();
+        assert!(kill.success());
+    }
     let mut c = guard.0.take().unwrap();
     let began = Instant::now();
     let status = loop {
@@ -362,8 +411,9 @@ fn a_killed_worker_does_not_change_the_result() {
     };
     let log = log.join().unwrap();
     assert!(status.success(), "{log}");
-    assert!(log.contains("worker 1 is gone"), "{log}");
     assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
+    assert_nothing_left(&id);
+    log
 }
 
 /// The manual launch: `fuzzy-irl coordinator` waits for workers started by
@@ -419,4 +469,5 @@ fn workers_started_by_hand_join_the_coordinator() {
         assert!(String::from_utf8_lossy(&wo.stderr).contains("admitted as worker"));
     }
     assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), in_process);
+    assert_nothing_left(&id);
 }

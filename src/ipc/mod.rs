@@ -168,12 +168,16 @@ pub enum IpcError {
     /// A newer message from the coordinator ends the round in progress.
     #[error("superseded by a newer start")]
     Superseded,
+    /// Every worker of the run is gone.
+    #[error("every worker has died")]
+    NoWorkers,
 }
 
 impl From<IpcError> for TransportError {
     fn from(e: IpcError) -> Self {
         match e {
             IpcError::Timeout { what, seconds } => TransportError::Timeout { what, seconds },
+            IpcError::NoWorkers => TransportError::Unavailable(IpcError::NoWorkers.to_string()),
             other => TransportError::Io(other.to_string()),
         }
     }
@@ -392,6 +396,7 @@ fn peers() -> usize {
 /// The coordinator's side: runs rounds on worker processes.
 #[derive(Debug)]
 pub struct IceoryxTransport {
+    stale: Cleanup,
     _node: Node<ipc::Service>,
     services: Services,
     config: Config,
@@ -415,9 +420,11 @@ impl IceoryxTransport {
         evaluator: EvaluatorKind,
         secret: u64,
     ) -> Result<Self, IpcError> {
+        let stale = clean_dead_nodes();
         let node = node(&format!("fuzzy-irl-coordinator-{run_id}"))?;
         let services = Services::open(&node, run_id, peers(), true)?;
         Ok(Self {
+            stale,
             _node: node,
             services,
             config,
@@ -431,6 +438,12 @@ impl IceoryxTransport {
             dead: vec![false; workers as usize],
             pids: Vec::new(),
         })
+    }
+
+    /// What the clean-up of crashed processes' resources did when the
+    /// transport was opened.
+    pub fn stale_cleanup(&self) -> Cleanup {
+        self.stale
     }
 
     /// Records the process ids of the workers started for this run (worker
@@ -614,7 +627,7 @@ impl IceoryxTransport {
             .filter(|&w| !self.dead[w as usize])
             .collect();
         if alive.is_empty() {
-            return Err(IpcError::Setup("every worker has died".into()));
+            return Err(IpcError::NoWorkers);
         }
         let workers: Vec<u32> = (0..k).map(|i| alive[i as usize % alive.len()]).collect();
         let msg = StartMsg {
@@ -644,8 +657,75 @@ impl IceoryxTransport {
                 newly = true;
             }
         }
+        if newly {
+            // The dead worker's node, ports and shared memory.
+            let _ = clean_dead_nodes();
+        }
         newly
     }
+}
+
+/// What a clean-up of dead iceoryx2 nodes did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Cleanup {
+    /// Dead nodes whose resources were removed.
+    pub removed: u64,
+    /// Dead nodes whose resources could not be removed (see the README:
+    /// a process killed while it was creating its node can leave such a
+    /// node; it never blocks a run with another run id).
+    pub failed: u64,
+}
+
+/// Removes the resources (node files, ports, shared memory) of every
+/// iceoryx2 node whose process has died, whatever its run. Run at the start
+/// of every coordinator and whenever a worker is found dead, so crashed
+/// runs leave nothing behind for long.
+pub fn clean_dead_nodes() -> Cleanup {
+    let mut c = Cleanup::default();
+    let _ = Node::<ipc::Service>::list(iceoryx2::config::Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state {
+            match view.try_remove_stale_resources() {
+                Ok(()) => c.removed += 1,
+                Err(_) => c.failed += 1,
+            }
+        }
+        CallbackProgression::Continue
+    });
+    c
+}
+
+/// The iceoryx2 nodes (alive or dead) and services of run `run_id` that
+/// exist now: empty once a run has ended cleanly or its dead processes
+/// have been cleaned up. Tests use it to check that nothing is left behind.
+pub fn leftovers(run_id: &str) -> Result<Vec<String>, IpcError> {
+    let mut found = Vec::new();
+    let config = iceoryx2::config::Config::global_config();
+    Node::<ipc::Service>::list(config, |state| {
+        let (what, details) = match &state {
+            NodeState::Alive(v) => ("alive node", v.details().clone()),
+            NodeState::Dead(v) => ("dead node", v.details().clone()),
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {
+                return CallbackProgression::Continue;
+            }
+        };
+        if let Some(d) = details
+            && d.name().as_str().contains(run_id)
+        {
+            found.push(format!("{what} {}", d.name().as_str()));
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(ice)?;
+    let services = format!("{}/", prefix(run_id));
+    ipc::Service::list(config, |s| {
+        let name = s.static_details.name().as_str();
+        if name.starts_with(&services) {
+            found.push(format!("service {name}"));
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(ice)?;
+    Ok(found)
 }
 
 /// Names of the iceoryx2 nodes whose processes are alive.
