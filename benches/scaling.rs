@@ -1,7 +1,8 @@
 //! Scaling of the island model on this machine: the paper's configuration
 //! with K = 2 islands, in-process and with 1 and 2 worker processes, with
 //! the `grid` evaluator (a whole run) and the `scan` evaluator (3 rules,
-//! `--max-rules`). Prints a table: learning wall time (rounds only, from
+//! `--max-rules`). Each worker runs one thread (`--threads 1`), so N
+//! workers use N cores; the in-process run uses every core. Prints a table: learning wall time (rounds only, from
 //! `learn.json`), speedup against 1 worker, parallel efficiency, and the
 //! mean time per round spent in messaging. Each figure is the median of
 //! three runs.
@@ -33,7 +34,12 @@ fn run_once(out: &Path, evaluator: &str, workers: u32) -> Figures {
         "--evaluator",
         evaluator,
     ])
-    .args(["--workers", &workers.to_string()])
+    .args(["--workers", &workers.to_string()]);
+    if workers > 0 {
+        // A worker is one core: N workers use N of them.
+        c.args(["--threads", "1"]);
+    }
+    c
     .arg("--out")
     .arg(out);
     if evaluator == "scan" {

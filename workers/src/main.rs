@@ -66,6 +66,17 @@ fn main() -> ExitCode {
         );
         return ExitCode::from(2);
     }
+    if let Some(n) = args.threads {
+        if n == 0 {
+            eprintln!("error: --threads: expected at least 1 thread, got 0");
+            return ExitCode::from(2);
+        }
+        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global() {
+            eprintln!("error: cannot start {n} threads: {e}");
+            return ExitCode::from(1);
+        }
+    }
+    let threads = rayon::current_num_threads();
     let secret = match std::env::var(SECRET_ENV) {
         Ok(v) => match v.parse::<u64>() {
             Ok(s) => s,
@@ -83,12 +94,12 @@ fn main() -> ExitCode {
     if !args.quiet {
         match (args.index, args.workers) {
             (Some(i), Some(n)) => eprintln!(
-                "fuzzy-irl-worker {i} of {n} joining run {} (pid {})",
+                "fuzzy-irl-worker {i} of {n} joining run {} (pid {}, {threads} thread(s))",
                 args.run_id,
                 std::process::id()
             ),
             _ => eprintln!(
-                "fuzzy-irl-worker asking to join run {} (pid {})",
+                "fuzzy-irl-worker asking to join run {} (pid {}, {threads} thread(s))",
                 args.run_id,
                 std::process::id()
             ),

@@ -20,6 +20,7 @@ fn worker_rejects_bad_arguments_with_code_2() {
         &["--bogus"][..],
         &["--run-id", "x", "--index", "2", "--workers", "2"][..],
         &["--run-id", "a/b", "--index", "0", "--workers", "1"][..],
+        &["--run-id", "x", "--threads", "0"][..],
     ] {
         let o = Command::new(bin).args(args).output().unwrap();
         assert_eq!(o.status.code(), Some(2), "{args:?}");
@@ -39,9 +40,14 @@ fn worker_without_a_coordinator_exits_on_its_own() {
             "1",
             "--orphan-timeout-s",
             "0.5",
+            "--threads",
+            "3",
         ])
         .output()
         .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("coordinator is gone"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("coordinator is gone"), "{err}");
+    // Its thread pool has the size it was given.
+    assert!(err.contains("(pid ") && err.contains(", 3 thread(s))"), "{err}");
 }
