@@ -39,9 +39,7 @@ fn run_once(out: &Path, evaluator: &str, workers: u32) -> Figures {
         // A worker is one core: N workers use N of them.
         c.args(["--threads", "1"]);
     }
-    c
-    .arg("--out")
-    .arg(out);
+    c.arg("--out").arg(out);
     if evaluator == "scan" {
         c.args(["--max-rules", "3"]);
     }

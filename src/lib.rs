@@ -31,6 +31,7 @@
 //!   use it).
 //! - [`sim`]: a Nomad 200-like robot with a sonar ring in polygon worlds.
 //! - [`controller`]: the learned fuzzy controller and a proportional baseline.
+//! - [`export`]: rule bases as FLL, FCL and readable text.
 //! - [`config`], [`coverage`], [`output`]: configuration, the covered mask,
 //!   output files.
 #![deny(missing_docs, missing_debug_implementations)]
@@ -43,6 +44,7 @@ pub mod config;
 pub mod controller;
 pub mod coverage;
 pub mod eval;
+pub mod export;
 pub mod fuzzy;
 pub mod ga;
 pub mod ipc;
@@ -51,6 +53,8 @@ pub mod output;
 pub mod problem;
 pub mod seed;
 pub mod sim;
+pub mod study;
+pub mod study_plot;
 pub mod transport;
 
 pub use config::{Config, ConfigError};

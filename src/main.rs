@@ -4,13 +4,14 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+mod commands;
+
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use fuzzy_irl::config::DEFAULT_CONFIG_NAME;
 use fuzzy_irl::controller::{FuzzyController, ProportionalController};
-use fuzzy_irl::fuzzy::Conjunction;
 use fuzzy_irl::ipc::IceoryxTransport;
 use fuzzy_irl::irl::checkpoint::{CHECKPOINT_FILE, CHECKPOINT_VERSION, Checkpoint};
 use fuzzy_irl::output::{LearnReport, RulesFile, peak_rss_bytes, write_atomic};
@@ -45,6 +46,13 @@ enum Command {
     /// Learn with the default config, simulate 10 runs per shipped environment,
     /// and print a table shaped like the paper's Table 2.
     Reproduce(ReproduceArgs),
+    /// Learn and simulate for many δ and seeds (Fig. 3); writes DIR/study.json,
+    /// DIR/study.csv, DIR/fig3.svg and DIR/points/; resumes where it stopped.
+    Study(commands::study::StudyArgs),
+    /// Write a rule base as fuzzylite FLL, IEC 61131-7 FCL or readable text.
+    Export(commands::interop::ExportArgs),
+    /// Run a rule base on input rows (CSV on stdin or a file); write the outputs as CSV.
+    Eval(commands::interop::EvalArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -191,6 +199,9 @@ fn main() -> ExitCode {
         }
         Command::Simulate(args) => simulate(args).map(|_| ()),
         Command::Reproduce(args) => reproduce(args),
+        Command::Study(args) => commands::study::run_study(args),
+        Command::Export(args) => commands::interop::run_export(args),
+        Command::Eval(args) => commands::interop::run_eval(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -671,15 +682,7 @@ struct MetricsFile {
 }
 
 fn simulate(args: SimulateArgs) -> Result<MetricsFile, Failure> {
-    let conjunction = match args.conjunction.as_str() {
-        "product" => Conjunction::Product,
-        "min" => Conjunction::Min,
-        other => {
-            return Err(usage(anyhow::anyhow!(
-                "--conjunction: expected product or min, got `{other}`"
-            )));
-        }
-    };
+    let conjunction = commands::interop::conjunction(&args.conjunction)?;
     if args.runs == 0 {
         return Err(usage(anyhow::anyhow!(
             "--runs: expected at least 1 run, got 0"
@@ -724,16 +727,7 @@ fn simulate(args: SimulateArgs) -> Result<MetricsFile, Failure> {
     };
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
-    let setup = BatchSetup {
-        sim: &config.simulator,
-        control_period_s: config.forward_model.control_period_s,
-        max_velocity_m_s: config.wall_following.max_velocity_m_s,
-        rd_cap_m: config
-            .variables
-            .iter()
-            .find(|v| v.name == "RD")
-            .map_or(3.0, |v| v.upper),
-    };
+    let setup = BatchSetup::for_config(&config);
     let episodes = match &fuzzy {
         Some(f) => run_batch(&envs, setup, args.runs, args.seed, || f.clone()),
         None => run_batch(&envs, setup, args.runs, args.seed, || {

@@ -49,5 +49,8 @@ fn worker_without_a_coordinator_exits_on_its_own() {
     assert!(o.status.success(), "{err}");
     assert!(err.contains("coordinator is gone"), "{err}");
     // Its thread pool has the size it was given.
-    assert!(err.contains("(pid ") && err.contains(", 3 thread(s))"), "{err}");
+    assert!(
+        err.contains("(pid ") && err.contains(", 3 thread(s))"),
+        "{err}"
+    );
 }

@@ -1,0 +1,432 @@
+//! `fuzzy-irl study`: a batch δ sweep (Fig. 3).
+//!
+//! In-process (the default), the points run in parallel on one rayon pool
+//! of `--threads` threads (default: one per core): as many points run at
+//! once as the pool has threads, and each point's islands and simulated
+//! runs share that same pool, so the study never starts more threads than
+//! the budget. With `--workers N`, the points run one after the other, each
+//! learned by `fuzzy-irl learn --workers N` (N worker processes sharing the
+//! cores), then simulated on the pool.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Instant;
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use fuzzy_irl::controller::FuzzyController;
+use fuzzy_irl::fuzzy::Conjunction;
+use fuzzy_irl::output::{RulesFile, write_atomic};
+use fuzzy_irl::sim::batch::{BatchSetup, run_batch};
+use fuzzy_irl::sim::{Environment, RunMetrics};
+use fuzzy_irl::study::{PointKey, StudyFile, StudyPoint, StudySpec, run_means};
+use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, Problem, WallFollowing};
+
+use crate::{Failure, usage};
+
+/// Seed of the sonar-noise streams of every point's runs: the same for all
+/// points (common random numbers), so points differ only by their rules.
+const SIM_SEED: u64 = 1;
+
+/// `fuzzy-irl study`.
+#[derive(Debug, clap::Args)]
+pub struct StudyArgs {
+    /// Learner configuration (TOML); default: the embedded configs/wall_following.toml.
+    #[arg(long, value_name = "PATH")]
+    config: Option<PathBuf>,
+    /// Study file (TOML: deltas, seeds, runs_per_env); default: the embedded configs/delta_study.toml.
+    #[arg(long, value_name = "PATH")]
+    study: Option<PathBuf>,
+    /// δ values, comma-separated (overrides the study file's).
+    #[arg(long, value_name = "D,D,...", value_delimiter = ',')]
+    deltas: Option<Vec<f64>>,
+    /// Seeds per δ: the config's seed, seed + 1, … (overrides the study file's).
+    #[arg(long, value_name = "N")]
+    seeds: Option<u32>,
+    /// Simulated runs per shipped environment and point (overrides the study file's).
+    #[arg(long, value_name = "N")]
+    runs: Option<usize>,
+    /// Learn each point with N worker processes (0: in this process).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    workers: u32,
+    /// The worker executable (default: fuzzy-irl-worker beside this one).
+    #[arg(long, value_name = "PATH")]
+    worker_bin: Option<PathBuf>,
+    /// Threads of the study (default: one per core).
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
+    /// How rules are evaluated.
+    #[arg(long, value_name = "grid|scan", default_value = "grid")]
+    evaluator: EvaluatorKind,
+    /// Output directory: study.json, study.csv, fig3.svg, points/.
+    #[arg(long, value_name = "DIR", default_value = "out/study")]
+    out: PathBuf,
+    /// No progress bar and no summary.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// The study's spec: the file's, with the flags on top.
+fn spec(args: &StudyArgs) -> Result<StudySpec, Failure> {
+    let mut spec = match &args.study {
+        Some(p) => StudySpec::load(p).map_err(usage)?,
+        None => StudySpec::embedded_default().map_err(usage)?,
+    };
+    if let Some(d) = &args.deltas {
+        spec.deltas = d.clone();
+        spec.validate("--deltas").map_err(usage)?;
+    }
+    if let Some(s) = args.seeds {
+        spec.seeds = s;
+        spec.validate("--seeds").map_err(usage)?;
+    }
+    if let Some(r) = args.runs {
+        spec.runs_per_env = r;
+        spec.validate("--runs").map_err(usage)?;
+    }
+    Ok(spec)
+}
+
+/// What every point of the study shares.
+struct Shared<'a> {
+    base: &'a Config,
+    problem: &'a WallFollowing,
+    envs: &'a [Environment],
+    runs: usize,
+    out: &'a Path,
+    evaluator: EvaluatorKind,
+}
+
+/// Runs `fuzzy-irl study`.
+pub fn run_study(args: StudyArgs) -> Result<(), Failure> {
+    let spec = spec(&args)?;
+    if let Some(0) = args.threads {
+        return Err(usage(anyhow::anyhow!(
+            "--threads: expected at least 1 thread, got 0"
+        )));
+    }
+    let base = match &args.config {
+        Some(p) => Config::load(p)?,
+        None => Config::embedded_default()?,
+    };
+    let worker = if args.workers > 0 {
+        let bin = match &args.worker_bin {
+            Some(p) => p.clone(),
+            None => std::env::current_exe()
+                .context("cannot locate this executable")?
+                .with_file_name("fuzzy-irl-worker"),
+        };
+        if !bin.is_file() {
+            return Err(usage(anyhow::anyhow!(
+                "--worker-bin: no worker executable at {} (build it with `cargo build --release --workspace`)",
+                bin.display()
+            )));
+        }
+        Some(bin)
+    } else {
+        None
+    };
+    let envs = Environment::shipped(base.simulator.body_radius_m()).map_err(usage)?;
+    let env_names: Vec<String> = envs.iter().map(|e| e.name.clone()).collect();
+    let keys = spec.points(base.seed);
+
+    // Resume: the points already in DIR/study.json are done.
+    let json = args.out.join("study.json");
+    let study = if json.exists() {
+        let f = StudyFile::load(&json).map_err(usage)?;
+        f.compatible(&base, spec.runs_per_env, &env_names)
+            .map_err(|why| {
+                usage(anyhow::anyhow!(
+                    "{}: {why}; use another --out or remove the file",
+                    json.display()
+                ))
+            })?;
+        f
+    } else {
+        StudyFile::new(base.clone(), spec.runs_per_env, env_names)
+    };
+    let pending: Vec<PointKey> = keys.iter().filter(|k| !study.has(k)).copied().collect();
+    std::fs::create_dir_all(args.out.join("points"))
+        .with_context(|| format!("cannot create {}", args.out.join("points").display()))?;
+    if !args.quiet && pending.len() < keys.len() {
+        eprintln!(
+            "study: {} of {} point(s) already in {}, skipped",
+            keys.len() - pending.len(),
+            keys.len(),
+            json.display()
+        );
+    }
+
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = args.threads {
+        pool = pool.num_threads(n);
+    }
+    let pool = pool.build().context("cannot start the thread pool")?;
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::with_draw_target(Some(keys.len() as u64), ProgressDrawTarget::stderr())
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} points · {msg}")
+            .map_err(|e| anyhow::anyhow!("progress template: {e}"))?
+            .progress_chars("=> "),
+    );
+    bar.set_position((keys.len() - pending.len()) as u64);
+    bar.set_message("starting");
+
+    let problem = WallFollowing::new(&base);
+    let shared = Shared {
+        base: &base,
+        problem: &problem,
+        envs: &envs,
+        runs: spec.runs_per_env,
+        out: &args.out,
+        evaluator: args.evaluator,
+    };
+    let study = Mutex::new(study);
+    // Save once at the start, so a new study's files exist from the first
+    // moment (and an old one's are checked writable).
+    save(&study, &args.out)?;
+    let finished = |p: StudyPoint| -> Result<(), Failure> {
+        bar.set_message(format!(
+            "δ {} seed {}: {} rules, {}/{} runs completed",
+            p.delta, p.seed, p.rules, p.completed_runs, p.total_runs
+        ));
+        study
+            .lock()
+            .map_err(|_| anyhow::anyhow!("a study thread panicked"))?
+            .insert(p);
+        save(&study, &args.out)?;
+        bar.inc(1);
+        Ok(())
+    };
+
+    match &worker {
+        None => {
+            let next = AtomicUsize::new(0);
+            let failed = AtomicBool::new(false);
+            let first_error: Mutex<Option<Failure>> = Mutex::new(None);
+            let drivers = pool.current_num_threads().min(pending.len()).max(1);
+            std::thread::scope(|s| {
+                for _ in 0..drivers {
+                    s.spawn(|| {
+                        while !failed.load(Ordering::SeqCst) {
+                            let i = next.fetch_add(1, Ordering::SeqCst);
+                            let Some(k) = pending.get(i) else { break };
+                            let r = pool
+                                .install(|| point_in_process(&shared, *k))
+                                .and_then(&finished);
+                            if let Err(e) = r {
+                                failed.store(true, Ordering::SeqCst);
+                                if let Ok(mut slot) = first_error.lock() {
+                                    slot.get_or_insert(e);
+                                }
+                            }
+                        }
+                    });
+                }
+            });
+            if let Some(e) = first_error.into_inner().ok().flatten() {
+                bar.abandon();
+                return Err(e);
+            }
+        }
+        Some(bin) => {
+            for k in &pending {
+                let p = point_with_workers(&shared, *k, &args, bin, &pool)?;
+                finished(p)?;
+            }
+        }
+    }
+    bar.finish_and_clear();
+    let study = study
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a study thread panicked"))?;
+    if !args.quiet {
+        print_table(&study);
+        println!(
+            "wrote {}, {} and {}",
+            json.display(),
+            args.out.join("study.csv").display(),
+            args.out.join("fig3.svg").display()
+        );
+    }
+    Ok(())
+}
+
+fn save(study: &Mutex<StudyFile>, out: &Path) -> Result<(), Failure> {
+    let s = study
+        .lock()
+        .map_err(|_| anyhow::anyhow!("a study thread panicked"))?;
+    s.save(out).map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok(())
+}
+
+/// The learner config of point `k`.
+fn point_config(base: &Config, k: PointKey) -> Result<Config, Failure> {
+    let mut c = base.clone();
+    c.delta = k.delta;
+    c.seed = k.seed;
+    c.validate("the study's δ").map_err(usage)?;
+    Ok(c)
+}
+
+/// Learns point `k` in this process and simulates it.
+fn point_in_process(sh: &Shared<'_>, k: PointKey) -> Result<StudyPoint, Failure> {
+    let config = point_config(sh.base, k)?;
+    let eval = Evaluator::build(sh.problem, config.delta, sh.evaluator).map_err(usage)?;
+    let t = Instant::now();
+    let mut learner = Learner::new(&eval, InProcess::new(&eval, &config));
+    learner
+        .run(|_| Ok(()))
+        .with_context(|| format!("learning δ {} seed {} failed", k.delta, k.seed))?;
+    let learn_wall_s = t.elapsed().as_secs_f64();
+    let state = learner.into_state();
+    let rules = RulesFile::new(
+        sh.problem.name(),
+        &config,
+        &eval,
+        sh.problem.inputs(),
+        sh.problem.outputs(),
+        &state.rules,
+        state.covered.covered(),
+    );
+    drop(eval);
+    let dir = sh.out.join("points").join(k.dir_name());
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let mut bytes = serde_json::to_vec_pretty(&rules).context("cannot encode JSON")?;
+    bytes.push(b'\n');
+    let path = dir.join("rules.json");
+    write_atomic(&path, &bytes).with_context(|| format!("cannot write {}", path.display()))?;
+    simulate_point(sh, k, &rules, learn_wall_s)
+}
+
+/// Learns point `k` with `fuzzy-irl learn --workers N` and simulates it.
+fn point_with_workers(
+    sh: &Shared<'_>,
+    k: PointKey,
+    args: &StudyArgs,
+    bin: &Path,
+    pool: &rayon::ThreadPool,
+) -> Result<StudyPoint, Failure> {
+    point_config(sh.base, k)?;
+    let dir = sh.out.join("points").join(k.dir_name());
+    let exe = std::env::current_exe().context("cannot locate this executable")?;
+    let mut c = std::process::Command::new(exe);
+    c.arg("learn").arg("--quiet");
+    if let Some(p) = &args.config {
+        c.arg("--config").arg(p);
+    }
+    c.args([
+        "--delta",
+        &k.delta.to_string(),
+        "--seed",
+        &k.seed.to_string(),
+    ])
+    .args(["--workers", &args.workers.to_string()])
+    .arg("--worker-bin")
+    .arg(bin)
+    .args([
+        "--evaluator",
+        match sh.evaluator {
+            EvaluatorKind::Grid => "grid",
+            EvaluatorKind::Scan => "scan",
+        },
+    ])
+    .arg("--out")
+    .arg(&dir);
+    if let Some(t) = args.threads {
+        c.args(["--threads", &t.to_string()]);
+    }
+    let o = c.output().context("cannot start `fuzzy-irl learn`")?;
+    if !o.status.success() {
+        return Err(anyhow::anyhow!(
+            "learning δ {} seed {} with {} worker(s) failed: {}",
+            k.delta,
+            k.seed,
+            args.workers,
+            String::from_utf8_lossy(&o.stderr).trim()
+        )
+        .into());
+    }
+    let rules = RulesFile::load(&dir.join("rules.json")).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let report: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(dir.join("learn.json")).context("cannot read the point's learn.json")?,
+    )
+    .context("the point's learn.json is not JSON")?;
+    let learn_wall_s = report["wall_s"].as_f64().unwrap_or(f64::NAN);
+    pool.install(|| simulate_point(sh, k, &rules, learn_wall_s))
+}
+
+/// Drives point `k`'s rules in the shipped environments.
+fn simulate_point(
+    sh: &Shared<'_>,
+    k: PointKey,
+    rules: &RulesFile,
+    learn_wall_s: f64,
+) -> Result<StudyPoint, Failure> {
+    let controller = FuzzyController::new(rules.rule_base(Conjunction::Product)).ok_or_else(|| {
+        usage(anyhow::anyhow!(
+            "the learner config does not use the wall-following variables RD, DQ, orientation, LV, linear_acceleration, angular_velocity"
+        ))
+    })?;
+    let episodes = run_batch(
+        sh.envs,
+        BatchSetup::for_config(&rules.config),
+        sh.runs,
+        SIM_SEED,
+        || controller.clone(),
+    );
+    let runs: Vec<RunMetrics> = episodes
+        .iter()
+        .flatten()
+        .map(|e| e.metrics.clone())
+        .collect();
+    let (dv, rd, v, completed_runs, collisions) = run_means(&runs);
+    Ok(StudyPoint {
+        delta: k.delta,
+        seed: k.seed,
+        rules: rules.rules.len(),
+        avg_velocity_change_cm_s: dv,
+        avg_rd_cm: rd,
+        avg_velocity_cm_s: v,
+        completed_runs,
+        total_runs: runs.len(),
+        collisions,
+        learn_wall_s,
+    })
+}
+
+/// Means over seeds per δ, on stdout.
+fn print_table(s: &StudyFile) {
+    println!(
+        "{:>6} {:>6} {:>8} {:>12} {:>8} {:>10} {:>10} {:>10}",
+        "delta", "seeds", "rules", "Δv cm/s", "RD cm", "v cm/s", "completed", "collisions"
+    );
+    let mut i = 0;
+    while i < s.points.len() {
+        let d = s.points[i].delta;
+        let group: Vec<&StudyPoint> = s.points[i..]
+            .iter()
+            .take_while(|p| (p.delta - d).abs() < 1e-12)
+            .collect();
+        i += group.len();
+        let n = group.len() as f64;
+        let mean = |f: fn(&StudyPoint) -> f64| group.iter().map(|p| f(p)).sum::<f64>() / n;
+        println!(
+            "{:>6} {:>6} {:>8.1} {:>12.2} {:>8.1} {:>10.1} {:>6}/{:<3} {:>10}",
+            d,
+            group.len(),
+            mean(|p| p.rules as f64),
+            mean(|p| p.avg_velocity_change_cm_s),
+            mean(|p| p.avg_rd_cm),
+            mean(|p| p.avg_velocity_cm_s),
+            group.iter().map(|p| p.completed_runs).sum::<usize>(),
+            group.iter().map(|p| p.total_runs).sum::<usize>(),
+            group.iter().map(|p| p.collisions).sum::<u32>()
+        );
+    }
+}

@@ -1,0 +1,141 @@
+//! fuzzylite's FuzzyLite Language (FLL).
+//!
+//! One engine: an `InputVariable` per input with its labels as
+//! `Trapezoid` terms and `lock-range: true` (fuzzylite clamps inputs to the
+//! range, as [`RuleBase::infer`](crate::fuzzy::RuleBase::infer) does); an
+//! `OutputVariable` per output with its values as `Constant` terms and the
+//! `WeightedAverage TakagiSugeno` defuzzifier, which is eq. (13):
+//! `Σ w_i·y_i / Σ w_i` over the rules' activation degrees `w_i` (fuzzylite
+//! does not merge activations of rules sharing a term in weighted
+//! defuzzifiers). The rule block's conjunction is `AlgebraicProduct` or
+//! `Minimum`, as the rule base's. `default: nan` marks an input where no
+//! rule fires, as `fuzzy-irl eval` does.
+
+use std::fmt::Write;
+
+use crate::export::{Database, Header, identifier, num};
+use crate::fuzzy::Conjunction;
+
+/// The FLL text of `db`.
+pub fn write(db: &Database, header: &Header) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "Engine: {}", identifier(&header.name));
+    let _ = writeln!(s, "description: {}", one_line(&header.description));
+    for l in &db.inputs {
+        let v = &l.variable;
+        let _ = writeln!(s, "InputVariable: {}", identifier(&v.name));
+        let _ = writeln!(s, "  description: {}", one_line(&v.unit));
+        let _ = writeln!(s, "  enabled: true");
+        let _ = writeln!(s, "  range: {} {}", num(v.lower), num(v.upper));
+        let _ = writeln!(s, "  lock-range: true");
+        for (i, t) in l.terms.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "  term: {} Trapezoid {} {} {} {}",
+                Database::input_label(i),
+                num(t.a),
+                num(t.b),
+                num(t.c),
+                num(t.d)
+            );
+        }
+        if needs_any(db) && std::ptr::eq(l, &db.inputs[0]) {
+            let _ = writeln!(
+                s,
+                "  term: {ANY} Trapezoid {} {} {} {}",
+                num(v.lower),
+                num(v.lower),
+                num(v.upper),
+                num(v.upper)
+            );
+        }
+    }
+    for o in &db.outputs {
+        let v = &o.variable;
+        let _ = writeln!(s, "OutputVariable: {}", identifier(&v.name));
+        let _ = writeln!(s, "  description: {}", one_line(&v.unit));
+        let _ = writeln!(s, "  enabled: true");
+        let _ = writeln!(s, "  range: {} {}", num(v.lower), num(v.upper));
+        let _ = writeln!(s, "  lock-range: false");
+        let _ = writeln!(s, "  aggregation: none");
+        let _ = writeln!(s, "  defuzzifier: WeightedAverage TakagiSugeno");
+        let _ = writeln!(s, "  default: nan");
+        let _ = writeln!(s, "  lock-previous: false");
+        for (i, y) in o.values.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "  term: {} Constant {}",
+                Database::output_label(i),
+                num(*y)
+            );
+        }
+    }
+    let _ = writeln!(s, "RuleBlock: rules");
+    let _ = writeln!(s, "  enabled: true");
+    let _ = writeln!(
+        s,
+        "  conjunction: {}",
+        match db.conjunction {
+            Conjunction::Product => "AlgebraicProduct",
+            Conjunction::Min => "Minimum",
+        }
+    );
+    let _ = writeln!(s, "  disjunction: none");
+    let _ = writeln!(s, "  implication: none");
+    let _ = writeln!(s, "  activation: General");
+    for r in &db.rules {
+        let mut ante: Vec<String> = r
+            .antecedent
+            .iter()
+            .zip(&db.inputs)
+            .filter_map(|(t, l)| {
+                t.map(|i| {
+                    format!(
+                        "{} is {}",
+                        identifier(&l.variable.name),
+                        Database::input_label(i)
+                    )
+                })
+            })
+            .collect();
+        if ante.is_empty() {
+            ante.push(format!(
+                "{} is {ANY}",
+                identifier(&db.inputs[0].variable.name)
+            ));
+        }
+        let cons: Vec<String> = r
+            .consequent
+            .iter()
+            .zip(&db.outputs)
+            .map(|(&i, o)| {
+                format!(
+                    "{} is {}",
+                    identifier(&o.variable.name),
+                    Database::output_label(i)
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "  rule: if {} then {}",
+            ante.join(" and "),
+            cons.join(" and ")
+        );
+    }
+    s
+}
+
+/// The term of a rule that ignores every input (fuzzylite needs an
+/// antecedent): the first input's whole universe.
+const ANY: &str = "any";
+
+fn needs_any(db: &Database) -> bool {
+    db.rules
+        .iter()
+        .any(|r| r.antecedent.iter().all(Option::is_none))
+}
+
+fn one_line(s: &str) -> String {
+    s.replace(['\n', '\r'], " ")
+}

@@ -1,0 +1,183 @@
+//! End-to-end tests of `fuzzy-irl study`: a tiny study with two δ values,
+//! resumed with a third; bad flags and an incompatible study directory.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
+
+fn small() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml")
+}
+
+fn study(out: &Path, deltas: &str, extra: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(["study", "--seeds", "1", "--runs", "1", "--deltas", deltas])
+        .arg("--config")
+        .arg(small())
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+#[test]
+fn a_study_writes_its_files_and_a_rerun_skips_finished_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let o = study(&out, "0.3,0.6", &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = json(&out.join("study.json"));
+    let points = s["points"].as_array().unwrap();
+    assert_eq!(points.len(), 2);
+    for (p, d) in points.iter().zip([0.3, 0.6]) {
+        assert_eq!(p["delta"], d);
+        assert_eq!(p["seed"], 1);
+        assert!(p["rules"].as_u64().unwrap() > 0);
+        assert_eq!(p["total_runs"], 3, "one run in each shipped environment");
+        let rules = out
+            .join("points")
+            .join(format!("delta-{d}-seed-1"))
+            .join("rules.json");
+        let r = json(&rules);
+        assert_eq!(
+            r["rules"].as_array().unwrap().len() as u64,
+            p["rules"].as_u64().unwrap()
+        );
+    }
+    let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some(
+            "delta,seed,rules,avg_velocity_change_cm_s,avg_rd_cm,avg_velocity_cm_s,completed_runs,total_runs,collisions,learn_wall_s"
+        )
+    );
+    assert_eq!(lines.count(), 2);
+    let svg = std::fs::read_to_string(out.join("fig3.svg")).unwrap();
+    assert!(svg.contains("(a) number of rules") && svg.contains("(d) average linear velocity"));
+
+    // Mark a finished point: a rerun that skips it leaves the mark alone.
+    let mut marked = s.clone();
+    marked["points"][0]["rules"] = 777_777.into();
+    std::fs::write(out.join("study.json"), serde_json::to_vec(&marked).unwrap()).unwrap();
+    let o = study(&out, "0.3,0.6,0.9", &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("2 of 3 point(s) already in"), "{err}");
+    let s = json(&out.join("study.json"));
+    let points = s["points"].as_array().unwrap();
+    assert_eq!(points.len(), 3);
+    assert_eq!(points[0]["rules"], 777_777, "the finished point was redone");
+    assert_eq!(points[2]["delta"], 0.9);
+    let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
+    assert!(
+        csv.lines().nth(1).unwrap().starts_with("0.3,1,777777,"),
+        "{csv}"
+    );
+}
+
+#[test]
+fn a_study_is_deterministic_whatever_the_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let strip = |v: serde_json::Value| {
+        let mut v = v;
+        for p in v["points"].as_array_mut().unwrap() {
+            p["learn_wall_s"] = 0.into();
+        }
+        v
+    };
+    let one = dir.path().join("one");
+    let two = dir.path().join("two");
+    assert!(study(&one, "0.3,0.6", &["--threads", "1"]).status.success());
+    assert!(study(&two, "0.3,0.6", &["--threads", "2"]).status.success());
+    assert_eq!(
+        strip(json(&one.join("study.json"))),
+        strip(json(&two.join("study.json")))
+    );
+}
+
+#[test]
+fn bad_flags_and_a_foreign_study_directory_are_usage_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "deltas = [0.3]\nseeds = 0\n").unwrap();
+    let bad = bad.to_str().unwrap();
+    for (deltas, extra, needle) in [
+        (
+            "0.3,1.5",
+            &[][..],
+            "--deltas: field `deltas[1]`: expected a δ with 0 < δ < 1, got 1.5",
+        ),
+        (
+            "0.3",
+            &["--study", bad][..],
+            "bad.toml: field `seeds`: expected at least 1 seed, got 0",
+        ),
+        ("0.3,x", &[][..], "--deltas"),
+        ("0.3", &["--threads", "0"][..], "--threads"),
+        (
+            "0.3",
+            &["--study", "/nonexistent/study.toml"][..],
+            "/nonexistent/study.toml",
+        ),
+    ] {
+        let o = study(&out, deltas, extra);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{deltas} {extra:?}: {err}");
+        assert!(err.contains(needle), "{deltas} {extra:?}: {err}");
+    }
+    assert!(!out.exists(), "a usage error wrote the study directory");
+
+    // A study made with another config is not mixed with this one.
+    assert!(study(&out, "0.6", &[]).status.success());
+    let o = Command::new(BIN)
+        .args([
+            "study", "--seeds", "1", "--runs", "1", "--deltas", "0.6", "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("study.json") && err.contains("different learner configuration"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_study_with_worker_processes_gives_the_in_process_points() {
+    let worker = Path::new(BIN).with_file_name("fuzzy-irl-worker");
+    assert!(
+        worker.is_file(),
+        "{} is missing: run the tests with `cargo test --release --workspace`",
+        worker.display()
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("in"), dir.path().join("w"));
+    assert!(study(&a, "0.6", &[]).status.success());
+    let o = study(
+        &b,
+        "0.6",
+        &["--workers", "2", "--worker-bin", worker.to_str().unwrap()],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let point = |d: &Path| std::fs::read(d.join("points/delta-0.6-seed-1/rules.json")).unwrap();
+    assert_eq!(point(&a), point(&b));
+    let strip = |v: serde_json::Value| {
+        let mut v = v;
+        v["points"][0]["learn_wall_s"] = 0.into();
+        v
+    };
+    assert_eq!(
+        strip(json(&a.join("study.json"))),
+        strip(json(&b.join("study.json")))
+    );
+}
