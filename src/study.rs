@@ -412,6 +412,33 @@ mod tests {
     }
 
     #[test]
+    fn a_saved_study_loads_back_bit_for_bit() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut f = StudyFile::new(Config::embedded_default().unwrap(), 3, vec!["a".into()]);
+        // Values whose shortest decimal needs 17 digits: a parser that is
+        // off by one ulp would change them on every resume.
+        for (i, x) in [1.3458008217264195, 0.1 + 0.2, 55.400434434977804, 1.0 / 3.0]
+            .into_iter()
+            .enumerate()
+        {
+            f.insert(StudyPoint {
+                delta: 0.1 * (i + 1) as f64,
+                seed: 1,
+                rules: i,
+                avg_velocity_change_cm_s: x,
+                avg_rd_cm: x * 7.0,
+                avg_velocity_cm_s: x / 3.0,
+                completed_runs: 1,
+                total_runs: 3,
+                collisions: 0,
+                learn_wall_s: x * 1e-3,
+            });
+        }
+        f.save(dir.path()).unwrap();
+        assert_eq!(StudyFile::load(&dir.path().join("study.json")).unwrap(), f);
+    }
+
+    #[test]
     fn csv_has_the_columns_and_one_row_per_point() {
         let mut f = StudyFile::new(Config::embedded_default().unwrap(), 1, vec!["a".into()]);
         for (d, s) in [(0.2, 1), (0.1, 1), (0.2, 1)] {

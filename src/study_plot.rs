@@ -2,7 +2,8 @@
 //! (a) number of rules, (b) average velocity change, (c) average right
 //! distance, (d) average linear velocity. Each panel shows every seed's
 //! value as a dot, the mean over seeds as a line, and the min–max spread
-//! over seeds as a bar.
+//! over seeds as a bar; (c) and (d) also show the targets of the learner's
+//! config (the reference distance and the maximum velocity) as dashed lines.
 
 use plotters::prelude::*;
 
@@ -10,16 +11,56 @@ use crate::study::{StudyFile, StudyPoint};
 
 type Metric = fn(&StudyPoint) -> f64;
 
-const PANELS: [(&str, &str, Metric); 4] = [
-    ("(a) number of rules", "rules", |p| p.rules as f64),
-    ("(b) average velocity change", "cm/s", |p| {
-        p.avg_velocity_change_cm_s
-    }),
-    ("(c) average right distance", "cm", |p| p.avg_rd_cm),
-    ("(d) average linear velocity", "cm/s", |p| {
-        p.avg_velocity_cm_s
-    }),
+/// A panel's target line, from the learner's config: (label, value).
+type Target = fn(&crate::Config) -> Option<(&'static str, f64)>;
+
+fn no_target(_: &crate::Config) -> Option<(&'static str, f64)> {
+    None
+}
+
+const PANELS: [(&str, &str, Metric, Target); 4] = [
+    (
+        "(a) number of rules",
+        "rules",
+        |p| p.rules as f64,
+        no_target,
+    ),
+    (
+        "(b) average velocity change",
+        "cm/s",
+        |p| p.avg_velocity_change_cm_s,
+        no_target,
+    ),
+    (
+        "(c) average right distance",
+        "cm",
+        |p| p.avg_rd_cm,
+        |c| {
+            Some((
+                "reference distance",
+                c.wall_following.reference_distance_m * 100.0,
+            ))
+        },
+    ),
+    (
+        "(d) average linear velocity",
+        "cm/s",
+        |p| p.avg_velocity_cm_s,
+        |c| {
+            Some((
+                "maximum velocity",
+                c.wall_following.max_velocity_m_s * 100.0,
+            ))
+        },
+    ),
 ];
+
+/// A tick label: at most 6 decimals, no trailing zeros (`1.6`, `500`).
+fn tick(y: f64) -> String {
+    let s = format!("{y:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.into() }
+}
 
 /// Per distinct δ: (δ, mean, min, max, every value) of `metric`.
 fn by_delta(points: &[StudyPoint], metric: Metric) -> Vec<(f64, f64, f64, f64, Vec<f64>)> {
@@ -82,9 +123,14 @@ fn draw<'a>(study: &StudyFile, svg: &'a mut String) -> Result<(), Box<dyn std::e
     } else {
         (0.0, 1.0)
     };
-    for (area, (name, unit, metric)) in body.split_evenly((2, 2)).iter().zip(PANELS) {
+    for (area, (name, unit, metric, target)) in body.split_evenly((2, 2)).iter().zip(PANELS) {
         let series = by_delta(&study.points, metric);
-        let y_hi = series.iter().map(|e| e.3).fold(0.0f64, f64::max);
+        let target = target(&study.config);
+        let y_hi = series
+            .iter()
+            .map(|e| e.3)
+            .chain(target.map(|t| t.1))
+            .fold(0.0f64, f64::max);
         let y_hi = if y_hi > 0.0 { y_hi * 1.1 } else { 1.0 };
         let mut chart = ChartBuilder::on(area)
             .caption(name, ("sans-serif", 18))
@@ -96,23 +142,50 @@ fn draw<'a>(study: &StudyFile, svg: &'a mut String) -> Result<(), Box<dyn std::e
             .configure_mesh()
             .x_desc("δ")
             .y_desc(unit)
+            .y_label_formatter(&|y| tick(*y))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
         let blue = RGBColor(31, 119, 180);
-        chart.draw_series(LineSeries::new(
-            series.iter().map(|e| (e.0, e.1)),
-            blue.stroke_width(2),
-        ))?;
+        let red = RGBColor(214, 39, 40);
+        let gray = RGBColor(90, 90, 90);
+        if let Some((label, y)) = target {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(x_lo, y), (x_hi, y)],
+                    6,
+                    4,
+                    gray.stroke_width(1),
+                ))?
+                .label(format!("{label} ({y:.0} {unit})"))
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], gray));
+        }
+        chart
+            .draw_series(LineSeries::new(
+                series.iter().map(|e| (e.0, e.1)),
+                blue.stroke_width(2),
+            ))?
+            .label("mean over seeds (bar: min–max)")
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], blue.stroke_width(2)));
         chart.draw_series(
             series
                 .iter()
                 .map(|e| ErrorBar::new_vertical(e.0, e.2, e.1, e.3, blue.stroke_width(1), 8)),
         )?;
-        chart.draw_series(series.iter().flat_map(|e| {
-            e.4.iter()
-                .map(|&v| Circle::new((e.0, v), 3, RGBColor(214, 39, 40).filled()))
-                .collect::<Vec<_>>()
-        }))?;
+        chart
+            .draw_series(series.iter().flat_map(|e| {
+                e.4.iter()
+                    .map(|&v| Circle::new((e.0, v), 3, red.filled()))
+                    .collect::<Vec<_>>()
+            }))?
+            .label("one seed")
+            .legend(move |(x, y)| Circle::new((x + 9, y), 3, red.filled()));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(200, 200, 200))
+            .label_font(("sans-serif", 12))
+            .draw()?;
     }
     root.present()?;
     Ok(())
@@ -142,20 +215,34 @@ mod tests {
             });
         }
         let svg = fig3_svg(&f);
-        for (name, _, _) in PANELS {
+        for (name, ..) in PANELS {
             assert!(svg.contains(name), "{name}");
         }
-        // A red dot per point and panel (the error bars add a blue mean mark per δ).
+        // A red dot per point and panel, and one in each panel's legend
+        // (the error bars add a blue mean mark per δ).
         let circles = svg.matches("<circle").count();
         assert_eq!(
             svg.matches("fill=\"#D62728\"").count(),
-            4 * 4,
+            4 * 4 + 4,
             "{circles} circles in all"
         );
+        assert!(
+            svg.contains("reference distance (51 cm)")
+                && svg.contains("maximum velocity (61 cm/s)")
+        );
         let (mean, lo, hi) = {
-            let s = by_delta(&f.points, |p| p.rules as f64);
+            let s = by_delta(&f.points, PANELS[0].2);
             (s[0].1, s[0].2, s[0].3)
         };
         assert_eq!((mean, lo, hi), (35.0, 30.0, 40.0));
+        assert_eq!(
+            [
+                tick(1.5999999999999999),
+                tick(500.0),
+                tick(0.0),
+                tick(-0.25)
+            ],
+            ["1.6", "500", "0", "-0.25"]
+        );
     }
 }

@@ -253,3 +253,22 @@ fn help_documents_every_flag() {
         assert!(help.contains(flag), "--help lacks {flag}: {help}");
     }
 }
+
+#[test]
+fn the_issue_flags_of_study_export_and_eval_are_documented() {
+    for (command, flags) in [
+        (
+            "study",
+            &["--config", "--study", "--deltas", "--seeds", "--runs", "--workers", "--out", "--threads"][..],
+        ),
+        ("export", &["--rules", "--format", "--output", "--conjunction"][..]),
+        ("eval", &["--rules", "--input", "--output", "--conjunction"][..]),
+    ] {
+        let o = run(&[command, "--help"]);
+        assert!(o.status.success(), "{command}");
+        let help = String::from_utf8_lossy(&o.stdout);
+        for flag in flags {
+            assert!(help.contains(flag), "{command} --help lacks {flag}: {help}");
+        }
+    }
+}
