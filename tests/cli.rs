@@ -259,10 +259,25 @@ fn the_issue_flags_of_study_export_and_eval_are_documented() {
     for (command, flags) in [
         (
             "study",
-            &["--config", "--study", "--deltas", "--seeds", "--runs", "--workers", "--out", "--threads"][..],
+            &[
+                "--config",
+                "--study",
+                "--deltas",
+                "--seeds",
+                "--runs",
+                "--workers",
+                "--out",
+                "--threads",
+            ][..],
         ),
-        ("export", &["--rules", "--format", "--output", "--conjunction"][..]),
-        ("eval", &["--rules", "--input", "--output", "--conjunction"][..]),
+        (
+            "export",
+            &["--rules", "--format", "--output", "--conjunction"][..],
+        ),
+        (
+            "eval",
+            &["--rules", "--input", "--output", "--conjunction"][..],
+        ),
     ] {
         let o = run(&[command, "--help"]);
         assert!(o.status.success(), "{command}");

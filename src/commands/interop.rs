@@ -81,7 +81,7 @@ pub fn run_export(args: ExportArgs) -> Result<(), Failure> {
     let header = Header {
         name: file.problem.clone(),
         description: format!(
-            "fuzzy-irl rule base for {}: {} rules, delta {}, seed {}, {} islands, {} of {} examples covered",
+            "fuzzy-irl rule base for {}: {} rules, delta {}, seed {}, K = {} island(s), {} of {} examples covered",
             file.problem,
             file.rules.len(),
             file.delta,

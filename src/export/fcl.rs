@@ -61,10 +61,7 @@ pub fn write(db: &Database, header: &Header) -> String {
         );
     }
     let _ = writeln!(s, "END_VAR");
-    let any = db
-        .rules
-        .iter()
-        .any(|r| r.antecedent.iter().all(Option::is_none));
+    let any = db.has_rule_without_inputs();
     for (j, l) in db.inputs.iter().enumerate() {
         let v = &l.variable;
         let _ = writeln!(s);
@@ -108,19 +105,10 @@ pub fn write(db: &Database, header: &Header) -> String {
     );
     let _ = writeln!(s, "    ACT : PROD;");
     for (n, r) in db.rules.iter().enumerate() {
-        let mut ante: Vec<String> = r
-            .antecedent
+        let mut ante: Vec<String> = db
+            .uses(r)
             .iter()
-            .zip(&db.inputs)
-            .filter_map(|(t, l)| {
-                t.map(|i| {
-                    format!(
-                        "{} IS {}",
-                        identifier(&l.variable.name),
-                        Database::input_label(i)
-                    )
-                })
-            })
+            .map(|(v, l)| format!("{} IS {l}", identifier(v)))
             .collect();
         if ante.is_empty() {
             ante.push(format!(
@@ -128,17 +116,10 @@ pub fn write(db: &Database, header: &Header) -> String {
                 identifier(&db.inputs[0].variable.name)
             ));
         }
-        let cons: Vec<String> = r
-            .consequent
+        let cons: Vec<String> = db
+            .sets(r)
             .iter()
-            .zip(&db.outputs)
-            .map(|(&i, o)| {
-                format!(
-                    "{} IS {}",
-                    identifier(&o.variable.name),
-                    Database::output_label(i)
-                )
-            })
+            .map(|(v, l, _)| format!("{} IS {l}", identifier(v)))
             .collect();
         let _ = writeln!(
             s,

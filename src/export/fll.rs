@@ -21,7 +21,7 @@ pub fn write(db: &Database, header: &Header) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "Engine: {}", identifier(&header.name));
     let _ = writeln!(s, "description: {}", one_line(&header.description));
-    for l in &db.inputs {
+    for (j, l) in db.inputs.iter().enumerate() {
         let v = &l.variable;
         let _ = writeln!(s, "InputVariable: {}", identifier(&v.name));
         let _ = writeln!(s, "  description: {}", one_line(&v.unit));
@@ -39,7 +39,7 @@ pub fn write(db: &Database, header: &Header) -> String {
                 num(t.d)
             );
         }
-        if needs_any(db) && std::ptr::eq(l, &db.inputs[0]) {
+        if j == 0 && db.has_rule_without_inputs() {
             let _ = writeln!(
                 s,
                 "  term: {ANY} Trapezoid {} {} {} {}",
@@ -84,19 +84,10 @@ pub fn write(db: &Database, header: &Header) -> String {
     let _ = writeln!(s, "  implication: none");
     let _ = writeln!(s, "  activation: General");
     for r in &db.rules {
-        let mut ante: Vec<String> = r
-            .antecedent
+        let mut ante: Vec<String> = db
+            .uses(r)
             .iter()
-            .zip(&db.inputs)
-            .filter_map(|(t, l)| {
-                t.map(|i| {
-                    format!(
-                        "{} is {}",
-                        identifier(&l.variable.name),
-                        Database::input_label(i)
-                    )
-                })
-            })
+            .map(|(v, l)| format!("{} is {l}", identifier(v)))
             .collect();
         if ante.is_empty() {
             ante.push(format!(
@@ -104,17 +95,10 @@ pub fn write(db: &Database, header: &Header) -> String {
                 identifier(&db.inputs[0].variable.name)
             ));
         }
-        let cons: Vec<String> = r
-            .consequent
+        let cons: Vec<String> = db
+            .sets(r)
             .iter()
-            .zip(&db.outputs)
-            .map(|(&i, o)| {
-                format!(
-                    "{} is {}",
-                    identifier(&o.variable.name),
-                    Database::output_label(i)
-                )
-            })
+            .map(|(v, l, _)| format!("{} is {l}", identifier(v)))
             .collect();
         let _ = writeln!(
             s,
@@ -129,12 +113,6 @@ pub fn write(db: &Database, header: &Header) -> String {
 /// The term of a rule that ignores every input (fuzzylite needs an
 /// antecedent): the first input's whole universe.
 const ANY: &str = "any";
-
-fn needs_any(db: &Database) -> bool {
-    db.rules
-        .iter()
-        .any(|r| r.antecedent.iter().all(Option::is_none))
-}
 
 fn one_line(s: &str) -> String {
     s.replace(['\n', '\r'], " ")

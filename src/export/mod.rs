@@ -149,6 +149,32 @@ impl Database {
         }
     }
 
+    /// `(variable, label)` of each input rule `r` uses, in input order.
+    pub fn uses<'a>(&'a self, r: &LabelledRule) -> Vec<(&'a str, String)> {
+        r.antecedent
+            .iter()
+            .zip(&self.inputs)
+            .filter_map(|(t, l)| t.map(|i| (l.variable.name.as_str(), Self::input_label(i))))
+            .collect()
+    }
+
+    /// `(variable, label, value)` of each output of rule `r`.
+    pub fn sets<'a>(&'a self, r: &LabelledRule) -> Vec<(&'a str, String, f64)> {
+        r.consequent
+            .iter()
+            .zip(&self.outputs)
+            .map(|(&i, o)| (o.variable.name.as_str(), Self::output_label(i), o.values[i]))
+            .collect()
+    }
+
+    /// Whether some rule ignores every input (FLL and FCL then need an
+    /// `any` term: a rule must name at least one input).
+    pub fn has_rule_without_inputs(&self) -> bool {
+        self.rules
+            .iter()
+            .any(|r| r.antecedent.iter().all(Option::is_none))
+    }
+
     /// The label of input term `i` (`L1` for the first).
     pub fn input_label(i: usize) -> String {
         format!("L{}", i + 1)

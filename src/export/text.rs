@@ -59,24 +59,20 @@ pub fn write(db: &Database, header: &Header) -> String {
     let _ = writeln!(s);
     let _ = writeln!(s, "Rules ({})", db.rules.len());
     for (n, r) in db.rules.iter().enumerate() {
-        let ante: Vec<String> = r
-            .antecedent
+        let ante: Vec<String> = db
+            .uses(r)
             .iter()
-            .zip(&db.inputs)
-            .filter_map(|(t, l)| {
-                t.map(|i| format!("{} is {}", l.variable.name, Database::input_label(i)))
-            })
+            .map(|(v, l)| format!("{v} is {l}"))
             .collect();
         let ante = if ante.is_empty() {
             "anything".to_string()
         } else {
             ante.join(" AND ")
         };
-        let cons: Vec<String> = r
-            .consequent
+        let cons: Vec<String> = db
+            .sets(r)
             .iter()
-            .zip(&db.outputs)
-            .map(|(&i, o)| format!("{} = {}", o.variable.name, num(o.values[i])))
+            .map(|(v, _, y)| format!("{v} = {}", num(*y)))
             .collect();
         let _ = writeln!(s, "  {:>4}. IF {} THEN {}", n + 1, ante, cons.join(", "));
     }
