@@ -937,13 +937,17 @@ fn serve(
                 Err(IpcError::Superseded) => continue,
                 Err(e) => return Err(e),
             };
-            services.result.send(&WorkerMsg::Result(ResultMsg {
-                worker: index,
-                round: start.round,
-                digest: start.digest(),
-                compute_s: began.elapsed().as_secs_f64(),
-                results,
-            }))?;
+            // A worker given no island this round has nothing to say (a
+            // late empty answer would only reach the next round, dropped).
+            if !results.is_empty() {
+                services.result.send(&WorkerMsg::Result(ResultMsg {
+                    worker: index,
+                    round: start.round,
+                    digest: start.digest(),
+                    compute_s: began.elapsed().as_secs_f64(),
+                    results,
+                }))?;
+            }
         }
         if watch.gone() {
             return Ok(WorkerExit::CoordinatorGone);
