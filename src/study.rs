@@ -37,6 +37,17 @@ pub struct StudySpec {
     /// Simulated runs per environment and point.
     #[serde(default = "default_runs")]
     pub runs_per_env: usize,
+    /// The learner configuration (TOML), relative to the study file;
+    /// default: the embedded one. `--config` on the command line wins.
+    #[serde(default)]
+    pub config: Option<std::path::PathBuf>,
+}
+
+/// Whether TOML `text` is a study file (it has `deltas`) rather than a
+/// learner configuration.
+pub fn is_study_toml(text: &str) -> bool {
+    text.parse::<toml::Table>()
+        .is_ok_and(|t| t.contains_key("deltas"))
 }
 
 fn default_runs() -> usize {
@@ -370,6 +381,8 @@ mod tests {
         assert_eq!(s.deltas.first(), Some(&0.06));
         assert!(s.deltas.iter().any(|&d| d >= 0.85));
         assert!(s.deltas.windows(2).all(|w| w[0] < w[1]));
+        assert!(is_study_toml(DEFAULT_STUDY));
+        assert!(!is_study_toml(crate::config::DEFAULT_CONFIG_TOML));
     }
 
     #[test]
@@ -403,6 +416,7 @@ mod tests {
             deltas: vec![0.1, 0.2, 0.1],
             seeds: 2,
             runs_per_env: 1,
+            config: None,
         };
         let p = s.points(5);
         assert_eq!(p.len(), 4);

@@ -181,3 +181,45 @@ fn a_study_with_worker_processes_gives_the_in_process_points() {
         strip(json(&b.join("study.json")))
     );
 }
+
+#[test]
+fn a_study_file_names_its_learner_config_and_can_be_given_as_config() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(small(), dir.path().join("small.toml")).unwrap();
+    let file = dir.path().join("tiny_study.toml");
+    std::fs::write(
+        &file,
+        "deltas = [0.6]\nseeds = 1\nruns_per_env = 1\nconfig = \"small.toml\"\n",
+    )
+    .unwrap();
+    let (a, b, c) = (
+        dir.path().join("a"),
+        dir.path().join("b"),
+        dir.path().join("c"),
+    );
+    let run = |args: &[&str], out: &Path| {
+        let o = Command::new(BIN)
+            .arg("study")
+            .args(args)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    };
+    let f = file.to_str().unwrap();
+    run(&["--config", f], &a);
+    run(&["--study", f], &b);
+    assert!(study(&c, "0.6", &[]).status.success());
+    let strip = |d: &Path| {
+        let mut v = json(&d.join("study.json"));
+        v["points"][0]["learn_wall_s"] = 0.into();
+        v
+    };
+    assert_eq!(strip(&a), strip(&c));
+    assert_eq!(strip(&b), strip(&c));
+}

@@ -21,7 +21,7 @@ use fuzzy_irl::fuzzy::Conjunction;
 use fuzzy_irl::output::{RulesFile, write_atomic};
 use fuzzy_irl::sim::batch::{BatchSetup, run_batch};
 use fuzzy_irl::sim::{Environment, RunMetrics};
-use fuzzy_irl::study::{PointKey, StudyFile, StudyPoint, StudySpec, run_means};
+use fuzzy_irl::study::{PointKey, StudyFile, StudyPoint, StudySpec, is_study_toml, run_means};
 use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, Problem, WallFollowing};
 
 use crate::{Failure, usage};
@@ -33,10 +33,13 @@ const SIM_SEED: u64 = 1;
 /// `fuzzy-irl study`.
 #[derive(Debug, clap::Args)]
 pub struct StudyArgs {
-    /// Learner configuration (TOML); default: the embedded configs/wall_following.toml.
+    /// Learner configuration (TOML); default: the study file's `config`, else
+    /// the embedded configs/wall_following.toml. A study file given here
+    /// (one with `deltas`) is taken as --study.
     #[arg(long, value_name = "PATH")]
     config: Option<PathBuf>,
-    /// Study file (TOML: deltas, seeds, runs_per_env); default: the embedded configs/delta_study.toml.
+    /// Study file (TOML: deltas, seeds, runs_per_env, optional config); default:
+    /// the embedded configs/delta_study.toml.
     #[arg(long, value_name = "PATH")]
     study: Option<PathBuf>,
     /// δ values, comma-separated (overrides the study file's).
@@ -68,11 +71,31 @@ pub struct StudyArgs {
     quiet: bool,
 }
 
-/// The study's spec: the file's, with the flags on top.
-fn spec(args: &StudyArgs) -> Result<StudySpec, Failure> {
-    let mut spec = match &args.study {
+/// The study's spec (the file's, with the flags on top) and the learner
+/// config's path (`None`: the embedded one).
+fn spec(args: &StudyArgs) -> Result<(StudySpec, Option<PathBuf>), Failure> {
+    let config_is_study = args.study.is_none()
+        && args
+            .config
+            .as_ref()
+            .and_then(|p| std::fs::read_to_string(p).ok())
+            .is_some_and(|t| is_study_toml(&t));
+    let study_path = if config_is_study {
+        args.config.as_ref()
+    } else {
+        args.study.as_ref()
+    };
+    let mut spec = match study_path {
         Some(p) => StudySpec::load(p).map_err(usage)?,
         None => StudySpec::embedded_default().map_err(usage)?,
+    };
+    let config = match (&args.config, &spec.config, study_path) {
+        (Some(c), _, _) if !config_is_study => Some(c.clone()),
+        (_, Some(c), Some(study)) => {
+            Some(study.parent().map_or_else(|| c.clone(), |dir| dir.join(c)))
+        }
+        (_, Some(c), None) => Some(c.clone()),
+        _ => None,
     };
     if let Some(d) = &args.deltas {
         spec.deltas = d.clone();
@@ -86,7 +109,7 @@ fn spec(args: &StudyArgs) -> Result<StudySpec, Failure> {
         spec.runs_per_env = r;
         spec.validate("--runs").map_err(usage)?;
     }
-    Ok(spec)
+    Ok((spec, config))
 }
 
 /// What every point of the study shares.
@@ -101,13 +124,13 @@ struct Shared<'a> {
 
 /// Runs `fuzzy-irl study`.
 pub fn run_study(args: StudyArgs) -> Result<(), Failure> {
-    let spec = spec(&args)?;
+    let (spec, config_path) = spec(&args)?;
     if let Some(0) = args.threads {
         return Err(usage(anyhow::anyhow!(
             "--threads: expected at least 1 thread, got 0"
         )));
     }
-    let base = match &args.config {
+    let base = match &config_path {
         Some(p) => Config::load(p)?,
         None => Config::embedded_default()?,
     };
@@ -236,7 +259,7 @@ pub fn run_study(args: StudyArgs) -> Result<(), Failure> {
         }
         Some(bin) => {
             for k in &pending {
-                let p = point_with_workers(&shared, *k, &args, bin, &pool)?;
+                let p = point_with_workers(&shared, *k, &args, config_path.as_deref(), bin, &pool)?;
                 finished(p)?;
             }
         }
@@ -309,6 +332,7 @@ fn point_with_workers(
     sh: &Shared<'_>,
     k: PointKey,
     args: &StudyArgs,
+    config_path: Option<&Path>,
     bin: &Path,
     pool: &rayon::ThreadPool,
 ) -> Result<StudyPoint, Failure> {
@@ -317,7 +341,7 @@ fn point_with_workers(
     let exe = std::env::current_exe().context("cannot locate this executable")?;
     let mut c = std::process::Command::new(exe);
     c.arg("learn").arg("--quiet");
-    if let Some(p) = &args.config {
+    if let Some(p) = config_path {
         c.arg("--config").arg(p);
     }
     c.args([
