@@ -171,6 +171,17 @@ pub const WALL_FOLLOWING_VARIABLES: [(&str, Role); 6] = [
     ("angular_velocity", Role::Output),
 ];
 
+/// Reads an input file (a config, a study): its name for errors and its
+/// text.
+pub fn read_input(path: &Path) -> Result<(String, String), ConfigError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        file: file.clone(),
+        source,
+    })?;
+    Ok((file, text))
+}
+
 impl Config {
     /// Parses and validates a TOML text; `file` names it in errors.
     pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ConfigError> {
@@ -184,11 +195,7 @@ impl Config {
 
     /// Reads, parses and validates a TOML file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
-            file: file.clone(),
-            source,
-        })?;
+        let (file, text) = read_input(path)?;
         Self::from_toml_str(&text, &file)
     }
 

@@ -14,7 +14,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::Config;
+use crate::config::{Config, ConfigError, read_input};
 use crate::output::write_atomic;
 
 /// Format tag of `study.json`.
@@ -54,41 +54,10 @@ fn default_runs() -> usize {
     10
 }
 
-/// A bad study file or flag.
-#[derive(Debug, thiserror::Error)]
-pub enum StudyError {
-    /// A file could not be read or written.
-    #[error("{file}: {message}")]
-    Io {
-        /// The file.
-        file: String,
-        /// What happened.
-        message: String,
-    },
-    /// A file is not what it should be.
-    #[error("{file}: {message}")]
-    Parse {
-        /// The file.
-        file: String,
-        /// The parser's message.
-        message: String,
-    },
-    /// A value is out of range.
-    #[error("{file}: field `{field}`: expected {expected}")]
-    Invalid {
-        /// The file (or flag).
-        file: String,
-        /// The field.
-        field: String,
-        /// What was expected, and what was found.
-        expected: String,
-    },
-}
-
 impl StudySpec {
     /// Parses and checks a study TOML read from `file`.
-    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, StudyError> {
-        let spec: StudySpec = toml::from_str(text).map_err(|e| StudyError::Parse {
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ConfigError> {
+        let spec: StudySpec = toml::from_str(text).map_err(|e| ConfigError::Parse {
             file: file.into(),
             message: e.to_string(),
         })?;
@@ -97,23 +66,19 @@ impl StudySpec {
     }
 
     /// Reads and checks a study TOML.
-    pub fn load(path: &Path) -> Result<Self, StudyError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| StudyError::Io {
-            file: file.clone(),
-            message: format!("cannot read the file: {e}"),
-        })?;
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let (file, text) = read_input(path)?;
         Self::from_toml_str(&text, &file)
     }
 
     /// The shipped study.
-    pub fn embedded_default() -> Result<Self, StudyError> {
+    pub fn embedded_default() -> Result<Self, ConfigError> {
         Self::from_toml_str(DEFAULT_STUDY, DEFAULT_STUDY_NAME)
     }
 
     /// Checks the values; `file` names where they came from.
-    pub fn validate(&self, file: &str) -> Result<(), StudyError> {
-        let bad = |field: &str, expected: String| StudyError::Invalid {
+    pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
+        let bad = |field: &str, expected: String| ConfigError::Invalid {
             file: file.into(),
             field: field.into(),
             expected,
@@ -246,18 +211,14 @@ impl StudyFile {
     }
 
     /// Reads `study.json`.
-    pub fn load(path: &Path) -> Result<Self, StudyError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| StudyError::Io {
-            file: file.clone(),
-            message: format!("cannot read the file: {e}"),
-        })?;
-        let s: StudyFile = serde_json::from_str(&text).map_err(|e| StudyError::Parse {
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let (file, text) = read_input(path)?;
+        let s: StudyFile = serde_json::from_str(&text).map_err(|e| ConfigError::Parse {
             file: file.clone(),
             message: format!("not a fuzzy-irl study: {e}"),
         })?;
         if s.format != STUDY_FORMAT {
-            return Err(StudyError::Invalid {
+            return Err(ConfigError::Invalid {
                 file,
                 field: "format".into(),
                 expected: format!("{STUDY_FORMAT:?}, got {:?}", s.format),
@@ -336,22 +297,17 @@ impl StudyFile {
 
     /// Writes `study.json`, `study.csv` and `fig3.svg` into `dir`, each
     /// atomically.
-    pub fn save(&self, dir: &Path) -> Result<(), StudyError> {
-        let io = |file: &Path, e: std::io::Error| StudyError::Io {
-            file: file.display().to_string(),
-            message: format!("cannot write: {e}"),
-        };
-        let json = serde_json::to_string_pretty(self).map_err(|e| StudyError::Io {
-            file: dir.join("study.json").display().to_string(),
-            message: e.to_string(),
-        })?;
+    pub fn save(&self, dir: &Path) -> std::io::Result<()> {
+        let json = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
         for (name, bytes) in [
             ("study.json", json.into_bytes()),
             ("study.csv", self.csv().into_bytes()),
             ("fig3.svg", crate::study_plot::fig3_svg(self).into_bytes()),
         ] {
             let path = dir.join(name);
-            write_atomic(&path, &bytes).map_err(|e| io(&path, e))?;
+            write_atomic(&path, &bytes).map_err(|e| {
+                std::io::Error::new(e.kind(), format!("cannot write {}: {e}", path.display()))
+            })?;
         }
         Ok(())
     }

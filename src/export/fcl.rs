@@ -13,8 +13,9 @@
 
 use std::fmt::Write;
 
-use crate::export::{Database, Header, identifier, num};
+use crate::export::{ANY, Database, Header, identifier, num};
 use crate::fuzzy::{Conjunction, Trapezoid};
+use crate::problem::Variable;
 
 fn points(t: &Trapezoid) -> String {
     let mut p: Vec<(f64, f64)> = Vec::with_capacity(4);
@@ -39,28 +40,16 @@ pub fn write(db: &Database, header: &Header) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "(* {} *)", header.description.replace("*)", "* )"));
     let _ = writeln!(s, "FUNCTION_BLOCK {}", identifier(&header.name));
-    let _ = writeln!(s);
-    let _ = writeln!(s, "VAR_INPUT");
-    for l in &db.inputs {
-        let _ = writeln!(
-            s,
-            "    {} : REAL; (* {} *)",
-            identifier(&l.variable.name),
-            l.variable.unit
-        );
+    let inputs: Vec<&Variable> = db.inputs.iter().map(|l| &l.variable).collect();
+    let outputs: Vec<&Variable> = db.outputs.iter().map(|o| &o.variable).collect();
+    for (block, vars) in [("VAR_INPUT", inputs), ("VAR_OUTPUT", outputs)] {
+        let _ = writeln!(s);
+        let _ = writeln!(s, "{block}");
+        for v in vars {
+            let _ = writeln!(s, "    {} : REAL; (* {} *)", identifier(&v.name), v.unit);
+        }
+        let _ = writeln!(s, "END_VAR");
     }
-    let _ = writeln!(s, "END_VAR");
-    let _ = writeln!(s);
-    let _ = writeln!(s, "VAR_OUTPUT");
-    for o in &db.outputs {
-        let _ = writeln!(
-            s,
-            "    {} : REAL; (* {} *)",
-            identifier(&o.variable.name),
-            o.variable.unit
-        );
-    }
-    let _ = writeln!(s, "END_VAR");
     let any = db.has_rule_without_inputs();
     for (j, l) in db.inputs.iter().enumerate() {
         let v = &l.variable;
@@ -72,7 +61,7 @@ pub fn write(db: &Database, header: &Header) -> String {
         if any && j == 0 {
             let _ = writeln!(
                 s,
-                "    TERM any := ({}, 1) ({}, 1);",
+                "    TERM {ANY} := ({}, 1) ({}, 1);",
                 num(v.lower),
                 num(v.upper)
             );
@@ -105,22 +94,7 @@ pub fn write(db: &Database, header: &Header) -> String {
     );
     let _ = writeln!(s, "    ACT : PROD;");
     for (n, r) in db.rules.iter().enumerate() {
-        let mut ante: Vec<String> = db
-            .uses(r)
-            .iter()
-            .map(|(v, l)| format!("{} IS {l}", identifier(v)))
-            .collect();
-        if ante.is_empty() {
-            ante.push(format!(
-                "{} IS any",
-                identifier(&db.inputs[0].variable.name)
-            ));
-        }
-        let cons: Vec<String> = db
-            .sets(r)
-            .iter()
-            .map(|(v, l, _)| format!("{} IS {l}", identifier(v)))
-            .collect();
+        let (ante, cons) = db.clauses(r, "IS");
         let _ = writeln!(
             s,
             "    RULE {} : IF {} THEN {};",

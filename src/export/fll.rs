@@ -13,7 +13,7 @@
 
 use std::fmt::Write;
 
-use crate::export::{Database, Header, identifier, num};
+use crate::export::{ANY, Database, Header, identifier, num};
 use crate::fuzzy::Conjunction;
 
 /// The FLL text of `db`.
@@ -84,22 +84,7 @@ pub fn write(db: &Database, header: &Header) -> String {
     let _ = writeln!(s, "  implication: none");
     let _ = writeln!(s, "  activation: General");
     for r in &db.rules {
-        let mut ante: Vec<String> = db
-            .uses(r)
-            .iter()
-            .map(|(v, l)| format!("{} is {l}", identifier(v)))
-            .collect();
-        if ante.is_empty() {
-            ante.push(format!(
-                "{} is {ANY}",
-                identifier(&db.inputs[0].variable.name)
-            ));
-        }
-        let cons: Vec<String> = db
-            .sets(r)
-            .iter()
-            .map(|(v, l, _)| format!("{} is {l}", identifier(v)))
-            .collect();
+        let (ante, cons) = db.clauses(r, "is");
         let _ = writeln!(
             s,
             "  rule: if {} then {}",
@@ -109,10 +94,6 @@ pub fn write(db: &Database, header: &Header) -> String {
     }
     s
 }
-
-/// The term of a rule that ignores every input (fuzzylite needs an
-/// antecedent): the first input's whole universe.
-const ANY: &str = "any";
 
 fn one_line(s: &str) -> String {
     s.replace(['\n', '\r'], " ")

@@ -167,6 +167,29 @@ impl Database {
             .collect()
     }
 
+    /// Rule `r` as identifier clauses `<variable> <is> <label>`: its inputs
+    /// (the first input `is any` when it ignores them all, see
+    /// [`Self::has_rule_without_inputs`]) and its outputs.
+    pub fn clauses(&self, r: &LabelledRule, is: &str) -> (Vec<String>, Vec<String>) {
+        let mut inputs: Vec<String> = self
+            .uses(r)
+            .iter()
+            .map(|(v, l)| format!("{} {is} {l}", identifier(v)))
+            .collect();
+        if inputs.is_empty() {
+            inputs.push(format!(
+                "{} {is} {ANY}",
+                identifier(&self.inputs[0].variable.name)
+            ));
+        }
+        let outputs = self
+            .sets(r)
+            .iter()
+            .map(|(v, l, _)| format!("{} {is} {l}", identifier(v)))
+            .collect();
+        (inputs, outputs)
+    }
+
     /// Whether some rule ignores every input (FLL and FCL then need an
     /// `any` term: a rule must name at least one input).
     pub fn has_rule_without_inputs(&self) -> bool {
@@ -185,6 +208,10 @@ impl Database {
         format!("V{}", i + 1)
     }
 }
+
+/// The term, on the first input's whole universe, of a rule that ignores
+/// every input (FLL and FCL need an antecedent).
+pub const ANY: &str = "any";
 
 /// The export formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
