@@ -6,7 +6,7 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use fuzzy_irl::ga::{Island, island_rng};
-use fuzzy_irl::{Config, CoverageMask, Evaluator, EvaluatorKind, WallFollowing};
+use fuzzy_irl::{Config, CoverageMask, Evaluator, EvaluatorKind};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::hint::black_box;
@@ -49,7 +49,7 @@ fn random_population(eval: &Evaluator, n: usize) -> Vec<Vec<u16>> {
 
 fn bench(c: &mut Criterion) {
     let config = Config::embedded_default().expect("embedded config");
-    let problem = WallFollowing::new(&config);
+    let problem = config.problem();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()

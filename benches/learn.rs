@@ -5,12 +5,12 @@
 //! `cargo bench --bench learn`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, WallFollowing};
+use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner};
 use std::time::Duration;
 
 fn bench(c: &mut Criterion) {
     let config = Config::embedded_default().expect("embedded config");
-    let problem = WallFollowing::new(&config);
+    let problem = config.problem();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()

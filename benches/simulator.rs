@@ -5,15 +5,15 @@
 //! steps (elements) per second.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use fuzzy_irl::controller::{FuzzyController, ProportionalController};
+use fuzzy_irl::controller::FuzzyController;
 use fuzzy_irl::fuzzy::Conjunction;
 use fuzzy_irl::output::RulesFile;
 use fuzzy_irl::sim::episode::{RunSetup, run_episode};
 use fuzzy_irl::sim::{Controller, Environment};
-use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, Problem, WallFollowing};
+use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, Problem};
 
 fn learned(config: &Config) -> FuzzyController {
-    let problem = WallFollowing::new(config);
+    let problem = config.problem();
     let eval = Evaluator::build(&problem, config.delta, EvaluatorKind::Grid).expect("evaluator");
     let mut l = Learner::new(&eval, InProcess::new(&eval, config));
     l.run(|_| Ok(())).expect("learning");
@@ -42,7 +42,7 @@ fn bench(c: &mut Criterion) {
         rd_cap_m: 3.0,
     };
     let fuzzy = learned(&config);
-    let baseline = ProportionalController::new(&config);
+    let baseline = config.baseline();
     let mut group = c.benchmark_group("simulator_env_b");
     let mut run = |name: &str, make: &dyn Fn() -> Box<dyn Controller>| {
         let steps = run_episode(setup, make().as_mut(), 0, 1).metrics.steps;

@@ -9,8 +9,14 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::controller::ProportionalController;
+use crate::ga::{GaConfig, IslandConfig};
+use crate::problem::wall_following::{
+    ForwardModelConfig, WALL_FOLLOWING_VARIABLES, WallFollowing, WallFollowingConfig,
+};
 use crate::problem::{Role, Variable};
 use crate::sim::SimulatorConfig;
+use crate::sim::batch::BatchSetup;
 
 /// The embedded default configuration (the paper's setting).
 pub const DEFAULT_CONFIG_TOML: &str = include_str!("../configs/wall_following.toml");
@@ -73,104 +79,6 @@ pub struct Config {
     pub simulator: SimulatorConfig,
 }
 
-/// Parameters of SF, eqs. (9)–(12).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct WallFollowingConfig {
-    /// Desired distance to the followed (right) wall, metres from the body edge.
-    pub reference_distance_m: f64,
-    /// Maximum velocity of the robot, m/s.
-    pub max_velocity_m_s: f64,
-    /// Weight of the distance deviation, eq. (10) (paper: 100).
-    pub distance_weight: f64,
-    /// Weight of the velocity deviation, eq. (11) (paper: 10).
-    pub velocity_weight: f64,
-    /// Weight of the orientation deviation, eq. (12) (paper: 1).
-    pub orientation_weight: f64,
-    /// In a corridor the target velocity is
-    /// `max_velocity_m_s · max(width / (2 · reference), corridor_velocity_floor)`.
-    #[serde(default)]
-    pub corridor_velocity_floor: f64,
-}
-
-/// Parameters of the forward model (README, "The forward model").
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ForwardModelConfig {
-    /// Control period: how long the rule's angular velocity is applied, s.
-    pub control_period_s: f64,
-    /// Look-ahead after the control period, s: the robot keeps its new
-    /// heading and (if `hold_acceleration`) its acceleration.
-    pub horizon_s: f64,
-    /// Keep accelerating during the look-ahead (velocity saturates in
-    /// `[0, max_velocity_m_s]`); otherwise the velocity stays constant.
-    pub hold_acceleration: bool,
-    /// How long the rule's angular velocity acts when it turns away from
-    /// parallel to the wall, s (at least one control period; the heading
-    /// is kept afterwards).
-    pub turn_s: f64,
-    /// A turn towards parallel to the wall goes on until the robot is
-    /// parallel (as a controller would keep turning), however long it takes.
-    #[serde(default)]
-    pub turn_until_parallel: bool,
-    /// A predicted path that reaches a wall scores SF = 0 (instead of SF of
-    /// the robot stopped at the wall), so condition (3) rejects every
-    /// colliding action wherever some action avoids the wall.
-    #[serde(default)]
-    pub collision_scores_zero: bool,
-}
-
-/// Parameters of the genetic algorithm.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GaConfig {
-    /// Population size (paper: 300).
-    pub population: usize,
-    /// Generations per rule (paper: 50).
-    pub generations: u32,
-    /// Probability that a pair is crossed (paper: 0.2).
-    pub crossover_probability: f64,
-    /// Per-gene mutation probability (paper: 0.4).
-    pub mutation_probability: f64,
-    /// Linear scaling multiple: the best scaled fitness is this many times
-    /// the average (Goldberg's C; 2.0 is usual).
-    pub scaling_multiple: f64,
-    /// Number of best individuals copied unchanged into the next generation.
-    pub elitism: usize,
-}
-
-/// Parameters of the island model.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct IslandConfig {
-    /// Number of islands K.
-    pub count: usize,
-    /// Generations between migrations M.
-    pub migration_interval: u32,
-    /// Number of migrants N each island sends.
-    pub migrants: usize,
-    /// Migration topology; only `ring` (island k sends to k+1 mod K).
-    pub topology: Topology,
-}
-
-/// Migration topology.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Topology {
-    /// Island k sends to island (k + 1) mod K.
-    Ring,
-}
-
-/// Names of the six wall-following variables, in the roles the problem needs.
-pub const WALL_FOLLOWING_VARIABLES: [(&str, Role); 6] = [
-    ("RD", Role::Input),
-    ("DQ", Role::Input),
-    ("orientation", Role::Input),
-    ("LV", Role::Input),
-    ("linear_acceleration", Role::Output),
-    ("angular_velocity", Role::Output),
-];
-
 /// Reads an input file (a config, a study): its name for errors and its
 /// text.
 pub fn read_input(path: &Path) -> Result<(String, String), ConfigError> {
@@ -206,20 +114,44 @@ impl Config {
 
     /// Input variables, in order.
     pub fn inputs(&self) -> Vec<Variable> {
-        self.variables
-            .iter()
-            .filter(|v| v.role == Role::Input)
-            .cloned()
-            .collect()
+        Variable::of_role(&self.variables, Role::Input)
     }
 
     /// Output variables, in order.
     pub fn outputs(&self) -> Vec<Variable> {
-        self.variables
-            .iter()
-            .filter(|v| v.role == Role::Output)
-            .cloned()
-            .collect()
+        Variable::of_role(&self.variables, Role::Output)
+    }
+
+    /// The wall-following problem this configuration describes (it must be
+    /// validated).
+    pub fn problem(&self) -> WallFollowing {
+        WallFollowing::new(&self.variables, &self.wall_following, &self.forward_model)
+    }
+
+    /// The simulator setup this configuration implies: its robot and
+    /// sensors, the control period and velocity limit the rules were
+    /// learned for, and RD's upper end as the cap of `avg_rd_cm`.
+    pub fn batch_setup(&self) -> BatchSetup<'_> {
+        BatchSetup {
+            sim: &self.simulator,
+            control_period_s: self.forward_model.control_period_s,
+            max_velocity_m_s: self.wall_following.max_velocity_m_s,
+            rd_cap_m: self
+                .variables
+                .iter()
+                .find(|v| v.name == "RD")
+                .map_or(3.0, |v| v.upper),
+        }
+    }
+
+    /// The proportional baseline for this configuration's reference
+    /// distance, velocity limit and control period.
+    pub fn baseline(&self) -> ProportionalController {
+        ProportionalController::new(
+            self.wall_following.reference_distance_m,
+            self.wall_following.max_velocity_m_s,
+            self.forward_model.control_period_s,
+        )
     }
 
     /// Checks every value; `file` names the source in errors.

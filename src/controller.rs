@@ -1,7 +1,6 @@
 //! Controllers for the simulator: the learned fuzzy rule base, and a
 //! hand-written proportional baseline to compare it with.
 
-use crate::config::Config;
 use crate::fuzzy::RuleBase;
 use crate::sim::{Command, Controller, Perception};
 
@@ -99,13 +98,13 @@ pub struct ProportionalController {
 }
 
 impl ProportionalController {
-    /// The baseline for the reference distance, velocity and control
-    /// period of `config`.
-    pub fn new(config: &Config) -> Self {
+    /// The baseline for a reference distance (m), a velocity limit (m/s)
+    /// and a control period (s).
+    pub fn new(reference_m: f64, max_velocity_m_s: f64, control_period_s: f64) -> Self {
         Self {
-            reference_m: config.wall_following.reference_distance_m,
-            max_velocity_m_s: config.wall_following.max_velocity_m_s,
-            control_period_s: config.forward_model.control_period_s,
+            reference_m,
+            max_velocity_m_s,
+            control_period_s,
             k_distance: 1.5,
             k_orientation: 2.0,
         }
@@ -136,6 +135,7 @@ impl Controller for ProportionalController {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::Config;
     use crate::fuzzy::{Conjunction, FuzzyRule, Trapezoid};
     use crate::sim::Perception;
 
@@ -209,7 +209,7 @@ mod tests {
 
     #[test]
     fn baseline_turns_away_when_approaching_and_towards_when_far() {
-        let mut b = ProportionalController::new(&Config::embedded_default().unwrap());
+        let mut b = Config::embedded_default().unwrap().baseline();
         assert!(
             b.command(&perception(0.51, 300.0)).omega_rad_s > 0.0,
             "approaching: turn left"

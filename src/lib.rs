@@ -10,7 +10,7 @@
 //! ```no_run
 //! use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, WallFollowing};
 //! let config = Config::embedded_default()?;
-//! let problem = WallFollowing::new(&config);
+//! let problem = config.problem();
 //! let eval = Evaluator::build(&problem, config.delta, EvaluatorKind::Grid)?;
 //! let mut learner = Learner::new(&eval, InProcess::new(&eval, &config));
 //! learner.run(|_| Ok(()))?;
@@ -22,7 +22,7 @@
 //! - [`problem`]: variables, example grids, the [`Problem`] trait, and the
 //!   wall-following problem with its forward model.
 //! - [`fuzzy`]: trapezoidal membership functions.
-//! - [`eval`]: the score table and the `grid` and `scan` evaluators.
+//! - [`fitness`]: rule fitness (FF, validity, ASF): the score table and the `grid` and `scan` evaluators.
 //! - [`ga`]: genome, operators, islands and the lockstep island driver.
 //! - [`irl`]: the coordinator's IRL loop and checkpoints.
 //! - [`transport`]: how the coordinator reaches islands (the trait, the
@@ -43,10 +43,11 @@
 pub mod config;
 pub mod controller;
 pub mod coverage;
-pub mod eval;
 pub mod export;
+pub mod fitness;
 pub mod fuzzy;
 pub mod ga;
+pub mod genome;
 pub mod ipc;
 pub mod irl;
 pub mod output;
@@ -54,13 +55,12 @@ pub mod problem;
 pub mod seed;
 pub mod sim;
 pub mod study;
-pub mod study_plot;
 pub mod transport;
 
 pub use config::{Config, ConfigError};
 pub use coverage::CoverageMask;
-pub use eval::{EvalError, Evaluator, EvaluatorKind, Fitness};
-pub use ga::Candidate;
+pub use fitness::{Evaluator, EvaluatorKind, Fitness, FitnessError};
+pub use genome::{GenomeLayout, ScoredRule};
 pub use irl::{IrlError, LearnState, Learner, Stop};
 pub use problem::wall_following::WallFollowing;
 pub use problem::{Problem, Variable};

@@ -11,11 +11,11 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use fuzzy_irl::config::DEFAULT_CONFIG_NAME;
-use fuzzy_irl::controller::{FuzzyController, ProportionalController};
+use fuzzy_irl::controller::FuzzyController;
 use fuzzy_irl::ipc::IceoryxTransport;
 use fuzzy_irl::irl::checkpoint::{CHECKPOINT_FILE, CHECKPOINT_VERSION, Checkpoint};
 use fuzzy_irl::output::{LearnReport, RulesFile, peak_rss_bytes, write_atomic};
-use fuzzy_irl::sim::batch::{BatchSetup, EnvSummary, run_batch, summarize};
+use fuzzy_irl::sim::batch::{EnvSummary, run_batch, summarize};
 use fuzzy_irl::sim::svg::path_svg;
 use fuzzy_irl::sim::{Environment, RunMetrics};
 use fuzzy_irl::transport::Fallback;
@@ -281,7 +281,7 @@ fn run_learn(
 ) -> Result<(), Failure> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create output directory {}", out.display()))?;
-    let problem = WallFollowing::new(&config);
+    let problem = config.problem();
     let t0 = Instant::now();
     let eval = Evaluator::build(&problem, config.delta, args.evaluator).map_err(usage)?;
     let precompute_s = t0.elapsed().as_secs_f64();
@@ -727,12 +727,10 @@ fn simulate(args: SimulateArgs) -> Result<MetricsFile, Failure> {
     };
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
-    let setup = BatchSetup::for_config(&config);
+    let setup = config.batch_setup();
     let episodes = match &fuzzy {
         Some(f) => run_batch(&envs, setup, args.runs, args.seed, || f.clone()),
-        None => run_batch(&envs, setup, args.runs, args.seed, || {
-            ProportionalController::new(&config)
-        }),
+        None => run_batch(&envs, setup, args.runs, args.seed, || config.baseline()),
     };
     let label = if fuzzy.is_some() { "fuzzy" } else { "baseline" };
     let rule_count = fuzzy.as_ref().map_or(0, |f| f.rule_base().rules.len());

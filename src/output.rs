@@ -9,10 +9,10 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
-use crate::eval::Evaluator;
+use crate::fitness::Evaluator;
 use crate::fuzzy::{Conjunction, FuzzyRule, RuleBase, Trapezoid};
-use crate::ga::island::Candidate;
-use crate::problem::Variable;
+use crate::genome::ScoredRule;
+use crate::problem::{Role, Variable};
 
 /// Format tag of `rules.json`.
 pub const RULES_FORMAT: &str = "fuzzy-irl/rules/1";
@@ -116,7 +116,7 @@ impl RulesFile {
         eval: &Evaluator,
         inputs: &[Variable],
         outputs: &[Variable],
-        rules: &[Candidate],
+        rules: &[ScoredRule],
         examples_covered: usize,
     ) -> Self {
         let layout = eval.layout();
@@ -235,16 +235,8 @@ impl RulesFile {
             v.check()
                 .map_err(|(f, e)| bad(format!("variables[{i}].{f}"), format!("expected {e}")))?;
         }
-        let inputs: Vec<&Variable> = self
-            .variables
-            .iter()
-            .filter(|v| v.role == crate::problem::Role::Input)
-            .collect();
-        let outputs: Vec<&Variable> = self
-            .variables
-            .iter()
-            .filter(|v| v.role == crate::problem::Role::Output)
-            .collect();
+        let inputs = Variable::of_role(&self.variables, Role::Input);
+        let outputs = Variable::of_role(&self.variables, Role::Output);
         if inputs.is_empty() || outputs.is_empty() {
             return Err(bad(
                 "variables".into(),
@@ -316,16 +308,9 @@ impl RulesFile {
 
     /// The rule base for inference.
     pub fn rule_base(&self, conjunction: Conjunction) -> RuleBase {
-        let role = |r| {
-            self.variables
-                .iter()
-                .filter(|v| v.role == r)
-                .cloned()
-                .collect()
-        };
         RuleBase {
-            inputs: role(crate::problem::Role::Input),
-            outputs: role(crate::problem::Role::Output),
+            inputs: Variable::of_role(&self.variables, Role::Input),
+            outputs: Variable::of_role(&self.variables, Role::Output),
             rules: self
                 .rules
                 .iter()
@@ -402,14 +387,14 @@ pub fn peak_rss_bytes() -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::EvaluatorKind;
+    use crate::fitness::EvaluatorKind;
     use crate::problem::Problem;
 
     fn file() -> RulesFile {
-        let config = crate::eval::tests::small_config();
-        let wf = crate::WallFollowing::new(&config);
+        let config = crate::fitness::tests::small_config();
+        let wf = config.problem();
         let eval = Evaluator::build(&wf, config.delta, EvaluatorKind::Grid).unwrap();
-        let rule = Candidate {
+        let rule = ScoredRule {
             genes: eval.seed_genome(123),
             ff: 1,
             asf: 0.5,

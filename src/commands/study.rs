@@ -19,7 +19,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use fuzzy_irl::controller::FuzzyController;
 use fuzzy_irl::fuzzy::Conjunction;
 use fuzzy_irl::output::{RulesFile, write_atomic};
-use fuzzy_irl::sim::batch::{BatchSetup, run_batch};
+use fuzzy_irl::sim::batch::run_batch;
 use fuzzy_irl::sim::{Environment, RunMetrics};
 use fuzzy_irl::study::{PointKey, StudyFile, StudyPoint, StudySpec, is_study_toml, run_means};
 use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, Problem, WallFollowing};
@@ -200,7 +200,7 @@ pub fn run_study(args: StudyArgs) -> Result<(), Failure> {
     bar.set_position((keys.len() - pending.len()) as u64);
     bar.set_message("starting");
 
-    let problem = WallFollowing::new(&base);
+    let problem = base.problem();
     let shared = Shared {
         base: &base,
         problem: &problem,
@@ -399,7 +399,7 @@ fn simulate_point(
     })?;
     let episodes = run_batch(
         sh.envs,
-        BatchSetup::for_config(&rules.config),
+        rules.config.batch_setup(),
         sh.runs,
         SIM_SEED,
         || controller.clone(),

@@ -12,9 +12,10 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{GaConfig, IslandConfig};
-use crate::eval::{Evaluator, RoundView};
-use crate::ga::island::{Candidate, Island, island_rng};
+use crate::fitness::{Evaluator, RoundView};
+use crate::ga::island::{Island, island_rng};
+use crate::ga::params::{GaConfig, IslandConfig};
+use crate::genome::ScoredRule;
 
 /// What every island of a round shares.
 #[derive(Debug, Clone, Copy)]
@@ -39,7 +40,7 @@ pub struct IslandResult {
     /// Round number.
     pub round: u32,
     /// Its best rule.
-    pub candidate: Candidate,
+    pub best: ScoredRule,
     /// Rule evaluations it spent.
     pub evaluations: u64,
 }
@@ -100,11 +101,11 @@ pub fn run_islands<E>(
     Ok(islands
         .par_iter_mut()
         .map(|(k, isl)| {
-            let candidate = isl.best();
+            let best = isl.best();
             IslandResult {
                 island: *k,
                 round: spec.round,
-                candidate,
+                best,
                 evaluations: isl.evaluations(),
             }
         })

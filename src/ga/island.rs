@@ -9,37 +9,11 @@
 
 use rand::RngExt;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use serde::{Deserialize, Serialize};
 
-use crate::config::GaConfig;
-use crate::eval::{Evaluator, Fitness, RoundView};
+use crate::fitness::{Evaluator, Fitness, RoundView};
 use crate::ga::operators::{linear_scaling, mutate, one_point_crossover, stochastic_remainder};
-
-/// A rule proposed for the final rule base: genome, FF and ASF.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Candidate {
-    /// Grid-index genome.
-    pub genes: Vec<u16>,
-    /// First-level fitness at the time it was found.
-    pub ff: u32,
-    /// Second-level fitness, eq. (7).
-    pub asf: f64,
-}
-
-impl Candidate {
-    /// Whether `self` beats `other`: higher FF, then higher ASF, then the
-    /// lexicographically smaller genome (a fixed tie-break).
-    pub fn beats(&self, other: &Candidate) -> bool {
-        (self.ff, self.asf)
-            .partial_cmp(&(other.ff, other.asf))
-            .map(|o| match o {
-                std::cmp::Ordering::Greater => true,
-                std::cmp::Ordering::Less => false,
-                std::cmp::Ordering::Equal => self.genes < other.genes,
-            })
-            .unwrap_or(false)
-    }
-}
+use crate::ga::params::GaConfig;
+use crate::genome::ScoredRule;
 
 /// A random stream for `island` in `round`, derived from the run's seed
 /// alone: the same triple always gives the same stream, whatever ran
@@ -271,7 +245,7 @@ impl<'a> Island<'a> {
 
     /// The rule to commit: highest FF, then highest ASF, then the smallest
     /// genome. ASF is computed once per distinct genome of top FF.
-    pub fn best(&mut self) -> Candidate {
+    pub fn best(&mut self) -> ScoredRule {
         let top = self
             .fit
             .iter()
@@ -285,11 +259,11 @@ impl<'a> Island<'a> {
             .collect();
         tops.sort();
         tops.dedup();
-        let mut best: Option<Candidate> = None;
+        let mut best: Option<ScoredRule> = None;
         for genes in tops {
             self.evaluations += 1;
             let asf = self.eval.asf(&genes);
-            let c = Candidate {
+            let c = ScoredRule {
                 genes,
                 ff: top,
                 asf,
@@ -298,7 +272,7 @@ impl<'a> Island<'a> {
                 best = Some(c);
             }
         }
-        best.unwrap_or_else(|| Candidate {
+        best.unwrap_or_else(|| ScoredRule {
             genes: self.genome(0).to_vec(),
             ff: 0,
             asf: 0.0,

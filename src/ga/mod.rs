@@ -1,11 +1,11 @@
-//! The genetic algorithm of section 3: genome, operators, one island's
+//! The genetic algorithm of section 3: operators, one island's
 //! population, and the lockstep driver for several islands.
 
 pub mod archipelago;
-pub mod genome;
 pub mod island;
 pub mod operators;
+pub mod params;
 
 pub use archipelago::{IslandResult, RoundSpec, run_islands};
-pub use genome::GenomeLayout;
-pub use island::{Candidate, Island, island_rng};
+pub use island::{Island, island_rng};
+pub use params::{GaConfig, IslandConfig, Topology};

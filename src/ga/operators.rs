@@ -4,7 +4,7 @@
 
 use rand::{Rng, RngExt};
 
-use crate::ga::genome::GenomeLayout;
+use crate::genome::GenomeLayout;
 
 /// Linear fitness scaling (Goldberg): `f' = α·f + β` with the average kept
 /// (`avg f' = avg f`) and the best scaled to `multiple × avg`; when that

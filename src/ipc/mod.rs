@@ -34,9 +34,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
 use crate::coverage::CoverageMask;
-use crate::eval::{Evaluator, EvaluatorKind};
+use crate::fitness::{Evaluator, EvaluatorKind};
 use crate::ga::archipelago::{Emigrants, IslandResult, RoundSpec, run_islands};
-use crate::problem::wall_following::WallFollowing;
 use crate::transport::messages::{Migration, decode, encode};
 use crate::transport::{RoundStart, Transport, TransportError};
 
@@ -967,7 +966,7 @@ fn prepare(
         config
             .validate("<coordinator>")
             .map_err(|e| IpcError::Setup(e.to_string()))?;
-        let problem = WallFollowing::new(config);
+        let problem = config.problem();
         let eval = Evaluator::build(&problem, config.delta, evaluator)
             .map_err(|e| IpcError::Setup(e.to_string()))?;
         *cache = Some((config.clone(), evaluator, eval));

@@ -15,8 +15,8 @@ pub mod checkpoint;
 use serde::{Deserialize, Serialize};
 
 use crate::coverage::CoverageMask;
-use crate::eval::Evaluator;
-use crate::ga::island::Candidate;
+use crate::fitness::Evaluator;
+use crate::genome::ScoredRule;
 use crate::transport::{RoundStart, Transport, TransportError};
 
 /// Errors of the learning loop.
@@ -42,7 +42,7 @@ pub struct LearnState {
     pub covered: CoverageMask,
     /// Committed rules in order; `ff` is the number of examples each newly
     /// covered when committed.
-    pub rules: Vec<Candidate>,
+    pub rules: Vec<ScoredRule>,
     /// Rule evaluations spent so far, over all islands.
     pub rule_evaluations: u64,
 }
@@ -141,13 +141,13 @@ impl<'a, T: Transport> Learner<'a, T> {
     }
 
     /// Runs one round and commits its rule.
-    pub fn step(&mut self) -> Result<&Candidate, IrlError> {
+    pub fn step(&mut self) -> Result<&ScoredRule, IrlError> {
         let start = RoundStart {
             round: self.state.round,
             covered: self.state.covered.clone(),
         };
         let results = self.transport.run_round(&start)?;
-        let mut best: Option<&Candidate> = None;
+        let mut best: Option<&ScoredRule> = None;
         for r in &results {
             if r.round != start.round {
                 return Err(TransportError::Protocol(format!(
@@ -157,10 +157,8 @@ impl<'a, T: Transport> Learner<'a, T> {
                 .into());
             }
             self.state.rule_evaluations += r.evaluations;
-            if self.eval.layout().is_valid(&r.candidate.genes)
-                && best.is_none_or(|b| r.candidate.beats(b))
-            {
-                best = Some(&r.candidate);
+            if self.eval.layout().is_valid(&r.best.genes) && best.is_none_or(|b| r.best.beats(b)) {
+                best = Some(&r.best);
             }
         }
         let view = self.eval.view(&self.state.covered);
@@ -181,7 +179,7 @@ impl<'a, T: Transport> Learner<'a, T> {
         }
         debug_assert_eq!(Some(newly), fitness.map(|f| f.ff));
         let index = self.state.rules.len();
-        self.state.rules.push(Candidate {
+        self.state.rules.push(ScoredRule {
             genes,
             ff: newly,
             asf,

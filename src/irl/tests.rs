@@ -1,9 +1,8 @@
 use super::*;
 use crate::config::Config;
-use crate::eval::EvaluatorKind;
-use crate::eval::tests::small_config;
+use crate::fitness::EvaluatorKind;
+use crate::fitness::tests::small_config;
 use crate::problem::toy::Toy;
-use crate::problem::wall_following::WallFollowing;
 use crate::problem::{ExampleSet, Problem, Role, Variable};
 use crate::transport::InProcess;
 use proptest::prelude::*;
@@ -58,7 +57,7 @@ fn toy_learns_its_known_two_rule_base() {
 
 #[test]
 fn every_committed_rule_is_valid_and_covers_something_new() {
-    let p = WallFollowing::new(&small());
+    let p = small().problem();
     let c = small();
     let eval = Evaluator::build(&p, c.delta, EvaluatorKind::Grid).unwrap();
     let mut l = Learner::new(&eval, InProcess::new(&eval, &c));
@@ -77,7 +76,7 @@ fn every_committed_rule_is_valid_and_covers_something_new() {
 
 #[test]
 fn same_seed_same_rules_whatever_the_thread_count() {
-    let p = WallFollowing::new(&small());
+    let p = small().problem();
     let mut c = small();
     c.islands.count = 3;
     c.islands.migration_interval = 7;
@@ -98,7 +97,7 @@ fn same_seed_same_rules_whatever_the_thread_count() {
 
 #[test]
 fn grid_and_scan_learn_the_same_rule_base() {
-    let p = WallFollowing::new(&small());
+    let p = small().problem();
     let mut c = small();
     c.islands.count = 2;
     let g = learn_all(&p, &c, EvaluatorKind::Grid);
@@ -109,7 +108,7 @@ fn grid_and_scan_learn_the_same_rule_base() {
 
 #[test]
 fn resume_gives_the_uninterrupted_result() {
-    let p = WallFollowing::new(&small());
+    let p = small().problem();
     let c = small();
     let eval = Evaluator::build(&p, c.delta, EvaluatorKind::Grid).unwrap();
     let full = learn_all(&p, &c, EvaluatorKind::Grid);
@@ -124,7 +123,7 @@ fn resume_gives_the_uninterrupted_result() {
 
 #[test]
 fn resume_rejects_foreign_state() {
-    let p = WallFollowing::new(&small());
+    let p = small().problem();
     let c = small();
     let eval = Evaluator::build(&p, c.delta, EvaluatorKind::Grid).unwrap();
     let err = Learner::resume(&eval, InProcess::new(&eval, &c), LearnState::new(5)).unwrap_err();

@@ -41,6 +41,11 @@ pub struct Variable {
 }
 
 impl Variable {
+    /// The variables of `vars` that have `role`, in order.
+    pub fn of_role(vars: &[Variable], role: Role) -> Vec<Variable> {
+        vars.iter().filter(|v| v.role == role).cloned().collect()
+    }
+
     /// Number of grid points in the universe (`(upper - lower)/p + 1`).
     /// Assumes a validated variable (whole number of steps).
     pub fn steps(&self) -> usize {

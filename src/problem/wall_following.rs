@@ -30,11 +30,69 @@
 //! The motion does not depend on RD or DQ, so it is computed once per grid
 //! (orientation, LV, acceleration, angular velocity) and cached.
 
-use crate::config::{Config, ForwardModelConfig, WallFollowingConfig};
-use crate::problem::{ExampleSet, Problem, Variable};
+use serde::{Deserialize, Serialize};
+
+use crate::problem::{ExampleSet, Problem, Role, Variable};
 
 /// Tenths of a degree per radian.
 const TENTHS_DEG_PER_RAD: f64 = 1800.0 / std::f64::consts::PI;
+
+/// Names of the six wall-following variables, in the roles the problem needs.
+pub const WALL_FOLLOWING_VARIABLES: [(&str, Role); 6] = [
+    ("RD", Role::Input),
+    ("DQ", Role::Input),
+    ("orientation", Role::Input),
+    ("LV", Role::Input),
+    ("linear_acceleration", Role::Output),
+    ("angular_velocity", Role::Output),
+];
+
+/// Parameters of SF, eqs. (9)–(12).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallFollowingConfig {
+    /// Desired distance to the followed (right) wall, metres from the body edge.
+    pub reference_distance_m: f64,
+    /// Maximum velocity of the robot, m/s.
+    pub max_velocity_m_s: f64,
+    /// Weight of the distance deviation, eq. (10) (paper: 100).
+    pub distance_weight: f64,
+    /// Weight of the velocity deviation, eq. (11) (paper: 10).
+    pub velocity_weight: f64,
+    /// Weight of the orientation deviation, eq. (12) (paper: 1).
+    pub orientation_weight: f64,
+    /// In a corridor the target velocity is
+    /// `max_velocity_m_s · max(width / (2 · reference), corridor_velocity_floor)`.
+    #[serde(default)]
+    pub corridor_velocity_floor: f64,
+}
+
+/// Parameters of the forward model (README, "The forward model").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForwardModelConfig {
+    /// Control period: how long the rule's angular velocity is applied, s.
+    pub control_period_s: f64,
+    /// Look-ahead after the control period, s: the robot keeps its new
+    /// heading and (if `hold_acceleration`) its acceleration.
+    pub horizon_s: f64,
+    /// Keep accelerating during the look-ahead (velocity saturates in
+    /// `[0, max_velocity_m_s]`); otherwise the velocity stays constant.
+    pub hold_acceleration: bool,
+    /// How long the rule's angular velocity acts when it turns away from
+    /// parallel to the wall, s (at least one control period; the heading
+    /// is kept afterwards).
+    pub turn_s: f64,
+    /// A turn towards parallel to the wall goes on until the robot is
+    /// parallel (as a controller would keep turning), however long it takes.
+    #[serde(default)]
+    pub turn_until_parallel: bool,
+    /// A predicted path that reaches a wall scores SF = 0 (instead of SF of
+    /// the robot stopped at the wall), so condition (3) rejects every
+    /// colliding action wherever some action avoids the wall.
+    #[serde(default)]
+    pub collision_scores_zero: bool,
+}
 
 /// The wall-following problem of the paper.
 #[derive(Debug, Clone)]
@@ -87,10 +145,15 @@ pub struct Prediction {
 }
 
 impl WallFollowing {
-    /// Builds the problem from a validated configuration.
-    pub fn new(cfg: &Config) -> Self {
-        let inputs = cfg.inputs();
-        let outputs = cfg.outputs();
+    /// Builds the problem from validated variables (the six of
+    /// [`WALL_FOLLOWING_VARIABLES`]), SF parameters and forward model.
+    pub fn new(
+        variables: &[Variable],
+        sf: &WallFollowingConfig,
+        model: &ForwardModelConfig,
+    ) -> Self {
+        let inputs = Variable::of_role(variables, Role::Input);
+        let outputs = Variable::of_role(variables, Role::Output);
         let pos =
             |vars: &[Variable], name: &str| vars.iter().position(|v| v.name == name).unwrap_or(0);
         let input_pos = [
@@ -108,8 +171,8 @@ impl WallFollowing {
             inputs,
             outputs,
             examples,
-            sf: cfg.wall_following.clone(),
-            model: cfg.forward_model.clone(),
+            sf: sf.clone(),
+            model: model.clone(),
             input_pos,
             output_pos,
             motions: Vec::new(),
@@ -351,9 +414,10 @@ impl Problem for WallFollowing {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::Config;
 
     fn problem() -> WallFollowing {
-        WallFollowing::new(&Config::embedded_default().unwrap())
+        Config::embedded_default().unwrap().problem()
     }
 
     #[test]

@@ -91,23 +91,6 @@ pub struct BatchSetup<'a> {
     pub rd_cap_m: f64,
 }
 
-impl<'a> BatchSetup<'a> {
-    /// The setup a learner configuration implies: its simulator, control
-    /// period and velocity limit, and RD's upper end as the cap.
-    pub fn for_config(config: &'a crate::config::Config) -> Self {
-        Self {
-            sim: &config.simulator,
-            control_period_s: config.forward_model.control_period_s,
-            max_velocity_m_s: config.wall_following.max_velocity_m_s,
-            rd_cap_m: config
-                .variables
-                .iter()
-                .find(|v| v.name == "RD")
-                .map_or(3.0, |v| v.upper),
-        }
-    }
-}
-
 /// Runs `runs` episodes in each environment, in parallel; run `r` of
 /// environment `e` draws its sonar noise from a stream derived from
 /// `(seed, e, r)`. `make` builds a fresh controller per run. Episodes come

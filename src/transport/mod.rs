@@ -11,7 +11,7 @@
 pub mod messages;
 
 use crate::config::Config;
-use crate::eval::Evaluator;
+use crate::fitness::Evaluator;
 use crate::ga::archipelago::{IslandResult, RoundSpec, ring_exchange, run_islands};
 
 pub use messages::RoundStart;
@@ -142,7 +142,7 @@ impl<P: Transport, L: Transport> Transport for Fallback<'_, P, L> {
 mod tests {
     use super::*;
     use crate::coverage::CoverageMask;
-    use crate::eval::EvaluatorKind;
+    use crate::fitness::EvaluatorKind;
     use crate::problem::toy::Toy;
 
     /// Answers `ok` rounds through the inner transport, then is unavailable.
@@ -164,7 +164,7 @@ mod tests {
     #[test]
     fn fallback_takes_over_with_the_same_answers_and_says_so_once() {
         let problem = Toy::new();
-        let mut config = crate::eval::tests::small_config();
+        let mut config = crate::fitness::tests::small_config();
         config.islands.count = 2;
         let eval = Evaluator::build(&problem, 0.5, EvaluatorKind::Scan).unwrap();
         let mut reference = InProcess::new(&eval, &config);

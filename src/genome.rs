@@ -8,6 +8,8 @@
 //! index `⌊(b + c) / 2⌋`, the centre of `[b, c]` rounded down onto the grid,
 //! so every rule's action is one of the precomputed actions.
 
+use serde::{Deserialize, Serialize};
+
 use crate::problem::{ActionGrid, Variable};
 
 /// Genes per variable.
@@ -104,6 +106,34 @@ impl GenomeLayout {
     /// the example's indices for inputs and the action's indices for outputs.
     pub fn point(&self, example: &[u16], action: &[u16]) -> Vec<u16> {
         example.iter().chain(action).flat_map(|&i| [i, i]).collect()
+    }
+}
+
+/// A rule with its two fitness levels: an island's proposal for the
+/// round, or a rule committed to the final rule base (then `ff` is the
+/// number of examples it newly covered when committed).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScoredRule {
+    /// Grid-index genome.
+    pub genes: Vec<u16>,
+    /// First-level fitness at the time it was found.
+    pub ff: u32,
+    /// Second-level fitness, eq. (7).
+    pub asf: f64,
+}
+
+impl ScoredRule {
+    /// Whether `self` beats `other`: higher FF, then higher ASF, then the
+    /// lexicographically smaller genome (a fixed tie-break).
+    pub fn beats(&self, other: &ScoredRule) -> bool {
+        (self.ff, self.asf)
+            .partial_cmp(&(other.ff, other.asf))
+            .map(|o| match o {
+                std::cmp::Ordering::Greater => true,
+                std::cmp::Ordering::Less => false,
+                std::cmp::Ordering::Equal => self.genes < other.genes,
+            })
+            .unwrap_or(false)
     }
 }
 

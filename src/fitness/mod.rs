@@ -29,7 +29,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::coverage::CoverageMask;
-use crate::ga::genome::GenomeLayout;
+use crate::genome::GenomeLayout;
 use crate::problem::{ActionGrid, ExampleSet, Problem};
 
 use grid::GridTables;
@@ -37,7 +37,7 @@ use scan::ScanTables;
 
 /// Errors while building an evaluator.
 #[derive(Debug, thiserror::Error)]
-pub enum EvalError {
+pub enum FitnessError {
     /// The problem's SF returned a value outside `[0, 1]` or not finite.
     #[error("SF of example {example}, action {action} is {value}; SF must be finite and in [0, 1]")]
     BadScore {
@@ -199,7 +199,7 @@ impl Evaluator {
         problem: &P,
         delta: f64,
         kind: EvaluatorKind,
-    ) -> Result<Self, EvalError> {
+    ) -> Result<Self, FitnessError> {
         let inputs = problem.inputs();
         let outputs = problem.outputs();
         let examples = problem.examples().clone();
@@ -208,17 +208,17 @@ impl Evaluator {
         let n_ex = examples.len();
         let n_act = actions.len();
         if n_ex == 0 || n_act == 0 || outputs.is_empty() {
-            return Err(EvalError::Empty);
+            return Err(FitnessError::Empty);
         }
         if kind == EvaluatorKind::Grid {
             if !examples.is_full_grid() {
-                return Err(EvalError::NotAGrid);
+                return Err(FitnessError::NotAGrid);
             }
             if n_ex > usize::from(u16::MAX) {
-                return Err(EvalError::TooManyExamples(n_ex));
+                return Err(FitnessError::TooManyExamples(n_ex));
             }
             if inputs.len() > grid::MAX_INPUTS {
-                return Err(EvalError::TooManyInputs {
+                return Err(FitnessError::TooManyInputs {
                     max: grid::MAX_INPUTS,
                     got: inputs.len(),
                 });
@@ -266,7 +266,7 @@ impl Evaluator {
                     for (a, slot) in row.iter_mut().enumerate() {
                         let s = score(l, a);
                         if !(0.0..=1.0).contains(&s) {
-                            return Err(EvalError::BadScore {
+                            return Err(FitnessError::BadScore {
                                 example: l,
                                 action: a,
                                 value: s,

@@ -7,14 +7,14 @@
 
 use plotters::prelude::*;
 
-use crate::study::{StudyFile, StudyPoint};
+use super::{StudyFile, StudyPoint};
 
 type Metric = fn(&StudyPoint) -> f64;
 
 /// A panel's target line, from the learner's config: (label, value).
-type Target = fn(&crate::Config) -> Option<(&'static str, f64)>;
+type Target = fn(&crate::config::Config) -> Option<(&'static str, f64)>;
 
-fn no_target(_: &crate::Config) -> Option<(&'static str, f64)> {
+fn no_target(_: &crate::config::Config) -> Option<(&'static str, f64)> {
     None
 }
 
@@ -194,7 +194,7 @@ fn draw<'a>(study: &StudyFile, svg: &'a mut String) -> Result<(), Box<dyn std::e
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Config;
+    use crate::config::Config;
 
     #[test]
     fn the_figure_has_four_panels_and_a_dot_per_point() {

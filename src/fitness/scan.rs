@@ -4,8 +4,8 @@
 use rayon::prelude::*;
 
 use crate::coverage::CoverageMask;
-use crate::eval::{Fitness, Judge};
-use crate::ga::genome::GenomeLayout;
+use crate::fitness::{Fitness, Judge};
+use crate::genome::GenomeLayout;
 use crate::problem::ExampleSet;
 
 /// Per-action acceptance bits and fixed-point SF, action-major.

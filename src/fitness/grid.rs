@@ -10,7 +10,7 @@
 use rayon::prelude::*;
 
 use crate::coverage::CoverageMask;
-use crate::eval::{Fitness, Judge};
+use crate::fitness::{Fitness, Judge};
 
 /// Most input variables the corner arrays are sized for.
 pub(super) const MAX_INPUTS: usize = 6;

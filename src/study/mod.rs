@@ -17,11 +17,13 @@ use serde::{Deserialize, Serialize};
 use crate::config::{Config, ConfigError, read_input};
 use crate::output::write_atomic;
 
+pub mod plot;
+
 /// Format tag of `study.json`.
 pub const STUDY_FORMAT: &str = "fuzzy-irl/study/1";
 
 /// The study shipped as `configs/delta_study.toml`: the paper's δ range.
-pub const DEFAULT_STUDY: &str = include_str!("../configs/delta_study.toml");
+pub const DEFAULT_STUDY: &str = include_str!("../../configs/delta_study.toml");
 
 /// Name the embedded study reports in errors.
 pub const DEFAULT_STUDY_NAME: &str = "configs/delta_study.toml (embedded)";
@@ -302,7 +304,7 @@ impl StudyFile {
         for (name, bytes) in [
             ("study.json", json.into_bytes()),
             ("study.csv", self.csv().into_bytes()),
-            ("fig3.svg", crate::study_plot::fig3_svg(self).into_bytes()),
+            ("fig3.svg", plot::fig3_svg(self).into_bytes()),
         ] {
             let path = dir.join(name);
             write_atomic(&path, &bytes).map_err(|e| {

@@ -1,7 +1,6 @@
 use super::*;
 use crate::config::Config;
 use crate::problem::toy::Toy;
-use crate::problem::wall_following::WallFollowing;
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -142,7 +141,7 @@ fn grid_refuses_example_lists() {
     let t = Toy::with_examples(&[vec![0, 0], vec![3, 2]]).unwrap();
     assert!(matches!(
         Evaluator::build(&t, 0.5, EvaluatorKind::Grid),
-        Err(EvalError::NotAGrid)
+        Err(FitnessError::NotAGrid)
     ));
     let s = Evaluator::build(&t, 0.5, EvaluatorKind::Scan).unwrap();
     let v = s.view(&CoverageMask::new(2));
@@ -154,7 +153,7 @@ fn grid_refuses_example_lists() {
 
 #[test]
 fn evaluators_agree_on_the_small_wall_following_grid() {
-    let p = WallFollowing::new(&small_config());
+    let p = small_config().problem();
     for (i, delta) in [0.06, 0.3, 0.9].into_iter().enumerate() {
         assert_evaluators_agree(&p, delta, 11 + i as u64, 400);
     }
