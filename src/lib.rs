@@ -25,10 +25,10 @@
 //! - [`fitness`]: rule fitness (FF, validity, ASF): the score table and the `grid` and `scan` evaluators.
 //! - [`ga`]: genome, operators, islands and the lockstep island driver.
 //! - [`irl`]: the coordinator's IRL loop and checkpoints.
-//! - [`transport`]: how the coordinator reaches islands (the trait, the
-//!   in-process implementation, the messages).
-//! - [`ipc`]: the iceoryx2 transport and the worker loop (the core does not
-//!   use it).
+//! - [`transport`]: how the coordinator reaches islands: the trait, the
+//!   in-process implementation, the fallback, the messages, local worker
+//!   processes, and the iceoryx2 backend (cargo feature `iceoryx2`; the
+//!   core does not use it).
 //! - [`sim`]: a Nomad 200-like robot with a sonar ring in polygon worlds.
 //! - [`controller`]: the learned fuzzy controller and a proportional baseline.
 //! - [`export`]: rule bases as FLL, FCL and readable text.
@@ -48,7 +48,6 @@ pub mod fitness;
 pub mod fuzzy;
 pub mod ga;
 pub mod genome;
-pub mod ipc;
 pub mod irl;
 pub mod output;
 pub mod problem;

@@ -287,3 +287,20 @@ fn the_issue_flags_of_study_export_and_eval_are_documented() {
         }
     }
 }
+
+/// Without the `iceoryx2` feature there is no worker transport: asking for
+/// workers is a usage error, and nothing is written.
+#[cfg(not(feature = "iceoryx2"))]
+#[test]
+fn workers_without_a_worker_transport_are_a_usage_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = run(&["learn", "--workers", "2", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--workers") && err.contains("iceoryx2"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}

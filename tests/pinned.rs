@@ -16,6 +16,7 @@ fn small() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml")
 }
 
+#[cfg(feature = "iceoryx2")]
 fn worker_bin() -> PathBuf {
     let p = Path::new(BIN).with_file_name("fuzzy-irl-worker");
     assert!(

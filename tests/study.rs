@@ -152,6 +152,7 @@ fn bad_flags_and_a_foreign_study_directory_are_usage_errors() {
     );
 }
 
+#[cfg(feature = "iceoryx2")]
 #[test]
 fn a_study_with_worker_processes_gives_the_in_process_points() {
     let worker = Path::new(BIN).with_file_name("fuzzy-irl-worker");

@@ -3,6 +3,8 @@
 //! iceoryx2. Each test uses its own run id, so tests running at the same
 //! time never share services.
 
+#![cfg(feature = "iceoryx2")]
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -95,7 +97,7 @@ fn learn_with(out: &Path, workers: u32, test: &str, extra: &[&str]) -> Vec<u8> {
 /// No iceoryx2 node (alive or dead) or service of run `id` remains: no
 /// node files, ports or shared-memory segments are left behind.
 fn assert_nothing_left(id: &str) {
-    let left = fuzzy_irl::ipc::leftovers(id).unwrap();
+    let left = fuzzy_irl::transport::iceoryx::leftovers(id).unwrap();
     assert!(left.is_empty(), "run {id} left {left:?}");
 }
 
@@ -183,7 +185,8 @@ fn a_worker_that_never_connects_fails_the_run_after_the_timeout() {
 /// services until it ends; the rule base must not change.
 #[test]
 fn garbage_on_the_services_does_not_change_the_result() {
-    use fuzzy_irl::ipc::{CoordMsg, ResultMsg, StartMsg, WorkerMsg, publish_raw};
+    use fuzzy_irl::transport::iceoryx::publish_raw;
+    use fuzzy_irl::transport::messages::{CoordMsg, ResultMsg, StartMsg, WorkerMsg};
     use fuzzy_irl::transport::messages::{Migration, encode};
     let dir = tempfile::tempdir().unwrap();
     let clean = learn_with(&dir.path().join("clean"), 0, "gclean", &["--delta", "0.9"]);
@@ -308,7 +311,7 @@ fn running_after_first_rule(
         std::thread::sleep(Duration::from_millis(10));
     }
     // The check that nothing is left behind can see a live run.
-    let live = fuzzy_irl::ipc::leftovers(id).unwrap();
+    let live = fuzzy_irl::transport::iceoryx::leftovers(id).unwrap();
     assert!(
         live.iter().any(|l| l.starts_with("alive node"))
             && live.iter().any(|l| l.starts_with("service")),

@@ -119,3 +119,58 @@ pub fn ring_exchange(k_total: u32, out: Vec<Emigrants>) -> Vec<Emigrants> {
         .map(|(from, genomes)| ((from + 1) % k_total, genomes))
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ga::params::Topology;
+
+    fn params(k: usize, interval: u32, migrants: usize) -> (GaConfig, IslandConfig) {
+        let ga = GaConfig {
+            population: 20,
+            generations: 50,
+            crossover_probability: 0.2,
+            mutation_probability: 0.4,
+            scaling_multiple: 2.0,
+            elitism: 1,
+        };
+        let islands = IslandConfig {
+            count: k,
+            migration_interval: interval,
+            migrants,
+            topology: Topology::Ring,
+        };
+        (ga, islands)
+    }
+
+    #[test]
+    fn migration_happens_every_interval_but_never_after_the_last_generation() {
+        let (ga, isl) = params(4, 10, 2);
+        assert_eq!(migration_generations(&ga, &isl), vec![10, 20, 30, 40]);
+        let (ga, isl) = params(4, 7, 2);
+        assert_eq!(
+            migration_generations(&ga, &isl),
+            vec![7, 14, 21, 28, 35, 42, 49]
+        );
+        let (ga, isl) = params(4, 50, 2);
+        assert!(migration_generations(&ga, &isl).is_empty());
+    }
+
+    #[test]
+    fn one_island_or_no_migrants_means_no_migration() {
+        let (ga, isl) = params(1, 10, 2);
+        assert!(migration_generations(&ga, &isl).is_empty());
+        let (ga, isl) = params(4, 10, 0);
+        assert!(migration_generations(&ga, &isl).is_empty());
+    }
+
+    #[test]
+    fn the_ring_sends_island_k_to_k_plus_one() {
+        let out = vec![(0, vec![vec![1]]), (1, vec![vec![2]]), (2, vec![vec![3]])];
+        let routed = ring_exchange(3, out);
+        assert_eq!(
+            routed,
+            vec![(1, vec![vec![1]]), (2, vec![vec![2]]), (0, vec![vec![3]])]
+        );
+    }
+}

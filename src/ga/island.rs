@@ -279,3 +279,210 @@ impl<'a> Island<'a> {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::coverage::CoverageMask;
+    use crate::fitness::EvaluatorKind;
+    use crate::fitness::tests::small_config;
+
+    /// The small wall-following grid (840 examples) at δ = 0.5, with a
+    /// population of 40 so a test runs in milliseconds.
+    fn setup() -> (Config, Evaluator) {
+        let mut c = small_config();
+        c.ga.population = 40;
+        c.ga.elitism = 1;
+        let eval = Evaluator::build(&c.problem(), c.delta, EvaluatorKind::Grid).unwrap();
+        (c, eval)
+    }
+
+    fn best_ff(isl: &Island<'_>) -> u32 {
+        isl.fit
+            .iter()
+            .filter(|f| f.valid)
+            .map(|f| f.ff)
+            .max()
+            .unwrap()
+    }
+
+    /// Every cached fitness is the evaluator's answer for its genome, and
+    /// every individual is valid (elimination and refill left no bad rule).
+    fn assert_consistent_and_valid(isl: &Island<'_>) {
+        for (i, g) in isl.genomes().enumerate() {
+            assert!(isl.eval.layout().is_valid(g));
+            let f = isl.eval.fitness(isl.view, g);
+            assert_eq!(isl.fit[i], f, "individual {i}: cached fitness is stale");
+            assert!(f.valid, "individual {i} is an invalid rule");
+        }
+    }
+
+    #[test]
+    fn no_invalid_rule_survives_and_elitism_keeps_the_best_ff() {
+        let (c, eval) = setup();
+        let view = eval.view(&CoverageMask::new(eval.examples().len()));
+        let mut isl = Island::new(&eval, &view, &c.ga, island_rng(c.seed, 0, 0));
+        assert_consistent_and_valid(&isl);
+        let mut best = best_ff(&isl);
+        for _ in 0..c.ga.generations {
+            let first = isl.ranking()[0];
+            let champion = isl.genome(first).to_vec();
+            isl.step();
+            assert_consistent_and_valid(&isl);
+            // The elite is copied unchanged into the next generation.
+            assert!(isl.genomes().any(|g| g == champion.as_slice()));
+            let now = best_ff(&isl);
+            assert!(now >= best, "best FF fell from {best} to {now}");
+            best = now;
+        }
+        assert_eq!(isl.generation(), c.ga.generations);
+        // The GA does better than the one-example rules it starts from.
+        assert!(best > 1, "best FF {best}");
+    }
+
+    #[test]
+    fn without_elitism_the_population_still_holds_only_valid_rules() {
+        let (mut c, eval) = setup();
+        c.ga.elitism = 0;
+        let view = eval.view(&CoverageMask::new(eval.examples().len()));
+        let mut isl = Island::new(&eval, &view, &c.ga, island_rng(c.seed, 3, 1));
+        for _ in 0..10 {
+            isl.step();
+            assert_consistent_and_valid(&isl);
+        }
+    }
+
+    #[test]
+    fn immigrants_replace_the_worst_ranked_rules() {
+        let (c, eval) = setup();
+        let view = eval.view(&CoverageMask::new(eval.examples().len()));
+        let mut isl = Island::new(&eval, &view, &c.ga, island_rng(c.seed, 0, 0));
+        for _ in 0..5 {
+            isl.step();
+        }
+        // Migrants from another island's stream, all valid rules.
+        let mut other = Island::new(&eval, &view, &c.ga, island_rng(c.seed, 0, 1));
+        for _ in 0..5 {
+            other.step();
+        }
+        let migrants = other.emigrants(3);
+        assert_eq!(migrants.len(), 3);
+        let ranking = isl.ranking();
+        let worst: Vec<usize> = ranking.iter().rev().take(3).copied().collect();
+        let kept: Vec<Vec<u16>> = ranking[..ranking.len() - 3]
+            .iter()
+            .map(|&i| isl.genome(i).to_vec())
+            .collect();
+        isl.immigrate(&migrants);
+        for (slot, m) in worst.iter().zip(&migrants) {
+            assert_eq!(isl.genome(*slot), m.as_slice(), "slot {slot}");
+        }
+        // Everyone else is where it was.
+        for (&i, g) in ranking[..ranking.len() - 3].iter().zip(&kept) {
+            assert_eq!(isl.genome(i), g.as_slice());
+        }
+        assert_consistent_and_valid(&isl);
+    }
+
+    #[test]
+    fn malformed_immigrants_are_ignored() {
+        let (c, eval) = setup();
+        let view = eval.view(&CoverageMask::new(eval.examples().len()));
+        let mut isl = Island::new(&eval, &view, &c.ga, island_rng(c.seed, 0, 0));
+        let before: Vec<Vec<u16>> = isl.genomes().map(<[u16]>::to_vec).collect();
+        let genes = eval.layout().genes();
+        isl.immigrate(&[vec![0; genes + 1], vec![u16::MAX; genes]]);
+        let after: Vec<Vec<u16>> = isl.genomes().map(<[u16]>::to_vec).collect();
+        assert_eq!(before, after);
+    }
+
+    #[test]
+    fn ranking_puts_valid_first_then_higher_ff_then_lower_index() {
+        let (c, eval) = setup();
+        let view = eval.view(&CoverageMask::new(eval.examples().len()));
+        let mut isl = Island::new(&eval, &view, &c.ga, island_rng(c.seed, 0, 0));
+        let f = |valid, ff| Fitness { valid, ff };
+        let n = isl.fit.len();
+        for i in 0..n {
+            isl.fit[i] = f(true, 1);
+        }
+        isl.fit[0] = f(false, 0);
+        isl.fit[1] = f(true, 5);
+        isl.fit[2] = f(true, 9);
+        isl.fit[3] = f(true, 5);
+        let r = isl.ranking();
+        assert_eq!(&r[..4], &[2, 1, 3, 4]);
+        assert_eq!(r[n - 1], 0, "the invalid rule ranks last");
+        let expected = vec![isl.genome(2).to_vec(), isl.genome(1).to_vec()];
+        assert_eq!(isl.emigrants(2), expected);
+    }
+
+    #[test]
+    fn best_breaks_ff_ties_by_asf_then_by_the_smaller_genome() {
+        let a = ScoredRule {
+            genes: vec![1, 2],
+            ff: 7,
+            asf: 0.5,
+        };
+        let more_asf = ScoredRule {
+            genes: vec![9, 9],
+            asf: 0.6,
+            ..a.clone()
+        };
+        let smaller = ScoredRule {
+            genes: vec![0, 9],
+            ..a.clone()
+        };
+        let more_ff = ScoredRule {
+            genes: vec![9, 9],
+            ff: 8,
+            asf: 0.0,
+        };
+        assert!(more_asf.beats(&a) && !a.beats(&more_asf));
+        assert!(smaller.beats(&a) && !a.beats(&smaller));
+        assert!(more_ff.beats(&more_asf));
+        assert!(!a.beats(&a), "a rule does not beat itself");
+
+        // On a real island: the committed rule has the top FF, and no
+        // other top-FF genome beats it.
+        let (c, eval) = setup();
+        let view = eval.view(&CoverageMask::new(eval.examples().len()));
+        let mut isl = Island::new(&eval, &view, &c.ga, island_rng(c.seed, 0, 0));
+        for _ in 0..10 {
+            isl.step();
+        }
+        let best = isl.best();
+        assert_eq!(best.ff, best_ff(&isl));
+        assert_eq!(best.asf, eval.asf(&best.genes));
+        let rivals: Vec<Vec<u16>> = isl
+            .genomes()
+            .zip(&isl.fit)
+            .filter(|(_, f)| f.valid && f.ff == best.ff)
+            .map(|(g, _)| g.to_vec())
+            .collect();
+        for g in rivals {
+            let rival = ScoredRule {
+                asf: eval.asf(&g),
+                genes: g,
+                ff: best.ff,
+            };
+            assert!(!rival.beats(&best), "{rival:?} beats {best:?}");
+        }
+    }
+
+    #[test]
+    fn the_same_stream_gives_the_same_population() {
+        let (c, eval) = setup();
+        let view = eval.view(&CoverageMask::new(eval.examples().len()));
+        let run = |island| {
+            let mut isl = Island::new(&eval, &view, &c.ga, island_rng(c.seed, 2, island));
+            for _ in 0..5 {
+                isl.step();
+            }
+            isl.genomes().map(<[u16]>::to_vec).collect::<Vec<_>>()
+        };
+        assert_eq!(run(0), run(0));
+        assert_ne!(run(0), run(1));
+    }
+}

@@ -1,9 +1,15 @@
 //! The messages of the island model, as plain values with a bincode
-//! encoding. Every decoded message is checked before use.
+//! encoding: [`RoundStart`] inside the coordinator, and the protocol
+//! between a coordinator and its worker processes ([`CoordMsg`],
+//! [`WorkerMsg`], [`Migration`]), the same whatever carries the bytes.
+//! Every decoded message is checked before use.
 
 use serde::{Deserialize, Serialize};
 
+use crate::config::Config;
 use crate::coverage::CoverageMask;
+use crate::fitness::EvaluatorKind;
+use crate::ga::archipelago::IslandResult;
 
 /// Starts a round: its number and the covered-example mask.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -30,6 +36,120 @@ pub struct Migration {
     pub tag: u64,
     /// Grid-index genomes.
     pub genomes: Vec<Vec<u16>>,
+}
+
+/// Messages from the coordinator to the workers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum CoordMsg {
+    /// Build the score tables for this configuration now, and say
+    /// [`WorkerMsg::Ready`] (so the rounds do not include them).
+    Prepare {
+        /// The run's configuration.
+        config: Config,
+        /// The evaluator to use.
+        evaluator: EvaluatorKind,
+        /// The run's secret.
+        secret: u64,
+    },
+    /// Run a round.
+    Start(StartMsg),
+    /// Exit.
+    Stop,
+    /// Admits a worker that said [`WorkerMsg::Hello`].
+    Welcome {
+        /// The worker's nonce from its hello.
+        nonce: u64,
+        /// Its index.
+        index: u32,
+        /// The number of workers.
+        workers: u32,
+        /// The run's secret.
+        secret: u64,
+    },
+}
+
+/// Messages from a worker to the coordinator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum WorkerMsg {
+    /// The worker's score tables are built.
+    Ready {
+        /// The worker.
+        worker: u32,
+    },
+    /// A round's results.
+    Result(ResultMsg),
+    /// A worker started by hand asks to join.
+    Hello {
+        /// Its process id.
+        pid: u32,
+        /// A number to recognise the answer by.
+        nonce: u64,
+    },
+}
+
+/// Everything a worker needs to run its islands of one round.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StartMsg {
+    /// Round number.
+    pub round: u32,
+    /// Examples covered so far.
+    pub covered: CoverageMask,
+    /// The run's configuration.
+    pub config: Config,
+    /// The evaluator to use.
+    pub evaluator: EvaluatorKind,
+    /// `workers[k]` is the worker that runs island `k`.
+    pub workers: Vec<u32>,
+    /// The run's secret, known to the coordinator and the workers it
+    /// starts (environment variable [`crate::transport::supervise::SECRET_ENV`]); a start without it is
+    /// dropped. Not security, but it keeps a stray or misbehaving process
+    /// that publishes plausible messages from driving the workers.
+    pub secret: u64,
+}
+
+impl StartMsg {
+    /// A digest of what the round's results depend on (round, mask,
+    /// configuration, evaluator, assignment), echoed in every result, so a
+    /// result computed for another start is never applied.
+    pub fn digest(&self) -> u64 {
+        let bytes = encode(self).unwrap_or_default();
+        // FNV-1a: stable across processes and builds.
+        bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+    }
+}
+
+/// A worker's answer for a round.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResultMsg {
+    /// The worker.
+    pub worker: u32,
+    /// The round.
+    pub round: u32,
+    /// [`StartMsg::digest`] of the start it answers.
+    pub digest: u64,
+    /// Seconds the worker spent on the round, from receiving the start to
+    /// sending this (evolution, plus waiting for migrants).
+    pub compute_s: f64,
+    /// One result per island the worker ran.
+    pub results: Vec<IslandResult>,
+}
+
+/// Checks a run id: ASCII letters, digits, `-`, `_`, `.`; 1 to 64 characters.
+pub fn check_run_id(id: &str) -> Result<(), String> {
+    let ok = !id.is_empty()
+        && id.len() <= 64
+        && id
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "expected 1 to 64 ASCII letters, digits, '-', '_' or '.', got {id:?}"
+        ))
+    }
 }
 
 /// Errors decoding a message.

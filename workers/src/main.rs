@@ -7,7 +7,9 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
-use fuzzy_irl::ipc::{SECRET_ENV, WorkerExit, check_run_id, join_and_run_worker, run_worker};
+use fuzzy_irl::transport::iceoryx::{WorkerExit, join_and_run_worker, run_worker};
+use fuzzy_irl::transport::messages::check_run_id;
+use fuzzy_irl::transport::supervise::SECRET_ENV;
 
 /// A worker of a `fuzzy-irl learn --workers N` run.
 #[derive(Debug, Parser)]

@@ -14,7 +14,6 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use fuzzy_irl::controller::FuzzyController;
 use fuzzy_irl::fuzzy::Conjunction;
@@ -24,7 +23,7 @@ use fuzzy_irl::sim::{Environment, RunMetrics};
 use fuzzy_irl::study::{PointKey, StudyFile, StudyPoint, StudySpec, is_study_toml, run_means};
 use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, Problem, WallFollowing};
 
-use crate::{Failure, usage};
+use super::{Failure, progress_bar, thread_pool, usage, worker_bin};
 
 /// Seed of the sonar-noise streams of every point's runs: the same for all
 /// points (common random numbers), so points differ only by their rules.
@@ -113,7 +112,7 @@ fn spec(args: &StudyArgs) -> Result<(StudySpec, Option<PathBuf>), Failure> {
 }
 
 /// What every point of the study shares.
-struct Shared<'a> {
+struct StudyContext<'a> {
     base: &'a Config,
     problem: &'a WallFollowing,
     envs: &'a [Environment],
@@ -123,7 +122,7 @@ struct Shared<'a> {
 }
 
 /// Runs `fuzzy-irl study`.
-pub fn run_study(args: StudyArgs) -> Result<(), Failure> {
+pub fn run(args: StudyArgs) -> Result<(), Failure> {
     let (spec, config_path) = spec(&args)?;
     if let Some(0) = args.threads {
         return Err(usage(anyhow::anyhow!(
@@ -135,19 +134,7 @@ pub fn run_study(args: StudyArgs) -> Result<(), Failure> {
         None => Config::embedded_default()?,
     };
     let worker = if args.workers > 0 {
-        let bin = match &args.worker_bin {
-            Some(p) => p.clone(),
-            None => std::env::current_exe()
-                .context("cannot locate this executable")?
-                .with_file_name("fuzzy-irl-worker"),
-        };
-        if !bin.is_file() {
-            return Err(usage(anyhow::anyhow!(
-                "--worker-bin: no worker executable at {} (build it with `cargo build --release --workspace`)",
-                bin.display()
-            )));
-        }
-        Some(bin)
+        Some(worker_bin(args.worker_bin.as_ref())?)
     } else {
         None
     };
@@ -182,26 +169,13 @@ pub fn run_study(args: StudyArgs) -> Result<(), Failure> {
         );
     }
 
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = args.threads {
-        pool = pool.num_threads(n);
-    }
-    let pool = pool.build().context("cannot start the thread pool")?;
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::with_draw_target(Some(keys.len() as u64), ProgressDrawTarget::stderr())
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} points · {msg}")
-            .map_err(|e| anyhow::anyhow!("progress template: {e}"))?
-            .progress_chars("=> "),
-    );
+    let pool = thread_pool(args.threads)?;
+    let bar = progress_bar(args.quiet, keys.len() as u64, "points")?;
     bar.set_position((keys.len() - pending.len()) as u64);
     bar.set_message("starting");
 
     let problem = base.problem();
-    let shared = Shared {
+    let context = StudyContext {
         base: &base,
         problem: &problem,
         envs: &envs,
@@ -240,7 +214,7 @@ pub fn run_study(args: StudyArgs) -> Result<(), Failure> {
                             let i = next.fetch_add(1, Ordering::SeqCst);
                             let Some(k) = pending.get(i) else { break };
                             let r = pool
-                                .install(|| point_in_process(&shared, *k))
+                                .install(|| point_in_process(&context, *k))
                                 .and_then(&finished);
                             if let Err(e) = r {
                                 failed.store(true, Ordering::SeqCst);
@@ -259,7 +233,8 @@ pub fn run_study(args: StudyArgs) -> Result<(), Failure> {
         }
         Some(bin) => {
             for k in &pending {
-                let p = point_with_workers(&shared, *k, &args, config_path.as_deref(), bin, &pool)?;
+                let p =
+                    point_with_workers(&context, *k, &args, config_path.as_deref(), bin, &pool)?;
                 finished(p)?;
             }
         }
@@ -298,7 +273,7 @@ fn point_config(base: &Config, k: PointKey) -> Result<Config, Failure> {
 }
 
 /// Learns point `k` in this process and simulates it.
-fn point_in_process(sh: &Shared<'_>, k: PointKey) -> Result<StudyPoint, Failure> {
+fn point_in_process(sh: &StudyContext<'_>, k: PointKey) -> Result<StudyPoint, Failure> {
     let config = point_config(sh.base, k)?;
     let eval = Evaluator::build(sh.problem, config.delta, sh.evaluator).map_err(usage)?;
     let t = Instant::now();
@@ -329,7 +304,7 @@ fn point_in_process(sh: &Shared<'_>, k: PointKey) -> Result<StudyPoint, Failure>
 
 /// Learns point `k` with `fuzzy-irl learn --workers N` and simulates it.
 fn point_with_workers(
-    sh: &Shared<'_>,
+    sh: &StudyContext<'_>,
     k: PointKey,
     args: &StudyArgs,
     config_path: Option<&Path>,
@@ -353,13 +328,7 @@ fn point_with_workers(
     .args(["--workers", &args.workers.to_string()])
     .arg("--worker-bin")
     .arg(bin)
-    .args([
-        "--evaluator",
-        match sh.evaluator {
-            EvaluatorKind::Grid => "grid",
-            EvaluatorKind::Scan => "scan",
-        },
-    ])
+    .args(["--evaluator", &sh.evaluator.to_string()])
     .arg("--out")
     .arg(&dir);
     if let Some(t) = args.threads {
@@ -387,7 +356,7 @@ fn point_with_workers(
 
 /// Drives point `k`'s rules in the shipped environments.
 fn simulate_point(
-    sh: &Shared<'_>,
+    sh: &StudyContext<'_>,
     k: PointKey,
     rules: &RulesFile,
     learn_wall_s: f64,

@@ -1,0 +1,291 @@
+//! `fuzzy-irl learn` (and the body of `coordinator`): learn a rule base,
+//! in this process or with worker processes, and write `rules.json`,
+//! `learn.json` and `checkpoint.bin`.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+
+use fuzzy_irl::config::DEFAULT_CONFIG_NAME;
+use fuzzy_irl::irl::checkpoint::{CHECKPOINT_FILE, CHECKPOINT_VERSION, Checkpoint};
+use fuzzy_irl::output::{LearnReport, RulesFile, peak_rss_bytes};
+use fuzzy_irl::{
+    Config, ConfigError, Evaluator, EvaluatorKind, InProcess, LearnState, Learner, Problem, Stop,
+    Transport, WallFollowing,
+};
+
+use super::{Failure, progress_bar, thread_pool, usage, usage_msg, write_json};
+
+/// The flags of `learn` and `coordinator`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct LearnArgs {
+    /// Configuration file (TOML); default: the embedded configs/wall_following.toml.
+    #[arg(long, value_name = "PATH", conflicts_with = "resume")]
+    pub config: Option<PathBuf>,
+    /// Override δ of condition (3), in (0, 1].
+    #[arg(long, value_name = "D", conflicts_with = "resume")]
+    pub delta: Option<f64>,
+    /// Override the seed every random stream derives from.
+    #[arg(long, value_name = "N", conflicts_with = "resume")]
+    pub seed: Option<u64>,
+    /// Override the number of islands K.
+    #[arg(long, value_name = "K", conflicts_with = "resume")]
+    pub islands: Option<usize>,
+    /// Rule evaluator: `grid` (summed-area tables) or `scan` (example by example).
+    /// Both give the same rule base.
+    #[arg(long, value_name = "grid|scan", default_value = "grid")]
+    pub evaluator: EvaluatorKind,
+    /// Stop after N committed rules (the run is then reported incomplete).
+    #[arg(long, value_name = "N")]
+    pub max_rules: Option<usize>,
+    /// Output directory.
+    #[arg(
+        long,
+        value_name = "DIR",
+        default_value = "out/learn",
+        conflicts_with = "resume"
+    )]
+    pub out: PathBuf,
+    /// Continue the run whose checkpoint is in DIR (its configuration, seed
+    /// and islands are used; outputs go to DIR).
+    #[arg(long, value_name = "DIR")]
+    pub resume: Option<PathBuf>,
+    /// Threads (default: one per core; with --workers, each worker gets
+    /// cores / N). The result does not depend on it.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Worker processes (`fuzzy-irl-worker`) sharing the islands over
+    /// iceoryx2; 0 (default) runs the islands in this process. The result
+    /// does not depend on it.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub workers: u32,
+    /// The worker executable (default: `fuzzy-irl-worker` beside this one).
+    #[arg(long, value_name = "PATH")]
+    pub worker_bin: Option<PathBuf>,
+    /// Run id naming the iceoryx2 services (default: made from the process id and time).
+    #[arg(long, value_name = "ID")]
+    pub run_id: Option<String>,
+    /// How long to wait for the workers to connect, s.
+    #[arg(long, value_name = "S", default_value_t = 30.0)]
+    pub connect_timeout_s: f64,
+    /// Set by `fuzzy-irl coordinator`: wait for workers started by hand.
+    #[arg(skip)]
+    pub manual: bool,
+    /// No progress bar or summary.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// An error with the exit code it maps to.
+
+/// What a learning run has ready before its first round, whatever the
+/// transport: the flags, the problem and its evaluator, and the state to
+/// start from.
+#[derive(Debug)]
+pub(super) struct LearnSetup<'a> {
+    pub(super) args: &'a LearnArgs,
+    pub(super) config: &'a Config,
+    pub(super) problem: &'a WallFollowing,
+    pub(super) eval: &'a Evaluator,
+    pub(super) state: Option<LearnState>,
+    pub(super) prior_wall_s: f64,
+    pub(super) precompute_s: f64,
+    pub(super) out: &'a Path,
+}
+
+/// Loads the configuration and applies command-line overrides; each
+/// override is validated under its flag's name.
+fn load_config(args: &LearnArgs) -> Result<Config, ConfigError> {
+    let mut config = match &args.config {
+        Some(p) => Config::load(p)?,
+        None => Config::embedded_default()?,
+    };
+    if let Some(d) = args.delta {
+        config.delta = d;
+        config.validate("--delta")?;
+    }
+    if let Some(s) = args.seed {
+        config.seed = s;
+    }
+    if let Some(k) = args.islands {
+        config.islands.count = k;
+        config.validate("--islands")?;
+    }
+    Ok(config)
+}
+
+/// Runs `fuzzy-irl learn`.
+pub fn run(args: LearnArgs) -> Result<(), Failure> {
+    let (config, state, prior_wall_s, out) = match &args.resume {
+        Some(dir) => {
+            let cp = Checkpoint::load(&dir.join(CHECKPOINT_FILE)).map_err(usage)?;
+            (cp.config, Some(cp.state), cp.learn_wall_s, dir.clone())
+        }
+        None => (load_config(&args)?, None, 0.0, args.out.clone()),
+    };
+    let pool = thread_pool(args.threads)?;
+    if let Some(0) = args.max_rules {
+        return Err(usage_msg(
+            "--max-rules: expected at least 1 rule, got 0".into(),
+        ));
+    }
+    // Check the process flags before anything is written.
+    let workers = if args.workers > 0 {
+        Some(super::coordinator::WorkerFlags::check(&args)?)
+    } else {
+        None
+    };
+    pool.install(|| {
+        std::fs::create_dir_all(&out)
+            .with_context(|| format!("cannot create output directory {}", out.display()))?;
+        let problem = config.problem();
+        let t0 = Instant::now();
+        let eval = Evaluator::build(&problem, config.delta, args.evaluator).map_err(usage)?;
+        let setup = LearnSetup {
+            args: &args,
+            config: &config,
+            problem: &problem,
+            eval: &eval,
+            state,
+            prior_wall_s,
+            precompute_s: t0.elapsed().as_secs_f64(),
+            out: &out,
+        };
+        match workers {
+            None => drive(setup, InProcess::new(&eval, &config)),
+            Some(flags) => super::coordinator::with_workers(setup, flags),
+        }
+    })
+}
+
+/// Runs the rounds through `transport`, checkpointing after each rule,
+/// and writes the outputs.
+pub(super) fn drive<T: Transport>(mut run: LearnSetup<'_>, transport: T) -> Result<(), Failure> {
+    let resumed = run.state.is_some();
+    let learner = match run.state.take() {
+        Some(s) => Learner::resume(run.eval, transport, s).map_err(usage)?,
+        None => Learner::new(run.eval, transport),
+    };
+    let mut learner = learner.max_rules(run.args.max_rules);
+    let bar = progress_bar(
+        run.args.quiet,
+        run.eval.examples().len() as u64,
+        "examples covered",
+    )?;
+    bar.set_position(learner.state().covered.covered() as u64);
+
+    let checkpoint_path = run.out.join(CHECKPOINT_FILE);
+    let t1 = Instant::now();
+    let stop = learner
+        .run(|s| {
+            bar.set_position(s.covered.covered() as u64);
+            bar.set_message(format!("round {} · {} rules", s.round, s.rules.len()));
+            Checkpoint {
+                version: CHECKPOINT_VERSION,
+                config: run.config.clone(),
+                state: s.clone(),
+                learn_wall_s: run.prior_wall_s + t1.elapsed().as_secs_f64(),
+            }
+            .save(&checkpoint_path)
+            .map_err(|e| e.to_string())
+        })
+        .context("learning failed");
+    let wall_s = run.prior_wall_s + t1.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+    let (state, mut transport) = learner.into_parts();
+    if let Err(e) = transport.close() {
+        eprintln!("warning: could not tell the workers to stop: {e}");
+    }
+    let stop = stop?;
+    let report = LearnReport {
+        rules: state.rules.len(),
+        examples_total: run.eval.examples().len(),
+        examples_covered: state.covered.covered(),
+        complete: stop == Stop::Complete,
+        delta: run.config.delta,
+        seed: run.config.seed,
+        islands: run.config.islands.count,
+        evaluator: run.args.evaluator.to_string(),
+        rule_evaluations: state.rule_evaluations,
+        wall_s,
+        precompute_s: run.precompute_s,
+        peak_rss_bytes: peak_rss_bytes(),
+        threads: rayon::current_num_threads(),
+        resumed,
+        workers: run.args.workers,
+        messaging_s_per_round: transport.messaging_s_per_round(),
+    };
+    write_outputs(&run, &state, &report)
+}
+
+/// Writes `rules.json` and `learn.json`, and the summary line.
+fn write_outputs(
+    run: &LearnSetup<'_>,
+    state: &LearnState,
+    report: &LearnReport,
+) -> Result<(), Failure> {
+    let rules = RulesFile::new(
+        run.problem.name(),
+        run.config,
+        run.eval,
+        run.problem.inputs(),
+        run.problem.outputs(),
+        &state.rules,
+        state.covered.covered(),
+    );
+    write_json(&run.out.join("rules.json"), &rules)?;
+    write_json(&run.out.join("learn.json"), report)?;
+    if run.args.quiet {
+        return Ok(());
+    }
+    let source = if report.resumed {
+        "from checkpoint".to_string()
+    } else {
+        run.args
+            .config
+            .as_ref()
+            .map_or(DEFAULT_CONFIG_NAME.to_string(), |p| p.display().to_string())
+    };
+    eprintln!(
+        "{} rules, {}/{} examples covered{} (δ = {}, seed {}, {} island(s), {} evaluator, config {}): learning {:.3} s, precompute {:.3} s",
+        report.rules,
+        report.examples_covered,
+        report.examples_total,
+        if report.complete {
+            ""
+        } else {
+            " (stopped by --max-rules)"
+        },
+        report.delta,
+        report.seed,
+        report.islands,
+        report.evaluator,
+        source,
+        report.wall_s,
+        report.precompute_s,
+    );
+    eprintln!("wrote {}", run.out.join("rules.json").display());
+    Ok(())
+}
+
+/// The flags `reproduce` learns with: the embedded default into `out`.
+pub(super) fn default_args(out: PathBuf, threads: Option<usize>) -> LearnArgs {
+    LearnArgs {
+        config: None,
+        delta: None,
+        seed: None,
+        islands: None,
+        evaluator: EvaluatorKind::Grid,
+        max_rules: None,
+        out,
+        resume: None,
+        threads,
+        workers: 0,
+        worker_bin: None,
+        run_id: None,
+        connect_timeout_s: 30.0,
+        manual: false,
+        quiet: false,
+    }
+}

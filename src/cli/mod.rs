@@ -1,0 +1,171 @@
+//! The `fuzzy-irl` command line: one module per subcommand, and the
+//! helpers they share (exit codes, thread pool, progress bar, JSON files,
+//! the worker executable, `--conjunction`).
+
+mod coordinator;
+mod eval;
+mod export;
+mod learn;
+mod reproduce;
+mod simulate;
+mod study;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use fuzzy_irl::ConfigError;
+use fuzzy_irl::fuzzy::Conjunction;
+use fuzzy_irl::output::write_atomic;
+use fuzzy_irl::transport::supervise::default_worker_bin;
+
+/// Learns fuzzy controllers with the Iterative Rule Learning genetic
+/// algorithm of Mucientes et al.
+#[derive(Debug, Parser)]
+#[command(name = "fuzzy-irl", version, about, propagate_version = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Learn a rule base (writes DIR/rules.json, DIR/learn.json, DIR/checkpoint.bin).
+    Learn(learn::LearnArgs),
+    /// Drive a learned controller in simulated environments (writes DIR/metrics.json, DIR/<env>.svg).
+    Simulate(simulate::SimulateArgs),
+    /// Coordinate workers started by hand: like `learn --workers N --run-id ID`,
+    /// but waits for N `fuzzy-irl-worker --run-id ID` to join instead of starting them.
+    Coordinator(learn::LearnArgs),
+    /// Learn with the default config, simulate 10 runs per shipped environment,
+    /// and print a table shaped like the paper's Table 2.
+    Reproduce(reproduce::ReproduceArgs),
+    /// Learn and simulate for many δ and seeds (Fig. 3); writes DIR/study.json,
+    /// DIR/study.csv, DIR/fig3.svg and DIR/points/; resumes where it stopped.
+    Study(study::StudyArgs),
+    /// Write a rule base as fuzzylite FLL, IEC 61131-7 FCL or readable text.
+    Export(export::ExportArgs),
+    /// Run a rule base on input rows (CSV on stdin or a file); write the outputs as CSV.
+    Eval(eval::EvalArgs),
+}
+
+impl Cli {
+    /// Runs the subcommand.
+    pub fn run(self) -> Result<(), Failure> {
+        match self.command {
+            Command::Learn(args) => learn::run(args),
+            Command::Coordinator(args) => coordinator::run(args),
+            Command::Simulate(args) => simulate::run(args).map(|_| ()),
+            Command::Reproduce(args) => reproduce::run(args),
+            Command::Study(args) => study::run(args),
+            Command::Export(args) => export::run(args),
+            Command::Eval(args) => eval::run(args),
+        }
+    }
+}
+
+/// An error with the exit code it maps to: 2 for usage and configuration
+/// errors, 1 for everything else.
+#[derive(Debug)]
+pub struct Failure {
+    /// The process exit code.
+    pub code: u8,
+    /// What went wrong.
+    pub error: anyhow::Error,
+}
+
+impl From<anyhow::Error> for Failure {
+    fn from(error: anyhow::Error) -> Self {
+        Self { code: 1, error }
+    }
+}
+
+impl From<ConfigError> for Failure {
+    fn from(e: ConfigError) -> Self {
+        usage(e)
+    }
+}
+
+/// A usage or configuration error (exit code 2).
+fn usage(e: impl Into<anyhow::Error>) -> Failure {
+    Failure {
+        code: 2,
+        error: e.into(),
+    }
+}
+
+/// A usage error from a message.
+fn usage_msg(msg: String) -> Failure {
+    usage(anyhow::anyhow!(msg))
+}
+
+/// Checks `--threads` and builds a rayon pool of that many threads
+/// (default: one per core).
+fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    match threads {
+        Some(0) => {
+            return Err(usage_msg(
+                "--threads: expected at least 1 thread, got 0".into(),
+            ));
+        }
+        Some(n) => pool = pool.num_threads(n),
+        None => {}
+    }
+    Ok(pool.build().context("cannot start the thread pool")?)
+}
+
+/// A progress bar on stderr over `len` steps, hidden when `quiet`;
+/// `what` names the unit ("examples covered", "points").
+fn progress_bar(quiet: bool, len: u64, what: &str) -> Result<ProgressBar, Failure> {
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr())
+    };
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{elapsed_precise}} [{{bar:30}}] {{pos}}/{{len}} {what} · {{msg}}"
+        ))
+        .map_err(|e| anyhow::anyhow!("progress template: {e}"))?
+        .progress_chars("=> "),
+    );
+    Ok(bar)
+}
+
+/// Writes `value` as pretty JSON (with a final newline) to `path`, atomically.
+fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), Failure> {
+    let mut bytes = serde_json::to_vec_pretty(value).context("cannot encode JSON")?;
+    bytes.push(b'\n');
+    write_atomic(path, &bytes).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+/// The worker executable: `--worker-bin`, or `fuzzy-irl-worker` beside
+/// this one; checked to exist.
+fn worker_bin(given: Option<&PathBuf>) -> Result<PathBuf, Failure> {
+    let bin = match given {
+        Some(p) => p.clone(),
+        None => default_worker_bin().map_err(|e| anyhow::anyhow!(e))?,
+    };
+    if !bin.is_file() {
+        return Err(usage_msg(format!(
+            "--worker-bin: no worker executable at {} (build it with `cargo build --release --workspace`)",
+            bin.display()
+        )));
+    }
+    Ok(bin)
+}
+
+/// Parses `--conjunction`.
+fn conjunction(s: &str) -> Result<Conjunction, Failure> {
+    match s {
+        "product" => Ok(Conjunction::Product),
+        "min" => Ok(Conjunction::Min),
+        other => Err(usage_msg(format!(
+            "--conjunction: expected product or min, got `{other}`"
+        ))),
+    }
+}

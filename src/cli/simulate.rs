@@ -1,0 +1,201 @@
+//! `fuzzy-irl simulate`: drive a learned controller (or the baseline) in
+//! simulated environments; writes `metrics.json` and one SVG per
+//! environment.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+
+use fuzzy_irl::Config;
+use fuzzy_irl::controller::FuzzyController;
+use fuzzy_irl::output::{RulesFile, write_atomic};
+use fuzzy_irl::sim::batch::{EnvSummary, run_batch, summarize};
+use fuzzy_irl::sim::svg::path_svg;
+use fuzzy_irl::sim::{Environment, RunMetrics};
+
+use super::{Failure, conjunction, usage, write_json};
+
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// The rule base (rules.json from `learn`); its config gives the robot,
+    /// reference distance and velocity. Not needed with --baseline.
+    #[arg(long, value_name = "PATH", required_unless_present = "baseline")]
+    pub rules: Option<PathBuf>,
+    /// An environment file (TOML); repeat for several. Default: the three shipped ones.
+    #[arg(long = "env", value_name = "PATH")]
+    pub envs: Vec<PathBuf>,
+    /// Runs per environment (different sonar-noise seeds).
+    #[arg(long, value_name = "N", default_value_t = 10)]
+    pub runs: usize,
+    /// Seed of the sonar-noise streams.
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    pub seed: u64,
+    /// Output directory.
+    #[arg(long, value_name = "DIR", default_value = "out/simulate")]
+    pub out: PathBuf,
+    /// Drive the hand-written proportional baseline instead of the rules.
+    #[arg(long)]
+    pub baseline: bool,
+    /// Conjunction of the fuzzy inference.
+    #[arg(long, value_name = "product|min", default_value = "product")]
+    pub conjunction: String,
+    /// No table on stdout.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Debug, serde::Serialize)]
+pub struct MetricsFile {
+    /// `fuzzy` or `baseline`.
+    pub controller: String,
+    /// The rules file driven, if any.
+    pub rules: Option<String>,
+    /// Number of rules driven (0 for the baseline).
+    pub rule_count: usize,
+    /// Runs per environment.
+    pub runs_per_env: usize,
+    /// Seed of the noise streams.
+    pub seed: u64,
+    /// Per environment: mean and standard deviation over its runs.
+    pub environments: Vec<EnvSummary>,
+    /// Every run.
+    pub runs: Vec<RunMetrics>,
+}
+
+pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
+    let conjunction = conjunction(&args.conjunction)?;
+    if args.runs == 0 {
+        return Err(usage(anyhow::anyhow!(
+            "--runs: expected at least 1 run, got 0"
+        )));
+    }
+    let rules = match &args.rules {
+        Some(p) => Some(RulesFile::load(p).map_err(usage)?),
+        None => None,
+    };
+    let config = match &rules {
+        Some(r) => r.config.clone(),
+        None => Config::embedded_default()?,
+    };
+    let radius = config.simulator.body_radius_m();
+    let envs = if args.envs.is_empty() {
+        Environment::shipped(radius).map_err(usage)?
+    } else {
+        args.envs
+            .iter()
+            .map(|p| Environment::load(p, radius))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(usage)?
+    };
+    for (i, e) in envs.iter().enumerate() {
+        if envs[..i].iter().any(|f| f.name == e.name) {
+            return Err(usage(anyhow::anyhow!(
+                "--env: two environments are named `{}`; names must differ (they name the output files)",
+                e.name
+            )));
+        }
+    }
+    let fuzzy = match (&rules, args.baseline) {
+        (Some(r), false) => Some(
+            FuzzyController::new(r.rule_base(conjunction)).ok_or_else(|| {
+                usage(anyhow::anyhow!(
+                    "{}: the rules do not use the wall-following variables RD, DQ, orientation, LV, linear_acceleration, angular_velocity",
+                    args.rules.as_ref().map_or(String::new(), |p| p.display().to_string())
+                ))
+            })?,
+        ),
+        _ => None,
+    };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
+    let setup = config.batch_setup();
+    let episodes = match &fuzzy {
+        Some(f) => run_batch(&envs, setup, args.runs, args.seed, || f.clone()),
+        None => run_batch(&envs, setup, args.runs, args.seed, || config.baseline()),
+    };
+    let label = if fuzzy.is_some() { "fuzzy" } else { "baseline" };
+    let rule_count = fuzzy.as_ref().map_or(0, |f| f.rule_base().rules.len());
+    let mut summaries = Vec::new();
+    let mut all = Vec::new();
+    for (env, eps) in envs.iter().zip(&episodes) {
+        let runs: Vec<RunMetrics> = eps.iter().map(|e| e.metrics.clone()).collect();
+        summaries.push(summarize(&env.name, &runs));
+        all.extend(runs);
+        if let Some(first) = eps.first() {
+            let m = &first.metrics;
+            let title = format!(
+                "{} · {label} controller{} · run 0: {} · {:.1} s · RD {:.0} cm · v {:.0} cm/s",
+                env.name,
+                if rule_count > 0 {
+                    format!(" ({rule_count} rules)")
+                } else {
+                    String::new()
+                },
+                if m.completed {
+                    "completed"
+                } else if m.collisions > 0 {
+                    "collision"
+                } else {
+                    "not completed"
+                },
+                m.time_s,
+                m.avg_rd_cm,
+                m.avg_velocity_cm_s
+            );
+            let svg = path_svg(env, &first.path, &title);
+            let path = args.out.join(format!("{}.svg", env.name));
+            write_atomic(&path, svg.as_bytes())
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
+    }
+    let file = MetricsFile {
+        controller: label.into(),
+        rules: args.rules.as_ref().map(|p| p.display().to_string()),
+        rule_count,
+        runs_per_env: args.runs,
+        seed: args.seed,
+        environments: summaries,
+        runs: all,
+    };
+    write_json(&args.out.join("metrics.json"), &file)?;
+    if !args.quiet {
+        print_summary(&file);
+        println!("wrote {}", args.out.join("metrics.json").display());
+    }
+    Ok(file)
+}
+
+fn print_summary(m: &MetricsFile) {
+    println!(
+        "{} controller{}, {} runs per environment:",
+        m.controller,
+        if m.rule_count > 0 {
+            format!(" ({} rules)", m.rule_count)
+        } else {
+            String::new()
+        },
+        m.runs_per_env
+    );
+    println!(
+        "{:<6} {:>9} {:>10} {:>14} {:>16} {:>22} {:>12} {:>9}",
+        "env", "completed", "collisions", "time s", "RD cm", "velocity cm/s", "Δv cm/s", "no-rule"
+    );
+    for e in &m.environments {
+        println!(
+            "{:<6} {:>6}/{:<2} {:>10} {:>7.1} ± {:<4.1} {:>8.1} ± {:<4.1} {:>14.1} ± {:<4.1} {:>6.2} ± {:<4.2} {:>7}",
+            e.env,
+            e.completed_runs,
+            e.runs,
+            e.collisions,
+            e.time_s.mean,
+            e.time_s.std,
+            e.avg_rd_cm.mean,
+            e.avg_rd_cm.std,
+            e.avg_velocity_cm_s.mean,
+            e.avg_velocity_cm_s.std,
+            e.avg_velocity_change_cm_s.mean,
+            e.avg_velocity_change_cm_s.std,
+            e.no_rule_steps
+        );
+    }
+}

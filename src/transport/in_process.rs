@@ -1,0 +1,38 @@
+//! All islands in this process, on the current rayon pool.
+
+use crate::config::Config;
+use crate::fitness::Evaluator;
+use crate::ga::archipelago::{IslandResult, RoundSpec, ring_exchange, run_islands};
+use crate::transport::{RoundStart, Transport, TransportError};
+
+/// All islands in this process, on the current rayon pool.
+#[derive(Debug)]
+pub struct InProcess<'a> {
+    eval: &'a Evaluator,
+    config: &'a Config,
+}
+
+impl<'a> InProcess<'a> {
+    /// A transport that evolves `config.islands.count` islands over `eval`.
+    pub fn new(eval: &'a Evaluator, config: &'a Config) -> Self {
+        Self { eval, config }
+    }
+}
+
+impl Transport for InProcess<'_> {
+    fn run_round(&mut self, start: &RoundStart) -> Result<Vec<IslandResult>, TransportError> {
+        let view = self.eval.view(&start.covered);
+        let k = self.config.islands.count as u32;
+        let spec = RoundSpec {
+            seed: self.config.seed,
+            round: start.round,
+            view: &view,
+            ga: &self.config.ga,
+            islands: &self.config.islands,
+        };
+        let ids: Vec<u32> = (0..k).collect();
+        run_islands(self.eval, spec, &ids, |_, out| {
+            Ok::<_, TransportError>(ring_exchange(k, out))
+        })
+    }
+}

@@ -1,0 +1,215 @@
+//! Local worker processes, whatever transport they talk over: where the
+//! worker executable is, run ids and secrets, starting the workers with
+//! their flags, waiting until they connect, and ending them (by PID) when
+//! the run is over or fails.
+//!
+//! Architecture invariant: nothing here knows a transport; what "connected"
+//! means is the caller's closure.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command};
+use std::time::{Duration, Instant};
+
+/// File name of the worker executable, looked for beside the running one.
+pub const WORKER_BIN: &str = "fuzzy-irl-worker";
+
+/// Environment variable through which the coordinator hands its workers
+/// the run's secret.
+pub const SECRET_ENV: &str = "FUZZY_IRL_RUN_SECRET";
+
+/// Errors of starting and watching worker processes.
+#[derive(Debug, thiserror::Error)]
+pub enum SuperviseError {
+    /// The path of this executable is unknown.
+    #[error("cannot locate this executable")]
+    NoExe(#[source] std::io::Error),
+    /// A worker could not be started.
+    #[error("cannot start {bin}")]
+    Spawn {
+        /// The worker executable.
+        bin: String,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A worker ended before it connected.
+    #[error("worker {index} (pid {pid}) exited with {status} before connecting")]
+    Exited {
+        /// Its index.
+        index: usize,
+        /// Its process id.
+        pid: u32,
+        /// How it ended.
+        status: std::process::ExitStatus,
+    },
+    /// Not every worker connected in time.
+    #[error(
+        "only {connected} of {want} worker(s) connected within {timeout_s} s (--connect-timeout-s)"
+    )]
+    Timeout {
+        /// Workers connected.
+        connected: usize,
+        /// Workers started.
+        want: usize,
+        /// The time allowed, s.
+        timeout_s: f64,
+    },
+}
+
+/// The worker executable beside the running one.
+pub fn default_worker_bin() -> Result<PathBuf, SuperviseError> {
+    Ok(std::env::current_exe()
+        .map_err(SuperviseError::NoExe)?
+        .with_file_name(WORKER_BIN))
+}
+
+/// A run id made from the process id and the time (unique on one host).
+pub fn new_run_id() -> String {
+    format!(
+        "{}-{}",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos())
+    )
+}
+
+/// A per-run secret from the run id, the time and the process id.
+pub fn run_secret(run_id: &str) -> u64 {
+    use std::hash::{BuildHasher, Hasher};
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write(run_id.as_bytes());
+    h.write_u32(std::process::id());
+    h.write_u128(
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos()),
+    );
+    h.finish()
+}
+
+/// How to start the workers of one run.
+#[derive(Debug, Clone)]
+pub struct WorkerLaunch<'a> {
+    /// The worker executable.
+    pub bin: &'a Path,
+    /// The run id.
+    pub run_id: &'a str,
+    /// Number of workers N.
+    pub workers: u32,
+    /// Threads per worker.
+    pub threads: usize,
+    /// Start them with `--quiet`.
+    pub quiet: bool,
+    /// The run's secret (handed over in [`SECRET_ENV`]).
+    pub secret: u64,
+}
+
+/// Worker processes of one run, killed (and reaped) if still running when
+/// dropped.
+#[derive(Debug, Default)]
+pub struct WorkerProcesses {
+    children: Vec<Child>,
+}
+
+impl WorkerProcesses {
+    /// No processes (workers started by hand).
+    pub fn none() -> Self {
+        Self::default()
+    }
+
+    /// Starts worker `0 .. N−1` of `launch`; `on_start(index, pid)` is told
+    /// of each.
+    pub fn start(
+        launch: &WorkerLaunch<'_>,
+        mut on_start: impl FnMut(u32, u32),
+    ) -> Result<Self, SuperviseError> {
+        let mut started = Self::default();
+        for i in 0..launch.workers {
+            let child = Command::new(launch.bin)
+                .args(["--run-id", launch.run_id])
+                .args(["--index", &i.to_string()])
+                .args(["--workers", &launch.workers.to_string()])
+                .args(["--threads", &launch.threads.to_string()])
+                .args(if launch.quiet {
+                    &["--quiet"][..]
+                } else {
+                    &[][..]
+                })
+                .env(SECRET_ENV, launch.secret.to_string())
+                .spawn()
+                .map_err(|source| SuperviseError::Spawn {
+                    bin: launch.bin.display().to_string(),
+                    source,
+                })?;
+            on_start(i, child.id());
+            started.children.push(child);
+        }
+        Ok(started)
+    }
+
+    /// The process ids, worker `i` at index `i`.
+    pub fn pids(&self) -> Vec<u32> {
+        self.children.iter().map(Child::id).collect()
+    }
+
+    /// Waits until `connected()` counts every worker, failing if one exits
+    /// first or `timeout_s` passes.
+    pub fn wait_connected(
+        &mut self,
+        connected: impl Fn() -> usize,
+        timeout_s: f64,
+    ) -> Result<(), SuperviseError> {
+        let start = Instant::now();
+        let want = self.children.len();
+        loop {
+            let n = connected();
+            if n >= want {
+                return Ok(());
+            }
+            for (index, c) in self.children.iter_mut().enumerate() {
+                if let Ok(Some(status)) = c.try_wait() {
+                    return Err(SuperviseError::Exited {
+                        index,
+                        pid: c.id(),
+                        status,
+                    });
+                }
+            }
+            if start.elapsed().as_secs_f64() > timeout_s {
+                return Err(SuperviseError::Timeout {
+                    connected: n,
+                    want,
+                    timeout_s,
+                });
+            }
+            // Waiting for other processes to start: outside any round.
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Waits up to 5 s for the workers to exit (after they were told to
+    /// stop); [`Drop`] kills the rest.
+    pub fn finish(&mut self) {
+        let deadline = Instant::now() + Duration::from_secs(5);
+        for c in &mut self.children {
+            while Instant::now() < deadline {
+                if let Ok(Some(_)) = c.try_wait() {
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        }
+    }
+}
+
+impl Drop for WorkerProcesses {
+    fn drop(&mut self) {
+        for c in &mut self.children {
+            if let Ok(None) = c.try_wait() {
+                let _ = c.kill();
+            }
+            let _ = c.wait();
+        }
+    }
+}

@@ -1,0 +1,328 @@
+//! No import cycles between the library's modules (issue 9).
+//!
+//! The check reads `src/` (the library: not `main.rs` and `cli/`, which
+//! are the binary) and builds the graph of `crate::…`, `super::…` and
+//! `self::…` paths of non-test code. Two modules are compared at the level
+//! just below their lowest common ancestor: an edge from `ga::island` to
+//! `fitness` is an edge `ga → fitness`, one from `transport::iceoryx::worker`
+//! to `transport::messages` is `iceoryx → messages` inside `transport`. A
+//! path from a module to one of its own ancestors (a child using what its
+//! parent defines or re-exports) is containment, not a dependency, and is
+//! not counted. Each folder's graph, the crate root's included, must be
+//! acyclic.
+//!
+//! Why not `cargo modules dependencies --lib --acyclic`: cargo-modules 0.28
+//! needs rustc 1.98 (this toolchain is 1.95); 0.27 takes 21 minutes to
+//! install on the 2-core CI machine, and on this crate it reports
+//! item-level "cycles" that are not imports (an error enum and its field
+//! `source`; `PerceptionConfig` and its serde default fn, even with
+//! `--no-fns --no-types --no-traits`). Tried on 2026-12-16.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+type Module = Vec<String>;
+
+/// Module path of a source file under `src/`.
+fn module_of(rel: &Path) -> Module {
+    let mut parts: Vec<String> = rel
+        .iter()
+        .map(|p| p.to_string_lossy().into_owned())
+        .collect();
+    let last = parts.pop().unwrap_or_default();
+    let stem = last.trim_end_matches(".rs");
+    if stem != "mod" && stem != "lib" {
+        parts.push(stem.to_string());
+    }
+    parts
+}
+
+/// The source without comments and without `#[cfg(test)]` items.
+fn strip(src: &str) -> String {
+    let mut code = String::new();
+    for line in src.lines() {
+        let line = match line.find("//") {
+            Some(i) if !line[..i].contains('"') => &line[..i],
+            _ => line,
+        };
+        code.push_str(line);
+        code.push('\n');
+    }
+    // Drop each `#[cfg(test)]` item: up to its `;` or its matching `}`.
+    while let Some(at) = code.find("#[cfg(test)]") {
+        let rest = &code[at..];
+        let end = match (rest.find(';'), rest.find('{')) {
+            (Some(semi), Some(brace)) if semi < brace => at + semi + 1,
+            (Some(semi), None) => at + semi + 1,
+            (_, Some(brace)) => {
+                let mut depth = 0usize;
+                let mut end = code.len();
+                for (i, ch) in code[at + brace..].char_indices() {
+                    match ch {
+                        '{' => depth += 1,
+                        '}' => {
+                            depth -= 1;
+                            if depth == 0 {
+                                end = at + brace + i + 1;
+                                break;
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+                end
+            }
+            (None, None) => code.len(),
+        };
+        code.replace_range(at..end, "");
+    }
+    code
+}
+
+/// Every path the code names, brace groups expanded, as its segments
+/// (the first is `crate`, `super` or `self`).
+fn paths(code: &str) -> Vec<Vec<String>> {
+    let mut out = Vec::new();
+    let bytes = code.as_bytes();
+    for start in ["crate::", "super::", "self::"] {
+        let mut from = 0;
+        while let Some(i) = code[from..].find(start) {
+            let at = from + i;
+            from = at + start.len();
+            let boundary = at == 0 || {
+                let c = bytes[at - 1] as char;
+                !(c.is_alphanumeric() || c == '_' || c == ':')
+            };
+            if boundary {
+                expand(&code[at..], Vec::new(), &mut out);
+            }
+        }
+    }
+    out
+}
+
+/// Expands the path at the start of `text` (after `prefix`) into `out`.
+fn expand(text: &str, prefix: Vec<String>, out: &mut Vec<Vec<String>>) {
+    let mut segs = prefix;
+    let mut rest = text;
+    loop {
+        let len = rest
+            .find(|c: char| !(c.is_alphanumeric() || c == '_'))
+            .unwrap_or(rest.len());
+        if len == 0 {
+            break;
+        }
+        segs.push(rest[..len].to_string());
+        rest = &rest[len..];
+        if let Some(r) = rest.strip_prefix("::") {
+            rest = r.trim_start();
+            if let Some(group) = rest.strip_prefix('{') {
+                let mut depth = 1usize;
+                let mut item = String::new();
+                for ch in group.chars() {
+                    match ch {
+                        '{' => depth += 1,
+                        '}' => depth -= 1,
+                        _ => {}
+                    }
+                    if depth == 0 || (ch == ',' && depth == 1) {
+                        let t = item.trim();
+                        if !t.is_empty() && t != "self" {
+                            expand(t, segs.clone(), out);
+                        }
+                        item.clear();
+                        if depth == 0 {
+                            break;
+                        }
+                    } else {
+                        item.push(ch);
+                    }
+                }
+                out.push(segs);
+                return;
+            }
+        } else {
+            break;
+        }
+    }
+    out.push(segs);
+}
+
+/// The deepest module a path from `here` names.
+fn resolve(here: &Module, path: &[String], modules: &BTreeSet<Module>) -> Module {
+    let mut segs = path.iter().peekable();
+    let mut at: Module = match segs.peek().map(|s| s.as_str()) {
+        Some("crate") => {
+            segs.next();
+            Vec::new()
+        }
+        _ => here.clone(),
+    };
+    while let Some(s) = segs.peek() {
+        match s.as_str() {
+            "super" => {
+                at.pop();
+            }
+            "self" => {}
+            _ => break,
+        }
+        segs.next();
+    }
+    for s in segs {
+        let mut next = at.clone();
+        next.push(s.clone());
+        if modules.contains(&next) {
+            at = next;
+        } else {
+            break;
+        }
+    }
+    at
+}
+
+/// Edges per folder: parent → (child → children it depends on).
+type Graphs = BTreeMap<Module, BTreeMap<String, BTreeSet<String>>>;
+
+fn graphs(sources: &BTreeMap<Module, String>) -> Graphs {
+    let modules: BTreeSet<Module> = sources.keys().cloned().collect();
+    let mut g: Graphs = BTreeMap::new();
+    for (m, src) in sources {
+        for p in paths(&strip(src)) {
+            let target = resolve(m, &p, &modules);
+            let common = m.iter().zip(&target).take_while(|(a, b)| a == b).count();
+            if common == m.len() || common == target.len() {
+                continue; // the same module, or an ancestor or descendant
+            }
+            g.entry(m[..common].to_vec())
+                .or_default()
+                .entry(m[common].clone())
+                .or_default()
+                .insert(target[common].clone());
+        }
+    }
+    g
+}
+
+/// The first cycle found, as `a -> b -> … -> a`, per folder.
+fn cycles(g: &Graphs) -> Vec<String> {
+    fn visit(
+        n: &str,
+        edges: &BTreeMap<String, BTreeSet<String>>,
+        stack: &mut Vec<String>,
+        done: &mut BTreeSet<String>,
+    ) -> Option<Vec<String>> {
+        if let Some(i) = stack.iter().position(|s| s == n) {
+            let mut c = stack[i..].to_vec();
+            c.push(n.to_string());
+            return Some(c);
+        }
+        if done.contains(n) {
+            return None;
+        }
+        stack.push(n.to_string());
+        for next in edges.get(n).into_iter().flatten() {
+            if let Some(c) = visit(next, edges, stack, done) {
+                return Some(c);
+            }
+        }
+        stack.pop();
+        done.insert(n.to_string());
+        None
+    }
+    let mut found = Vec::new();
+    for (parent, edges) in g {
+        let mut done = BTreeSet::new();
+        for n in edges.keys() {
+            if let Some(c) = visit(n, edges, &mut Vec::new(), &mut done) {
+                let at = if parent.is_empty() {
+                    "crate".to_string()
+                } else {
+                    format!("crate::{}", parent.join("::"))
+                };
+                found.push(format!("in {at}: {}", c.join(" -> ")));
+                break;
+            }
+        }
+    }
+    found
+}
+
+fn library_sources() -> BTreeMap<Module, String> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut out = BTreeMap::new();
+    let mut dirs = vec![src.clone()];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            let rel = p.strip_prefix(&src).unwrap().to_path_buf();
+            if rel == Path::new("main.rs") || rel.starts_with("cli") {
+                continue; // the binary
+            }
+            if p.is_dir() {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                let m = module_of(&rel);
+                if m.last().is_some_and(|s| s == "tests") {
+                    continue; // test modules in their own file
+                }
+                out.insert(m, std::fs::read_to_string(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+fn tree(files: &[(&str, &str)]) -> BTreeMap<Module, String> {
+    files
+        .iter()
+        .map(|(path, src)| (module_of(Path::new(path)), src.to_string()))
+        .collect()
+}
+
+#[test]
+fn the_checker_finds_cycles_and_ignores_containment_and_tests() {
+    let cyclic = tree(&[
+        ("lib.rs", "pub mod a; pub mod b;"),
+        ("a.rs", "use crate::b::Thing;"),
+        ("b/mod.rs", "pub mod inner;"),
+        ("b/inner.rs", "use crate::{a::{X, Y}, b::Z};"),
+    ]);
+    let found = cycles(&graphs(&cyclic));
+    assert_eq!(found, vec!["in crate: a -> b -> a".to_string()]);
+
+    let nested = tree(&[
+        ("lib.rs", "pub mod t;"),
+        ("t/mod.rs", "pub mod x; pub mod y; pub use x::X;"),
+        (
+            "t/x.rs",
+            "use super::y::Y; // crate::t::z is only a comment",
+        ),
+        ("t/y.rs", "fn f() { let _ = super::x::X::new(); }"),
+    ]);
+    assert_eq!(
+        cycles(&graphs(&nested)),
+        vec!["in crate::t: x -> y -> x".to_string()]
+    );
+
+    let fine = tree(&[
+        ("lib.rs", "pub mod a; pub mod b;"),
+        ("a/mod.rs", "mod grid; use grid::G; pub struct F;"),
+        ("a/grid.rs", "use crate::a::F; use super::F as G2;"),
+        (
+            "b.rs",
+            "use crate::a::F;\n#[cfg(test)]\nmod tests {\n    use crate::b::X; fn f() { crate::a::F; }\n}\n",
+        ),
+    ]);
+    assert!(cycles(&graphs(&fine)).is_empty());
+}
+
+#[test]
+fn the_library_has_no_import_cycles() {
+    let sources = library_sources();
+    assert!(sources.len() > 30, "read only {} modules", sources.len());
+    let g = graphs(&sources);
+    // The graph is not empty: the check sees the real dependencies.
+    assert!(g[&Vec::new()]["ga"].contains("fitness"), "{g:?}");
+    let found = cycles(&g);
+    assert!(found.is_empty(), "import cycles: {found:#?}");
+}
