@@ -8,7 +8,7 @@
 //!
 //! ## How to use
 //! ```no_run
-//! use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, WallFollowing};
+//! use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner};
 //! let config = Config::embedded_default()?;
 //! let problem = config.problem();
 //! let eval = Evaluator::build(&problem, config.delta, EvaluatorKind::Grid)?;
@@ -21,9 +21,12 @@
 //! ## Crate layout
 //! - [`problem`]: variables, example grids, the [`Problem`] trait, and the
 //!   wall-following problem with its forward model.
-//! - [`fuzzy`]: trapezoidal membership functions.
-//! - [`fitness`]: rule fitness (FF, validity, ASF): the score table and the `grid` and `scan` evaluators.
-//! - [`ga`]: genome, operators, islands and the lockstep island driver.
+//! - [`fuzzy`]: trapezoidal membership functions and inference.
+//! - [`genome`]: the chromosome of eq. (6) and [`ScoredRule`].
+//! - [`fitness`]: rule fitness (FF, validity, ASF): the score table and
+//!   the `grid` and `scan` evaluators.
+//! - [`ga`]: operators, islands, the lockstep island driver and the GA
+//!   parameters.
 //! - [`irl`]: the coordinator's IRL loop and checkpoints.
 //! - [`transport`]: how the coordinator reaches islands: the trait, the
 //!   in-process implementation, the fallback, the messages, local worker
@@ -32,8 +35,11 @@
 //! - [`sim`]: a Nomad 200-like robot with a sonar ring in polygon worlds.
 //! - [`controller`]: the learned fuzzy controller and a proportional baseline.
 //! - [`export`]: rule bases as FLL, FCL and readable text.
-//! - [`config`], [`coverage`], [`output`]: configuration, the covered mask,
-//!   output files.
+//! - [`study`]: δ studies and `fig3.svg`.
+//! - [`config`], [`coverage`], [`output`], [`seed`]: configuration, the
+//!   covered mask, output files, derived random streams.
+//!
+//! `docs/ARCHITECTURE.md` says what each module may import and why.
 #![deny(missing_docs, missing_debug_implementations)]
 #![cfg_attr(
     not(test),

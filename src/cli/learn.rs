@@ -77,8 +77,6 @@ pub struct LearnArgs {
     pub quiet: bool,
 }
 
-/// An error with the exit code it maps to.
-
 /// What a learning run has ready before its first round, whatever the
 /// transport: the flags, the problem and its evaluator, and the state to
 /// start from.
