@@ -100,12 +100,12 @@ pub(super) fn with_workers(run: LearnSetup<'_>, flags: WorkerFlags) -> Result<()
     use fuzzy_irl::InProcess;
     use fuzzy_irl::transport::Fallback;
     use fuzzy_irl::transport::iceoryx::IceoryxTransport;
-    use fuzzy_irl::transport::supervise::{WorkerLaunch, WorkerProcesses, run_secret};
+    use fuzzy_irl::transport::supervise::{WorkerProcesses, run_secret};
 
     let args = run.args;
     let WorkerFlags { run_id, worker_bin } = flags;
     let secret = run_secret(&run_id);
-    let mut transport = IceoryxTransport::new(
+    let mut transport = IceoryxTransport::open(
         &run_id,
         args.workers,
         run.config.clone(),
@@ -130,37 +130,7 @@ pub(super) fn with_workers(run: LearnSetup<'_>, flags: WorkerFlags) -> Result<()
             .context("the workers did not join")?;
         WorkerProcesses::none()
     } else {
-        if !args.quiet {
-            eprintln!(
-                "coordinator: run {run_id}, starting {} worker(s) from {}",
-                args.workers,
-                worker_bin.display()
-            );
-        }
-        // Share the cores between the workers unless told otherwise.
-        let threads = args.threads.unwrap_or_else(|| {
-            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-            (cores / args.workers as usize).max(1)
-        });
-        let launch = WorkerLaunch {
-            bin: &worker_bin,
-            run_id: &run_id,
-            workers: args.workers,
-            threads,
-            quiet: args.quiet,
-            secret,
-        };
-        let mut started = WorkerProcesses::start(&launch, |i, pid| {
-            if !args.quiet {
-                eprintln!("coordinator: worker {i} is pid {pid}");
-            }
-        })
-        .map_err(|e| anyhow::anyhow!(e))?;
-        transport.set_worker_pids(started.pids());
-        started
-            .wait_connected(|| transport.connected_workers(), args.connect_timeout_s)
-            .map_err(|e| anyhow::anyhow!(e))?;
-        started
+        start_workers(args, &run_id, &worker_bin, secret, &mut transport)?
     };
     transport
         .prepare_workers(Duration::from_secs(600))
@@ -178,4 +148,49 @@ pub(super) fn with_workers(run: LearnSetup<'_>, flags: WorkerFlags) -> Result<()
     let result = super::learn::drive(run, transport);
     workers.finish();
     result
+}
+
+/// Starts the `--workers` worker processes of `run_id` and waits until
+/// they all listen.
+#[cfg(feature = "iceoryx2")]
+fn start_workers(
+    args: &LearnArgs,
+    run_id: &str,
+    worker_bin: &std::path::Path,
+    secret: u64,
+    transport: &mut fuzzy_irl::transport::iceoryx::IceoryxTransport,
+) -> Result<fuzzy_irl::transport::supervise::WorkerProcesses, Failure> {
+    use fuzzy_irl::transport::supervise::{WorkerLaunch, WorkerProcesses};
+
+    if !args.quiet {
+        eprintln!(
+            "coordinator: run {run_id}, starting {} worker(s) from {}",
+            args.workers,
+            worker_bin.display()
+        );
+    }
+    // Share the cores between the workers unless told otherwise.
+    let threads = args.threads.unwrap_or_else(|| {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        (cores / args.workers as usize).max(1)
+    });
+    let launch = WorkerLaunch {
+        bin: worker_bin,
+        run_id,
+        workers: args.workers,
+        threads,
+        quiet: args.quiet,
+        secret,
+    };
+    let mut started = WorkerProcesses::start(&launch, |i, pid| {
+        if !args.quiet {
+            eprintln!("coordinator: worker {i} is pid {pid}");
+        }
+    })
+    .map_err(|e| anyhow::anyhow!(e))?;
+    transport.set_worker_pids(started.pids());
+    started
+        .wait_connected(|| transport.connected_workers(), args.connect_timeout_s)
+        .map_err(|e| anyhow::anyhow!(e))?;
+    Ok(started)
 }

@@ -2,7 +2,7 @@
 //! simulated environments; writes `metrics.json` and one SVG per
 //! environment.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
@@ -11,10 +11,11 @@ use fuzzy_irl::controller::FuzzyController;
 use fuzzy_irl::output::{RulesFile, write_atomic};
 use fuzzy_irl::sim::batch::{EnvSummary, run_batch, summarize};
 use fuzzy_irl::sim::svg::path_svg;
-use fuzzy_irl::sim::{Environment, RunMetrics};
+use fuzzy_irl::sim::{Environment, Episode, RunMetrics};
 
 use super::{Failure, conjunction, usage, write_json};
 
+/// The flags of `simulate`.
 #[derive(Debug, clap::Args)]
 pub struct SimulateArgs {
     /// The rule base (rules.json from `learn`); its config gives the robot,
@@ -44,6 +45,7 @@ pub struct SimulateArgs {
     pub quiet: bool,
 }
 
+/// The content of `metrics.json`.
 #[derive(Debug, serde::Serialize)]
 pub struct MetricsFile {
     /// `fuzzy` or `baseline`.
@@ -62,6 +64,7 @@ pub struct MetricsFile {
     pub runs: Vec<RunMetrics>,
 }
 
+/// Runs `fuzzy-irl simulate`; returns what it wrote to `metrics.json`.
 pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
     let conjunction = conjunction(&args.conjunction)?;
     if args.runs == 0 {
@@ -77,24 +80,7 @@ pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
         Some(r) => r.config.clone(),
         None => Config::embedded_default()?,
     };
-    let radius = config.simulator.body_radius_m();
-    let envs = if args.envs.is_empty() {
-        Environment::shipped(radius).map_err(usage)?
-    } else {
-        args.envs
-            .iter()
-            .map(|p| Environment::load(p, radius))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(usage)?
-    };
-    for (i, e) in envs.iter().enumerate() {
-        if envs[..i].iter().any(|f| f.name == e.name) {
-            return Err(usage(anyhow::anyhow!(
-                "--env: two environments are named `{}`; names must differ (they name the output files)",
-                e.name
-            )));
-        }
-    }
+    let envs = environments(&args.envs, config.simulator.body_radius_m())?;
     let fuzzy = match (&rules, args.baseline) {
         (Some(r), false) => Some(
             FuzzyController::new(r.rule_base(conjunction)).ok_or_else(|| {
@@ -122,30 +108,7 @@ pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
         summaries.push(summarize(&env.name, &runs));
         all.extend(runs);
         if let Some(first) = eps.first() {
-            let m = &first.metrics;
-            let title = format!(
-                "{} · {label} controller{} · run 0: {} · {:.1} s · RD {:.0} cm · v {:.0} cm/s",
-                env.name,
-                if rule_count > 0 {
-                    format!(" ({rule_count} rules)")
-                } else {
-                    String::new()
-                },
-                if m.completed {
-                    "completed"
-                } else if m.collisions > 0 {
-                    "collision"
-                } else {
-                    "not completed"
-                },
-                m.time_s,
-                m.avg_rd_cm,
-                m.avg_velocity_cm_s
-            );
-            let svg = path_svg(env, &first.path, &title);
-            let path = args.out.join(format!("{}.svg", env.name));
-            write_atomic(&path, svg.as_bytes())
-                .with_context(|| format!("cannot write {}", path.display()))?;
+            write_path_svg(&args.out, env, first, label, rule_count)?;
         }
     }
     let file = MetricsFile {
@@ -165,6 +128,65 @@ pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
     Ok(file)
 }
 
+/// The environments of `--env` (default: the shipped ones), for a body of
+/// `radius_m`; their names must differ (they name the output files).
+fn environments(paths: &[PathBuf], radius_m: f64) -> Result<Vec<Environment>, Failure> {
+    let envs = if paths.is_empty() {
+        Environment::shipped(radius_m).map_err(usage)?
+    } else {
+        paths
+            .iter()
+            .map(|p| Environment::load(p, radius_m))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(usage)?
+    };
+    for (i, e) in envs.iter().enumerate() {
+        if envs[..i].iter().any(|f| f.name == e.name) {
+            return Err(usage(anyhow::anyhow!(
+                "--env: two environments are named `{}`; names must differ (they name the output files)",
+                e.name
+            )));
+        }
+    }
+    Ok(envs)
+}
+
+/// Draws the first run of `env` into `out/<env>.svg`.
+fn write_path_svg(
+    out: &Path,
+    env: &Environment,
+    first: &Episode,
+    label: &str,
+    rule_count: usize,
+) -> Result<(), Failure> {
+    let m = &first.metrics;
+    let title = format!(
+        "{} · {label} controller{} · run 0: {} · {:.1} s · RD {:.0} cm · v {:.0} cm/s",
+        env.name,
+        if rule_count > 0 {
+            format!(" ({rule_count} rules)")
+        } else {
+            String::new()
+        },
+        if m.completed {
+            "completed"
+        } else if m.collisions > 0 {
+            "collision"
+        } else {
+            "not completed"
+        },
+        m.time_s,
+        m.avg_rd_cm,
+        m.avg_velocity_cm_s
+    );
+    let svg = path_svg(env, &first.path, &title);
+    let path = out.join(format!("{}.svg", env.name));
+    write_atomic(&path, svg.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+/// The table `simulate` prints.
 fn print_summary(m: &MetricsFile) {
     println!(
         "{} controller{}, {} runs per environment:",

@@ -124,11 +124,7 @@ struct StudyContext<'a> {
 /// Runs `fuzzy-irl study`.
 pub fn run(args: StudyArgs) -> Result<(), Failure> {
     let (spec, config_path) = spec(&args)?;
-    if let Some(0) = args.threads {
-        return Err(usage(anyhow::anyhow!(
-            "--threads: expected at least 1 thread, got 0"
-        )));
-    }
+    let pool = thread_pool(args.threads)?;
     let base = match &config_path {
         Some(p) => Config::load(p)?,
         None => Config::embedded_default()?,
@@ -142,21 +138,8 @@ pub fn run(args: StudyArgs) -> Result<(), Failure> {
     let env_names: Vec<String> = envs.iter().map(|e| e.name.clone()).collect();
     let keys = spec.points(base.seed);
 
-    // Resume: the points already in DIR/study.json are done.
     let json = args.out.join("study.json");
-    let study = if json.exists() {
-        let f = StudyFile::load(&json).map_err(usage)?;
-        f.compatible(&base, spec.runs_per_env, &env_names)
-            .map_err(|why| {
-                usage(anyhow::anyhow!(
-                    "{}: {why}; use another --out or remove the file",
-                    json.display()
-                ))
-            })?;
-        f
-    } else {
-        StudyFile::new(base.clone(), spec.runs_per_env, env_names)
-    };
+    let study = open_study(&json, &base, spec.runs_per_env, env_names)?;
     let pending: Vec<PointKey> = keys.iter().filter(|k| !study.has(k)).copied().collect();
     std::fs::create_dir_all(args.out.join("points"))
         .with_context(|| format!("cannot create {}", args.out.join("points").display()))?;
@@ -169,7 +152,6 @@ pub fn run(args: StudyArgs) -> Result<(), Failure> {
         );
     }
 
-    let pool = thread_pool(args.threads)?;
     let bar = progress_bar(args.quiet, keys.len() as u64, "points")?;
     bar.set_position((keys.len() - pending.len()) as u64);
     bar.set_message("starting");
@@ -203,30 +185,7 @@ pub fn run(args: StudyArgs) -> Result<(), Failure> {
 
     match &worker {
         None => {
-            let next = AtomicUsize::new(0);
-            let failed = AtomicBool::new(false);
-            let first_error: Mutex<Option<Failure>> = Mutex::new(None);
-            let drivers = pool.current_num_threads().min(pending.len()).max(1);
-            std::thread::scope(|s| {
-                for _ in 0..drivers {
-                    s.spawn(|| {
-                        while !failed.load(Ordering::SeqCst) {
-                            let i = next.fetch_add(1, Ordering::SeqCst);
-                            let Some(k) = pending.get(i) else { break };
-                            let r = pool
-                                .install(|| point_in_process(&context, *k))
-                                .and_then(&finished);
-                            if let Err(e) = r {
-                                failed.store(true, Ordering::SeqCst);
-                                if let Ok(mut slot) = first_error.lock() {
-                                    slot.get_or_insert(e);
-                                }
-                            }
-                        }
-                    });
-                }
-            });
-            if let Some(e) = first_error.into_inner().ok().flatten() {
+            if let Err(e) = points_in_process(&pool, &pending, &context, &finished) {
                 bar.abandon();
                 return Err(e);
             }
@@ -255,6 +214,67 @@ pub fn run(args: StudyArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+/// The study in `json` to resume (checked to be made with the same learner
+/// config, runs and environments), or a new one.
+fn open_study(
+    json: &Path,
+    base: &Config,
+    runs_per_env: usize,
+    env_names: Vec<String>,
+) -> Result<StudyFile, Failure> {
+    if !json.exists() {
+        return Ok(StudyFile::new(base.clone(), runs_per_env, env_names));
+    }
+    let f = StudyFile::load(json).map_err(usage)?;
+    f.compatible(base, runs_per_env, &env_names)
+        .map_err(|why| {
+            usage(anyhow::anyhow!(
+                "{}: {why}; use another --out or remove the file",
+                json.display()
+            ))
+        })?;
+    Ok(f)
+}
+
+/// Runs the `pending` points in this process: as many at once as `pool`
+/// has threads, each on the pool, `finished` told of each; stops at the
+/// first error and returns it.
+fn points_in_process(
+    pool: &rayon::ThreadPool,
+    pending: &[PointKey],
+    context: &StudyContext<'_>,
+    finished: &(dyn Fn(StudyPoint) -> Result<(), Failure> + Sync),
+) -> Result<(), Failure> {
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let first_error: Mutex<Option<Failure>> = Mutex::new(None);
+    let drivers = pool.current_num_threads().min(pending.len()).max(1);
+    std::thread::scope(|s| {
+        for _ in 0..drivers {
+            s.spawn(|| {
+                while !failed.load(Ordering::SeqCst) {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(k) = pending.get(i) else { break };
+                    let r = pool
+                        .install(|| point_in_process(context, *k))
+                        .and_then(finished);
+                    if let Err(e) = r {
+                        failed.store(true, Ordering::SeqCst);
+                        if let Ok(mut slot) = first_error.lock() {
+                            slot.get_or_insert(e);
+                        }
+                    }
+                }
+            });
+        }
+    });
+    match first_error.into_inner().ok().flatten() {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+/// Rewrites the study's files.
 fn save(study: &Mutex<StudyFile>, out: &Path) -> Result<(), Failure> {
     let s = study
         .lock()

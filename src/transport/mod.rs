@@ -3,8 +3,10 @@
 //! A [`Transport`] runs one IRL round on all K islands and returns their
 //! results. The coordinator knows nothing else about where islands live:
 //! - [`in_process`]: [`InProcess`] runs them on the rayon pool of this process;
-//! - [`iceoryx`] (cargo feature `iceoryx2`): worker processes on this host,
-//!   over shared memory;
+//! - [`remote`]: the island model across processes for any backend that
+//!   carries bytes (the coordinator's [`remote::RemoteTransport`], the
+//!   worker loop); [`iceoryx`] (cargo feature `iceoryx2`) is its backend
+//!   for worker processes on this host, over shared memory;
 //! - [`fallback`]: [`Fallback`] moves a run to another transport when the
 //!   first has no island host left.
 //!
@@ -18,6 +20,7 @@ pub mod fallback;
 pub mod iceoryx;
 pub mod in_process;
 pub mod messages;
+pub mod remote;
 pub mod supervise;
 
 use crate::ga::archipelago::IslandResult;

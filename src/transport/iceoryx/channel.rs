@@ -1,16 +1,13 @@
-//! One iceoryx2 pub-sub channel with its wake-up event, the three services
+//! One iceoryx2 pub-sub service with its wake-up event, the three services
 //! of a run, and the fixed limits every process opens them with.
 
 use std::time::Duration;
 
 use iceoryx2::prelude::*;
-use serde::{Deserialize, Serialize};
 
-use super::{IpcError, ice};
-use crate::transport::messages::{decode, encode};
+use super::ice;
+use crate::transport::remote::{Channel, MAX_WORKERS, RemoteError};
 
-/// Largest message a worker or the coordinator sends, bytes.
-const MAX_MESSAGE_BYTES: usize = 1 << 20;
 /// Samples a subscriber can hold before the oldest is overwritten.
 const BUFFER: usize = 256;
 
@@ -23,7 +20,7 @@ type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
 
 /// One pub-sub channel with its wake-up event.
 #[derive(Debug)]
-pub(super) struct Channel {
+pub(super) struct PubSub {
     pub(super) service: PubSubFactory,
     pub(super) publisher: Option<Pub>,
     pub(super) subscriber: Option<Sub>,
@@ -31,14 +28,14 @@ pub(super) struct Channel {
     pub(super) listener: Option<Listener>,
 }
 
-impl Channel {
+impl PubSub {
     pub(super) fn open(
         node: &Node<ipc::Service>,
         name: &str,
         peers: usize,
         publish: bool,
         listen: bool,
-    ) -> Result<Self, IpcError> {
+    ) -> Result<Self, RemoteError> {
         let svc_name = ServiceName::new(name).map_err(ice)?;
         let service = node
             .service_builder(&svc_name)
@@ -101,48 +98,33 @@ impl Channel {
         })
     }
 
-    pub(super) fn send<T: Serialize>(&self, msg: &T) -> Result<(), IpcError> {
-        let bytes = encode(msg).map_err(|e| IpcError::Message(e.to_string()))?;
-        if bytes.len() > MAX_MESSAGE_BYTES {
-            return Err(IpcError::Message(format!(
-                "message of {} bytes exceeds {MAX_MESSAGE_BYTES}",
-                bytes.len()
-            )));
-        }
+    /// Sends one message's bytes and notifies the listeners.
+    pub(super) fn send_bytes(&self, bytes: &[u8]) -> Result<(), RemoteError> {
         let (Some(publisher), Some(notifier)) = (&self.publisher, &self.notifier) else {
-            return Err(IpcError::Message(
+            return Err(RemoteError::Message(
                 "this process does not send on this channel".into(),
             ));
         };
         let sample = publisher.loan_slice_uninit(bytes.len()).map_err(ice)?;
-        let sample = sample.write_from_slice(&bytes);
+        let sample = sample.write_from_slice(bytes);
         sample.send().map_err(ice)?;
         notifier.notify().map_err(ice)?;
         Ok(())
     }
 
-    /// Decodes every waiting message; undecodable ones are logged and dropped.
-    pub(super) fn drain<T: for<'de> Deserialize<'de>>(
-        &self,
-        who: &str,
-    ) -> Result<Vec<T>, IpcError> {
+    /// Every waiting message's bytes.
+    pub(super) fn receive_bytes(&self) -> Result<Vec<Vec<u8>>, RemoteError> {
         let mut out = Vec::new();
         if let Some(sub) = &self.subscriber {
             while let Some(sample) = sub.receive().map_err(ice)? {
-                match decode::<T>(sample.payload()) {
-                    Ok(m) => out.push(m),
-                    Err(e) => eprintln!(
-                        "{who}: dropped a bad message ({} bytes): {e}",
-                        sample.payload().len()
-                    ),
-                }
+                out.push(sample.payload().to_vec());
             }
         }
         Ok(out)
     }
 
     /// Blocks until notified or `timeout` passes.
-    pub(super) fn wait(&self, timeout: Duration) -> Result<(), IpcError> {
+    pub(super) fn wait(&self, timeout: Duration) -> Result<(), RemoteError> {
         if let Some(l) = &self.listener {
             l.timed_wait(|_| {}, timeout).map_err(ice)?;
         }
@@ -153,9 +135,9 @@ impl Channel {
 /// The services of one run.
 #[derive(Debug)]
 pub(super) struct Services {
-    pub(super) coord: Channel,
-    pub(super) migrate: Channel,
-    pub(super) result: Channel,
+    pub(super) coord: PubSub,
+    pub(super) migrate: PubSub,
+    pub(super) result: PubSub,
 }
 
 /// Service-name prefix of a run.
@@ -164,24 +146,33 @@ pub fn prefix(run_id: &str) -> String {
 }
 
 impl Services {
+    /// The service of `channel`.
+    pub(super) fn get(&self, channel: Channel) -> &PubSub {
+        match channel {
+            Channel::Coord => &self.coord,
+            Channel::Migrate => &self.migrate,
+            Channel::Result => &self.result,
+        }
+    }
+
     /// `peers` bounds the processes per service (workers + coordinator + spare).
     pub(super) fn open(
         node: &Node<ipc::Service>,
         run_id: &str,
         peers: usize,
         coordinator: bool,
-    ) -> Result<Self, IpcError> {
+    ) -> Result<Self, RemoteError> {
         let p = prefix(run_id);
         let worker = !coordinator;
         Ok(Self {
-            coord: Channel::open(node, &format!("{p}/coord"), peers, coordinator, worker)?,
-            migrate: Channel::open(node, &format!("{p}/migrate"), peers, worker, worker)?,
-            result: Channel::open(node, &format!("{p}/result"), peers, worker, coordinator)?,
+            coord: PubSub::open(node, &format!("{p}/coord"), peers, coordinator, worker)?,
+            migrate: PubSub::open(node, &format!("{p}/migrate"), peers, worker, worker)?,
+            result: PubSub::open(node, &format!("{p}/result"), peers, worker, coordinator)?,
         })
     }
 }
 
-pub(super) fn node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
+pub(super) fn node(name: &str) -> Result<Node<ipc::Service>, RemoteError> {
     // iceoryx2 logs warnings (e.g. "no config file, using defaults") at
     // start; keep errors only unless IOX2_LOG_LEVEL says otherwise.
     set_log_level_from_env_or(LogLevel::Error);
@@ -191,9 +182,6 @@ pub(super) fn node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
         .create::<ipc::Service>()
         .map_err(ice)
 }
-
-/// Most workers a run may have.
-pub const MAX_WORKERS: u32 = 60;
 
 /// Processes a service may have: workers, the coordinator, and spares for
 /// tools and tests. The same for every run, so a worker that joins without
@@ -205,11 +193,11 @@ pub(super) fn peers() -> usize {
 /// Publishes `messages` raw byte strings on each of the run's channels, as
 /// a misbehaving process would (for isolation tests and diagnostics). The
 /// services must exist.
-pub fn publish_raw(run_id: &str, messages: &[Vec<u8>]) -> Result<(), IpcError> {
+pub fn publish_raw(run_id: &str, messages: &[Vec<u8>]) -> Result<(), RemoteError> {
     let node = node(&format!("fuzzy-irl-intruder-{run_id}"))?;
     let p = prefix(run_id);
-    for name in ["coord", "migrate", "result"] {
-        let ch = Channel::open(&node, &format!("{p}/{name}"), peers(), true, false)?;
+    for name in [Channel::Coord, Channel::Migrate, Channel::Result].map(Channel::name) {
+        let ch = PubSub::open(&node, &format!("{p}/{name}"), peers(), true, false)?;
         let (Some(publisher), Some(notifier)) = (&ch.publisher, &ch.notifier) else {
             continue;
         };

@@ -5,7 +5,8 @@ use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 
 use super::channel::prefix;
-use super::{IpcError, ice};
+use super::ice;
+use crate::transport::remote::RemoteError;
 
 /// What a clean-up of dead iceoryx2 nodes did.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -39,7 +40,7 @@ pub fn clean_dead_nodes() -> Cleanup {
 /// The iceoryx2 nodes (alive or dead) and services of run `run_id` that
 /// exist now: empty once a run has ended cleanly or its dead processes
 /// have been cleaned up. Tests use it to check that nothing is left behind.
-pub fn leftovers(run_id: &str) -> Result<Vec<String>, IpcError> {
+pub fn leftovers(run_id: &str) -> Result<Vec<String>, RemoteError> {
     let mut found = Vec::new();
     let config = iceoryx2::config::Config::global_config();
     Node::<ipc::Service>::list(config, |state| {

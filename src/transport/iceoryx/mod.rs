@@ -28,65 +28,32 @@
 //! genomes inside the grid); a bad one is dropped and logged, never applied.
 //!
 //! # Parts
+//! The protocol (rounds, checks, migration routing, dead-worker re-runs) is
+//! [`crate::transport::remote`], shared by every backend; this module only
+//! carries its bytes and watches processes.
 //! - [`channel`]: a pub-sub service with its wake-up event, the run's three
 //!   services, node creation and the fixed service limits.
-//! - [`coordinator`]: [`IceoryxTransport`], the coordinator's side.
-//! - [`worker`]: the worker loop.
+//! - [`link`]: [`IceoryxLink`], the generic protocol's `Link`.
+//! - [`coordinator`]: [`IceoryxTransport`], the coordinator's side, and how
+//!   it sees workers (node monitoring).
+//! - [`worker`]: the worker's side, and how it sees the coordinator.
 //! - [`cleanup`]: dead nodes, stale resources, what a run left behind.
 
 pub mod channel;
 pub mod cleanup;
 pub mod coordinator;
+pub mod link;
 pub mod worker;
 
-use crate::transport::TransportError;
+use crate::transport::remote::RemoteError;
 
-pub use channel::{MAX_WORKERS, prefix, publish_raw};
+pub use crate::transport::remote::{MAX_WORKERS, WorkerExit};
+pub use channel::{prefix, publish_raw};
 pub use cleanup::{Cleanup, clean_dead_nodes, leftovers};
 pub use coordinator::IceoryxTransport;
-pub use worker::{WorkerExit, join_and_run_worker, run_worker};
+pub use link::IceoryxLink;
+pub use worker::{join_and_run_worker, run_worker};
 
-/// Errors of the iceoryx2 transport.
-#[derive(Debug, thiserror::Error)]
-pub enum IpcError {
-    /// An iceoryx2 call failed.
-    #[error("iceoryx2: {0}")]
-    Iceoryx(String),
-    /// A message could not be encoded.
-    #[error("message: {0}")]
-    Message(String),
-    /// Waited too long.
-    #[error("timed out after {seconds:.1} s waiting for {what}")]
-    Timeout {
-        /// What was awaited.
-        what: String,
-        /// How long.
-        seconds: f64,
-    },
-    /// The configuration sent by the coordinator cannot be used.
-    #[error("bad setup: {0}")]
-    Setup(String),
-    /// The coordinator process is gone.
-    #[error("the coordinator is gone")]
-    CoordinatorGone,
-    /// A newer message from the coordinator ends the round in progress.
-    #[error("superseded by a newer start")]
-    Superseded,
-    /// Every worker of the run is gone.
-    #[error("every worker has died")]
-    NoWorkers,
-}
-
-impl From<IpcError> for TransportError {
-    fn from(e: IpcError) -> Self {
-        match e {
-            IpcError::Timeout { what, seconds } => TransportError::Timeout { what, seconds },
-            IpcError::NoWorkers => TransportError::Unavailable(IpcError::NoWorkers.to_string()),
-            other => TransportError::Io(other.to_string()),
-        }
-    }
-}
-
-fn ice(e: impl std::fmt::Debug) -> IpcError {
-    IpcError::Iceoryx(format!("{e:?}"))
+fn ice(e: impl std::fmt::Debug) -> RemoteError {
+    RemoteError::Link(format!("iceoryx2: {e:?}"))
 }

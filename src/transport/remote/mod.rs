@@ -1,0 +1,171 @@
+//! The island model across processes, written once for every backend that
+//! carries bytes between a coordinator and its workers: the coordinator's
+//! side ([`RemoteTransport`], a [`crate::transport::Transport`]) and the
+//! worker loop ([`worker::serve`], [`worker::join`]).
+//!
+//! A backend implements [`Link`] (send, drain and wait on the run's three
+//! channels) and, per role, [`CoordinatorLink`] (how many workers listen,
+//! which are alive) or [`WorkerLink`] (whether the coordinator is alive).
+//! The protocol itself (the [`crate::transport::messages`] types, their
+//! checks, the assignment of islands, migration routing, re-running a round
+//! when a worker dies) lives here, so every backend keeps the same promises.
+//!
+//! Channels:
+//! - [`Channel::Coord`] (coordinator → workers): prepare, start, stop,
+//!   welcome;
+//! - [`Channel::Migrate`] (worker ↔ worker): migrants tagged with round,
+//!   generation and the start's digest;
+//! - [`Channel::Result`] (workers → coordinator): hello, ready, results.
+
+pub mod coordinator;
+pub mod worker;
+
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+use crate::transport::TransportError;
+use crate::transport::messages::{decode, encode};
+
+pub use coordinator::RemoteTransport;
+pub use worker::WorkerExit;
+
+/// Largest message a worker or the coordinator sends, bytes.
+pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
+
+/// Most workers a run may have.
+pub const MAX_WORKERS: u32 = 60;
+
+/// The three channels of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Channel {
+    /// Coordinator → workers.
+    Coord,
+    /// Worker ↔ worker.
+    Migrate,
+    /// Workers → coordinator.
+    Result,
+}
+
+impl Channel {
+    /// The channel's name (a suffix of the backend's service or key names).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Coord => "coord",
+            Self::Migrate => "migrate",
+            Self::Result => "result",
+        }
+    }
+}
+
+/// Errors of the island model across processes.
+#[derive(Debug, thiserror::Error)]
+pub enum RemoteError {
+    /// The backend failed (its own message).
+    #[error("{0}")]
+    Link(String),
+    /// A message could not be encoded or sent.
+    #[error("message: {0}")]
+    Message(String),
+    /// Waited too long.
+    #[error("timed out after {seconds:.1} s waiting for {what}")]
+    Timeout {
+        /// What was awaited.
+        what: String,
+        /// How long.
+        seconds: f64,
+    },
+    /// The configuration sent by the coordinator cannot be used.
+    #[error("bad setup: {0}")]
+    Setup(String),
+    /// The coordinator process is gone.
+    #[error("the coordinator is gone")]
+    CoordinatorGone,
+    /// A newer message from the coordinator ends the round in progress.
+    #[error("superseded by a newer start")]
+    Superseded,
+    /// Every worker of the run is gone.
+    #[error("every worker has died")]
+    NoWorkers,
+}
+
+impl From<RemoteError> for TransportError {
+    fn from(e: RemoteError) -> Self {
+        match e {
+            RemoteError::Timeout { what, seconds } => TransportError::Timeout { what, seconds },
+            RemoteError::NoWorkers => {
+                TransportError::Unavailable(RemoteError::NoWorkers.to_string())
+            }
+            other => TransportError::Io(other.to_string()),
+        }
+    }
+}
+
+/// One process's end of a run's channels.
+pub trait Link {
+    /// Sends one message's bytes on `channel` and wakes its receivers.
+    fn send_bytes(&self, channel: Channel, bytes: &[u8]) -> Result<(), RemoteError>;
+
+    /// Every message waiting on `channel` for this process, oldest first.
+    fn receive_bytes(&self, channel: Channel) -> Result<Vec<Vec<u8>>, RemoteError>;
+
+    /// Blocks until something may have arrived on `channel`, or `timeout`
+    /// passes (no busy loop).
+    fn wait(&self, channel: Channel, timeout: Duration) -> Result<(), RemoteError>;
+
+    /// Encodes `msg` and sends it on `channel`.
+    fn send<T: Serialize>(&self, channel: Channel, msg: &T) -> Result<(), RemoteError>
+    where
+        Self: Sized,
+    {
+        let bytes = encode(msg).map_err(|e| RemoteError::Message(e.to_string()))?;
+        if bytes.len() > MAX_MESSAGE_BYTES {
+            return Err(RemoteError::Message(format!(
+                "message of {} bytes exceeds {MAX_MESSAGE_BYTES}",
+                bytes.len()
+            )));
+        }
+        self.send_bytes(channel, &bytes)
+    }
+
+    /// Decodes every waiting message on `channel`; undecodable ones are
+    /// logged (as `who`) and dropped.
+    fn drain<T: for<'de> Deserialize<'de>>(
+        &self,
+        channel: Channel,
+        who: &str,
+    ) -> Result<Vec<T>, RemoteError>
+    where
+        Self: Sized,
+    {
+        let mut out = Vec::new();
+        for bytes in self.receive_bytes(channel)? {
+            match decode::<T>(&bytes) {
+                Ok(m) => out.push(m),
+                Err(e) => eprintln!("{who}: dropped a bad message ({} bytes): {e}", bytes.len()),
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// The coordinator's end: who is there.
+pub trait CoordinatorLink: Link {
+    /// Workers listening on the run's coordinator channel now.
+    fn connected_workers(&self) -> usize;
+
+    /// Per process id, whether that worker is still alive.
+    fn workers_alive(&self, pids: &[u32]) -> Vec<bool>;
+
+    /// Told once a worker was found dead (a backend may clean up after it).
+    fn worker_died(&self) {}
+}
+
+/// A worker's end: whether its coordinator is there.
+pub trait WorkerLink: Link {
+    /// Whether the run's coordinator process is alive now.
+    fn coordinator_alive(&self) -> bool;
+}
+
+#[cfg(test)]
+mod tests;

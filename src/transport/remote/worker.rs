@@ -1,0 +1,450 @@
+//! The worker's side of the island model across processes: join the run
+//! (when started by hand), build the score tables, run the islands of each
+//! round, exchange migrants with the other workers, and exit when told or
+//! when the coordinator is gone.
+
+use std::collections::{HashMap, VecDeque};
+use std::time::{Duration, Instant};
+
+use super::{Channel, RemoteError, WorkerLink};
+use crate::config::Config;
+use crate::fitness::{Evaluator, EvaluatorKind};
+use crate::ga::archipelago::{Emigrants, IslandResult, RoundSpec, run_islands};
+use crate::transport::messages::{CoordMsg, Migration, ResultMsg, StartMsg, WorkerMsg};
+
+/// How often a worker looks whether its coordinator is alive.
+const WATCH_INTERVAL: Duration = Duration::from_millis(200);
+/// How long a receiver blocks before it looks around again.
+const POLL: Duration = Duration::from_millis(100);
+/// Longest wait for the migrants of one boundary.
+const MIGRANT_TIMEOUT: Duration = Duration::from_secs(600);
+
+/// How a worker ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WorkerExit {
+    /// The coordinator said stop.
+    Stopped,
+    /// The coordinator went away.
+    CoordinatorGone,
+}
+
+/// Joins a run as a worker started by hand: says hello (again every
+/// second) with this process's id until the coordinator admits it, then
+/// works as [`serve`] with the index, worker count and secret it was
+/// given. Waits up to `join_timeout` for a coordinator; `run` names the
+/// run in messages.
+pub fn join<L: WorkerLink>(
+    link: &L,
+    run: &str,
+    join_timeout: Duration,
+    orphan_timeout: Duration,
+) -> Result<WorkerExit, RemoteError> {
+    let pid = std::process::id();
+    let nonce = u64::from(pid).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as u64);
+    let began = Instant::now();
+    let mut last_hello: Option<Instant> = None;
+    loop {
+        if last_hello.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+            link.send(Channel::Result, &WorkerMsg::Hello { pid, nonce })?;
+            last_hello = Some(Instant::now());
+        }
+        let mut batch: VecDeque<CoordMsg> = link
+            .drain::<CoordMsg>(Channel::Coord, "joining worker")?
+            .into();
+        while let Some(m) = batch.pop_front() {
+            if let CoordMsg::Welcome {
+                nonce: n,
+                index,
+                workers,
+                secret,
+            } = m
+                && n == nonce
+            {
+                eprintln!("fuzzy-irl-worker: admitted as worker {index} of {workers}");
+                // What came after the welcome (e.g. the prepare) is for us too.
+                return Worker::new(link, index, secret, orphan_timeout, batch).serve();
+            }
+        }
+        if began.elapsed() > join_timeout {
+            return Err(RemoteError::Timeout {
+                what: format!("a coordinator of run {run} to admit this worker"),
+                seconds: join_timeout.as_secs_f64(),
+            });
+        }
+        link.wait(Channel::Coord, POLL)?;
+    }
+}
+
+/// Runs worker `index` (whose starts carry `secret`) until the coordinator
+/// stops it or has not been seen alive for `orphan_timeout`.
+pub fn serve<L: WorkerLink>(
+    link: &L,
+    index: u32,
+    secret: u64,
+    orphan_timeout: Duration,
+) -> Result<WorkerExit, RemoteError> {
+    Worker::new(link, index, secret, orphan_timeout, VecDeque::new()).serve()
+}
+
+/// Watches whether the run's coordinator is alive, looking at most every
+/// [`WATCH_INTERVAL`].
+#[derive(Debug)]
+struct CoordinatorWatch {
+    last_alive: Instant,
+    last_check: Instant,
+    orphan_timeout: Duration,
+}
+
+impl CoordinatorWatch {
+    fn new(orphan_timeout: Duration) -> Self {
+        Self {
+            last_alive: Instant::now(),
+            last_check: Instant::now(),
+            orphan_timeout,
+        }
+    }
+
+    /// True once the coordinator has not been seen alive for the timeout.
+    fn gone(&mut self, link: &impl WorkerLink) -> bool {
+        if self.last_check.elapsed() >= WATCH_INTERVAL {
+            self.last_check = Instant::now();
+            if link.coordinator_alive() {
+                self.last_alive = Instant::now();
+            }
+        }
+        self.last_alive.elapsed() > self.orphan_timeout
+    }
+}
+
+/// The evaluator a worker keeps between rounds, with what it was built for.
+type Prepared = Option<(Config, EvaluatorKind, Evaluator)>;
+
+/// Migrants received ahead of their boundary: `(round, generation, to)`.
+type PendingMigrants = HashMap<(u32, u32, u32), Vec<Vec<u16>>>;
+
+/// One worker's state between the coordinator's messages.
+struct Worker<'l, L> {
+    link: &'l L,
+    who: String,
+    index: u32,
+    secret: u64,
+    prepared: Prepared,
+    pending: PendingMigrants,
+    watch: CoordinatorWatch,
+    inbox: VecDeque<CoordMsg>,
+}
+
+impl<'l, L: WorkerLink> Worker<'l, L> {
+    fn new(
+        link: &'l L,
+        index: u32,
+        secret: u64,
+        orphan_timeout: Duration,
+        inbox: VecDeque<CoordMsg>,
+    ) -> Self {
+        Self {
+            link,
+            who: format!("worker {index}"),
+            index,
+            secret,
+            prepared: None,
+            pending: HashMap::new(),
+            watch: CoordinatorWatch::new(orphan_timeout),
+            inbox,
+        }
+    }
+
+    /// The loop over the coordinator's messages.
+    fn serve(mut self) -> Result<WorkerExit, RemoteError> {
+        loop {
+            let fresh = self.link.drain::<CoordMsg>(Channel::Coord, &self.who)?;
+            self.inbox.extend(fresh);
+            while let Some(m) = self.inbox.pop_front() {
+                if let Some(exit) = self.handle(m)? {
+                    return Ok(exit);
+                }
+            }
+            if self.watch.gone(self.link) {
+                return Ok(WorkerExit::CoordinatorGone);
+            }
+            self.link.wait(Channel::Coord, POLL)?;
+        }
+    }
+
+    /// Acts on one message from the coordinator; `Some` ends the worker.
+    fn handle(&mut self, m: CoordMsg) -> Result<Option<WorkerExit>, RemoteError> {
+        let who = self.who.clone();
+        let start = match m {
+            CoordMsg::Stop => return Ok(Some(WorkerExit::Stopped)),
+            CoordMsg::Prepare { secret, .. } if secret != self.secret => {
+                eprintln!("{who}: dropped a prepare without the run's secret");
+                return Ok(None);
+            }
+            CoordMsg::Prepare {
+                config, evaluator, ..
+            } => {
+                match prepare(&mut self.prepared, &config, evaluator) {
+                    Ok(()) => self
+                        .link
+                        .send(Channel::Result, &WorkerMsg::Ready { worker: self.index })?,
+                    Err(e) => eprintln!("{who}: dropped an unusable prepare: {e}"),
+                }
+                return Ok(None);
+            }
+            CoordMsg::Start(start) if start.secret != self.secret => {
+                eprintln!(
+                    "{who}: dropped a start of round {} without the run's secret",
+                    start.round
+                );
+                return Ok(None);
+            }
+            CoordMsg::Start(start) => start,
+            CoordMsg::Welcome { .. } => return Ok(None),
+        };
+        let began = Instant::now();
+        let results = match self.run_round(&start) {
+            Ok(r) => r,
+            Err(RemoteError::Setup(e)) => {
+                eprintln!(
+                    "{who}: dropped an unusable start of round {}: {e}",
+                    start.round
+                );
+                return Ok(None);
+            }
+            Err(RemoteError::CoordinatorGone) => return Ok(Some(WorkerExit::CoordinatorGone)),
+            Err(RemoteError::Superseded) => return Ok(None),
+            Err(e) => return Err(e),
+        };
+        // A worker given no island this round has nothing to say (a late
+        // empty answer would only reach the next round, dropped).
+        if !results.is_empty() {
+            self.link.send(
+                Channel::Result,
+                &WorkerMsg::Result(ResultMsg {
+                    worker: self.index,
+                    round: start.round,
+                    digest: start.digest(),
+                    compute_s: began.elapsed().as_secs_f64(),
+                    results,
+                }),
+            )?;
+        }
+        Ok(None)
+    }
+
+    /// Runs this worker's islands of the round `start` describes.
+    fn run_round(&mut self, start: &StartMsg) -> Result<Vec<IslandResult>, RemoteError> {
+        prepare(&mut self.prepared, &start.config, start.evaluator)?;
+        let prepared = self.prepared.take();
+        let result = match &prepared {
+            Some((config, _, eval)) => self.run_islands(start, config, eval),
+            None => Err(RemoteError::Setup("no evaluator".into())),
+        };
+        self.prepared = prepared;
+        result
+    }
+
+    fn run_islands(
+        &mut self,
+        start: &StartMsg,
+        config: &Config,
+        eval: &Evaluator,
+    ) -> Result<Vec<IslandResult>, RemoteError> {
+        let mine = islands_of(start, config, eval, self.index)?;
+        self.pending
+            .retain(|&(round, _, _), _| round >= start.round);
+        let view = eval.view(&start.covered);
+        let spec = RoundSpec {
+            seed: config.seed,
+            round: start.round,
+            view: &view,
+            ga: &config.ga,
+            islands: &config.islands,
+        };
+        let mut boundary = Boundary {
+            start,
+            config,
+            eval,
+            mine: &mine,
+            tag: start.digest(),
+        };
+        run_islands(eval, spec, &mine, |generation, out| {
+            boundary.exchange(self, generation, out)
+        })
+    }
+}
+
+/// Checks a start against the prepared problem; the islands `index` runs.
+fn islands_of(
+    start: &StartMsg,
+    config: &Config,
+    eval: &Evaluator,
+    index: u32,
+) -> Result<Vec<u32>, RemoteError> {
+    if start.covered.len() != eval.examples().len() {
+        return Err(RemoteError::Setup(format!(
+            "mask of {} examples for a problem of {}",
+            start.covered.len(),
+            eval.examples().len()
+        )));
+    }
+    let k = config.islands.count as u32;
+    if start.workers.len() != k as usize {
+        return Err(RemoteError::Setup(
+            "island assignment does not match the island count".into(),
+        ));
+    }
+    Ok((0..k)
+        .filter(|&i| start.workers[i as usize] == index)
+        .collect())
+}
+
+/// Builds (or keeps) the score tables for `config` and `evaluator`.
+fn prepare(
+    prepared: &mut Prepared,
+    config: &Config,
+    evaluator: EvaluatorKind,
+) -> Result<(), RemoteError> {
+    let fresh = !matches!(prepared, Some((c, k, _)) if c == config && *k == evaluator);
+    if fresh {
+        config
+            .validate("<coordinator>")
+            .map_err(|e| RemoteError::Setup(e.to_string()))?;
+        let problem = config.problem();
+        let eval = Evaluator::build(&problem, config.delta, evaluator)
+            .map_err(|e| RemoteError::Setup(e.to_string()))?;
+        *prepared = Some((config.clone(), evaluator, eval));
+    }
+    Ok(())
+}
+
+/// The migration boundaries of one round on one worker.
+struct Boundary<'a> {
+    start: &'a StartMsg,
+    config: &'a Config,
+    eval: &'a Evaluator,
+    mine: &'a [u32],
+    tag: u64,
+}
+
+impl Boundary<'_> {
+    fn k(&self) -> u32 {
+        self.config.islands.count as u32
+    }
+
+    /// Routes the local islands' emigrants (to a local neighbour directly,
+    /// to a remote one over [`Channel::Migrate`]) and returns the local
+    /// islands' immigrants, waiting for those that come from other workers.
+    fn exchange<L: WorkerLink>(
+        &mut self,
+        worker: &mut Worker<'_, L>,
+        generation: u32,
+        out: Vec<Emigrants>,
+    ) -> Result<Vec<Emigrants>, RemoteError> {
+        let k = self.k();
+        let round = self.start.round;
+        let mut incoming = Vec::new();
+        for (from, genomes) in out {
+            let to = (from + 1) % k;
+            if self.mine.contains(&to) {
+                incoming.push((to, genomes));
+            } else {
+                worker.link.send(
+                    Channel::Migrate,
+                    &Migration {
+                        round,
+                        generation,
+                        from,
+                        to,
+                        tag: self.tag,
+                        genomes,
+                    },
+                )?;
+            }
+        }
+        // The local islands whose neighbour is remote.
+        let needed: Vec<u32> = self
+            .mine
+            .iter()
+            .copied()
+            .filter(|to| !self.mine.contains(&((to + k - 1) % k)))
+            .collect();
+        self.await_migrants(worker, generation, &needed)?;
+        for to in needed {
+            if let Some(g) = worker.pending.remove(&(round, generation, to)) {
+                incoming.push((to, g));
+            }
+        }
+        Ok(incoming)
+    }
+
+    /// Receives migrants until those of `needed` for this boundary are in;
+    /// ends early when the coordinator is gone or starts anew.
+    fn await_migrants<L: WorkerLink>(
+        &self,
+        worker: &mut Worker<'_, L>,
+        generation: u32,
+        needed: &[u32],
+    ) -> Result<(), RemoteError> {
+        let round = self.start.round;
+        let began = Instant::now();
+        loop {
+            for m in worker
+                .link
+                .drain::<Migration>(Channel::Migrate, &worker.who)?
+            {
+                if self.plausible(&m) {
+                    worker
+                        .pending
+                        .insert((m.round, m.generation, m.to), m.genomes);
+                } else {
+                    eprintln!(
+                        "{}: dropped an implausible migration (round {}, island {} -> {})",
+                        worker.who, m.round, m.from, m.to
+                    );
+                }
+            }
+            if needed
+                .iter()
+                .all(|to| worker.pending.contains_key(&(round, generation, *to)))
+            {
+                return Ok(());
+            }
+            if worker.watch.gone(worker.link) {
+                return Err(RemoteError::CoordinatorGone);
+            }
+            // A new start (a worker died and islands moved) or a stop ends this round.
+            let fresh = worker.link.drain::<CoordMsg>(Channel::Coord, &worker.who)?;
+            worker.inbox.extend(fresh);
+            if worker.inbox.iter().any(|m| {
+                matches!(m, CoordMsg::Stop)
+                    || matches!(m, CoordMsg::Start(s) if s.secret == self.start.secret)
+            }) {
+                return Err(RemoteError::Superseded);
+            }
+            if began.elapsed() > MIGRANT_TIMEOUT {
+                return Err(RemoteError::Timeout {
+                    what: format!("migrants of round {round}, generation {generation}"),
+                    seconds: MIGRANT_TIMEOUT.as_secs_f64(),
+                });
+            }
+            worker.link.wait(Channel::Migrate, POLL)?;
+        }
+    }
+
+    /// Whether a migration could belong to this run: a round not past, the
+    /// ring's sender, this start's tag (for this round), well-formed genomes.
+    fn plausible(&self, m: &Migration) -> bool {
+        let k = self.k();
+        let round = self.start.round;
+        m.round >= round
+            && m.to < k
+            && (m.round > round || m.tag == self.tag)
+            && m.from == (m.to + k - 1) % k
+            && m.genomes.len() <= self.config.ga.population
+            && m.genomes.iter().all(|g| self.eval.layout().is_valid(g))
+    }
+}
