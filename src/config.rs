@@ -9,6 +9,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::input::{InputError, read_input};
+
 use crate::controller::ProportionalController;
 use crate::ga::{GaConfig, IslandConfig};
 use crate::problem::wall_following::{
@@ -25,35 +27,7 @@ pub const DEFAULT_CONFIG_TOML: &str = include_str!("../configs/wall_following.to
 pub const DEFAULT_CONFIG_NAME: &str = "<embedded configs/wall_following.toml>";
 
 /// A configuration error: which file, which field, what was expected.
-#[derive(Debug, thiserror::Error)]
-pub enum ConfigError {
-    /// The file could not be read.
-    #[error("{file}: cannot read the file")]
-    Io {
-        /// The file.
-        file: String,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// The file is not valid TOML for this schema (syntax, unknown key, type).
-    #[error("{file}: {message}")]
-    Parse {
-        /// The file.
-        file: String,
-        /// The parser's message, with line, column and key.
-        message: String,
-    },
-    /// A value is out of its allowed range.
-    #[error("{file}: field `{field}`: expected {expected}")]
-    Invalid {
-        /// The file (or the command-line flag that set the value).
-        file: String,
-        /// Dotted path of the field, e.g. `ga.population`.
-        field: String,
-        /// What was expected, and what was found.
-        expected: String,
-    },
-}
+pub type ConfigError = InputError;
 
 /// The whole learning configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -77,17 +51,6 @@ pub struct Config {
     /// defaults to a Nomad 200).
     #[serde(default)]
     pub simulator: SimulatorConfig,
-}
-
-/// Reads an input file (a config, a study): its name for errors and its
-/// text.
-pub fn read_input(path: &Path) -> Result<(String, String), ConfigError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
-        file: file.clone(),
-        source,
-    })?;
-    Ok((file, text))
 }
 
 impl Config {
@@ -156,11 +119,7 @@ impl Config {
 
     /// Checks every value; `file` names the source in errors.
     pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
-        let bad = |field: &str, expected: String| ConfigError::Invalid {
-            file: file.to_string(),
-            field: field.to_string(),
-            expected,
-        };
+        let bad = |field: &str, expected: String| InputError::expected(file, field, expected);
         if !(self.delta > 0.0 && self.delta <= 1.0) {
             return Err(bad(
                 "delta",
@@ -241,10 +200,7 @@ impl Config {
             ));
         }
         if let Err((field, expected)) = self.simulator.check() {
-            return Err(bad(
-                &format!("simulator.{field}"),
-                format!("expected {expected}"),
-            ));
+            return Err(bad(&format!("simulator.{field}"), expected));
         }
         let isl = &self.islands;
         if isl.count < 1 {
@@ -276,11 +232,7 @@ impl Config {
     }
 
     fn validate_variables(&self, file: &str) -> Result<(), ConfigError> {
-        let bad = |field: String, expected: String| ConfigError::Invalid {
-            file: file.to_string(),
-            field,
-            expected,
-        };
+        let bad = |field: String, expected: String| InputError::expected(file, &field, expected);
         for (i, v) in self.variables.iter().enumerate() {
             if let Err((field, expected)) = v.check() {
                 return Err(bad(
@@ -339,11 +291,11 @@ fn positive(file: &str, field: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(ConfigError::Invalid {
-            file: file.into(),
-            field: field.into(),
-            expected: format!("a finite value > 0, got {v}"),
-        })
+        Err(InputError::expected(
+            file,
+            field,
+            format!("a finite value > 0, got {v}"),
+        ))
     }
 }
 
@@ -351,11 +303,11 @@ fn probability(file: &str, field: &str, v: f64) -> Result<(), ConfigError> {
     if (0.0..=1.0).contains(&v) {
         Ok(())
     } else {
-        Err(ConfigError::Invalid {
-            file: file.into(),
-            field: field.into(),
-            expected: format!("a probability in [0, 1], got {v}"),
-        })
+        Err(InputError::expected(
+            file,
+            field,
+            format!("a probability in [0, 1], got {v}"),
+        ))
     }
 }
 
@@ -429,6 +381,17 @@ mod tests {
         assert_eq!(
             field_of(with(|c| c.ga.elitism = 300).unwrap_err()),
             "ga.elitism"
+        );
+    }
+
+    #[test]
+    fn a_bad_simulator_value_says_expected_once() {
+        let err = with(|c| c.simulator.body_diameter_m = 0.0)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            err,
+            "test.toml: field `simulator.body_diameter_m`: expected a diameter > 0, got 0"
         );
     }
 

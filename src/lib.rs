@@ -36,8 +36,9 @@
 //! - [`controller`]: the learned fuzzy controller and a proportional baseline.
 //! - [`export`]: rule bases as FLL, FCL and readable text.
 //! - [`study`]: δ studies and `fig3.svg`.
-//! - [`config`], [`coverage`], [`output`], [`seed`]: configuration, the
-//!   covered mask, output files, derived random streams.
+//! - [`config`], [`coverage`], [`input`], [`output`], [`seed`]:
+//!   configuration, the covered mask, bad-input errors, output files,
+//!   derived random streams.
 //!
 //! `docs/ARCHITECTURE.md` says what each module may import and why.
 #![deny(missing_docs, missing_debug_implementations)]
@@ -54,6 +55,7 @@ pub mod fitness;
 pub mod fuzzy;
 pub mod ga;
 pub mod genome;
+pub mod input;
 pub mod irl;
 pub mod output;
 pub mod problem;

@@ -12,6 +12,7 @@ use crate::config::Config;
 use crate::fitness::Evaluator;
 use crate::fuzzy::{Conjunction, FuzzyRule, RuleBase, Trapezoid};
 use crate::genome::ScoredRule;
+use crate::input::{InputError, read_input};
 use crate::problem::{Role, Variable};
 
 /// Format tag of `rules.json`.
@@ -169,47 +170,15 @@ impl RulesFile {
 }
 
 /// An error in a `rules.json`: which file, which field, why.
-#[derive(Debug, thiserror::Error)]
-pub enum RulesError {
-    /// The file could not be read.
-    #[error("{file}: cannot read the file")]
-    Io {
-        /// The file.
-        file: String,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// Not JSON of this format.
-    #[error("{file}: not a fuzzy-irl rules file: {message}")]
-    Parse {
-        /// The file.
-        file: String,
-        /// The parser's message.
-        message: String,
-    },
-    /// A value is not acceptable.
-    #[error("{file}: field `{field}`: {reason}")]
-    Invalid {
-        /// The file.
-        file: String,
-        /// Dotted path of the field.
-        field: String,
-        /// What is wrong.
-        reason: String,
-    },
-}
+pub type RulesError = InputError;
 
 impl RulesFile {
     /// Reads and checks a `rules.json`.
     pub fn load(path: &Path) -> Result<Self, RulesError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| RulesError::Io {
-            file: file.clone(),
-            source,
-        })?;
+        let (file, text) = read_input(path)?;
         let rules: RulesFile = serde_json::from_str(&text).map_err(|e| RulesError::Parse {
             file: file.clone(),
-            message: e.to_string(),
+            message: format!("not a fuzzy-irl rules file: {e}"),
         })?;
         rules.validate(&file)?;
         Ok(rules)

@@ -5,14 +5,7 @@ use crate::problem::Role;
 use rand::{RngExt, SeedableRng};
 
 fn var(name: &str, role: Role, lower: f64, upper: f64, precision: f64, unit: &str) -> Variable {
-    Variable {
-        name: name.into(),
-        role,
-        lower,
-        upper,
-        precision,
-        unit: unit.into(),
-    }
+    Variable::new(name, role, lower, upper, precision, unit)
 }
 
 /// A small hand-made rule base: two inputs, two outputs, three rules; the

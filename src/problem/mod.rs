@@ -41,6 +41,18 @@ pub struct Variable {
 }
 
 impl Variable {
+    /// A variable of `role` over `[lower, upper]` with `precision`, in `unit`.
+    pub fn new(name: &str, role: Role, lower: f64, upper: f64, precision: f64, unit: &str) -> Self {
+        Self {
+            name: name.into(),
+            role,
+            lower,
+            upper,
+            precision,
+            unit: unit.into(),
+        }
+    }
+
     /// The variables of `vars` that have `role`, in order.
     pub fn of_role(vars: &[Variable], role: Role) -> Vec<Variable> {
         vars.iter().filter(|v| v.role == role).cloned().collect()

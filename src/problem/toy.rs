@@ -18,14 +18,7 @@ pub struct Toy {
 }
 
 fn var(name: &str, role: Role, lower: f64, upper: f64, precision: f64) -> Variable {
-    Variable {
-        name: name.into(),
-        role,
-        lower,
-        upper,
-        precision,
-        unit: String::new(),
-    }
+    Variable::new(name, role, lower, upper, precision, "")
 }
 
 impl Toy {

@@ -18,38 +18,11 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::input::{InputError, read_input};
 use crate::sim::geometry::{Segment, Vec2};
 
 /// An error in an environment file: which file, which field, why.
-#[derive(Debug, thiserror::Error)]
-pub enum EnvError {
-    /// The file could not be read.
-    #[error("{file}: cannot read the file")]
-    Io {
-        /// The file.
-        file: String,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// Not valid TOML for this format.
-    #[error("{file}: {message}")]
-    Parse {
-        /// The file.
-        file: String,
-        /// The parser's message.
-        message: String,
-    },
-    /// A value or the geometry is not acceptable.
-    #[error("{file}: field `{field}`: {reason}")]
-    Invalid {
-        /// The file.
-        file: String,
-        /// Dotted path of the field, e.g. `wall[1].points_m[2]`.
-        field: String,
-        /// What is wrong and what was expected.
-        reason: String,
-    },
-}
+pub type EnvError = InputError;
 
 /// The start pose.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -130,11 +103,7 @@ impl Environment {
 
     /// Reads, parses and checks an environment file.
     pub fn load(path: &Path, body_radius_m: f64) -> Result<Self, EnvError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| EnvError::Io {
-            file: file.clone(),
-            source,
-        })?;
+        let (file, text) = read_input(path)?;
         Self::from_toml_str(&text, &file, body_radius_m)
     }
 

@@ -14,7 +14,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{Config, ConfigError, read_input};
+use crate::config::{Config, ConfigError};
+use crate::input::{InputError, read_input};
 use crate::output::write_atomic;
 
 pub mod plot;
@@ -80,11 +81,7 @@ impl StudySpec {
 
     /// Checks the values; `file` names where they came from.
     pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
-        let bad = |field: &str, expected: String| ConfigError::Invalid {
-            file: file.into(),
-            field: field.into(),
-            expected,
-        };
+        let bad = |field: &str, expected: String| InputError::expected(file, field, expected);
         if self.deltas.is_empty() {
             return Err(bad("deltas", "at least one δ, got none".into()));
         }
@@ -220,11 +217,11 @@ impl StudyFile {
             message: format!("not a fuzzy-irl study: {e}"),
         })?;
         if s.format != STUDY_FORMAT {
-            return Err(ConfigError::Invalid {
-                file,
-                field: "format".into(),
-                expected: format!("{STUDY_FORMAT:?}, got {:?}", s.format),
-            });
+            return Err(InputError::expected(
+                &file,
+                "format",
+                format!("{STUDY_FORMAT:?}, got {:?}", s.format),
+            ));
         }
         Ok(s)
     }
