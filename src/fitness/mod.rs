@@ -99,6 +99,74 @@ impl FromStr for EvaluatorKind {
     }
 }
 
+/// Checks that the problem has examples and actions, and that the
+/// `grid` evaluator can hold it.
+fn check_shape(
+    kind: EvaluatorKind,
+    examples: &ExampleSet,
+    n_inputs: usize,
+    n_outputs: usize,
+    n_actions: usize,
+) -> Result<(), FitnessError> {
+    let n_ex = examples.len();
+    if n_ex == 0 || n_actions == 0 || n_outputs == 0 {
+        return Err(FitnessError::Empty);
+    }
+    if kind == EvaluatorKind::Grid {
+        if !examples.is_full_grid() {
+            return Err(FitnessError::NotAGrid);
+        }
+        if n_ex > usize::from(u16::MAX) {
+            return Err(FitnessError::TooManyExamples(n_ex));
+        }
+        if n_inputs > grid::MAX_INPUTS {
+            return Err(FitnessError::TooManyInputs {
+                max: grid::MAX_INPUTS,
+                got: n_inputs,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Scores every action on the examples `start ..`, one row of `block` per
+/// example (in parallel), and records each example's max SF and first best
+/// action; an SF outside `[0, 1]` is an error.
+fn score_rows(
+    score: &(impl Fn(usize, usize) -> f64 + Sync),
+    start: usize,
+    block: &mut [f64],
+    max_sf: &mut [f64],
+    best_action: &mut [u32],
+) -> Result<(), FitnessError> {
+    let n_act = block.len() / max_sf.len().max(1);
+    block
+        .par_chunks_mut(n_act)
+        .zip(max_sf.par_iter_mut())
+        .zip(best_action.par_iter_mut())
+        .enumerate()
+        .try_for_each(|(i, ((row, m), b))| {
+            let l = start + i;
+            let mut best = (f64::NEG_INFINITY, 0u32);
+            for (a, slot) in row.iter_mut().enumerate() {
+                let s = score(l, a);
+                if !(0.0..=1.0).contains(&s) {
+                    return Err(FitnessError::BadScore {
+                        example: l,
+                        action: a,
+                        value: s,
+                    });
+                }
+                *slot = s;
+                if s > best.0 {
+                    best = (s, a as u32);
+                }
+            }
+            (*m, *b) = best;
+            Ok(())
+        })
+}
+
 /// First-level fitness and validity of a rule.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Fitness {
@@ -207,23 +275,7 @@ impl Evaluator {
         let layout = GenomeLayout::new(inputs, outputs);
         let n_ex = examples.len();
         let n_act = actions.len();
-        if n_ex == 0 || n_act == 0 || outputs.is_empty() {
-            return Err(FitnessError::Empty);
-        }
-        if kind == EvaluatorKind::Grid {
-            if !examples.is_full_grid() {
-                return Err(FitnessError::NotAGrid);
-            }
-            if n_ex > usize::from(u16::MAX) {
-                return Err(FitnessError::TooManyExamples(n_ex));
-            }
-            if inputs.len() > grid::MAX_INPUTS {
-                return Err(FitnessError::TooManyInputs {
-                    max: grid::MAX_INPUTS,
-                    got: inputs.len(),
-                });
-            }
-        }
+        check_shape(kind, &examples, inputs.len(), outputs.len(), n_act)?;
 
         let n_out = outputs.len();
         let mut action_indices = vec![0u16; n_act * n_out];
@@ -255,31 +307,13 @@ impl Evaluator {
         let mut block = vec![0.0f64; chunk * n_act];
         for start in (0..n_ex).step_by(chunk) {
             let len = chunk.min(n_ex - start);
-            block[..len * n_act]
-                .par_chunks_mut(n_act)
-                .zip(max_sf[start..start + len].par_iter_mut())
-                .zip(best_action[start..start + len].par_iter_mut())
-                .enumerate()
-                .try_for_each(|(i, ((row, m), b))| {
-                    let l = start + i;
-                    let mut best = (f64::NEG_INFINITY, 0u32);
-                    for (a, slot) in row.iter_mut().enumerate() {
-                        let s = score(l, a);
-                        if !(0.0..=1.0).contains(&s) {
-                            return Err(FitnessError::BadScore {
-                                example: l,
-                                action: a,
-                                value: s,
-                            });
-                        }
-                        *slot = s;
-                        if s > best.0 {
-                            best = (s, a as u32);
-                        }
-                    }
-                    (*m, *b) = best;
-                    Ok(())
-                })?;
+            score_rows(
+                &score,
+                start,
+                &mut block[..len * n_act],
+                &mut max_sf[start..start + len],
+                &mut best_action[start..start + len],
+            )?;
             let judge = Judge {
                 block: &block[..len * n_act],
                 max_sf: &max_sf[start..start + len],
