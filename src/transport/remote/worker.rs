@@ -120,7 +120,7 @@ impl CoordinatorWatch {
 }
 
 /// The evaluator a worker keeps between rounds, with what it was built for.
-type Prepared = Option<(Config, EvaluatorKind, Evaluator)>;
+type CachedEvaluator = Option<(Config, EvaluatorKind, Evaluator)>;
 
 /// Migrants received ahead of their boundary: `(round, generation, to)`.
 type PendingMigrants = HashMap<(u32, u32, u32), Vec<Vec<u16>>>;
@@ -131,7 +131,7 @@ struct Worker<'l, L> {
     who: String,
     index: u32,
     secret: u64,
-    prepared: Prepared,
+    evaluator: CachedEvaluator,
     pending: PendingMigrants,
     watch: CoordinatorWatch,
     inbox: VecDeque<CoordMsg>,
@@ -150,7 +150,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             who: format!("worker {index}"),
             index,
             secret,
-            prepared: None,
+            evaluator: None,
             pending: HashMap::new(),
             watch: CoordinatorWatch::new(orphan_timeout),
             inbox,
@@ -186,7 +186,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             CoordMsg::Prepare {
                 config, evaluator, ..
             } => {
-                match prepare(&mut self.prepared, &config, evaluator) {
+                match prepare(&mut self.evaluator, &config, evaluator) {
                     Ok(()) => self
                         .link
                         .send(Channel::Result, &WorkerMsg::Ready { worker: self.index })?,
@@ -237,13 +237,13 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
 
     /// Runs this worker's islands of the round `start` describes.
     fn run_round(&mut self, start: &StartMsg) -> Result<Vec<IslandResult>, RemoteError> {
-        prepare(&mut self.prepared, &start.config, start.evaluator)?;
-        let prepared = self.prepared.take();
-        let result = match &prepared {
+        prepare(&mut self.evaluator, &start.config, start.evaluator)?;
+        let cached = self.evaluator.take();
+        let result = match &cached {
             Some((config, _, eval)) => self.run_islands(start, config, eval),
             None => Err(RemoteError::Setup("no evaluator".into())),
         };
-        self.prepared = prepared;
+        self.evaluator = cached;
         result
     }
 
@@ -304,11 +304,11 @@ fn islands_of(
 
 /// Builds (or keeps) the score tables for `config` and `evaluator`.
 fn prepare(
-    prepared: &mut Prepared,
+    cached: &mut CachedEvaluator,
     config: &Config,
     evaluator: EvaluatorKind,
 ) -> Result<(), RemoteError> {
-    let fresh = !matches!(prepared, Some((c, k, _)) if c == config && *k == evaluator);
+    let fresh = !matches!(cached, Some((c, k, _)) if c == config && *k == evaluator);
     if fresh {
         config
             .validate("<coordinator>")
@@ -316,7 +316,7 @@ fn prepare(
         let problem = config.problem();
         let eval = Evaluator::build(&problem, config.delta, evaluator)
             .map_err(|e| RemoteError::Setup(e.to_string()))?;
-        *prepared = Some((config.clone(), evaluator, eval));
+        *cached = Some((config.clone(), evaluator, eval));
     }
     Ok(())
 }
