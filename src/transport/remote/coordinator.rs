@@ -68,6 +68,9 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// `timeout` passes. Prints each admission.
     pub fn admit_workers(&mut self, timeout: Duration) -> Result<(), RemoteError> {
         let began = Instant::now();
+        // A worker is known by the nonce of its hello (process ids repeat
+        // across hosts); worker `i` is the `i`-th distinct nonce.
+        let mut nonces: Vec<u64> = Vec::new();
         let mut pids: Vec<u32> = Vec::new();
         while pids.len() < self.workers as usize {
             for m in self
@@ -77,9 +80,10 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 let WorkerMsg::Hello { pid, nonce } = m else {
                     continue;
                 };
-                let index = match pids.iter().position(|&p| p == pid) {
+                let index = match nonces.iter().position(|&n| n == nonce) {
                     Some(i) => i as u32,
                     None if pids.len() < self.workers as usize => {
+                        nonces.push(nonce);
                         pids.push(pid);
                         eprintln!("coordinator: worker {} is pid {pid}", pids.len() - 1);
                         (pids.len() - 1) as u32

@@ -169,3 +169,47 @@ fn a_start_without_the_secret_is_dropped() {
             .is_empty()
     );
 }
+
+/// Workers started by hand join with a hello; two in one process (the
+/// same process id, as two hosts may have) still get different indices.
+#[test]
+fn workers_that_join_by_hello_get_distinct_indices_and_the_same_answer() {
+    let mut config = small_config();
+    config.islands.count = 2;
+    let eval = Evaluator::build(&config.problem(), config.delta, EvaluatorKind::Scan).unwrap();
+    let bus = Arc::new(Bus {
+        workers: 2,
+        ..Bus::default()
+    });
+    let link = |me| MemoryLink {
+        bus: Arc::clone(&bus),
+        me,
+    };
+    let reference = {
+        let mut l = Learner::new(&eval, InProcess::new(&eval, &config)).max_rules(Some(4));
+        l.run(|_| Ok(())).unwrap();
+        l.into_state()
+    };
+    std::thread::scope(|s| {
+        let workers: Vec<_> = (1..=2)
+            .map(|me| {
+                let l = link(me);
+                s.spawn(move || {
+                    worker::join(&l, "test", Duration::from_secs(60), Duration::from_secs(30))
+                })
+            })
+            .collect();
+        let mut transport =
+            RemoteTransport::new(link(0), 2, config.clone(), EvaluatorKind::Scan, 7);
+        transport.admit_workers(Duration::from_secs(60)).unwrap();
+        transport.prepare_workers(Duration::from_secs(60)).unwrap();
+        let mut l = Learner::new(&eval, transport).max_rules(Some(4));
+        l.run(|_| Ok(())).unwrap();
+        let (state, mut transport) = l.into_parts();
+        assert_eq!(state, reference);
+        crate::transport::Transport::close(&mut transport).unwrap();
+        for w in workers {
+            assert_eq!(w.join().unwrap().unwrap(), WorkerExit::Stopped);
+        }
+    });
+}

@@ -40,10 +40,7 @@ pub fn join<L: WorkerLink>(
     orphan_timeout: Duration,
 ) -> Result<WorkerExit, RemoteError> {
     let pid = std::process::id();
-    let nonce = u64::from(pid).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_nanos() as u64);
+    let nonce = join_nonce(pid);
     let began = Instant::now();
     let mut last_hello: Option<Instant> = None;
     loop {
@@ -76,6 +73,24 @@ pub fn join<L: WorkerLink>(
         }
         link.wait(Channel::Coord, POLL)?;
     }
+}
+
+/// A number that tells this join apart from every other: the process id,
+/// the time and a per-process count (several joins in one process, or the
+/// same process id on two hosts, still differ).
+fn join_nonce(pid: u32) -> u64 {
+    use std::hash::{BuildHasher, Hasher};
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static JOINS: AtomicU64 = AtomicU64::new(0);
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write_u32(pid);
+    h.write_u64(JOINS.fetch_add(1, Ordering::Relaxed));
+    h.write_u128(
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos()),
+    );
+    h.finish()
 }
 
 /// Runs worker `index` (whose starts carry `secret`) until the coordinator
