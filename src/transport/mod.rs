@@ -5,7 +5,7 @@
 //! - [`in_process`]: [`InProcess`] runs them on the rayon pool of this process;
 //! - [`remote`]: the island model across processes for any backend that
 //!   carries bytes (the coordinator's [`remote::RemoteTransport`], the
-//!   worker loop); [`iceoryx`] (cargo feature `iceoryx2`) is its backend
+//!   worker loop); `iceoryx` (cargo feature `iceoryx2`) is its backend
 //!   for worker processes on this host, over shared memory;
 //! - [`fallback`]: [`Fallback`] moves a run to another transport when the
 //!   first has no island host left.
