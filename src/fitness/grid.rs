@@ -11,6 +11,7 @@ use rayon::prelude::*;
 
 use crate::coverage::CoverageMask;
 use crate::fitness::{Fitness, Judge};
+use crate::problem::next_grid_point;
 
 /// Most input variables the corner arrays are sized for.
 pub(super) const MAX_INPUTS: usize = 6;
@@ -62,17 +63,15 @@ impl Geometry {
         let size = padded.iter().product();
         let total: usize = dims.iter().product();
         let mut cell_of_example = Vec::with_capacity(total);
-        let mut cursor = vec![0usize; dims.len()];
+        let mut cursor = vec![0u16; dims.len()];
         for _ in 0..total {
-            let cell: usize = cursor.iter().zip(&strides).map(|(i, s)| (i + 1) * s).sum();
+            let cell: usize = cursor
+                .iter()
+                .zip(&strides)
+                .map(|(&i, s)| (usize::from(i) + 1) * s)
+                .sum();
             cell_of_example.push(cell as u32);
-            for j in (0..dims.len()).rev() {
-                cursor[j] += 1;
-                if cursor[j] < dims[j] {
-                    break;
-                }
-                cursor[j] = 0;
-            }
+            next_grid_point(&mut cursor, dims);
         }
         Self {
             padded,

@@ -159,6 +159,20 @@ pub struct ExampleSet {
     full_grid: bool,
 }
 
+/// Steps `cursor` to the next point of the row-major grid of extents
+/// `dims` (the last index fastest); after the last point it wraps to all
+/// zeros and returns false.
+pub fn next_grid_point(cursor: &mut [u16], dims: &[usize]) -> bool {
+    for j in (0..dims.len()).rev() {
+        cursor[j] += 1;
+        if usize::from(cursor[j]) < dims[j] {
+            return true;
+        }
+        cursor[j] = 0;
+    }
+    false
+}
+
 impl ExampleSet {
     /// Every point of the inputs' grids, in row-major order.
     pub fn full_grid(inputs: &[Variable]) -> Self {
@@ -168,13 +182,7 @@ impl ExampleSet {
         let mut cursor = vec![0u16; dims.len()];
         for _ in 0..total {
             indices.extend_from_slice(&cursor);
-            for j in (0..dims.len()).rev() {
-                cursor[j] += 1;
-                if usize::from(cursor[j]) < dims[j] {
-                    break;
-                }
-                cursor[j] = 0;
-            }
+            next_grid_point(&mut cursor, &dims);
         }
         Self {
             n_inputs: dims.len(),
