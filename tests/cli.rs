@@ -1,13 +1,11 @@
 //! End-to-end tests of `fuzzy-irl learn` through the binary.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
-const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
+mod common;
 
-fn small() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml")
-}
+use common::{BIN, small};
 
 fn run(args: &[&str]) -> Output {
     Command::new(BIN)

@@ -5,27 +5,16 @@
 //! of issue 9; change them only with a stated reason (a deliberate change
 //! of draw order or of the file format).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use sha2::{Digest, Sha256};
 
-const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
-
-fn small() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml")
-}
+mod common;
 
 #[cfg(feature = "iceoryx2")]
-fn worker_bin() -> PathBuf {
-    let p = Path::new(BIN).with_file_name("fuzzy-irl-worker");
-    assert!(
-        p.is_file(),
-        "{} is missing: run the tests with `cargo test --release --workspace`",
-        p.display()
-    );
-    p
-}
+use common::worker_bin;
+use common::{BIN, small};
 
 /// Runs `learn` into a fresh directory and returns the SHA-256 of its
 /// `rules.json`, in hex.
@@ -87,52 +76,47 @@ fn small_grid_three_islands_complete() {
     );
 }
 
+/// The run pinned in-process and through two workers: small grid, δ = 0.4,
+/// seed 11, K = 2, the `scan` evaluator.
+fn scan_run(cfg: &Path) -> Vec<&str> {
+    vec![
+        "--config",
+        cfg.to_str().unwrap(),
+        "--delta",
+        "0.4",
+        "--seed",
+        "11",
+        "--islands",
+        "2",
+        "--evaluator",
+        "scan",
+    ]
+}
+
+const SCAN_RUN_SHA256: &str = "739805fd5d72660e59d177892e79e80b7d6fdf930d19a02bbecfd204430bed2b";
+
 #[cfg(feature = "iceoryx2")]
 #[test]
 fn small_grid_two_islands_scan_two_workers() {
     let cfg = small();
     let worker = worker_bin();
     let id = format!("test-pinned-{}", std::process::id());
-    assert_eq!(
-        rules_sha256(&[
-            "--config",
-            cfg.to_str().unwrap(),
-            "--delta",
-            "0.4",
-            "--seed",
-            "11",
-            "--islands",
-            "2",
-            "--evaluator",
-            "scan",
-            "--workers",
-            "2",
-            "--run-id",
-            &id,
-            "--worker-bin",
-            worker.to_str().unwrap(),
-        ]),
-        "739805fd5d72660e59d177892e79e80b7d6fdf930d19a02bbecfd204430bed2b"
-    );
+    let mut args = scan_run(&cfg);
+    args.extend([
+        "--workers",
+        "2",
+        "--run-id",
+        &id,
+        "--worker-bin",
+        worker.to_str().unwrap(),
+    ]);
+    assert_eq!(rules_sha256(&args), SCAN_RUN_SHA256);
 }
 
 /// The same run in-process gives the same bytes as through the workers.
 #[test]
 fn small_grid_two_islands_scan_in_process() {
     let cfg = small();
-    assert_eq!(
-        rules_sha256(&[
-            "--config",
-            cfg.to_str().unwrap(),
-            "--delta",
-            "0.4",
-            "--seed",
-            "11",
-            "--islands",
-            "2",
-            "--evaluator",
-            "scan",
-        ]),
-        "739805fd5d72660e59d177892e79e80b7d6fdf930d19a02bbecfd204430bed2b"
-    );
+    let args = scan_run(&cfg);
+    assert_eq!(rules_sha256(&args), SCAN_RUN_SHA256);
 }

@@ -1,14 +1,12 @@
 //! End-to-end tests of `fuzzy-irl study`: a tiny study with two δ values,
 //! resumed with a third; bad flags and an incompatible study directory.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
-const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
+mod common;
 
-fn small() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml")
-}
+use common::{BIN, small};
 
 fn study(out: &Path, deltas: &str, extra: &[&str]) -> Output {
     Command::new(BIN)

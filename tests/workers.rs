@@ -5,21 +5,13 @@
 
 #![cfg(feature = "iceoryx2")]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
+mod common;
 
-fn worker_bin() -> PathBuf {
-    let p = Path::new(BIN).with_file_name("fuzzy-irl-worker");
-    assert!(
-        p.is_file(),
-        "{} is missing: run the tests with `cargo test --release --workspace`",
-        p.display()
-    );
-    p
-}
+use common::{BIN, small, worker_bin};
 
 fn run_id(test: &str) -> String {
     let nanos = std::time::SystemTime::now()
@@ -54,10 +46,6 @@ impl Drop for Guard {
             let _ = c.wait();
         }
     }
-}
-
-fn small() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml")
 }
 
 fn coordinator(out: &Path, workers: u32, id: &str, extra: &[&str]) -> Command {

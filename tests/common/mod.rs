@@ -1,0 +1,26 @@
+//! Helpers shared by the end-to-end tests: the binaries and the small test
+//! configuration.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+
+/// The `fuzzy-irl` binary under test.
+pub const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
+
+/// `tests/data/small.toml`: Table 1's universes on a coarser grid (840
+/// examples, 81 actions), the paper's GA.
+pub fn small() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml")
+}
+
+/// The `fuzzy-irl-worker` binary beside `fuzzy-irl` (built by
+/// `cargo test --release --workspace`).
+pub fn worker_bin() -> PathBuf {
+    let p = Path::new(BIN).with_file_name("fuzzy-irl-worker");
+    assert!(
+        p.is_file(),
+        "{} is missing: run the tests with `cargo test --release --workspace`",
+        p.display()
+    );
+    p
+}
