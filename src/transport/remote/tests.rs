@@ -86,26 +86,43 @@ impl WorkerLink for MemoryLink {
     }
 }
 
+/// A bus between a coordinator (endpoint 0) and `workers` workers.
+fn bus(workers: usize) -> Arc<Bus> {
+    Arc::new(Bus {
+        workers,
+        ..Bus::default()
+    })
+}
+
+/// Endpoint `me` of `bus`.
+fn endpoint(bus: &Arc<Bus>, me: usize) -> MemoryLink {
+    MemoryLink {
+        bus: Arc::clone(bus),
+        me,
+    }
+}
+
+/// The state after `rules` rounds of the same run in this process.
+fn in_process(
+    eval: &Evaluator,
+    config: &crate::config::Config,
+    rules: usize,
+) -> crate::irl::LearnState {
+    let mut l = Learner::new(eval, InProcess::new(eval, config)).max_rules(Some(rules));
+    l.run(|_| Ok(())).unwrap();
+    l.into_state()
+}
+
 #[test]
 fn workers_over_bytes_alone_give_the_in_process_rule_base() {
     let mut config = small_config();
     config.islands.count = 3;
     config.islands.migration_interval = 10;
     let eval = Evaluator::build(&config.problem(), config.delta, EvaluatorKind::Grid).unwrap();
-    let bus = Arc::new(Bus {
-        workers: 2,
-        ..Bus::default()
-    });
+    let bus = bus(2);
     let secret = 0x5eed;
-    let link = |me| MemoryLink {
-        bus: Arc::clone(&bus),
-        me,
-    };
-    let reference = {
-        let mut l = Learner::new(&eval, InProcess::new(&eval, &config)).max_rules(Some(6));
-        l.run(|_| Ok(())).unwrap();
-        l.into_state()
-    };
+    let link = |me| endpoint(&bus, me);
+    let reference = in_process(&eval, &config, 6);
     let exits = std::thread::scope(|s| {
         let workers: Vec<_> = (1..=2)
             .map(|me| {
@@ -133,18 +150,9 @@ fn workers_over_bytes_alone_give_the_in_process_rule_base() {
 #[test]
 fn a_start_without_the_secret_is_dropped() {
     let config = small_config();
-    let bus = Arc::new(Bus {
-        workers: 1,
-        ..Bus::default()
-    });
-    let coordinator = MemoryLink {
-        bus: Arc::clone(&bus),
-        me: 0,
-    };
-    let worker_link = MemoryLink {
-        bus: Arc::clone(&bus),
-        me: 1,
-    };
+    let bus = bus(1);
+    let coordinator = endpoint(&bus, 0);
+    let worker_link = endpoint(&bus, 1);
     // A forged prepare (wrong secret), then the real stop.
     coordinator
         .send(
@@ -177,19 +185,9 @@ fn workers_that_join_by_hello_get_distinct_indices_and_the_same_answer() {
     let mut config = small_config();
     config.islands.count = 2;
     let eval = Evaluator::build(&config.problem(), config.delta, EvaluatorKind::Scan).unwrap();
-    let bus = Arc::new(Bus {
-        workers: 2,
-        ..Bus::default()
-    });
-    let link = |me| MemoryLink {
-        bus: Arc::clone(&bus),
-        me,
-    };
-    let reference = {
-        let mut l = Learner::new(&eval, InProcess::new(&eval, &config)).max_rules(Some(4));
-        l.run(|_| Ok(())).unwrap();
-        l.into_state()
-    };
+    let bus = bus(2);
+    let link = |me| endpoint(&bus, me);
+    let reference = in_process(&eval, &config, 4);
     std::thread::scope(|s| {
         let workers: Vec<_> = (1..=2)
             .map(|me| {

@@ -253,6 +253,8 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
     /// Runs this worker's islands of the round `start` describes.
     fn run_round(&mut self, start: &StartMsg) -> Result<Vec<IslandResult>, RemoteError> {
         prepare(&mut self.evaluator, &start.config, start.evaluator)?;
+        // The islands borrow the evaluator while each migration boundary
+        // needs `&mut self`: hold it outside `self` for the round.
         let cached = self.evaluator.take();
         let result = match &cached {
             Some((config, _, eval)) => self.run_islands(start, config, eval),
