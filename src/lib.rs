@@ -57,6 +57,7 @@ pub mod ga;
 pub mod genome;
 pub mod input;
 pub mod irl;
+pub mod maps;
 pub mod output;
 pub mod problem;
 pub mod seed;

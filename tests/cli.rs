@@ -1,18 +1,11 @@
 //! End-to-end tests of `fuzzy-irl learn` through the binary.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 mod common;
 
-use common::{BIN, small};
-
-fn run(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use common::{run, small};
 
 fn learn(out: &Path, extra: &[&str]) -> Output {
     let mut args = vec!["learn", "--quiet", "--out", out.to_str().unwrap()];

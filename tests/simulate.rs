@@ -1,9 +1,10 @@
 //! End-to-end tests of `fuzzy-irl simulate` through the binary.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
+mod common;
+
+use common::{ok, run};
 
 const ROOM: &str = r#"
 name = "room"
@@ -16,23 +17,6 @@ heading_deg = 0.0
 points_m = [[0.0, 0.0], [7.0, 0.0], [7.0, 4.0], [0.0, 4.0]]
 closed = true
 "#;
-
-fn run(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(args: &[&str]) -> Output {
-    let o = run(args);
-    assert!(
-        o.status.success(),
-        "{args:?} failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    o
-}
 
 fn small_rules(dir: &Path) -> PathBuf {
     let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml");

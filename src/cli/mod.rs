@@ -6,6 +6,7 @@ mod coordinator;
 mod eval;
 mod export;
 mod learn;
+mod maps;
 mod reproduce;
 mod simulate;
 mod study;
@@ -49,6 +50,9 @@ enum Command {
     Export(export::ExportArgs),
     /// Run a rule base on input rows (CSV on stdin or a file); write the outputs as CSV.
     Eval(eval::EvalArgs),
+    /// Procedural environments: `maps generate` writes them, `maps show` checks and draws them.
+    #[command(subcommand)]
+    Maps(maps::MapsCommand),
 }
 
 impl Cli {
@@ -62,6 +66,7 @@ impl Cli {
             Command::Study(args) => study::run(args),
             Command::Export(args) => export::run(args),
             Command::Eval(args) => eval::run(args),
+            Command::Maps(command) => maps::run(command),
         }
     }
 }

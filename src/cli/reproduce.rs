@@ -31,6 +31,7 @@ pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
     let sim = |baseline: bool, out: &str| SimulateArgs {
         rules: Some(learn_dir.join("rules.json")),
         envs: Vec::new(),
+        suites: Vec::new(),
         runs: 10,
         seed: 1,
         out: args.out.join(out),

@@ -8,10 +8,11 @@ use anyhow::Context;
 
 use fuzzy_irl::Config;
 use fuzzy_irl::controller::FuzzyController;
+use fuzzy_irl::maps::load_suite;
 use fuzzy_irl::output::{RulesFile, write_atomic};
 use fuzzy_irl::sim::batch::{EnvSummary, run_batch, summarize};
 use fuzzy_irl::sim::svg::path_svg;
-use fuzzy_irl::sim::{Environment, Episode, RunMetrics};
+use fuzzy_irl::sim::{Environment, Episode, RunMetrics, SimulatorConfig};
 
 use super::{Failure, conjunction, usage, write_json};
 
@@ -25,6 +26,10 @@ pub struct SimulateArgs {
     /// An environment file (TOML); repeat for several. Default: the three shipped ones.
     #[arg(long = "env", value_name = "PATH")]
     pub envs: Vec<PathBuf>,
+    /// A suite of maps: training or evaluation (configs/suites.toml), or a
+    /// folder of .toml maps; repeat for several. Combines with --env.
+    #[arg(long = "suite", value_name = "NAME|DIR")]
+    pub suites: Vec<String>,
     /// Runs per environment (different sonar-noise seeds).
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub runs: usize,
@@ -80,7 +85,7 @@ pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
         Some(r) => r.config.clone(),
         None => Config::embedded_default()?,
     };
-    let envs = environments(&args.envs, config.simulator.body_radius_m())?;
+    let envs = environments(&args.envs, &args.suites, &config.simulator)?;
     let fuzzy = match (&rules, args.baseline) {
         (Some(r), false) => Some(
             FuzzyController::new(r.rule_base(conjunction)).ok_or_else(|| {
@@ -128,10 +133,16 @@ pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
     Ok(file)
 }
 
-/// The environments of `--env` (default: the shipped ones), for a body of
-/// `radius_m`; their names must differ (they name the output files).
-fn environments(paths: &[PathBuf], radius_m: f64) -> Result<Vec<Environment>, Failure> {
-    let envs = if paths.is_empty() {
+/// The environments of `--env` and `--suite` (default: the shipped
+/// ones), for the robot `sim`; their names must differ (they name the
+/// output files).
+fn environments(
+    paths: &[PathBuf],
+    suites: &[String],
+    sim: &SimulatorConfig,
+) -> Result<Vec<Environment>, Failure> {
+    let radius_m = sim.body_radius_m();
+    let mut envs = if paths.is_empty() && suites.is_empty() {
         Environment::shipped(radius_m).map_err(usage)?
     } else {
         paths
@@ -140,10 +151,13 @@ fn environments(paths: &[PathBuf], radius_m: f64) -> Result<Vec<Environment>, Fa
             .collect::<Result<Vec<_>, _>>()
             .map_err(usage)?
     };
+    for suite in suites {
+        envs.extend(load_suite(suite, radius_m).map_err(usage)?);
+    }
     for (i, e) in envs.iter().enumerate() {
         if envs[..i].iter().any(|f| f.name == e.name) {
             return Err(usage(anyhow::anyhow!(
-                "--env: two environments are named `{}`; names must differ (they name the output files)",
+                "--env/--suite: two environments are named `{}`; names must differ (they name the output files)",
                 e.name
             )));
         }

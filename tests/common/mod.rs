@@ -24,3 +24,22 @@ pub fn worker_bin() -> PathBuf {
     );
     p
 }
+
+/// Runs `fuzzy-irl` with `args`.
+pub fn run(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(BIN)
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+/// Runs `fuzzy-irl` with `args` and asserts that it succeeded.
+pub fn ok(args: &[&str]) -> std::process::Output {
+    let o = run(args);
+    assert!(
+        o.status.success(),
+        "{args:?} failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}

@@ -1,0 +1,217 @@
+//! End-to-end tests of `fuzzy-irl maps` and of the shipped suites.
+
+mod common;
+
+use std::path::Path;
+
+use common::{ok, run};
+
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let p = e.unwrap().path();
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                std::fs::read(&p).unwrap(),
+            )
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+#[test]
+fn the_shipped_suites_are_what_their_seeds_generate() {
+    let dir = tempfile::tempdir().unwrap();
+    for suite in ["training", "evaluation"] {
+        let out = dir.path().join(suite);
+        ok(&[
+            "maps",
+            "generate",
+            "--suite",
+            suite,
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        let shipped = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("configs/suites")
+            .join(suite);
+        let (got, want) = (files(&out), files(&shipped));
+        assert_eq!(got.len(), 12, "{suite}");
+        assert_eq!(
+            got.iter().map(|f| &f.0).collect::<Vec<_>>(),
+            want.iter().map(|f| &f.0).collect::<Vec<_>>()
+        );
+        for (g, w) in got.iter().zip(&want) {
+            assert!(
+                g.1 == w.1,
+                "{suite}/{}: differs from what its seed generates",
+                g.0
+            );
+        }
+    }
+    // No map is in both suites.
+    let (t, e) = (
+        files(&dir.path().join("training")),
+        files(&dir.path().join("evaluation")),
+    );
+    for (_, a) in &t {
+        for (_, b) in &e {
+            let body = |x: &[u8]| {
+                String::from_utf8_lossy(x)
+                    .lines()
+                    .skip(3)
+                    .collect::<Vec<_>>()
+                    .join("\n")
+            };
+            assert_ne!(body(a), body(b));
+        }
+    }
+}
+
+#[test]
+fn generate_is_deterministic_and_show_checks_what_it_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    for out in [&a, &b] {
+        ok(&[
+            "maps",
+            "generate",
+            "--count",
+            "4",
+            "--seed",
+            "9",
+            "--style",
+            "corridors",
+            "--out",
+            out.to_str().unwrap(),
+            "--svg",
+            "--quiet",
+        ]);
+    }
+    assert_eq!(files(&a), files(&b));
+    assert!(a.join("map-03.svg").is_file() && a.join("map-03.toml").is_file());
+    let o = ok(&["maps", "show", a.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(text.matches(": solvable;").count(), 4, "{text}");
+    assert!(text.contains('#'), "a sketch of the walls: {text}");
+    // A suite by name, drawn as SVG.
+    let svg = dir.path().join("svg");
+    ok(&[
+        "maps",
+        "show",
+        "evaluation",
+        "--svg",
+        "--out",
+        svg.to_str().unwrap(),
+    ]);
+    assert_eq!(std::fs::read_dir(&svg).unwrap().count(), 12);
+}
+
+#[test]
+fn show_reports_an_unsolvable_map_and_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    // A loop corridor 0.7 m wide: narrower than the body with its margin.
+    let narrow = r#"
+name = "narrow"
+max_time_s = 100.0
+[start]
+x_m = 1.0
+y_m = 0.35
+heading_deg = 0.0
+[[wall]]
+points_m = [[0.0, 0.0], [10.0, 0.0], [10.0, 8.0], [0.0, 8.0]]
+closed = true
+[[wall]]
+points_m = [[0.7, 0.7], [9.3, 0.7], [9.3, 7.3], [0.7, 7.3]]
+closed = true
+"#;
+    let p = dir.path().join("narrow.toml");
+    std::fs::write(&p, narrow).unwrap();
+    let o = run(&["maps", "show", p.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("NOT solvable") && text.contains("narrower than 0.73"),
+        "{text}"
+    );
+}
+
+#[test]
+fn bad_input_exits_2_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o_str = out.to_str().unwrap();
+    for (args, needle) in [
+        (
+            vec![
+                "maps", "generate", "--count", "0", "--seed", "1", "--out", o_str,
+            ],
+            "--count",
+        ),
+        (
+            vec![
+                "maps", "generate", "--count", "2", "--seed", "1", "--style", "caves", "--out",
+                o_str,
+            ],
+            "caves",
+        ),
+        (
+            vec![
+                "maps", "generate", "--count", "2", "--seed", "1", "--prefix", "a/b", "--out",
+                o_str,
+            ],
+            "--prefix",
+        ),
+        (
+            vec!["maps", "generate", "--suite", "holdout", "--out", o_str],
+            "holdout",
+        ),
+        (
+            vec!["maps", "generate", "--seed", "1", "--out", o_str],
+            "--count",
+        ),
+    ] {
+        let o = run(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?} wrote something");
+    }
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let o = run(&["maps", "show", empty.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no .toml file"));
+    let o = run(&["maps", "show", dir.path().join("nope").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn simulate_runs_a_suite_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sim");
+    ok(&[
+        "simulate",
+        "--baseline",
+        "--suite",
+        "training",
+        "--runs",
+        "1",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
+    let names: Vec<&str> = m["environments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["env"].as_str().unwrap())
+        .collect();
+    assert_eq!(names.len(), 12);
+    assert_eq!(names[0], "train-00");
+}
