@@ -8,7 +8,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use fuzzy_irl::controller::FuzzyController;
 use fuzzy_irl::fuzzy::Conjunction;
 use fuzzy_irl::output::RulesFile;
-use fuzzy_irl::sim::episode::{RunSetup, run_episode};
+use fuzzy_irl::sim::episode::run_episode;
 use fuzzy_irl::sim::{Controller, Environment};
 use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, Problem};
 
@@ -34,13 +34,7 @@ fn bench(c: &mut Criterion) {
     let config = Config::embedded_default().expect("config");
     let envs = Environment::shipped(config.simulator.body_radius_m()).expect("environments");
     let env = &envs[1];
-    let setup = RunSetup {
-        env,
-        sim: &config.simulator,
-        control_period_s: config.forward_model.control_period_s,
-        max_velocity_m_s: config.wall_following.max_velocity_m_s,
-        rd_cap_m: 3.0,
-    };
+    let setup = config.batch_setup().run_setup(env);
     let fuzzy = learned(&config);
     let baseline = config.baseline();
     let mut group = c.benchmark_group("simulator_env_b");

@@ -104,6 +104,7 @@ impl Config {
                 .iter()
                 .find(|v| v.name == "RD")
                 .map_or(3.0, |v| v.upper),
+            stall_s: None,
         }
     }
 

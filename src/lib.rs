@@ -60,6 +60,7 @@ pub mod irl;
 pub mod maps;
 pub mod output;
 pub mod problem;
+pub mod refine;
 pub mod seed;
 pub mod sim;
 pub mod study;

@@ -57,6 +57,19 @@ pub struct InputTerm {
     pub d: f64,
 }
 
+impl InputTerm {
+    /// The term of `variable` with the points of `t`.
+    pub fn new(variable: &str, t: Trapezoid) -> Self {
+        Self {
+            variable: variable.to_string(),
+            a: t.a,
+            b: t.b,
+            c: t.c,
+            d: t.d,
+        }
+    }
+}
+
 /// One crisp consequent of a rule.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OutputValue {
@@ -129,14 +142,7 @@ impl RulesFile {
                     .enumerate()
                     .map(|(j, v)| {
                         let (b, c) = layout.input_range(&r.genes, j);
-                        let t = Trapezoid::from_grid(v, b, c);
-                        InputTerm {
-                            variable: v.name.clone(),
-                            a: t.a,
-                            b: t.b,
-                            c: t.c,
-                            d: t.d,
-                        }
+                        InputTerm::new(&v.name, Trapezoid::from_grid(v, b, c))
                     })
                     .collect(),
                 outputs: outputs
@@ -227,17 +233,19 @@ impl RulesFile {
                         format!("expected variable `{}`, got `{}`", v.name, t.variable),
                     ));
                 }
+                // The feet may lie beyond the universe (a refined rule's
+                // widened term); the shoulders may not.
                 let ordered = [t.a, t.b, t.c, t.d].iter().all(|x| x.is_finite())
-                    && v.lower <= t.a
                     && t.a <= t.b
+                    && v.lower <= t.b
                     && t.b <= t.c
-                    && t.c <= t.d
-                    && t.d <= v.upper;
+                    && t.c <= v.upper
+                    && t.c <= t.d;
                 if !ordered {
                     return Err(bad(
                         field,
                         format!(
-                            "expected lower <= a <= b <= c <= d <= upper in [{}, {}], got a={} b={} c={} d={}",
+                            "expected a <= b <= c <= d with lower <= b and c <= upper in [{}, {}], got a={} b={} c={} d={}",
                             v.lower, v.upper, t.a, t.b, t.c, t.d
                         ),
                     ));

@@ -7,6 +7,7 @@ mod eval;
 mod export;
 mod learn;
 mod maps;
+mod refine;
 mod reproduce;
 mod simulate;
 mod study;
@@ -50,6 +51,9 @@ enum Command {
     Export(export::ExportArgs),
     /// Run a rule base on input rows (CSV on stdin or a file); write the outputs as CSV.
     Eval(eval::EvalArgs),
+    /// Make the rules cooperate: select rules and widen their feet, judged in closed
+    /// loop on the training suite (writes DIR/rules.json, DIR/refine.json, DIR/checkpoint.bin).
+    Refine(refine::RefineArgs),
     /// Procedural environments: `maps generate` writes them, `maps show` checks and draws them.
     #[command(subcommand)]
     Maps(maps::MapsCommand),
@@ -67,6 +71,7 @@ impl Cli {
             Command::Export(args) => export::run(args),
             Command::Eval(args) => eval::run(args),
             Command::Maps(command) => maps::run(command),
+            Command::Refine(args) => refine::run(args),
         }
     }
 }

@@ -1,16 +1,19 @@
-//! `fuzzy-irl reproduce`: learn with the default config, drive the
-//! learned controller and the baseline in the shipped environments, and
-//! print a table shaped like the paper's Table 2.
+//! `fuzzy-irl reproduce`: learn with the default config, refine the rules
+//! on the training suite, drive the learned, the refined and the baseline
+//! controllers in the shipped environments (Table 2) and on the
+//! evaluation suite (one robustness line per controller).
 
 use std::path::PathBuf;
 
-use super::Failure;
-use super::learn;
-use super::simulate::{self, SimulateArgs};
+use fuzzy_irl::maps::load_suite;
+use fuzzy_irl::sim::batch::EnvSummary;
+
+use super::simulate::{self, MetricsFile, SimulateArgs};
+use super::{Failure, learn, refine, usage};
 
 #[derive(Debug, clap::Args)]
 pub struct ReproduceArgs {
-    /// Output directory (learn/ and simulate/ inside).
+    /// Output directory (learn/, refine/ and one folder per simulation inside).
     #[arg(long, value_name = "DIR", default_value = "out/reproduce")]
     out: PathBuf,
     /// Worker threads (default: one per core).
@@ -24,14 +27,23 @@ const PAPER_TABLE2: [(&str, [f64; 4]); 3] = [
     ("c", [63.0, 48.0, 5.48, 87.0]),
 ];
 
+/// The reference distance of the goals, cm.
+const REFERENCE_CM: f64 = 51.0;
+
 pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
     let learn_dir = args.out.join("learn");
-    let learn_args = learn::default_args(learn_dir.clone(), args.threads);
-    learn::run(learn_args)?;
-    let sim = |baseline: bool, out: &str| SimulateArgs {
-        rules: Some(learn_dir.join("rules.json")),
+    learn::run(learn::default_args(learn_dir.clone(), args.threads))?;
+    let refine_dir = args.out.join("refine");
+    eprintln!("refining on the training suite (about 4 minutes on 2 cores)...");
+    refine::run(refine::default_args(
+        learn_dir.join("rules.json"),
+        refine_dir.clone(),
+        args.threads,
+    ))?;
+    let sim = |rules: &PathBuf, baseline: bool, suite: Option<&str>, out: &str| SimulateArgs {
+        rules: Some(rules.clone()),
         envs: Vec::new(),
-        suites: Vec::new(),
+        suites: suite.map(|s| vec![s.to_string()]).unwrap_or_default(),
         runs: 10,
         seed: 1,
         out: args.out.join(out),
@@ -39,47 +51,142 @@ pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
         conjunction: "product".into(),
         quiet: true,
     };
-    let learned = simulate::run(sim(false, "simulate"))?;
-    let baseline = simulate::run(sim(true, "baseline"))?;
+    let (irl_rules, refined_rules) = (learn_dir.join("rules.json"), refine_dir.join("rules.json"));
+    let irl = simulate::run(sim(&irl_rules, false, None, "simulate"))?;
+    let refined = simulate::run(sim(&refined_rules, false, None, "simulate-refined"))?;
+    let baseline = simulate::run(sim(&irl_rules, true, None, "baseline"))?;
     println!();
     println!(
-        "Table 2 beside the paper: paper (δ = 0.06, 100 rules) | learned here ({} rules) | proportional baseline; 10 runs each",
-        learned.rule_count
+        "Table 2 beside the paper (δ = 0.06, 100 rules): IRL here ({} rules), refined on the training suite ({} rules), proportional baseline; 10 runs each",
+        irl.rule_count, refined.rule_count
     );
     println!(
-        "{:<4} {:^22} {:^24} {:^24} {:^22} {:^12}",
-        "env", "RD cm", "velocity cm/s", "velocity change cm/s", "time s", "completed"
-    );
-    println!(
-        "{:<4} {:^22} {:^24} {:^24} {:^22} {:^12}",
-        "", "paper|ours|base", "paper|ours|base", "paper|ours|base", "paper|ours|base", "ours|base"
+        "{:<4} {:<9} {:>7} {:>15} {:>22} {:>8} {:>10}",
+        "env", "", "RD cm", "velocity cm/s", "velocity change cm/s", "time s", "completed"
     );
     for (name, paper) in PAPER_TABLE2 {
-        let ours = learned.environments.iter().find(|e| e.env == name);
-        let base = baseline.environments.iter().find(|e| e.env == name);
-        let (Some(o), Some(b)) = (ours, base) else {
-            continue;
-        };
         println!(
-            "({name}) {:>6.0} | {:>5.1} | {:>5.1} {:>8.0} | {:>5.1} | {:>5.1} {:>8.2} | {:>5.2} | {:>5.2} {:>6.0} | {:>5.1} | {:>5.1} {:>5}/{} | {}/{}",
+            "{:<4} {:<9} {:>7.0} {:>15.0} {:>22.2} {:>8.0} {:>10}",
+            format!("({name})"),
+            "paper",
             paper[0],
-            o.avg_rd_cm.mean,
-            b.avg_rd_cm.mean,
             paper[1],
-            o.avg_velocity_cm_s.mean,
-            b.avg_velocity_cm_s.mean,
             paper[2],
-            o.avg_velocity_change_cm_s.mean,
-            b.avg_velocity_change_cm_s.mean,
             paper[3],
-            o.time_s.mean,
-            b.time_s.mean,
-            o.completed_runs,
-            o.runs,
-            b.completed_runs,
-            b.runs
+            "-"
         );
+        for (label, m) in [
+            ("IRL", &irl),
+            ("refined", &refined),
+            ("baseline", &baseline),
+        ] {
+            if let Some(e) = m.environments.iter().find(|e| e.env == name) {
+                println!(
+                    "{:<4} {label:<9} {:>7.1} {:>15.1} {:>22.2} {:>8.1} {:>7}/{}",
+                    "",
+                    e.avg_rd_cm.mean,
+                    e.avg_velocity_cm_s.mean,
+                    e.avg_velocity_change_cm_s.mean,
+                    e.time_s.mean,
+                    e.completed_runs,
+                    e.runs
+                );
+            }
+        }
+    }
+    let eval_irl = simulate::run(sim(&irl_rules, false, Some("evaluation"), "evaluation"))?;
+    let eval_refined = simulate::run(sim(
+        &refined_rules,
+        false,
+        Some("evaluation"),
+        "evaluation-refined",
+    ))?;
+    let eval_base = simulate::run(sim(
+        &irl_rules,
+        true,
+        Some("evaluation"),
+        "evaluation-baseline",
+    ))?;
+    // Which evaluation maps are corridor loops (the RD goal is for the others).
+    let radius = fuzzy_irl::Config::embedded_default()?
+        .simulator
+        .body_radius_m();
+    let corridors: Vec<String> = load_suite("evaluation", radius)
+        .map_err(usage)?
+        .into_iter()
+        .filter(|e| {
+            e.description
+                .as_deref()
+                .is_some_and(|d| d.starts_with("corridors"))
+        })
+        .map(|e| e.name)
+        .collect();
+    println!();
+    println!(
+        "Robustness on the evaluation suite (12 maps never used to choose anything, 10 runs each; |RD - 51 cm| over the {} maps that are not corridor loops):",
+        12 - corridors.len()
+    );
+    println!(
+        "{:<9} {:>6} {:>10} {:>11} {:>16} {:>22} {:>28}",
+        "",
+        "rules",
+        "completed",
+        "collisions",
+        "mean |RD-51| cm",
+        "slowest map cm/s",
+        "worst map velocity change"
+    );
+    for (label, m) in [
+        ("IRL", &eval_irl),
+        ("refined", &eval_refined),
+        ("baseline", &eval_base),
+    ] {
+        robustness_line(label, m, &corridors);
     }
     println!("outputs in {}", args.out.display());
     Ok(())
+}
+
+fn robustness_line(label: &str, m: &MetricsFile, corridors: &[String]) {
+    let envs: &[EnvSummary] = &m.environments;
+    let completed: usize = envs.iter().map(|e| e.completed_runs).sum();
+    let runs: usize = envs.iter().map(|e| e.runs).sum();
+    let collisions: u32 = envs.iter().map(|e| e.collisions).sum();
+    let rooms: Vec<&EnvSummary> = envs
+        .iter()
+        .filter(|e| !corridors.contains(&e.env))
+        .collect();
+    let rd = rooms
+        .iter()
+        .map(|e| (e.avg_rd_cm.mean - REFERENCE_CM).abs())
+        .sum::<f64>()
+        / rooms.len().max(1) as f64;
+    let slowest = envs.iter().min_by(|a, b| {
+        a.avg_velocity_cm_s
+            .mean
+            .total_cmp(&b.avg_velocity_cm_s.mean)
+    });
+    let worst_dv = envs.iter().max_by(|a, b| {
+        a.avg_velocity_change_cm_s
+            .mean
+            .total_cmp(&b.avg_velocity_change_cm_s.mean)
+    });
+    let rules = if label == "baseline" {
+        "-".to_string()
+    } else {
+        m.rule_count.to_string()
+    };
+    println!(
+        "{label:<9} {rules:>6} {:>6}/{:<3} {collisions:>11} {rd:>16.1} {:>22} {:>28}",
+        completed,
+        runs,
+        slowest.map_or("-".into(), |e| format!(
+            "{:.1} ({})",
+            e.avg_velocity_cm_s.mean, e.env
+        )),
+        worst_dv.map_or("-".into(), |e| format!(
+            "{:.2} ({})",
+            e.avg_velocity_change_cm_s.mean, e.env
+        )),
+    );
 }

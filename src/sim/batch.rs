@@ -89,6 +89,27 @@ pub struct BatchSetup<'a> {
     pub max_velocity_m_s: f64,
     /// Cap of the right distance in `avg_rd_cm`, m.
     pub rd_cap_m: f64,
+    /// See [`RunSetup::stall_s`].
+    pub stall_s: Option<f64>,
+}
+
+impl<'a> BatchSetup<'a> {
+    /// The setup of a run in `env`.
+    pub fn run_setup(&self, env: &'a Environment) -> RunSetup<'a> {
+        RunSetup {
+            env,
+            sim: self.sim,
+            control_period_s: self.control_period_s,
+            max_velocity_m_s: self.max_velocity_m_s,
+            rd_cap_m: self.rd_cap_m,
+            stall_s: self.stall_s,
+        }
+    }
+}
+
+/// The sonar-noise seed of run `run` in environment `env` under `seed`.
+pub fn run_seed(seed: u64, env: usize, run: usize) -> u64 {
+    crate::seed::stream(seed, env as u32, run as u32).next_u64()
 }
 
 /// Runs `runs` episodes in each environment, in parallel; run `r` of
@@ -108,20 +129,8 @@ pub fn run_batch<C: Controller>(
             (0..runs)
                 .into_par_iter()
                 .map(|r| {
-                    let run_seed = crate::seed::stream(seed, e as u32, r as u32).next_u64();
                     let mut c = make();
-                    run_episode(
-                        RunSetup {
-                            env,
-                            sim: setup.sim,
-                            control_period_s: setup.control_period_s,
-                            max_velocity_m_s: setup.max_velocity_m_s,
-                            rd_cap_m: setup.rd_cap_m,
-                        },
-                        &mut c,
-                        r,
-                        run_seed,
-                    )
+                    run_episode(setup.run_setup(env), &mut c, r, run_seed(seed, e, r))
                 })
                 .collect()
         })

@@ -34,7 +34,14 @@ pub struct RunMetrics {
     pub steps: usize,
     /// Iterations in which no rule fired (the fallback drove).
     pub no_rule_steps: usize,
+    /// The run was ended early because the robot stayed within
+    /// [`STALL_RADIUS_M`] of one point for the setup's `stall_s`.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub stalled: bool,
 }
+
+/// A robot that stays this close to one point for `stall_s` has stalled, m.
+pub const STALL_RADIUS_M: f64 = 0.25;
 
 /// A run: its metrics and the path, one point per control step.
 #[derive(Debug, Clone)]
@@ -58,6 +65,9 @@ pub struct RunSetup<'a> {
     pub max_velocity_m_s: f64,
     /// Right distances above this count as this in `avg_rd_cm`, m.
     pub rd_cap_m: f64,
+    /// End a run (not completed) once the robot has stayed within
+    /// [`STALL_RADIUS_M`] of a point for this long, s; `None`: never.
+    pub stall_s: Option<f64>,
 }
 
 /// True distance from the body's edge to the nearest wall point on the
@@ -100,7 +110,9 @@ pub fn run_episode(
     let mut path = vec![start];
     let (mut sum_rd, mut sum_v, mut sum_dv) = (0.0, 0.0, 0.0);
     let (mut steps, mut no_rule, mut left_start) = (0usize, 0usize, false);
-    let (mut completed, mut collided) = (false, false);
+    let (mut completed, mut collided, mut stalled) = (false, false, false);
+    let stall_steps = setup.stall_s.map(|s| (s / dt).ceil() as usize);
+    let (mut anchor, mut anchor_step) = (start, 0usize);
     while steps < max_steps {
         ring.read(&walls, &robot, &mut rng, &mut readings);
         let p = perceiver.perceive(&readings, robot.velocity_m_s);
@@ -123,6 +135,14 @@ pub fn run_episode(
             completed = true;
             break;
         }
+        if let Some(limit) = stall_steps {
+            if (robot.position - anchor).norm() > STALL_RADIUS_M {
+                (anchor, anchor_step) = (robot.position, steps);
+            } else if steps - anchor_step >= limit {
+                stalled = true;
+                break;
+            }
+        }
     }
     let n = steps.max(1) as f64;
     Episode {
@@ -137,6 +157,7 @@ pub fn run_episode(
             avg_velocity_change_cm_s: 100.0 * sum_dv / n,
             steps,
             no_rule_steps: no_rule,
+            stalled,
         },
         path,
     }

@@ -1,0 +1,351 @@
+//! `fuzzy-irl refine`: the rule-cooperation stage. Selects rules of a
+//! learned rule base and widens their feet, judged in closed loop on a
+//! suite (the training suite by default); writes `rules.json` (same
+//! format as `learn`), `refine.json` and `checkpoint.bin`.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+
+use fuzzy_irl::maps::{check_solvable, load_suite};
+use fuzzy_irl::output::RulesFile;
+use fuzzy_irl::refine::objectives::{Objectives, SuiteMap};
+use fuzzy_irl::refine::{
+    GenerationRecord, REFINE_CHECKPOINT_FORMAT, RefineCheckpoint, RefineSettings, RefineState,
+    Refiner,
+};
+
+use super::{Failure, progress_bar, thread_pool, usage, usage_msg, write_json};
+
+/// File name of the refine checkpoint inside its output folder.
+pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
+
+/// The flags of `refine`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RefineArgs {
+    /// The rule base to refine (rules.json from `learn`).
+    #[arg(long, value_name = "PATH", required_unless_present = "resume")]
+    pub rules: Option<PathBuf>,
+    /// The suite whose runs judge a rule base: training (default), or a
+    /// folder of maps. Never the evaluation suite for a result you report.
+    #[arg(
+        long,
+        value_name = "NAME|DIR",
+        default_value = "training",
+        conflicts_with = "resume"
+    )]
+    pub suite: String,
+    /// Islands K.
+    #[arg(long, value_name = "K", conflicts_with = "resume")]
+    pub islands: Option<u32>,
+    /// Seed of the search and of the sonar noise (default: the rules file's seed).
+    #[arg(long, value_name = "S", conflicts_with = "resume")]
+    pub seed: Option<u64>,
+    /// Most rules the result may keep.
+    #[arg(long, value_name = "N", conflicts_with = "resume")]
+    pub max_rules: Option<usize>,
+    /// Generations after the initial one.
+    #[arg(long, value_name = "G", conflicts_with = "resume")]
+    pub generations: Option<u32>,
+    /// Individuals per island.
+    #[arg(long, value_name = "P", conflicts_with = "resume")]
+    pub population: Option<usize>,
+    /// Runs per map (different sonar-noise seeds, the same for every individual).
+    #[arg(long, value_name = "R", conflicts_with = "resume")]
+    pub runs: Option<usize>,
+    /// Output folder.
+    #[arg(
+        long,
+        value_name = "DIR",
+        default_value = "out/refine",
+        conflicts_with = "resume"
+    )]
+    pub out: PathBuf,
+    /// Continue the refinement checkpointed in DIR (its input, suite,
+    /// settings and seed are used; outputs go to DIR).
+    #[arg(long, value_name = "DIR")]
+    pub resume: Option<PathBuf>,
+    /// Threads (default: one per core). The result does not depend on it.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Stop after this many generations of this invocation (the checkpoint
+    /// stays; `--resume` goes on). For tests of the resume.
+    #[arg(long, value_name = "G", hide = true)]
+    pub stop_after: Option<u32>,
+    /// No progress bar or summary.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// The content of `refine.json`.
+#[derive(Debug, serde::Serialize)]
+pub struct RefineReport {
+    /// `fuzzy-irl/refine/1`.
+    pub format: &'static str,
+    /// The suite that judged the rule bases.
+    pub suite: String,
+    /// Its maps.
+    pub maps: Vec<String>,
+    /// The seed.
+    pub seed: u64,
+    /// The settings.
+    pub settings: RefineSettings,
+    /// The input rule base on the suite (every rule, as learned).
+    pub input: Objectives,
+    /// The rule base written to rules.json, on the suite.
+    pub chosen: Objectives,
+    /// True when no refined rule base completed as many runs as the
+    /// input: rules.json is then the input, unchanged.
+    pub kept_input: bool,
+    /// Indices (into the input's rules) of the rules kept.
+    pub kept: Vec<usize>,
+    /// Per generation: the best individual and the means.
+    pub generations: Vec<GenerationRecord>,
+    /// Rule bases driven.
+    pub evaluations: u64,
+    /// Wall time, s (all invocations).
+    pub wall_s: f64,
+    /// Threads of this invocation.
+    pub threads: usize,
+}
+
+/// The suite's maps with the path lengths of their solvability check.
+fn suite_maps(
+    name: &str,
+    radius_m: f64,
+    sim: &fuzzy_irl::sim::SimulatorConfig,
+) -> Result<Vec<SuiteMap>, Failure> {
+    let envs = load_suite(name, radius_m).map_err(usage)?;
+    if envs.is_empty() {
+        return Err(usage_msg(format!("--suite {name}: the suite has no map")));
+    }
+    envs.into_iter()
+        .map(|env| match check_solvable(&env, sim, 0.1) {
+            Ok(c) => Ok(SuiteMap {
+                env,
+                path_length_m: c.path_length_m,
+            }),
+            Err(e) => Err(usage_msg(format!(
+                "--suite {name}: map `{}` is not solvable: {e}",
+                env.name
+            ))),
+        })
+        .collect()
+}
+
+/// Runs `fuzzy-irl refine`.
+pub fn run(args: RefineArgs) -> Result<(), Failure> {
+    let started = Instant::now();
+    let (input, rules_name, suite, settings, seed, out, state, prior_wall_s) = match &args.resume {
+        Some(dir) => {
+            let c = RefineCheckpoint::load(&dir.join(CHECKPOINT_FILE)).map_err(usage)?;
+            let name = format!(
+                "{} (checkpointed input)",
+                dir.join(CHECKPOINT_FILE).display()
+            );
+            (
+                c.input,
+                name,
+                c.suite,
+                c.settings,
+                c.seed,
+                dir.clone(),
+                Some((c.state, c.maps)),
+                c.wall_s,
+            )
+        }
+        None => {
+            let path = args
+                .rules
+                .clone()
+                .ok_or_else(|| usage_msg("--rules: expected a rules.json".into()))?;
+            let input = RulesFile::load(&path).map_err(usage)?;
+            let mut s = RefineSettings::default();
+            if let Some(k) = args.islands {
+                s.islands = k;
+            }
+            if let Some(m) = args.max_rules {
+                s.search.max_rules = m;
+            }
+            if let Some(g) = args.generations {
+                s.generations = g;
+            }
+            if let Some(p) = args.population {
+                s.search.population = p;
+            }
+            if let Some(r) = args.runs {
+                s.runs_per_map = r;
+            }
+            let seed = args.seed.unwrap_or(input.seed);
+            (
+                input,
+                path.display().to_string(),
+                args.suite.clone(),
+                s,
+                seed,
+                args.out.clone(),
+                None,
+                0.0,
+            )
+        }
+    };
+    let sim = input.config.simulator.clone();
+    let maps = suite_maps(&suite, sim.body_radius_m(), &sim)?;
+    let map_names: Vec<String> = maps.iter().map(|m| m.env.name.clone()).collect();
+    let refiner = Refiner::new(
+        &input,
+        &rules_name,
+        &maps,
+        input.config.batch_setup(),
+        settings,
+        seed,
+    )
+    .map_err(usage)?;
+    if let Some((_, names)) = &state
+        && *names != map_names
+    {
+        return Err(usage_msg(format!(
+            "--resume: the suite `{suite}` now holds other maps than when the checkpoint was written"
+        )));
+    }
+    let pool = thread_pool(args.threads)?;
+    let threads = pool.current_num_threads();
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let checkpoint = |state: &RefineState, wall_s: f64| -> Result<(), Failure> {
+        RefineCheckpoint {
+            format: REFINE_CHECKPOINT_FORMAT.into(),
+            input: input.clone(),
+            suite: suite.clone(),
+            maps: map_names.clone(),
+            settings,
+            seed,
+            state: state.clone(),
+            wall_s,
+        }
+        .save(&out.join(CHECKPOINT_FILE))
+        .map_err(|e| Failure::from(anyhow::anyhow!(e)))
+    };
+    let bar = progress_bar(args.quiet, u64::from(settings.generations), "generations")?;
+    let mut state = pool.install(|| match state {
+        Some((s, _)) => s,
+        None => refiner.init(),
+    });
+    let wall = |prior: f64| prior + started.elapsed().as_secs_f64();
+    checkpoint(&state, wall(prior_wall_s))?;
+    let mut this_run = 0u32;
+    bar.set_position(u64::from(state.generation));
+    while !refiner.done(&state) {
+        if args.stop_after.is_some_and(|n| this_run >= n) {
+            bar.finish_and_clear();
+            return Ok(());
+        }
+        pool.install(|| refiner.step(&mut state));
+        this_run += 1;
+        checkpoint(&state, wall(prior_wall_s))?;
+        if let Some(r) = state.history.last() {
+            bar.set_message(format!(
+                "best {}/{} runs, {} rules, cost {:.2}",
+                r.best.completed, r.best.runs, r.best.rules, r.best.cost
+            ));
+        }
+        bar.set_position(u64::from(state.generation));
+    }
+    bar.finish_and_clear();
+    let best = refiner
+        .best(&state)
+        .ok_or_else(|| anyhow::anyhow!("no individual left"))?
+        .clone();
+    let input_objectives = pool.install(|| refiner.input_objectives());
+    let kept_input = best.objectives.completed < input_objectives.completed;
+    let (rules_out, chosen, kept) = if kept_input {
+        (
+            input.clone(),
+            input_objectives,
+            (0..input.rules.len()).collect(),
+        )
+    } else {
+        let d = refiner.base().decode(&best.genome);
+        (
+            refiner.rules_file(&input, &best.genome),
+            best.objectives,
+            d.kept,
+        )
+    };
+    write_json(&out.join("rules.json"), &rules_out)?;
+    let report = RefineReport {
+        format: "fuzzy-irl/refine/1",
+        suite: suite.clone(),
+        maps: map_names.clone(),
+        seed,
+        settings,
+        input: input_objectives,
+        chosen,
+        kept_input,
+        kept,
+        generations: state.history.clone(),
+        evaluations: state.evaluations,
+        wall_s: wall(prior_wall_s),
+        threads,
+    };
+    write_json(&out.join("refine.json"), &report)?;
+    if !args.quiet {
+        print_summary(&report, &out);
+    }
+    Ok(())
+}
+
+fn print_summary(r: &RefineReport, out: &Path) {
+    let line = |name: &str, o: &Objectives| {
+        println!(
+            "{name:<8} {:>4} rules  {:>3}/{} runs completed  {:>2} collisions  |RD - ref| {:>5.1} cm  velocity {:>5.1} cm/s  change {:>4.2} cm/s  cost {:.3}",
+            o.rules,
+            o.completed,
+            o.runs,
+            o.collisions,
+            o.rd_error_cm,
+            o.velocity_cm_s,
+            o.velocity_change_cm_s,
+            o.cost
+        );
+    };
+    println!(
+        "refined on suite `{}` ({} maps, {} runs each):",
+        r.suite,
+        r.maps.len(),
+        r.settings.runs_per_map
+    );
+    line("input", &r.input);
+    line("refined", &r.chosen);
+    if r.kept_input {
+        println!(
+            "no refined rule base completed as many runs as the input: rules.json is the input, unchanged"
+        );
+    }
+    println!(
+        "{} rule bases driven in {:.1} s; wrote {} and {}",
+        r.evaluations,
+        r.wall_s,
+        out.join("rules.json").display(),
+        out.join("refine.json").display()
+    );
+}
+
+/// The default `refine` of a rules file into `out` (for `reproduce`).
+pub fn default_args(rules: PathBuf, out: PathBuf, threads: Option<usize>) -> RefineArgs {
+    RefineArgs {
+        rules: Some(rules),
+        suite: "training".into(),
+        islands: None,
+        seed: None,
+        max_rules: None,
+        generations: None,
+        population: None,
+        runs: None,
+        out,
+        resume: None,
+        threads,
+        stop_after: None,
+        quiet: true,
+    }
+}

@@ -1,0 +1,373 @@
+//! From a refine genome to a rule base: which IRL rules are kept, how far
+//! their feet are widened, and the repair that leaves no example of the
+//! grid without a firing rule.
+//!
+//! Gene `i` is 0 when IRL rule `i` is dropped, and `1 + w` when it is kept
+//! with its feet moved `w` grid steps outwards on every input (the core
+//! `[b, c]` stays). On the example grid a rule with feet `w` steps out
+//! fires on the index box `b − w ..= c + w` (its feet themselves have
+//! membership 0). After decoding, the repair walks the grid in row-major
+//! order; an example where no kept rule fires widens, input by input, the
+//! kept rule that needs the fewest extra steps to reach it (ties: the
+//! larger FF, then the earlier rule). So every clamped input fires at
+//! least one rule and the controller never falls back to a zero command
+//! on the grid.
+
+use crate::fuzzy::{FuzzyRule, Trapezoid};
+use crate::output::{InputTerm, RuleRecord, RulesFile};
+use crate::problem::{Role, Variable, next_grid_point};
+
+/// One refine genome: a gene per IRL rule.
+pub type RefineGenome = Vec<u8>;
+
+/// The IRL rule base in grid indices, ready to decode genomes against.
+#[derive(Debug, Clone)]
+pub struct BaseRules {
+    /// The input variables.
+    pub inputs: Vec<Variable>,
+    /// Per rule, per input: the core `(b, c)` as grid indices.
+    pub cores: Vec<Vec<(u16, u16)>>,
+    /// Per rule: its FF when committed.
+    pub ff: Vec<u32>,
+    /// The rules as the file holds them.
+    pub records: Vec<RuleRecord>,
+    /// Grid steps per input.
+    pub dims: Vec<usize>,
+}
+
+/// A decoded genome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Decoded {
+    /// Indices of the kept IRL rules, ascending.
+    pub kept: Vec<usize>,
+    /// Per kept rule, per input: how many steps its feet moved out (the
+    /// genome's widening plus the repair's).
+    pub widen: Vec<Vec<u16>>,
+}
+
+/// Why a rules file cannot be refined.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "rules[{rule}].inputs[{input}]: expected shoulders on the grid of `{variable}` (lower + k x precision), got b = {b}, c = {c}"
+)]
+pub struct OffGrid {
+    /// Rule index.
+    pub rule: usize,
+    /// Input index.
+    pub input: usize,
+    /// Variable name.
+    pub variable: String,
+    /// The shoulders found.
+    pub b: f64,
+    /// See `b`.
+    pub c: f64,
+}
+
+impl BaseRules {
+    /// Reads the cores of every rule of `file` (already validated).
+    pub fn new(file: &RulesFile) -> Result<Self, OffGrid> {
+        let inputs = Variable::of_role(&file.variables, Role::Input);
+        let mut cores = Vec::with_capacity(file.rules.len());
+        for (r, rule) in file.rules.iter().enumerate() {
+            let mut core = Vec::with_capacity(inputs.len());
+            for (j, (t, v)) in rule.inputs.iter().zip(&inputs).enumerate() {
+                let (b, c) = (v.nearest_index(t.b), v.nearest_index(t.c));
+                let tol = 1e-6 * v.precision;
+                if (v.value(b) - t.b).abs() > tol || (v.value(c) - t.c).abs() > tol {
+                    return Err(OffGrid {
+                        rule: r,
+                        input: j,
+                        variable: v.name.clone(),
+                        b: t.b,
+                        c: t.c,
+                    });
+                }
+                core.push((b, c));
+            }
+            cores.push(core);
+        }
+        Ok(Self {
+            dims: inputs.iter().map(Variable::steps).collect(),
+            inputs,
+            cores,
+            ff: file.rules.iter().map(|r| r.ff).collect(),
+            records: file.rules.clone(),
+        })
+    }
+
+    /// Number of IRL rules (genes).
+    pub fn len(&self) -> usize {
+        self.cores.len()
+    }
+
+    /// Whether there are no rules.
+    pub fn is_empty(&self) -> bool {
+        self.cores.is_empty()
+    }
+
+    /// Caps the kept rules at `max_rules`, dropping the kept rules with
+    /// the smallest FF (the later one first on ties). Changes `genome`.
+    pub fn cap(&self, genome: &mut [u8], max_rules: usize) {
+        let mut kept: Vec<usize> = (0..genome.len()).filter(|&i| genome[i] > 0).collect();
+        if kept.len() <= max_rules {
+            return;
+        }
+        kept.sort_by(|&a, &b| self.ff[b].cmp(&self.ff[a]).then(a.cmp(&b)));
+        for &i in &kept[max_rules..] {
+            genome[i] = 0;
+        }
+    }
+
+    /// Decodes a genome (already capped) and repairs its coverage of the
+    /// example grid.
+    pub fn decode(&self, genome: &[u8]) -> Decoded {
+        let kept: Vec<usize> = (0..genome.len()).filter(|&i| genome[i] > 0).collect();
+        let n_in = self.inputs.len();
+        let mut widen: Vec<Vec<u16>> = kept
+            .iter()
+            .map(|&i| vec![u16::from(genome[i] - 1); n_in])
+            .collect();
+        if kept.is_empty() {
+            return Decoded { kept, widen };
+        }
+        // Per kept rule, per input: the box it fires on, [lo, hi].
+        let mut lo: Vec<Vec<i32>> = Vec::with_capacity(kept.len());
+        let mut hi: Vec<Vec<i32>> = Vec::with_capacity(kept.len());
+        for (k, &i) in kept.iter().enumerate() {
+            lo.push(
+                (0..n_in)
+                    .map(|j| i32::from(self.cores[i][j].0) - i32::from(widen[k][j]))
+                    .collect(),
+            );
+            hi.push(
+                (0..n_in)
+                    .map(|j| i32::from(self.cores[i][j].1) + i32::from(widen[k][j]))
+                    .collect(),
+            );
+        }
+        let mut cursor = vec![0u16; n_in];
+        loop {
+            let e: Vec<i32> = cursor.iter().map(|&x| i32::from(x)).collect();
+            let covered =
+                (0..kept.len()).any(|k| (0..n_in).all(|j| lo[k][j] <= e[j] && e[j] <= hi[k][j]));
+            if !covered {
+                // The kept rule needing the fewest extra steps.
+                let extra = |k: usize| -> i32 {
+                    (0..n_in)
+                        .map(|j| (lo[k][j] - e[j]).max(e[j] - hi[k][j]).max(0))
+                        .sum()
+                };
+                let best = (0..kept.len())
+                    .min_by(|&a, &b| {
+                        extra(a)
+                            .cmp(&extra(b))
+                            .then(self.ff[kept[b]].cmp(&self.ff[kept[a]]))
+                            .then(a.cmp(&b))
+                    })
+                    .unwrap_or(0);
+                for j in 0..n_in {
+                    if e[j] < lo[best][j] {
+                        widen[best][j] += (lo[best][j] - e[j]) as u16;
+                        lo[best][j] = e[j];
+                    } else if e[j] > hi[best][j] {
+                        widen[best][j] += (e[j] - hi[best][j]) as u16;
+                        hi[best][j] = e[j];
+                    }
+                }
+                // Widening is symmetric: the other side moves as far.
+                for j in 0..n_in {
+                    let i = kept[best];
+                    lo[best][j] = i32::from(self.cores[i][j].0) - i32::from(widen[best][j]);
+                    hi[best][j] = i32::from(self.cores[i][j].1) + i32::from(widen[best][j]);
+                }
+            }
+            if !next_grid_point(&mut cursor, &self.dims) {
+                break;
+            }
+        }
+        Decoded { kept, widen }
+    }
+
+    /// The trapezoid of rule `i`'s term on input `j` with feet `w` steps
+    /// out: for `w = 0` the IRL term (eqs. 4-5); else `a = b − (1 + w)·p`
+    /// and `d = c + (1 + w)·p`, which may lie beyond the universe (inputs
+    /// are clamped to it, so the edge grid point still fires).
+    pub fn term(&self, i: usize, j: usize, w: u16) -> Trapezoid {
+        let v = &self.inputs[j];
+        let (b, c) = self.cores[i][j];
+        if w == 0 {
+            return Trapezoid::from_grid(v, b, c);
+        }
+        let reach = f64::from(1 + w) * v.precision;
+        let round = |x: f64| (x * 1e9).round() / 1e9;
+        Trapezoid {
+            a: round(v.value(b) - reach),
+            b: v.value(b),
+            c: v.value(c),
+            d: round(v.value(c) + reach),
+        }
+    }
+
+    /// The rules of a decoded genome, as inference rules.
+    pub fn fuzzy_rules(&self, d: &Decoded) -> Vec<FuzzyRule> {
+        d.kept
+            .iter()
+            .zip(&d.widen)
+            .map(|(&i, w)| FuzzyRule {
+                antecedent: (0..self.inputs.len())
+                    .map(|j| self.term(i, j, w[j]))
+                    .collect(),
+                consequent: self.records[i].outputs.iter().map(|o| o.value).collect(),
+            })
+            .collect()
+    }
+
+    /// The rules of a decoded genome, as `rules.json` records (the IRL
+    /// record with its feet moved).
+    pub fn records(&self, d: &Decoded) -> Vec<RuleRecord> {
+        d.kept
+            .iter()
+            .zip(&d.widen)
+            .map(|(&i, w)| {
+                let mut r = self.records[i].clone();
+                r.inputs = (0..self.inputs.len())
+                    .map(|j| InputTerm::new(&self.inputs[j].name, self.term(i, j, w[j])))
+                    .collect();
+                r
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Config;
+
+    fn irl_like(n_rules: usize) -> RulesFile {
+        // A small hand-made rules file on the default variables: rules
+        // with one-example cores spread over the grid.
+        let cfg = Config::embedded_default().unwrap();
+        let inputs = Variable::of_role(&cfg.variables, Role::Input);
+        let outputs = Variable::of_role(&cfg.variables, Role::Output);
+        let rules = (0..n_rules)
+            .map(|k| RuleRecord {
+                inputs: inputs
+                    .iter()
+                    .enumerate()
+                    .map(|(j, v)| {
+                        let idx = ((k * (j + 3)) % v.steps()) as u16;
+                        InputTerm::new(&v.name, Trapezoid::from_grid(v, idx, idx))
+                    })
+                    .collect(),
+                outputs: outputs
+                    .iter()
+                    .map(|v| crate::output::OutputValue {
+                        variable: v.name.clone(),
+                        value: v.lower,
+                    })
+                    .collect(),
+                ff: (n_rules - k) as u32,
+                asf: 0.0,
+                genes: Vec::new(),
+            })
+            .collect();
+        RulesFile {
+            format: crate::output::RULES_FORMAT.into(),
+            problem: "wall-following".into(),
+            seed: 1,
+            delta: cfg.delta,
+            islands: 1,
+            complete: false,
+            examples_total: 0,
+            examples_covered: 0,
+            variables: cfg.variables.clone(),
+            rules,
+            config: cfg,
+        }
+    }
+
+    fn fires_everywhere(base: &BaseRules, d: &Decoded) -> bool {
+        let rules = base.fuzzy_rules(d);
+        let mut cursor = vec![0u16; base.inputs.len()];
+        loop {
+            let x: Vec<f64> = cursor
+                .iter()
+                .zip(&base.inputs)
+                .map(|(&i, v)| v.value(i))
+                .collect();
+            let fires = rules.iter().any(|r| {
+                r.antecedent
+                    .iter()
+                    .zip(&x)
+                    .all(|(t, &xi)| t.membership(xi) > 0.0)
+            });
+            if !fires {
+                return false;
+            }
+            if !next_grid_point(&mut cursor, &base.dims) {
+                return true;
+            }
+        }
+    }
+
+    #[test]
+    fn unwidened_terms_are_the_irl_terms() {
+        let file = irl_like(5);
+        let base = BaseRules::new(&file).unwrap();
+        for i in 0..5 {
+            for j in 0..4 {
+                let t = &file.rules[i].inputs[j];
+                assert_eq!(
+                    base.term(i, j, 0),
+                    Trapezoid {
+                        a: t.a,
+                        b: t.b,
+                        c: t.c,
+                        d: t.d
+                    }
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_repair_leaves_no_grid_example_without_a_firing_rule() {
+        let file = irl_like(12);
+        let base = BaseRules::new(&file).unwrap();
+        for genome in [vec![1u8; 12], {
+            let mut g = vec![0u8; 12];
+            g[3] = 2;
+            g[7] = 1;
+            g
+        }] {
+            let d = base.decode(&genome);
+            assert!(fires_everywhere(&base, &d));
+            // The repair only widens.
+            for (k, &i) in d.kept.iter().enumerate() {
+                assert!(d.widen[k].iter().all(|&w| w >= u16::from(genome[i] - 1)));
+            }
+        }
+    }
+
+    #[test]
+    fn the_cap_drops_the_smallest_ff_first() {
+        let file = irl_like(6);
+        let base = BaseRules::new(&file).unwrap();
+        let mut g = vec![1u8, 0, 3, 1, 1, 2];
+        base.cap(&mut g, 3);
+        // FF falls with the index: rules 0, 2 and 3 stay.
+        assert_eq!(g, vec![1, 0, 3, 1, 0, 0]);
+        let d = base.decode(&g);
+        assert_eq!(d.kept, vec![0, 2, 3]);
+        assert_eq!(base.records(&d).len(), 3);
+    }
+
+    #[test]
+    fn shoulders_off_the_grid_are_refused() {
+        let mut file = irl_like(2);
+        file.rules[1].inputs[2].b += 1.0;
+        let err = BaseRules::new(&file).unwrap_err();
+        assert_eq!((err.rule, err.input), (1, 2));
+    }
+}

@@ -1,0 +1,481 @@
+//! The rule-cooperation stage: a second GA that selects IRL rules and
+//! widens the feet of those it keeps, judged in closed loop on the
+//! training suite.
+//!
+//! - [`decode`]: genome → rule base (selection, widening, the coverage
+//!   repair, the rule cap);
+//! - [`objectives`]: the closed-loop fitness and its order;
+//! - [`search`]: the GA of one island.
+//!
+//! Islands evolve in lockstep, one generation per step; every
+//! `migration_interval` generations island `k`'s best `migrants` replace
+//! the worst of island `(k + 1) mod K`. Island `k`'s draws in generation
+//! `g` come from `seed::stream(refine seed, g, k)` alone, and every
+//! individual is driven on the same noise seeds, so the result is a pure
+//! function of (rules, suite, settings, seed, K): the same bytes whatever
+//! the thread count, and after a resume from the checkpoint written after
+//! every generation.
+
+pub mod decode;
+pub mod objectives;
+pub mod search;
+
+use std::path::Path;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::output::{RulesFile, write_atomic};
+use crate::problem::{Role, Variable};
+use crate::sim::batch::BatchSetup;
+use decode::{BaseRules, OffGrid, RefineGenome};
+use objectives::{CostScales, Objectives, SuiteMap, Trial, evaluate};
+use search::{Individual, SearchParams, immigrate, initial_genomes, next_genomes, ranked};
+
+/// The stage's settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RefineSettings {
+    /// The GA of each island.
+    pub search: SearchParams,
+    /// Generations after the initial one.
+    pub generations: u32,
+    /// Islands K.
+    pub islands: u32,
+    /// Generations between migrations.
+    pub migration_interval: u32,
+    /// Individuals each island sends its neighbour.
+    pub migrants: usize,
+    /// Runs per training map (different noise seeds).
+    pub runs_per_map: usize,
+    /// A run ends when the robot stays within 0.25 m of a point this long, s.
+    pub stall_s: f64,
+    /// The cost's weights.
+    pub scales: CostScales,
+}
+
+impl Default for RefineSettings {
+    fn default() -> Self {
+        Self {
+            search: SearchParams {
+                population: 20,
+                crossover_probability: 0.9,
+                mutated_genes: 4.0,
+                max_widen: 3,
+                max_rules: 100,
+                elitism: 1,
+            },
+            generations: 30,
+            islands: 2,
+            migration_interval: 5,
+            migrants: 2,
+            runs_per_map: 2,
+            stall_s: 15.0,
+            scales: CostScales::default(),
+        }
+    }
+}
+
+/// Why a refinement cannot run.
+#[derive(Debug, thiserror::Error)]
+pub enum RefineError {
+    /// A setting is out of range.
+    #[error("{field}: expected {expected}")]
+    Setting {
+        /// The flag or field.
+        field: &'static str,
+        /// What was expected, and what was found.
+        expected: String,
+    },
+    /// The rules' shoulders are not on their variables' grids.
+    #[error("{file}: {source}")]
+    OffGrid {
+        /// The rules file.
+        file: String,
+        /// Where.
+        source: OffGrid,
+    },
+    /// The rules are not a wall-following controller.
+    #[error(
+        "{file}: expected the wall-following variables (RD, DQ, orientation, LV, linear_acceleration, angular_velocity) and at least one rule"
+    )]
+    NotWallFollowing {
+        /// The rules file.
+        file: String,
+    },
+    /// The suite has no map.
+    #[error("the suite has no map")]
+    EmptySuite,
+    /// A checkpoint could not be written or read.
+    #[error("{file}: {message}")]
+    Checkpoint {
+        /// The file.
+        file: String,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+/// The best and the mean of one generation over all islands.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GenerationRecord {
+    /// Generation (0: the initial populations).
+    pub generation: u32,
+    /// The best individual's objectives.
+    pub best: Objectives,
+    /// Mean completed runs.
+    pub mean_completed: f64,
+    /// Mean cost.
+    pub mean_cost: f64,
+    /// Mean rules.
+    pub mean_rules: f64,
+}
+
+/// Where a refinement stands after a generation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RefineState {
+    /// Generations done after the initial one.
+    pub generation: u32,
+    /// The populations, one per island.
+    pub islands: Vec<Vec<Individual>>,
+    /// One record per generation done (the initial one included).
+    pub history: Vec<GenerationRecord>,
+    /// Rule bases driven so far.
+    pub evaluations: u64,
+}
+
+/// A refinement of one rules file on one suite.
+#[derive(Debug)]
+pub struct Refiner<'a> {
+    base: BaseRules,
+    inputs: Vec<Variable>,
+    outputs: Vec<Variable>,
+    trial: Trial<'a>,
+    settings: RefineSettings,
+    seed: u64,
+}
+
+/// Mixed into the seed so the refine streams differ from the IRL stage's.
+const REFINE_SALT: u64 = 0x7265_6669_6e65;
+
+impl<'a> Refiner<'a> {
+    /// Checks the inputs and prepares the trial. `file` names the rules
+    /// in errors; `setup` is the robot the rules were learned for.
+    pub fn new(
+        rules: &RulesFile,
+        file: &str,
+        suite: &'a [SuiteMap],
+        setup: BatchSetup<'a>,
+        settings: RefineSettings,
+        seed: u64,
+    ) -> Result<Self, RefineError> {
+        check_settings(&settings)?;
+        if suite.is_empty() {
+            return Err(RefineError::EmptySuite);
+        }
+        let base = BaseRules::new(rules).map_err(|source| RefineError::OffGrid {
+            file: file.into(),
+            source,
+        })?;
+        let inputs = Variable::of_role(&rules.variables, Role::Input);
+        let outputs = Variable::of_role(&rules.variables, Role::Output);
+        let rule_base = rules.rule_base(crate::fuzzy::Conjunction::Product);
+        if base.is_empty() || crate::controller::FuzzyController::new(rule_base).is_none() {
+            return Err(RefineError::NotWallFollowing { file: file.into() });
+        }
+        let trial = Trial {
+            suite,
+            setup: BatchSetup {
+                stall_s: Some(settings.stall_s),
+                ..setup
+            },
+            runs_per_map: settings.runs_per_map,
+            noise_seed: seed ^ REFINE_SALT,
+            reference_cm: 100.0 * rules.config.wall_following.reference_distance_m,
+            scales: settings.scales,
+        };
+        Ok(Self {
+            base,
+            inputs,
+            outputs,
+            trial,
+            settings,
+            seed: seed ^ REFINE_SALT,
+        })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &RefineSettings {
+        &self.settings
+    }
+
+    /// The IRL rule base decoded from a genome.
+    pub fn base(&self) -> &BaseRules {
+        &self.base
+    }
+
+    /// Drives the genome's rule base on the trial.
+    pub fn evaluate(&self, genome: &[u8]) -> Objectives {
+        let d = self.base.decode(genome);
+        evaluate(
+            &self.trial,
+            &self.inputs,
+            &self.outputs,
+            self.base.fuzzy_rules(&d),
+        )
+    }
+
+    /// The input rule base, every rule as learned (no repair), on the trial.
+    pub fn input_objectives(&self) -> Objectives {
+        let rules = (0..self.base.len())
+            .map(|i| crate::fuzzy::FuzzyRule {
+                antecedent: (0..self.inputs.len())
+                    .map(|j| self.base.term(i, j, 0))
+                    .collect(),
+                consequent: self.base.records[i]
+                    .outputs
+                    .iter()
+                    .map(|o| o.value)
+                    .collect(),
+            })
+            .collect();
+        evaluate(&self.trial, &self.inputs, &self.outputs, rules)
+    }
+
+    fn evaluate_all(&self, genomes: Vec<RefineGenome>) -> Vec<Individual> {
+        genomes
+            .into_par_iter()
+            .map(|genome| {
+                let objectives = self.evaluate(&genome);
+                Individual { genome, objectives }
+            })
+            .collect()
+    }
+
+    fn record(&self, generation: u32, islands: &[Vec<Individual>]) -> GenerationRecord {
+        let all: Vec<&Individual> = islands.iter().flatten().collect();
+        let n = all.len().max(1) as f64;
+        let best = all
+            .iter()
+            .copied()
+            .reduce(|a, b| {
+                if b.objectives.beats(&a.objectives) {
+                    b
+                } else {
+                    a
+                }
+            })
+            .map(|i| i.objectives);
+        GenerationRecord {
+            generation,
+            best: best.unwrap_or(self.input_objectives()),
+            mean_completed: all
+                .iter()
+                .map(|i| f64::from(i.objectives.completed))
+                .sum::<f64>()
+                / n,
+            mean_cost: all.iter().map(|i| i.objectives.cost).sum::<f64>() / n,
+            mean_rules: all
+                .iter()
+                .map(|i| f64::from(i.objectives.rules))
+                .sum::<f64>()
+                / n,
+        }
+    }
+
+    /// The initial populations, evaluated.
+    pub fn init(&self) -> RefineState {
+        let k = self.settings.islands;
+        let genomes: Vec<Vec<RefineGenome>> = (0..k)
+            .map(|island| {
+                let mut rng = crate::seed::stream(self.seed, 0, island);
+                initial_genomes(&self.base, &self.settings.search, island, &mut rng)
+            })
+            .collect();
+        let sizes: Vec<usize> = genomes.iter().map(Vec::len).collect();
+        let mut flat = self
+            .evaluate_all(genomes.into_iter().flatten().collect())
+            .into_iter();
+        let islands: Vec<Vec<Individual>> = sizes
+            .iter()
+            .map(|&s| flat.by_ref().take(s).collect())
+            .collect();
+        let evaluations = sizes.iter().sum::<usize>() as u64;
+        let history = vec![self.record(0, &islands)];
+        RefineState {
+            generation: 0,
+            islands,
+            history,
+            evaluations,
+        }
+    }
+
+    /// Whether every generation is done.
+    pub fn done(&self, state: &RefineState) -> bool {
+        state.generation >= self.settings.generations
+    }
+
+    /// One generation on every island, then the migration if one is due.
+    pub fn step(&self, state: &mut RefineState) {
+        let g = state.generation + 1;
+        let next: Vec<Vec<Result<Individual, RefineGenome>>> = state
+            .islands
+            .iter()
+            .enumerate()
+            .map(|(k, pop)| {
+                let mut rng = crate::seed::stream(self.seed, g, k as u32);
+                next_genomes(&self.base, pop, &self.settings.search, &mut rng)
+            })
+            .collect();
+        let children: Vec<RefineGenome> = next
+            .iter()
+            .flatten()
+            .filter_map(|x| x.as_ref().err().cloned())
+            .collect();
+        state.evaluations += children.len() as u64;
+        let mut evaluated = self.evaluate_all(children).into_iter();
+        state.islands = next
+            .into_iter()
+            .map(|pop| {
+                pop.into_iter()
+                    .filter_map(|x| match x {
+                        Ok(elite) => Some(elite),
+                        Err(_) => evaluated.next(),
+                    })
+                    .collect()
+            })
+            .collect();
+        let k = state.islands.len();
+        let interval = self.settings.migration_interval;
+        if k > 1 && interval > 0 && g.is_multiple_of(interval) && g < self.settings.generations {
+            let emigrants: Vec<Vec<Individual>> = state
+                .islands
+                .iter()
+                .map(|pop| {
+                    ranked(pop)
+                        .into_iter()
+                        .take(self.settings.migrants)
+                        .map(|i| pop[i].clone())
+                        .collect()
+                })
+                .collect();
+            for (from, group) in emigrants.iter().enumerate() {
+                immigrate(&mut state.islands[(from + 1) % k], group);
+            }
+        }
+        state.generation = g;
+        let record = self.record(g, &state.islands);
+        state.history.push(record);
+    }
+
+    /// The best individual over all islands (the first island's on ties).
+    pub fn best<'s>(&self, state: &'s RefineState) -> Option<&'s Individual> {
+        state.islands.iter().flatten().reduce(|a, b| {
+            if b.objectives.beats(&a.objectives) {
+                b
+            } else {
+                a
+            }
+        })
+    }
+
+    /// The rules file of a genome: the input file with the kept rules,
+    /// their feet moved, and the coverage recomputed (every example of
+    /// the grid fires a rule after the repair).
+    pub fn rules_file(&self, input: &RulesFile, genome: &[u8]) -> RulesFile {
+        let d = self.base.decode(genome);
+        let mut out = input.clone();
+        out.rules = self.base.records(&d);
+        out.examples_covered = out.examples_total;
+        out.complete = true;
+        out
+    }
+}
+
+fn check_settings(s: &RefineSettings) -> Result<(), RefineError> {
+    let bad = |field: &'static str, expected: String| Err(RefineError::Setting { field, expected });
+    if s.search.max_rules == 0 {
+        return bad("--max-rules", "at least 1 rule, got 0".into());
+    }
+    if s.search.population < 2 {
+        return bad(
+            "--population",
+            format!("at least 2 individuals, got {}", s.search.population),
+        );
+    }
+    if s.islands == 0 || s.islands > 64 {
+        return bad("--islands", format!("1 to 64 islands, got {}", s.islands));
+    }
+    if s.runs_per_map == 0 {
+        return bad("--runs", "at least 1 run per map, got 0".into());
+    }
+    if s.migrants >= s.search.population {
+        return bad(
+            "migrants",
+            format!(
+                "fewer migrants than the population {}, got {}",
+                s.search.population, s.migrants
+            ),
+        );
+    }
+    if !(s.stall_s.is_finite() && s.stall_s > 0.0) {
+        return bad("stall_s", format!("a time > 0, got {}", s.stall_s));
+    }
+    Ok(())
+}
+
+/// Format tag of a refine checkpoint.
+pub const REFINE_CHECKPOINT_FORMAT: &str = "fuzzy-irl/refine-checkpoint/1";
+
+/// Everything a resume needs: the input, the settings, the state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RefineCheckpoint {
+    /// [`REFINE_CHECKPOINT_FORMAT`].
+    pub format: String,
+    /// The rules refined, whole.
+    pub input: RulesFile,
+    /// Which suite (a name or a folder) it is refined on.
+    pub suite: String,
+    /// The names of the suite's maps, to check a resume sees the same ones.
+    pub maps: Vec<String>,
+    /// The settings.
+    pub settings: RefineSettings,
+    /// The seed.
+    pub seed: u64,
+    /// The state after the last generation done.
+    pub state: RefineState,
+    /// Wall time spent before this checkpoint, s.
+    pub wall_s: f64,
+}
+
+impl RefineCheckpoint {
+    /// Writes it atomically.
+    pub fn save(&self, path: &Path) -> Result<(), RefineError> {
+        let err = |message: String| RefineError::Checkpoint {
+            file: path.display().to_string(),
+            message,
+        };
+        let bytes = bincode::serde::encode_to_vec(self, bincode::config::standard())
+            .map_err(|e| err(format!("cannot encode: {e}")))?;
+        write_atomic(path, &bytes).map_err(|e| err(format!("cannot write: {e}")))
+    }
+
+    /// Reads one.
+    pub fn load(path: &Path) -> Result<Self, RefineError> {
+        let err = |message: String| RefineError::Checkpoint {
+            file: path.display().to_string(),
+            message,
+        };
+        let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
+        let (c, _): (Self, usize) =
+            bincode::serde::decode_from_slice(&bytes, bincode::config::standard())
+                .map_err(|e| err(format!("not a refine checkpoint: {e}")))?;
+        if c.format != REFINE_CHECKPOINT_FORMAT {
+            return Err(err(format!(
+                "expected format {REFINE_CHECKPOINT_FORMAT:?}, got {:?}",
+                c.format
+            )));
+        }
+        Ok(c)
+    }
+}

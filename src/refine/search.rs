@@ -1,0 +1,214 @@
+//! The refine GA on one island: initial population, and one generation
+//! (elitism, binary tournaments, uniform crossover, per-gene mutation,
+//! the rule cap). Each call draws from the stream it is given, so a
+//! generation is a pure function of (seed, generation, island, population).
+
+use rand::{Rng, RngExt};
+use serde::{Deserialize, Serialize};
+
+use crate::refine::decode::{BaseRules, RefineGenome};
+use crate::refine::objectives::Objectives;
+
+/// An evaluated individual.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Individual {
+    /// The genome (capped).
+    pub genome: RefineGenome,
+    /// Its objectives.
+    pub objectives: Objectives,
+}
+
+/// The GA's parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SearchParams {
+    /// Individuals per island.
+    pub population: usize,
+    /// Probability that a child is a uniform crossover of its parents
+    /// (else a copy of the first).
+    pub crossover_probability: f64,
+    /// Expected number of genes a mutation changes per child.
+    pub mutated_genes: f64,
+    /// Largest widening the genome itself holds (the repair may go farther).
+    pub max_widen: u8,
+    /// Most rules a rule base may keep.
+    pub max_rules: usize,
+    /// Best individuals copied unchanged into the next generation.
+    pub elitism: usize,
+}
+
+fn uniform<R: Rng + ?Sized>(rng: &mut R) -> f64 {
+    rng.random::<f64>()
+}
+
+/// The initial genomes of an island: each keeps the `m` rules with the
+/// largest FF (`m` drawn from `max_rules / 4 ..= max_rules`) with feet
+/// widened by 0 or 1, then a few random changes; island 0's first genome
+/// is exactly the top `max_rules` rules by FF, unwidened.
+pub fn initial_genomes<R: Rng + ?Sized>(
+    base: &BaseRules,
+    params: &SearchParams,
+    island: u32,
+    rng: &mut R,
+) -> Vec<RefineGenome> {
+    let n = base.len();
+    let mut by_ff: Vec<usize> = (0..n).collect();
+    by_ff.sort_by(|&a, &b| base.ff[b].cmp(&base.ff[a]).then(a.cmp(&b)));
+    let max = params.max_rules.min(n);
+    (0..params.population)
+        .map(|i| {
+            let mut g = vec![0u8; n];
+            if island == 0 && i == 0 {
+                for &r in &by_ff[..max] {
+                    g[r] = 1;
+                }
+                return g;
+            }
+            let m = rng.random_range((max / 4).max(1)..=max);
+            for &r in &by_ff[..m] {
+                g[r] = 1 + u8::from(rng.random_bool(0.5));
+            }
+            mutate(&mut g, params, rng);
+            base.cap(&mut g, params.max_rules);
+            g
+        })
+        .collect()
+}
+
+/// Changes each gene with probability `mutated_genes / n`: a dropped rule
+/// comes back with a random widening, a kept one is dropped (one time in
+/// three) or widened or narrowed by one step.
+pub fn mutate<R: Rng + ?Sized>(genome: &mut [u8], params: &SearchParams, rng: &mut R) {
+    let p = (params.mutated_genes / genome.len().max(1) as f64).min(1.0);
+    let top = params.max_widen + 1;
+    for g in genome.iter_mut() {
+        if uniform(rng) >= p {
+            continue;
+        }
+        *g = if *g == 0 {
+            rng.random_range(1..=top)
+        } else {
+            match rng.random_range(0..3) {
+                0 => 0,
+                1 => (*g + 1).min(top),
+                _ => (*g - 1).max(1),
+            }
+        };
+    }
+}
+
+/// The index of the winner of a binary tournament.
+fn tournament<R: Rng + ?Sized>(pop: &[Individual], rng: &mut R) -> usize {
+    let a = rng.random_range(0..pop.len());
+    let b = rng.random_range(0..pop.len());
+    if pop[b].objectives.beats(&pop[a].objectives) {
+        b
+    } else {
+        a
+    }
+}
+
+/// Ranks a population, best first (ties keep their order).
+pub fn ranked(pop: &[Individual]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..pop.len()).collect();
+    order.sort_by(|&a, &b| pop[a].objectives.rank(&pop[b].objectives).then(a.cmp(&b)));
+    order
+}
+
+/// The next generation's genomes: the `elitism` best unchanged (and
+/// not re-evaluated: they come back as `Ok`), the rest children to
+/// evaluate (`Err`).
+pub fn next_genomes<R: Rng + ?Sized>(
+    base: &BaseRules,
+    pop: &[Individual],
+    params: &SearchParams,
+    rng: &mut R,
+) -> Vec<Result<Individual, RefineGenome>> {
+    let order = ranked(pop);
+    let mut out: Vec<Result<Individual, RefineGenome>> = order
+        .iter()
+        .take(params.elitism.min(pop.len()))
+        .map(|&i| Ok(pop[i].clone()))
+        .collect();
+    while out.len() < params.population {
+        let (a, b) = (tournament(pop, rng), tournament(pop, rng));
+        let mut child = pop[a].genome.clone();
+        if uniform(rng) < params.crossover_probability {
+            for (c, &o) in child.iter_mut().zip(&pop[b].genome) {
+                if rng.random_bool(0.5) {
+                    *c = o;
+                }
+            }
+        }
+        mutate(&mut child, params, rng);
+        base.cap(&mut child, params.max_rules);
+        out.push(Err(child));
+    }
+    out
+}
+
+/// Replaces the worst individuals of `pop` by `immigrants` (best first in,
+/// worst first out).
+pub fn immigrate(pop: &mut [Individual], immigrants: &[Individual]) {
+    let order = ranked(pop);
+    for (slot, m) in order.iter().rev().zip(immigrants) {
+        pop[*slot] = m.clone();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ind(genome: Vec<u8>, completed: u32, cost: f64) -> Individual {
+        Individual {
+            genome,
+            objectives: Objectives {
+                completed,
+                runs: 4,
+                collisions: 0,
+                rd_error_cm: 0.0,
+                velocity_cm_s: 0.0,
+                velocity_change_cm_s: 0.0,
+                progress_of_failed: 0.0,
+                no_rule_steps: 0,
+                rules: 1,
+                cost,
+            },
+        }
+    }
+
+    #[test]
+    fn immigrants_replace_the_worst() {
+        let mut pop = vec![
+            ind(vec![1], 3, 1.0),
+            ind(vec![2], 1, 1.0),
+            ind(vec![3], 2, 1.0),
+        ];
+        immigrate(&mut pop, &[ind(vec![9], 4, 0.0)]);
+        assert_eq!(
+            pop.iter().map(|i| i.genome[0]).collect::<Vec<_>>(),
+            [1, 9, 3]
+        );
+        assert_eq!(ranked(&pop), [1, 0, 2]);
+    }
+
+    #[test]
+    fn mutation_keeps_genes_in_range() {
+        let params = SearchParams {
+            population: 4,
+            crossover_probability: 0.9,
+            mutated_genes: 50.0,
+            max_widen: 3,
+            max_rules: 100,
+            elitism: 1,
+        };
+        let mut rng = crate::seed::stream(1, 2, 3);
+        let mut g = vec![0u8; 100];
+        for _ in 0..20 {
+            mutate(&mut g, &params, &mut rng);
+            assert!(g.iter().all(|&x| x <= 4));
+        }
+        assert!(g.iter().any(|&x| x > 0));
+    }
+}

@@ -1,0 +1,215 @@
+//! End-to-end tests of `fuzzy-irl refine` through the binary, on a rule
+//! base learned from the small test configuration.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{ok, run, small};
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
+}
+
+fn small_rules(dir: &Path) -> PathBuf {
+    let out = dir.join("learn");
+    ok(&[
+        "learn",
+        "--quiet",
+        "--config",
+        small().to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    out.join("rules.json")
+}
+
+/// A quick refinement: 2 islands of 4, 3 generations, 1 run per map.
+fn refine(rules: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "refine",
+        "--quiet",
+        "--rules",
+        rules.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--generations",
+        "3",
+        "--population",
+        "4",
+        "--runs",
+        "1",
+        "--max-rules",
+        "20",
+    ];
+    args.extend_from_slice(extra);
+    ok(&args)
+}
+
+/// refine.json without what depends on the machine (time, threads).
+fn report_without_timing(p: &Path) -> serde_json::Value {
+    let mut r = json(p);
+    let o = r.as_object_mut().unwrap();
+    o.remove("wall_s");
+    o.remove("threads");
+    r
+}
+
+#[test]
+fn refine_is_byte_identical_across_threads_and_a_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let rules = small_rules(dir.path());
+    let (one, two, resumed) = (
+        dir.path().join("t1"),
+        dir.path().join("t2"),
+        dir.path().join("r"),
+    );
+    refine(&rules, &one, &["--threads", "1"]);
+    refine(&rules, &two, &["--threads", "2"]);
+    let bytes = |d: &Path| std::fs::read(d.join("rules.json")).unwrap();
+    assert_eq!(bytes(&one), bytes(&two));
+    assert_eq!(
+        report_without_timing(&one.join("refine.json")),
+        report_without_timing(&two.join("refine.json"))
+    );
+    // Stopped after one generation (as a kill between checkpoints would),
+    // then resumed: the same bytes.
+    refine(&rules, &resumed, &["--stop-after", "1"]);
+    assert!(resumed.join("checkpoint.bin").is_file() && !resumed.join("rules.json").exists());
+    ok(&["refine", "--quiet", "--resume", resumed.to_str().unwrap()]);
+    assert_eq!(bytes(&one), bytes(&resumed));
+    assert_eq!(
+        report_without_timing(&one.join("refine.json")),
+        report_without_timing(&resumed.join("refine.json"))
+    );
+}
+
+#[test]
+fn rules_json_holds_exactly_the_selected_rules_and_never_completes_less() {
+    let dir = tempfile::tempdir().unwrap();
+    let rules = small_rules(dir.path());
+    let out = dir.path().join("r");
+    refine(&rules, &out, &[]);
+    let input = json(&rules);
+    let refined = json(&out.join("rules.json"));
+    let report = json(&out.join("refine.json"));
+    let chosen = &report["chosen"];
+    assert!(chosen["completed"].as_u64() >= report["input"]["completed"].as_u64());
+    let kept: Vec<usize> = report["kept"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|k| k.as_u64().unwrap() as usize)
+        .collect();
+    let out_rules = refined["rules"].as_array().unwrap();
+    assert_eq!(out_rules.len(), kept.len());
+    assert_eq!(chosen["rules"].as_u64().unwrap() as usize, kept.len());
+    if report["kept_input"] == false {
+        assert!(kept.len() <= 20);
+    }
+    for (r, &k) in out_rules.iter().zip(&kept) {
+        let i = &input["rules"][k];
+        for f in ["outputs", "ff", "asf", "genes"] {
+            assert_eq!(r[f], i[f], "rule {k}: {f}");
+        }
+        for (t, u) in r["inputs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(i["inputs"].as_array().unwrap())
+        {
+            assert_eq!(
+                (&t["b"], &t["c"]),
+                (&u["b"], &u["c"]),
+                "rule {k}: the core moved"
+            );
+            assert!(t["a"].as_f64() <= u["a"].as_f64() && t["d"].as_f64() >= u["d"].as_f64());
+        }
+    }
+    // The refined rules drive and export like learned ones.
+    let sim = dir.path().join("sim");
+    ok(&[
+        "simulate",
+        "--quiet",
+        "--rules",
+        out.join("rules.json").to_str().unwrap(),
+        "--runs",
+        "1",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    let o = ok(&[
+        "export",
+        "--rules",
+        out.join("rules.json").to_str().unwrap(),
+        "--format",
+        "fll",
+    ]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("RuleBlock"));
+}
+
+#[test]
+fn bad_input_exits_2_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let rules = small_rules(dir.path());
+    let out = dir.path().join("out");
+    let (r, o) = (rules.to_str().unwrap(), out.to_str().unwrap());
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let unsolvable = dir.path().join("unsolvable");
+    std::fs::create_dir(&unsolvable).unwrap();
+    std::fs::write(
+        unsolvable.join("narrow.toml"),
+        "name = \"narrow\"\nmax_time_s = 100.0\n[start]\nx_m = 1.0\ny_m = 0.35\nheading_deg = 0.0\n\
+         [[wall]]\npoints_m = [[0.0, 0.0], [10.0, 0.0], [10.0, 8.0], [0.0, 8.0]]\nclosed = true\n\
+         [[wall]]\npoints_m = [[0.7, 0.7], [9.3, 0.7], [9.3, 7.3], [0.7, 7.3]]\nclosed = true\n",
+    )
+    .unwrap();
+    let not_rules = dir.path().join("not_rules.json");
+    std::fs::write(&not_rules, "{\"format\": \"something else\"}").unwrap();
+    let mut toy = json(&rules);
+    toy["variables"][0]["name"] = "X".into();
+    for rule in toy["rules"].as_array_mut().unwrap() {
+        rule["inputs"][0]["variable"] = "X".into();
+    }
+    let other_problem = dir.path().join("other.json");
+    std::fs::write(&other_problem, serde_json::to_vec(&toy).unwrap()).unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--rules", r, "--max-rules", "0"], "--max-rules"),
+        (vec!["--rules", r, "--population", "1"], "--population"),
+        (vec!["--rules", r, "--islands", "0"], "--islands"),
+        (
+            vec!["--rules", r, "--suite", empty.to_str().unwrap()],
+            "no .toml file",
+        ),
+        (
+            vec!["--rules", r, "--suite", unsolvable.to_str().unwrap()],
+            "not solvable",
+        ),
+        (vec!["--rules", r, "--suite", "holdout"], "holdout"),
+        (
+            vec!["--rules", not_rules.to_str().unwrap()],
+            "not_rules.json",
+        ),
+        (
+            vec!["--rules", other_problem.to_str().unwrap()],
+            "wall-following variables",
+        ),
+        (
+            vec!["--resume", dir.path().to_str().unwrap()],
+            "checkpoint.bin",
+        ),
+    ];
+    for (extra, needle) in cases {
+        let mut args = vec!["refine", "--quiet"];
+        if !extra.contains(&"--resume") {
+            args.extend(["--out", o]);
+        }
+        args.extend(extra.iter().copied());
+        let res = run(&args);
+        let err = String::from_utf8_lossy(&res.stderr);
+        assert_eq!(res.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?} wrote something");
+    }
+}
