@@ -142,6 +142,8 @@ impl Perception {
 pub struct Perceiver {
     config: PerceptionConfig,
     angles_rad: Vec<f64>,
+    /// Per sensor: the unit vector of its axis, `(cos, sin)` of its angle.
+    axes: Vec<Vec2>,
     body_radius_m: f64,
     half_beam_rad: f64,
 }
@@ -153,6 +155,12 @@ impl Perceiver {
             config: config.clone(),
             angles_rad: (0..sonar.count)
                 .map(|k| sonar.sensor_angle_rad(k))
+                .collect(),
+            axes: (0..sonar.count)
+                .map(|k| {
+                    let a = sonar.sensor_angle_rad(k);
+                    Vec2::new(a.cos(), a.sin())
+                })
                 .collect(),
             body_radius_m,
             half_beam_rad: sonar.beam_width_deg.to_radians() / 2.0,
@@ -224,7 +232,7 @@ impl Perceiver {
     /// along its cone (something stands between the robot and that wall).
     fn nearer_than_line(&self, fit: &LineFit, k: usize, r: f64) -> bool {
         let axis = self.angles_rad[k];
-        let from = Vec2::new(axis.cos(), axis.sin()) * self.body_radius_m;
+        let from = self.axes[k] * self.body_radius_m;
         // Normal from the robot's centre towards the line.
         let mut n = Vec2::new(-fit.direction.y, fit.direction.x);
         if n.dot(&fit.point) < 0.0 {
@@ -253,22 +261,24 @@ impl Perceiver {
                 .iter()
                 .map(|&(k, r)| {
                     let axis = self.angles_rad[k];
-                    let ray = match normal_angle {
+                    let dir = match normal_angle {
                         Some(beta) => {
                             let off = crate::sim::robot::wrap_angle(beta - axis);
-                            axis + off.clamp(-self.half_beam_rad, self.half_beam_rad)
+                            let ray = axis + off.clamp(-self.half_beam_rad, self.half_beam_rad);
+                            Vec2::new(ray.cos(), ray.sin())
                         }
-                        None => axis,
+                        None => self.axes[k],
                     };
-                    Vec2::new(axis.cos(), axis.sin()) * self.body_radius_m
-                        + Vec2::new(ray.cos(), ray.sin()) * r
+                    self.axes[k] * self.body_radius_m + dir * r
                 })
                 .collect()
         };
-        let mut fit = fit_line(&place(None), f64::INFINITY)?;
+        let on_axes = place(None);
+        let mut fit = fit_line(&on_axes, f64::INFINITY)?;
+        // Which side of the robot the echoes are on.
+        let centroid_side = on_axes.iter().fold(Vec2::zeros(), |a, p| a + p);
         for _ in 0..3 {
             // The normal from the robot's centre towards the line.
-            let centroid_side = place(None).iter().fold(Vec2::zeros(), |a, p| a + p);
             let mut n = Vec2::new(-fit.direction.y, fit.direction.x);
             if n.dot(&centroid_side) < 0.0 {
                 n = -n;

@@ -6,7 +6,7 @@ use rand::Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
-use crate::sim::geometry::{Segment, cast, unit};
+use crate::sim::geometry::{Segment, Vec2, cast, unit};
 use crate::sim::robot::RobotState;
 
 /// Sonar ring parameters (defaults: a Nomad 200's 16 Polaroid sensors).
@@ -100,9 +100,15 @@ impl SonarConfig {
 pub struct SonarRing {
     config: SonarConfig,
     body_radius_m: f64,
-    /// Ray offsets within a beam, radians.
-    offsets: Vec<f64>,
+    /// Per sensor: its axis in the robot's frame (a unit vector, x ahead,
+    /// y left) and the directions of its rays in that frame.
+    beams: Vec<(Vec2, Vec<Vec2>)>,
     noise: Option<Normal<f64>>,
+}
+
+/// `v` turned by the angle whose cosine and sine are `cos`, `sin`.
+fn turned(v: &Vec2, cos: f64, sin: f64) -> Vec2 {
+    Vec2::new(cos * v.x - sin * v.y, sin * v.x + cos * v.y)
 }
 
 impl SonarRing {
@@ -110,7 +116,7 @@ impl SonarRing {
     pub fn new(config: &SonarConfig, body_radius_m: f64) -> Self {
         let n = config.rays_per_beam;
         let half = config.beam_width_deg.to_radians() / 2.0;
-        let offsets = (0..n)
+        let offsets: Vec<f64> = (0..n)
             .map(|i| {
                 if n == 1 {
                     0.0
@@ -119,13 +125,19 @@ impl SonarRing {
                 }
             })
             .collect();
+        let beams = (0..config.count)
+            .map(|k| {
+                let axis = config.sensor_angle_rad(k);
+                (unit(axis), offsets.iter().map(|o| unit(axis + o)).collect())
+            })
+            .collect();
         let noise = (config.noise_sd_m > 0.0)
             .then(|| Normal::new(0.0, config.noise_sd_m).ok())
             .flatten();
         Self {
             config: config.clone(),
             body_radius_m,
-            offsets,
+            beams,
             noise,
         }
     }
@@ -146,13 +158,14 @@ impl SonarRing {
     ) {
         out.clear();
         let c = &self.config;
-        for k in 0..c.count {
-            let axis = robot.heading_rad + c.sensor_angle_rad(k);
-            let origin = robot.position + unit(axis) * self.body_radius_m;
-            let nearest = self
-                .offsets
+        // The robot-frame directions turned by the heading: one sine and
+        // cosine per reading instead of one per ray.
+        let (sin, cos) = robot.heading_rad.sin_cos();
+        for (axis, rays) in &self.beams {
+            let origin = robot.position + turned(axis, cos, sin) * self.body_radius_m;
+            let nearest = rays
                 .iter()
-                .filter_map(|o| cast(walls, &origin, &unit(axis + o), c.max_range_m))
+                .filter_map(|d| cast(walls, &origin, &turned(d, cos, sin), c.max_range_m))
                 .min_by(f64::total_cmp);
             let reading = nearest.and_then(|r| {
                 let noisy = r + self.noise.map_or(0.0, |n| n.sample(rng));
@@ -166,7 +179,6 @@ impl SonarRing {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::geometry::Vec2;
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
 
