@@ -89,8 +89,17 @@ fn rules_json_holds_exactly_the_selected_rules_and_never_completes_less() {
     let dir = tempfile::tempdir().unwrap();
     let rules = small_rules(dir.path());
     let out = dir.path().join("r");
-    refine(&rules, &out, &[]);
-    let input = json(&rules);
+    refine(&rules, &out, &["--tune-outputs", "0"]);
+    check_selection(&rules, &out, 0);
+    // With output tuning (the default, 2 steps) the crisp values move at
+    // most 2 grid steps.
+    let tuned = dir.path().join("tuned");
+    refine(&rules, &tuned, &[]);
+    check_selection(&rules, &tuned, 2);
+}
+
+fn check_selection(rules: &Path, out: &Path, shift: u8) {
+    let input = json(rules);
     let refined = json(&out.join("rules.json"));
     let report = json(&out.join("refine.json"));
     let chosen = &report["chosen"];
@@ -107,10 +116,37 @@ fn rules_json_holds_exactly_the_selected_rules_and_never_completes_less() {
     if report["kept_input"] == false {
         assert!(kept.len() <= 20);
     }
+    let precision: Vec<f64> = input["variables"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|v| v["role"] == "output")
+        .map(|v| v["precision"].as_f64().unwrap())
+        .collect();
     for (r, &k) in out_rules.iter().zip(&kept) {
         let i = &input["rules"][k];
-        for f in ["outputs", "ff", "asf", "genes"] {
+        for f in ["ff", "asf"] {
             assert_eq!(r[f], i[f], "rule {k}: {f}");
+        }
+        for (q, (o, p)) in r["outputs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(&precision)
+            .enumerate()
+        {
+            let (x, y) = (
+                o["value"].as_f64().unwrap(),
+                i["outputs"][q]["value"].as_f64().unwrap(),
+            );
+            assert!(
+                (x - y).abs() <= f64::from(shift) * p + 1e-9,
+                "rule {k}: output {q} moved {x} -> {y}"
+            );
+        }
+        if shift == 0 {
+            assert_eq!(r["outputs"], i["outputs"]);
+            assert_eq!(r["genes"], i["genes"]);
         }
         for (t, u) in r["inputs"]
             .as_array()
@@ -127,7 +163,7 @@ fn rules_json_holds_exactly_the_selected_rules_and_never_completes_less() {
         }
     }
     // The refined rules drive and export like learned ones.
-    let sim = dir.path().join("sim");
+    let sim = out.join("sim");
     ok(&[
         "simulate",
         "--quiet",

@@ -54,6 +54,10 @@ pub struct RefineArgs {
     /// Runs per map (different sonar-noise seeds, the same for every individual).
     #[arg(long, value_name = "R", conflicts_with = "resume")]
     pub runs: Option<usize>,
+    /// Output tuning: each kept rule's crisp outputs may move up to this
+    /// many grid steps either way (default 2; 0: the consequents stay as learned).
+    #[arg(long, value_name = "STEPS", conflicts_with = "resume")]
+    pub tune_outputs: Option<u8>,
     /// Output folder.
     #[arg(
         long,
@@ -177,6 +181,9 @@ pub fn run(args: RefineArgs) -> Result<(), Failure> {
             if let Some(r) = args.runs {
                 s.runs_per_map = r;
             }
+            if let Some(t) = args.tune_outputs {
+                s.search.output_shift_steps = t;
+            }
             let seed = args.seed.unwrap_or(input.seed);
             (
                 input,
@@ -191,6 +198,11 @@ pub fn run(args: RefineArgs) -> Result<(), Failure> {
         }
     };
     let sim = input.config.simulator.clone();
+    if suite == "evaluation" && !args.quiet {
+        eprintln!(
+            "warning: refining on the evaluation suite: what it then reports there measures the set the rules were chosen on"
+        );
+    }
     let maps = suite_maps(&suite, sim.body_radius_m(), &sim)?;
     let map_names: Vec<String> = maps.iter().map(|m| m.env.name.clone()).collect();
     let refiner = Refiner::new(
@@ -342,6 +354,7 @@ pub fn default_args(rules: PathBuf, out: PathBuf, threads: Option<usize>) -> Ref
         generations: None,
         population: None,
         runs: None,
+        tune_outputs: None,
         out,
         resume: None,
         threads,

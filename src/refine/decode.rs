@@ -4,7 +4,10 @@
 //!
 //! Gene `i` is 0 when IRL rule `i` is dropped, and `1 + w` when it is kept
 //! with its feet moved `w` grid steps outwards on every input (the core
-//! `[b, c]` stays). On the example grid a rule with feet `w` steps out
+//! `[b, c]` stays). With output tuning (`shift_steps = s > 0`) the genome
+//! goes on with one gene per rule and output, `0 ..= 2s`: the rule's crisp
+//! value on that output moves `gene − s` steps of its grid (clamped to the
+//! universe; lateral tuning of the consequent). On the example grid a rule with feet `w` steps out
 //! fires on the index box `b − w ..= c + w` (its feet themselves have
 //! membership 0). After decoding, the repair walks the grid in row-major
 //! order; an example where no kept rule fires widens, input by input, the
@@ -33,6 +36,12 @@ pub struct BaseRules {
     pub records: Vec<RuleRecord>,
     /// Grid steps per input.
     pub dims: Vec<usize>,
+    /// The output variables.
+    pub outputs: Vec<Variable>,
+    /// Per rule, per output: the grid index of its crisp value.
+    pub out_index: Vec<Vec<u16>>,
+    /// Largest shift of an output value, grid steps (0: outputs stay).
+    pub shift_steps: u8,
 }
 
 /// A decoded genome.
@@ -43,6 +52,8 @@ pub struct Decoded {
     /// Per kept rule, per input: how many steps its feet moved out (the
     /// genome's widening plus the repair's).
     pub widen: Vec<Vec<u16>>,
+    /// Per kept rule, per output: the grid index of its crisp value.
+    pub outputs: Vec<Vec<u16>>,
 }
 
 /// Why a rules file cannot be refined.
@@ -64,9 +75,11 @@ pub struct OffGrid {
 }
 
 impl BaseRules {
-    /// Reads the cores of every rule of `file` (already validated).
-    pub fn new(file: &RulesFile) -> Result<Self, OffGrid> {
+    /// Reads the cores of every rule of `file` (already validated);
+    /// `shift_steps` is the output tuning's range (0: none).
+    pub fn new(file: &RulesFile, shift_steps: u8) -> Result<Self, OffGrid> {
         let inputs = Variable::of_role(&file.variables, Role::Input);
+        let outputs = Variable::of_role(&file.variables, Role::Output);
         let mut cores = Vec::with_capacity(file.rules.len());
         for (r, rule) in file.rules.iter().enumerate() {
             let mut core = Vec::with_capacity(inputs.len());
@@ -86,18 +99,50 @@ impl BaseRules {
             }
             cores.push(core);
         }
+        let out_index = file
+            .rules
+            .iter()
+            .map(|r| {
+                r.outputs
+                    .iter()
+                    .zip(&outputs)
+                    .map(|(o, v)| v.nearest_index(o.value))
+                    .collect()
+            })
+            .collect();
         Ok(Self {
             dims: inputs.iter().map(Variable::steps).collect(),
             inputs,
             cores,
             ff: file.rules.iter().map(|r| r.ff).collect(),
             records: file.rules.clone(),
+            outputs,
+            out_index,
+            shift_steps,
         })
     }
 
-    /// Number of IRL rules (genes).
+    /// Number of IRL rules (the selection genes).
     pub fn len(&self) -> usize {
         self.cores.len()
+    }
+
+    /// Genes of a genome: the selection genes, then (with output tuning)
+    /// one per rule and output.
+    pub fn genome_len(&self) -> usize {
+        if self.shift_steps == 0 {
+            self.len()
+        } else {
+            self.len() * (1 + self.outputs.len())
+        }
+    }
+
+    /// The genome that keeps `selection` (one gene per rule) with every
+    /// output where it was.
+    pub fn genome(&self, selection: &[u8]) -> RefineGenome {
+        let mut g = selection.to_vec();
+        g.resize(self.genome_len(), self.shift_steps);
+        g
     }
 
     /// Whether there are no rules.
@@ -108,7 +153,8 @@ impl BaseRules {
     /// Caps the kept rules at `max_rules`, dropping the kept rules with
     /// the smallest FF (the later one first on ties). Changes `genome`.
     pub fn cap(&self, genome: &mut [u8], max_rules: usize) {
-        let mut kept: Vec<usize> = (0..genome.len()).filter(|&i| genome[i] > 0).collect();
+        let n = self.len().min(genome.len());
+        let mut kept: Vec<usize> = (0..n).filter(|&i| genome[i] > 0).collect();
         if kept.len() <= max_rules {
             return;
         }
@@ -121,14 +167,38 @@ impl BaseRules {
     /// Decodes a genome (already capped) and repairs its coverage of the
     /// example grid.
     pub fn decode(&self, genome: &[u8]) -> Decoded {
-        let kept: Vec<usize> = (0..genome.len()).filter(|&i| genome[i] > 0).collect();
+        let n = self.len().min(genome.len());
+        let kept: Vec<usize> = (0..n).filter(|&i| genome[i] > 0).collect();
         let n_in = self.inputs.len();
+        let n_out = self.outputs.len();
         let mut widen: Vec<Vec<u16>> = kept
             .iter()
             .map(|&i| vec![u16::from(genome[i] - 1); n_in])
             .collect();
+        let s = i32::from(self.shift_steps);
+        let outputs: Vec<Vec<u16>> = kept
+            .iter()
+            .map(|&i| {
+                (0..n_out)
+                    .map(|k| {
+                        let base = i32::from(self.out_index[i][k]);
+                        let gene = genome.get(n + i * n_out + k).map_or(s, |&g| i32::from(g));
+                        let last = self.outputs[k].steps() as i32 - 1;
+                        if s == 0 {
+                            base as u16
+                        } else {
+                            (base + gene - s).clamp(0, last) as u16
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
         if kept.is_empty() {
-            return Decoded { kept, widen };
+            return Decoded {
+                kept,
+                widen,
+                outputs,
+            };
         }
         // Per kept rule, per input: the box it fires on, [lo, hi].
         let mut lo: Vec<Vec<i32>> = Vec::with_capacity(kept.len());
@@ -185,7 +255,11 @@ impl BaseRules {
                 break;
             }
         }
-        Decoded { kept, widen }
+        Decoded {
+            kept,
+            widen,
+            outputs,
+        }
     }
 
     /// The trapezoid of rule `i`'s term on input `j` with feet `w` steps
@@ -213,26 +287,44 @@ impl BaseRules {
         d.kept
             .iter()
             .zip(&d.widen)
-            .map(|(&i, w)| FuzzyRule {
+            .zip(&d.outputs)
+            .map(|((&i, w), out)| FuzzyRule {
                 antecedent: (0..self.inputs.len())
                     .map(|j| self.term(i, j, w[j]))
                     .collect(),
-                consequent: self.records[i].outputs.iter().map(|o| o.value).collect(),
+                consequent: out
+                    .iter()
+                    .zip(&self.outputs)
+                    .map(|(&x, v)| v.value(x))
+                    .collect(),
             })
             .collect()
     }
 
     /// The rules of a decoded genome, as `rules.json` records (the IRL
-    /// record with its feet moved).
+    /// record with its feet moved and, with output tuning, its crisp values
+    /// moved; the output genes then name the new grid index as `b = c`).
     pub fn records(&self, d: &Decoded) -> Vec<RuleRecord> {
+        let n_in = self.inputs.len();
         d.kept
             .iter()
             .zip(&d.widen)
-            .map(|(&i, w)| {
+            .zip(&d.outputs)
+            .map(|((&i, w), out)| {
                 let mut r = self.records[i].clone();
-                r.inputs = (0..self.inputs.len())
+                r.inputs = (0..n_in)
                     .map(|j| InputTerm::new(&self.inputs[j].name, self.term(i, j, w[j])))
                     .collect();
+                for (k, (&x, v)) in out.iter().zip(&self.outputs).enumerate() {
+                    if x != self.out_index[i][k] {
+                        r.outputs[k].value = v.value(x);
+                        for g in [2 * (n_in + k), 2 * (n_in + k) + 1] {
+                            if let Some(gene) = r.genes.get_mut(g) {
+                                *gene = x;
+                            }
+                        }
+                    }
+                }
                 r
             })
             .collect()
@@ -314,7 +406,7 @@ mod tests {
     #[test]
     fn unwidened_terms_are_the_irl_terms() {
         let file = irl_like(5);
-        let base = BaseRules::new(&file).unwrap();
+        let base = BaseRules::new(&file, 0).unwrap();
         for i in 0..5 {
             for j in 0..4 {
                 let t = &file.rules[i].inputs[j];
@@ -334,7 +426,7 @@ mod tests {
     #[test]
     fn the_repair_leaves_no_grid_example_without_a_firing_rule() {
         let file = irl_like(12);
-        let base = BaseRules::new(&file).unwrap();
+        let base = BaseRules::new(&file, 0).unwrap();
         for genome in [vec![1u8; 12], {
             let mut g = vec![0u8; 12];
             g[3] = 2;
@@ -353,7 +445,7 @@ mod tests {
     #[test]
     fn the_cap_drops_the_smallest_ff_first() {
         let file = irl_like(6);
-        let base = BaseRules::new(&file).unwrap();
+        let base = BaseRules::new(&file, 0).unwrap();
         let mut g = vec![1u8, 0, 3, 1, 1, 2];
         base.cap(&mut g, 3);
         // FF falls with the index: rules 0, 2 and 3 stay.
@@ -364,10 +456,31 @@ mod tests {
     }
 
     #[test]
+    fn output_genes_move_the_crisp_values_within_their_grid() {
+        let file = irl_like(3);
+        let base = BaseRules::new(&file, 2).unwrap();
+        assert_eq!(base.genome_len(), 3 * 3);
+        // Rules keep their outputs (every value is the lower end, index 0)
+        // at the centre gene 2; gene 4 moves 2 steps up, gene 0 would move
+        // below the universe and stays at its lower end.
+        let mut g = base.genome(&[1, 1, 0]);
+        assert_eq!(&g[3..], &[2, 2, 2, 2, 2, 2]);
+        g[3] = 4;
+        g[5] = 0;
+        let d = base.decode(&g);
+        assert_eq!(d.outputs, vec![vec![2, 0], vec![0, 0]]);
+        let recs = base.records(&d);
+        let v = &base.outputs[0];
+        assert_eq!(recs[0].outputs[0].value, v.value(2));
+        assert_eq!(recs[1].outputs, file.rules[1].outputs);
+        assert_eq!(base.fuzzy_rules(&d)[0].consequent[0], v.value(2));
+    }
+
+    #[test]
     fn shoulders_off_the_grid_are_refused() {
         let mut file = irl_like(2);
         file.rules[1].inputs[2].b += 1.0;
-        let err = BaseRules::new(&file).unwrap_err();
+        let err = BaseRules::new(&file, 0).unwrap_err();
         assert_eq!((err.rule, err.input), (1, 2));
     }
 }

@@ -64,6 +64,7 @@ impl Default for RefineSettings {
                 max_widen: 3,
                 max_rules: 100,
                 elitism: 1,
+                output_shift_steps: 2,
             },
             generations: 30,
             islands: 2,
@@ -173,9 +174,11 @@ impl<'a> Refiner<'a> {
         if suite.is_empty() {
             return Err(RefineError::EmptySuite);
         }
-        let base = BaseRules::new(rules).map_err(|source| RefineError::OffGrid {
-            file: file.into(),
-            source,
+        let base = BaseRules::new(rules, settings.search.output_shift_steps).map_err(|source| {
+            RefineError::OffGrid {
+                file: file.into(),
+                source,
+            }
         })?;
         let inputs = Variable::of_role(&rules.variables, Role::Input);
         let outputs = Variable::of_role(&rules.variables, Role::Output);
@@ -268,7 +271,7 @@ impl<'a> Refiner<'a> {
             .map(|i| i.objectives);
         GenerationRecord {
             generation,
-            best: best.unwrap_or(self.input_objectives()),
+            best: best.unwrap_or_else(|| self.input_objectives()),
             mean_completed: all
                 .iter()
                 .map(|i| f64::from(i.objectives.completed))
@@ -416,6 +419,12 @@ fn check_settings(s: &RefineSettings) -> Result<(), RefineError> {
                 "fewer migrants than the population {}, got {}",
                 s.search.population, s.migrants
             ),
+        );
+    }
+    if s.search.output_shift_steps > 10 {
+        return bad(
+            "--tune-outputs",
+            format!("0 to 10 grid steps, got {}", s.search.output_shift_steps),
         );
     }
     if !(s.stall_s.is_finite() && s.stall_s > 0.0) {

@@ -50,18 +50,24 @@ pub struct Objectives {
     pub cost: f64,
 }
 
-/// The weights of the cost: one unit of cost per this much of each.
+/// The weights of the cost: one unit of cost per this much of each beyond
+/// its goal (a behaviour that meets a goal costs nothing for it, so
+/// driving slower to change velocity less is not rewarded).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CostScales {
-    /// Per cm of RD error.
+    /// Per cm of RD error above `rd_error_goal_cm`.
     pub rd_error_cm: f64,
+    /// The RD error below which no cost is counted, cm.
+    pub rd_error_goal_cm: f64,
     /// Per cm/s of velocity below `velocity_goal_cm_s`.
     pub velocity_cm_s: f64,
     /// The velocity above which no cost is counted, cm/s.
     pub velocity_goal_cm_s: f64,
-    /// Per cm/s of velocity change.
+    /// Per cm/s of velocity change above `velocity_change_goal_cm_s`.
     pub velocity_change_cm_s: f64,
+    /// The velocity change below which no cost is counted, cm/s.
+    pub velocity_change_goal_cm_s: f64,
     /// Per rule.
     pub rules: f64,
     /// Per failed run: this much cost times the share of the path not covered.
@@ -72,9 +78,11 @@ impl Default for CostScales {
     fn default() -> Self {
         Self {
             rd_error_cm: 5.0,
+            rd_error_goal_cm: 5.0,
             velocity_cm_s: 5.0,
             velocity_goal_cm_s: 0.85 * 61.0,
             velocity_change_cm_s: 1.0,
+            velocity_change_goal_cm_s: 3.0,
             rules: 100.0,
             failed_run: 0.5,
         }
@@ -200,9 +208,9 @@ fn summarise(trial: &Trial<'_>, rules: u32, runs: &[RunOutcome]) -> Objectives {
         // Nothing completed: the worst behaviour the cost can say.
         3.0
     } else {
-        rd_error_cm / s.rd_error_cm
+        (rd_error_cm - s.rd_error_goal_cm).max(0.0) / s.rd_error_cm
             + (s.velocity_goal_cm_s - velocity_cm_s).max(0.0) / s.velocity_cm_s
-            + velocity_change_cm_s / s.velocity_change_cm_s
+            + (velocity_change_cm_s - s.velocity_change_goal_cm_s).max(0.0) / s.velocity_change_cm_s
     };
     Objectives {
         completed: done.len() as u32,

@@ -35,6 +35,9 @@ pub struct SearchParams {
     pub max_rules: usize,
     /// Best individuals copied unchanged into the next generation.
     pub elitism: usize,
+    /// Output tuning: each kept rule's crisp values may move this many
+    /// grid steps either way (0: consequents stay as learned).
+    pub output_shift_steps: u8,
 }
 
 fn uniform<R: Rng + ?Sized>(rng: &mut R) -> f64 {
@@ -57,31 +60,41 @@ pub fn initial_genomes<R: Rng + ?Sized>(
     let max = params.max_rules.min(n);
     (0..params.population)
         .map(|i| {
-            let mut g = vec![0u8; n];
+            let mut sel = vec![0u8; n];
             if island == 0 && i == 0 {
                 for &r in &by_ff[..max] {
-                    g[r] = 1;
+                    sel[r] = 1;
                 }
-                return g;
+                return base.genome(&sel);
             }
             let m = rng.random_range((max / 4).max(1)..=max);
             for &r in &by_ff[..m] {
-                g[r] = 1 + u8::from(rng.random_bool(0.5));
+                sel[r] = 1 + u8::from(rng.random_bool(0.5));
             }
-            mutate(&mut g, params, rng);
+            let mut g = base.genome(&sel);
+            mutate(&mut g, n, params, rng);
             base.cap(&mut g, params.max_rules);
             g
         })
         .collect()
 }
 
-/// Changes each gene with probability `mutated_genes / n`: a dropped rule
-/// comes back with a random widening, a kept one is dropped (one time in
-/// three) or widened or narrowed by one step.
-pub fn mutate<R: Rng + ?Sized>(genome: &mut [u8], params: &SearchParams, rng: &mut R) {
-    let p = (params.mutated_genes / genome.len().max(1) as f64).min(1.0);
+/// Changes each selection gene (the first `n_select`) with probability
+/// `mutated_genes / n_select`: a dropped rule comes back with a random
+/// widening, a kept one is dropped (one time in three) or widened or
+/// narrowed by one step. Each output gene after them changes with
+/// probability `mutated_genes / (their number)`, by one step either way.
+pub fn mutate<R: Rng + ?Sized>(
+    genome: &mut [u8],
+    n_select: usize,
+    params: &SearchParams,
+    rng: &mut R,
+) {
+    let n_select = n_select.min(genome.len());
+    let (select, shifts) = genome.split_at_mut(n_select);
+    let p = (params.mutated_genes / select.len().max(1) as f64).min(1.0);
     let top = params.max_widen + 1;
-    for g in genome.iter_mut() {
+    for g in select.iter_mut() {
         if uniform(rng) >= p {
             continue;
         }
@@ -94,6 +107,17 @@ pub fn mutate<R: Rng + ?Sized>(genome: &mut [u8], params: &SearchParams, rng: &m
                 _ => (*g - 1).max(1),
             }
         };
+    }
+    let p = (params.mutated_genes / shifts.len().max(1) as f64).min(1.0);
+    let top = 2 * params.output_shift_steps;
+    for g in shifts.iter_mut() {
+        if uniform(rng) < p {
+            *g = if rng.random_bool(0.5) {
+                (*g + 1).min(top)
+            } else {
+                g.saturating_sub(1)
+            };
+        }
     }
 }
 
@@ -140,7 +164,7 @@ pub fn next_genomes<R: Rng + ?Sized>(
                 }
             }
         }
-        mutate(&mut child, params, rng);
+        mutate(&mut child, base.len(), params, rng);
         base.cap(&mut child, params.max_rules);
         out.push(Err(child));
     }
@@ -202,13 +226,16 @@ mod tests {
             max_widen: 3,
             max_rules: 100,
             elitism: 1,
+            output_shift_steps: 2,
         };
         let mut rng = crate::seed::stream(1, 2, 3);
         let mut g = vec![0u8; 100];
+        g.extend(vec![2u8; 200]);
         for _ in 0..20 {
-            mutate(&mut g, &params, &mut rng);
+            mutate(&mut g, 100, &params, &mut rng);
             assert!(g.iter().all(|&x| x <= 4));
         }
-        assert!(g.iter().any(|&x| x > 0));
+        assert!(g[..100].iter().any(|&x| x > 0));
+        assert!(g[100..].iter().any(|&x| x != 2));
     }
 }
