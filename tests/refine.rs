@@ -249,3 +249,71 @@ fn bad_input_exits_2_and_writes_nothing() {
         assert!(!out.exists(), "{args:?} wrote something");
     }
 }
+
+#[test]
+fn a_refinement_killed_mid_run_resumes_to_the_same_bytes() {
+    use fuzzy_irl::refine::RefineCheckpoint;
+    let dir = tempfile::tempdir().unwrap();
+    let rules = small_rules(dir.path());
+    let (whole, killed) = (dir.path().join("whole"), dir.path().join("killed"));
+    let flags = [
+        "--generations",
+        "8",
+        "--population",
+        "4",
+        "--runs",
+        "1",
+        "--max-rules",
+        "20",
+    ];
+    let mut args = vec!["refine", "--quiet", "--rules", rules.to_str().unwrap()];
+    args.extend(flags);
+    let with_out = |out: &Path| {
+        let mut a = args.clone();
+        a.extend(["--out", out.to_str().unwrap()]);
+        a.iter().map(|s| s.to_string()).collect::<Vec<_>>()
+    };
+    ok(&with_out(&whole)
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    let mut child = std::process::Command::new(common::BIN)
+        .args(with_out(&killed))
+        .spawn()
+        .unwrap();
+    // Wait (polling the checkpoint, not the clock) until two generations
+    // are done, then kill the process by PID with SIGKILL.
+    let checkpoint = killed.join("checkpoint.bin");
+    let mut killed_mid_run = false;
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            assert!(status.success());
+            break;
+        }
+        if RefineCheckpoint::load(&checkpoint).is_ok_and(|c| c.state.generation >= 2) {
+            child.kill().unwrap();
+            child.wait().unwrap();
+            killed_mid_run = true;
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    // A generation takes far longer than a poll, so the kill lands mid-run.
+    assert!(
+        killed_mid_run,
+        "the refinement ended before it could be killed"
+    );
+    let c = RefineCheckpoint::load(&checkpoint).unwrap();
+    assert!(
+        c.state.generation < 8,
+        "the kill came after the last generation"
+    );
+    assert!(!killed.join("rules.json").exists());
+    ok(&["refine", "--quiet", "--resume", killed.to_str().unwrap()]);
+    let bytes = |d: &Path| std::fs::read(d.join("rules.json")).unwrap();
+    assert_eq!(bytes(&whole), bytes(&killed));
+    assert_eq!(
+        report_without_timing(&whole.join("refine.json")),
+        report_without_timing(&killed.join("refine.json"))
+    );
+}
