@@ -50,6 +50,10 @@ pub struct StudyArgs {
     /// Simulated runs per shipped environment and point (overrides the study file's).
     #[arg(long, value_name = "N")]
     runs: Option<usize>,
+    /// Drive each point on a suite (training, evaluation, or a folder of
+    /// maps) instead of the shipped environments a, b, c.
+    #[arg(long, value_name = "NAME|DIR")]
+    suite: Option<String>,
     /// Learn each point with N worker processes (0: in this process).
     #[arg(long, value_name = "N", default_value_t = 0)]
     workers: u32,
@@ -134,7 +138,11 @@ pub fn run(args: StudyArgs) -> Result<(), Failure> {
     } else {
         None
     };
-    let envs = Environment::shipped(base.simulator.body_radius_m()).map_err(usage)?;
+    let envs = match &args.suite {
+        Some(suite) => fuzzy_irl::maps::load_suite(suite, base.simulator.body_radius_m()),
+        None => Environment::shipped(base.simulator.body_radius_m()).map_err(Into::into),
+    }
+    .map_err(usage)?;
     let env_names: Vec<String> = envs.iter().map(|e| e.name.clone()).collect();
     let keys = spec.points(base.seed);
 

@@ -70,7 +70,7 @@ impl Default for RefineSettings {
             islands: 2,
             migration_interval: 5,
             migrants: 2,
-            runs_per_map: 2,
+            runs_per_map: 3,
             stall_s: 15.0,
             scales: CostScales::default(),
         }
