@@ -4,7 +4,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{ok, run};
+use common::{json, ok, run};
 
 fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
@@ -204,8 +204,7 @@ fn simulate_runs_a_suite_by_name() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    let m: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
+    let m = json(&out.join("metrics.json"));
     let names: Vec<&str> = m["environments"]
         .as_array()
         .unwrap()

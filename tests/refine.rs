@@ -3,30 +3,14 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use common::{ok, run, small};
+use common::{json, ok, run, small_rules};
 
-fn json(p: &Path) -> serde_json::Value {
-    serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
-}
-
-fn small_rules(dir: &Path) -> PathBuf {
-    let out = dir.join("learn");
-    ok(&[
-        "learn",
-        "--quiet",
-        "--config",
-        small().to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    out.join("rules.json")
-}
-
-/// A quick refinement: 2 islands of 4, 3 generations, 1 run per map.
-fn refine(rules: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    let mut args = vec![
+/// The arguments of a quick refinement: 2 islands of 4, `generations`
+/// generations, 1 run per map, at most 20 rules.
+fn refine_args(rules: &Path, out: &Path, generations: u32, extra: &[&str]) -> Vec<String> {
+    let mut args: Vec<String> = [
         "refine",
         "--quiet",
         "--rules",
@@ -34,16 +18,25 @@ fn refine(rules: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
         "--out",
         out.to_str().unwrap(),
         "--generations",
-        "3",
+        &generations.to_string(),
         "--population",
         "4",
         "--runs",
         "1",
         "--max-rules",
         "20",
-    ];
-    args.extend_from_slice(extra);
-    ok(&args)
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
+}
+
+/// A quick refinement of 3 generations.
+fn refine(rules: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let args = refine_args(rules, out, 3, extra);
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>())
 }
 
 /// refine.json without what depends on the machine (time, threads).
@@ -256,23 +249,7 @@ fn a_refinement_killed_mid_run_resumes_to_the_same_bytes() {
     let dir = tempfile::tempdir().unwrap();
     let rules = small_rules(dir.path());
     let (whole, killed) = (dir.path().join("whole"), dir.path().join("killed"));
-    let flags = [
-        "--generations",
-        "8",
-        "--population",
-        "4",
-        "--runs",
-        "1",
-        "--max-rules",
-        "20",
-    ];
-    let mut args = vec!["refine", "--quiet", "--rules", rules.to_str().unwrap()];
-    args.extend(flags);
-    let with_out = |out: &Path| {
-        let mut a = args.clone();
-        a.extend(["--out", out.to_str().unwrap()]);
-        a.iter().map(|s| s.to_string()).collect::<Vec<_>>()
-    };
+    let with_out = |out: &Path| refine_args(&rules, out, 8, &[]);
     ok(&with_out(&whole)
         .iter()
         .map(String::as_str)

@@ -1,10 +1,9 @@
 //! End-to-end tests of `fuzzy-irl simulate` through the binary.
 
-use std::path::{Path, PathBuf};
 
 mod common;
 
-use common::{ok, run};
+use common::{json, ok, run, small_rules};
 
 const ROOM: &str = r#"
 name = "room"
@@ -17,24 +16,6 @@ heading_deg = 0.0
 points_m = [[0.0, 0.0], [7.0, 0.0], [7.0, 4.0], [0.0, 4.0]]
 closed = true
 "#;
-
-fn small_rules(dir: &Path) -> PathBuf {
-    let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml");
-    let out = dir.join("learn");
-    ok(&[
-        "learn",
-        "--quiet",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    out.join("rules.json")
-}
-
-fn json(p: &Path) -> serde_json::Value {
-    serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
-}
 
 #[test]
 fn simulate_writes_metrics_and_a_path_picture_deterministically() {

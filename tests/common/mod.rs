@@ -43,3 +43,23 @@ pub fn ok(args: &[&str]) -> std::process::Output {
     );
     o
 }
+
+/// Learns a rule base with the small configuration into `dir/learn`;
+/// returns its `rules.json`.
+pub fn small_rules(dir: &Path) -> PathBuf {
+    let out = dir.join("learn");
+    ok(&[
+        "learn",
+        "--quiet",
+        "--config",
+        small().to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    out.join("rules.json")
+}
+
+/// A JSON file, parsed.
+pub fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
+}
