@@ -1,6 +1,5 @@
 //! End-to-end tests of `fuzzy-irl simulate` through the binary.
 
-
 mod common;
 
 use common::{json, ok, run, small_rules};

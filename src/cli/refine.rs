@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 
-use fuzzy_irl::maps::{check_solvable, load_suite};
+use fuzzy_irl::maps::{SOLVABLE_MARGIN_M, check_solvable, load_suite};
 use fuzzy_irl::output::RulesFile;
 use fuzzy_irl::refine::objectives::{Objectives, SuiteMap};
 use fuzzy_irl::refine::{
@@ -125,7 +125,7 @@ fn suite_maps(
         return Err(usage_msg(format!("--suite {name}: the suite has no map")));
     }
     envs.into_iter()
-        .map(|env| match check_solvable(&env, sim, 0.1) {
+        .map(|env| match check_solvable(&env, sim, SOLVABLE_MARGIN_M) {
             Ok(c) => Ok(SuiteMap {
                 env,
                 path_length_m: c.path_length_m,
@@ -138,64 +138,77 @@ fn suite_maps(
         .collect()
 }
 
+/// What a refinement runs on: fresh from the flags, or from a checkpoint.
+struct Job {
+    input: RulesFile,
+    /// Names the rules in errors.
+    rules_name: String,
+    suite: String,
+    settings: RefineSettings,
+    seed: u64,
+    out: PathBuf,
+    /// A resumed run's state and the map names it was made with.
+    resumed: Option<(RefineState, Vec<String>)>,
+    prior_wall_s: f64,
+}
+
+impl Job {
+    fn resume(dir: &Path) -> Result<Self, Failure> {
+        let file = dir.join(CHECKPOINT_FILE);
+        let c = RefineCheckpoint::load(&file).map_err(usage)?;
+        Ok(Self {
+            input: c.input,
+            rules_name: format!("{} (checkpointed input)", file.display()),
+            suite: c.suite,
+            settings: c.settings,
+            seed: c.seed,
+            out: dir.to_path_buf(),
+            resumed: Some((c.state, c.maps)),
+            prior_wall_s: c.wall_s,
+        })
+    }
+
+    fn fresh(args: &RefineArgs) -> Result<Self, Failure> {
+        let path = args
+            .rules
+            .clone()
+            .ok_or_else(|| usage_msg("--rules: expected a rules.json".into()))?;
+        let input = RulesFile::load(&path).map_err(usage)?;
+        let mut s = RefineSettings::default();
+        s.islands = args.islands.unwrap_or(s.islands);
+        s.search.max_rules = args.max_rules.unwrap_or(s.search.max_rules);
+        s.generations = args.generations.unwrap_or(s.generations);
+        s.search.population = args.population.unwrap_or(s.search.population);
+        s.runs_per_map = args.runs.unwrap_or(s.runs_per_map);
+        s.search.output_shift_steps = args.tune_outputs.unwrap_or(s.search.output_shift_steps);
+        Ok(Self {
+            seed: args.seed.unwrap_or(input.seed),
+            input,
+            rules_name: path.display().to_string(),
+            suite: args.suite.clone(),
+            settings: s,
+            out: args.out.clone(),
+            resumed: None,
+            prior_wall_s: 0.0,
+        })
+    }
+}
+
 /// Runs `fuzzy-irl refine`.
 pub fn run(args: RefineArgs) -> Result<(), Failure> {
     let started = Instant::now();
-    let (input, rules_name, suite, settings, seed, out, state, prior_wall_s) = match &args.resume {
-        Some(dir) => {
-            let c = RefineCheckpoint::load(&dir.join(CHECKPOINT_FILE)).map_err(usage)?;
-            let name = format!(
-                "{} (checkpointed input)",
-                dir.join(CHECKPOINT_FILE).display()
-            );
-            (
-                c.input,
-                name,
-                c.suite,
-                c.settings,
-                c.seed,
-                dir.clone(),
-                Some((c.state, c.maps)),
-                c.wall_s,
-            )
-        }
-        None => {
-            let path = args
-                .rules
-                .clone()
-                .ok_or_else(|| usage_msg("--rules: expected a rules.json".into()))?;
-            let input = RulesFile::load(&path).map_err(usage)?;
-            let mut s = RefineSettings::default();
-            if let Some(k) = args.islands {
-                s.islands = k;
-            }
-            if let Some(m) = args.max_rules {
-                s.search.max_rules = m;
-            }
-            if let Some(g) = args.generations {
-                s.generations = g;
-            }
-            if let Some(p) = args.population {
-                s.search.population = p;
-            }
-            if let Some(r) = args.runs {
-                s.runs_per_map = r;
-            }
-            if let Some(t) = args.tune_outputs {
-                s.search.output_shift_steps = t;
-            }
-            let seed = args.seed.unwrap_or(input.seed);
-            (
-                input,
-                path.display().to_string(),
-                args.suite.clone(),
-                s,
-                seed,
-                args.out.clone(),
-                None,
-                0.0,
-            )
-        }
+    let Job {
+        input,
+        rules_name,
+        suite,
+        settings,
+        seed,
+        out,
+        resumed: state,
+        prior_wall_s,
+    } = match &args.resume {
+        Some(dir) => Job::resume(dir)?,
+        None => Job::fresh(&args)?,
     };
     let sim = input.config.simulator.clone();
     if suite == "evaluation" && !args.quiet {

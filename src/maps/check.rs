@@ -38,15 +38,11 @@ pub struct Solvability {
 #[error("{0}")]
 pub struct Unsolvable(pub String);
 
+/// The room the check leaves on each side of the body by default, m.
+pub const SOLVABLE_MARGIN_M: f64 = 0.1;
+
 /// Open walls are thickened to this, m, to become obstacles.
 const OPEN_WALL_THICKNESS_M: f64 = 0.02;
-
-/// The free space and its facts, before the clearance test.
-struct FreeSpace {
-    /// The connected free region the start lies in, oriented (exterior
-    /// counter-clockwise, holes clockwise: free space on the left).
-    region: Polygon,
-}
 
 fn ring_of(points: &[[f64; 2]]) -> LineString {
     let mut ring: Vec<Coord> = points.iter().map(|p| Coord { x: p[0], y: p[1] }).collect();
@@ -56,7 +52,9 @@ fn ring_of(points: &[[f64; 2]]) -> LineString {
     LineString::new(ring)
 }
 
-fn free_space(env: &Environment) -> Result<FreeSpace, Unsolvable> {
+/// The connected free region the start lies in, oriented (exterior
+/// counter-clockwise, holes clockwise: free space on the left).
+fn free_space(env: &Environment) -> Result<Polygon, Unsolvable> {
     let start = Point::new(env.start.x_m, env.start.y_m);
     let mut closed: Vec<Polygon> = Vec::new();
     let mut open: Vec<MultiPolygon> = Vec::new();
@@ -115,9 +113,7 @@ fn free_space(env: &Environment) -> Result<FreeSpace, Unsolvable> {
         .into_iter()
         .find(|p| p.contains(&start))
         .ok_or_else(|| Unsolvable("the start is not in free space".into()))?;
-    Ok(FreeSpace {
-        region: region.orient(Direction::Default),
-    })
+    Ok(region.orient(Direction::Default))
 }
 
 /// The rings of a polygon, exterior first, as open point lists.
@@ -161,7 +157,7 @@ pub fn check_solvable(
     sim: &SimulatorConfig,
     margin_m: f64,
 ) -> Result<Solvability, Unsolvable> {
-    let FreeSpace { region } = free_space(env)?;
+    let region = free_space(env)?;
     let clearance_m = sim.body_radius_m() + margin_m;
     let eroded = region.buffer(-clearance_m);
     if eroded.0.len() != 1 {

@@ -32,7 +32,7 @@ use crate::input::InputError;
 use crate::sim::environment::{Start, Wall};
 use crate::sim::geometry::{Segment, Vec2, cast};
 use crate::sim::{Environment, SimulatorConfig};
-pub use check::{Solvability, Unsolvable, check_solvable};
+pub use check::{SOLVABLE_MARGIN_M, Solvability, Unsolvable, check_solvable};
 use shapes::{Follow, Layout};
 
 /// What kind of maps to generate.
@@ -126,7 +126,7 @@ impl Default for GeneratorSettings {
         Self {
             sim: SimulatorConfig::default(),
             start_distance_m: 0.51,
-            margin_m: 0.1,
+            margin_m: SOLVABLE_MARGIN_M,
             corner_range_deg: (60.0, 300.0),
             min_segment_m: 0.05,
             time_base_s: 60.0,
@@ -255,34 +255,31 @@ fn place_start<R: rand::Rng + ?Sized>(
     rng: &mut R,
 ) -> Result<Start, String> {
     let radius = settings.sim.body_radius_m();
-    let segments: Vec<Segment> = rings
+    let per_ring: Vec<Vec<Segment>> = rings
         .iter()
-        .flat_map(|r| {
-            (0..r.len()).map(|k| Segment {
-                a: Vec2::new(r[k][0], r[k][1]),
-                b: Vec2::new(r[(k + 1) % r.len()][0], r[(k + 1) % r.len()][1]),
-            })
+        .map(|r| {
+            (0..r.len())
+                .map(|k| {
+                    let (a, b) = (r[k], r[(k + 1) % r.len()]);
+                    Segment {
+                        a: Vec2::new(a[0], a[1]),
+                        b: Vec2::new(b[0], b[1]),
+                    }
+                })
+                .collect()
         })
         .collect();
+    let segments: Vec<Segment> = per_ring.iter().flatten().copied().collect();
     let wanted: Vec<usize> = match follow {
         Follow::Exterior => vec![0],
         Follow::Interior if rings.len() > 1 => (1..rings.len()).collect(),
         _ => (0..rings.len()).collect(),
     };
-    let mut candidates: Vec<Segment> = Vec::new();
-    for &i in &wanted {
-        let r = &rings[i];
-        for k in 0..r.len() {
-            let (a, b) = (r[k], r[(k + 1) % r.len()]);
-            let s = Segment {
-                a: Vec2::new(a[0], a[1]),
-                b: Vec2::new(b[0], b[1]),
-            };
-            if s.length() >= 2.5 {
-                candidates.push(s);
-            }
-        }
-    }
+    let candidates: Vec<Segment> = wanted
+        .iter()
+        .flat_map(|&i| per_ring[i].iter().copied())
+        .filter(|s| s.length() >= 2.5)
+        .collect();
     if candidates.is_empty() {
         return Err("no wall segment of 2.5 m or more to start beside".into());
     }

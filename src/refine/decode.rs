@@ -201,32 +201,24 @@ impl BaseRules {
             };
         }
         // Per kept rule, per input: the box it fires on, [lo, hi].
-        let mut lo: Vec<Vec<i32>> = Vec::with_capacity(kept.len());
-        let mut hi: Vec<Vec<i32>> = Vec::with_capacity(kept.len());
-        for (k, &i) in kept.iter().enumerate() {
-            lo.push(
-                (0..n_in)
-                    .map(|j| i32::from(self.cores[i][j].0) - i32::from(widen[k][j]))
-                    .collect(),
-            );
-            hi.push(
-                (0..n_in)
-                    .map(|j| i32::from(self.cores[i][j].1) + i32::from(widen[k][j]))
-                    .collect(),
-            );
-        }
+        let fires_on = |i: usize, j: usize, w: u16| {
+            let (b, c) = self.cores[i][j];
+            (i32::from(b) - i32::from(w), i32::from(c) + i32::from(w))
+        };
+        let mut boxes: Vec<Vec<(i32, i32)>> = kept
+            .iter()
+            .zip(&widen)
+            .map(|(&i, w)| (0..n_in).map(|j| fires_on(i, j, w[j])).collect())
+            .collect();
+        // Grid steps from `x` into the interval `[lo, hi]` (0 inside).
+        let gap = |(lo, hi): (i32, i32), x: i32| (lo - x).max(x - hi).max(0);
         let mut cursor = vec![0u16; n_in];
         loop {
             let e: Vec<i32> = cursor.iter().map(|&x| i32::from(x)).collect();
-            let covered =
-                (0..kept.len()).any(|k| (0..n_in).all(|j| lo[k][j] <= e[j] && e[j] <= hi[k][j]));
-            if !covered {
-                // The kept rule needing the fewest extra steps.
-                let extra = |k: usize| -> i32 {
-                    (0..n_in)
-                        .map(|j| (lo[k][j] - e[j]).max(e[j] - hi[k][j]).max(0))
-                        .sum()
-                };
+            let extra = |k: usize| -> i32 { (0..n_in).map(|j| gap(boxes[k][j], e[j])).sum() };
+            if (0..kept.len()).all(|k| extra(k) > 0) {
+                // The kept rule needing the fewest extra steps; its feet
+                // move out symmetrically, as far as the example needs.
                 let best = (0..kept.len())
                     .min_by(|&a, &b| {
                         extra(a)
@@ -236,19 +228,8 @@ impl BaseRules {
                     })
                     .unwrap_or(0);
                 for j in 0..n_in {
-                    if e[j] < lo[best][j] {
-                        widen[best][j] += (lo[best][j] - e[j]) as u16;
-                        lo[best][j] = e[j];
-                    } else if e[j] > hi[best][j] {
-                        widen[best][j] += (e[j] - hi[best][j]) as u16;
-                        hi[best][j] = e[j];
-                    }
-                }
-                // Widening is symmetric: the other side moves as far.
-                for j in 0..n_in {
-                    let i = kept[best];
-                    lo[best][j] = i32::from(self.cores[i][j].0) - i32::from(widen[best][j]);
-                    hi[best][j] = i32::from(self.cores[i][j].1) + i32::from(widen[best][j]);
+                    widen[best][j] += gap(boxes[best][j], e[j]) as u16;
+                    boxes[best][j] = fires_on(kept[best], j, widen[best][j]);
                 }
             }
             if !next_grid_point(&mut cursor, &self.dims) {

@@ -258,17 +258,7 @@ impl<'a> Refiner<'a> {
     fn record(&self, generation: u32, islands: &[Vec<Individual>]) -> GenerationRecord {
         let all: Vec<&Individual> = islands.iter().flatten().collect();
         let n = all.len().max(1) as f64;
-        let best = all
-            .iter()
-            .copied()
-            .reduce(|a, b| {
-                if b.objectives.beats(&a.objectives) {
-                    b
-                } else {
-                    a
-                }
-            })
-            .map(|i| i.objectives);
+        let best = best_of(islands).map(|i| i.objectives);
         GenerationRecord {
             generation,
             best: best.unwrap_or_else(|| self.input_objectives()),
@@ -373,13 +363,7 @@ impl<'a> Refiner<'a> {
 
     /// The best individual over all islands (the first island's on ties).
     pub fn best<'s>(&self, state: &'s RefineState) -> Option<&'s Individual> {
-        state.islands.iter().flatten().reduce(|a, b| {
-            if b.objectives.beats(&a.objectives) {
-                b
-            } else {
-                a
-            }
-        })
+        best_of(&state.islands)
     }
 
     /// The rules file of a genome: the input file with the kept rules,
@@ -393,6 +377,17 @@ impl<'a> Refiner<'a> {
         out.complete = true;
         out
     }
+}
+
+/// The best individual of the populations (the earlier one on ties).
+fn best_of(islands: &[Vec<Individual>]) -> Option<&Individual> {
+    islands.iter().flatten().reduce(|a, b| {
+        if b.objectives.beats(&a.objectives) {
+            b
+        } else {
+            a
+        }
+    })
 }
 
 fn check_settings(s: &RefineSettings) -> Result<(), RefineError> {
