@@ -7,7 +7,13 @@
 //! mean time per round spent in messaging. Each figure is the median of
 //! three runs.
 //!
-//! `cargo bench --bench scaling` (needs the worker: `cargo build --release --workspace`).
+//! Then the refine stage: the default learned rule base refined with
+//! `--generations 10` (the default search otherwise), in-process and with 1
+//! and 2 workers of one thread each; wall time from `refine.json`, one run
+//! each (a run is minutes long).
+//!
+//! `cargo bench --bench scaling [-- learn|refine]` (needs the worker:
+//! `cargo build --release --workspace`).
 
 use std::path::Path;
 use std::process::Command;
@@ -55,6 +61,64 @@ fn run_once(out: &Path, evaluator: &str, workers: u32) -> Figures {
     )
 }
 
+/// Refine wall time (s) and rule bases driven, with `workers` workers.
+fn refine_once(rules: &Path, out: &Path, workers: u32) -> (f64, u64) {
+    let mut c = Command::new(BIN);
+    c.args(["refine", "--quiet", "--generations", "10", "--rules"])
+        .arg(rules)
+        .arg("--out")
+        .arg(out)
+        .args(["--workers", &workers.to_string()]);
+    if workers > 0 {
+        c.args(["--threads", "1"]);
+    }
+    let o = c.output().expect("fuzzy-irl runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("refine.json")).expect("refine.json"))
+            .expect("JSON");
+    (
+        report["wall_s"].as_f64().unwrap_or(f64::NAN),
+        report["evaluations"].as_u64().unwrap_or(0),
+    )
+}
+
+/// The refine rows of the table.
+fn refine_rows(dir: &Path) {
+    let learned = dir.join("learn-default");
+    let o = Command::new(BIN)
+        .args(["learn", "--quiet", "--out"])
+        .arg(&learned)
+        .output()
+        .expect("fuzzy-irl runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rules = learned.join("rules.json");
+    println!();
+    println!("| stage | mode | rule bases | wall s | speedup vs 1 worker | efficiency |");
+    println!("|---|---|---|---|---|---|");
+    let rows: Vec<(&str, u32, (f64, u64))> =
+        [(0u32, "in-process"), (1, "1 worker"), (2, "2 workers")]
+            .iter()
+            .map(|&(w, name)| {
+                (
+                    name,
+                    w,
+                    refine_once(&rules, &dir.join(format!("refine-{w}")), w),
+                )
+            })
+            .collect();
+    let one = rows[1].2.0;
+    for (name, w, (wall, evaluations)) in &rows {
+        let speedup = one / wall;
+        let efficiency = if *w > 0 {
+            format!("{:.2}", speedup / f64::from(*w))
+        } else {
+            "–".into()
+        };
+        println!("| refine | {name} | {evaluations} | {wall:.1} | {speedup:.2} | {efficiency} |");
+    }
+}
+
 fn main() {
     let worker = Path::new(BIN).with_file_name("fuzzy-irl-worker");
     if !worker.is_file() {
@@ -62,6 +126,23 @@ fn main() {
         std::process::exit(1);
     }
     let dir = std::env::temp_dir().join(format!("fuzzy-irl-scaling-{}", std::process::id()));
+    // `cargo bench` passes `--bench`; a word picks one stage.
+    let only: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
+    let wants = |stage: &str| only.is_empty() || only.iter().any(|a| a == stage);
+    if wants("learn") {
+        learn_rows(&dir);
+    }
+    if wants("refine") {
+        refine_rows(&dir);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The learn rows of the table.
+fn learn_rows(dir: &Path) {
     println!(
         "| evaluator | mode | rules | wall s | speedup vs 1 worker | efficiency | messaging ms/round |"
     );
@@ -97,5 +178,4 @@ fn main() {
             overhead * 100.0
         );
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }

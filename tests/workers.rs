@@ -217,15 +217,19 @@ fn garbage_on_the_services_does_not_change_the_result() {
             results: vec![],
         }))
         .unwrap(),
-        encode(&WorkerMsg::Ready { worker: 7 }).unwrap(),
-        encode(&CoordMsg::Start(StartMsg {
+        encode(&WorkerMsg::Ready {
+            worker: 7,
+            threads: 1,
+        })
+        .unwrap(),
+        encode(&CoordMsg::Start(Box::new(StartMsg {
             round: 5,
             covered,
             config,
             evaluator: fuzzy_irl::EvaluatorKind::Grid,
             workers: vec![0, 1, 0],
             secret: 0,
-        }))
+        })))
         .unwrap(),
     ];
     let mut injected_while_running = 0;
@@ -263,10 +267,18 @@ fn running_after_first_rule(
     out: &Path,
     id: &str,
 ) -> (Guard, Vec<u32>, std::thread::JoinHandle<String>) {
+    running_after_first_checkpoint(coordinator(out, 2, id, &["--delta", "0.9"]), out, id)
+}
+
+/// `command` (a coordinator of 2 workers writing into `out`) running,
+/// after its first checkpoint.
+fn running_after_first_checkpoint(
+    mut command: Command,
+    out: &Path,
+    id: &str,
+) -> (Guard, Vec<u32>, std::thread::JoinHandle<String>) {
     use std::io::BufRead;
-    let mut child = coordinator(out, 2, id, &["--delta", "0.9"])
-        .spawn()
-        .unwrap();
+    let mut child = command.spawn().unwrap();
     let stderr = child.stderr.take().unwrap();
     let guard = Guard(Some(child));
     let (tx, rx) = std::sync::mpsc::channel();
@@ -380,7 +392,19 @@ fn kill_workers_mid_run(test: &str, which: &[usize]) -> String {
     );
     let out = dir.path().join("faulty");
     let id = run_id(test);
-    let (mut guard, pids, log) = running_after_first_rule(&out, &id);
+    let running = running_after_first_rule(&out, &id);
+    finish_after_killing(running, which, &out, &id, &clean)
+}
+
+/// Kills workers `which` of a running coordinator, waits for it to
+/// finish, checks its rules.json is `clean` and nothing is left; its log.
+fn finish_after_killing(
+    (mut guard, pids, log): (Guard, Vec<u32>, std::thread::JoinHandle<String>),
+    which: &[usize],
+    out: &Path,
+    id: &str,
+    clean: &[u8],
+) -> String {
     for &w in which {
         let kill = Command::new("kill")
             .args(["-9", &pids[w].to_string()])
@@ -403,8 +427,94 @@ fn kill_workers_mid_run(test: &str, which: &[usize]) -> String {
     let log = log.join().unwrap();
     assert!(status.success(), "{log}");
     assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
-    assert_nothing_left(&id);
+    assert_nothing_left(id);
     log
+}
+
+/// `refine` of `rules` into `out` with `workers` worker processes (0: in
+/// this process): 2 islands of 4, 1 run per map, `generations` generations.
+fn refine_command(rules: &Path, out: &Path, workers: u32, id: &str, generations: u32) -> Command {
+    let mut c = Command::new(BIN);
+    c.args(["refine", "--rules"])
+        .arg(rules)
+        .arg("--out")
+        .arg(out)
+        .args(["--generations", &generations.to_string()])
+        .args(["--population", "4", "--runs", "1", "--max-rules", "20"])
+        .args(["--workers", &workers.to_string(), "--run-id", id])
+        .args(["--threads", "1"])
+        .arg("--worker-bin")
+        .arg(worker_bin())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    c
+}
+
+/// Runs a quiet `refine_command` to its end; rules.json and refine.json
+/// without what depends on the machine or the workers.
+fn refine(
+    rules: &Path,
+    out: &Path,
+    workers: u32,
+    test: &str,
+    generations: u32,
+) -> (Vec<u8>, serde_json::Value) {
+    let id = run_id(test);
+    let mut c = refine_command(rules, out, workers, &id, generations);
+    let o = Guard(Some(c.arg("--quiet").spawn().unwrap())).wait(Duration::from_secs(300));
+    assert!(
+        o.status.success(),
+        "workers {workers}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_nothing_left(&id);
+    let mut report = common::json(&out.join("refine.json"));
+    let r = report.as_object_mut().unwrap();
+    assert_eq!(r.remove("workers"), Some(workers.into()));
+    r.remove("wall_s");
+    r.remove("threads");
+    (std::fs::read(out.join("rules.json")).unwrap(), report)
+}
+
+/// The refine stage on worker processes: the coordinator's islands, the
+/// rule bases driven by 1 or 2 workers, give the in-process bytes.
+#[test]
+fn refine_on_worker_processes_gives_the_in_process_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let rules = common::small_rules(dir.path());
+    let in_process = refine(&rules, &dir.path().join("r0"), 0, "ref0", 3);
+    assert_eq!(
+        refine(&rules, &dir.path().join("r1"), 1, "ref1", 3),
+        in_process
+    );
+    assert_eq!(
+        refine(&rules, &dir.path().join("r2"), 2, "ref2", 3),
+        in_process
+    );
+}
+
+/// Workers of a refinement killed with SIGKILL after its first
+/// checkpoint: the survivor (or, with both dead, the coordinator) drives
+/// the rest, with the bytes of a fault-free run.
+#[test]
+fn killed_refine_workers_do_not_change_the_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let rules = common::small_rules(dir.path());
+    let clean_out = dir.path().join("clean");
+    let clean = refine(&rules, &clean_out, 0, "rkclean", 6).0;
+    for (which, name) in [(&[1][..], "rkill1"), (&[0, 1][..], "rkillall")] {
+        let out = dir.path().join(name);
+        let id = run_id(name);
+        let running =
+            running_after_first_checkpoint(refine_command(&rules, &out, 2, &id, 6), &out, &id);
+        let log = finish_after_killing(running, which, &out, &id, &clean[..]);
+        if which.len() == 1 {
+            assert!(log.contains("worker 1 is gone"), "{log}");
+            assert!(!log.contains("now driven in the coordinator"), "{log}");
+        } else {
+            assert!(log.contains("now driven in the coordinator"), "{log}");
+        }
+    }
 }
 
 /// The manual launch: `fuzzy-irl coordinator` waits for workers started by

@@ -1,7 +1,8 @@
-//! Learning with worker processes: `learn --workers N` starts them,
-//! `coordinator` waits for workers started by hand. The worker processes
-//! talk over the iceoryx2 transport (cargo feature `iceoryx2`); when every
-//! worker is gone the run goes on in this process, with the same result.
+//! Worker processes for both GA stages: `learn --workers N` and
+//! `refine --workers N` start them, `coordinator` waits for workers started
+//! by hand. The worker processes talk over the iceoryx2 transport (cargo
+//! feature `iceoryx2`); when every worker is gone the run goes on in this
+//! process, with the same result.
 
 use std::path::PathBuf;
 
@@ -14,16 +15,52 @@ const CONNECT_TIMEOUT_S: f64 = 30.0;
 /// people start workers by hand, so they get time.
 const MANUAL_CONNECT_TIMEOUT_S: f64 = 600.0;
 
+/// The worker-process flags of `learn`, `coordinator` and `refine`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct WorkerArgs {
+    /// Worker processes (`fuzzy-irl-worker`) over iceoryx2: they run the
+    /// islands of `learn`, or drive the rule bases of `refine`; 0
+    /// (default) does everything in this process. The result does not
+    /// depend on it.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub workers: u32,
+    /// The worker executable (default: `fuzzy-irl-worker` beside this one).
+    #[arg(long, value_name = "PATH")]
+    pub worker_bin: Option<PathBuf>,
+    /// Run id naming the iceoryx2 services (default: made from the process id and time).
+    #[arg(long, value_name = "ID")]
+    pub run_id: Option<String>,
+    /// How long to wait for the workers to connect, s.
+    #[arg(long, value_name = "S", default_value_t = CONNECT_TIMEOUT_S)]
+    pub connect_timeout_s: f64,
+    /// Set by `fuzzy-irl coordinator`: wait for workers started by hand.
+    #[arg(skip)]
+    pub manual: bool,
+}
+
+impl Default for WorkerArgs {
+    fn default() -> Self {
+        Self {
+            workers: 0,
+            worker_bin: None,
+            run_id: None,
+            connect_timeout_s: CONNECT_TIMEOUT_S,
+            manual: false,
+        }
+    }
+}
+
 /// Runs `fuzzy-irl coordinator`.
 pub fn run(mut args: LearnArgs) -> Result<(), Failure> {
-    args.manual = true;
-    if args.run_id.is_none() || args.workers == 0 {
+    let w = &mut args.procs;
+    w.manual = true;
+    if w.run_id.is_none() || w.workers == 0 {
         return Err(usage_msg(
             "coordinator: expected --run-id ID and --workers N (N >= 1)".into(),
         ));
     }
-    if args.connect_timeout_s == CONNECT_TIMEOUT_S {
-        args.connect_timeout_s = MANUAL_CONNECT_TIMEOUT_S;
+    if w.connect_timeout_s == CONNECT_TIMEOUT_S {
+        w.connect_timeout_s = MANUAL_CONNECT_TIMEOUT_S;
     }
     super::learn::run(args)
 }
@@ -34,15 +71,19 @@ pub fn run(mut args: LearnArgs) -> Result<(), Failure> {
 pub(super) struct WorkerFlags {
     run_id: String,
     worker_bin: PathBuf,
+    args: WorkerArgs,
 }
 
 impl WorkerFlags {
     /// Checks `--run-id`, `--worker-bin`, `--workers` and
-    /// `--connect-timeout-s` before anything is written.
-    pub(super) fn check(args: &LearnArgs) -> Result<Self, Failure> {
+    /// `--connect-timeout-s` before anything is written; `None` without
+    /// workers.
+    pub(super) fn check(args: &WorkerArgs) -> Result<Option<Self>, Failure> {
+        if args.workers == 0 {
+            return Ok(None);
+        }
         #[cfg(not(feature = "iceoryx2"))]
         {
-            let _ = args;
             Err(usage_msg(
                 "--workers: this fuzzy-irl was built without a worker transport (cargo feature `iceoryx2`)".into(),
             ))
@@ -76,7 +117,11 @@ impl WorkerFlags {
                     args.connect_timeout_s
                 )));
             }
-            Ok(Self { run_id, worker_bin })
+            Ok(Some(Self {
+                run_id,
+                worker_bin,
+                args: args.clone(),
+            }))
         }
     }
 }
@@ -89,52 +134,20 @@ pub(super) fn with_workers(_run: LearnSetup<'_>, _flags: WorkerFlags) -> Result<
     ))
 }
 
-/// Runs the learning rounds on worker processes over iceoryx2: opens the
-/// services, starts (or admits) the workers, has them build their tables,
-/// and drives the rounds with a fallback to this process.
+/// Runs the learning rounds on worker processes over iceoryx2, with a
+/// fallback to this process.
 #[cfg(feature = "iceoryx2")]
 pub(super) fn with_workers(run: LearnSetup<'_>, flags: WorkerFlags) -> Result<(), Failure> {
-    use std::time::Duration;
-
-    use anyhow::Context;
     use fuzzy_irl::InProcess;
     use fuzzy_irl::transport::Fallback;
-    use fuzzy_irl::transport::iceoryx::IceoryxTransport;
-    use fuzzy_irl::transport::supervise::{WorkerProcesses, run_secret};
+    use fuzzy_irl::transport::messages::Workload;
 
     let args = run.args;
-    let WorkerFlags { run_id, worker_bin } = flags;
-    let secret = run_secret(&run_id);
-    let mut transport = IceoryxTransport::open(
-        &run_id,
-        args.workers,
-        run.config.clone(),
-        args.evaluator,
-        secret,
-    )
-    .context("cannot open the iceoryx2 services")?;
-    let stale = transport.stale_cleanup();
-    if !args.quiet && stale.removed + stale.failed > 0 {
-        eprintln!(
-            "coordinator: removed the resources of {} dead iceoryx2 node(s) of crashed runs ({} could not be removed)",
-            stale.removed, stale.failed
-        );
-    }
-    let mut workers = if args.manual {
-        eprintln!(
-            "coordinator: run {run_id} waiting for {} worker(s): start each with `fuzzy-irl-worker --run-id {run_id}`",
-            args.workers
-        );
-        transport
-            .admit_workers(Duration::from_secs_f64(args.connect_timeout_s))
-            .context("the workers did not join")?;
-        WorkerProcesses::none()
-    } else {
-        start_workers(args, &run_id, &worker_bin, secret, &mut transport)?
+    let workload = Workload::Learn {
+        config: Box::new(run.config.clone()),
+        evaluator: args.evaluator,
     };
-    transport
-        .prepare_workers(Duration::from_secs(600))
-        .context("the workers could not get ready")?;
+    let (transport, mut workers) = Crew::open(&flags, workload, args.threads, args.quiet)?;
     let quiet = args.quiet;
     let transport = Fallback::new(
         transport,
@@ -150,40 +163,105 @@ pub(super) fn with_workers(run: LearnSetup<'_>, flags: WorkerFlags) -> Result<()
     result
 }
 
-/// Starts the `--workers` worker processes of `run_id` and waits until
+/// The workers of a run, ready for its workload.
+#[cfg(feature = "iceoryx2")]
+pub(super) struct Crew;
+
+#[cfg(feature = "iceoryx2")]
+impl Crew {
+    /// Opens the services, starts (or admits) the workers and has them
+    /// get ready for `workload`. `threads` per worker (default: the cores
+    /// shared out).
+    pub(super) fn open(
+        flags: &WorkerFlags,
+        workload: fuzzy_irl::transport::messages::Workload,
+        threads: Option<usize>,
+        quiet: bool,
+    ) -> Result<
+        (
+            fuzzy_irl::transport::iceoryx::IceoryxTransport,
+            fuzzy_irl::transport::supervise::WorkerProcesses,
+        ),
+        Failure,
+    > {
+        use std::time::Duration;
+
+        use anyhow::Context;
+        use fuzzy_irl::transport::iceoryx::IceoryxTransport;
+        use fuzzy_irl::transport::supervise::{WorkerProcesses, run_secret};
+
+        let args = &flags.args;
+        let run_id = &flags.run_id;
+        let secret = run_secret(run_id);
+        let mut transport = IceoryxTransport::open(run_id, args.workers, workload, secret)
+            .context("cannot open the iceoryx2 services")?;
+        let stale = transport.stale_cleanup();
+        if !quiet && stale.removed + stale.failed > 0 {
+            eprintln!(
+                "coordinator: removed the resources of {} dead iceoryx2 node(s) of crashed runs ({} could not be removed)",
+                stale.removed, stale.failed
+            );
+        }
+        let workers = if args.manual {
+            eprintln!(
+                "coordinator: run {run_id} waiting for {} worker(s): start each with `fuzzy-irl-worker --run-id {run_id}`",
+                args.workers
+            );
+            transport
+                .admit_workers(Duration::from_secs_f64(args.connect_timeout_s))
+                .context("the workers did not join")?;
+            WorkerProcesses::none()
+        } else {
+            start_workers(flags, threads, quiet, secret, &mut transport)?
+        };
+        transport
+            .prepare_workers(Duration::from_secs(600))
+            .context("the workers could not get ready")?;
+        Ok((transport, workers))
+    }
+}
+
+/// Threads of each of `workers` workers: `threads`, or the cores shared
+/// out between them.
+pub(super) fn worker_threads(threads: Option<usize>, workers: u32) -> usize {
+    threads.unwrap_or_else(|| {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        (cores / workers.max(1) as usize).max(1)
+    })
+}
+
+/// Starts the `--workers` worker processes of the run and waits until
 /// they all listen.
 #[cfg(feature = "iceoryx2")]
 fn start_workers(
-    args: &LearnArgs,
-    run_id: &str,
-    worker_bin: &std::path::Path,
+    flags: &WorkerFlags,
+    threads: Option<usize>,
+    quiet: bool,
     secret: u64,
     transport: &mut fuzzy_irl::transport::iceoryx::IceoryxTransport,
 ) -> Result<fuzzy_irl::transport::supervise::WorkerProcesses, Failure> {
     use fuzzy_irl::transport::supervise::{WorkerLaunch, WorkerProcesses};
 
-    if !args.quiet {
+    let args = &flags.args;
+    let run_id = &flags.run_id;
+    if !quiet {
         eprintln!(
             "coordinator: run {run_id}, starting {} worker(s) from {}",
             args.workers,
-            worker_bin.display()
+            flags.worker_bin.display()
         );
     }
-    // Share the cores between the workers unless told otherwise.
-    let threads = args.threads.unwrap_or_else(|| {
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        (cores / args.workers as usize).max(1)
-    });
+    let threads = worker_threads(threads, args.workers);
     let launch = WorkerLaunch {
-        bin: worker_bin,
+        bin: &flags.worker_bin,
         run_id,
         workers: args.workers,
         threads,
-        quiet: args.quiet,
+        quiet,
         secret,
     };
     let mut started = WorkerProcesses::start(&launch, |i, pid| {
-        if !args.quiet {
+        if !quiet {
             eprintln!("coordinator: worker {i} is pid {pid}");
         }
     })

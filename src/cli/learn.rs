@@ -55,23 +55,9 @@ pub struct LearnArgs {
     /// cores / N). The result does not depend on it.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
-    /// Worker processes (`fuzzy-irl-worker`) sharing the islands over
-    /// iceoryx2; 0 (default) runs the islands in this process. The result
-    /// does not depend on it.
-    #[arg(long, value_name = "N", default_value_t = 0)]
-    pub workers: u32,
-    /// The worker executable (default: `fuzzy-irl-worker` beside this one).
-    #[arg(long, value_name = "PATH")]
-    pub worker_bin: Option<PathBuf>,
-    /// Run id naming the iceoryx2 services (default: made from the process id and time).
-    #[arg(long, value_name = "ID")]
-    pub run_id: Option<String>,
-    /// How long to wait for the workers to connect, s.
-    #[arg(long, value_name = "S", default_value_t = 30.0)]
-    pub connect_timeout_s: f64,
-    /// Set by `fuzzy-irl coordinator`: wait for workers started by hand.
-    #[arg(skip)]
-    pub manual: bool,
+    /// Worker processes and how to reach them.
+    #[command(flatten)]
+    pub procs: super::coordinator::WorkerArgs,
     /// No progress bar or summary.
     #[arg(long)]
     pub quiet: bool,
@@ -129,11 +115,7 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
         ));
     }
     // Check the process flags before anything is written.
-    let workers = if args.workers > 0 {
-        Some(super::coordinator::WorkerFlags::check(&args)?)
-    } else {
-        None
-    };
+    let workers = super::coordinator::WorkerFlags::check(&args.procs)?;
     pool.install(|| {
         std::fs::create_dir_all(&out)
             .with_context(|| format!("cannot create output directory {}", out.display()))?;
@@ -211,7 +193,7 @@ pub(super) fn drive<T: Transport>(mut run: LearnSetup<'_>, transport: T) -> Resu
         peak_rss_bytes: peak_rss_bytes(),
         threads: rayon::current_num_threads(),
         resumed,
-        workers: run.args.workers,
+        workers: run.args.procs.workers,
         messaging_s_per_round: transport.messaging_s_per_round(),
     };
     write_outputs(&run, &state, &report)
@@ -279,11 +261,7 @@ pub(super) fn default_args(out: PathBuf, threads: Option<usize>) -> LearnArgs {
         out,
         resume: None,
         threads,
-        workers: 0,
-        worker_bin: None,
-        run_id: None,
-        connect_timeout_s: 30.0,
-        manual: false,
+        procs: super::coordinator::WorkerArgs::default(),
         quiet: false,
     }
 }

@@ -12,8 +12,8 @@ use fuzzy_irl::maps::{SOLVABLE_MARGIN_M, check_solvable, load_suite};
 use fuzzy_irl::output::RulesFile;
 use fuzzy_irl::refine::objectives::{Objectives, SuiteMap};
 use fuzzy_irl::refine::{
-    GenerationRecord, REFINE_CHECKPOINT_FORMAT, RefineCheckpoint, RefineSettings, RefineState,
-    Refiner,
+    EvaluationPool, GenerationRecord, InProcessPool, REFINE_CHECKPOINT_FORMAT, RefineCheckpoint,
+    RefineJob, RefineSettings, RefineState, Refiner,
 };
 
 use super::{Failure, progress_bar, thread_pool, usage, usage_msg, write_json};
@@ -70,9 +70,13 @@ pub struct RefineArgs {
     /// settings and seed are used; outputs go to DIR).
     #[arg(long, value_name = "DIR")]
     pub resume: Option<PathBuf>,
-    /// Threads (default: one per core). The result does not depend on it.
+    /// Threads (default: one per core; with --workers, each worker gets
+    /// cores / N). The result does not depend on it.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    /// Worker processes that drive the rule bases, and how to reach them.
+    #[command(flatten)]
+    pub procs: super::coordinator::WorkerArgs,
     /// Stop after this many generations of this invocation (the checkpoint
     /// stays; `--resume` goes on). For tests of the resume.
     #[arg(long, value_name = "G", hide = true)]
@@ -106,12 +110,18 @@ pub struct RefineReport {
     pub kept: Vec<usize>,
     /// Per generation: the best individual and the means.
     pub generations: Vec<GenerationRecord>,
+    /// The last generation's trade-off front (completed runs, collisions,
+    /// cost, rules), fewest rules first; `chosen` is its best-ranked point
+    /// (unless `kept_input`).
+    pub front: Vec<Objectives>,
     /// Rule bases driven.
     pub evaluations: u64,
     /// Wall time, s (all invocations).
     pub wall_s: f64,
-    /// Threads of this invocation.
+    /// Threads of this invocation (of each worker, with workers).
     pub threads: usize,
+    /// Worker processes of this invocation (0: none).
+    pub workers: u32,
 }
 
 /// The suite's maps with the path lengths of their solvability check.
@@ -218,15 +228,13 @@ pub fn run(args: RefineArgs) -> Result<(), Failure> {
     }
     let maps = suite_maps(&suite, sim.body_radius_m(), &sim)?;
     let map_names: Vec<String> = maps.iter().map(|m| m.env.name.clone()).collect();
-    let refiner = Refiner::new(
-        &input,
-        &rules_name,
-        &maps,
-        input.config.batch_setup(),
+    let job = RefineJob {
+        rules: input,
+        maps,
         settings,
         seed,
-    )
-    .map_err(usage)?;
+    };
+    let refiner = job.refiner(&rules_name).map_err(usage)?;
     if let Some((_, names)) = &state
         && *names != map_names
     {
@@ -234,90 +242,188 @@ pub fn run(args: RefineArgs) -> Result<(), Failure> {
             "--resume: the suite `{suite}` now holds other maps than when the checkpoint was written"
         )));
     }
+    let workers = super::coordinator::WorkerFlags::check(&args.procs)?;
     let pool = thread_pool(args.threads)?;
-    let threads = pool.current_num_threads();
+    let threads = match workers {
+        None => pool.current_num_threads(),
+        Some(_) => super::coordinator::worker_threads(args.threads, args.procs.workers),
+    };
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let checkpoint = |state: &RefineState, wall_s: f64| -> Result<(), Failure> {
-        RefineCheckpoint {
-            format: REFINE_CHECKPOINT_FORMAT.into(),
-            input: input.clone(),
-            suite: suite.clone(),
-            maps: map_names.clone(),
-            settings,
-            seed,
-            state: state.clone(),
-            wall_s,
-        }
-        .save(&out.join(CHECKPOINT_FILE))
-        .map_err(|e| Failure::from(anyhow::anyhow!(e)))
-    };
-    let bar = progress_bar(args.quiet, u64::from(settings.generations), "generations")?;
-    let mut state = pool.install(|| match state {
-        Some((s, _)) => s,
-        None => refiner.init(),
-    });
-    let wall = |prior: f64| prior + started.elapsed().as_secs_f64();
-    checkpoint(&state, wall(prior_wall_s))?;
-    let mut this_run = 0u32;
-    bar.set_position(u64::from(state.generation));
-    while !refiner.done(&state) {
-        if args.stop_after.is_some_and(|n| this_run >= n) {
-            bar.finish_and_clear();
-            return Ok(());
-        }
-        pool.install(|| refiner.step(&mut state));
-        this_run += 1;
-        checkpoint(&state, wall(prior_wall_s))?;
-        if let Some(r) = state.history.last() {
-            bar.set_message(format!(
-                "best {}/{} runs, {} rules, cost {:.2}",
-                r.best.completed, r.best.runs, r.best.rules, r.best.cost
-            ));
-        }
-        bar.set_position(u64::from(state.generation));
-    }
-    bar.finish_and_clear();
-    let best = refiner
-        .best(&state)
-        .ok_or_else(|| anyhow::anyhow!("no individual left"))?
-        .clone();
-    let input_objectives = pool.install(|| refiner.input_objectives());
-    let kept_input = best.objectives.completed < input_objectives.completed;
-    let (rules_out, chosen, kept) = if kept_input {
-        (
-            input.clone(),
-            input_objectives,
-            (0..input.rules.len()).collect(),
-        )
-    } else {
-        let d = refiner.base().decode(&best.genome);
-        (
-            refiner.rules_file(&input, &best.genome),
-            best.objectives,
-            d.kept,
-        )
-    };
-    write_json(&out.join("rules.json"), &rules_out)?;
-    let report = RefineReport {
-        format: "fuzzy-irl/refine/1",
-        suite: suite.clone(),
-        maps: map_names.clone(),
-        seed,
-        settings,
-        input: input_objectives,
-        chosen,
-        kept_input,
-        kept,
-        generations: state.history.clone(),
-        evaluations: state.evaluations,
-        wall_s: wall(prior_wall_s),
+    let run = Run {
+        args: &args,
+        job: &job,
+        refiner: &refiner,
+        suite: &suite,
+        map_names: &map_names,
+        out: &out,
+        started,
+        prior_wall_s,
         threads,
     };
-    write_json(&out.join("refine.json"), &report)?;
-    if !args.quiet {
-        print_summary(&report, &out);
+    pool.install(|| match workers {
+        None => run.drive(state.map(|(s, _)| s), &mut InProcessPool),
+        Some(flags) => run.with_workers(state.map(|(s, _)| s), &flags),
+    })
+}
+
+/// A refinement ready to run, whatever evaluates its rule bases.
+struct Run<'a> {
+    args: &'a RefineArgs,
+    job: &'a RefineJob,
+    refiner: &'a Refiner<'a>,
+    suite: &'a str,
+    map_names: &'a [String],
+    out: &'a Path,
+    started: Instant,
+    prior_wall_s: f64,
+    threads: usize,
+}
+
+impl Run<'_> {
+    fn wall_s(&self) -> f64 {
+        self.prior_wall_s + self.started.elapsed().as_secs_f64()
     }
-    Ok(())
+
+    fn checkpoint(&self, state: &RefineState) -> Result<(), Failure> {
+        RefineCheckpoint {
+            format: REFINE_CHECKPOINT_FORMAT.into(),
+            input: self.job.rules.clone(),
+            suite: self.suite.into(),
+            maps: self.map_names.to_vec(),
+            settings: self.job.settings,
+            seed: self.job.seed,
+            state: state.clone(),
+            wall_s: self.wall_s(),
+        }
+        .save(&self.out.join(CHECKPOINT_FILE))
+        .map_err(|e| Failure::from(anyhow::anyhow!(e)))
+    }
+
+    /// Drives the rule bases on worker processes, falling back to this
+    /// process when every worker is gone.
+    #[cfg(feature = "iceoryx2")]
+    fn with_workers(
+        &self,
+        state: Option<RefineState>,
+        flags: &super::coordinator::WorkerFlags,
+    ) -> Result<(), Failure> {
+        use fuzzy_irl::refine::FallbackPool;
+        use fuzzy_irl::transport::messages::Workload;
+
+        let workload = Workload::Refine(Box::new(self.job.clone()));
+        let quiet = self.args.quiet;
+        let (transport, mut workers) =
+            super::coordinator::Crew::open(flags, workload, self.args.threads, quiet)?;
+        let mut pool = FallbackPool::new(transport, InProcessPool, |why: &str| {
+            if !quiet {
+                eprintln!("coordinator: {why}; the rule bases are now driven in the coordinator");
+            }
+        });
+        let result = self.drive(state, &mut pool);
+        if let Some(t) = pool.first()
+            && let Err(e) = t.stop()
+        {
+            eprintln!("warning: could not tell the workers to stop: {e}");
+        }
+        workers.finish();
+        result
+    }
+
+    #[cfg(not(feature = "iceoryx2"))]
+    fn with_workers(
+        &self,
+        _state: Option<RefineState>,
+        _flags: &super::coordinator::WorkerFlags,
+    ) -> Result<(), Failure> {
+        Err(usage_msg(
+            "--workers: this fuzzy-irl was built without a worker transport".into(),
+        ))
+    }
+
+    /// The generations, a checkpoint after each, then the outputs.
+    fn drive(
+        &self,
+        state: Option<RefineState>,
+        pool: &mut dyn EvaluationPool,
+    ) -> Result<(), Failure> {
+        let (args, refiner, settings) = (self.args, self.refiner, self.job.settings);
+        let failed = |e: fuzzy_irl::refine::RefineError| Failure::from(anyhow::anyhow!(e));
+        let bar = progress_bar(args.quiet, u64::from(settings.generations), "generations")?;
+        let mut state = match state {
+            Some(s) => s,
+            None => refiner.init(pool).map_err(failed)?,
+        };
+        self.checkpoint(&state)?;
+        let mut this_run = 0u32;
+        bar.set_position(u64::from(state.generation));
+        while !refiner.done(&state) {
+            if args.stop_after.is_some_and(|n| this_run >= n) {
+                bar.finish_and_clear();
+                return Ok(());
+            }
+            refiner.step(&mut state, pool).map_err(failed)?;
+            this_run += 1;
+            self.checkpoint(&state)?;
+            if let Some(r) = state.history.last() {
+                bar.set_message(format!(
+                    "best {}/{} runs, {} rules, cost {:.2}",
+                    r.best.completed, r.best.runs, r.best.rules, r.best.cost
+                ));
+            }
+            bar.set_position(u64::from(state.generation));
+        }
+        bar.finish_and_clear();
+        self.write_outputs(&state)
+    }
+
+    /// rules.json (the best, or the input if it completes more runs),
+    /// refine.json and the summary.
+    fn write_outputs(&self, state: &RefineState) -> Result<(), Failure> {
+        let (refiner, input) = (self.refiner, &self.job.rules);
+        let best = refiner
+            .best(state)
+            .ok_or_else(|| anyhow::anyhow!("no individual left"))?
+            .clone();
+        let input_objectives = refiner.input_objectives();
+        let kept_input = best.objectives.completed < input_objectives.completed;
+        let (rules_out, chosen, kept) = if kept_input {
+            (
+                input.clone(),
+                input_objectives,
+                (0..input.rules.len()).collect(),
+            )
+        } else {
+            let d = refiner.base().decode(&best.genome);
+            (
+                refiner.rules_file(input, &best.genome),
+                best.objectives,
+                d.kept,
+            )
+        };
+        write_json(&self.out.join("rules.json"), &rules_out)?;
+        let report = RefineReport {
+            format: "fuzzy-irl/refine/1",
+            suite: self.suite.into(),
+            maps: self.map_names.to_vec(),
+            seed: self.job.seed,
+            settings: self.job.settings,
+            input: input_objectives,
+            chosen,
+            kept_input,
+            kept,
+            generations: state.history.clone(),
+            front: refiner.front(state),
+            evaluations: state.evaluations,
+            wall_s: self.wall_s(),
+            threads: self.threads,
+            workers: self.args.procs.workers,
+        };
+        write_json(&self.out.join("refine.json"), &report)?;
+        if !self.args.quiet {
+            print_summary(&report, self.out);
+        }
+        Ok(())
+    }
 }
 
 fn print_summary(r: &RefineReport, out: &Path) {
@@ -347,6 +453,17 @@ fn print_summary(r: &RefineReport, out: &Path) {
             "no refined rule base completed as many runs as the input: rules.json is the input, unchanged"
         );
     }
+    let points: Vec<String> = r
+        .front
+        .iter()
+        .map(|o| {
+            format!(
+                "{} rules {}/{} cost {:.2}",
+                o.rules, o.completed, o.runs, o.cost
+            )
+        })
+        .collect();
+    println!("front of the last generation: {}", points.join(" · "));
     println!(
         "{} rule bases driven in {:.1} s; wrote {} and {}",
         r.evaluations,
@@ -371,6 +488,7 @@ pub fn default_args(rules: PathBuf, out: PathBuf, threads: Option<usize>) -> Ref
         out,
         resume: None,
         threads,
+        procs: super::coordinator::WorkerArgs::default(),
         stop_after: None,
         quiet: true,
     }

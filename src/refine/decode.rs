@@ -313,11 +313,12 @@ impl BaseRules {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::Config;
 
-    fn irl_like(n_rules: usize) -> RulesFile {
+    /// A hand-made rules file of `n_rules` rules on the default variables.
+    pub(crate) fn irl_like(n_rules: usize) -> RulesFile {
         // A small hand-made rules file on the default variables: rules
         // with one-example cores spread over the grid.
         let cfg = Config::embedded_default().unwrap();

@@ -107,6 +107,12 @@ pub enum RefineError {
     /// The suite has no map.
     #[error("the suite has no map")]
     EmptySuite,
+    /// The workers that evaluate rule bases failed.
+    #[error("the workers failed: {0}")]
+    Workers(String),
+    /// No worker is left to evaluate on (another pool can take over).
+    #[error("no worker is left: {0}")]
+    NoWorkers(String),
     /// A checkpoint could not be written or read.
     #[error("{file}: {message}")]
     Checkpoint {
@@ -143,6 +149,107 @@ pub struct RefineState {
     pub history: Vec<GenerationRecord>,
     /// Rule bases driven so far.
     pub evaluations: u64,
+}
+
+/// Where the rule bases of a generation are driven: in this process
+/// ([`InProcessPool`]) or on worker processes (the remote transport's
+/// pool). Every genome is evaluated alone, so the answer never depends on
+/// the pool.
+pub trait EvaluationPool {
+    /// The objectives of each genome, in order, on `refiner`'s trial.
+    fn evaluate(
+        &mut self,
+        refiner: &Refiner<'_>,
+        genomes: &[RefineGenome],
+    ) -> Result<Vec<Objectives>, RefineError>;
+}
+
+/// Evaluates on the rayon pool of this process, one genome per task.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct InProcessPool;
+
+impl EvaluationPool for InProcessPool {
+    fn evaluate(
+        &mut self,
+        refiner: &Refiner<'_>,
+        genomes: &[RefineGenome],
+    ) -> Result<Vec<Objectives>, RefineError> {
+        Ok(genomes.par_iter().map(|g| refiner.evaluate(g)).collect())
+    }
+}
+
+/// Uses `first` until it has no worker left, then `second` for the rest
+/// of the run (the answer is the same); `switched` is told once, why.
+#[derive(Debug)]
+pub struct FallbackPool<A, B, F> {
+    first: Option<A>,
+    second: B,
+    switched: F,
+}
+
+impl<A, B, F: FnMut(&str)> FallbackPool<A, B, F> {
+    /// `first`, then `second`.
+    pub fn new(first: A, second: B, switched: F) -> Self {
+        Self {
+            first: Some(first),
+            second,
+            switched,
+        }
+    }
+
+    /// The first pool, while it is in use.
+    pub fn first(&mut self) -> Option<&mut A> {
+        self.first.as_mut()
+    }
+}
+
+impl<A: EvaluationPool, B: EvaluationPool, F: FnMut(&str)> EvaluationPool
+    for FallbackPool<A, B, F>
+{
+    fn evaluate(
+        &mut self,
+        refiner: &Refiner<'_>,
+        genomes: &[RefineGenome],
+    ) -> Result<Vec<Objectives>, RefineError> {
+        if let Some(first) = &mut self.first {
+            match first.evaluate(refiner, genomes) {
+                Err(RefineError::NoWorkers(why)) => {
+                    (self.switched)(&why);
+                    self.first = None;
+                }
+                other => return other,
+            }
+        }
+        self.second.evaluate(refiner, genomes)
+    }
+}
+
+/// Everything a refinement is a function of, owned, so it can be sent
+/// to a worker process, which then builds the same [`Refiner`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RefineJob {
+    /// The rules refined.
+    pub rules: RulesFile,
+    /// The suite's maps.
+    pub maps: Vec<SuiteMap>,
+    /// The settings.
+    pub settings: RefineSettings,
+    /// The seed.
+    pub seed: u64,
+}
+
+impl RefineJob {
+    /// The refiner of this job; `file` names the rules in errors.
+    pub fn refiner(&self, file: &str) -> Result<Refiner<'_>, RefineError> {
+        Refiner::new(
+            &self.rules,
+            file,
+            &self.maps,
+            self.rules.config.batch_setup(),
+            self.settings,
+            self.seed,
+        )
+    }
 }
 
 /// A refinement of one rules file on one suite.
@@ -245,14 +352,38 @@ impl<'a> Refiner<'a> {
         evaluate(&self.trial, &self.inputs, &self.outputs, rules)
     }
 
-    fn evaluate_all(&self, genomes: Vec<RefineGenome>) -> Vec<Individual> {
-        genomes
-            .into_par_iter()
-            .map(|genome| {
-                let objectives = self.evaluate(&genome);
-                Individual { genome, objectives }
-            })
-            .collect()
+    fn evaluate_all(
+        &self,
+        pool: &mut dyn EvaluationPool,
+        genomes: Vec<RefineGenome>,
+    ) -> Result<Vec<Individual>, RefineError> {
+        let objectives = pool.evaluate(self, &genomes)?;
+        if objectives.len() != genomes.len() {
+            return Err(RefineError::Workers(format!(
+                "{} objectives for {} rule bases",
+                objectives.len(),
+                genomes.len()
+            )));
+        }
+        Ok(genomes
+            .into_iter()
+            .zip(objectives)
+            .map(|(genome, objectives)| Individual { genome, objectives })
+            .collect())
+    }
+
+    /// Whether `genome` could be one of this refinement's: its length, a
+    /// selection gene per rule of at most `1 + max_widen`, output genes
+    /// within the shift (a check for genomes that crossed a process
+    /// boundary).
+    pub fn accepts(&self, genome: &[u8]) -> bool {
+        let n = self.base.len();
+        let widen = 1 + self.settings.search.max_widen;
+        genome.len() == self.base.genome_len()
+            && genome[..n].iter().all(|&g| g <= widen)
+            && genome[n..]
+                .iter()
+                .all(|&g| u16::from(g) <= 2 * u16::from(self.settings.search.output_shift_steps))
     }
 
     fn record(&self, generation: u32, islands: &[Vec<Individual>]) -> GenerationRecord {
@@ -276,8 +407,8 @@ impl<'a> Refiner<'a> {
         }
     }
 
-    /// The initial populations, evaluated.
-    pub fn init(&self) -> RefineState {
+    /// The initial populations, evaluated on `pool`.
+    pub fn init(&self, pool: &mut dyn EvaluationPool) -> Result<RefineState, RefineError> {
         let k = self.settings.islands;
         let genomes: Vec<Vec<RefineGenome>> = (0..k)
             .map(|island| {
@@ -287,7 +418,7 @@ impl<'a> Refiner<'a> {
             .collect();
         let sizes: Vec<usize> = genomes.iter().map(Vec::len).collect();
         let mut flat = self
-            .evaluate_all(genomes.into_iter().flatten().collect())
+            .evaluate_all(pool, genomes.into_iter().flatten().collect())?
             .into_iter();
         let islands: Vec<Vec<Individual>> = sizes
             .iter()
@@ -295,12 +426,12 @@ impl<'a> Refiner<'a> {
             .collect();
         let evaluations = sizes.iter().sum::<usize>() as u64;
         let history = vec![self.record(0, &islands)];
-        RefineState {
+        Ok(RefineState {
             generation: 0,
             islands,
             history,
             evaluations,
-        }
+        })
     }
 
     /// Whether every generation is done.
@@ -308,8 +439,13 @@ impl<'a> Refiner<'a> {
         state.generation >= self.settings.generations
     }
 
-    /// One generation on every island, then the migration if one is due.
-    pub fn step(&self, state: &mut RefineState) {
+    /// One generation on every island (its children evaluated on `pool`),
+    /// then the migration if one is due. On an error `state` is unchanged.
+    pub fn step(
+        &self,
+        state: &mut RefineState,
+        pool: &mut dyn EvaluationPool,
+    ) -> Result<(), RefineError> {
         let g = state.generation + 1;
         let next: Vec<Vec<Result<Individual, RefineGenome>>> = state
             .islands
@@ -325,8 +461,9 @@ impl<'a> Refiner<'a> {
             .flatten()
             .filter_map(|x| x.as_ref().err().cloned())
             .collect();
-        state.evaluations += children.len() as u64;
-        let mut evaluated = self.evaluate_all(children).into_iter();
+        let n_children = children.len() as u64;
+        let mut evaluated = self.evaluate_all(pool, children)?.into_iter();
+        state.evaluations += n_children;
         state.islands = next
             .into_iter()
             .map(|pop| {
@@ -359,6 +496,29 @@ impl<'a> Refiner<'a> {
         state.generation = g;
         let record = self.record(g, &state.islands);
         state.history.push(record);
+        Ok(())
+    }
+
+    /// The trade-off front of the populations: the distinct objectives no
+    /// other individual dominates ([`Objectives::dominates`]: completed
+    /// runs, collisions, cost, rules), fewest rules first. The search
+    /// itself ranks by [`Objectives::rank`]; the front shows what fewer
+    /// rules would cost.
+    pub fn front(&self, state: &RefineState) -> Vec<Objectives> {
+        let all: Vec<&Objectives> = state
+            .islands
+            .iter()
+            .flatten()
+            .map(|i| &i.objectives)
+            .collect();
+        let mut front: Vec<Objectives> = Vec::new();
+        for o in &all {
+            if !all.iter().any(|p| p.dominates(o)) && !front.contains(o) {
+                front.push(**o);
+            }
+        }
+        front.sort_by(|a, b| a.rules.cmp(&b.rules).then(a.cost.total_cmp(&b.cost)));
+        front
     }
 
     /// The best individual over all islands (the first island's on ties).

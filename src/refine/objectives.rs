@@ -15,7 +15,7 @@ use crate::sim::batch::{BatchSetup, run_seed};
 use crate::sim::episode::run_episode;
 
 /// A map of the suite and the length of the path round its followed wall.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SuiteMap {
     /// The map.
     pub env: Environment,
@@ -99,6 +99,20 @@ impl Objectives {
             .then(self.collisions.cmp(&other.collisions))
             .then(self.cost.total_cmp(&other.cost))
             .then(self.rules.cmp(&other.rules))
+    }
+
+    /// Pareto dominance over (completed ↑, collisions ↓, cost ↓, rules ↓):
+    /// `self` is no worse in any of them and better in one.
+    pub fn dominates(&self, other: &Self) -> bool {
+        let no_worse = self.completed >= other.completed
+            && self.collisions <= other.collisions
+            && self.cost <= other.cost
+            && self.rules <= other.rules;
+        let better = self.completed > other.completed
+            || self.collisions < other.collisions
+            || self.cost < other.cost
+            || self.rules < other.rules;
+        no_worse && better
     }
 
     /// True when `self` ranks strictly before `other`.
@@ -243,6 +257,17 @@ mod tests {
             rules,
             cost,
         }
+    }
+
+    #[test]
+    fn dominance_needs_no_worse_everywhere_and_better_somewhere() {
+        let a = obj(5, 0, 1.0, 50);
+        assert!(a.dominates(&obj(5, 0, 1.0, 60)));
+        assert!(a.dominates(&obj(4, 0, 1.0, 50)));
+        assert!(!a.dominates(&a));
+        // Fewer rules for a higher cost: a trade-off, neither dominates.
+        let b = obj(5, 0, 2.0, 30);
+        assert!(!a.dominates(&b) && !b.dominates(&a));
     }
 
     #[test]

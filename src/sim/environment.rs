@@ -59,8 +59,10 @@ pub struct Environment {
     pub start: Start,
     /// The walls.
     pub wall: Vec<Wall>,
-    /// Optional description.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Optional description. (No `skip_serializing_if`: the same value
+    /// crosses process boundaries in bincode, which needs every field; TOML
+    /// leaves a `None` out by itself.)
+    #[serde(default)]
     pub description: Option<String>,
 }
 

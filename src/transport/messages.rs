@@ -10,6 +10,66 @@ use crate::config::Config;
 use crate::coverage::CoverageMask;
 use crate::fitness::EvaluatorKind;
 use crate::ga::archipelago::IslandResult;
+use crate::refine::RefineJob;
+use crate::refine::decode::RefineGenome;
+use crate::refine::objectives::Objectives;
+
+/// What the workers of a run work on: the two GA stages share the
+/// workers, their admission, their supervision and the channels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Workload {
+    /// The IRL stage: islands evolve the next rule each round.
+    Learn {
+        /// The run's configuration.
+        config: Box<Config>,
+        /// The evaluator to use.
+        evaluator: EvaluatorKind,
+    },
+    /// The refine stage: workers drive the rule bases the coordinator's
+    /// islands bred, on the suite.
+    Refine(Box<RefineJob>),
+}
+
+impl Workload {
+    /// A digest of the workload (FNV-1a of its encoding), echoed in every
+    /// message about it.
+    pub fn digest(&self) -> u64 {
+        fnv1a(&encode(self).unwrap_or_default())
+    }
+}
+
+/// FNV-1a of `bytes`: stable across processes and builds.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// Rule bases for one worker to drive (refine stage).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvaluateMsg {
+    /// The worker that is to drive them (the others ignore the message).
+    pub worker: u32,
+    /// The batch they belong to (one per generation, counting up).
+    pub batch: u64,
+    /// [`Workload::digest`] of the prepared refinement.
+    pub workload: u64,
+    /// `(index in the batch, genome)`.
+    pub genomes: Vec<(u32, RefineGenome)>,
+    /// The run's secret.
+    pub secret: u64,
+}
+
+/// A worker's objectives for an [`EvaluateMsg`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvaluatedMsg {
+    /// The worker.
+    pub worker: u32,
+    /// The batch.
+    pub batch: u64,
+    /// `(index in the batch, objectives)`.
+    pub objectives: Vec<(u32, Objectives)>,
+}
 
 /// Starts a round: its number and the covered-example mask.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -41,18 +101,19 @@ pub struct Migration {
 /// Messages from the coordinator to the workers.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum CoordMsg {
-    /// Build the score tables for this configuration now, and say
-    /// [`WorkerMsg::Ready`] (so the rounds do not include them).
+    /// Get ready for this workload now (for learning: build the score
+    /// tables, so the rounds do not include them), and say
+    /// [`WorkerMsg::Ready`].
     Prepare {
-        /// The run's configuration.
-        config: Config,
-        /// The evaluator to use.
-        evaluator: EvaluatorKind,
+        /// What the run works on.
+        workload: Workload,
         /// The run's secret.
         secret: u64,
     },
-    /// Run a round.
-    Start(StartMsg),
+    /// Run a round (learning).
+    Start(Box<StartMsg>),
+    /// Drive these rule bases (refining).
+    Evaluate(EvaluateMsg),
     /// Exit.
     Stop,
     /// Admits a worker that said [`WorkerMsg::Hello`].
@@ -75,9 +136,13 @@ pub enum WorkerMsg {
     Ready {
         /// The worker.
         worker: u32,
+        /// Its threads (how many rule bases it drives at once).
+        threads: u32,
     },
     /// A round's results.
     Result(ResultMsg),
+    /// Objectives of rule bases it was sent.
+    Evaluated(EvaluatedMsg),
     /// A worker started by hand asks to join.
     Hello {
         /// Its process id.
@@ -112,11 +177,7 @@ impl StartMsg {
     /// configuration, evaluator, assignment), echoed in every result, so a
     /// result computed for another start is never applied.
     pub fn digest(&self) -> u64 {
-        let bytes = encode(self).unwrap_or_default();
-        // FNV-1a: stable across processes and builds.
-        bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-            (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-        })
+        fnv1a(&encode(self).unwrap_or_default())
     }
 }
 

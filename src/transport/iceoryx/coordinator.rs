@@ -7,8 +7,7 @@ use iceoryx2::prelude::*;
 use super::channel::{Services, node, peers};
 use super::cleanup::{Cleanup, alive_node_names, clean_dead_nodes, worker_node_name};
 use super::link::IceoryxLink;
-use crate::config::Config;
-use crate::fitness::EvaluatorKind;
+use crate::transport::messages::Workload;
 use crate::transport::remote::{CoordinatorLink, RemoteError, RemoteTransport};
 
 /// The coordinator's side over iceoryx2.
@@ -21,21 +20,18 @@ pub(super) fn coordinator_node_name(run_id: &str) -> String {
 
 impl RemoteTransport<IceoryxLink> {
     /// Removes dead nodes' resources, then opens the run's services as
-    /// coordinator for `workers` workers.
+    /// coordinator for `workers` workers working on `workload`.
     pub fn open(
         run_id: &str,
         workers: u32,
-        config: Config,
-        evaluator: EvaluatorKind,
+        workload: Workload,
         secret: u64,
     ) -> Result<Self, RemoteError> {
         let stale = clean_dead_nodes();
         let node = node(&coordinator_node_name(run_id))?;
         let services = Services::open(&node, run_id, peers(), true)?;
         let link = IceoryxLink::new(node, services, run_id, stale);
-        Ok(RemoteTransport::new(
-            link, workers, config, evaluator, secret,
-        ))
+        Ok(RemoteTransport::new(link, workers, workload, secret))
     }
 
     /// What the clean-up of crashed processes' resources did when the

@@ -12,14 +12,18 @@
 //! two runs on one host never see each other's messages. All payloads are
 //! byte slices holding bincode; no heap type lives in shared memory.
 //! - `coord` (coordinator → workers): `CoordMsg::Prepare` has the workers
-//!   build their score tables before the first round; `CoordMsg::Start`
-//!   carries the round, the covered mask, the configuration and evaluator,
-//!   and which worker runs which island (island `k` on worker `k mod N`);
+//!   get ready for the run's workload (learning: build their score tables
+//!   before the first round; refining: check the rules, suite and
+//!   settings); `CoordMsg::Start` carries a learning round, the covered
+//!   mask, the configuration and evaluator, and which worker runs which
+//!   island (island `k` on worker `k mod N`); `CoordMsg::Evaluate` carries
+//!   a share of a refine generation's rule bases to one worker;
 //!   `CoordMsg::Stop` ends the workers.
 //! - `migrate` (worker ↔ worker): `Migration`s tagged with round and
 //!   generation; each worker keeps those addressed to its islands.
 //! - `result` (workers → coordinator): `WorkerMsg::Ready`, then per round
-//!   a `ResultMsg`, the best rule of each of a worker's islands.
+//!   a `ResultMsg`, the best rule of each of a worker's islands, or per
+//!   share of rule bases a `WorkerMsg::Evaluated` with their objectives.
 //!
 //! Each pub-sub service has an event service beside it (`…-ev`); a sender
 //! notifies after sending and a receiver blocks in `Listener::timed_wait`

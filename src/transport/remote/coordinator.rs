@@ -1,15 +1,22 @@
 //! The coordinator's side of the island model across processes:
-//! [`RemoteTransport`] admits or waits for the workers, has them build
-//! their score tables, sends each round's start, collects the results,
-//! notices dead workers and re-runs the round on the survivors.
+//! [`RemoteTransport`] admits or waits for the workers and has them get
+//! ready for the run's [`Workload`]. For learning it sends each round's
+//! start, collects the results, notices dead workers and re-runs the round
+//! on the survivors (a [`Transport`]); for refining it hands out the rule
+//! bases of each generation as workers become free, and gives a dead
+//! worker's share to the others (an [`EvaluationPool`]).
 
+use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use super::{Channel, CoordinatorLink, RemoteError};
-use crate::config::Config;
-use crate::fitness::EvaluatorKind;
 use crate::ga::archipelago::IslandResult;
-use crate::transport::messages::{CoordMsg, StartMsg, WorkerMsg};
+use crate::refine::decode::RefineGenome;
+use crate::refine::objectives::Objectives;
+use crate::refine::{EvaluationPool, RefineError, Refiner};
+use crate::transport::messages::{
+    CoordMsg, EvaluateMsg, EvaluatedMsg, StartMsg, WorkerMsg, Workload,
+};
 use crate::transport::{RoundStart, Transport, TransportError};
 
 /// The coordinator's side: runs rounds on worker processes reached
@@ -17,9 +24,12 @@ use crate::transport::{RoundStart, Transport, TransportError};
 #[derive(Debug)]
 pub struct RemoteTransport<L> {
     link: L,
-    config: Config,
-    evaluator: EvaluatorKind,
+    workload: Workload,
     workers: u32,
+    /// Threads of each worker, from its ready.
+    threads: Vec<u32>,
+    /// Evaluation batches sent (refining).
+    batches: u64,
     secret: u64,
     round_timeout: Duration,
     rounds: u64,
@@ -29,20 +39,15 @@ pub struct RemoteTransport<L> {
 }
 
 impl<L: CoordinatorLink> RemoteTransport<L> {
-    /// The coordinator of a run of `workers` workers over `link`; the
-    /// starts carry `secret`.
-    pub fn new(
-        link: L,
-        workers: u32,
-        config: Config,
-        evaluator: EvaluatorKind,
-        secret: u64,
-    ) -> Self {
+    /// The coordinator of a run of `workers` workers over `link` working
+    /// on `workload`; its messages carry `secret`.
+    pub fn new(link: L, workers: u32, workload: Workload, secret: u64) -> Self {
         Self {
             link,
-            config,
-            evaluator,
+            workload,
             workers,
+            threads: vec![1; workers as usize],
+            batches: 0,
             secret,
             round_timeout: Duration::from_secs(600),
             rounds: 0,
@@ -132,14 +137,14 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         }
     }
 
-    /// Has every worker build its score tables, and waits until all say
-    /// they are ready (or `timeout` passes).
-    pub fn prepare_workers(&self, timeout: Duration) -> Result<(), RemoteError> {
+    /// Has every worker get ready for the workload (build its score
+    /// tables, or its refiner), and waits until all say they are ready (or
+    /// `timeout` passes).
+    pub fn prepare_workers(&mut self, timeout: Duration) -> Result<(), RemoteError> {
         self.link.send(
             Channel::Coord,
             &CoordMsg::Prepare {
-                config: self.config.clone(),
-                evaluator: self.evaluator,
+                workload: self.workload.clone(),
                 secret: self.secret,
             },
         )?;
@@ -150,10 +155,11 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 .link
                 .drain::<WorkerMsg>(Channel::Result, "coordinator")?
             {
-                if let WorkerMsg::Ready { worker } = m
+                if let WorkerMsg::Ready { worker, threads } = m
                     && let Some(r) = ready.get_mut(worker as usize)
                 {
                     *r = true;
+                    self.threads[worker as usize] = threads.clamp(1, 256);
                 }
             }
             if ready.iter().all(|r| *r) {
@@ -183,7 +189,12 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
 
 impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
     fn run_round(&mut self, start: &RoundStart) -> Result<Vec<IslandResult>, TransportError> {
-        let k = self.config.islands.count as u32;
+        let Workload::Learn { config, .. } = &self.workload else {
+            return Err(TransportError::Protocol(
+                "a learning round on a run prepared for refining".into(),
+            ));
+        };
+        let k = config.islands.count as u32;
         let began = Instant::now();
         let mut compute_s = 0.0f64;
         let (mut assignment, mut digest) = self.send_start(start)?;
@@ -259,10 +270,11 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// Sends the round's start with islands spread over the live workers;
     /// returns the assignment and the start's digest.
     fn send_start(&self, start: &RoundStart) -> Result<(Vec<u32>, u64), RemoteError> {
-        let k = self.config.islands.count as u32;
-        let alive: Vec<u32> = (0..self.workers)
-            .filter(|&w| !self.dead[w as usize])
-            .collect();
+        let Workload::Learn { config, evaluator } = &self.workload else {
+            return Err(RemoteError::Setup("not a learning run".into()));
+        };
+        let k = config.islands.count as u32;
+        let alive = self.alive();
         if alive.is_empty() {
             return Err(RemoteError::NoWorkers);
         }
@@ -270,14 +282,22 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         let msg = StartMsg {
             round: start.round,
             covered: start.covered.clone(),
-            config: self.config.clone(),
-            evaluator: self.evaluator,
+            config: (**config).clone(),
+            evaluator: *evaluator,
             workers: workers.clone(),
             secret: self.secret,
         };
         let digest = msg.digest();
-        self.link.send(Channel::Coord, &CoordMsg::Start(msg))?;
+        self.link
+            .send(Channel::Coord, &CoordMsg::Start(Box::new(msg)))?;
         Ok((workers, digest))
+    }
+
+    /// The workers not known to be dead.
+    fn alive(&self) -> Vec<u32> {
+        (0..self.workers)
+            .filter(|&w| !self.dead[w as usize])
+            .collect()
     }
 
     /// Marks workers whose process is no longer alive; true if one newly died.
@@ -295,5 +315,142 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             self.link.worker_died();
         }
         newly
+    }
+}
+
+/// One generation's rule bases handed out to the workers: each free
+/// worker gets as many as it has threads, the next as soon as it answers,
+/// so a fast worker is never left waiting for a slow one's share.
+struct Batch {
+    /// Indices not yet handed out (or handed back by a dead worker).
+    queue: VecDeque<u32>,
+    /// Per worker, the indices it is driving.
+    busy: Vec<Vec<u32>>,
+    /// The answers so far.
+    out: Vec<Option<Objectives>>,
+}
+
+impl<L: CoordinatorLink> RemoteTransport<L> {
+    /// Drives `genomes` on the workers; the objectives in order.
+    fn evaluate_remote(
+        &mut self,
+        genomes: &[RefineGenome],
+    ) -> Result<Vec<Objectives>, RemoteError> {
+        if !matches!(self.workload, Workload::Refine(_)) {
+            return Err(RemoteError::Setup("not a refining run".into()));
+        }
+        let workload = self.workload.digest();
+        self.batches += 1;
+        let batch_id = self.batches;
+        let began = Instant::now();
+        let mut batch = Batch {
+            queue: (0..genomes.len() as u32).collect(),
+            busy: vec![Vec::new(); self.workers as usize],
+            out: vec![None; genomes.len()],
+        };
+        let mut last_check = Instant::now();
+        loop {
+            self.hand_out(&mut batch, genomes, batch_id, workload)?;
+            for m in self
+                .link
+                .drain::<WorkerMsg>(Channel::Result, "coordinator")?
+            {
+                if let WorkerMsg::Evaluated(m) = m {
+                    Self::take_answer(&mut batch, m, batch_id);
+                }
+            }
+            if batch.out.iter().all(Option::is_some) {
+                break;
+            }
+            if last_check.elapsed() >= Duration::from_millis(200) {
+                last_check = Instant::now();
+                if self.notice_dead_workers() {
+                    for w in 0..self.workers as usize {
+                        if self.dead[w] {
+                            let lost = std::mem::take(&mut batch.busy[w]);
+                            batch.queue.extend(lost);
+                        }
+                    }
+                    if self.alive().is_empty() {
+                        return Err(RemoteError::NoWorkers);
+                    }
+                }
+            }
+            if began.elapsed() > self.round_timeout {
+                return Err(RemoteError::Timeout {
+                    what: format!("the objectives of batch {batch_id}"),
+                    seconds: self.round_timeout.as_secs_f64(),
+                });
+            }
+            self.link
+                .wait(Channel::Result, Duration::from_millis(100))?;
+        }
+        Ok(batch.out.into_iter().flatten().collect())
+    }
+
+    /// Gives each live, idle worker its next share of the batch.
+    fn hand_out(
+        &self,
+        batch: &mut Batch,
+        genomes: &[RefineGenome],
+        batch_id: u64,
+        workload: u64,
+    ) -> Result<(), RemoteError> {
+        for w in self.alive() {
+            let wi = w as usize;
+            if !batch.busy[wi].is_empty() || batch.queue.is_empty() {
+                continue;
+            }
+            let n = (self.threads[wi] as usize).min(batch.queue.len());
+            let share: Vec<u32> = batch.queue.drain(..n).collect();
+            let msg = EvaluateMsg {
+                worker: w,
+                batch: batch_id,
+                workload,
+                genomes: share
+                    .iter()
+                    .map(|&i| (i, genomes[i as usize].clone()))
+                    .collect(),
+                secret: self.secret,
+            };
+            self.link.send(Channel::Coord, &CoordMsg::Evaluate(msg))?;
+            batch.busy[wi] = share;
+        }
+        Ok(())
+    }
+
+    /// Records a worker's answer if it is the one awaited from it.
+    fn take_answer(batch: &mut Batch, m: EvaluatedMsg, batch_id: u64) {
+        let Some(busy) = batch.busy.get_mut(m.worker as usize) else {
+            return;
+        };
+        let mut ids: Vec<u32> = m.objectives.iter().map(|(i, _)| *i).collect();
+        ids.sort_unstable();
+        let mut expected = busy.clone();
+        expected.sort_unstable();
+        if m.batch != batch_id || ids != expected {
+            eprintln!(
+                "coordinator: dropped objectives of worker {} that were not awaited (batch {})",
+                m.worker, m.batch
+            );
+            return;
+        }
+        busy.clear();
+        for (i, o) in m.objectives {
+            batch.out[i as usize] = Some(o);
+        }
+    }
+}
+
+impl<L: CoordinatorLink> EvaluationPool for RemoteTransport<L> {
+    fn evaluate(
+        &mut self,
+        _refiner: &Refiner<'_>,
+        genomes: &[RefineGenome],
+    ) -> Result<Vec<Objectives>, RefineError> {
+        self.evaluate_remote(genomes).map_err(|e| match e {
+            RemoteError::NoWorkers => RefineError::NoWorkers(e.to_string()),
+            other => RefineError::Workers(other.to_string()),
+        })
     }
 }

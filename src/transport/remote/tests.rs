@@ -11,6 +11,7 @@ use crate::fitness::tests::small_config;
 use crate::fitness::{Evaluator, EvaluatorKind};
 use crate::irl::Learner;
 use crate::transport::InProcess;
+use crate::transport::messages::Workload;
 
 /// Waiting messages per (channel, endpoint); endpoint 0 is the coordinator.
 type Queues = HashMap<(u8, usize), VecDeque<Vec<u8>>>;
@@ -102,6 +103,14 @@ fn endpoint(bus: &Arc<Bus>, me: usize) -> MemoryLink {
     }
 }
 
+/// The learning workload of `config`.
+fn learn(config: &crate::config::Config, evaluator: EvaluatorKind) -> Workload {
+    Workload::Learn {
+        config: Box::new(config.clone()),
+        evaluator,
+    }
+}
+
 /// The state after `rules` rounds of the same run in this process.
 fn in_process(
     eval: &Evaluator,
@@ -130,8 +139,8 @@ fn workers_over_bytes_alone_give_the_in_process_rule_base() {
                 s.spawn(move || worker::serve(&l, me as u32 - 1, secret, Duration::from_secs(30)))
             })
             .collect();
-        let transport =
-            RemoteTransport::new(link(0), 2, config.clone(), EvaluatorKind::Grid, secret);
+        let mut transport =
+            RemoteTransport::new(link(0), 2, learn(&config, EvaluatorKind::Grid), secret);
         transport.prepare_workers(Duration::from_secs(60)).unwrap();
         let mut l = Learner::new(&eval, transport).max_rules(Some(6));
         l.run(|_| Ok(())).unwrap();
@@ -158,8 +167,7 @@ fn a_start_without_the_secret_is_dropped() {
         .send(
             Channel::Coord,
             &crate::transport::messages::CoordMsg::Prepare {
-                config,
-                evaluator: EvaluatorKind::Grid,
+                workload: learn(&config, EvaluatorKind::Grid),
                 secret: 1,
             },
         )
@@ -198,7 +206,7 @@ fn workers_that_join_by_hello_get_distinct_indices_and_the_same_answer() {
             })
             .collect();
         let mut transport =
-            RemoteTransport::new(link(0), 2, config.clone(), EvaluatorKind::Scan, 7);
+            RemoteTransport::new(link(0), 2, learn(&config, EvaluatorKind::Scan), 7);
         transport.admit_workers(Duration::from_secs(60)).unwrap();
         transport.prepare_workers(Duration::from_secs(60)).unwrap();
         let mut l = Learner::new(&eval, transport).max_rules(Some(4));
@@ -210,4 +218,134 @@ fn workers_that_join_by_hello_get_distinct_indices_and_the_same_answer() {
             assert_eq!(w.join().unwrap().unwrap(), WorkerExit::Stopped);
         }
     });
+}
+
+/// Sends the workers a stop when dropped, so a failed assertion inside a
+/// thread scope ends the worker threads instead of hanging the scope.
+struct StopOnDrop(MemoryLink);
+
+impl Drop for StopOnDrop {
+    fn drop(&mut self) {
+        let _ = self
+            .0
+            .send(Channel::Coord, &crate::transport::messages::CoordMsg::Stop);
+    }
+}
+
+/// A quick refinement of a hand-made rule base on one shipped map.
+fn small_refine_job() -> crate::refine::RefineJob {
+    use crate::refine::objectives::SuiteMap;
+    let rules = crate::refine::decode::tests::irl_like(12);
+    let radius = rules.config.simulator.body_radius_m();
+    let env = crate::sim::Environment::shipped(radius).unwrap().remove(0);
+    let mut settings = crate::refine::RefineSettings::default();
+    settings.search.population = 5;
+    settings.generations = 2;
+    settings.migration_interval = 1;
+    settings.migrants = 1;
+    settings.runs_per_map = 2;
+    settings.stall_s = 5.0;
+    crate::refine::RefineJob {
+        rules,
+        maps: vec![SuiteMap {
+            env,
+            path_length_m: 20.0,
+        }],
+        settings,
+        seed: 3,
+    }
+}
+
+/// The refine stage over bytes alone: the coordinator's islands, its
+/// rule bases driven by two workers, give the in-process state.
+#[test]
+fn refine_workers_over_bytes_alone_give_the_in_process_state() {
+    use crate::refine::{InProcessPool, RefineState, Refiner};
+    let job = small_refine_job();
+    let refiner = job.refiner("test").unwrap();
+    let run = |pool: &mut dyn crate::refine::EvaluationPool, r: &Refiner<'_>| -> RefineState {
+        let mut state = r.init(pool).unwrap();
+        while !r.done(&state) {
+            r.step(&mut state, pool).unwrap();
+        }
+        state
+    };
+    let reference = run(&mut InProcessPool, &refiner);
+    let bus = bus(2);
+    let secret = 0xfeed;
+    let link = |me| endpoint(&bus, me);
+    std::thread::scope(|s| {
+        let _stop = StopOnDrop(link(0));
+        let workers: Vec<_> = (1..=2)
+            .map(|me| {
+                let l = link(me);
+                s.spawn(move || worker::serve(&l, me as u32 - 1, secret, Duration::from_secs(30)))
+            })
+            .collect();
+        let workload = Workload::Refine(Box::new(job.clone()));
+        let mut transport = RemoteTransport::new(link(0), 2, workload, secret);
+        transport.prepare_workers(Duration::from_secs(60)).unwrap();
+        let state = run(&mut transport, &refiner);
+        assert_eq!(state, reference);
+        // A learning round on a refining run is refused, not run.
+        let start = crate::transport::RoundStart {
+            round: 0,
+            covered: crate::coverage::CoverageMask::new(3),
+        };
+        assert!(crate::transport::Transport::run_round(&mut transport, &start).is_err());
+        transport.stop().unwrap();
+        for w in workers {
+            assert_eq!(w.join().unwrap().unwrap(), WorkerExit::Stopped);
+        }
+    });
+}
+
+/// A worker drops rule bases that are not for it: a wrong secret, another
+/// refinement, genomes that do not fit; then still answers a good share.
+#[test]
+fn a_worker_drops_forged_rule_bases() {
+    use crate::transport::messages::{CoordMsg, EvaluateMsg, WorkerMsg};
+    let job = small_refine_job();
+    let refiner = job.refiner("test").unwrap();
+    let workload = Workload::Refine(Box::new(job.clone()));
+    let digest = workload.digest();
+    let good = refiner.base().genome(&vec![1; refiner.base().len()]);
+    let bus = bus(1);
+    let coordinator = endpoint(&bus, 0);
+    let worker_link = endpoint(&bus, 1);
+    let secret = 11;
+    let msg = |secret, workload, genome: Vec<u8>| {
+        CoordMsg::Evaluate(EvaluateMsg {
+            worker: 0,
+            batch: 1,
+            workload,
+            genomes: vec![(0, genome)],
+            secret,
+        })
+    };
+    let mut too_wide = good.clone();
+    too_wide[0] = 200;
+    for m in [
+        CoordMsg::Prepare { workload, secret },
+        msg(secret + 1, digest, good.clone()),
+        msg(secret, digest ^ 1, good.clone()),
+        msg(secret, digest, good[1..].to_vec()),
+        msg(secret, digest, too_wide),
+        msg(secret, digest, good.clone()),
+        CoordMsg::Stop,
+    ] {
+        coordinator.send(Channel::Coord, &m).unwrap();
+    }
+    let exit = worker::serve(&worker_link, 0, secret, Duration::from_secs(30)).unwrap();
+    assert_eq!(exit, WorkerExit::Stopped);
+    let answers: Vec<WorkerMsg> = coordinator.drain(Channel::Result, "test").unwrap();
+    let evaluated: Vec<_> = answers
+        .iter()
+        .filter_map(|m| match m {
+            WorkerMsg::Evaluated(e) => Some(e),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(evaluated.len(), 1, "{answers:?}");
+    assert_eq!(evaluated[0].objectives, vec![(0, refiner.evaluate(&good))]);
 }

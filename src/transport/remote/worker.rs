@@ -1,7 +1,8 @@
 //! The worker's side of the island model across processes: join the run
-//! (when started by hand), build the score tables, run the islands of each
-//! round, exchange migrants with the other workers, and exit when told or
-//! when the coordinator is gone.
+//! (when started by hand), get ready for the run's workload, then either
+//! run the islands of each learning round and exchange migrants with the
+//! other workers, or drive the rule bases a refinement sends; exit when
+//! told or when the coordinator is gone.
 
 use std::collections::{HashMap, VecDeque};
 use std::time::{Duration, Instant};
@@ -10,7 +11,10 @@ use super::{Channel, RemoteError, WorkerLink};
 use crate::config::Config;
 use crate::fitness::{Evaluator, EvaluatorKind};
 use crate::ga::archipelago::{Emigrants, IslandResult, RoundSpec, run_islands};
-use crate::transport::messages::{CoordMsg, Migration, ResultMsg, StartMsg, WorkerMsg};
+use crate::refine::RefineJob;
+use crate::transport::messages::{
+    CoordMsg, EvaluateMsg, EvaluatedMsg, Migration, ResultMsg, StartMsg, WorkerMsg, Workload,
+};
 
 /// How often a worker looks whether its coordinator is alive.
 const WATCH_INTERVAL: Duration = Duration::from_millis(200);
@@ -147,6 +151,8 @@ struct Worker<'l, L> {
     index: u32,
     secret: u64,
     evaluator: CachedEvaluator,
+    /// The prepared refinement and its [`Workload::digest`].
+    refine: Option<(u64, Box<RefineJob>)>,
     pending: PendingMigrants,
     watch: CoordinatorWatch,
     inbox: VecDeque<CoordMsg>,
@@ -166,6 +172,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             index,
             secret,
             evaluator: None,
+            refine: None,
             pending: HashMap::new(),
             watch: CoordinatorWatch::new(orphan_timeout),
             inbox,
@@ -198,14 +205,30 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
                 eprintln!("{who}: dropped a prepare without the run's secret");
                 return Ok(None);
             }
-            CoordMsg::Prepare {
-                config, evaluator, ..
-            } => {
-                match prepare(&mut self.evaluator, &config, evaluator) {
-                    Ok(()) => self
-                        .link
-                        .send(Channel::Result, &WorkerMsg::Ready { worker: self.index })?,
+            CoordMsg::Prepare { workload, .. } => {
+                match self.prepare_workload(workload) {
+                    Ok(()) => self.link.send(
+                        Channel::Result,
+                        &WorkerMsg::Ready {
+                            worker: self.index,
+                            threads: rayon::current_num_threads() as u32,
+                        },
+                    )?,
                     Err(e) => eprintln!("{who}: dropped an unusable prepare: {e}"),
+                }
+                return Ok(None);
+            }
+            CoordMsg::Evaluate(m) if m.worker != self.index => return Ok(None),
+            CoordMsg::Evaluate(m) if m.secret != self.secret => {
+                eprintln!("{who}: dropped rule bases without the run's secret");
+                return Ok(None);
+            }
+            CoordMsg::Evaluate(m) => {
+                match self.evaluate(&m) {
+                    Ok(answer) => self
+                        .link
+                        .send(Channel::Result, &WorkerMsg::Evaluated(answer))?,
+                    Err(e) => eprintln!("{who}: dropped rule bases of batch {}: {e}", m.batch),
                 }
                 return Ok(None);
             }
@@ -248,6 +271,55 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             )?;
         }
         Ok(None)
+    }
+
+    /// Gets ready for `workload`: the score tables of a learning run, or
+    /// the checked job of a refinement.
+    fn prepare_workload(&mut self, workload: Workload) -> Result<(), RemoteError> {
+        let digest = workload.digest();
+        match workload {
+            Workload::Learn { config, evaluator } => {
+                prepare(&mut self.evaluator, &config, evaluator)
+            }
+            Workload::Refine(job) => {
+                job.refiner("<coordinator's rules>")
+                    .map_err(|e| RemoteError::Setup(e.to_string()))?;
+                self.refine = Some((digest, job));
+                Ok(())
+            }
+        }
+    }
+
+    /// Drives the rule bases of `m` on the prepared refinement, as many at
+    /// once as this process has threads.
+    fn evaluate(&self, m: &EvaluateMsg) -> Result<EvaluatedMsg, RemoteError> {
+        use rayon::prelude::*;
+        let Some((digest, job)) = &self.refine else {
+            return Err(RemoteError::Setup("no refinement was prepared".into()));
+        };
+        if m.workload != *digest {
+            return Err(RemoteError::Setup(
+                "they belong to another refinement".into(),
+            ));
+        }
+        let refiner = job
+            .refiner("<coordinator's rules>")
+            .map_err(|e| RemoteError::Setup(e.to_string()))?;
+        if let Some((i, _)) = m.genomes.iter().find(|(_, g)| !refiner.accepts(g)) {
+            return Err(RemoteError::Setup(format!(
+                "genome {i} does not fit the refinement"
+            )));
+        }
+        let objectives = m
+            .genomes
+            .par_iter()
+            .map(|(i, g)| (*i, refiner.evaluate(g)))
+            .collect();
+        Ok(EvaluatedMsg {
+            worker: self.index,
+            batch: m.batch,
+            objectives,
+        })
     }
 
     /// Runs this worker's islands of the round `start` describes.
