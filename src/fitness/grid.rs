@@ -158,25 +158,46 @@ impl GridTables {
         }
     }
 
-    /// Writes a chunk of examples starting at `start` into every action's
-    /// cells (before prefix sums).
-    pub(super) fn absorb(&mut self, start: usize, judge: &Judge<'_>) {
+    /// Fills every action's tables and turns them into summed-area
+    /// tables, a task per action (its two tables stay in cache from the
+    /// first cell to the last prefix sum): example `l` rejects action `a`
+    /// unless the judge says it accepts it, and adds the fixed-point SF.
+    pub(super) fn fill(&mut self, judge: &Judge<'_>) {
         let size = self.geo.size;
-        let cells = &self.geo.cell_of_example[start..start + judge.len()];
+        let geo = &self.geo;
         self.fails
             .par_chunks_mut(size)
             .zip(self.sf.par_chunks_mut(size))
             .enumerate()
-            .for_each(|(a, (f, s))| {
-                for (i, &c) in cells.iter().enumerate() {
-                    let (pass, q) = judge.judge(i, a);
-                    f[c as usize] = u16::from(!pass);
-                    s[c as usize] = q;
-                }
+            .for_each_init(Vec::new, |column, (a, (f, s))| {
+                judge.action(a, column, |l, pass, q| {
+                    let c = geo.cell_of_example[l] as usize;
+                    f[c] = u16::from(!pass);
+                    s[c] = q;
+                });
+                geo.prefix(f);
+                geo.prefix(s);
             });
     }
 
-    /// Turns the cells into summed-area tables.
+    /// Sets example `l`'s cells of `action` (for a reference construction
+    /// in tests).
+    #[cfg(test)]
+    pub(super) fn set(&mut self, action: usize, l: usize, pass: bool, q: u32) {
+        let c = action * self.geo.size + self.geo.cell_of_example[l] as usize;
+        self.fails[c] = u16::from(!pass);
+        self.sf[c] = q;
+    }
+
+    /// The tables' cells, to compare two constructions in tests.
+    #[cfg(test)]
+    pub(super) fn cells(&self) -> (&[u16], &[u32]) {
+        (&self.fails, &self.sf)
+    }
+
+    /// Turns the cells into summed-area tables (for a reference
+    /// construction in tests).
+    #[cfg(test)]
     pub(super) fn finish(&mut self) {
         let size = self.geo.size;
         let geo = &self.geo;

@@ -129,42 +129,79 @@ fn check_shape(
     Ok(())
 }
 
-/// Scores every action on the examples `start ..`, one row of `block` per
-/// example (in parallel), and records each example's max SF and first best
-/// action; an SF outside `[0, 1]` is an error.
-fn score_rows(
-    score: &(impl Fn(usize, usize) -> f64 + Sync),
-    start: usize,
-    block: &mut [f64],
+/// Max SF and the first action reaching it, per example: a task per
+/// action (`column(a, out)` gives its SF on every example), folded into
+/// per-task maxima and merged (larger SF, then the smaller action: the
+/// answer of a scan in action order, whatever the split). An SF outside
+/// `[0, 1]` is an error (the first by example, then action).
+fn best_actions(
+    column: &(impl Fn(usize, &mut [f64]) + Sync),
+    n_actions: usize,
     max_sf: &mut [f64],
     best_action: &mut [u32],
 ) -> Result<(), FitnessError> {
-    let n_act = block.len() / max_sf.len().max(1);
-    block
-        .par_chunks_mut(n_act)
-        .zip(max_sf.par_iter_mut())
-        .zip(best_action.par_iter_mut())
-        .enumerate()
-        .try_for_each(|(i, ((row, m), b))| {
-            let l = start + i;
-            let mut best = (f64::NEG_INFINITY, 0u32);
-            for (a, slot) in row.iter_mut().enumerate() {
-                let s = score(l, a);
+    struct Best {
+        max_sf: Vec<f64>,
+        action: Vec<u32>,
+        bad: Option<(usize, usize, f64)>,
+        column: Vec<f64>,
+    }
+    let n_ex = max_sf.len();
+    let fresh = || Best {
+        max_sf: vec![f64::NEG_INFINITY; n_ex],
+        action: vec![u32::MAX; n_ex],
+        bad: None,
+        column: vec![0.0; n_ex],
+    };
+    let first_bad = |x: Option<(usize, usize, f64)>, y: Option<(usize, usize, f64)>| match (x, y) {
+        (Some(p), Some(q)) => Some(if (q.0, q.1) < (p.0, p.1) { q } else { p }),
+        (p, q) => p.or(q),
+    };
+    let best = (0..n_actions)
+        .into_par_iter()
+        .fold(fresh, |mut acc, a| {
+            column(a, &mut acc.column);
+            for (l, &s) in acc.column.iter().enumerate() {
                 if !(0.0..=1.0).contains(&s) {
-                    return Err(FitnessError::BadScore {
-                        example: l,
-                        action: a,
-                        value: s,
-                    });
-                }
-                *slot = s;
-                if s > best.0 {
-                    best = (s, a as u32);
+                    acc.bad = first_bad(acc.bad, Some((l, a, s)));
+                } else if s > acc.max_sf[l] || (s == acc.max_sf[l] && (a as u32) < acc.action[l]) {
+                    acc.max_sf[l] = s;
+                    acc.action[l] = a as u32;
                 }
             }
-            (*m, *b) = best;
-            Ok(())
+            acc
         })
+        .reduce(fresh, |mut x, y| {
+            for l in 0..n_ex {
+                let (s, a) = (y.max_sf[l], y.action[l]);
+                if s > x.max_sf[l] || (s == x.max_sf[l] && a < x.action[l]) {
+                    x.max_sf[l] = s;
+                    x.action[l] = a;
+                }
+            }
+            x.bad = first_bad(x.bad, y.bad);
+            x
+        });
+    if let Some((example, action, value)) = best.bad {
+        return Err(FitnessError::BadScore {
+            example,
+            action,
+            value,
+        });
+    }
+    max_sf.copy_from_slice(&best.max_sf);
+    for (b, &a) in best_action.iter_mut().zip(&best.action) {
+        *b = if a == u32::MAX { 0 } else { a };
+    }
+    Ok(())
+}
+
+/// `x.round() as u32` for `0 ≤ x < 2^32`, without a libm call: the
+/// truncation, plus one when the fraction (exact: `x − ⌊x⌋` is a double) is
+/// at least a half, which is `round`'s half away from zero.
+fn round_non_negative(x: f64) -> u32 {
+    let t = x as u32;
+    if x - f64::from(t) >= 0.5 { t + 1 } else { t }
 }
 
 /// First-level fitness and validity of a rule.
@@ -176,37 +213,31 @@ pub struct Fitness {
     pub ff: u32,
 }
 
-/// Examples whose scores are computed together (a block of
-/// `CHUNK_EXAMPLES × actions` scores, 1.4 MB for the paper's 697 actions).
-const CHUNK_EXAMPLES: usize = 256;
-
-/// Condition (3) and the fixed-point SF for a chunk of examples.
-#[derive(Debug)]
+/// Condition (3) and the fixed-point SF of every (example, action),
+/// from SF and each example's max.
 struct Judge<'a> {
-    /// `len × n_actions` scores, example-major.
-    block: &'a [f64],
-    /// Max SF of the chunk's examples.
+    /// `column(a, out)`: SF of every example against action `a`.
+    column: &'a (dyn Fn(usize, &mut [f64]) + Sync),
+    /// Max SF per example.
     max_sf: &'a [f64],
-    n_actions: usize,
     delta: f64,
     scale: f64,
 }
 
 impl Judge<'_> {
-    /// Number of examples in the chunk.
-    fn len(&self) -> usize {
-        self.max_sf.len()
-    }
-
-    /// Whether the chunk's example `i` accepts action `a`, and its
-    /// fixed-point SF.
-    fn judge(&self, i: usize, a: usize) -> (bool, u32) {
-        let s = self.block[i * self.n_actions + a];
-        let m = self.max_sf[i];
-        (
-            s > self.delta * m || s == m,
-            (s * self.scale).round() as u32,
-        )
+    /// Action `a`'s SF on every example into `sf` (scratch), then `each(l,
+    /// accepts, q)` per example in order: whether example `l` accepts the
+    /// action, and its fixed-point SF.
+    fn action(&self, a: usize, sf: &mut Vec<f64>, mut each: impl FnMut(usize, bool, u32)) {
+        sf.resize(self.max_sf.len(), 0.0);
+        (self.column)(a, sf);
+        for (l, (&s, &m)) in sf.iter().zip(self.max_sf).enumerate() {
+            each(
+                l,
+                s > self.delta * m || s == m,
+                round_non_negative(s * self.scale),
+            );
+        }
     }
 }
 
@@ -282,12 +313,6 @@ impl Evaluator {
         for (a, idx) in action_indices.chunks_exact_mut(n_out).enumerate() {
             actions.decode(a, idx);
         }
-        let score = |l: usize, a: usize| {
-            problem.score_grid(
-                examples.example(l),
-                &action_indices[a * n_out..(a + 1) * n_out],
-            )
-        };
 
         let sf_bits = if n_ex <= usize::from(u16::MAX) {
             (u32::MAX / n_ex as u32).ilog2().min(24)
@@ -298,36 +323,24 @@ impl Evaluator {
             EvaluatorKind::Grid => Tables::Grid(GridTables::new(examples.dims(), n_act)),
             EvaluatorKind::Scan => Tables::Scan(ScanTables::new(n_ex, n_act)),
         };
+        // Two passes over SF (a few nanoseconds each from the problem's
+        // caches): every example's max, then the tables action by action,
+        // each action's tables filled and summed while they are in cache.
         let mut max_sf = vec![0.0f64; n_ex];
         let mut best_action = vec![0u32; n_ex];
-        // One pass over SF, a chunk of examples at a time: the chunk's
-        // scores (all actions) stay in a block that fits in cache while
-        // the best action is found and every action's tables are filled.
-        let chunk = CHUNK_EXAMPLES.min(n_ex);
-        let mut block = vec![0.0f64; chunk * n_act];
-        for start in (0..n_ex).step_by(chunk) {
-            let len = chunk.min(n_ex - start);
-            score_rows(
-                &score,
-                start,
-                &mut block[..len * n_act],
-                &mut max_sf[start..start + len],
-                &mut best_action[start..start + len],
-            )?;
-            let judge = Judge {
-                block: &block[..len * n_act],
-                max_sf: &max_sf[start..start + len],
-                n_actions: n_act,
-                delta,
-                scale: f64::from(1u32 << sf_bits),
-            };
-            match &mut tables {
-                Tables::Grid(g) => g.absorb(start, &judge),
-                Tables::Scan(s) => s.absorb(start, &judge),
-            }
-        }
-        if let Tables::Grid(g) = &mut tables {
-            g.finish();
+        let column = |a: usize, out: &mut [f64]| {
+            problem.score_examples(&action_indices[a * n_out..(a + 1) * n_out], out);
+        };
+        best_actions(&column, n_act, &mut max_sf, &mut best_action)?;
+        let judge = Judge {
+            column: &column,
+            max_sf: &max_sf,
+            delta,
+            scale: f64::from(1u32 << sf_bits),
+        };
+        match &mut tables {
+            Tables::Grid(g) => g.fill(&judge),
+            Tables::Scan(s) => s.fill(&judge),
         }
         let table = ScoreTable {
             max_sf,
@@ -426,3 +439,41 @@ impl Evaluator {
 
 #[cfg(test)]
 pub(crate) mod tests;
+
+#[cfg(test)]
+mod round_tests {
+    use super::round_non_negative;
+    use proptest::prelude::*;
+
+    #[test]
+    fn rounds_as_round_at_the_edges() {
+        let below_half = 0.5f64.next_down();
+        for x in [
+            0.0,
+            below_half,
+            0.5,
+            1.5,
+            2.5,
+            1.0f64.next_down(),
+            4_194_304.5,
+            16_777_215.5,
+            16_777_216.0,
+            f64::from(u32::MAX - 1) + 0.25,
+        ] {
+            assert_eq!(round_non_negative(x), x.round() as u32, "{x}");
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn rounds_as_round(x in 0.0f64..16_777_216.0) {
+            prop_assert_eq!(round_non_negative(x), x.round() as u32);
+        }
+
+        #[test]
+        fn rounds_fixed_point_sf_as_round(s in 0.0f64..=1.0, bits in 10u32..=24) {
+            let x = s * f64::from(1u32 << bits);
+            prop_assert_eq!(round_non_negative(x), x.round() as u32);
+        }
+    }
+}

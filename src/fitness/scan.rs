@@ -29,20 +29,19 @@ impl ScanTables {
         }
     }
 
-    /// Writes a chunk of examples starting at `start` into every action's
-    /// column.
-    pub(super) fn absorb(&mut self, start: usize, judge: &Judge<'_>) {
+    /// Fills every action's column (acceptance bits and fixed-point SF),
+    /// a task per action.
+    pub(super) fn fill(&mut self, judge: &Judge<'_>) {
+        let (words, n_ex) = (self.words, self.n_ex);
         self.pass
-            .par_chunks_mut(self.words)
-            .zip(self.q.par_chunks_mut(self.n_ex))
+            .par_chunks_mut(words)
+            .zip(self.q.par_chunks_mut(n_ex))
             .enumerate()
-            .for_each(|(a, (bits, qa))| {
-                for i in 0..judge.len() {
-                    let l = start + i;
-                    let (pass, q) = judge.judge(i, a);
+            .for_each_init(Vec::new, |column, (a, (bits, qa))| {
+                judge.action(a, column, |l, pass, q| {
                     bits[l / 64] |= u64::from(pass) << (l % 64);
                     qa[l] = q;
-                }
+                });
             });
     }
 

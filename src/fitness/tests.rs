@@ -166,3 +166,59 @@ proptest! {
         assert_evaluators_agree(&Toy::new(), delta, seed, 200);
     }
 }
+
+/// The score table and the grid tables of the paper's grid, built the
+/// fast way (SF from the problem's cached situations and motions, two
+/// passes, the integer rounding, a task per action), equal bit for bit a
+/// construction by the definition: `Problem::score` on the grid values per
+/// (example, action), `f64::round`, one cell at a time.
+#[test]
+fn the_paper_grid_tables_match_a_construction_by_the_definition() {
+    let config = Config::embedded_default().unwrap();
+    let p = config.problem();
+    let eval = Evaluator::build(&p, config.delta, EvaluatorKind::Grid).unwrap();
+    let (ex, actions) = (p.examples(), ActionGrid::new(p.outputs()));
+    let n_out = p.outputs().len();
+    let mut idx = vec![0u16; actions.len() * n_out];
+    for (a, out) in idx.chunks_exact_mut(n_out).enumerate() {
+        actions.decode(a, out);
+    }
+    let mut reference = GridTables::new(ex.dims(), actions.len());
+    let scale = f64::from(1u32 << eval.table().sf_bits);
+    for l in 0..ex.len() {
+        let x: Vec<f64> = ex
+            .example(l)
+            .iter()
+            .zip(p.inputs())
+            .map(|(&i, v)| v.value(i))
+            .collect();
+        let row: Vec<f64> = idx
+            .chunks_exact(n_out)
+            .map(|a| {
+                let y: Vec<f64> = a
+                    .iter()
+                    .zip(p.outputs())
+                    .map(|(&i, v)| v.value(i))
+                    .collect();
+                p.score(&x, &y)
+            })
+            .collect();
+        let (mut m, mut best) = (f64::NEG_INFINITY, 0u32);
+        for (a, &s) in row.iter().enumerate() {
+            if s > m {
+                (m, best) = (s, a as u32);
+            }
+        }
+        assert_eq!(eval.table().max_sf[l].to_bits(), m.to_bits(), "example {l}");
+        assert_eq!(eval.table().best_action[l], best, "example {l}");
+        for (a, &s) in row.iter().enumerate() {
+            let pass = s > config.delta * m || s == m;
+            reference.set(a, l, pass, (s * scale).round() as u32);
+        }
+    }
+    reference.finish();
+    let Tables::Grid(built) = &eval.tables else {
+        panic!("a grid evaluator");
+    };
+    assert!(built.cells() == reference.cells());
+}

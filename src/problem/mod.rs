@@ -326,6 +326,17 @@ pub trait Problem: Sync {
             .collect();
         self.score(&x, &y)
     }
+
+    /// SF of every example, in [`ExampleSet`] order, against one action
+    /// (output grid indices), into `out`. The default calls
+    /// [`Problem::score_grid`] per example; a problem may order its work
+    /// as its caches like, but must return the same values.
+    fn score_examples(&self, action: &[u16], out: &mut [f64]) {
+        let ex = self.examples();
+        for (l, o) in out.iter_mut().enumerate() {
+            *o = self.score_grid(ex.example(l), action);
+        }
+    }
 }
 
 #[cfg(test)]

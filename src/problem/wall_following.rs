@@ -30,6 +30,7 @@
 //! The motion does not depend on RD or DQ, so it is computed once per grid
 //! (orientation, LV, acceleration, angular velocity) and cached.
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::problem::{ExampleSet, Problem, Role, Variable};
@@ -109,6 +110,12 @@ pub struct WallFollowing {
     /// [`Motion`] of every grid (orientation, LV, acceleration, angular
     /// velocity), row-major in that order.
     motions: Vec<Motion>,
+    /// Grid steps of (orientation, LV, acceleration, angular velocity).
+    motion_steps: [usize; 4],
+    /// [`Situation`] of every grid (RD, DQ), row-major.
+    situations: Vec<Situation>,
+    /// Grid steps of (RD, DQ).
+    situation_steps: [usize; 2],
 }
 
 /// How the robot moves over the look-ahead, relative to a straight wall on
@@ -125,6 +132,18 @@ pub struct Motion {
     pub velocity_end_m_s: f64,
     /// Heading relative to the wall at the end, rad (positive: approaching).
     pub theta_end_rad: f64,
+}
+
+/// The part of a prediction that depends on the situation's distances
+/// alone (RD, DQ), shared by every action.
+#[derive(Debug, Clone, Copy)]
+struct Situation {
+    rd_m: f64,
+    ld_m: f64,
+    width_m: f64,
+    left_wall: bool,
+    reference_m: f64,
+    target_velocity_m_s: f64,
 }
 
 /// The state the forward model predicts.
@@ -176,24 +195,44 @@ impl WallFollowing {
             input_pos,
             output_pos,
             motions: Vec::new(),
+            motion_steps: [0; 4],
+            situations: Vec::new(),
+            situation_steps: [0; 2],
         };
-        let [or, lv, acc, om] = p.motion_vars();
-        let mut motions = Vec::with_capacity(or.steps() * lv.steps() * acc.steps() * om.steps());
-        for i in 0..or.steps() as u16 {
-            for j in 0..lv.steps() as u16 {
-                for k in 0..acc.steps() as u16 {
-                    for l in 0..om.steps() as u16 {
-                        motions.push(p.motion(
-                            or.value(i) / TENTHS_DEG_PER_RAD,
-                            lv.value(j),
-                            acc.value(k),
-                            om.value(l),
-                        ));
-                    }
+        // Row-major over (orientation, LV, acceleration, angular velocity),
+        // in parallel: each motion is a pure function of its four values.
+        let vars = p.motion_vars();
+        let steps = vars.map(Variable::steps);
+        let values: Vec<Vec<f64>> = vars
+            .iter()
+            .zip(steps)
+            .map(|(v, n)| (0..n as u16).map(|i| v.value(i)).collect())
+            .collect();
+        let total: usize = steps.iter().product();
+        let motions = (0..total)
+            .into_par_iter()
+            .map(|mut k| {
+                let mut idx = [0usize; 4];
+                for d in (0..4).rev() {
+                    idx[d] = k % steps[d];
+                    k /= steps[d];
                 }
-            }
-        }
+                p.motion(
+                    values[0][idx[0]] / TENTHS_DEG_PER_RAD,
+                    values[1][idx[1]],
+                    values[2][idx[2]],
+                    values[3][idx[3]],
+                )
+            })
+            .collect();
         p.motions = motions;
+        p.motion_steps = steps;
+        let (rd, dq) = (&p.inputs[p.input_pos[0]], &p.inputs[p.input_pos[1]]);
+        p.situation_steps = [rd.steps(), dq.steps()];
+        p.situations = (0..rd.steps() as u16)
+            .flat_map(|i| (0..dq.steps() as u16).map(move |j| (i, j)))
+            .map(|(i, j)| p.situation(rd.value(i), dq.value(j)))
+            .collect();
         p
     }
 
@@ -299,27 +338,45 @@ impl WallFollowing {
 
     /// The prediction from a situation's distances and a computed motion.
     pub fn predict_with(&self, rd_m: f64, dq: f64, m: &Motion) -> Prediction {
+        self.predict_in(&self.situation(rd_m, dq), m)
+    }
+
+    /// What the prediction needs of a situation's distances, whatever the
+    /// action: the left wall, the corridor rule's reference and target.
+    fn situation(&self, rd_m: f64, dq: f64) -> Situation {
         let vmax = self.sf.max_velocity_m_s;
         let dq_var = &self.inputs[self.input_pos[1]];
         let left_wall = dq < dq_var.upper;
         let ld_m = dq * rd_m;
         let reference = self.sf.reference_distance_m;
-        let width = rd_m + ld_m;
-        let (reference_m, target_velocity_m_s) = if left_wall && width < 2.0 * reference {
-            let fraction = (width / (2.0 * reference)).max(self.sf.corridor_velocity_floor);
-            (width / 2.0, vmax * fraction)
+        let width_m = rd_m + ld_m;
+        let (reference_m, target_velocity_m_s) = if left_wall && width_m < 2.0 * reference {
+            let fraction = (width_m / (2.0 * reference)).max(self.sf.corridor_velocity_floor);
+            (width_m / 2.0, vmax * fraction)
         } else {
             (reference, vmax)
         };
-        let mut rd = rd_m - m.lateral_end_m;
+        Situation {
+            rd_m,
+            ld_m,
+            width_m,
+            left_wall,
+            reference_m,
+            target_velocity_m_s,
+        }
+    }
+
+    /// The prediction in a situation after a computed motion.
+    fn predict_in(&self, s: &Situation, m: &Motion) -> Prediction {
+        let mut rd = s.rd_m - m.lateral_end_m;
         let mut v = m.velocity_end_m_s;
         let mut collided = false;
-        if rd_m - m.lateral_max_m < 0.0 {
+        if s.rd_m - m.lateral_max_m < 0.0 {
             rd = 0.0;
             v = 0.0;
             collided = true;
-        } else if left_wall && ld_m + m.lateral_min_m < 0.0 {
-            rd = width;
+        } else if s.left_wall && s.ld_m + m.lateral_min_m < 0.0 {
+            rd = s.width_m;
             v = 0.0;
             collided = true;
         }
@@ -328,8 +385,8 @@ impl WallFollowing {
             velocity_m_s: v,
             orientation_tenths_deg: m.theta_end_rad * TENTHS_DEG_PER_RAD,
             collided,
-            reference_m,
-            target_velocity_m_s,
+            reference_m: s.reference_m,
+            target_velocity_m_s: s.target_velocity_m_s,
         }
     }
 
@@ -349,32 +406,29 @@ impl WallFollowing {
 }
 
 impl WallFollowing {
-    /// SF from grid indices, with the cached motion.
+    /// SF from grid indices, from the cached situation and motion (the
+    /// same value as from scratch: both caches hold what the prediction
+    /// computes from the same grid values).
     fn score_indices(&self, example: &[u16], action: &[u16]) -> f64 {
-        let [or, lv, acc, om] = self.motion_vars();
-        let (io, il) = (example[self.input_pos[2]], example[self.input_pos[3]]);
-        let (ia, iw) = (action[self.output_pos[0]], action[self.output_pos[1]]);
-        let index = ((usize::from(io) * lv.steps() + usize::from(il)) * acc.steps()
-            + usize::from(ia))
-            * om.steps()
-            + usize::from(iw);
-        let rd = self.inputs[self.input_pos[0]].value(example[self.input_pos[0]]);
-        let dq = self.inputs[self.input_pos[1]].value(example[self.input_pos[1]]);
-        match self.motions.get(index) {
-            Some(m) if usize::from(io) < or.steps() => {
-                self.score_prediction(&self.predict_with(rd, dq, m))
-            }
-            _ => {
-                let p = self.predict(
-                    rd,
-                    dq,
-                    or.value(io),
-                    lv.value(il),
-                    acc.value(ia),
-                    om.value(iw),
-                );
-                self.score_prediction(&p)
-            }
+        let [n_or, n_lv, n_acc, n_om] = self.motion_steps;
+        let [n_rd, n_dq] = self.situation_steps;
+        let [ir, iq, io, il] = self.input_pos.map(|p| usize::from(example[p]));
+        let [ia, iw] = self.output_pos.map(|p| usize::from(action[p]));
+        if ir < n_rd && iq < n_dq && io < n_or && il < n_lv && ia < n_acc && iw < n_om {
+            let situation = &self.situations[ir * n_dq + iq];
+            let motion = &self.motions[((io * n_lv + il) * n_acc + ia) * n_om + iw];
+            self.score_prediction(&self.predict_in(situation, motion))
+        } else {
+            let value = |vars: &[Variable], i: usize, pos: usize| vars[pos].value(i as u16);
+            let p = self.predict(
+                value(&self.inputs, ir, self.input_pos[0]),
+                value(&self.inputs, iq, self.input_pos[1]),
+                value(&self.inputs, io, self.input_pos[2]),
+                value(&self.inputs, il, self.input_pos[3]),
+                value(&self.outputs, ia, self.output_pos[0]),
+                value(&self.outputs, iw, self.output_pos[1]),
+            );
+            self.score_prediction(&p)
         }
     }
 }
@@ -382,6 +436,45 @@ impl WallFollowing {
 impl Problem for WallFollowing {
     fn score_grid(&self, example: &[u16], action: &[u16]) -> f64 {
         self.score_indices(example, action)
+    }
+
+    /// One action on the whole grid: per (orientation, LV) the cached
+    /// motion once, then every (RD, DQ) situation against it.
+    fn score_examples(&self, action: &[u16], out: &mut [f64]) {
+        let [n_or, n_lv, n_acc, n_om] = self.motion_steps;
+        let [n_rd, n_dq] = self.situation_steps;
+        let [ia, iw] = self.output_pos.map(|p| usize::from(action[p]));
+        let dims = self.examples.dims();
+        let full = self.examples.is_full_grid()
+            && out.len() == self.examples.len()
+            && dims.len() == 4
+            && self.input_pos.map(|p| dims[p]) == [n_rd, n_dq, n_or, n_lv];
+        if !(full && ia < n_acc && iw < n_om) {
+            let ex = &self.examples;
+            for (l, o) in out.iter_mut().enumerate() {
+                *o = self.score_grid(ex.example(l), action);
+            }
+            return;
+        }
+        // Row-major strides of the example grid, per input position.
+        let mut strides = [1usize; 4];
+        for j in (0..3).rev() {
+            strides[j] = strides[j + 1] * dims[j + 1];
+        }
+        let [s_rd, s_dq, s_or, s_lv] = self.input_pos.map(|p| strides[p]);
+        for io in 0..n_or {
+            for il in 0..n_lv {
+                let motion = &self.motions[((io * n_lv + il) * n_acc + ia) * n_om + iw];
+                let base = io * s_or + il * s_lv;
+                for ir in 0..n_rd {
+                    for iq in 0..n_dq {
+                        let situation = &self.situations[ir * n_dq + iq];
+                        out[base + ir * s_rd + iq * s_dq] =
+                            self.score_prediction(&self.predict_in(situation, motion));
+                    }
+                }
+            }
+        }
     }
 
     fn name(&self) -> &str {
