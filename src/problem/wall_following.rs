@@ -110,6 +110,8 @@ pub struct WallFollowing {
     /// [`Motion`] of every grid (orientation, LV, acceleration, angular
     /// velocity), row-major in that order.
     motions: Vec<Motion>,
+    /// [`Self::orientation_term`] of every motion, in the same order.
+    orientation_terms: Vec<f64>,
     /// Grid steps of (orientation, LV, acceleration, angular velocity).
     motion_steps: [usize; 4],
     /// [`Situation`] of every grid (RD, DQ), row-major.
@@ -195,6 +197,7 @@ impl WallFollowing {
             input_pos,
             output_pos,
             motions: Vec::new(),
+            orientation_terms: Vec::new(),
             motion_steps: [0; 4],
             situations: Vec::new(),
             situation_steps: [0; 2],
@@ -226,6 +229,11 @@ impl WallFollowing {
             })
             .collect();
         p.motions = motions;
+        p.orientation_terms = p
+            .motions
+            .iter()
+            .map(|m| p.orientation_term(m.theta_end_rad * TENTHS_DEG_PER_RAD))
+            .collect();
         p.motion_steps = steps;
         let (rd, dq) = (&p.inputs[p.input_pos[0]], &p.inputs[p.input_pos[1]]);
         p.situation_steps = [rd.steps(), dq.steps()];
@@ -392,15 +400,25 @@ impl WallFollowing {
 
     /// SF, eqs. (9)–(12), of a predicted state.
     pub fn score_prediction(&self, p: &Prediction) -> f64 {
+        self.score_with(p, self.orientation_term(p.orientation_tenths_deg))
+    }
+
+    /// The orientation term `a3` of eq. (12), which depends on the motion
+    /// alone (cached per motion in `orientation_terms`).
+    fn orientation_term(&self, orientation_tenths_deg: f64) -> f64 {
+        let p_or = self.inputs[self.input_pos[2]].precision;
+        self.sf.orientation_weight * orientation_tenths_deg.abs() / p_or
+    }
+
+    /// SF of a predicted state whose orientation term is `a3`.
+    fn score_with(&self, p: &Prediction, a3: f64) -> f64 {
         if p.collided && self.model.collision_scores_zero {
             return 0.0;
         }
         let p_rd = self.inputs[self.input_pos[0]].precision;
-        let p_or = self.inputs[self.input_pos[2]].precision;
         let p_lv = self.inputs[self.input_pos[3]].precision;
         let a1 = self.sf.distance_weight * (p.rd_m - p.reference_m).abs() / p_rd;
         let a2 = self.sf.velocity_weight * (p.target_velocity_m_s - p.velocity_m_s).abs() / p_lv;
-        let a3 = self.sf.orientation_weight * p.orientation_tenths_deg.abs() / p_or;
         1.0 / (a1 + a2 + a3 + 1.0)
     }
 }
@@ -416,8 +434,11 @@ impl WallFollowing {
         let [ia, iw] = self.output_pos.map(|p| usize::from(action[p]));
         if ir < n_rd && iq < n_dq && io < n_or && il < n_lv && ia < n_acc && iw < n_om {
             let situation = &self.situations[ir * n_dq + iq];
-            let motion = &self.motions[((io * n_lv + il) * n_acc + ia) * n_om + iw];
-            self.score_prediction(&self.predict_in(situation, motion))
+            let m = ((io * n_lv + il) * n_acc + ia) * n_om + iw;
+            self.score_with(
+                &self.predict_in(situation, &self.motions[m]),
+                self.orientation_terms[m],
+            )
         } else {
             let value = |vars: &[Variable], i: usize, pos: usize| vars[pos].value(i as u16);
             let p = self.predict(
@@ -464,13 +485,14 @@ impl Problem for WallFollowing {
         let [s_rd, s_dq, s_or, s_lv] = self.input_pos.map(|p| strides[p]);
         for io in 0..n_or {
             for il in 0..n_lv {
-                let motion = &self.motions[((io * n_lv + il) * n_acc + ia) * n_om + iw];
+                let m = ((io * n_lv + il) * n_acc + ia) * n_om + iw;
+                let (motion, a3) = (&self.motions[m], self.orientation_terms[m]);
                 let base = io * s_or + il * s_lv;
                 for ir in 0..n_rd {
                     for iq in 0..n_dq {
                         let situation = &self.situations[ir * n_dq + iq];
                         out[base + ir * s_rd + iq * s_dq] =
-                            self.score_prediction(&self.predict_in(situation, motion));
+                            self.score_with(&self.predict_in(situation, motion), a3);
                     }
                 }
             }
