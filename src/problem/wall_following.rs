@@ -212,6 +212,13 @@ impl WallFollowing {
             .map(|(v, n)| (0..n as u16).map(|i| v.value(i)).collect())
             .collect();
         let total: usize = steps.iter().product();
+        let sines: Vec<Vec<f64>> = (0..steps[0] * steps[3])
+            .into_par_iter()
+            .map(|k| {
+                let (i, l) = (k / steps[3], k % steps[3]);
+                p.heading_sines(values[0][i] / TENTHS_DEG_PER_RAD, values[3][l])
+            })
+            .collect();
         let motions = (0..total)
             .into_par_iter()
             .map(|mut k| {
@@ -220,11 +227,12 @@ impl WallFollowing {
                     idx[d] = k % steps[d];
                     k /= steps[d];
                 }
-                p.motion(
+                p.integrate(
                     values[0][idx[0]] / TENTHS_DEG_PER_RAD,
                     values[1][idx[1]],
                     values[2][idx[2]],
                     values[3][idx[3]],
+                    &sines[idx[0] * steps[3] + idx[3]],
                 )
             })
             .collect();
@@ -280,10 +288,61 @@ impl WallFollowing {
         accel_m_s2: f64,
         omega_rad_s: f64,
     ) -> Motion {
+        let sines = self.heading_sines(theta0_rad, omega_rad_s);
+        self.integrate(theta0_rad, v0_m_s, accel_m_s2, omega_rad_s, &sines)
+    }
+
+    /// The look-ahead `control_period_s + horizon_s`, its number of
+    /// midpoint steps (at most 50 ms each) and their length.
+    fn integration_steps(&self) -> (f64, usize, f64) {
+        let total = self.model.control_period_s + self.model.horizon_s;
+        let n = (total / 0.05).ceil().max(1.0) as usize;
+        (total, n, total / n as f64)
+    }
+
+    /// The heading at time `t` of a turn at `omega_rad_s` from `theta0_rad`.
+    fn heading_at(&self, theta0_rad: f64, omega_rad_s: f64, t: f64) -> f64 {
+        let (total, _, _) = self.integration_steps();
+        let turn = self.model.turn_s.min(total);
+        let aligning = self.model.turn_until_parallel && theta0_rad * omega_rad_s > 0.0;
+        if aligning {
+            // Turning towards parallel: stop there.
+            let th = theta0_rad - omega_rad_s * t;
+            if theta0_rad > 0.0 {
+                th.max(0.0)
+            } else {
+                th.min(0.0)
+            }
+        } else {
+            theta0_rad - omega_rad_s * t.min(turn)
+        }
+    }
+
+    /// The sine of the heading at every midpoint of the integration: it
+    /// depends on (θ₀, ω) alone, so the motion cache shares it across every
+    /// (LV, acceleration).
+    fn heading_sines(&self, theta0_rad: f64, omega_rad_s: f64) -> Vec<f64> {
+        let (_, n, dt) = self.integration_steps();
+        (0..n)
+            .map(|i| {
+                let tm = (i as f64 + 0.5) * dt;
+                self.heading_at(theta0_rad, omega_rad_s, tm).sin()
+            })
+            .collect()
+    }
+
+    /// The motion, integrated over the midpoints with the heading's sines.
+    fn integrate(
+        &self,
+        theta0_rad: f64,
+        v0_m_s: f64,
+        accel_m_s2: f64,
+        omega_rad_s: f64,
+        sines: &[f64],
+    ) -> Motion {
         let vmax = self.sf.max_velocity_m_s;
         let t_ctrl = self.model.control_period_s;
-        let total = t_ctrl + self.model.horizon_s;
-        let turn = self.model.turn_s.min(total);
+        let (total, _, dt) = self.integration_steps();
         let accel_until = if self.model.hold_acceleration {
             total
         } else {
@@ -291,26 +350,10 @@ impl WallFollowing {
         };
         let v0 = v0_m_s.clamp(0.0, vmax);
         let velocity = |t: f64| (v0 + accel_m_s2 * t.min(accel_until)).clamp(0.0, vmax);
-        let aligning = self.model.turn_until_parallel && theta0_rad * omega_rad_s > 0.0;
-        let heading = |t: f64| {
-            if aligning {
-                // Turning towards parallel: stop there.
-                let th = theta0_rad - omega_rad_s * t;
-                if theta0_rad > 0.0 {
-                    th.max(0.0)
-                } else {
-                    th.min(0.0)
-                }
-            } else {
-                theta0_rad - omega_rad_s * t.min(turn)
-            }
-        };
-        let n = (total / 0.05).ceil().max(1.0) as usize;
-        let dt = total / n as f64;
         let (mut lateral, mut max, mut min) = (0.0f64, 0.0f64, 0.0f64);
-        for i in 0..n {
+        for (i, &sin) in sines.iter().enumerate() {
             let tm = (i as f64 + 0.5) * dt;
-            lateral += velocity(tm) * heading(tm).sin() * dt;
+            lateral += velocity(tm) * sin * dt;
             max = max.max(lateral);
             min = min.min(lateral);
         }
@@ -319,7 +362,7 @@ impl WallFollowing {
             lateral_max_m: max,
             lateral_min_m: min,
             velocity_end_m_s: velocity(total),
-            theta_end_rad: heading(total),
+            theta_end_rad: self.heading_at(theta0_rad, omega_rad_s, total),
         }
     }
 
@@ -592,6 +635,91 @@ mod tests {
                         p.outputs()[1].nearest_index(w),
                     ];
                     assert_eq!(p.score_grid(ex.example(l), &idx).to_bits(), s.to_bits());
+                }
+            }
+        }
+    }
+
+    /// The motion as first written: one sine per midpoint, no sharing.
+    fn motion_by_the_definition(p: &WallFollowing, th0: f64, v0: f64, a: f64, w: f64) -> Motion {
+        let vmax = p.sf.max_velocity_m_s;
+        let t_ctrl = p.model.control_period_s;
+        let total = t_ctrl + p.model.horizon_s;
+        let turn = p.model.turn_s.min(total);
+        let until = if p.model.hold_acceleration {
+            total
+        } else {
+            t_ctrl
+        };
+        let v0 = v0.clamp(0.0, vmax);
+        let velocity = |t: f64| (v0 + a * t.min(until)).clamp(0.0, vmax);
+        let aligning = p.model.turn_until_parallel && th0 * w > 0.0;
+        let heading = |t: f64| {
+            if aligning {
+                let th = th0 - w * t;
+                if th0 > 0.0 { th.max(0.0) } else { th.min(0.0) }
+            } else {
+                th0 - w * t.min(turn)
+            }
+        };
+        let n = (total / 0.05).ceil().max(1.0) as usize;
+        let dt = total / n as f64;
+        let (mut lateral, mut max, mut min) = (0.0f64, 0.0f64, 0.0f64);
+        for i in 0..n {
+            let tm = (i as f64 + 0.5) * dt;
+            lateral += velocity(tm) * heading(tm).sin() * dt;
+            max = max.max(lateral);
+            min = min.min(lateral);
+        }
+        Motion {
+            lateral_end_m: lateral,
+            lateral_max_m: max,
+            lateral_min_m: min,
+            velocity_end_m_s: velocity(total),
+            theta_end_rad: heading(total),
+        }
+    }
+
+    /// The motion cache (sines shared per (θ₀, ω)) holds, bit for bit, the
+    /// motions of the definition, on the default model and on one that
+    /// turns until parallel.
+    #[test]
+    fn the_motion_cache_is_the_definition_bit_for_bit() {
+        let mut cfg = Config::embedded_default().unwrap();
+        for round in 0..2 {
+            if round == 1 {
+                cfg.forward_model.turn_until_parallel = !cfg.forward_model.turn_until_parallel;
+                cfg.forward_model.hold_acceleration = !cfg.forward_model.hold_acceleration;
+            }
+            let p = cfg.problem();
+            let [or, lv, acc, om] = p.motion_vars();
+            let mut k = 0;
+            for i in 0..or.steps() as u16 {
+                for j in 0..lv.steps() as u16 {
+                    for a in 0..acc.steps() as u16 {
+                        for w in 0..om.steps() as u16 {
+                            let th0 = or.value(i) / TENTHS_DEG_PER_RAD;
+                            let want = motion_by_the_definition(
+                                &p,
+                                th0,
+                                lv.value(j),
+                                acc.value(a),
+                                om.value(w),
+                            );
+                            let bits = |m: &Motion| {
+                                [
+                                    m.lateral_end_m,
+                                    m.lateral_max_m,
+                                    m.lateral_min_m,
+                                    m.velocity_end_m_s,
+                                    m.theta_end_rad,
+                                ]
+                                .map(f64::to_bits)
+                            };
+                            assert_eq!(bits(&p.motions[k]), bits(&want), "motion {k}");
+                            k += 1;
+                        }
+                    }
                 }
             }
         }
