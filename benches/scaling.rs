@@ -49,16 +49,19 @@ fn run_once(out: &Path, evaluator: &str, workers: u32) -> Figures {
     if evaluator == "scan" {
         c.args(["--max-rules", "3"]);
     }
-    let o = c.output().expect("fuzzy-irl runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let report: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("learn.json")).expect("learn.json"))
-            .expect("JSON");
+    let report = run_for_report(&mut c, &out.join("learn.json"));
     (
         report["wall_s"].as_f64().unwrap_or(f64::NAN),
         report["messaging_s_per_round"].as_f64(),
         report["rules"].as_u64().unwrap_or(0),
     )
+}
+
+/// Runs `command` to success and reads the JSON report it wrote.
+fn run_for_report(command: &mut Command, report: &Path) -> serde_json::Value {
+    let o = command.output().expect("fuzzy-irl runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&std::fs::read(report).expect("the report")).expect("JSON")
 }
 
 /// Refine wall time (s) and rule bases driven, with `workers` workers.
@@ -72,11 +75,7 @@ fn refine_once(rules: &Path, out: &Path, workers: u32) -> (f64, u64) {
     if workers > 0 {
         c.args(["--threads", "1"]);
     }
-    let o = c.output().expect("fuzzy-irl runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let report: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("refine.json")).expect("refine.json"))
-            .expect("JSON");
+    let report = run_for_report(&mut c, &out.join("refine.json"));
     (
         report["wall_s"].as_f64().unwrap_or(f64::NAN),
         report["evaluations"].as_u64().unwrap_or(0),
@@ -86,12 +85,9 @@ fn refine_once(rules: &Path, out: &Path, workers: u32) -> (f64, u64) {
 /// The refine rows of the table.
 fn refine_rows(dir: &Path) {
     let learned = dir.join("learn-default");
-    let o = Command::new(BIN)
-        .args(["learn", "--quiet", "--out"])
-        .arg(&learned)
-        .output()
-        .expect("fuzzy-irl runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut learn = Command::new(BIN);
+    learn.args(["learn", "--quiet", "--out"]).arg(&learned);
+    run_for_report(&mut learn, &learned.join("learn.json"));
     let rules = learned.join("rules.json");
     println!();
     println!("| stage | mode | rule bases | wall s | speedup vs 1 worker | efficiency |");

@@ -1,5 +1,6 @@
 use super::*;
 use crate::config::Config;
+use crate::problem::grid_values;
 use crate::problem::toy::Toy;
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
@@ -186,22 +187,10 @@ fn the_paper_grid_tables_match_a_construction_by_the_definition() {
     let mut reference = GridTables::new(ex.dims(), actions.len());
     let scale = f64::from(1u32 << eval.table().sf_bits);
     for l in 0..ex.len() {
-        let x: Vec<f64> = ex
-            .example(l)
-            .iter()
-            .zip(p.inputs())
-            .map(|(&i, v)| v.value(i))
-            .collect();
+        let x = grid_values(p.inputs(), ex.example(l));
         let row: Vec<f64> = idx
             .chunks_exact(n_out)
-            .map(|a| {
-                let y: Vec<f64> = a
-                    .iter()
-                    .zip(p.outputs())
-                    .map(|(&i, v)| v.value(i))
-                    .collect();
-                p.score(&x, &y)
-            })
+            .map(|a| p.score(&x, &grid_values(p.outputs(), a)))
             .collect();
         let (mut m, mut best) = (f64::NEG_INFINITY, 0u32);
         for (a, &s) in row.iter().enumerate() {

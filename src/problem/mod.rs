@@ -173,6 +173,11 @@ pub fn next_grid_point(cursor: &mut [u16], dims: &[usize]) -> bool {
     false
 }
 
+/// The values of grid points `indices`, one per variable of `vars`.
+pub fn grid_values(vars: &[Variable], indices: &[u16]) -> Vec<f64> {
+    indices.iter().zip(vars).map(|(&i, v)| v.value(i)).collect()
+}
+
 impl ExampleSet {
     /// Every point of the inputs' grids, in row-major order.
     pub fn full_grid(inputs: &[Variable]) -> Self {
@@ -314,17 +319,10 @@ pub trait Problem: Sync {
     /// calls [`Problem::score`]; a problem may answer faster from tables,
     /// but must return the same value.
     fn score_grid(&self, example: &[u16], action: &[u16]) -> f64 {
-        let x: Vec<f64> = example
-            .iter()
-            .zip(self.inputs())
-            .map(|(&i, v)| v.value(i))
-            .collect();
-        let y: Vec<f64> = action
-            .iter()
-            .zip(self.outputs())
-            .map(|(&i, v)| v.value(i))
-            .collect();
-        self.score(&x, &y)
+        self.score(
+            &grid_values(self.inputs(), example),
+            &grid_values(self.outputs(), action),
+        )
     }
 
     /// SF of every example, in [`ExampleSet`] order, against one action

@@ -25,6 +25,8 @@ use crate::transport::{RoundStart, Transport, TransportError};
 pub struct RemoteTransport<L> {
     link: L,
     workload: Workload,
+    /// [`Workload::digest`], computed once (the job can be large).
+    workload_digest: u64,
     workers: u32,
     /// Threads of each worker, from its ready.
     threads: Vec<u32>,
@@ -44,6 +46,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     pub fn new(link: L, workers: u32, workload: Workload, secret: u64) -> Self {
         Self {
             link,
+            workload_digest: workload.digest(),
             workload,
             workers,
             threads: vec![1; workers as usize],
@@ -339,7 +342,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         if !matches!(self.workload, Workload::Refine(_)) {
             return Err(RemoteError::Setup("not a refining run".into()));
         }
-        let workload = self.workload.digest();
+        let workload = self.workload_digest;
         self.batches += 1;
         let batch_id = self.batches;
         let began = Instant::now();
