@@ -104,12 +104,29 @@ impl CoverageMask {
         &self.words
     }
 
+    /// The first uncovered example, if any.
+    pub fn first_uncovered(&self) -> Option<usize> {
+        self.words
+            .iter()
+            .enumerate()
+            .find(|&(_, &w)| w != u64::MAX)
+            .map(|(i, &w)| 64 * i + (!w).trailing_zeros() as usize)
+            .filter(|&l| l < self.len)
+    }
+
     /// Indices of the uncovered examples, in increasing order.
     pub fn uncovered(&self) -> Vec<u32> {
-        (0..self.len)
-            .filter(|&l| !self.is_covered(l))
-            .map(|l| l as u32)
-            .collect()
+        let mut out = Vec::with_capacity(self.len - self.count);
+        for (w, &word) in self.words.iter().enumerate() {
+            // Bits past `len` in the last word are zero: mask them out.
+            let valid_bits = (self.len - 64 * w).min(64);
+            let mut free = !word & (u64::MAX >> (64 - valid_bits));
+            while free != 0 {
+                out.push((64 * w) as u32 + free.trailing_zeros());
+                free &= free - 1;
+            }
+        }
+        out
     }
 }
 
@@ -133,6 +150,10 @@ mod tests {
                 before = m.clone();
             }
             prop_assert_eq!(m.uncovered().len(), len - m.covered());
+            let by_definition: Vec<u32> =
+                (0..len).filter(|&l| !m.is_covered(l)).map(|l| l as u32).collect();
+            prop_assert_eq!(&m.uncovered(), &by_definition);
+            prop_assert_eq!(m.first_uncovered(), by_definition.first().map(|&l| l as usize));
             let back = CoverageMask::from_words(len, m.words().to_vec()).unwrap();
             prop_assert_eq!(back, m);
         }

@@ -22,23 +22,20 @@ trait Cell: Copy + Default + Send + Sync {
     fn sub(self, o: Self) -> Self;
 }
 
-impl Cell for u16 {
-    fn add(self, o: Self) -> Self {
-        self.wrapping_add(o)
-    }
-    fn sub(self, o: Self) -> Self {
-        self.wrapping_sub(o)
-    }
+macro_rules! cell {
+    ($t:ty) => {
+        impl Cell for $t {
+            fn add(self, o: Self) -> Self {
+                self.wrapping_add(o)
+            }
+            fn sub(self, o: Self) -> Self {
+                self.wrapping_sub(o)
+            }
+        }
+    };
 }
-
-impl Cell for u32 {
-    fn add(self, o: Self) -> Self {
-        self.wrapping_add(o)
-    }
-    fn sub(self, o: Self) -> Self {
-        self.wrapping_sub(o)
-    }
-}
+cell!(u16);
+cell!(u32);
 
 /// Padded geometry shared by every table.
 #[derive(Debug, Clone)]
@@ -85,6 +82,17 @@ impl Geometry {
     fn prefix<T: Cell>(&self, table: &mut [T]) {
         for (j, &s) in self.strides.iter().enumerate() {
             let block = s * self.padded[j];
+            if s == 1 {
+                // The innermost dimension: a running sum along each row.
+                for row in table.chunks_exact_mut(block) {
+                    let mut acc = T::default();
+                    for c in row {
+                        acc = acc.add(*c);
+                        *c = acc;
+                    }
+                }
+                continue;
+            }
             for blk in table.chunks_exact_mut(block) {
                 for r in 1..self.padded[j] {
                     let (prev, cur) = blk.split_at_mut(r * s);
@@ -96,46 +104,101 @@ impl Geometry {
         }
     }
 
-    /// Writes the corner offsets of a genome's input box into `out` and
-    /// returns how many there are, with the parity of the sign of corner 0.
-    /// A dimension whose box starts at index 0 has a lower side that reads
-    /// the zero padding, so only its upper side is kept: a box has
-    /// `2^f` corners, `f` = dimensions not starting at 0. Corner `m` takes
-    /// the upper side of the `k`-th such dimension when bit `k` is set.
-    fn corners(&self, genes: &[u16], out: &mut [u32; 1 << MAX_INPUTS]) -> (usize, u32) {
-        let mut base = 0usize;
-        let mut steps = [0usize; MAX_INPUTS];
-        let mut free = 0usize;
-        for (j, &s) in self.strides.iter().enumerate() {
-            let (lo, hi) = (usize::from(genes[2 * j]), usize::from(genes[2 * j + 1]));
+    /// The corners of a genome's input box: the offset of its corner on
+    /// the lower side of every dimension, and the step to the upper side of
+    /// each free one. A dimension whose box starts at index 0 has a lower
+    /// side that reads the zero padding, so only its upper side is kept: a
+    /// box has `2^f` corners, `f` = dimensions not starting at 0.
+    fn corners(&self, genes: &[u16]) -> BoxCorners {
+        let mut c = BoxCorners {
+            base: 0,
+            steps: [0; MAX_INPUTS],
+            free: 0,
+        };
+        for (pair, &s) in genes.chunks_exact(2).zip(&self.strides) {
+            let (lo, hi) = (usize::from(pair[0]), usize::from(pair[1]));
             if lo == 0 {
-                base += (hi + 1) * s;
+                c.base += (hi + 1) * s;
             } else {
-                base += lo * s;
-                steps[free] = (hi + 1 - lo) * s;
-                free += 1;
+                c.base += lo * s;
+                c.steps[c.free] = (hi + 1 - lo) * s;
+                c.free += 1;
             }
         }
-        out[0] = base as u32;
-        let n = 1usize << free;
-        for m in 1..n {
-            let k = m.trailing_zeros() as usize;
-            out[m] = out[m & (m - 1)] + steps[k] as u32;
-        }
-        (n, free as u32)
+        c
     }
 
-    /// Inclusion–exclusion over the corners: corner `m` is subtracted when
-    /// it takes the lower side of an odd number of dimensions.
-    fn box_sum<T: Cell>(table: &[T], corners: &[u32], free: u32) -> T {
-        let mut acc = [T::default(); 2];
-        for (m, &c) in corners.iter().enumerate() {
-            let lower_sides = free - (m as u32).count_ones();
-            acc[(lower_sides & 1) as usize] =
-                acc[(lower_sides & 1) as usize].add(table[c as usize]);
-        }
-        acc[0].sub(acc[1])
+    /// The sum of `table` over the box (inclusion–exclusion).
+    fn box_sum<T: Cell>(table: &[T], c: &BoxCorners) -> T {
+        Self::box_sums(table, &[] as &[u16], c).0
     }
+
+    /// The sums of `t` and (when not empty) `u` over the box at once, so
+    /// their loads overlap: one unrolled body per number of free
+    /// dimensions.
+    fn box_sums<T: Cell, U: Cell>(t: &[T], u: &[U], c: &BoxCorners) -> (T, U) {
+        match c.free {
+            0 => sums::<0, 1, T, U>(t, u, c),
+            1 => sums::<1, 2, T, U>(t, u, c),
+            2 => sums::<2, 4, T, U>(t, u, c),
+            3 => sums::<3, 8, T, U>(t, u, c),
+            4 => sums::<4, 16, T, U>(t, u, c),
+            5 => sums::<5, 32, T, U>(t, u, c),
+            _ => sums::<6, 64, T, U>(t, u, c),
+        }
+    }
+}
+
+/// Inclusion–exclusion over the `N = 2^F` corners of a box with `F` free
+/// dimensions (`u` is skipped when empty). Corner `m` takes the upper
+/// side of the free dimensions set in `m` (its offset: corner `m − 2^k`
+/// plus step `k`, for the highest bit `k` of `m`) and is subtracted when
+/// it takes the lower side of an odd number of them. With `F` and `N`
+/// constants the loops unroll: each corner is an add and a load per
+/// table, and its sign is known when compiling.
+#[inline(always)]
+fn sums<const F: usize, const N: usize, T: Cell, U: Cell>(
+    t: &[T],
+    u: &[U],
+    c: &BoxCorners,
+) -> (T, U) {
+    let mut offsets = [0usize; N];
+    offsets[0] = c.base;
+    let mut half = 1;
+    for &step in &c.steps[..F] {
+        for m in 0..half {
+            offsets[half + m] = offsets[m] + step;
+        }
+        half *= 2;
+    }
+    let (mut ta, mut ts, mut ua, mut us) = (T::default(), T::default(), U::default(), U::default());
+    let with_u = !u.is_empty();
+    for (m, &o) in offsets.iter().enumerate() {
+        if (F as u32 - m.count_ones()) % 2 == 0 {
+            ta = ta.add(t[o]);
+            if with_u {
+                ua = ua.add(u[o]);
+            }
+        } else {
+            ts = ts.add(t[o]);
+            if with_u {
+                us = us.add(u[o]);
+            }
+        }
+    }
+    (ta.sub(ts), ua.sub(us))
+}
+
+/// The corners of an index box on the padded table (see
+/// [`Geometry::corners`]).
+#[derive(Debug, Clone, Copy)]
+struct BoxCorners {
+    /// Offset of the corner on the lower side of every free dimension.
+    base: usize,
+    /// Step from the lower to the upper side, per free dimension.
+    steps: [usize; MAX_INPUTS],
+    /// Free dimensions.
+    free: usize,
 }
 
 /// Per-action tables: examples that reject the action, and fixed-point SF.
@@ -228,28 +291,22 @@ impl GridTables {
     ) -> Fitness {
         let size = self.geo.size;
         let fails = &self.fails[action * size..(action + 1) * size];
-        let mut buf = [0u32; 1 << MAX_INPUTS];
-        let (n, free) = self.geo.corners(genes, &mut buf);
-        let corners = &buf[..n];
-        if Geometry::box_sum(fails, corners, free) != 0 {
-            return Fitness {
-                valid: false,
-                ff: 0,
-            };
-        }
-        let ff = uncovered.map_or(0, |u| Geometry::box_sum(u, corners, free));
+        let corners = self.geo.corners(&genes[..2 * self.geo.strides.len()]);
+        let (failing, ff) = match uncovered {
+            Some(u) => Geometry::box_sums(fails, u, &corners),
+            None => (Geometry::box_sum(fails, &corners), 0),
+        };
         Fitness {
-            valid: true,
-            ff: u32::from(ff),
+            valid: failing == 0,
+            ff: if failing == 0 { u32::from(ff) } else { 0 },
         }
     }
 
     pub(super) fn sf_sum(&self, genes: &[u16], action: usize) -> (u64, u64) {
         let size = self.geo.size;
         let sf = &self.sf[action * size..(action + 1) * size];
-        let mut buf = [0u32; 1 << MAX_INPUTS];
-        let (n, free) = self.geo.corners(genes, &mut buf);
-        let sum = Geometry::box_sum(sf, &buf[..n], free);
+        let corners = self.geo.corners(&genes[..2 * self.geo.strides.len()]);
+        let sum = Geometry::box_sum(sf, &corners);
         let count = (0..self.geo.strides.len())
             .map(|j| u64::from(genes[2 * j + 1] - genes[2 * j]) + 1)
             .product();

@@ -279,6 +279,8 @@ impl RoundView {
 pub struct Evaluator {
     layout: GenomeLayout,
     actions: ActionGrid,
+    /// Row-major strides of the action grid, per output.
+    action_strides: Vec<usize>,
     examples: ExampleSet,
     table: ScoreTable,
     kind: EvaluatorKind,
@@ -348,9 +350,14 @@ impl Evaluator {
             delta,
             sf_bits,
         };
+        let mut action_strides = vec![1usize; n_out];
+        for k in (0..n_out.saturating_sub(1)).rev() {
+            action_strides[k] = action_strides[k + 1] * outputs[k + 1].steps();
+        }
         Ok(Self {
             layout,
             actions,
+            action_strides,
             examples,
             table,
             kind,
@@ -396,9 +403,21 @@ impl Evaluator {
         }
     }
 
+    /// The action of a well-formed genome: [`GenomeLayout::action`],
+    /// with the grid's strides at hand.
+    fn action_of(&self, genes: &[u16]) -> usize {
+        let outputs = &genes[2 * self.layout.n_inputs()..];
+        outputs
+            .chunks_exact(2)
+            .zip(&self.action_strides)
+            .map(|(p, s)| s * ((usize::from(p[0]) + usize::from(p[1])) / 2))
+            .sum()
+    }
+
     /// FF and validity of a well-formed genome against a round's view.
     pub fn fitness(&self, view: &RoundView, genes: &[u16]) -> Fitness {
-        let action = self.layout.action(genes, &self.actions);
+        let action = self.action_of(genes);
+        debug_assert_eq!(action, self.layout.action(genes, &self.actions));
         match &self.tables {
             Tables::Grid(g) => g.fitness(view.uncovered_sat.as_deref(), genes, action),
             Tables::Scan(s) => {
@@ -421,11 +440,72 @@ impl Evaluator {
         }
     }
 
-    /// The examples a genome fires on (condition 2), increasing.
+    /// FF and validity of a well-formed genome against a coverage mask,
+    /// without a [`RoundView`] (the same answer as [`Self::fitness`] on
+    /// the mask's view; for the one rule a round commits).
+    pub fn fitness_on(&self, covered: &CoverageMask, genes: &[u16]) -> Fitness {
+        let action = self.layout.action(genes, &self.actions);
+        match &self.tables {
+            Tables::Grid(g) => {
+                let valid = g.fitness(None, genes, action).valid;
+                let ff = if valid {
+                    self.fired_examples(genes)
+                        .into_iter()
+                        .filter(|&l| !covered.is_covered(l))
+                        .count() as u32
+                } else {
+                    0
+                };
+                Fitness { valid, ff }
+            }
+            Tables::Scan(s) => s.fitness(&self.examples, &self.layout, covered, genes, action),
+        }
+    }
+
+    /// The examples a genome fires on (condition 2), increasing. On a full
+    /// grid they are the genome's index box, enumerated in row-major
+    /// order; otherwise every example is tested.
     pub fn fired_examples(&self, genes: &[u16]) -> Vec<usize> {
-        (0..self.examples.len())
-            .filter(|&l| self.layout.fires_on(genes, self.examples.example(l)))
-            .collect()
+        if !self.examples.is_full_grid() {
+            return (0..self.examples.len())
+                .filter(|&l| self.layout.fires_on(genes, self.examples.example(l)))
+                .collect();
+        }
+        let dims = self.examples.dims();
+        let n = dims.len();
+        let range = |j: usize| {
+            let (lo, hi) = self.layout.input_range(genes, j);
+            (usize::from(lo), usize::from(hi).min(dims[j].saturating_sub(1)))
+        };
+        if (0..n).any(|j| {
+            let (lo, hi) = range(j);
+            lo > hi
+        }) {
+            return Vec::new();
+        }
+        let mut strides = vec![1usize; n];
+        for j in (0..n.saturating_sub(1)).rev() {
+            strides[j] = strides[j + 1] * dims[j + 1];
+        }
+        let mut cursor: Vec<usize> = (0..n).map(|j| range(j).0).collect();
+        let mut out = Vec::new();
+        loop {
+            out.push(cursor.iter().zip(&strides).map(|(c, s)| c * s).sum());
+            // Advance the odometer, last dimension fastest.
+            let mut j = n;
+            loop {
+                if j == 0 {
+                    return out;
+                }
+                j -= 1;
+                let (lo, hi) = range(j);
+                if cursor[j] < hi {
+                    cursor[j] += 1;
+                    break;
+                }
+                cursor[j] = lo;
+            }
+        }
     }
 
     /// The genome of a rule covering only example `l` with its best action.

@@ -66,6 +66,14 @@ fn assert_evaluators_agree<P: Problem>(p: &P, delta: f64, seed: u64, trials: usi
         };
         let (fg, fs) = (grid.fitness(&gv, &genes), scan.fitness(&sv, &genes));
         assert_eq!(fg, fs, "genes {genes:?}");
+        // Without a view, from the mask: the same answer.
+        assert_eq!(grid.fitness_on(&mask, &genes), fg, "genes {genes:?}");
+        assert_eq!(scan.fitness_on(&mask, &genes), fs, "genes {genes:?}");
+        // The grid's box enumeration is the test of every example.
+        let by_definition: Vec<usize> = (0..grid.examples().len())
+            .filter(|&l| grid.layout().fires_on(&genes, grid.examples().example(l)))
+            .collect();
+        assert_eq!(grid.fired_examples(&genes), by_definition, "genes {genes:?}");
         assert_eq!(
             grid.asf(&genes).to_bits(),
             scan.asf(&genes).to_bits(),

@@ -11,7 +11,7 @@ use rand::RngExt;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::fitness::{Evaluator, Fitness, RoundView};
-use crate::ga::operators::{linear_scaling, mutate, one_point_crossover, stochastic_remainder};
+use crate::ga::operators::{Mutation, RemainderSelection, linear_scaling, one_point_crossover};
 use crate::ga::params::GaConfig;
 use crate::genome::ScoredRule;
 
@@ -20,6 +20,49 @@ use crate::genome::ScoredRule;
 /// before (so a round can be re-run anywhere, and a run resumed).
 pub fn island_rng(seed: u64, round: u32, island: u32) -> Xoshiro256PlusPlus {
     crate::seed::stream(seed, round, island)
+}
+
+/// Scratch of [`rank_population`].
+#[derive(Debug, Default)]
+struct RankScratch {
+    keys: Vec<u32>,
+    swap: Vec<usize>,
+}
+
+/// Writes the individuals from best to worst into `order`: valid first,
+/// then FF descending, then index ascending. A stable LSD radix sort (8
+/// bits a pass) of `max FF − FF` (invalid: `max FF + 1`) over the indices
+/// in increasing order, so equal keys keep the index order; one or two
+/// passes for the paper's grid, instead of a comparison sort.
+fn rank_population(fit: &[Fitness], order: &mut Vec<usize>, s: &mut RankScratch) {
+    let max_ff = fit.iter().filter(|f| f.valid).map(|f| f.ff).max().unwrap_or(0);
+    s.keys.clear();
+    s.keys.extend(
+        fit.iter()
+            .map(|f| if f.valid { max_ff - f.ff } else { max_ff.saturating_add(1) }),
+    );
+    let top = max_ff.saturating_add(1);
+    order.clear();
+    order.extend(0..fit.len());
+    let mut shift = 0u32;
+    while shift < 32 && (top >> shift) != 0 {
+        let mut count = [0u32; 257];
+        for &i in order.iter() {
+            count[((s.keys[i] >> shift) & 0xFF) as usize + 1] += 1;
+        }
+        for d in 1..257 {
+            count[d] += count[d - 1];
+        }
+        s.swap.clear();
+        s.swap.resize(order.len(), 0);
+        for &i in order.iter() {
+            let d = ((s.keys[i] >> shift) & 0xFF) as usize;
+            s.swap[count[d] as usize] = i;
+            count[d] += 1;
+        }
+        std::mem::swap(order, &mut s.swap);
+        shift += 8;
+    }
 }
 
 /// One island's population for one round.
@@ -34,9 +77,16 @@ pub struct Island<'a> {
     scaled: Vec<f64>,
     generation: u32,
     evaluations: u64,
-    // Scratch buffers reused across generations.
+    mutation: Mutation,
+    selection: RemainderSelection,
+    // Scratch buffers reused across generations, so a generation
+    // allocates nothing.
     next: Vec<u16>,
     parents: Vec<usize>,
+    order: Vec<usize>,
+    ranks: RankScratch,
+    raw: Vec<f64>,
+    elite_fit: Vec<Fitness>,
 }
 
 impl<'a> Island<'a> {
@@ -61,8 +111,14 @@ impl<'a> Island<'a> {
             scaled: Vec::with_capacity(n),
             generation: 0,
             evaluations: 0,
+            mutation: Mutation::new(eval.layout(), params.mutation_probability),
+            selection: RemainderSelection::default(),
             next: Vec::with_capacity(n * g),
             parents: Vec::with_capacity(n),
+            order: Vec::with_capacity(n),
+            ranks: RankScratch::default(),
+            raw: Vec::with_capacity(n),
+            elite_fit: Vec::with_capacity(n),
         };
         for _ in 0..n {
             let seed = island.random_seed_genome();
@@ -113,46 +169,40 @@ impl<'a> Island<'a> {
         self.evaluations
     }
 
-    /// Individuals from best to worst: valid first, then FF descending,
-    /// then index ascending.
+    /// Puts the individuals from best to worst into `self.order`: valid
+    /// first, then FF descending, then index ascending.
+    fn rank(&mut self) {
+        rank_population(&self.fit, &mut self.order, &mut self.ranks);
+    }
+
+    /// The individuals from best to worst (see [`Self::rank`]).
     fn ranking(&mut self) -> Vec<usize> {
-        // Unique packed keys: (invalid, u32::MAX − FF, index) ascending.
-        let mut keys: Vec<u64> = self
-            .fit
-            .iter()
-            .enumerate()
-            .map(|(i, f)| {
-                (u64::from(!f.valid) << 63) | (u64::from(u32::MAX - f.ff) << 31) | i as u64
-            })
-            .collect();
-        keys.sort_unstable();
-        keys.into_iter()
-            .map(|k| (k & 0x7FFF_FFFF) as usize)
-            .collect()
+        self.rank();
+        self.order.clone()
     }
 
     /// Step (c)/(iv): every rule that fires on an example rejecting its
     /// action is replaced by a copy of the best valid rules, in rank order.
     /// With no valid rule left, replacements are fresh seed rules.
     fn eliminate_and_refill(&mut self) {
-        let ranking = self.ranking();
-        let valid: Vec<usize> = ranking
-            .iter()
-            .copied()
-            .filter(|&i| self.fit[i].valid)
-            .collect();
+        let n_valid = self.fit.iter().filter(|f| f.valid).count();
+        if n_valid == self.fit.len() {
+            return;
+        }
+        // The valid rules lead the ranking.
+        self.rank();
         let g = self.eval.layout().genes();
         let mut r = 0usize;
         for i in 0..self.fit.len() {
             if self.fit[i].valid {
                 continue;
             }
-            if valid.is_empty() {
+            if n_valid == 0 {
                 let seed = self.random_seed_genome();
                 self.genes[i * g..(i + 1) * g].copy_from_slice(&seed);
                 self.fit[i] = self.evaluate(i);
             } else {
-                let src = valid[r % valid.len()];
+                let src = self.order[r % n_valid];
                 r += 1;
                 self.genes.copy_within(src * g..(src + 1) * g, i * g);
                 self.fit[i] = self.fit[src];
@@ -161,8 +211,9 @@ impl<'a> Island<'a> {
     }
 
     fn scale(&mut self) {
-        let raw: Vec<f64> = self.fit.iter().map(|f| f64::from(f.ff)).collect();
-        linear_scaling(&raw, self.params.scaling_multiple, &mut self.scaled);
+        self.raw.clear();
+        self.raw.extend(self.fit.iter().map(|f| f64::from(f.ff)));
+        linear_scaling(&self.raw, self.params.scaling_multiple, &mut self.scaled);
     }
 
     /// Runs one generation.
@@ -170,14 +221,17 @@ impl<'a> Island<'a> {
         let g = self.eval.layout().genes();
         let n = self.params.population;
         let elites = self.params.elitism.min(n);
-        let ranking = self.ranking();
+        self.rank();
 
         self.next.clear();
-        for &e in &ranking[..elites] {
+        self.elite_fit.clear();
+        for &e in &self.order[..elites] {
             self.next.extend_from_slice(&self.genes[e * g..(e + 1) * g]);
+            self.elite_fit.push(self.fit[e]);
         }
         let mut parents = std::mem::take(&mut self.parents);
-        stochastic_remainder(&self.scaled, n - elites, &mut self.rng, &mut parents);
+        self.selection
+            .select(&self.scaled, n - elites, &mut self.rng, &mut parents);
         // Shuffle the mating pool (Fisher–Yates) so copies are not paired together.
         for i in (1..parents.len()).rev() {
             let j = self.rng.random_range(0..=i);
@@ -198,18 +252,12 @@ impl<'a> Island<'a> {
             }
         }
         for child in offspring.chunks_exact_mut(g) {
-            mutate(
-                child,
-                layout,
-                self.params.mutation_probability,
-                &mut self.rng,
-            );
+            self.mutation.apply(child, &mut self.rng);
             layout.repair(child);
         }
 
         std::mem::swap(&mut self.genes, &mut self.next);
-        let elite_fit: Vec<Fitness> = ranking[..elites].iter().map(|&e| self.fit[e]).collect();
-        self.fit[..elites].copy_from_slice(&elite_fit);
+        self.fit[..elites].copy_from_slice(&self.elite_fit);
         for i in elites..n {
             self.fit[i] = self.evaluate(i);
         }
@@ -395,6 +443,23 @@ mod tests {
         isl.immigrate(&[vec![0; genes + 1], vec![u16::MAX; genes]]);
         let after: Vec<Vec<u16>> = isl.genomes().map(<[u16]>::to_vec).collect();
         assert_eq!(before, after);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_radix_ranking_is_the_sort_by_validity_ff_and_index(
+            fit in proptest::collection::vec((proptest::bool::ANY, 0u32..70_000), 0..400),
+        ) {
+            let fit: Vec<Fitness> = fit
+                .into_iter()
+                .map(|(valid, ff)| Fitness { valid, ff: if valid { ff } else { 0 } })
+                .collect();
+            let mut expected: Vec<usize> = (0..fit.len()).collect();
+            expected.sort_by_key(|&i| (!fit[i].valid, std::cmp::Reverse(fit[i].ff), i));
+            let mut order = Vec::new();
+            rank_population(&fit, &mut order, &mut RankScratch::default());
+            proptest::prop_assert_eq!(order, expected);
+        }
     }
 
     #[test]

@@ -36,48 +36,69 @@ pub fn linear_scaling(raw: &[f64], multiple: f64, out: &mut Vec<f64>) {
 /// remaining places go by Bernoulli trials with probability `frac(e_i)`,
 /// each individual at most once (Goldberg's draw: a uniformly chosen
 /// individual is accepted with probability `frac(e_i)`). With all fitnesses
-/// zero the places are drawn uniformly. Appends `n` indices to `out`.
+/// zero the places are drawn uniformly. Holds its scratch, so a generation
+/// allocates nothing.
+#[derive(Debug, Clone, Default)]
+pub struct RemainderSelection {
+    frac: Vec<f64>,
+}
+
+impl RemainderSelection {
+    /// Writes `n` parent indices into `out` (cleared first).
+    pub fn select<R: Rng + ?Sized>(
+        &mut self,
+        fitness: &[f64],
+        n: usize,
+        rng: &mut R,
+        out: &mut Vec<usize>,
+    ) {
+        out.clear();
+        if fitness.is_empty() || n == 0 {
+            return;
+        }
+        let total: f64 = fitness.iter().sum();
+        if !(total > 0.0 && total.is_finite()) {
+            out.extend((0..n).map(|_| rng.random_range(0..fitness.len())));
+            return;
+        }
+        let frac = &mut self.frac;
+        frac.clear();
+        for (i, &f) in fitness.iter().enumerate() {
+            let e = f * n as f64 / total;
+            let whole = e.floor();
+            for _ in 0..(whole as usize).min(n - out.len()) {
+                out.push(i);
+            }
+            frac.push(e - whole);
+        }
+        // Remainder places: draw an individual uniformly, accept it with
+        // probability frac(e_i); each individual at most once. The fractions
+        // left always sum to at least the places left, so this ends quickly.
+        let mut left = frac.iter().filter(|&&f| f > 0.0).count();
+        while out.len() < n {
+            if left == 0 {
+                // Rounding left places but no fractions: fill uniformly.
+                out.push(rng.random_range(0..fitness.len()));
+                continue;
+            }
+            let j = rng.random_range(0..frac.len());
+            if frac[j] > 0.0 && rng.random::<f64>() < frac[j] {
+                out.push(j);
+                frac[j] = 0.0;
+                left -= 1;
+            }
+        }
+    }
+}
+
+/// [`RemainderSelection::select`] with a fresh scratch buffer.
 pub fn stochastic_remainder<R: Rng + ?Sized>(
     fitness: &[f64],
     n: usize,
     rng: &mut R,
     out: &mut Vec<usize>,
 ) {
-    out.clear();
-    if fitness.is_empty() || n == 0 {
-        return;
-    }
-    let total: f64 = fitness.iter().sum();
-    if !(total > 0.0 && total.is_finite()) {
-        out.extend((0..n).map(|_| rng.random_range(0..fitness.len())));
-        return;
-    }
-    let mut frac = Vec::with_capacity(fitness.len());
-    for (i, &f) in fitness.iter().enumerate() {
-        let e = f * n as f64 / total;
-        let whole = e.floor();
-        for _ in 0..(whole as usize).min(n - out.len()) {
-            out.push(i);
-        }
-        frac.push(e - whole);
-    }
-    // Remainder places: draw an individual uniformly, accept it with
-    // probability frac(e_i); each individual at most once. The fractions
-    // left always sum to at least the places left, so this ends quickly.
-    let mut left = frac.iter().filter(|&&f| f > 0.0).count();
-    while out.len() < n {
-        if left == 0 {
-            // Rounding left places but no fractions: fill uniformly.
-            out.push(rng.random_range(0..fitness.len()));
-            continue;
-        }
-        let j = rng.random_range(0..frac.len());
-        if frac[j] > 0.0 && rng.random::<f64>() < frac[j] {
-            out.push(j);
-            frac[j] = 0.0;
-            left -= 1;
-        }
-    }
+    RemainderSelection::default().select(fitness, n, rng, out);
 }
 
 /// One-point crossover: a cut point `k ∈ 1..len` is drawn and the tails
@@ -96,16 +117,65 @@ pub fn one_point_crossover<R: Rng + ?Sized>(a: &mut [u16], b: &mut [u16], rng: &
 /// or unchanged. Drawn as one uniform `u` per gene: `u < p/3` steps up,
 /// `p/3 ≤ u < 2p/3` steps down, otherwise the gene stays (the same
 /// distribution, one draw instead of two).
-pub fn mutate<R: Rng + ?Sized>(genes: &mut [u16], layout: &GenomeLayout, p: f64, rng: &mut R) {
-    let third = p / 3.0;
-    for (g, gene) in genes.iter_mut().enumerate() {
-        let u: f64 = rng.random();
-        if u < third {
-            *gene = (*gene + 1).min(layout.max_index(g));
-        } else if u < 2.0 * third {
-            *gene = gene.saturating_sub(1);
+///
+/// `u` is rand's `random::<f64>()` of the stream: `(x >> 11) · 2^-53` for
+/// one 64-bit draw `x`. The comparisons are made on the integer `x >> 11`
+/// against thresholds computed once, which gives the same outcome for
+/// every draw (a test compares it with the floating-point form) without a
+/// conversion or an unpredictable branch per gene.
+#[derive(Debug, Clone)]
+pub struct Mutation {
+    /// `x >> 11` below this steps up.
+    up_below: u64,
+    /// `x >> 11` in `up_below..down_below` steps down.
+    down_below: u64,
+    /// Largest index of each gene.
+    max_index: Vec<u16>,
+}
+
+/// The smallest integer `k` with `k · 2^-53 ≥ t`: for an integer `k` in
+/// `0..2^53`, `k · 2^-53 < t` exactly when `k < threshold(t)` (scaling by a
+/// power of two is exact).
+fn draw_threshold(t: f64) -> u64 {
+    const ONE: f64 = (1u64 << 53) as f64;
+    let s = t * ONE;
+    if !(s > 0.0) {
+        0
+    } else if s >= ONE {
+        1 << 53
+    } else {
+        s.ceil() as u64
+    }
+}
+
+impl Mutation {
+    /// Mutation with per-gene probability `p` for genomes of `layout`.
+    pub fn new(layout: &GenomeLayout, p: f64) -> Self {
+        let third = p / 3.0;
+        Self {
+            up_below: draw_threshold(third),
+            down_below: draw_threshold(2.0 * third),
+            max_index: (0..layout.genes()).map(|g| layout.max_index(g)).collect(),
         }
     }
+
+    /// Mutates a well-formed genome (every gene within its universe).
+    pub fn apply<R: Rng + ?Sized>(&self, genes: &mut [u16], rng: &mut R) {
+        for (gene, &max) in genes.iter_mut().zip(&self.max_index) {
+            let k = rng.next_u64() >> 11;
+            // Branch-free: the outcome is as random as the draw, so a
+            // branch would be mispredicted a third of the time.
+            let is_up = u16::from(k < self.up_below);
+            let is_down = u16::from(k < self.down_below) ^ is_up;
+            let g = *gene;
+            *gene = g + (is_up & u16::from(g < max)) - (is_down & u16::from(g > 0));
+        }
+    }
+}
+
+/// [`Mutation::apply`] for a one-off call.
+pub fn mutate<R: Rng + ?Sized>(genes: &mut [u16], layout: &GenomeLayout, p: f64, rng: &mut R) {
+    Mutation::new(layout, p).apply(genes, rng);
 }
 
 #[cfg(test)]
@@ -240,7 +310,56 @@ mod tests {
         }
     }
 
+    /// The mutation as first written: one `random::<f64>()` per gene.
+    fn mutate_by_float<R: Rng + ?Sized>(genes: &mut [u16], layout: &GenomeLayout, p: f64, rng: &mut R) {
+        let third = p / 3.0;
+        for (g, gene) in genes.iter_mut().enumerate() {
+            let u: f64 = rng.random();
+            if u < third {
+                *gene = (*gene + 1).min(layout.max_index(g));
+            } else if u < 2.0 * third {
+                *gene = gene.saturating_sub(1);
+            }
+        }
+    }
+
+    #[test]
+    fn integer_thresholds_split_the_draws_as_the_float_comparison() {
+        const ONE: f64 = (1u64 << 53) as f64;
+        for t in [0.0, 1e-300, 0.4 / 3.0, 0.8 / 3.0, 0.5, 1.0 / 3.0, 2.0 / 3.0, 1.0, 2.0] {
+            let k = draw_threshold(t);
+            // k is the first integer whose float is not below t.
+            if k > 0 {
+                assert!(((k - 1) as f64 / ONE) < t, "{t}");
+            }
+            if k < 1 << 53 {
+                assert!((k as f64 / ONE) >= t, "{t}");
+            }
+        }
+    }
+
     proptest! {
+        #[test]
+        fn mutation_draws_and_moves_as_the_float_form(
+            seed in any::<u64>(),
+            p in 0.0f64..=1.0,
+            genes in proptest::collection::vec(0u16..4, 6),
+        ) {
+            let l = layout();
+            let mut genes = genes;
+            l.repair(&mut genes);
+            let (mut a, mut b) = (genes.clone(), genes);
+            let mut ra = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let mut rb = ra.clone();
+            let m = Mutation::new(&l, p);
+            for _ in 0..20 {
+                m.apply(&mut a, &mut ra);
+                mutate_by_float(&mut b, &l, p, &mut rb);
+                prop_assert_eq!(&a, &b);
+            }
+            prop_assert_eq!(ra.next_u64(), rb.next_u64(), "the streams stay in step");
+        }
+
         #[test]
         fn operators_then_repair_keep_terms_ordered_and_on_grid(
             seed in any::<u64>(),

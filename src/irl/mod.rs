@@ -161,13 +161,13 @@ impl<'a, T: Transport> Learner<'a, T> {
                 best = Some(&r.best);
             }
         }
-        let view = self.eval.view(&self.state.covered);
+        let covered = &self.state.covered;
         let mut genes = best.map(|b| b.genes.clone());
-        let mut fitness = genes.as_deref().map(|g| self.eval.fitness(&view, g));
+        let mut fitness = genes.as_deref().map(|g| self.eval.fitness_on(covered, g));
         if !fitness.is_some_and(|f| f.valid && f.ff > 0) {
-            let first = view.uncovered().first().copied().unwrap_or(0) as usize;
+            let first = covered.first_uncovered().unwrap_or(0);
             let seed = self.eval.seed_genome(first);
-            fitness = Some(self.eval.fitness(&view, &seed));
+            fitness = Some(self.eval.fitness_on(covered, &seed));
             genes = Some(seed);
         }
         let genes = genes.unwrap_or_default();
