@@ -57,7 +57,7 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("rule_evaluation");
     for kind in [EvaluatorKind::Grid, EvaluatorKind::Scan] {
         let eval = pool
-            .install(|| Evaluator::build(&problem, config.delta, kind))
+            .install(|| Evaluator::build(problem.clone(), config.delta, kind))
             .expect("evaluator");
         let mut covered = CoverageMask::new(eval.examples().len());
         for l in (0..covered.len()).step_by(3) {

@@ -23,7 +23,7 @@ fn bench(c: &mut Criterion) {
         let mut cfg = config.clone();
         cfg.delta = delta;
         let eval = pool
-            .install(|| Evaluator::build(&problem, delta, EvaluatorKind::Grid))
+            .install(|| Evaluator::build(problem.clone(), delta, EvaluatorKind::Grid))
             .expect("evaluator");
         group.bench_function(format!("paper_ga_delta_{delta}_grid_1_thread"), |b| {
             b.iter(|| {
@@ -37,7 +37,7 @@ fn bench(c: &mut Criterion) {
     }
     group.bench_function("precompute_grid_1_thread", |b| {
         b.iter(|| {
-            pool.install(|| Evaluator::build(&problem, config.delta, EvaluatorKind::Grid))
+            pool.install(|| Evaluator::build(problem.clone(), config.delta, EvaluatorKind::Grid))
                 .map(|e| e.examples().len())
         })
     });

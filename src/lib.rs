@@ -11,7 +11,7 @@
 //! use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner};
 //! let config = Config::embedded_default()?;
 //! let problem = config.problem();
-//! let eval = Evaluator::build(&problem, config.delta, EvaluatorKind::Grid)?;
+//! let eval = Evaluator::build(problem.clone(), config.delta, EvaluatorKind::Grid)?;
 //! let mut learner = Learner::new(&eval, InProcess::new(&eval, &config));
 //! learner.run(|_| Ok(()))?;
 //! println!("{} rules", learner.state().rules.len());

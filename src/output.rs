@@ -370,7 +370,7 @@ mod tests {
     fn file() -> RulesFile {
         let config = crate::fitness::tests::small_config();
         let wf = config.problem();
-        let eval = Evaluator::build(&wf, config.delta, EvaluatorKind::Grid).unwrap();
+        let eval = Evaluator::build(wf.clone(), config.delta, EvaluatorKind::Grid).unwrap();
         let rule = ScoredRule {
             genes: eval.seed_genome(123),
             ff: 1,

@@ -119,9 +119,9 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
     pool.install(|| {
         std::fs::create_dir_all(&out)
             .with_context(|| format!("cannot create output directory {}", out.display()))?;
-        let problem = config.problem();
+        let problem = std::sync::Arc::new(config.problem());
         let t0 = Instant::now();
-        let eval = Evaluator::build(&problem, config.delta, args.evaluator).map_err(usage)?;
+        let eval = Evaluator::build_shared(problem.clone(), config.delta, args.evaluator).map_err(usage)?;
         let setup = LearnSetup {
             args: &args,
             config: &config,

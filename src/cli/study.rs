@@ -118,7 +118,7 @@ fn spec(args: &StudyArgs) -> Result<(StudySpec, Option<PathBuf>), Failure> {
 /// What every point of the study shares.
 struct StudyContext<'a> {
     base: &'a Config,
-    problem: &'a WallFollowing,
+    problem: &'a std::sync::Arc<WallFollowing>,
     envs: &'a [Environment],
     runs: usize,
     out: &'a Path,
@@ -164,7 +164,7 @@ pub fn run(args: StudyArgs) -> Result<(), Failure> {
     bar.set_position((keys.len() - pending.len()) as u64);
     bar.set_message("starting");
 
-    let problem = base.problem();
+    let problem = std::sync::Arc::new(base.problem());
     let context = StudyContext {
         base: &base,
         problem: &problem,
@@ -303,7 +303,7 @@ fn point_config(base: &Config, k: PointKey) -> Result<Config, Failure> {
 /// Learns point `k` in this process and simulates it.
 fn point_in_process(sh: &StudyContext<'_>, k: PointKey) -> Result<StudyPoint, Failure> {
     let config = point_config(sh.base, k)?;
-    let eval = Evaluator::build(sh.problem, config.delta, sh.evaluator).map_err(usage)?;
+    let eval = Evaluator::build_shared(sh.problem.clone(), config.delta, sh.evaluator).map_err(usage)?;
     let t = Instant::now();
     let mut learner = Learner::new(&eval, InProcess::new(&eval, &config));
     learner

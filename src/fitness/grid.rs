@@ -174,7 +174,7 @@ fn sums<const F: usize, const N: usize, T: Cell, U: Cell>(
     let (mut ta, mut ts, mut ua, mut us) = (T::default(), T::default(), U::default(), U::default());
     let with_u = !u.is_empty();
     for (m, &o) in offsets.iter().enumerate() {
-        if (F as u32 - m.count_ones()) % 2 == 0 {
+        if (F as u32 - m.count_ones()).is_multiple_of(2) {
             ta = ta.add(t[o]);
             if with_u {
                 ua = ua.add(u[o]);
@@ -201,12 +201,12 @@ struct BoxCorners {
     free: usize,
 }
 
-/// Per-action tables: examples that reject the action, and fixed-point SF.
+/// Per-action tables: the summed-area table of the examples that reject
+/// the action.
 #[derive(Debug)]
 pub(super) struct GridTables {
     geo: Geometry,
     fails: Vec<u16>,
-    sf: Vec<u32>,
 }
 
 impl GridTables {
@@ -217,45 +217,39 @@ impl GridTables {
         Self {
             geo,
             fails: vec![0u16; n_actions * size],
-            sf: vec![0u32; n_actions * size],
         }
     }
 
-    /// Fills every action's tables and turns them into summed-area
-    /// tables, a task per action (its two tables stay in cache from the
-    /// first cell to the last prefix sum): example `l` rejects action `a`
-    /// unless the judge says it accepts it, and adds the fixed-point SF.
+    /// Fills every action's table and turns it into a summed-area table,
+    /// a task per action (the table stays in cache from the first cell to
+    /// the last prefix sum): example `l` rejects action `a` unless the
+    /// judge says it accepts it.
     pub(super) fn fill(&mut self, judge: &Judge<'_>) {
         let size = self.geo.size;
         let geo = &self.geo;
         self.fails
             .par_chunks_mut(size)
-            .zip(self.sf.par_chunks_mut(size))
             .enumerate()
-            .for_each_init(Vec::new, |column, (a, (f, s))| {
-                judge.action(a, column, |l, pass, q| {
-                    let c = geo.cell_of_example[l] as usize;
-                    f[c] = u16::from(!pass);
-                    s[c] = q;
+            .for_each_init(Vec::new, |column, (a, f)| {
+                judge.action(a, column, |l, pass| {
+                    f[geo.cell_of_example[l] as usize] = u16::from(!pass);
                 });
                 geo.prefix(f);
-                geo.prefix(s);
             });
     }
 
-    /// Sets example `l`'s cells of `action` (for a reference construction
+    /// Sets example `l`'s cell of `action` (for a reference construction
     /// in tests).
     #[cfg(test)]
-    pub(super) fn set(&mut self, action: usize, l: usize, pass: bool, q: u32) {
+    pub(super) fn set(&mut self, action: usize, l: usize, pass: bool) {
         let c = action * self.geo.size + self.geo.cell_of_example[l] as usize;
         self.fails[c] = u16::from(!pass);
-        self.sf[c] = q;
     }
 
     /// The tables' cells, to compare two constructions in tests.
     #[cfg(test)]
-    pub(super) fn cells(&self) -> (&[u16], &[u32]) {
-        (&self.fails, &self.sf)
+    pub(super) fn cells(&self) -> &[u16] {
+        &self.fails
     }
 
     /// Turns the cells into summed-area tables (for a reference
@@ -264,13 +258,7 @@ impl GridTables {
     pub(super) fn finish(&mut self) {
         let size = self.geo.size;
         let geo = &self.geo;
-        self.fails
-            .par_chunks_mut(size)
-            .zip(self.sf.par_chunks_mut(size))
-            .for_each(|(f, s)| {
-                geo.prefix(f);
-                geo.prefix(s);
-            });
+        self.fails.par_chunks_mut(size).for_each(|f| geo.prefix(f));
     }
 
     /// The summed-area table of the uncovered examples.
@@ -300,16 +288,5 @@ impl GridTables {
             valid: failing == 0,
             ff: if failing == 0 { u32::from(ff) } else { 0 },
         }
-    }
-
-    pub(super) fn sf_sum(&self, genes: &[u16], action: usize) -> (u64, u64) {
-        let size = self.geo.size;
-        let sf = &self.sf[action * size..(action + 1) * size];
-        let corners = self.geo.corners(&genes[..2 * self.geo.strides.len()]);
-        let sum = Geometry::box_sum(sf, &corners);
-        let count = (0..self.geo.strides.len())
-            .map(|j| u64::from(genes[2 * j + 1] - genes[2 * j]) + 1)
-            .product();
-        (u64::from(sum), count)
     }
 }

@@ -24,6 +24,7 @@ mod scan;
 
 use std::fmt;
 use std::str::FromStr;
+use std::sync::Arc;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -213,30 +214,25 @@ pub struct Fitness {
     pub ff: u32,
 }
 
-/// Condition (3) and the fixed-point SF of every (example, action),
-/// from SF and each example's max.
+/// Condition (3) of every (example, action), from SF and each example's
+/// max.
 struct Judge<'a> {
     /// `column(a, out)`: SF of every example against action `a`.
     column: &'a (dyn Fn(usize, &mut [f64]) + Sync),
     /// Max SF per example.
     max_sf: &'a [f64],
     delta: f64,
-    scale: f64,
 }
 
 impl Judge<'_> {
     /// Action `a`'s SF on every example into `sf` (scratch), then `each(l,
-    /// accepts, q)` per example in order: whether example `l` accepts the
-    /// action, and its fixed-point SF.
-    fn action(&self, a: usize, sf: &mut Vec<f64>, mut each: impl FnMut(usize, bool, u32)) {
+    /// accepts)` per example in order: whether example `l` accepts the
+    /// action.
+    fn action(&self, a: usize, sf: &mut Vec<f64>, mut each: impl FnMut(usize, bool)) {
         sf.resize(self.max_sf.len(), 0.0);
         (self.column)(a, sf);
         for (l, (&s, &m)) in sf.iter().zip(self.max_sf).enumerate() {
-            each(
-                l,
-                s > self.delta * m || s == m,
-                round_non_negative(s * self.scale),
-            );
+            each(l, s > self.delta * m || s == m);
         }
     }
 }
@@ -274,9 +270,13 @@ impl RoundView {
     }
 }
 
-/// A rule evaluator over one problem's precomputed scores.
-#[derive(Debug)]
+/// A rule evaluator over one problem's precomputed scores. It keeps the
+/// problem: ASF is summed from SF when asked (a few rules a round), so no
+/// table of SF per (example, action) is held.
 pub struct Evaluator {
+    problem: Arc<dyn Problem + Send + Sync>,
+    /// Output grid indices of every action, action-major.
+    action_indices: Vec<u16>,
     layout: GenomeLayout,
     actions: ActionGrid,
     /// Row-major strides of the action grid, per output.
@@ -287,6 +287,17 @@ pub struct Evaluator {
     tables: Tables,
 }
 
+impl fmt::Debug for Evaluator {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Evaluator")
+            .field("problem", &self.problem.name())
+            .field("kind", &self.kind)
+            .field("examples", &self.examples.len())
+            .field("actions", &self.actions.len())
+            .finish_non_exhaustive()
+    }
+}
+
 #[derive(Debug)]
 enum Tables {
     Grid(GridTables),
@@ -295,9 +306,19 @@ enum Tables {
 
 impl Evaluator {
     /// Computes the score table of `problem` and the tables of `kind`
-    /// (in parallel on the current rayon pool).
-    pub fn build<P: Problem + ?Sized>(
-        problem: &P,
+    /// (in parallel on the current rayon pool); the evaluator keeps the
+    /// problem for ASF.
+    pub fn build<P: Problem + Send + Sync + 'static>(
+        problem: P,
+        delta: f64,
+        kind: EvaluatorKind,
+    ) -> Result<Self, FitnessError> {
+        Self::build_shared(Arc::new(problem), delta, kind)
+    }
+
+    /// [`Self::build`] for a problem the caller shares.
+    pub fn build_shared(
+        problem: Arc<dyn Problem + Send + Sync>,
         delta: f64,
         kind: EvaluatorKind,
     ) -> Result<Self, FitnessError> {
@@ -327,7 +348,7 @@ impl Evaluator {
         };
         // Two passes over SF (a few nanoseconds each from the problem's
         // caches): every example's max, then the tables action by action,
-        // each action's tables filled and summed while they are in cache.
+        // each action's table filled and summed while it is in cache.
         let mut max_sf = vec![0.0f64; n_ex];
         let mut best_action = vec![0u32; n_ex];
         let column = |a: usize, out: &mut [f64]| {
@@ -338,7 +359,6 @@ impl Evaluator {
             column: &column,
             max_sf: &max_sf,
             delta,
-            scale: f64::from(1u32 << sf_bits),
         };
         match &mut tables {
             Tables::Grid(g) => g.fill(&judge),
@@ -355,6 +375,8 @@ impl Evaluator {
             action_strides[k] = action_strides[k + 1] * outputs[k + 1].steps();
         }
         Ok(Self {
+            problem,
+            action_indices,
             layout,
             actions,
             action_strides,
@@ -426,17 +448,26 @@ impl Evaluator {
         }
     }
 
-    /// ASF, eq. (7): the mean SF over the examples the rule fires on.
+    /// ASF, eq. (7): the mean SF over the examples the rule fires on,
+    /// each SF rounded to `sf_bits` fixed-point bits and summed as an
+    /// integer (exact, whatever the order), SF asked of the problem.
     pub fn asf(&self, genes: &[u16]) -> f64 {
-        let action = self.layout.action(genes, &self.actions);
-        let (sum, count) = match &self.tables {
-            Tables::Grid(g) => g.sf_sum(genes, action),
-            Tables::Scan(s) => s.sf_sum(&self.examples, &self.layout, genes, action),
-        };
-        if count == 0 {
+        let action = self.action_of(genes);
+        let n_out = self.actions.dims().len();
+        let act = &self.action_indices[action * n_out..(action + 1) * n_out];
+        let scale = f64::from(1u32 << self.table.sf_bits);
+        let fired = self.fired_examples(genes);
+        let sum: u64 = fired
+            .iter()
+            .map(|&l| {
+                let s = self.problem.score_grid(self.examples.example(l), act);
+                u64::from(round_non_negative(s * scale))
+            })
+            .sum();
+        if fired.is_empty() {
             0.0
         } else {
-            sum as f64 / (count as f64 * f64::from(1u32 << self.table.sf_bits))
+            sum as f64 / (fired.len() as f64 * scale)
         }
     }
 

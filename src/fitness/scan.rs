@@ -8,13 +8,12 @@ use crate::fitness::{Fitness, Judge};
 use crate::genome::GenomeLayout;
 use crate::problem::ExampleSet;
 
-/// Per-action acceptance bits and fixed-point SF, action-major.
+/// Per-action acceptance bits, action-major.
 #[derive(Debug)]
 pub(super) struct ScanTables {
     n_ex: usize,
     words: usize,
     pass: Vec<u64>,
-    q: Vec<u32>,
 }
 
 impl ScanTables {
@@ -25,22 +24,17 @@ impl ScanTables {
             n_ex,
             words,
             pass: vec![0u64; n_actions * words],
-            q: vec![0u32; n_actions * n_ex],
         }
     }
 
-    /// Fills every action's column (acceptance bits and fixed-point SF),
-    /// a task per action.
+    /// Fills every action's acceptance bits, a task per action.
     pub(super) fn fill(&mut self, judge: &Judge<'_>) {
-        let (words, n_ex) = (self.words, self.n_ex);
         self.pass
-            .par_chunks_mut(words)
-            .zip(self.q.par_chunks_mut(n_ex))
+            .par_chunks_mut(self.words)
             .enumerate()
-            .for_each_init(Vec::new, |column, (a, (bits, qa))| {
-                judge.action(a, column, |l, pass, q| {
+            .for_each_init(Vec::new, |column, (a, bits)| {
+                judge.action(a, column, |l, pass| {
                     bits[l / 64] |= u64::from(pass) << (l % 64);
-                    qa[l] = q;
                 });
             });
     }
@@ -70,24 +64,5 @@ impl ScanTables {
             }
         }
         Fitness { valid: true, ff }
-    }
-
-    pub(super) fn sf_sum(
-        &self,
-        examples: &ExampleSet,
-        layout: &GenomeLayout,
-        genes: &[u16],
-        action: usize,
-    ) -> (u64, u64) {
-        let q = &self.q[action * self.n_ex..(action + 1) * self.n_ex];
-        let mut sum = 0u64;
-        let mut count = 0u64;
-        for (l, &ql) in q.iter().enumerate() {
-            if layout.fires_on(genes, examples.example(l)) {
-                sum += u64::from(ql);
-                count += 1;
-            }
-        }
-        (sum, count)
     }
 }

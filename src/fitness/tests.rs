@@ -38,9 +38,14 @@ fn random_mask(n: usize, density: f64, rng: &mut Xoshiro256PlusPlus) -> Coverage
     m
 }
 
-fn assert_evaluators_agree<P: Problem>(p: &P, delta: f64, seed: u64, trials: usize) {
-    let grid = Evaluator::build(p, delta, EvaluatorKind::Grid).unwrap();
-    let scan = Evaluator::build(p, delta, EvaluatorKind::Scan).unwrap();
+fn assert_evaluators_agree<P: Problem + Clone + Send + Sync + 'static>(
+    p: &P,
+    delta: f64,
+    seed: u64,
+    trials: usize,
+) {
+    let grid = Evaluator::build(p.clone(), delta, EvaluatorKind::Grid).unwrap();
+    let scan = Evaluator::build(p.clone(), delta, EvaluatorKind::Scan).unwrap();
     let steps: Vec<usize> = p
         .inputs()
         .iter()
@@ -90,7 +95,7 @@ fn assert_evaluators_agree<P: Problem>(p: &P, delta: f64, seed: u64, trials: usi
 #[test]
 fn toy_best_actions_are_the_ideal() {
     let t = Toy::new();
-    let e = Evaluator::build(&t, 1.0, EvaluatorKind::Grid).unwrap();
+    let e = Evaluator::build(t.clone(), 1.0, EvaluatorKind::Grid).unwrap();
     assert_eq!(e.examples().len(), 55);
     for l in 0..55 {
         let x = t.inputs()[0].value(e.examples().example(l)[0]);
@@ -103,7 +108,7 @@ fn toy_best_actions_are_the_ideal() {
 #[test]
 fn validity_and_ff_by_hand_on_the_toy() {
     let t = Toy::new();
-    let e = Evaluator::build(&t, 1.0, EvaluatorKind::Grid).unwrap();
+    let e = Evaluator::build(t.clone(), 1.0, EvaluatorKind::Grid).unwrap();
     let mask = CoverageMask::new(55);
     let v = e.view(&mask);
     // x in [0, 0.4], any y, u = 0.5 (index 6): valid, covers 25.
@@ -136,8 +141,8 @@ fn validity_and_ff_by_hand_on_the_toy() {
 #[test]
 fn low_delta_accepts_more_actions() {
     let t = Toy::new();
-    let strict = Evaluator::build(&t, 1.0, EvaluatorKind::Scan).unwrap();
-    let lax = Evaluator::build(&t, 0.05, EvaluatorKind::Scan).unwrap();
+    let strict = Evaluator::build(t.clone(), 1.0, EvaluatorKind::Scan).unwrap();
+    let lax = Evaluator::build(t.clone(), 0.05, EvaluatorKind::Scan).unwrap();
     let mask = CoverageMask::new(55);
     // u = 0.25 next to the ideal 0.5: SF 1/3.5, ratio 0.29.
     let near = vec![0, 4, 0, 4, 5, 5];
@@ -149,10 +154,10 @@ fn low_delta_accepts_more_actions() {
 fn grid_refuses_example_lists() {
     let t = Toy::with_examples(&[vec![0, 0], vec![3, 2]]).unwrap();
     assert!(matches!(
-        Evaluator::build(&t, 0.5, EvaluatorKind::Grid),
+        Evaluator::build(t.clone(), 0.5, EvaluatorKind::Grid),
         Err(FitnessError::NotAGrid)
     ));
-    let s = Evaluator::build(&t, 0.5, EvaluatorKind::Scan).unwrap();
+    let s = Evaluator::build(t.clone(), 0.5, EvaluatorKind::Scan).unwrap();
     let v = s.view(&CoverageMask::new(2));
     assert_eq!(
         s.fitness(&v, &s.seed_genome(1)),
@@ -185,7 +190,7 @@ proptest! {
 fn the_paper_grid_tables_match_a_construction_by_the_definition() {
     let config = Config::embedded_default().unwrap();
     let p = config.problem();
-    let eval = Evaluator::build(&p, config.delta, EvaluatorKind::Grid).unwrap();
+    let eval = Evaluator::build(p.clone(), config.delta, EvaluatorKind::Grid).unwrap();
     let (ex, actions) = (p.examples(), ActionGrid::new(p.outputs()));
     let n_out = p.outputs().len();
     let mut idx = vec![0u16; actions.len() * n_out];
@@ -193,7 +198,6 @@ fn the_paper_grid_tables_match_a_construction_by_the_definition() {
         actions.decode(a, out);
     }
     let mut reference = GridTables::new(ex.dims(), actions.len());
-    let scale = f64::from(1u32 << eval.table().sf_bits);
     for l in 0..ex.len() {
         let x = grid_values(p.inputs(), ex.example(l));
         let row: Vec<f64> = idx
@@ -210,7 +214,7 @@ fn the_paper_grid_tables_match_a_construction_by_the_definition() {
         assert_eq!(eval.table().best_action[l], best, "example {l}");
         for (a, &s) in row.iter().enumerate() {
             let pass = s > config.delta * m || s == m;
-            reference.set(a, l, pass, (s * scale).round() as u32);
+            reference.set(a, l, pass);
         }
     }
     reference.finish();

@@ -342,7 +342,7 @@ mod tests {
         let mut c = small_config();
         c.ga.population = 40;
         c.ga.elitism = 1;
-        let eval = Evaluator::build(&c.problem(), c.delta, EvaluatorKind::Grid).unwrap();
+        let eval = Evaluator::build(c.problem(), c.delta, EvaluatorKind::Grid).unwrap();
         (c, eval)
     }
 

@@ -139,7 +139,7 @@ pub struct Mutation {
 fn draw_threshold(t: f64) -> u64 {
     const ONE: f64 = (1u64 << 53) as f64;
     let s = t * ONE;
-    if !(s > 0.0) {
+    if s.is_nan() || s <= 0.0 {
         0
     } else if s >= ONE {
         1 << 53

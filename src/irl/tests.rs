@@ -27,8 +27,12 @@ fn toy_config(islands: usize) -> Config {
     c
 }
 
-fn learn_all<P: Problem>(p: &P, c: &Config, kind: EvaluatorKind) -> LearnState {
-    let eval = Evaluator::build(p, c.delta, kind).unwrap();
+fn learn_all<P: Problem + Clone + Send + Sync + 'static>(
+    p: &P,
+    c: &Config,
+    kind: EvaluatorKind,
+) -> LearnState {
+    let eval = Evaluator::build(p.clone(), c.delta, kind).unwrap();
     let mut l = Learner::new(&eval, InProcess::new(&eval, c));
     assert_eq!(l.run(|_| Ok(())).unwrap(), Stop::Complete);
     l.into_state()
@@ -39,7 +43,7 @@ fn toy_learns_its_known_two_rule_base() {
     let t = Toy::new();
     let s = learn_all(&t, &toy_config(1), EvaluatorKind::Grid);
     assert_eq!(s.rules.len(), 2, "{:?}", s.rules);
-    let eval = Evaluator::build(&t, 1.0, EvaluatorKind::Grid).unwrap();
+    let eval = Evaluator::build(t.clone(), 1.0, EvaluatorKind::Grid).unwrap();
     let mut rules: Vec<(Vec<u16>, u16)> = s
         .rules
         .iter()
@@ -59,7 +63,7 @@ fn toy_learns_its_known_two_rule_base() {
 fn every_committed_rule_is_valid_and_covers_something_new() {
     let p = small().problem();
     let c = small();
-    let eval = Evaluator::build(&p, c.delta, EvaluatorKind::Grid).unwrap();
+    let eval = Evaluator::build(p.clone(), c.delta, EvaluatorKind::Grid).unwrap();
     let mut l = Learner::new(&eval, InProcess::new(&eval, &c));
     let mut before = l.state().covered.clone();
     while l.stopped().is_none() {
@@ -110,7 +114,7 @@ fn grid_and_scan_learn_the_same_rule_base() {
 fn resume_gives_the_uninterrupted_result() {
     let p = small().problem();
     let c = small();
-    let eval = Evaluator::build(&p, c.delta, EvaluatorKind::Grid).unwrap();
+    let eval = Evaluator::build(p.clone(), c.delta, EvaluatorKind::Grid).unwrap();
     let full = learn_all(&p, &c, EvaluatorKind::Grid);
     let mut first = Learner::new(&eval, InProcess::new(&eval, &c)).max_rules(Some(3));
     assert_eq!(first.run(|_| Ok(())).unwrap(), Stop::MaxRules);
@@ -125,13 +129,13 @@ fn resume_gives_the_uninterrupted_result() {
 fn resume_rejects_foreign_state() {
     let p = small().problem();
     let c = small();
-    let eval = Evaluator::build(&p, c.delta, EvaluatorKind::Grid).unwrap();
+    let eval = Evaluator::build(p.clone(), c.delta, EvaluatorKind::Grid).unwrap();
     let err = Learner::resume(&eval, InProcess::new(&eval, &c), LearnState::new(5)).unwrap_err();
     assert!(matches!(err, IrlError::Mismatch(_)));
 }
 
 /// A problem with arbitrary scores, for termination on any input.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct TableProblem {
     inputs: Vec<Variable>,
     outputs: Vec<Variable>,
@@ -217,7 +221,7 @@ proptest! {
         c.islands.migration_interval = 1;
         c.islands.migrants = rng.random_range(0..2);
         let kind = if seed % 2 == 0 { EvaluatorKind::Grid } else { EvaluatorKind::Scan };
-        let eval = Evaluator::build(&p, c.delta, kind).unwrap();
+        let eval = Evaluator::build(p.clone(), c.delta, kind).unwrap();
         let mut l = Learner::new(&eval, InProcess::new(&eval, &c));
         let mut rounds = 0usize;
         let stop = l.run(|_| { rounds += 1; Ok(()) }).unwrap();

@@ -279,6 +279,11 @@ impl ActionGrid {
         self.dims.is_empty()
     }
 
+    /// Grid steps of each output.
+    pub fn dims(&self) -> &[usize] {
+        &self.dims
+    }
+
     /// Row-major action index of per-output grid indices.
     pub fn index(&self, per_output: impl IntoIterator<Item = u16>) -> usize {
         per_output

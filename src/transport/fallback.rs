@@ -101,7 +101,7 @@ mod tests {
         let problem = Toy::new();
         let mut config = crate::fitness::tests::small_config();
         config.islands.count = 2;
-        let eval = Evaluator::build(&problem, 0.5, EvaluatorKind::Scan).unwrap();
+        let eval = Evaluator::build(problem.clone(), 0.5, EvaluatorKind::Scan).unwrap();
         let mut reference = InProcess::new(&eval, &config);
         let mut switches = Vec::new();
         let mut fb = Fallback::new(

@@ -127,7 +127,7 @@ fn workers_over_bytes_alone_give_the_in_process_rule_base() {
     let mut config = small_config();
     config.islands.count = 3;
     config.islands.migration_interval = 10;
-    let eval = Evaluator::build(&config.problem(), config.delta, EvaluatorKind::Grid).unwrap();
+    let eval = Evaluator::build(config.problem(), config.delta, EvaluatorKind::Grid).unwrap();
     let bus = bus(2);
     let secret = 0x5eed;
     let link = |me| endpoint(&bus, me);
@@ -192,7 +192,7 @@ fn a_start_without_the_secret_is_dropped() {
 fn workers_that_join_by_hello_get_distinct_indices_and_the_same_answer() {
     let mut config = small_config();
     config.islands.count = 2;
-    let eval = Evaluator::build(&config.problem(), config.delta, EvaluatorKind::Scan).unwrap();
+    let eval = Evaluator::build(config.problem(), config.delta, EvaluatorKind::Scan).unwrap();
     let bus = bus(2);
     let link = |me| endpoint(&bus, me);
     let reference = in_process(&eval, &config, 4);

@@ -402,8 +402,7 @@ fn prepare(
         config
             .validate("<coordinator>")
             .map_err(|e| RemoteError::Setup(e.to_string()))?;
-        let problem = config.problem();
-        let eval = Evaluator::build(&problem, config.delta, evaluator)
+        let eval = Evaluator::build(config.problem(), config.delta, evaluator)
             .map_err(|e| RemoteError::Setup(e.to_string()))?;
         *cached = Some((config.clone(), evaluator, eval));
     }
