@@ -138,25 +138,52 @@ impl Geometry {
     /// dimensions.
     fn box_sums<T: Cell, U: Cell>(t: &[T], u: &[U], c: &BoxCorners) -> (T, U) {
         match c.free {
-            0 => sums::<0, 1, T, U>(t, u, c),
-            1 => sums::<1, 2, T, U>(t, u, c),
-            2 => sums::<2, 4, T, U>(t, u, c),
-            3 => sums::<3, 8, T, U>(t, u, c),
-            4 => sums::<4, 16, T, U>(t, u, c),
+            0 => corner_sums!(t, u, c, 0; 0),
+            1 => corner_sums!(t, u, c, 1; 0, 1),
+            2 => corner_sums!(t, u, c, 2; 0, 1, 2, 3),
+            3 => corner_sums!(t, u, c, 3; 0, 1, 2, 3, 4, 5, 6, 7),
+            4 => corner_sums!(t, u, c, 4; 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
             5 => sums::<5, 32, T, U>(t, u, c),
             _ => sums::<6, 64, T, U>(t, u, c),
         }
     }
 }
 
+/// Inclusion–exclusion over the corners `m` of a box with `F` free
+/// dimensions, written out: corner `m` takes the upper side of the free
+/// dimensions set in `m`, and is subtracted when it takes the lower side of
+/// an odd number of them. With `m` and `F` literals every test folds when
+/// compiling, leaving an add, a load and an accumulate per corner and table
+/// (a loop of 16 was not unrolled).
+macro_rules! corner_sums {
+    ($t:ident, $u:ident, $c:ident, $f:literal; $($m:literal),+) => {{
+        let (mut ta, mut ts) = (T::default(), T::default());
+        let (mut ua, mut us) = (U::default(), U::default());
+        let with_u = !$u.is_empty();
+        let st = &$c.steps;
+        $(
+            let mut o = $c.base;
+            if $m & 1 != 0 { o += st[0]; }
+            if $m & 2 != 0 { o += st[1]; }
+            if $m & 4 != 0 { o += st[2]; }
+            if $m & 8 != 0 { o += st[3]; }
+            if (($f as u32) - ($m as u32).count_ones()).is_multiple_of(2) {
+                ta = ta.add($t[o]);
+                if with_u { ua = ua.add($u[o]); }
+            } else {
+                ts = ts.add($t[o]);
+                if with_u { us = us.add($u[o]); }
+            }
+        )+
+        (ta.sub(ts), ua.sub(us))
+    }};
+}
+use corner_sums;
+
 /// Inclusion–exclusion over the `N = 2^F` corners of a box with `F` free
-/// dimensions (`u` is skipped when empty). Corner `m` takes the upper
-/// side of the free dimensions set in `m` (its offset: corner `m − 2^k`
-/// plus step `k`, for the highest bit `k` of `m`) and is subtracted when
-/// it takes the lower side of an odd number of them. With `F` and `N`
-/// constants the loops unroll: each corner is an add and a load per
-/// table, and its sign is known when compiling.
-#[inline(always)]
+/// dimensions (`u` is skipped when empty), for boxes of 5 or 6 free
+/// dimensions: corner `m`'s offset is corner `m − 2^k` plus step `k`, for
+/// the highest bit `k` of `m`.
 fn sums<const F: usize, const N: usize, T: Cell, U: Cell>(
     t: &[T],
     u: &[U],

@@ -11,7 +11,9 @@ use rand::RngExt;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::fitness::{Evaluator, Fitness, RoundView};
-use crate::ga::operators::{Mutation, RemainderSelection, linear_scaling, one_point_crossover};
+use crate::ga::operators::{
+    Mutation, RemainderSelection, index_below, linear_scaling, one_point_crossover,
+};
 use crate::ga::params::GaConfig;
 use crate::genome::ScoredRule;
 
@@ -234,7 +236,7 @@ impl<'a> Island<'a> {
             .select(&self.scaled, n - elites, &mut self.rng, &mut parents);
         // Shuffle the mating pool (Fisher–Yates) so copies are not paired together.
         for i in (1..parents.len()).rev() {
-            let j = self.rng.random_range(0..=i);
+            let j = index_below(&mut self.rng, i + 1);
             parents.swap(i, j);
         }
         for &p in &parents {

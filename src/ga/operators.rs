@@ -31,6 +31,28 @@ pub fn linear_scaling(raw: &[f64], multiple: f64, out: &mut Vec<f64>) {
     out.extend(raw.iter().map(|&f| (alpha * f + beta).max(0.0)));
 }
 
+/// `rng.random_range(0..n)` for `1 ≤ n ≤ 2^32`, inlined: the same draws and
+/// the same value as rand 0.10's single-sample method for `usize` (a
+/// 32-bit draw widened-multiplied by `n`, and in the rare case its low
+/// half lies in the biased zone, one more draw to carry). A proptest
+/// compares it with `random_range`; the generic call costs several times
+/// more in the selection loops, which draw a few times per individual.
+#[inline]
+pub fn index_below<R: Rng + ?Sized>(rng: &mut R, n: usize) -> usize {
+    debug_assert!(n >= 1 && n as u64 <= 1 << 32);
+    let range = n as u32; // 2^32 wraps to 0: the whole 32-bit range.
+    if range == 0 {
+        return rng.random::<u32>() as usize;
+    }
+    let m = u64::from(rng.random::<u32>()) * u64::from(range);
+    let (mut hi, lo) = ((m >> 32) as u32, m as u32);
+    if lo > range.wrapping_neg() {
+        let carry = ((u64::from(rng.random::<u32>()) * u64::from(range)) >> 32) as u32;
+        hi += u32::from(lo.checked_add(carry).is_none());
+    }
+    hi as usize
+}
+
 /// Stochastic remainder selection without replacement: individual `i` is
 /// expected `e_i = n · f_i / Σf` times; it gets `⌊e_i⌋` copies, then the
 /// remaining places go by Bernoulli trials with probability `frac(e_i)`,
@@ -58,7 +80,7 @@ impl RemainderSelection {
         }
         let total: f64 = fitness.iter().sum();
         if !(total > 0.0 && total.is_finite()) {
-            out.extend((0..n).map(|_| rng.random_range(0..fitness.len())));
+            out.extend((0..n).map(|_| index_below(rng, fitness.len())));
             return;
         }
         let frac = &mut self.frac;
@@ -78,10 +100,10 @@ impl RemainderSelection {
         while out.len() < n {
             if left == 0 {
                 // Rounding left places but no fractions: fill uniformly.
-                out.push(rng.random_range(0..fitness.len()));
+                out.push(index_below(rng, fitness.len()));
                 continue;
             }
-            let j = rng.random_range(0..frac.len());
+            let j = index_below(rng, frac.len());
             if frac[j] > 0.0 && rng.random::<f64>() < frac[j] {
                 out.push(j);
                 frac[j] = 0.0;
@@ -339,6 +361,26 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn index_below_draws_as_random_range(
+            seed in any::<u64>(),
+            n in prop_oneof![1usize..1000, (u32::MAX as usize - 1000)..=(1usize << 32)],
+        ) {
+            let mut a = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let mut b = a.clone();
+            for _ in 0..50 {
+                let x = index_below(&mut a, n);
+                let y = if n == 1 << 32 {
+                    b.random_range(0..=u32::MAX as usize)
+                } else {
+                    b.random_range(0..n)
+                };
+                prop_assert_eq!(x, y);
+                prop_assert!(x < n);
+            }
+            prop_assert_eq!(a.next_u64(), b.next_u64(), "the streams stay in step");
+        }
+
         #[test]
         fn mutation_draws_and_moves_as_the_float_form(
             seed in any::<u64>(),
