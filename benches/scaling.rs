@@ -2,10 +2,11 @@
 //! with K = 2 islands, in-process and with 1 and 2 worker processes, with
 //! the `grid` evaluator (a whole run) and the `scan` evaluator (3 rules,
 //! `--max-rules`). Each worker runs one thread (`--threads 1`), so N
-//! workers use N cores; the in-process run uses every core. Prints a table: learning wall time (rounds only, from
-//! `learn.json`), speedup against 1 worker, parallel efficiency, and the
-//! mean time per round spent in messaging. Each figure is the median of
-//! three runs.
+//! workers use N cores; the in-process run uses every core. Prints a
+//! table: learning wall time (rounds only, from `learn.json`), speedup
+//! against 1 worker, parallel efficiency, the mean time per round spent in
+//! messaging, and the whole process's wall time and speedup. Each figure is
+//! the median of three runs.
 //!
 //! Then the refine stage: the default learned rule base refined with
 //! `--generations 10` (the default search otherwise), in-process and with 1
@@ -20,14 +21,19 @@ use std::process::Command;
 
 const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
 
-/// Learning wall time (s), messaging per round (s), rules.
-type Figures = (f64, Option<f64>, u64);
+/// Learning wall time (s), messaging per round (s), rules, whole process
+/// wall time (s: problem, score tables, workers' start and their own
+/// tables, rounds, outputs).
+type Figures = (f64, Option<f64>, u64, f64);
 
-/// Median of three runs (this machine's timings vary by ±20 % run to run).
+/// Median of three runs (this machine's timings vary by ±20 % run to run),
+/// by learning wall time; the whole-process time is its own median.
 fn run(out: &Path, evaluator: &str, workers: u32) -> Figures {
     let mut runs: Vec<Figures> = (0..3).map(|_| run_once(out, evaluator, workers)).collect();
+    let mut process: Vec<f64> = runs.iter().map(|r| r.3).collect();
+    process.sort_by(f64::total_cmp);
     runs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    runs[1]
+    (runs[1].0, runs[1].1, runs[1].2, process[1])
 }
 
 fn run_once(out: &Path, evaluator: &str, workers: u32) -> Figures {
@@ -49,11 +55,14 @@ fn run_once(out: &Path, evaluator: &str, workers: u32) -> Figures {
     if evaluator == "scan" {
         c.args(["--max-rules", "3"]);
     }
+    let t0 = std::time::Instant::now();
     let report = run_for_report(&mut c, &out.join("learn.json"));
+    let process_s = t0.elapsed().as_secs_f64();
     (
         report["wall_s"].as_f64().unwrap_or(f64::NAN),
         report["messaging_s_per_round"].as_f64(),
         report["rules"].as_u64().unwrap_or(0),
+        process_s,
     )
 }
 
@@ -140,9 +149,9 @@ fn main() {
 /// The learn rows of the table.
 fn learn_rows(dir: &Path) {
     println!(
-        "| evaluator | mode | rules | wall s | speedup vs 1 worker | efficiency | messaging ms/round |"
+        "| evaluator | mode | rules | rounds s | speedup vs 1 worker | efficiency | messaging ms/round | process s | process speedup vs 1 worker |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for evaluator in ["grid", "scan"] {
         let rows: Vec<(String, u32, Figures)> =
             [(0u32, "in-process"), (1, "1 worker"), (2, "2 workers")]
@@ -155,8 +164,8 @@ fn learn_rows(dir: &Path) {
                     )
                 })
                 .collect();
-        let one = rows[1].2.0;
-        for (name, w, (wall, msg, rules)) in &rows {
+        let (one, one_process) = (rows[1].2.0, rows[1].2.3);
+        for (name, w, (wall, msg, rules, process)) in &rows {
             let speedup = one / wall;
             let efficiency = if *w > 0 {
                 format!("{:.2}", speedup / f64::from(*w))
@@ -165,13 +174,16 @@ fn learn_rows(dir: &Path) {
             };
             let msg = msg.map_or("–".into(), |m| format!("{:.3}", m * 1e3));
             println!(
-                "| {evaluator} | {name} | {rules} | {wall:.2} | {speedup:.2} | {efficiency} | {msg} |"
+                "| {evaluator} | {name} | {rules} | {wall:.2} | {speedup:.2} | {efficiency} | {msg} | {process:.2} | {:.2} |",
+                one_process / process
             );
         }
         let overhead = rows[2].2.0 / rows[0].2.0 - 1.0;
+        let process_overhead = rows[2].2.3 / rows[0].2.3 - 1.0;
         println!(
-            "| {evaluator} | 2 workers vs in-process | | | | | {:+.0} % wall time |",
-            overhead * 100.0
+            "| {evaluator} | 2 workers vs in-process | | {:+.0} % | | | | {:+.0} % | |",
+            overhead * 100.0,
+            process_overhead * 100.0
         );
     }
 }
