@@ -89,6 +89,7 @@ pub struct Island<'a> {
     ranks: RankScratch,
     raw: Vec<f64>,
     elite_fit: Vec<Fitness>,
+    parent_fit: Vec<Fitness>,
 }
 
 impl<'a> Island<'a> {
@@ -121,6 +122,7 @@ impl<'a> Island<'a> {
             ranks: RankScratch::default(),
             raw: Vec::with_capacity(n),
             elite_fit: Vec::with_capacity(n),
+            parent_fit: Vec::with_capacity(n),
         };
         for _ in 0..n {
             let seed = island.random_seed_genome();
@@ -259,9 +261,19 @@ impl<'a> Island<'a> {
         }
 
         std::mem::swap(&mut self.genes, &mut self.next);
+        // A child that crossover and mutation left as its parent was keeps
+        // the parent's fitness (a fitness depends on the genome alone).
+        self.parent_fit.clear();
+        self.parent_fit.extend_from_slice(&self.fit);
         self.fit[..elites].copy_from_slice(&self.elite_fit);
         for i in elites..n {
-            self.fit[i] = self.evaluate(i);
+            let p = self.parents[i - elites];
+            let child = &self.genes[i * g..(i + 1) * g];
+            self.fit[i] = if child == &self.next[p * g..(p + 1) * g] {
+                self.parent_fit[p]
+            } else {
+                self.evaluate(i)
+            };
         }
         self.eliminate_and_refill();
         self.scale();
