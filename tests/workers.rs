@@ -78,6 +78,13 @@ fn learn_with(out: &Path, workers: u32, test: &str, extra: &[&str]) -> Vec<u8> {
         "workers {workers}: {}",
         String::from_utf8_lossy(&o.stderr)
     );
+    // The workers mapped the coordinator's score tables (a worker that
+    // cannot says it builds its own).
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !stderr.contains("building the score tables here"),
+        "workers {workers}: {stderr}"
+    );
     assert_nothing_left(&id);
     std::fs::read(out.join("rules.json")).unwrap()
 }
@@ -87,6 +94,8 @@ fn learn_with(out: &Path, workers: u32, test: &str, extra: &[&str]) -> Vec<u8> {
 fn assert_nothing_left(id: &str) {
     let left = fuzzy_irl::transport::iceoryx::leftovers(id).unwrap();
     assert!(left.is_empty(), "run {id} left {left:?}");
+    let tables = Path::new("/dev/shm").join(format!("fuzzy-irl-{id}.tables"));
+    assert!(!tables.exists(), "run {id} left {}", tables.display());
 }
 
 #[test]
@@ -288,8 +297,13 @@ fn running_after_first_checkpoint(
             .lines()
             .map_while(Result::ok)
         {
-            if let Some(p) = line.split("is pid ").nth(1) {
-                let _ = tx.send(p.trim().parse::<u32>().unwrap());
+            // The digits after "is pid " (another process's output may
+            // run on after them on the same line).
+            if let Some(pid) = line.split("is pid ").nth(1).and_then(|p| {
+                let digits: String = p.chars().take_while(char::is_ascii_digit).collect();
+                digits.parse::<u32>().ok()
+            }) {
+                let _ = tx.send(pid);
             }
             all.push_str(&line);
             all.push('\n');

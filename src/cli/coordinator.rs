@@ -147,7 +147,14 @@ pub(super) fn with_workers(run: LearnSetup<'_>, flags: WorkerFlags) -> Result<()
         config: Box::new(run.config.clone()),
         evaluator: args.evaluator,
     };
-    let (transport, mut workers) = Crew::open(&flags, workload, args.threads, args.quiet)?;
+    // The score tables, once, for the workers on this host to map.
+    let tables = TablesFile::write(run.eval, &flags.run_id, workload.digest(), args.quiet);
+    let tables_path = tables.as_ref().map(|t| t.path.display().to_string());
+    let (transport, mut workers) =
+        Crew::open(&flags, workload, args.threads, args.quiet, tables_path)?;
+    // Every worker is ready, with the tables mapped: the name can go (the
+    // maps stay valid), so a coordinator killed later leaves no file.
+    drop(tables);
     let quiet = args.quiet;
     let transport = Fallback::new(
         transport,
@@ -161,6 +168,49 @@ pub(super) fn with_workers(run: LearnSetup<'_>, flags: WorkerFlags) -> Result<()
     let result = super::learn::drive(run, transport);
     workers.finish();
     result
+}
+
+/// The run's score-tables file (`Evaluator::write_tables_file`), in
+/// `/dev/shm` when there is one (else the temporary directory), removed
+/// when dropped: once the workers are ready, so it exists only while they
+/// start (a coordinator killed in those milliseconds leaves it behind).
+#[cfg(feature = "iceoryx2")]
+struct TablesFile {
+    path: std::path::PathBuf,
+}
+
+#[cfg(feature = "iceoryx2")]
+impl TablesFile {
+    /// Writes `eval`'s tables for run `run_id`; on failure says so (the
+    /// workers then build their own) and gives `None`.
+    fn write(eval: &fuzzy_irl::Evaluator, run_id: &str, digest: u64, quiet: bool) -> Option<Self> {
+        let shm = std::path::Path::new("/dev/shm");
+        let dir = if shm.is_dir() {
+            shm.to_path_buf()
+        } else {
+            std::env::temp_dir()
+        };
+        let path = dir.join(format!("fuzzy-irl-{run_id}.tables"));
+        match eval.write_tables_file(&path, digest) {
+            Ok(()) => Some(Self { path }),
+            Err(e) => {
+                if !quiet {
+                    eprintln!(
+                        "coordinator: cannot write the score tables to {} ({e}); each worker builds its own",
+                        path.display()
+                    );
+                }
+                None
+            }
+        }
+    }
+}
+
+#[cfg(feature = "iceoryx2")]
+impl Drop for TablesFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
 }
 
 /// The workers of a run, ready for its workload.
@@ -177,6 +227,7 @@ impl Crew {
         workload: fuzzy_irl::transport::messages::Workload,
         threads: Option<usize>,
         quiet: bool,
+        tables_file: Option<String>,
     ) -> Result<
         (
             fuzzy_irl::transport::iceoryx::IceoryxTransport,
@@ -214,6 +265,7 @@ impl Crew {
         } else {
             start_workers(flags, threads, quiet, secret, &mut transport)?
         };
+        transport.set_tables_file(tables_file);
         transport
             .prepare_workers(Duration::from_secs(600))
             .context("the workers could not get ready")?;

@@ -313,7 +313,7 @@ impl Run<'_> {
         let workload = Workload::Refine(Box::new(self.job.clone()));
         let quiet = self.args.quiet;
         let (transport, mut workers) =
-            super::coordinator::Crew::open(flags, workload, self.args.threads, quiet)?;
+            super::coordinator::Crew::open(flags, workload, self.args.threads, quiet, None)?;
         let mut pool = FallbackPool::new(transport, InProcessPool, |why: &str| {
             if !quiet {
                 eprintln!("coordinator: {why}; the rule bases are now driven in the coordinator");

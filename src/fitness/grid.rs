@@ -10,6 +10,7 @@
 use rayon::prelude::*;
 
 use crate::coverage::CoverageMask;
+use crate::fitness::shared::Cells;
 use crate::fitness::{Fitness, Judge};
 use crate::problem::next_grid_point;
 
@@ -233,7 +234,7 @@ struct BoxCorners {
 #[derive(Debug)]
 pub(super) struct GridTables {
     geo: Geometry,
-    fails: Vec<u16>,
+    fails: Cells<u16>,
 }
 
 impl GridTables {
@@ -243,8 +244,23 @@ impl GridTables {
         let size = geo.size;
         Self {
             geo,
-            fails: vec![0u16; n_actions * size],
+            fails: Cells::Owned(vec![0u16; n_actions * size]),
         }
+    }
+
+    /// Cells of every action's table together.
+    pub(super) fn cells_len(&self) -> usize {
+        self.fails.as_slice().len()
+    }
+
+    /// The cells, to write them to a tables file.
+    pub(super) fn cell_bytes(&self) -> &[u8] {
+        bytemuck::cast_slice(self.fails.as_slice())
+    }
+
+    /// Reads the cells from a mapped tables file instead.
+    pub(super) fn use_cells(&mut self, cells: Cells<u16>) {
+        self.fails = cells;
     }
 
     /// Fills every action's table and turns it into a summed-area table,
@@ -254,7 +270,10 @@ impl GridTables {
     pub(super) fn fill(&mut self, judge: &Judge<'_>) {
         let size = self.geo.size;
         let geo = &self.geo;
-        self.fails
+        let Some(fails) = self.fails.owned_mut() else {
+            return;
+        };
+        fails
             .par_chunks_mut(size)
             .enumerate()
             .for_each_init(Vec::new, |column, (a, f)| {
@@ -270,13 +289,15 @@ impl GridTables {
     #[cfg(test)]
     pub(super) fn set(&mut self, action: usize, l: usize, pass: bool) {
         let c = action * self.geo.size + self.geo.cell_of_example[l] as usize;
-        self.fails[c] = u16::from(!pass);
+        if let Some(f) = self.fails.owned_mut() {
+            f[c] = u16::from(!pass);
+        }
     }
 
     /// The tables' cells, to compare two constructions in tests.
     #[cfg(test)]
     pub(super) fn cells(&self) -> &[u16] {
-        &self.fails
+        self.fails.as_slice()
     }
 
     /// Turns the cells into summed-area tables (for a reference
@@ -285,7 +306,9 @@ impl GridTables {
     pub(super) fn finish(&mut self) {
         let size = self.geo.size;
         let geo = &self.geo;
-        self.fails.par_chunks_mut(size).for_each(|f| geo.prefix(f));
+        if let Some(f) = self.fails.owned_mut() {
+            f.par_chunks_mut(size).for_each(|f| geo.prefix(f));
+        }
     }
 
     /// The summed-area table of the uncovered examples.
@@ -305,7 +328,7 @@ impl GridTables {
         action: usize,
     ) -> Fitness {
         let size = self.geo.size;
-        let fails = &self.fails[action * size..(action + 1) * size];
+        let fails = &self.fails.as_slice()[action * size..(action + 1) * size];
         let corners = self.geo.corners(&genes[..2 * self.geo.strides.len()]);
         let (failing, ff) = match uncovered {
             Some(u) => Geometry::box_sums(fails, u, &corners),

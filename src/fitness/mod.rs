@@ -21,6 +21,7 @@
 
 mod grid;
 mod scan;
+mod shared;
 
 use std::fmt;
 use std::str::FromStr;
@@ -52,6 +53,15 @@ pub enum FitnessError {
     /// The problem has no examples or no actions.
     #[error("the problem has no examples or no actions")]
     Empty,
+    /// A tables file could not be read or does not hold this evaluator's
+    /// tables.
+    #[error("tables file {path}: {why}")]
+    TablesFile {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        why: String,
+    },
     /// The `grid` evaluator needs the full row-major grid of examples.
     #[error("the grid evaluator needs the full grid of examples; use the scan evaluator")]
     NotAGrid,
@@ -322,6 +332,38 @@ impl Evaluator {
         delta: f64,
         kind: EvaluatorKind,
     ) -> Result<Self, FitnessError> {
+        let mut eval = Self::skeleton(problem, delta, kind)?;
+        // Two passes over SF (a few nanoseconds each from the problem's
+        // caches): every example's max, then the tables action by action,
+        // each action's table filled and summed while it is in cache.
+        let n_out = eval.actions.dims().len();
+        let n_act = eval.actions.len();
+        let (problem, action_indices) = (&eval.problem, &eval.action_indices);
+        let column = |a: usize, out: &mut [f64]| {
+            problem.score_examples(&action_indices[a * n_out..(a + 1) * n_out], out);
+        };
+        let table = &mut eval.table;
+        best_actions(&column, n_act, &mut table.max_sf, &mut table.best_action)?;
+        let judge = Judge {
+            column: &column,
+            max_sf: &table.max_sf,
+            delta,
+        };
+        match &mut eval.tables {
+            Tables::Grid(g) => g.fill(&judge),
+            Tables::Scan(s) => s.fill(&judge),
+        }
+        Ok(eval)
+    }
+
+    /// The evaluator of `problem` with its score table and tables still
+    /// zero (filled by [`Self::build_shared`] or read by
+    /// [`Self::from_tables_file`]).
+    fn skeleton(
+        problem: Arc<dyn Problem + Send + Sync>,
+        delta: f64,
+        kind: EvaluatorKind,
+    ) -> Result<Self, FitnessError> {
         let inputs = problem.inputs();
         let outputs = problem.outputs();
         let examples = problem.examples().clone();
@@ -342,31 +384,13 @@ impl Evaluator {
         } else {
             24
         };
-        let mut tables = match kind {
+        let tables = match kind {
             EvaluatorKind::Grid => Tables::Grid(GridTables::new(examples.dims(), n_act)),
             EvaluatorKind::Scan => Tables::Scan(ScanTables::new(n_ex, n_act)),
         };
-        // Two passes over SF (a few nanoseconds each from the problem's
-        // caches): every example's max, then the tables action by action,
-        // each action's table filled and summed while it is in cache.
-        let mut max_sf = vec![0.0f64; n_ex];
-        let mut best_action = vec![0u32; n_ex];
-        let column = |a: usize, out: &mut [f64]| {
-            problem.score_examples(&action_indices[a * n_out..(a + 1) * n_out], out);
-        };
-        best_actions(&column, n_act, &mut max_sf, &mut best_action)?;
-        let judge = Judge {
-            column: &column,
-            max_sf: &max_sf,
-            delta,
-        };
-        match &mut tables {
-            Tables::Grid(g) => g.fill(&judge),
-            Tables::Scan(s) => s.fill(&judge),
-        }
         let table = ScoreTable {
-            max_sf,
-            best_action,
+            max_sf: vec![0.0f64; n_ex],
+            best_action: vec![0u32; n_ex],
             delta,
             sf_bits,
         };
@@ -385,6 +409,129 @@ impl Evaluator {
             kind,
             tables,
         })
+    }
+
+    /// Writes the score table and the tables into `path` (a temporary
+    /// file beside it, then a rename, so no reader sees half a file),
+    /// tagged with `digest` (the workload's) for
+    /// [`Self::from_tables_file`].
+    pub fn write_tables_file(&self, path: &std::path::Path, digest: u64) -> std::io::Result<()> {
+        use std::io::Write;
+        let (n_ex, n_act) = (self.examples.len(), self.actions.len());
+        let (kind, cells_len, cells) = match &self.tables {
+            Tables::Grid(g) => (0u64, g.cells_len(), g.cell_bytes()),
+            Tables::Scan(s) => (1u64, s.cells_len(), s.cell_bytes()),
+        };
+        let header = [
+            shared::MAGIC,
+            digest,
+            kind,
+            n_ex as u64,
+            n_act as u64,
+            cells_len as u64,
+            u64::from(self.table.sf_bits),
+            self.table.delta.to_bits(),
+        ];
+        let mut name = path.as_os_str().to_owned();
+        name.push(".tmp");
+        let tmp = std::path::PathBuf::from(name);
+        let written = (|| {
+            let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+            for h in header {
+                w.write_all(&h.to_le_bytes())?;
+            }
+            w.write_all(bytemuck::cast_slice(&self.table.max_sf))?;
+            w.write_all(bytemuck::cast_slice(&self.table.best_action))?;
+            let at = shared::HEADER_BYTES + 12 * n_ex;
+            w.write_all(&vec![0u8; shared::align8(at) - at])?;
+            w.write_all(cells)?;
+            w.into_inner().map_err(std::io::IntoInnerError::into_error)?.sync_all()
+        })();
+        match written {
+            Ok(()) => std::fs::rename(&tmp, path),
+            Err(e) => {
+                let _ = std::fs::remove_file(&tmp);
+                Err(e)
+            }
+        }
+    }
+
+    /// The evaluator of `problem` with the tables of a file written by
+    /// [`Self::write_tables_file`] for the same workload (`digest`),
+    /// mapped read-only rather than built: a worker's prepare step. The
+    /// file must match in every size, δ and the digest; a mismatch is an
+    /// error (the caller builds its own tables instead).
+    pub fn from_tables_file(
+        problem: Arc<dyn Problem + Send + Sync>,
+        delta: f64,
+        kind: EvaluatorKind,
+        path: &std::path::Path,
+        digest: u64,
+    ) -> Result<Self, FitnessError> {
+        let bad = |why: String| FitnessError::TablesFile {
+            path: path.display().to_string(),
+            why,
+        };
+        let mut eval = Self::skeleton(problem, delta, kind)?;
+        let file = std::fs::File::open(path).map_err(|e| bad(e.to_string()))?;
+        let map = Arc::new(shared::map_file(&file).map_err(|e| bad(e.to_string()))?);
+        let word = |i: usize| -> Option<u64> {
+            let b = map.get(8 * i..8 * i + 8)?;
+            Some(u64::from_le_bytes(b.try_into().ok()?))
+        };
+        let header: Vec<u64> = (0..8).map_while(word).collect();
+        if header.len() != 8 || header[0] != shared::MAGIC {
+            return Err(bad("not a fuzzy-irl tables file".into()));
+        }
+        let (n_ex, n_act) = (eval.examples.len(), eval.actions.len());
+        let (kind_code, cells_len) = match &eval.tables {
+            Tables::Grid(g) => (0u64, g.cells_len()),
+            Tables::Scan(s) => (1u64, s.cells_len()),
+        };
+        let expected = [
+            ("workload digest", digest),
+            ("evaluator", kind_code),
+            ("examples", n_ex as u64),
+            ("actions", n_act as u64),
+            ("table cells", cells_len as u64),
+            ("SF bits", u64::from(eval.table.sf_bits)),
+            ("delta", delta.to_bits()),
+        ];
+        for (i, (what, want)) in expected.iter().enumerate() {
+            if header[i + 1] != *want {
+                return Err(bad(format!(
+                    "{what} is {}, this run's is {want}",
+                    header[i + 1]
+                )));
+            }
+        }
+        let max_at = shared::HEADER_BYTES;
+        let best_at = max_at + 8 * n_ex;
+        let cells_at = shared::align8(best_at + 4 * n_ex);
+        let read = |at: usize, len: usize| {
+            map.get(at..at + len)
+                .ok_or_else(|| bad(format!("shorter than its {cells_at}-byte score table")))
+        };
+        let misaligned = |_| bad("misaligned".into());
+        eval.table.max_sf = bytemuck::try_cast_slice(read(max_at, 8 * n_ex)?)
+            .map_err(misaligned)?
+            .to_vec();
+        eval.table.best_action = bytemuck::try_cast_slice(read(best_at, 4 * n_ex)?)
+            .map_err(misaligned)?
+            .to_vec();
+        if eval.table.best_action.iter().any(|&a| a as usize >= n_act) {
+            return Err(bad("a best action beyond the action grid".into()));
+        }
+        let short = || bad("the table is cut short or misaligned".into());
+        match &mut eval.tables {
+            Tables::Grid(g) => {
+                g.use_cells(shared::Cells::mapped(map.clone(), cells_at, cells_len).ok_or_else(short)?)
+            }
+            Tables::Scan(s) => {
+                s.use_cells(shared::Cells::mapped(map.clone(), cells_at, cells_len).ok_or_else(short)?)
+            }
+        }
+        Ok(eval)
     }
 
     /// Which evaluator this is.

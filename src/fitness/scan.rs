@@ -4,6 +4,7 @@
 use rayon::prelude::*;
 
 use crate::coverage::CoverageMask;
+use crate::fitness::shared::Cells;
 use crate::fitness::{Fitness, Judge};
 use crate::genome::GenomeLayout;
 use crate::problem::ExampleSet;
@@ -13,7 +14,7 @@ use crate::problem::ExampleSet;
 pub(super) struct ScanTables {
     n_ex: usize,
     words: usize,
-    pass: Vec<u64>,
+    pass: Cells<u64>,
 }
 
 impl ScanTables {
@@ -23,14 +24,32 @@ impl ScanTables {
         Self {
             n_ex,
             words,
-            pass: vec![0u64; n_actions * words],
+            pass: Cells::Owned(vec![0u64; n_actions * words]),
         }
+    }
+
+    /// Words of every action's bits together.
+    pub(super) fn cells_len(&self) -> usize {
+        self.pass.as_slice().len()
+    }
+
+    /// The bits, to write them to a tables file.
+    pub(super) fn cell_bytes(&self) -> &[u8] {
+        bytemuck::cast_slice(self.pass.as_slice())
+    }
+
+    /// Reads the bits from a mapped tables file instead.
+    pub(super) fn use_cells(&mut self, cells: Cells<u64>) {
+        self.pass = cells;
     }
 
     /// Fills every action's acceptance bits, a task per action.
     pub(super) fn fill(&mut self, judge: &Judge<'_>) {
-        self.pass
-            .par_chunks_mut(self.words)
+        let words = self.words;
+        let Some(pass) = self.pass.owned_mut() else {
+            return;
+        };
+        pass.par_chunks_mut(words)
             .enumerate()
             .for_each_init(Vec::new, |column, (a, bits)| {
                 judge.action(a, column, |l, pass| {
@@ -40,7 +59,7 @@ impl ScanTables {
     }
 
     fn accepts(&self, action: usize, l: usize) -> bool {
-        self.pass[action * self.words + l / 64] >> (l % 64) & 1 == 1
+        self.pass.as_slice()[action * self.words + l / 64] >> (l % 64) & 1 == 1
     }
 
     pub(super) fn fitness(

@@ -223,3 +223,54 @@ fn the_paper_grid_tables_match_a_construction_by_the_definition() {
     };
     assert!(built.cells() == reference.cells());
 }
+
+#[test]
+fn a_tables_file_maps_to_the_same_evaluator_and_a_foreign_one_is_refused() {
+    let config = small_config();
+    let dir = tempfile::tempdir().unwrap();
+    for kind in [EvaluatorKind::Grid, EvaluatorKind::Scan] {
+        let built = Evaluator::build(config.problem(), config.delta, kind).unwrap();
+        let path = dir.path().join(format!("{kind}.tables"));
+        built.write_tables_file(&path, 42).unwrap();
+        let mapped =
+            Evaluator::from_tables_file(Arc::new(config.problem()), config.delta, kind, &path, 42).unwrap();
+        assert_eq!(mapped.table().max_sf, built.table().max_sf);
+        assert_eq!(mapped.table().best_action, built.table().best_action);
+        let steps: Vec<usize> = config.variables.iter().map(|v| v.steps()).collect();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+        let mask = random_mask(built.examples().len(), 0.3, &mut rng);
+        let (vb, vm) = (built.view(&mask), mapped.view(&mask));
+        let mut valid = 0;
+        for t in 0..300 {
+            let genes = if t % 2 == 0 {
+                random_genome(built.layout(), &steps, &mut rng)
+            } else {
+                built.seed_genome(rng.random_range(0..built.examples().len()))
+            };
+            let f = built.fitness(&vb, &genes);
+            assert_eq!(mapped.fitness(&vm, &genes), f, "{kind} {genes:?}");
+            assert_eq!(mapped.asf(&genes).to_bits(), built.asf(&genes).to_bits());
+            valid += usize::from(f.valid);
+        }
+        assert!(valid > 0, "no valid rule: the comparison proves little");
+        // Another workload's file, another δ, a cut file, a foreign file.
+        let refused = |path: &std::path::Path, digest, delta| {
+            match Evaluator::from_tables_file(Arc::new(config.problem()), delta, kind, path, digest) {
+                Err(FitnessError::TablesFile { why, .. }) => why,
+                other => panic!("{kind}: expected a refusal, got {other:?}"),
+            }
+        };
+        assert!(refused(&path, 43, config.delta).contains("workload digest"));
+        assert!(refused(&path, 42, config.delta + 0.1).contains("delta"));
+        let bytes = std::fs::read(&path).unwrap();
+        let cut = dir.path().join("cut.tables");
+        std::fs::write(&cut, &bytes[..bytes.len() - 1]).unwrap();
+        assert!(refused(&cut, 42, config.delta).contains("cut short"));
+        std::fs::write(&cut, b"not a tables file at all, but long enough to hold a header..")
+            .unwrap();
+        assert!(refused(&cut, 42, config.delta).contains("not a fuzzy-irl tables file"));
+        assert!(refused(&dir.path().join("missing"), 42, config.delta).contains("No such file"));
+        // Nothing half-written is left beside the file.
+        assert!(!dir.path().join(format!("{kind}.tables.tmp")).exists());
+    }
+}

@@ -109,6 +109,12 @@ pub enum CoordMsg {
         workload: Workload,
         /// The run's secret.
         secret: u64,
+        /// A file holding the learning workload's score tables, written by
+        /// the coordinator on its host (`Evaluator::write_tables_file`): a
+        /// worker that can read it maps it instead of building its own;
+        /// one that cannot (another host) builds them.
+        #[serde(default)]
+        tables_file: Option<String>,
     },
     /// Run a round (learning).
     Start(Box<StartMsg>),

@@ -38,6 +38,7 @@ pub struct RemoteTransport<L> {
     messaging_s: f64,
     dead: Vec<bool>,
     pids: Vec<u32>,
+    tables_file: Option<String>,
 }
 
 impl<L: CoordinatorLink> RemoteTransport<L> {
@@ -57,7 +58,14 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             messaging_s: 0.0,
             dead: vec![false; workers as usize],
             pids: Vec::new(),
+            tables_file: None,
         }
+    }
+
+    /// Names the file holding the score tables of a learning workload
+    /// (see [`CoordMsg::Prepare`]), for the workers' prepare step.
+    pub fn set_tables_file(&mut self, path: Option<String>) {
+        self.tables_file = path;
     }
 
     /// The backend's end of the channels.
@@ -149,6 +157,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             &CoordMsg::Prepare {
                 workload: self.workload.clone(),
                 secret: self.secret,
+                tables_file: self.tables_file.clone(),
             },
         )?;
         let began = Instant::now();

@@ -169,6 +169,7 @@ fn a_start_without_the_secret_is_dropped() {
             &crate::transport::messages::CoordMsg::Prepare {
                 workload: learn(&config, EvaluatorKind::Grid),
                 secret: 1,
+                tables_file: None,
             },
         )
         .unwrap();
@@ -326,7 +327,11 @@ fn a_worker_drops_forged_rule_bases() {
     let mut too_wide = good.clone();
     too_wide[0] = 200;
     for m in [
-        CoordMsg::Prepare { workload, secret },
+        CoordMsg::Prepare {
+            workload,
+            secret,
+            tables_file: None,
+        },
         msg(secret + 1, digest, good.clone()),
         msg(secret, digest ^ 1, good.clone()),
         msg(secret, digest, good[1..].to_vec()),

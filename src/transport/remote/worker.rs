@@ -205,8 +205,12 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
                 eprintln!("{who}: dropped a prepare without the run's secret");
                 return Ok(None);
             }
-            CoordMsg::Prepare { workload, .. } => {
-                match self.prepare_workload(workload) {
+            CoordMsg::Prepare {
+                workload,
+                tables_file,
+                ..
+            } => {
+                match self.prepare_workload(workload, tables_file.as_deref()) {
                     Ok(()) => self.link.send(
                         Channel::Result,
                         &WorkerMsg::Ready {
@@ -275,11 +279,16 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
 
     /// Gets ready for `workload`: the score tables of a learning run, or
     /// the checked job of a refinement.
-    fn prepare_workload(&mut self, workload: Workload) -> Result<(), RemoteError> {
+    fn prepare_workload(
+        &mut self,
+        workload: Workload,
+        tables_file: Option<&str>,
+    ) -> Result<(), RemoteError> {
         let digest = workload.digest();
         match workload {
             Workload::Learn { config, evaluator } => {
-                prepare(&mut self.evaluator, &config, evaluator)
+                let tables = tables_file.map(|path| (std::path::Path::new(path), digest));
+                prepare(&mut self.evaluator, &config, evaluator, tables, &self.who)
             }
             Workload::Refine(job) => {
                 job.refiner("<coordinator's rules>")
@@ -324,7 +333,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
 
     /// Runs this worker's islands of the round `start` describes.
     fn run_round(&mut self, start: &StartMsg) -> Result<Vec<IslandResult>, RemoteError> {
-        prepare(&mut self.evaluator, &start.config, start.evaluator)?;
+        prepare(&mut self.evaluator, &start.config, start.evaluator, None, &self.who)?;
         // The islands borrow the evaluator while each migration boundary
         // needs `&mut self`: hold it outside `self` for the round.
         let cached = self.evaluator.take();
@@ -391,19 +400,32 @@ fn islands_of(
         .collect())
 }
 
-/// Builds (or keeps) the score tables for `config` and `evaluator`.
+/// Builds (or keeps) the score tables for `config` and `evaluator`; with
+/// `tables` (a file and the workload digest it must carry), maps the
+/// coordinator's instead, and builds them only if that file cannot be used.
 fn prepare(
     cached: &mut CachedEvaluator,
     config: &Config,
     evaluator: EvaluatorKind,
+    tables: Option<(&std::path::Path, u64)>,
+    who: &str,
 ) -> Result<(), RemoteError> {
     let fresh = !matches!(cached, Some((c, k, _)) if c == config && *k == evaluator);
     if fresh {
         config
             .validate("<coordinator>")
             .map_err(|e| RemoteError::Setup(e.to_string()))?;
-        let eval = Evaluator::build(config.problem(), config.delta, evaluator)
-            .map_err(|e| RemoteError::Setup(e.to_string()))?;
+        let mapped = tables.and_then(|(path, digest)| {
+            let problem = std::sync::Arc::new(config.problem());
+            Evaluator::from_tables_file(problem, config.delta, evaluator, path, digest)
+                .map_err(|e| eprintln!("{who}: building the score tables here: {e}"))
+                .ok()
+        });
+        let eval = match mapped {
+            Some(eval) => eval,
+            None => Evaluator::build(config.problem(), config.delta, evaluator)
+                .map_err(|e| RemoteError::Setup(e.to_string()))?,
+        };
         *cached = Some((config.clone(), evaluator, eval));
     }
     Ok(())

@@ -1,0 +1,96 @@
+//! Score tables in a file, so worker processes on the coordinator's host
+//! map them read-only instead of building their own: the coordinator
+//! writes its evaluator's tables once (`Evaluator::write_tables_file`) and
+//! maps them itself too (`Evaluator::from_tables_file`), so the pages are
+//! held once, whatever the number of workers. Workers on other hosts build
+//! their own.
+//!
+//! Layout (native endianness: the file never leaves its host): a header of
+//! eight little-endian `u64` (magic, workload digest, evaluator kind,
+//! examples, actions, table cells, SF bits, δ's bits), then `max_sf`
+//! (`f64` per example), `best_action` (`u32` per example), padding to 8
+//! bytes, and the table's cells (`u16` for `grid`, `u64` words for `scan`).
+
+use std::fmt;
+use std::marker::PhantomData;
+use std::sync::Arc;
+
+use memmap2::Mmap;
+
+/// The first eight bytes of a tables file.
+pub(super) const MAGIC: u64 = u64::from_le_bytes(*b"FZIRLTB1");
+
+/// Bytes of the header.
+pub(super) const HEADER_BYTES: usize = 64;
+
+/// Cells of a table: built in this process, or a slice of a mapped file.
+pub(super) enum Cells<T> {
+    /// Built here.
+    Owned(Vec<T>),
+    /// `len` cells from byte `offset` of a mapped tables file.
+    Mapped {
+        map: Arc<Mmap>,
+        offset: usize,
+        len: usize,
+        cell: PhantomData<T>,
+    },
+}
+
+impl<T: bytemuck::Pod> Cells<T> {
+    /// The mapped cells at `offset`, if the file holds them there,
+    /// aligned.
+    pub(super) fn mapped(map: Arc<Mmap>, offset: usize, len: usize) -> Option<Self> {
+        let end = offset.checked_add(len.checked_mul(size_of::<T>())?)?;
+        bytemuck::try_cast_slice::<u8, T>(map.get(offset..end)?).ok()?;
+        Some(Self::Mapped {
+            map,
+            offset,
+            len,
+            cell: PhantomData,
+        })
+    }
+
+    /// The cells.
+    pub(super) fn as_slice(&self) -> &[T] {
+        match self {
+            Self::Owned(v) => v,
+            // Checked in `mapped`: in bounds and aligned.
+            Self::Mapped {
+                map, offset, len, ..
+            } => bytemuck::cast_slice(&map[*offset..*offset + len * size_of::<T>()]),
+        }
+    }
+
+    /// The cells to fill: only a table built here can be written.
+    pub(super) fn owned_mut(&mut self) -> Option<&mut Vec<T>> {
+        match self {
+            Self::Owned(v) => Some(v),
+            Self::Mapped { .. } => None,
+        }
+    }
+}
+
+impl<T> fmt::Debug for Cells<T> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Owned(v) => write!(f, "Owned({} cells)", v.len()),
+            Self::Mapped { len, .. } => write!(f, "Mapped({len} cells)"),
+        }
+    }
+}
+
+/// `n` rounded up to a multiple of 8.
+pub(super) fn align8(n: usize) -> usize {
+    n.div_ceil(8) * 8
+}
+
+/// Maps `file` read-only.
+pub(super) fn map_file(file: &std::fs::File) -> std::io::Result<Mmap> {
+    // SAFETY: a tables file is written whole under a temporary name and
+    // renamed into place before any process is told its name, and nothing
+    // writes it afterwards (the coordinator only removes it at the end of
+    // the run, which leaves existing maps valid). The map is read-only, and
+    // every slice taken from it is bounds- and alignment-checked
+    // (`Cells::mapped`).
+    unsafe { Mmap::map(file) }
+}
