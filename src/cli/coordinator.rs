@@ -126,9 +126,30 @@ impl WorkerFlags {
     }
 }
 
+/// Without a worker transport there is nothing to share the tables with.
+#[cfg(not(feature = "iceoryx2"))]
+pub(super) struct TablesFile;
+
+/// Without a worker transport there is nothing to share the tables with.
+#[cfg(not(feature = "iceoryx2"))]
+pub(super) fn share_tables(
+    eval: fuzzy_irl::Evaluator,
+    _problem: &std::sync::Arc<fuzzy_irl::WallFollowing>,
+    _config: &fuzzy_irl::Config,
+    _evaluator: fuzzy_irl::EvaluatorKind,
+    _flags: &WorkerFlags,
+    _quiet: bool,
+) -> (fuzzy_irl::Evaluator, Option<TablesFile>) {
+    (eval, None)
+}
+
 /// Runs the learning rounds on worker processes.
 #[cfg(not(feature = "iceoryx2"))]
-pub(super) fn with_workers(_run: LearnSetup<'_>, _flags: WorkerFlags) -> Result<(), Failure> {
+pub(super) fn with_workers(
+    _run: LearnSetup<'_>,
+    _flags: WorkerFlags,
+    _tables: Option<TablesFile>,
+) -> Result<(), Failure> {
     Err(usage_msg(
         "--workers: this fuzzy-irl was built without a worker transport".into(),
     ))
@@ -137,7 +158,11 @@ pub(super) fn with_workers(_run: LearnSetup<'_>, _flags: WorkerFlags) -> Result<
 /// Runs the learning rounds on worker processes over iceoryx2, with a
 /// fallback to this process.
 #[cfg(feature = "iceoryx2")]
-pub(super) fn with_workers(run: LearnSetup<'_>, flags: WorkerFlags) -> Result<(), Failure> {
+pub(super) fn with_workers(
+    run: LearnSetup<'_>,
+    flags: WorkerFlags,
+    tables: Option<TablesFile>,
+) -> Result<(), Failure> {
     use fuzzy_irl::InProcess;
     use fuzzy_irl::transport::Fallback;
     use fuzzy_irl::transport::messages::Workload;
@@ -147,8 +172,6 @@ pub(super) fn with_workers(run: LearnSetup<'_>, flags: WorkerFlags) -> Result<()
         config: Box::new(run.config.clone()),
         evaluator: args.evaluator,
     };
-    // The score tables, once, for the workers on this host to map.
-    let tables = TablesFile::write(run.eval, &flags.run_id, workload.digest(), args.quiet);
     let tables_path = tables.as_ref().map(|t| t.path.display().to_string());
     let (transport, mut workers) =
         Crew::open(&flags, workload, args.threads, args.quiet, tables_path)?;
@@ -170,12 +193,51 @@ pub(super) fn with_workers(run: LearnSetup<'_>, flags: WorkerFlags) -> Result<()
     result
 }
 
+/// Writes `eval`'s score tables to the run's file for the workers on this
+/// host, and gives the evaluator that maps that file instead (the built
+/// copy is dropped, so the host holds the tables once) with the file's
+/// guard; if the file cannot be written or read back, says so and keeps
+/// `eval` (each worker then builds its own).
+#[cfg(feature = "iceoryx2")]
+pub(super) fn share_tables(
+    eval: fuzzy_irl::Evaluator,
+    problem: &std::sync::Arc<fuzzy_irl::WallFollowing>,
+    config: &fuzzy_irl::Config,
+    evaluator: fuzzy_irl::EvaluatorKind,
+    flags: &WorkerFlags,
+    quiet: bool,
+) -> (fuzzy_irl::Evaluator, Option<TablesFile>) {
+    let digest = fuzzy_irl::transport::messages::Workload::Learn {
+        config: Box::new(config.clone()),
+        evaluator,
+    }
+    .digest();
+    let Some(file) = TablesFile::write(&eval, &flags.run_id, digest, quiet) else {
+        return (eval, None);
+    };
+    match fuzzy_irl::Evaluator::from_tables_file(
+        problem.clone(),
+        config.delta,
+        evaluator,
+        &file.path,
+        digest,
+    ) {
+        Ok(mapped) => (mapped, Some(file)),
+        Err(e) => {
+            if !quiet {
+                eprintln!("coordinator: keeping its own score tables: {e}");
+            }
+            (eval, Some(file))
+        }
+    }
+}
+
 /// The run's score-tables file (`Evaluator::write_tables_file`), in
 /// `/dev/shm` when there is one (else the temporary directory), removed
 /// when dropped: once the workers are ready, so it exists only while they
 /// start (a coordinator killed in those milliseconds leaves it behind).
 #[cfg(feature = "iceoryx2")]
-struct TablesFile {
+pub(super) struct TablesFile {
     path: std::path::PathBuf,
 }
 

@@ -122,6 +122,20 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
         let problem = std::sync::Arc::new(config.problem());
         let t0 = Instant::now();
         let eval = Evaluator::build_shared(problem.clone(), config.delta, args.evaluator).map_err(usage)?;
+        let precompute_s = t0.elapsed().as_secs_f64();
+        // With workers, the tables go to a file they map, and this process
+        // maps it too.
+        let (eval, tables) = match &workers {
+            Some(flags) => super::coordinator::share_tables(
+                eval,
+                &problem,
+                &config,
+                args.evaluator,
+                flags,
+                args.quiet,
+            ),
+            None => (eval, None),
+        };
         let setup = LearnSetup {
             args: &args,
             config: &config,
@@ -129,12 +143,12 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
             eval: &eval,
             state,
             prior_wall_s,
-            precompute_s: t0.elapsed().as_secs_f64(),
+            precompute_s,
             out: &out,
         };
         match workers {
             None => drive(setup, InProcess::new(&eval, &config)),
-            Some(flags) => super::coordinator::with_workers(setup, flags),
+            Some(flags) => super::coordinator::with_workers(setup, flags, tables),
         }
     })
 }
