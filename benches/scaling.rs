@@ -5,8 +5,11 @@
 //! workers use N cores; the in-process run uses every core. Prints a
 //! table: learning wall time (rounds only, from `learn.json`), speedup
 //! against 1 worker, parallel efficiency, the mean time per round spent in
-//! messaging, and the whole process's wall time and speedup. Each figure is
-//! the median of three runs.
+//! messaging, the whole process's wall time and speedup, and the peak PSS of
+//! the process tree (coordinator and workers, sampled every 20 ms from
+//! `/proc/<pid>/smaps_rollup`: pages shared between them, such as the
+//! mapped score tables, counted once in all; the largest of three runs).
+//! Each time is the median of three runs.
 //!
 //! Then the refine stage: the default learned rule base refined with
 //! `--generations 10` (the default search otherwise), in-process and with 1
@@ -23,8 +26,8 @@ const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
 
 /// Learning wall time (s), messaging per round (s), rules, whole process
 /// wall time (s: problem, score tables, workers' start and their own
-/// tables, rounds, outputs).
-type Figures = (f64, Option<f64>, u64, f64);
+/// tables, rounds, outputs), peak PSS of the process tree (MB).
+type Figures = (f64, Option<f64>, u64, f64, f64);
 
 /// Median of three runs (this machine's timings vary by ±20 % run to run),
 /// by learning wall time; the whole-process time is its own median.
@@ -32,8 +35,9 @@ fn run(out: &Path, evaluator: &str, workers: u32) -> Figures {
     let mut runs: Vec<Figures> = (0..3).map(|_| run_once(out, evaluator, workers)).collect();
     let mut process: Vec<f64> = runs.iter().map(|r| r.3).collect();
     process.sort_by(f64::total_cmp);
+    let pss = runs.iter().map(|r| r.4).fold(0.0, f64::max);
     runs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    (runs[1].0, runs[1].1, runs[1].2, process[1])
+    (runs[1].0, runs[1].1, runs[1].2, process[1], pss)
 }
 
 fn run_once(out: &Path, evaluator: &str, workers: u32) -> Figures {
@@ -56,14 +60,71 @@ fn run_once(out: &Path, evaluator: &str, workers: u32) -> Figures {
         c.args(["--max-rules", "3"]);
     }
     let t0 = std::time::Instant::now();
-    let report = run_for_report(&mut c, &out.join("learn.json"));
+    let (report, pss_mb) = run_sampling_pss(&mut c, &out.join("learn.json"));
     let process_s = t0.elapsed().as_secs_f64();
     (
         report["wall_s"].as_f64().unwrap_or(f64::NAN),
         report["messaging_s_per_round"].as_f64(),
         report["rules"].as_u64().unwrap_or(0),
         process_s,
+        pss_mb,
     )
+}
+
+/// Proportional set size of process `pid`, kB (0 once it is gone): its
+/// shared pages (a mapped tables file, shared memory) counted in shares.
+fn pss_kb(pid: u32) -> u64 {
+    std::fs::read_to_string(format!("/proc/{pid}/smaps_rollup"))
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("Pss:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        })
+        .unwrap_or(0)
+}
+
+/// PSS of `pid` and its children (the workers it started), kB: shared
+/// pages counted once in all.
+fn tree_pss_kb(pid: u32) -> u64 {
+    let mut children = Vec::new();
+    if let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) {
+        for t in tasks.flatten() {
+            if let Ok(s) = std::fs::read_to_string(t.path().join("children")) {
+                children.extend(s.split_whitespace().filter_map(|c| c.parse::<u32>().ok()));
+            }
+        }
+    }
+    pss_kb(pid) + children.into_iter().map(pss_kb).sum::<u64>()
+}
+
+/// Runs `command` to success, sampling the PSS of its process tree every
+/// 20 ms; the JSON report it wrote and the peak PSS, MB.
+fn run_sampling_pss(command: &mut Command, report: &Path) -> (serde_json::Value, f64) {
+    use std::io::Read;
+    let mut child = command
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("fuzzy-irl runs");
+    let mut stderr = child.stderr.take().expect("piped stderr");
+    let drain = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = stderr.read_to_string(&mut s);
+        s
+    });
+    let mut peak_kb = 0u64;
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("wait") {
+            break status;
+        }
+        peak_kb = peak_kb.max(tree_pss_kb(child.id()));
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let err = drain.join().unwrap_or_default();
+    assert!(status.success(), "{err}");
+    let v = serde_json::from_slice(&std::fs::read(report).expect("the report")).expect("JSON");
+    (v, peak_kb as f64 / 1e3)
 }
 
 /// Runs `command` to success and reads the JSON report it wrote.
@@ -149,9 +210,9 @@ fn main() {
 /// The learn rows of the table.
 fn learn_rows(dir: &Path) {
     println!(
-        "| evaluator | mode | rules | rounds s | speedup vs 1 worker | efficiency | messaging ms/round | process s | process speedup vs 1 worker |"
+        "| evaluator | mode | rules | rounds s | speedup vs 1 worker | efficiency | messaging ms/round | process s | process speedup vs 1 worker | peak PSS MB |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for evaluator in ["grid", "scan"] {
         let rows: Vec<(String, u32, Figures)> =
             [(0u32, "in-process"), (1, "1 worker"), (2, "2 workers")]
@@ -165,7 +226,7 @@ fn learn_rows(dir: &Path) {
                 })
                 .collect();
         let (one, one_process) = (rows[1].2.0, rows[1].2.3);
-        for (name, w, (wall, msg, rules, process)) in &rows {
+        for (name, w, (wall, msg, rules, process, pss)) in &rows {
             let speedup = one / wall;
             let efficiency = if *w > 0 {
                 format!("{:.2}", speedup / f64::from(*w))
@@ -174,16 +235,17 @@ fn learn_rows(dir: &Path) {
             };
             let msg = msg.map_or("–".into(), |m| format!("{:.3}", m * 1e3));
             println!(
-                "| {evaluator} | {name} | {rules} | {wall:.2} | {speedup:.2} | {efficiency} | {msg} | {process:.2} | {:.2} |",
+                "| {evaluator} | {name} | {rules} | {wall:.2} | {speedup:.2} | {efficiency} | {msg} | {process:.2} | {:.2} | {pss:.0} |",
                 one_process / process
             );
         }
         let overhead = rows[2].2.0 / rows[0].2.0 - 1.0;
         let process_overhead = rows[2].2.3 / rows[0].2.3 - 1.0;
         println!(
-            "| {evaluator} | 2 workers vs in-process | | {:+.0} % | | | | {:+.0} % | |",
+            "| {evaluator} | 2 workers vs in-process | | {:+.0} % | | | | {:+.0} % | | {:.2}× |",
             overhead * 100.0,
-            process_overhead * 100.0
+            process_overhead * 100.0,
+            rows[2].2.4 / rows[0].2.4
         );
     }
 }
