@@ -35,7 +35,9 @@ struct RankScratch {
 /// then FF descending, then index ascending. A stable LSD radix sort (8
 /// bits a pass) of `max FF − FF` (invalid: `max FF + 1`) over the indices
 /// in increasing order, so equal keys keep the index order; one or two
-/// passes for the paper's grid, instead of a comparison sort.
+/// passes for the paper's grid, instead of a comparison sort. (An invalid
+/// rule's FF is 0, so invalid rules rank among themselves by index, as
+/// the comparison sort of (invalid, FF, index) had them.)
 fn rank_population(fit: &[Fitness], order: &mut Vec<usize>, s: &mut RankScratch) {
     let max_ff = fit.iter().filter(|f| f.valid).map(|f| f.ff).max().unwrap_or(0);
     s.keys.clear();
