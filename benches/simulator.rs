@@ -14,7 +14,8 @@ use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, Problem};
 
 fn learned(config: &Config) -> FuzzyController {
     let problem = config.problem();
-    let eval = Evaluator::build(problem.clone(), config.delta, EvaluatorKind::Grid).expect("evaluator");
+    let eval =
+        Evaluator::build(problem.clone(), config.delta, EvaluatorKind::Grid).expect("evaluator");
     let mut l = Learner::new(&eval, InProcess::new(&eval, config));
     l.run(|_| Ok(())).expect("learning");
     let s = l.into_state();

@@ -137,9 +137,14 @@ fn main() {
         bins.push(b.as_str());
     }
     let alone_ns = evaluator_alone_ns();
-    println!("grid evaluator alone (GA population, 1 thread): {alone_ns:.1} ns per evaluation, {:.1} M evaluations/s", 1e3 / alone_ns);
+    println!(
+        "grid evaluator alone (GA population, 1 thread): {alone_ns:.1} ns per evaluation, {:.1} M evaluations/s",
+        1e3 / alone_ns
+    );
     println!();
-    println!("whole `learn` (paper's GA, 1 island, seed 1), median of 3; ratio = whole-run cost per evaluation / evaluator alone");
+    println!(
+        "whole `learn` (paper's GA, 1 island, seed 1), median of 3; ratio = whole-run cost per evaluation / evaluator alone"
+    );
     println!(
         "{:<7} {:>10} {:>10} {:>9} {:>8} {:>13} {:>13} {:>8}{}",
         "delta",
@@ -150,7 +155,11 @@ fn main() {
         "precompute s",
         "(1 thread) s",
         "RSS MB",
-        if base.is_some() { "   older: process s, precompute s, RSS MB; speedup" } else { "" }
+        if base.is_some() {
+            "   older: process s, precompute s, RSS MB; speedup"
+        } else {
+            ""
+        }
     );
     for delta in [0.06, 0.2, 0.9] {
         let all = learn_median(&bins, &out, delta, None, 3);

@@ -121,7 +121,8 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
             .with_context(|| format!("cannot create output directory {}", out.display()))?;
         let problem = std::sync::Arc::new(config.problem());
         let t0 = Instant::now();
-        let eval = Evaluator::build_shared(problem.clone(), config.delta, args.evaluator).map_err(usage)?;
+        let eval = Evaluator::build_shared(problem.clone(), config.delta, args.evaluator)
+            .map_err(usage)?;
         let precompute_s = t0.elapsed().as_secs_f64();
         // With workers, the tables go to a file they map, and this process
         // maps it too.

@@ -303,7 +303,8 @@ fn point_config(base: &Config, k: PointKey) -> Result<Config, Failure> {
 /// Learns point `k` in this process and simulates it.
 fn point_in_process(sh: &StudyContext<'_>, k: PointKey) -> Result<StudyPoint, Failure> {
     let config = point_config(sh.base, k)?;
-    let eval = Evaluator::build_shared(sh.problem.clone(), config.delta, sh.evaluator).map_err(usage)?;
+    let eval =
+        Evaluator::build_shared(sh.problem.clone(), config.delta, sh.evaluator).map_err(usage)?;
     let t = Instant::now();
     let mut learner = Learner::new(&eval, InProcess::new(&eval, &config));
     learner

@@ -187,7 +187,8 @@ fn fll_reads_back_to_the_same_terms_and_outputs() {
 fn fll_of_a_learned_rule_base_reads_back() {
     let config = crate::fitness::tests::small_config();
     let problem = config.problem();
-    let eval = crate::Evaluator::build(problem.clone(), config.delta, crate::EvaluatorKind::Grid).unwrap();
+    let eval =
+        crate::Evaluator::build(problem.clone(), config.delta, crate::EvaluatorKind::Grid).unwrap();
     let mut learner = crate::Learner::new(&eval, crate::InProcess::new(&eval, &config));
     learner.run(|_| Ok(())).unwrap();
     let (inputs, outputs) = (problem.inputs(), problem.outputs());

@@ -445,7 +445,9 @@ impl Evaluator {
             let at = shared::HEADER_BYTES + 12 * n_ex;
             w.write_all(&vec![0u8; shared::align8(at) - at])?;
             w.write_all(cells)?;
-            w.into_inner().map_err(std::io::IntoInnerError::into_error)?.sync_all()
+            w.into_inner()
+                .map_err(std::io::IntoInnerError::into_error)?
+                .sync_all()
         })();
         match written {
             Ok(()) => std::fs::rename(&tmp, path),
@@ -524,12 +526,12 @@ impl Evaluator {
         }
         let short = || bad("the table is cut short or misaligned".into());
         match &mut eval.tables {
-            Tables::Grid(g) => {
-                g.use_cells(shared::Cells::mapped(map.clone(), cells_at, cells_len).ok_or_else(short)?)
-            }
-            Tables::Scan(s) => {
-                s.use_cells(shared::Cells::mapped(map.clone(), cells_at, cells_len).ok_or_else(short)?)
-            }
+            Tables::Grid(g) => g.use_cells(
+                shared::Cells::mapped(map.clone(), cells_at, cells_len).ok_or_else(short)?,
+            ),
+            Tables::Scan(s) => s.use_cells(
+                shared::Cells::mapped(map.clone(), cells_at, cells_len).ok_or_else(short)?,
+            ),
         }
         Ok(eval)
     }
@@ -653,7 +655,10 @@ impl Evaluator {
         let n = dims.len();
         let range = |j: usize| {
             let (lo, hi) = self.layout.input_range(genes, j);
-            (usize::from(lo), usize::from(hi).min(dims[j].saturating_sub(1)))
+            (
+                usize::from(lo),
+                usize::from(hi).min(dims[j].saturating_sub(1)),
+            )
         };
         if (0..n).any(|j| {
             let (lo, hi) = range(j);

@@ -78,7 +78,11 @@ fn assert_evaluators_agree<P: Problem + Clone + Send + Sync + 'static>(
         let by_definition: Vec<usize> = (0..grid.examples().len())
             .filter(|&l| grid.layout().fires_on(&genes, grid.examples().example(l)))
             .collect();
-        assert_eq!(grid.fired_examples(&genes), by_definition, "genes {genes:?}");
+        assert_eq!(
+            grid.fired_examples(&genes),
+            by_definition,
+            "genes {genes:?}"
+        );
         assert_eq!(
             grid.asf(&genes).to_bits(),
             scan.asf(&genes).to_bits(),
@@ -233,7 +237,8 @@ fn a_tables_file_maps_to_the_same_evaluator_and_a_foreign_one_is_refused() {
         let path = dir.path().join(format!("{kind}.tables"));
         built.write_tables_file(&path, 42).unwrap();
         let mapped =
-            Evaluator::from_tables_file(Arc::new(config.problem()), config.delta, kind, &path, 42).unwrap();
+            Evaluator::from_tables_file(Arc::new(config.problem()), config.delta, kind, &path, 42)
+                .unwrap();
         assert_eq!(mapped.table().max_sf, built.table().max_sf);
         assert_eq!(mapped.table().best_action, built.table().best_action);
         let steps: Vec<usize> = config.variables.iter().map(|v| v.steps()).collect();
@@ -254,11 +259,15 @@ fn a_tables_file_maps_to_the_same_evaluator_and_a_foreign_one_is_refused() {
         }
         assert!(valid > 0, "no valid rule: the comparison proves little");
         // Another workload's file, another δ, a cut file, a foreign file.
-        let refused = |path: &std::path::Path, digest, delta| {
-            match Evaluator::from_tables_file(Arc::new(config.problem()), delta, kind, path, digest) {
-                Err(FitnessError::TablesFile { why, .. }) => why,
-                other => panic!("{kind}: expected a refusal, got {other:?}"),
-            }
+        let refused = |path: &std::path::Path, digest, delta| match Evaluator::from_tables_file(
+            Arc::new(config.problem()),
+            delta,
+            kind,
+            path,
+            digest,
+        ) {
+            Err(FitnessError::TablesFile { why, .. }) => why,
+            other => panic!("{kind}: expected a refusal, got {other:?}"),
         };
         assert!(refused(&path, 43, config.delta).contains("workload digest"));
         assert!(refused(&path, 42, config.delta + 0.1).contains("delta"));
@@ -266,8 +275,11 @@ fn a_tables_file_maps_to_the_same_evaluator_and_a_foreign_one_is_refused() {
         let cut = dir.path().join("cut.tables");
         std::fs::write(&cut, &bytes[..bytes.len() - 1]).unwrap();
         assert!(refused(&cut, 42, config.delta).contains("cut short"));
-        std::fs::write(&cut, b"not a tables file at all, but long enough to hold a header..")
-            .unwrap();
+        std::fs::write(
+            &cut,
+            b"not a tables file at all, but long enough to hold a header..",
+        )
+        .unwrap();
         assert!(refused(&cut, 42, config.delta).contains("not a fuzzy-irl tables file"));
         assert!(refused(&dir.path().join("missing"), 42, config.delta).contains("No such file"));
         // Nothing half-written is left beside the file.

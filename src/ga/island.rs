@@ -39,12 +39,20 @@ struct RankScratch {
 /// rule's FF is 0, so invalid rules rank among themselves by index, as
 /// the comparison sort of (invalid, FF, index) had them.)
 fn rank_population(fit: &[Fitness], order: &mut Vec<usize>, s: &mut RankScratch) {
-    let max_ff = fit.iter().filter(|f| f.valid).map(|f| f.ff).max().unwrap_or(0);
+    let max_ff = fit
+        .iter()
+        .filter(|f| f.valid)
+        .map(|f| f.ff)
+        .max()
+        .unwrap_or(0);
     s.keys.clear();
-    s.keys.extend(
-        fit.iter()
-            .map(|f| if f.valid { max_ff - f.ff } else { max_ff.saturating_add(1) }),
-    );
+    s.keys.extend(fit.iter().map(|f| {
+        if f.valid {
+            max_ff - f.ff
+        } else {
+            max_ff.saturating_add(1)
+        }
+    }));
     let top = max_ff.saturating_add(1);
     order.clear();
     order.extend(0..fit.len());

@@ -333,7 +333,12 @@ mod tests {
     }
 
     /// The mutation as first written: one `random::<f64>()` per gene.
-    fn mutate_by_float<R: Rng + ?Sized>(genes: &mut [u16], layout: &GenomeLayout, p: f64, rng: &mut R) {
+    fn mutate_by_float<R: Rng + ?Sized>(
+        genes: &mut [u16],
+        layout: &GenomeLayout,
+        p: f64,
+        rng: &mut R,
+    ) {
         let third = p / 3.0;
         for (g, gene) in genes.iter_mut().enumerate() {
             let u: f64 = rng.random();
@@ -348,7 +353,17 @@ mod tests {
     #[test]
     fn integer_thresholds_split_the_draws_as_the_float_comparison() {
         const ONE: f64 = (1u64 << 53) as f64;
-        for t in [0.0, 1e-300, 0.4 / 3.0, 0.8 / 3.0, 0.5, 1.0 / 3.0, 2.0 / 3.0, 1.0, 2.0] {
+        for t in [
+            0.0,
+            1e-300,
+            0.4 / 3.0,
+            0.8 / 3.0,
+            0.5,
+            1.0 / 3.0,
+            2.0 / 3.0,
+            1.0,
+            2.0,
+        ] {
             let k = draw_threshold(t);
             // k is the first integer whose float is not below t.
             if k > 0 {

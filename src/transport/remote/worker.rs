@@ -333,7 +333,13 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
 
     /// Runs this worker's islands of the round `start` describes.
     fn run_round(&mut self, start: &StartMsg) -> Result<Vec<IslandResult>, RemoteError> {
-        prepare(&mut self.evaluator, &start.config, start.evaluator, None, &self.who)?;
+        prepare(
+            &mut self.evaluator,
+            &start.config,
+            start.evaluator,
+            None,
+            &self.who,
+        )?;
         // The islands borrow the evaluator while each migration boundary
         // needs `&mut self`: hold it outside `self` for the round.
         let cached = self.evaluator.take();
