@@ -134,7 +134,6 @@ pub(super) struct TablesFile;
 #[cfg(not(feature = "iceoryx2"))]
 pub(super) fn share_tables(
     eval: fuzzy_irl::Evaluator,
-    _problem: &std::sync::Arc<fuzzy_irl::WallFollowing>,
     _config: &fuzzy_irl::Config,
     _evaluator: fuzzy_irl::EvaluatorKind,
     _flags: &WorkerFlags,
@@ -165,13 +164,9 @@ pub(super) fn with_workers(
 ) -> Result<(), Failure> {
     use fuzzy_irl::InProcess;
     use fuzzy_irl::transport::Fallback;
-    use fuzzy_irl::transport::messages::Workload;
 
     let args = run.args;
-    let workload = Workload::Learn {
-        config: Box::new(run.config.clone()),
-        evaluator: args.evaluator,
-    };
+    let workload = learn_workload(run.config, args.evaluator);
     let tables_path = tables.as_ref().map(|t| t.path.display().to_string());
     let (transport, mut workers) =
         Crew::open(&flags, workload, args.threads, args.quiet, tables_path)?;
@@ -201,22 +196,17 @@ pub(super) fn with_workers(
 #[cfg(feature = "iceoryx2")]
 pub(super) fn share_tables(
     eval: fuzzy_irl::Evaluator,
-    problem: &std::sync::Arc<fuzzy_irl::WallFollowing>,
     config: &fuzzy_irl::Config,
     evaluator: fuzzy_irl::EvaluatorKind,
     flags: &WorkerFlags,
     quiet: bool,
 ) -> (fuzzy_irl::Evaluator, Option<TablesFile>) {
-    let digest = fuzzy_irl::transport::messages::Workload::Learn {
-        config: Box::new(config.clone()),
-        evaluator,
-    }
-    .digest();
+    let digest = learn_workload(config, evaluator).digest();
     let Some(file) = TablesFile::write(&eval, &flags.run_id, digest, quiet) else {
         return (eval, None);
     };
     match fuzzy_irl::Evaluator::from_tables_file(
-        problem.clone(),
+        eval.problem().clone(),
         config.delta,
         evaluator,
         &file.path,
@@ -229,6 +219,18 @@ pub(super) fn share_tables(
             }
             (eval, Some(file))
         }
+    }
+}
+
+/// The workers' workload of a learning run.
+#[cfg(feature = "iceoryx2")]
+fn learn_workload(
+    config: &fuzzy_irl::Config,
+    evaluator: fuzzy_irl::EvaluatorKind,
+) -> fuzzy_irl::transport::messages::Workload {
+    fuzzy_irl::transport::messages::Workload::Learn {
+        config: Box::new(config.clone()),
+        evaluator,
     }
 }
 

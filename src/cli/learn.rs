@@ -127,14 +127,9 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
         // With workers, the tables go to a file they map, and this process
         // maps it too.
         let (eval, tables) = match &workers {
-            Some(flags) => super::coordinator::share_tables(
-                eval,
-                &problem,
-                &config,
-                args.evaluator,
-                flags,
-                args.quiet,
-            ),
+            Some(flags) => {
+                super::coordinator::share_tables(eval, &config, args.evaluator, flags, args.quiet)
+            }
             None => (eval, None),
         };
         let setup = LearnSetup {

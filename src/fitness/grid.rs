@@ -248,14 +248,10 @@ impl GridTables {
         }
     }
 
-    /// Cells of every action's table together.
-    pub(super) fn cells_len(&self) -> usize {
-        self.fails.as_slice().len()
-    }
-
-    /// The cells, to write them to a tables file.
-    pub(super) fn cell_bytes(&self) -> &[u8] {
-        bytemuck::cast_slice(self.fails.as_slice())
+    /// Every action's cells together (for a tables file, and to compare
+    /// two constructions in tests).
+    pub(super) fn cells(&self) -> &[u16] {
+        self.fails.as_slice()
     }
 
     /// Reads the cells from a mapped tables file instead.
@@ -292,12 +288,6 @@ impl GridTables {
         if let Some(f) = self.fails.owned_mut() {
             f[c] = u16::from(!pass);
         }
-    }
-
-    /// The tables' cells, to compare two constructions in tests.
-    #[cfg(test)]
-    pub(super) fn cells(&self) -> &[u16] {
-        self.fails.as_slice()
     }
 
     /// Turns the cells into summed-area tables (for a reference

@@ -32,7 +32,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::coverage::CoverageMask;
 use crate::genome::GenomeLayout;
-use crate::problem::{ActionGrid, ExampleSet, Problem};
+use crate::problem::{ActionGrid, ExampleSet, Problem, next_grid_point};
 
 use grid::GridTables;
 use scan::ScanTables;
@@ -297,6 +297,26 @@ pub struct Evaluator {
     tables: Tables,
 }
 
+impl Tables {
+    /// The evaluator's code in a tables file, its cells' count and bytes.
+    fn file_shape(&self) -> (u64, usize, &[u8]) {
+        match self {
+            Tables::Grid(g) => (0, g.cells().len(), bytemuck::cast_slice(g.cells())),
+            Tables::Scan(s) => (1, s.cells().len(), bytemuck::cast_slice(s.cells())),
+        }
+    }
+
+    /// Reads the cells from `len` cells at byte `at` of `map` instead;
+    /// `None` if the file is cut short there or misaligned.
+    fn map_cells(&mut self, map: Arc<memmap2::Mmap>, at: usize, len: usize) -> Option<()> {
+        match self {
+            Tables::Grid(g) => g.use_cells(shared::Cells::mapped(map, at, len)?),
+            Tables::Scan(s) => s.use_cells(shared::Cells::mapped(map, at, len)?),
+        }
+        Some(())
+    }
+}
+
 impl fmt::Debug for Evaluator {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Evaluator")
@@ -418,10 +438,7 @@ impl Evaluator {
     pub fn write_tables_file(&self, path: &std::path::Path, digest: u64) -> std::io::Result<()> {
         use std::io::Write;
         let (n_ex, n_act) = (self.examples.len(), self.actions.len());
-        let (kind, cells_len, cells) = match &self.tables {
-            Tables::Grid(g) => (0u64, g.cells_len(), g.cell_bytes()),
-            Tables::Scan(s) => (1u64, s.cells_len(), s.cell_bytes()),
-        };
+        let (kind, cells_len, cells) = self.tables.file_shape();
         let header = [
             shared::MAGIC,
             digest,
@@ -486,10 +503,7 @@ impl Evaluator {
             return Err(bad("not a fuzzy-irl tables file".into()));
         }
         let (n_ex, n_act) = (eval.examples.len(), eval.actions.len());
-        let (kind_code, cells_len) = match &eval.tables {
-            Tables::Grid(g) => (0u64, g.cells_len()),
-            Tables::Scan(s) => (1u64, s.cells_len()),
-        };
+        let (kind_code, cells_len, _) = eval.tables.file_shape();
         let expected = [
             ("workload digest", digest),
             ("evaluator", kind_code),
@@ -524,16 +538,15 @@ impl Evaluator {
         if eval.table.best_action.iter().any(|&a| a as usize >= n_act) {
             return Err(bad("a best action beyond the action grid".into()));
         }
-        let short = || bad("the table is cut short or misaligned".into());
-        match &mut eval.tables {
-            Tables::Grid(g) => g.use_cells(
-                shared::Cells::mapped(map.clone(), cells_at, cells_len).ok_or_else(short)?,
-            ),
-            Tables::Scan(s) => s.use_cells(
-                shared::Cells::mapped(map.clone(), cells_at, cells_len).ok_or_else(short)?,
-            ),
-        }
+        eval.tables
+            .map_cells(map, cells_at, cells_len)
+            .ok_or_else(|| bad("the table is cut short or misaligned".into()))?;
         Ok(eval)
+    }
+
+    /// The problem the evaluator scores.
+    pub fn problem(&self) -> &Arc<dyn Problem + Send + Sync> {
+        &self.problem
     }
 
     /// Which evaluator this is.
@@ -653,40 +666,34 @@ impl Evaluator {
         }
         let dims = self.examples.dims();
         let n = dims.len();
-        let range = |j: usize| {
-            let (lo, hi) = self.layout.input_range(genes, j);
-            (
-                usize::from(lo),
-                usize::from(hi).min(dims[j].saturating_sub(1)),
-            )
-        };
-        if (0..n).any(|j| {
-            let (lo, hi) = range(j);
-            lo > hi
-        }) {
-            return Vec::new();
+        // The box's corner and extents, walked with the grid cursor.
+        let mut lo = Vec::with_capacity(n);
+        let mut extents = Vec::with_capacity(n);
+        for (j, &d) in dims.iter().enumerate() {
+            let (b, c) = self.layout.input_range(genes, j);
+            let c = usize::from(c).min(d.saturating_sub(1));
+            if usize::from(b) > c {
+                return Vec::new();
+            }
+            lo.push(usize::from(b));
+            extents.push(c + 1 - usize::from(b));
         }
         let mut strides = vec![1usize; n];
         for j in (0..n.saturating_sub(1)).rev() {
             strides[j] = strides[j + 1] * dims[j + 1];
         }
-        let mut cursor: Vec<usize> = (0..n).map(|j| range(j).0).collect();
-        let mut out = Vec::new();
+        let base: usize = lo.iter().zip(&strides).map(|(l, s)| l * s).sum();
+        let mut offset = vec![0u16; n];
+        let mut out = Vec::with_capacity(extents.iter().product());
         loop {
-            out.push(cursor.iter().zip(&strides).map(|(c, s)| c * s).sum());
-            // Advance the odometer, last dimension fastest.
-            let mut j = n;
-            loop {
-                if j == 0 {
-                    return out;
-                }
-                j -= 1;
-                let (lo, hi) = range(j);
-                if cursor[j] < hi {
-                    cursor[j] += 1;
-                    break;
-                }
-                cursor[j] = lo;
+            let step: usize = offset
+                .iter()
+                .zip(&strides)
+                .map(|(&o, s)| usize::from(o) * s)
+                .sum();
+            out.push(base + step);
+            if !next_grid_point(&mut offset, &extents) {
+                return out;
             }
         }
     }

@@ -28,14 +28,9 @@ impl ScanTables {
         }
     }
 
-    /// Words of every action's bits together.
-    pub(super) fn cells_len(&self) -> usize {
-        self.pass.as_slice().len()
-    }
-
-    /// The bits, to write them to a tables file.
-    pub(super) fn cell_bytes(&self) -> &[u8] {
-        bytemuck::cast_slice(self.pass.as_slice())
+    /// Every action's bits together (for a tables file).
+    pub(super) fn cells(&self) -> &[u64] {
+        self.pass.as_slice()
     }
 
     /// Reads the bits from a mapped tables file instead.
