@@ -51,6 +51,7 @@ pub mod config;
 pub mod controller;
 pub mod coverage;
 pub mod export;
+pub mod fault;
 pub mod fitness;
 pub mod fuzzy;
 pub mod ga;

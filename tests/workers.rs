@@ -85,6 +85,11 @@ fn learn_with(out: &Path, workers: u32, test: &str, extra: &[&str]) -> Vec<u8> {
         !stderr.contains("building the score tables here"),
         "workers {workers}: {stderr}"
     );
+    // iceoryx2 runs on its defaults without a word.
+    assert!(
+        !stderr.contains("No config file was loaded"),
+        "workers {workers}: {stderr}"
+    );
     assert_nothing_left(&id);
     std::fs::read(out.join("rules.json")).unwrap()
 }
@@ -189,10 +194,8 @@ fn garbage_on_the_services_does_not_change_the_result() {
     let clean = learn_with(&dir.path().join("clean"), 0, "gclean", &["--delta", "0.9"]);
     let id = run_id("garbage");
     let out = dir.path().join("dirty");
-    let child = coordinator(&out, 2, &id, &["--quiet", "--delta", "0.9"])
-        .spawn()
-        .unwrap();
-    let mut guard = Guard(Some(child));
+    let (mut guard, _lines, log) =
+        spawn_logged(coordinator(&out, 2, &id, &["--quiet", "--delta", "0.9"]));
     let mut config = fuzzy_irl::Config::load(&small()).unwrap();
     config.islands.count = 3;
     let covered = fuzzy_irl::CoverageMask::new(840);
@@ -252,21 +255,67 @@ fn garbage_on_the_services_does_not_change_the_result() {
         if publish_raw(&id, &messages).is_ok() {
             injected_while_running += 1;
         }
-        assert!(
-            start.elapsed() < Duration::from_secs(120),
-            "the run did not end"
-        );
+        if start.elapsed() > Duration::from_secs(120) {
+            drop(guard);
+            panic!("the run did not end: {}", log.join().unwrap());
+        }
         std::thread::sleep(Duration::from_millis(30));
     }
     let o = guard.wait(Duration::from_secs(10));
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = log.join().unwrap();
+    assert!(o.status.success(), "{err}");
     assert!(injected_while_running > 0, "no garbage reached the run");
-    let err = String::from_utf8_lossy(&o.stderr);
     assert!(
         err.contains("dropped"),
         "nothing was reported dropped: {err}"
     );
     assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
+}
+
+/// `command` spawned, with a thread collecting its stderr (drained all
+/// along: the progress bar writes there) that also passes on each line.
+fn spawn_logged(
+    mut command: Command,
+) -> (
+    Guard,
+    std::sync::mpsc::Receiver<String>,
+    std::thread::JoinHandle<String>,
+) {
+    use std::io::BufRead;
+    let mut child = command.spawn().unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let guard = Guard(Some(child));
+    let (tx, rx) = std::sync::mpsc::channel();
+    let log = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            let _ = tx.send(line.clone());
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    (guard, rx, log)
+}
+
+/// The pid after `marker` on the next line of `lines` that has it (the
+/// digits only: another process's output may run on after them on the
+/// same line); `None` after 30 s or when the log ends.
+fn wait_for_line(lines: &std::sync::mpsc::Receiver<String>, marker: &str) -> Option<u32> {
+    let began = Instant::now();
+    loop {
+        let left = Duration::from_secs(30).checked_sub(began.elapsed())?;
+        let line = lines.recv_timeout(left).ok()?;
+        if let Some(pid) = line.split(marker).nth(1).and_then(|p| {
+            let digits: String = p.chars().take_while(char::is_ascii_digit).collect();
+            digits.parse::<u32>().ok()
+        }) {
+            return Some(pid);
+        }
+    }
 }
 
 /// A running coordinator with 2 workers, after its first checkpoint: the
@@ -282,39 +331,13 @@ fn running_after_first_rule(
 /// `command` (a coordinator of 2 workers writing into `out`) running,
 /// after its first checkpoint.
 fn running_after_first_checkpoint(
-    mut command: Command,
+    command: Command,
     out: &Path,
     id: &str,
 ) -> (Guard, Vec<u32>, std::thread::JoinHandle<String>) {
-    use std::io::BufRead;
-    let mut child = command.spawn().unwrap();
-    let stderr = child.stderr.take().unwrap();
-    let guard = Guard(Some(child));
-    let (tx, rx) = std::sync::mpsc::channel();
-    let log = std::thread::spawn(move || {
-        let mut all = String::new();
-        for line in std::io::BufReader::new(stderr)
-            .lines()
-            .map_while(Result::ok)
-        {
-            // The digits after "is pid " (another process's output may
-            // run on after them on the same line).
-            if let Some(pid) = line.split("is pid ").nth(1).and_then(|p| {
-                let digits: String = p.chars().take_while(char::is_ascii_digit).collect();
-                digits.parse::<u32>().ok()
-            }) {
-                let _ = tx.send(pid);
-            }
-            all.push_str(&line);
-            all.push('\n');
-        }
-        all
-    });
+    let (guard, lines, log) = spawn_logged(command);
     let pids: Vec<u32> = (0..2)
-        .map(|_| {
-            rx.recv_timeout(Duration::from_secs(30))
-                .expect("the coordinator names its workers")
-        })
+        .map(|_| wait_for_line(&lines, "is pid ").expect("the coordinator names its workers"))
         .collect();
     let start = Instant::now();
     while !out.join("checkpoint.bin").exists() {
@@ -413,15 +436,28 @@ fn kill_workers_mid_run(test: &str, which: &[usize]) -> String {
 /// Kills workers `which` of a running coordinator, waits for it to
 /// finish, checks its rules.json is `clean` and nothing is left; its log.
 fn finish_after_killing(
-    (mut guard, pids, log): (Guard, Vec<u32>, std::thread::JoinHandle<String>),
+    (guard, pids, log): (Guard, Vec<u32>, std::thread::JoinHandle<String>),
     which: &[usize],
     out: &Path,
     id: &str,
     clean: &[u8],
 ) -> String {
-    for &w in which {
+    let pids: Vec<u32> = which.iter().map(|&w| pids[w]).collect();
+    finish_after_killing_pids((guard, log), &pids, out, id, clean)
+}
+
+/// Kills processes `pids` (SIGKILL), waits for the coordinator to finish,
+/// checks its rules.json is `clean` and nothing is left; its log.
+fn finish_after_killing_pids(
+    (mut guard, log): (Guard, std::thread::JoinHandle<String>),
+    pids: &[u32],
+    out: &Path,
+    id: &str,
+    clean: &[u8],
+) -> String {
+    for pid in pids {
         let kill = Command::new("kill")
-            .args(["-9", &pids[w].to_string()])
+            .args(["-9", &pid.to_string()])
             .status()
             .unwrap();
         assert!(kill.success());
@@ -443,6 +479,38 @@ fn finish_after_killing(
     assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
     assert_nothing_left(id);
     log
+}
+
+/// A worker SIGKILLed while it prepares (after the prepare, before it
+/// answers ready) does not hang the coordinator: the run goes on with the
+/// other worker, ends within seconds with the fault-free bytes, and leaves
+/// no process, zombie or resource behind.
+#[test]
+fn a_worker_killed_while_preparing_does_not_hang_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let clean = learn_with(
+        &dir.path().join("clean"),
+        0,
+        "prepclean",
+        &["--delta", "0.9"],
+    );
+    let out = dir.path().join("faulty");
+    let id = run_id("prepkill");
+    let mut command = coordinator(&out, 2, &id, &["--delta", "0.9"]);
+    command.env(fuzzy_irl::fault::FAULT_ENV, "worker-prepare:1");
+    let (guard, lines, log) = spawn_logged(command);
+    let pid = wait_for_line(&lines, "fault: pid ").expect("worker 1 stalls in its prepare");
+    let killed = Instant::now();
+    finish_after_killing_pids((guard, log), &[pid], &out, &id, &clean);
+    assert!(
+        killed.elapsed() < Duration::from_secs(60),
+        "the run took {:?} after the kill",
+        killed.elapsed()
+    );
+    assert!(
+        !Path::new(&format!("/proc/{pid}")).exists(),
+        "the killed worker {pid} is still there (a zombie?)"
+    );
 }
 
 /// `refine` of `rules` into `out` with `workers` worker processes (0: in

@@ -1,9 +1,12 @@
 //! One iceoryx2 pub-sub service with its wake-up event, the three services
-//! of a run, and the fixed limits every process opens them with.
+//! of a run: created by the coordinator with limits sized for its run,
+//! opened as they are by workers and tools.
 
 use std::time::Duration;
 
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::EventOpenError;
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 
 use super::ice;
 use crate::transport::remote::{Channel, MAX_WORKERS, RemoteError};
@@ -15,6 +18,7 @@ type Pub = iceoryx2::port::publisher::Publisher<ipc::Service, [u8], ()>;
 type Sub = iceoryx2::port::subscriber::Subscriber<ipc::Service, [u8], ()>;
 type PubSubFactory =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [u8], ()>;
+type EventFactory = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
 type Notifier = iceoryx2::port::notifier::Notifier<ipc::Service>;
 type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
 
@@ -22,31 +26,78 @@ type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
 #[derive(Debug)]
 pub(super) struct PubSub {
     pub(super) service: PubSubFactory,
+    /// Kept so that the event service lives as long as the channel, even
+    /// in a process with no port on it (the coordinator on `migrate`).
+    _event: EventFactory,
     pub(super) publisher: Option<Pub>,
     pub(super) subscriber: Option<Sub>,
     pub(super) notifier: Option<Notifier>,
     pub(super) listener: Option<Listener>,
 }
 
+/// How a process opens a run's services.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Access {
+    /// The coordinator: creates the services (or opens and checks them)
+    /// with limits sized for its run.
+    Create {
+        /// Processes per service: the workers, the coordinator and spares.
+        peers: usize,
+    },
+    /// A worker or a tool: opens the services the coordinator created,
+    /// whatever their limits; [`Opened::NotYet`] if they do not exist.
+    Join,
+}
+
+/// What opening a run's service gave.
+pub(super) enum Opened<T> {
+    /// The service, opened.
+    Ready(T),
+    /// The service does not exist yet (its coordinator has not created it).
+    NotYet,
+}
+
+/// A pub-sub open error that only says the service is not there yet.
+fn pubsub_not_yet(e: &PublishSubscribeOpenError) -> bool {
+    matches!(
+        e,
+        PublishSubscribeOpenError::DoesNotExist | PublishSubscribeOpenError::HangsInCreation
+    )
+}
+
+/// An event open error that only says the service is not there yet.
+fn event_not_yet(e: &EventOpenError) -> bool {
+    matches!(
+        e,
+        EventOpenError::DoesNotExist | EventOpenError::HangsInCreation
+    )
+}
+
 impl PubSub {
     pub(super) fn open(
         node: &Node<ipc::Service>,
         name: &str,
-        peers: usize,
+        access: Access,
         publish: bool,
         listen: bool,
-    ) -> Result<Self, RemoteError> {
+    ) -> Result<Opened<Self>, RemoteError> {
         let svc_name = ServiceName::new(name).map_err(ice)?;
-        let service = node
-            .service_builder(&svc_name)
-            .publish_subscribe::<[u8]>()
-            .max_publishers(peers)
-            .max_subscribers(peers)
-            .max_nodes(peers)
-            .subscriber_max_buffer_size(BUFFER)
-            .history_size(0)
-            .open_or_create()
-            .map_err(ice)?;
+        let builder = node.service_builder(&svc_name).publish_subscribe::<[u8]>();
+        let service = match access {
+            Access::Create { peers } => builder
+                .max_publishers(peers)
+                .max_subscribers(peers)
+                .max_nodes(peers)
+                .subscriber_max_buffer_size(BUFFER)
+                .history_size(0)
+                .open_or_create()
+                .map_err(ice)?,
+            Access::Join => match builder.open() {
+                Ok(s) => s,
+                Err(e) if pubsub_not_yet(&e) => return Ok(Opened::NotYet),
+                Err(e) => return Err(ice(e)),
+            },
+        };
         let publisher = if publish {
             Some(
                 service
@@ -60,10 +111,11 @@ impl PubSub {
             None
         };
         let subscriber = if listen {
+            let buffer = service.static_config().subscriber_max_buffer_size();
             Some(
                 service
                     .subscriber_builder()
-                    .buffer_size(BUFFER)
+                    .buffer_size(buffer)
                     .create()
                     .map_err(ice)?,
             )
@@ -71,14 +123,20 @@ impl PubSub {
             None
         };
         let ev_name = ServiceName::new(&format!("{name}-ev")).map_err(ice)?;
-        let event = node
-            .service_builder(&ev_name)
-            .event()
-            .max_notifiers(peers)
-            .max_listeners(peers)
-            .max_nodes(peers)
-            .open_or_create()
-            .map_err(ice)?;
+        let builder = node.service_builder(&ev_name).event();
+        let event = match access {
+            Access::Create { peers } => builder
+                .max_notifiers(peers)
+                .max_listeners(peers)
+                .max_nodes(peers)
+                .open_or_create()
+                .map_err(ice)?,
+            Access::Join => match builder.open() {
+                Ok(s) => s,
+                Err(e) if event_not_yet(&e) => return Ok(Opened::NotYet),
+                Err(e) => return Err(ice(e)),
+            },
+        };
         let notifier = if publish {
             Some(event.notifier_builder().create().map_err(ice)?)
         } else {
@@ -89,13 +147,14 @@ impl PubSub {
         } else {
             None
         };
-        Ok(Self {
+        Ok(Opened::Ready(Self {
             service,
+            _event: event,
             publisher,
             subscriber,
             notifier,
             listener,
-        })
+        }))
     }
 
     /// Sends one message's bytes and notifies the listeners.
@@ -155,27 +214,36 @@ impl Services {
         }
     }
 
-    /// `peers` bounds the processes per service (workers + coordinator + spare).
+    /// Opens the run's three services as the coordinator (`coordinator`)
+    /// or a worker, with `access`.
     pub(super) fn open(
         node: &Node<ipc::Service>,
         run_id: &str,
-        peers: usize,
+        access: Access,
         coordinator: bool,
-    ) -> Result<Self, RemoteError> {
+    ) -> Result<Opened<Self>, RemoteError> {
         let p = prefix(run_id);
         let worker = !coordinator;
-        Ok(Self {
-            coord: PubSub::open(node, &format!("{p}/coord"), peers, coordinator, worker)?,
-            migrate: PubSub::open(node, &format!("{p}/migrate"), peers, worker, worker)?,
-            result: PubSub::open(node, &format!("{p}/result"), peers, worker, coordinator)?,
-        })
+        let open = |name: &str, publish, listen| {
+            PubSub::open(node, &format!("{p}/{name}"), access, publish, listen)
+        };
+        let (Opened::Ready(coord), Opened::Ready(migrate), Opened::Ready(result)) = (
+            open("coord", coordinator, worker)?,
+            open("migrate", worker, worker)?,
+            open("result", worker, coordinator)?,
+        ) else {
+            return Ok(Opened::NotYet);
+        };
+        Ok(Opened::Ready(Self {
+            coord,
+            migrate,
+            result,
+        }))
     }
 }
 
 pub(super) fn node(name: &str) -> Result<Node<ipc::Service>, RemoteError> {
-    // iceoryx2 logs warnings (e.g. "no config file, using defaults") at
-    // start; keep errors only unless IOX2_LOG_LEVEL says otherwise.
-    set_log_level_from_env_or(LogLevel::Error);
+    super::quiet_logs();
     let node_name = NodeName::new(name).map_err(ice)?;
     NodeBuilder::new()
         .name(&node_name)
@@ -183,11 +251,14 @@ pub(super) fn node(name: &str) -> Result<Node<ipc::Service>, RemoteError> {
         .map_err(ice)
 }
 
-/// Processes a service may have: workers, the coordinator, and spares for
-/// tools and tests. The same for every run, so a worker that joins without
-/// knowing N opens the services with the creator's limits.
-pub(super) fn peers() -> usize {
-    MAX_WORKERS as usize + 4
+/// Processes a service of a run with `workers` workers may have: the
+/// workers, the coordinator, and spares for tools and tests. iceoryx2
+/// sizes every publisher's sample bookkeeping by this number times the
+/// subscriber buffer, for each of its possible segments (about 2 KB per
+/// sample), so a run's services are sized for that run, not for the
+/// largest one: 33 MB per publisher at 60 workers, 3 MB at 2.
+pub(super) fn peers(workers: u32) -> usize {
+    workers.min(MAX_WORKERS) as usize + 4
 }
 
 /// Publishes `messages` raw byte strings on each of the run's channels, as
@@ -197,7 +268,13 @@ pub fn publish_raw(run_id: &str, messages: &[Vec<u8>]) -> Result<(), RemoteError
     let node = node(&format!("fuzzy-irl-intruder-{run_id}"))?;
     let p = prefix(run_id);
     for name in [Channel::Coord, Channel::Migrate, Channel::Result].map(Channel::name) {
-        let ch = PubSub::open(&node, &format!("{p}/{name}"), peers(), true, false)?;
+        let Opened::Ready(ch) =
+            PubSub::open(&node, &format!("{p}/{name}"), Access::Join, true, false)?
+        else {
+            return Err(RemoteError::Link(format!(
+                "run {run_id} has no service {name} (yet)"
+            )));
+        };
         let (Some(publisher), Some(notifier)) = (&ch.publisher, &ch.notifier) else {
             continue;
         };

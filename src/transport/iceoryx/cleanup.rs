@@ -25,7 +25,7 @@ pub struct Cleanup {
 /// runs leave nothing behind for long.
 pub fn clean_dead_nodes() -> Cleanup {
     let mut c = Cleanup::default();
-    let _ = Node::<ipc::Service>::list(iceoryx2::config::Config::global_config(), |state| {
+    let _ = Node::<ipc::Service>::list(super::config(), |state| {
         if let NodeState::Dead(view) = state {
             match view.try_remove_stale_resources() {
                 Ok(()) => c.removed += 1,
@@ -42,7 +42,7 @@ pub fn clean_dead_nodes() -> Cleanup {
 /// have been cleaned up. Tests use it to check that nothing is left behind.
 pub fn leftovers(run_id: &str) -> Result<Vec<String>, RemoteError> {
     let mut found = Vec::new();
-    let config = iceoryx2::config::Config::global_config();
+    let config = super::config();
     Node::<ipc::Service>::list(config, |state| {
         let (what, details) = match &state {
             NodeState::Alive(v) => ("alive node", v.details().clone()),
@@ -74,7 +74,7 @@ pub fn leftovers(run_id: &str) -> Result<Vec<String>, RemoteError> {
 /// Names of the iceoryx2 nodes whose processes are alive.
 pub(super) fn alive_node_names() -> Vec<String> {
     let mut names = Vec::new();
-    let _ = Node::<ipc::Service>::list(iceoryx2::config::Config::global_config(), |state| {
+    let _ = Node::<ipc::Service>::list(super::config(), |state| {
         if let NodeState::Alive(view) = &state
             && let Some(d) = view.details().as_ref()
         {

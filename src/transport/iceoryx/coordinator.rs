@@ -4,7 +4,7 @@
 
 use iceoryx2::prelude::*;
 
-use super::channel::{Services, node, peers};
+use super::channel::{Access, Opened, Services, node, peers};
 use super::cleanup::{Cleanup, alive_node_names, clean_dead_nodes, worker_node_name};
 use super::link::IceoryxLink;
 use crate::transport::messages::Workload;
@@ -29,7 +29,14 @@ impl RemoteTransport<IceoryxLink> {
     ) -> Result<Self, RemoteError> {
         let stale = clean_dead_nodes();
         let node = node(&coordinator_node_name(run_id))?;
-        let services = Services::open(&node, run_id, peers(), true)?;
+        let access = Access::Create {
+            peers: peers(workers),
+        };
+        let Opened::Ready(services) = Services::open(&node, run_id, access, true)? else {
+            return Err(RemoteError::Setup(format!(
+                "run {run_id}: the services could not be created"
+            )));
+        };
         let link = IceoryxLink::new(node, services, run_id, stale);
         Ok(RemoteTransport::new(link, workers, workload, secret))
     }

@@ -36,7 +36,7 @@
 //! [`crate::transport::remote`], shared by every backend; this module only
 //! carries its bytes and watches processes.
 //! - [`channel`]: a pub-sub service with its wake-up event, the run's three
-//!   services, node creation and the fixed service limits.
+//!   services, node creation and the services' limits (sized per run).
 //! - [`link`]: [`IceoryxLink`], the generic protocol's `Link`.
 //! - [`coordinator`]: [`IceoryxTransport`], the coordinator's side, and how
 //!   it sees workers (node monitoring).
@@ -57,6 +57,27 @@ pub use cleanup::{Cleanup, clean_dead_nodes, leftovers};
 pub use coordinator::IceoryxTransport;
 pub use link::IceoryxLink;
 pub use worker::{join_and_run_worker, run_worker};
+
+/// iceoryx2's global configuration, loaded quietly (see [`quiet_logs`]).
+fn config() -> &'static iceoryx2::config::Config {
+    quiet_logs();
+    iceoryx2::config::Config::global_config()
+}
+
+/// Loads iceoryx2's global configuration once per process without its
+/// "No config file was loaded, a config with default values will be used"
+/// warning (running on the defaults is how this project runs), then logs
+/// iceoryx2's warnings and errors only, or what `IOX2_LOG_LEVEL` says.
+/// Every use of iceoryx2 here goes through this function first.
+fn quiet_logs() {
+    use iceoryx2::prelude::{LogLevel, set_log_level, set_log_level_from_env_or};
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        set_log_level(LogLevel::Error);
+        let _ = iceoryx2::config::Config::global_config();
+        set_log_level_from_env_or(LogLevel::Warn);
+    });
+}
 
 fn ice(e: impl std::fmt::Debug) -> RemoteError {
     RemoteError::Link(format!("iceoryx2: {e:?}"))

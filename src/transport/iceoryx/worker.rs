@@ -2,12 +2,12 @@
 //! and runs the generic worker loop of [`crate::transport::remote::worker`];
 //! the coordinator counts as alive while its iceoryx2 node is.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 
-use super::channel::{Services, node, peers};
+use super::channel::{Access, Opened, Services, node};
 use super::cleanup::{Cleanup, worker_node_name};
 use super::coordinator::coordinator_node_name;
 use super::link::IceoryxLink;
@@ -18,7 +18,7 @@ impl WorkerLink for IceoryxLink {
     fn coordinator_alive(&self) -> bool {
         let name = coordinator_node_name(&self.run_id);
         let mut alive = false;
-        let _ = Node::<ipc::Service>::list(iceoryx2::config::Config::global_config(), |state| {
+        let _ = Node::<ipc::Service>::list(super::config(), |state| {
             if let NodeState::Alive(view) = &state
                 && view
                     .details()
@@ -34,30 +34,60 @@ impl WorkerLink for IceoryxLink {
     }
 }
 
-/// This process's worker end of run `run_id`.
-fn open(run_id: &str) -> Result<IceoryxLink, RemoteError> {
+/// How often a worker looks again for services its coordinator has not
+/// created yet (there is no iceoryx2 event for a service coming to be).
+const SERVICES_POLL: Duration = Duration::from_millis(50);
+
+/// This process's worker end of run `run_id`. The coordinator creates the
+/// services, sized for its run; a worker only opens them, waiting up to
+/// `timeout` for them to exist (a worker started by hand may come first);
+/// `None` if they did not appear.
+fn open(run_id: &str, timeout: Duration) -> Result<Option<IceoryxLink>, RemoteError> {
     let node = node(&worker_node_name(run_id, std::process::id()))?;
-    let services = Services::open(&node, run_id, peers(), false)?;
-    Ok(IceoryxLink::new(node, services, run_id, Cleanup::default()))
+    let began = Instant::now();
+    loop {
+        if let Opened::Ready(services) = Services::open(&node, run_id, Access::Join, false)? {
+            let link = IceoryxLink::new(node, services, run_id, Cleanup::default());
+            return Ok(Some(link));
+        }
+        if began.elapsed() > timeout {
+            return Ok(None);
+        }
+        std::thread::sleep(SERVICES_POLL);
+    }
 }
 
 /// Joins run `run_id` as a worker started by hand (see
-/// [`crate::transport::remote::worker::join`]).
+/// [`crate::transport::remote::worker::join`]); waits up to `join_timeout`
+/// in all for its coordinator.
 pub fn join_and_run_worker(
     run_id: &str,
     join_timeout: Duration,
     orphan_timeout: Duration,
 ) -> Result<WorkerExit, RemoteError> {
-    join(&open(run_id)?, run_id, join_timeout, orphan_timeout)
+    let began = Instant::now();
+    let Some(link) = open(run_id, join_timeout)? else {
+        return Err(RemoteError::Timeout {
+            what: format!("the services of run {run_id} (is its coordinator running?)"),
+            seconds: join_timeout.as_secs_f64(),
+        });
+    };
+    let left = join_timeout.saturating_sub(began.elapsed());
+    join(&link, run_id, left, orphan_timeout)
 }
 
 /// Runs worker `index` of run `run_id` (whose starts carry `secret`) until
-/// the coordinator stops it or has not been seen for `orphan_timeout`.
+/// the coordinator stops it or has not been seen for `orphan_timeout`
+/// (also when its services never appear: the coordinator that started it
+/// is gone).
 pub fn run_worker(
     run_id: &str,
     index: u32,
     secret: u64,
     orphan_timeout: Duration,
 ) -> Result<WorkerExit, RemoteError> {
-    serve(&open(run_id)?, index, secret, orphan_timeout)
+    match open(run_id, orphan_timeout)? {
+        Some(link) => serve(&link, index, secret, orphan_timeout),
+        None => Ok(WorkerExit::CoordinatorGone),
+    }
 }

@@ -162,7 +162,8 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         )?;
         let began = Instant::now();
         let mut ready = vec![false; self.workers as usize];
-        while ready.iter().any(|r| !r) {
+        let mut last_check = Instant::now();
+        loop {
             for m in self
                 .link
                 .drain::<WorkerMsg>(Channel::Result, "coordinator")?
@@ -174,7 +175,16 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     self.threads[worker as usize] = threads.clamp(1, 256);
                 }
             }
-            if ready.iter().all(|r| *r) {
+            // A worker that died while getting ready is not waited for: its
+            // islands go to the others from the first round on.
+            if last_check.elapsed() >= Duration::from_millis(200) {
+                last_check = Instant::now();
+                self.notice_dead_workers();
+                if self.alive().is_empty() {
+                    return Err(RemoteError::NoWorkers);
+                }
+            }
+            if self.alive().iter().all(|&w| ready[w as usize]) {
                 break;
             }
             if began.elapsed() > timeout {

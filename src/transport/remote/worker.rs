@@ -47,6 +47,7 @@ pub fn join<L: WorkerLink>(
     let nonce = join_nonce(pid);
     let began = Instant::now();
     let mut last_hello: Option<Instant> = None;
+    crate::fault::stall_if_named("worker-hello", None);
     loop {
         if last_hello.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
             link.send(Channel::Result, &WorkerMsg::Hello { pid, nonce })?;
@@ -210,6 +211,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
                 tables_file,
                 ..
             } => {
+                crate::fault::stall_if_named("worker-prepare", Some(self.index));
                 match self.prepare_workload(workload, tables_file.as_deref()) {
                     Ok(()) => self.link.send(
                         Channel::Result,

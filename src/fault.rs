@@ -1,0 +1,54 @@
+//! Fault injection for the end-to-end tests: a process started with
+//! `FUZZY_IRL_FAULT=<point>` (or `<point>:<worker index>`, for one worker
+//! only) stops for good at that named point of its work, after saying so on
+//! stderr with its pid (`fault: pid P stalls at POINT`). The test then
+//! kills it (SIGKILL) or stops it (SIGSTOP) by that pid, at exactly that
+//! phase, with no timing guesswork. Without the variable a point costs one
+//! environment lookup.
+//!
+//! The points: `worker-hello` (a worker started by hand, before its first
+//! hello), `worker-prepare` (a worker that received the prepare, before it
+//! answers ready).
+
+/// The environment variable naming the fault point.
+pub const FAULT_ENV: &str = "FUZZY_IRL_FAULT";
+
+/// Whether `spec` (the variable's value) names `point` for `worker`.
+fn matches(spec: &str, point: &str, worker: Option<u32>) -> bool {
+    match spec.split_once(':') {
+        None => spec == point,
+        Some((p, w)) => p == point && worker.is_some_and(|i| w.parse() == Ok(i)),
+    }
+}
+
+/// Stalls this process forever if [`FAULT_ENV`] names `point` (for
+/// `worker`, this process's worker index, if it has one).
+pub fn stall_if_named(point: &str, worker: Option<u32>) {
+    let Ok(spec) = std::env::var(FAULT_ENV) else {
+        return;
+    };
+    if !matches(&spec, point, worker) {
+        return;
+    }
+    eprintln!("fault: pid {} stalls at {point}", std::process::id());
+    loop {
+        std::thread::park();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::matches;
+
+    #[test]
+    fn a_fault_names_its_point_and_optionally_one_worker() {
+        assert!(matches("worker-prepare", "worker-prepare", Some(3)));
+        assert!(matches("worker-prepare", "worker-prepare", None));
+        assert!(matches("worker-prepare:1", "worker-prepare", Some(1)));
+        assert!(!matches("worker-prepare:1", "worker-prepare", Some(0)));
+        assert!(!matches("worker-prepare:1", "worker-prepare", None));
+        assert!(!matches("worker-prepare:x", "worker-prepare", Some(0)));
+        assert!(!matches("worker-hello", "worker-prepare", Some(0)));
+        assert!(!matches("", "worker-prepare", Some(0)));
+    }
+}
