@@ -301,21 +301,27 @@ fn spawn_logged(
     (guard, rx, log)
 }
 
-/// The pid after `marker` on the next line of `lines` that has it (the
-/// digits only: another process's output may run on after them on the
-/// same line); `None` after 30 s or when the log ends.
-fn wait_for_line(lines: &std::sync::mpsc::Receiver<String>, marker: &str) -> Option<u32> {
+/// The first `n` pids that follow `marker` in `lines`, however the lines
+/// run together (a progress bar or another process's output may share a
+/// line with one or more of them: every occurrence counts, digits only);
+/// `None` after 30 s or when the log ends first.
+fn wait_for_pids(
+    lines: &std::sync::mpsc::Receiver<String>,
+    marker: &str,
+    n: usize,
+) -> Option<Vec<u32>> {
     let began = Instant::now();
-    loop {
+    let mut pids = Vec::new();
+    while pids.len() < n {
         let left = Duration::from_secs(30).checked_sub(began.elapsed())?;
         let line = lines.recv_timeout(left).ok()?;
-        if let Some(pid) = line.split(marker).nth(1).and_then(|p| {
+        pids.extend(line.split(marker).skip(1).filter_map(|p| {
             let digits: String = p.chars().take_while(char::is_ascii_digit).collect();
             digits.parse::<u32>().ok()
-        }) {
-            return Some(pid);
-        }
+        }));
     }
+    pids.truncate(n);
+    Some(pids)
 }
 
 /// A running coordinator with 2 workers, after its first checkpoint: the
@@ -336,9 +342,7 @@ fn running_after_first_checkpoint(
     id: &str,
 ) -> (Guard, Vec<u32>, std::thread::JoinHandle<String>) {
     let (guard, lines, log) = spawn_logged(command);
-    let pids: Vec<u32> = (0..2)
-        .map(|_| wait_for_line(&lines, "is pid ").expect("the coordinator names its workers"))
-        .collect();
+    let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
     let start = Instant::now();
     while !out.join("checkpoint.bin").exists() {
         assert!(
@@ -499,7 +503,7 @@ fn a_worker_killed_while_preparing_does_not_hang_the_run() {
     let mut command = coordinator(&out, 2, &id, &["--delta", "0.9"]);
     command.env(fuzzy_irl::fault::FAULT_ENV, "worker-prepare:1");
     let (guard, lines, log) = spawn_logged(command);
-    let pid = wait_for_line(&lines, "fault: pid ").expect("worker 1 stalls in its prepare");
+    let pid = wait_for_pids(&lines, "fault: pid ", 1).expect("worker 1 stalls in its prepare")[0];
     let killed = Instant::now();
     finish_after_killing_pids((guard, log), &[pid], &out, &id, &clean);
     assert!(

@@ -353,6 +353,7 @@ impl Evaluator {
         kind: EvaluatorKind,
     ) -> Result<Self, FitnessError> {
         let mut eval = Self::skeleton(problem, delta, kind)?;
+        eval.problem.prepare_scoring();
         // Two passes over SF (a few nanoseconds each from the problem's
         // caches): every example's max, then the tables action by action,
         // each action's table filled and summed while it is in cache.

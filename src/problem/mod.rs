@@ -330,6 +330,13 @@ pub trait Problem: Sync {
         )
     }
 
+    /// Builds whatever caches scoring relies on, using every core. Called
+    /// before scoring in parallel (a cache built lazily inside a rayon
+    /// task could be asked for again by a task stolen while it is being
+    /// built); scoring without it must still work. The default does
+    /// nothing.
+    fn prepare_scoring(&self) {}
+
     /// SF of every example, in [`ExampleSet`] order, against one action
     /// (output grid indices), into `out`. The default calls
     /// [`Problem::score_grid`] per example; a problem may order its work

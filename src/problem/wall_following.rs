@@ -28,7 +28,13 @@
 //! velocity `v_max · max(w / (2·reference), corridor_velocity_floor)`.
 //!
 //! The motion does not depend on RD or DQ, so it is computed once per grid
-//! (orientation, LV, acceleration, angular velocity) and cached.
+//! (orientation, LV, acceleration, angular velocity) and cached: on every
+//! core by [`Problem::prepare_scoring`] before a score table is built, or
+//! on first use (a worker that maps its coordinator's tables builds it only
+//! when it first needs ASF; a refine worker, which drives the simulator,
+//! never does).
+
+use std::sync::OnceLock;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -107,17 +113,26 @@ pub struct WallFollowing {
     input_pos: [usize; 4],
     /// Positions of linear acceleration, angular velocity among the outputs.
     output_pos: [usize; 2],
-    /// [`Motion`] of every grid (orientation, LV, acceleration, angular
-    /// velocity), row-major in that order.
-    motions: Vec<Motion>,
-    /// [`Self::orientation_term`] of every motion, in the same order.
-    orientation_terms: Vec<f64>,
+    /// The motions of the grid, built on first use: a process that only
+    /// reads score tables computed elsewhere (a worker mapping its
+    /// coordinator's tables) never builds them.
+    motion_cache: OnceLock<MotionCache>,
     /// Grid steps of (orientation, LV, acceleration, angular velocity).
     motion_steps: [usize; 4],
     /// [`Situation`] of every grid (RD, DQ), row-major.
     situations: Vec<Situation>,
     /// Grid steps of (RD, DQ).
     situation_steps: [usize; 2],
+}
+
+/// Every grid motion with its orientation term.
+#[derive(Debug, Clone)]
+struct MotionCache {
+    /// [`Motion`] of every grid (orientation, LV, acceleration, angular
+    /// velocity), row-major in that order.
+    motions: Vec<Motion>,
+    /// [`WallFollowing::orientation_term`] of every motion, in the same order.
+    orientation_terms: Vec<f64>,
 }
 
 /// How the robot moves over the look-ahead, relative to a straight wall on
@@ -196,53 +211,12 @@ impl WallFollowing {
             model: model.clone(),
             input_pos,
             output_pos,
-            motions: Vec::new(),
-            orientation_terms: Vec::new(),
+            motion_cache: OnceLock::new(),
             motion_steps: [0; 4],
             situations: Vec::new(),
             situation_steps: [0; 2],
         };
-        // Row-major over (orientation, LV, acceleration, angular velocity),
-        // in parallel: each motion is a pure function of its four values.
-        let vars = p.motion_vars();
-        let steps = vars.map(Variable::steps);
-        let values: Vec<Vec<f64>> = vars
-            .iter()
-            .zip(steps)
-            .map(|(v, n)| (0..n as u16).map(|i| v.value(i)).collect())
-            .collect();
-        let total: usize = steps.iter().product();
-        let sines: Vec<Vec<f64>> = (0..steps[0] * steps[3])
-            .into_par_iter()
-            .map(|k| {
-                let (i, l) = (k / steps[3], k % steps[3]);
-                p.heading_sines(values[0][i] / TENTHS_DEG_PER_RAD, values[3][l])
-            })
-            .collect();
-        let motions = (0..total)
-            .into_par_iter()
-            .map(|mut k| {
-                let mut idx = [0usize; 4];
-                for d in (0..4).rev() {
-                    idx[d] = k % steps[d];
-                    k /= steps[d];
-                }
-                p.integrate(
-                    values[0][idx[0]] / TENTHS_DEG_PER_RAD,
-                    values[1][idx[1]],
-                    values[2][idx[2]],
-                    values[3][idx[3]],
-                    &sines[idx[0] * steps[3] + idx[3]],
-                )
-            })
-            .collect();
-        p.motions = motions;
-        p.orientation_terms = p
-            .motions
-            .iter()
-            .map(|m| p.orientation_term(m.theta_end_rad * TENTHS_DEG_PER_RAD))
-            .collect();
-        p.motion_steps = steps;
+        p.motion_steps = p.motion_vars().map(Variable::steps);
         let (rd, dq) = (&p.inputs[p.input_pos[0]], &p.inputs[p.input_pos[1]]);
         p.situation_steps = [rd.steps(), dq.steps()];
         p.situations = (0..rd.steps() as u16)
@@ -250,6 +224,64 @@ impl WallFollowing {
             .map(|(i, j)| p.situation(rd.value(i), dq.value(j)))
             .collect();
         p
+    }
+
+    /// The motion cache: built by [`Problem::prepare_scoring`] on every
+    /// core, or here, on this thread, on first use.
+    fn motions(&self) -> &MotionCache {
+        self.motion_cache
+            .get_or_init(|| self.build_motion_cache(false))
+    }
+
+    /// Every grid motion, row-major over (orientation, LV, acceleration,
+    /// angular velocity), on every core if `parallel` (each motion is a
+    /// pure function of its four values; the same bits either way).
+    fn build_motion_cache(&self, parallel: bool) -> MotionCache {
+        let vars = self.motion_vars();
+        let steps = self.motion_steps;
+        let values: Vec<Vec<f64>> = vars
+            .iter()
+            .zip(steps)
+            .map(|(v, n)| (0..n as u16).map(|i| v.value(i)).collect())
+            .collect();
+        let total: usize = steps.iter().product();
+        let sine = |k: usize| {
+            let (i, l) = (k / steps[3], k % steps[3]);
+            self.heading_sines(values[0][i] / TENTHS_DEG_PER_RAD, values[3][l])
+        };
+        let n_sines = steps[0] * steps[3];
+        let sines: Vec<Vec<f64>> = if parallel {
+            (0..n_sines).into_par_iter().map(sine).collect()
+        } else {
+            (0..n_sines).map(sine).collect()
+        };
+        let motion = |mut k: usize| {
+            let mut idx = [0usize; 4];
+            for d in (0..4).rev() {
+                idx[d] = k % steps[d];
+                k /= steps[d];
+            }
+            self.integrate(
+                values[0][idx[0]] / TENTHS_DEG_PER_RAD,
+                values[1][idx[1]],
+                values[2][idx[2]],
+                values[3][idx[3]],
+                &sines[idx[0] * steps[3] + idx[3]],
+            )
+        };
+        let motions: Vec<Motion> = if parallel {
+            (0..total).into_par_iter().map(motion).collect()
+        } else {
+            (0..total).map(motion).collect()
+        };
+        let orientation_terms = motions
+            .iter()
+            .map(|m| self.orientation_term(m.theta_end_rad * TENTHS_DEG_PER_RAD))
+            .collect();
+        MotionCache {
+            motions,
+            orientation_terms,
+        }
     }
 
     /// The variables a [`Motion`] depends on: orientation, LV, linear
@@ -273,7 +305,7 @@ impl WallFollowing {
             }
             index = index * var.steps() + usize::from(i);
         }
-        self.motions.get(index)
+        self.motions().motions.get(index)
     }
 
     /// The motion part of the prediction, which does not depend on RD or DQ:
@@ -478,9 +510,10 @@ impl WallFollowing {
         if ir < n_rd && iq < n_dq && io < n_or && il < n_lv && ia < n_acc && iw < n_om {
             let situation = &self.situations[ir * n_dq + iq];
             let m = ((io * n_lv + il) * n_acc + ia) * n_om + iw;
+            let cache = self.motions();
             self.score_with(
-                &self.predict_in(situation, &self.motions[m]),
-                self.orientation_terms[m],
+                &self.predict_in(situation, &cache.motions[m]),
+                cache.orientation_terms[m],
             )
         } else {
             let value = |vars: &[Variable], i: usize, pos: usize| vars[pos].value(i as u16);
@@ -498,6 +531,13 @@ impl WallFollowing {
 }
 
 impl Problem for WallFollowing {
+    fn prepare_scoring(&self) {
+        if self.motion_cache.get().is_none() {
+            // Another thread may set it first: the same bits either way.
+            let _ = self.motion_cache.set(self.build_motion_cache(true));
+        }
+    }
+
     fn score_grid(&self, example: &[u16], action: &[u16]) -> f64 {
         self.score_indices(example, action)
     }
@@ -526,10 +566,11 @@ impl Problem for WallFollowing {
             strides[j] = strides[j + 1] * dims[j + 1];
         }
         let [s_rd, s_dq, s_or, s_lv] = self.input_pos.map(|p| strides[p]);
+        let cache = self.motions();
         for io in 0..n_or {
             for il in 0..n_lv {
                 let m = ((io * n_lv + il) * n_acc + ia) * n_om + iw;
-                let (motion, a3) = (&self.motions[m], self.orientation_terms[m]);
+                let (motion, a3) = (&cache.motions[m], cache.orientation_terms[m]);
                 let base = io * s_or + il * s_lv;
                 for ir in 0..n_rd {
                     for iq in 0..n_dq {
@@ -682,7 +723,8 @@ mod tests {
 
     /// The motion cache (sines shared per (θ₀, ω)) holds, bit for bit, the
     /// motions of the definition, on the default model and on one that
-    /// turns until parallel.
+    /// turns until parallel; built on every core (round 0) or lazily on
+    /// one thread (round 1).
     #[test]
     fn the_motion_cache_is_the_definition_bit_for_bit() {
         let mut cfg = Config::embedded_default().unwrap();
@@ -692,6 +734,10 @@ mod tests {
                 cfg.forward_model.hold_acceleration = !cfg.forward_model.hold_acceleration;
             }
             let p = cfg.problem();
+            assert!(p.motion_cache.get().is_none(), "built before use");
+            if round == 0 {
+                p.prepare_scoring();
+            }
             let [or, lv, acc, om] = p.motion_vars();
             let mut k = 0;
             for i in 0..or.steps() as u16 {
@@ -716,7 +762,7 @@ mod tests {
                                 ]
                                 .map(f64::to_bits)
                             };
-                            assert_eq!(bits(&p.motions[k]), bits(&want), "motion {k}");
+                            assert_eq!(bits(&p.motions().motions[k]), bits(&want), "motion {k}");
                             k += 1;
                         }
                     }
