@@ -113,6 +113,20 @@ fn one_and_two_worker_processes_give_the_in_process_bytes() {
     assert_eq!(learn(&dir.path().join("w4"), 4, "same4"), in_process);
 }
 
+/// Over Zenoh on loopback (`--transport zenoh`: the coordinator a router
+/// on 127.0.0.1, its workers clients) the rule base is the in-process one.
+#[cfg(feature = "zenoh")]
+#[test]
+fn zenoh_workers_on_loopback_give_the_in_process_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let in_process = learn(&dir.path().join("w0"), 0, "zsame0");
+    for n in [1, 2] {
+        let out = dir.path().join(format!("z{n}"));
+        let got = learn_with(&out, n, &format!("zsame{n}"), &["--transport", "zenoh"]);
+        assert_eq!(got, in_process, "{n} worker(s) over zenoh");
+    }
+}
+
 #[test]
 fn two_runs_at_the_same_time_do_not_mix() {
     let dir = tempfile::tempdir().unwrap();

@@ -33,9 +33,32 @@ pub struct WorkerArgs {
     /// How long to wait for the workers to connect, s.
     #[arg(long, value_name = "S", default_value_t = CONNECT_TIMEOUT_S)]
     pub connect_timeout_s: f64,
+    /// How the workers are reached: `iceoryx2` (shared memory, this host
+    /// only) or `zenoh` (TCP: local workers over loopback, or workers
+    /// started by hand on other hosts, see `--listen`).
+    #[arg(long, value_enum, default_value_t = TransportKind::Iceoryx2)]
+    pub transport: TransportKind,
+    /// With `--transport zenoh`: the endpoint the coordinator listens on
+    /// for its workers (default `tcp/127.0.0.1:0`, loopback, any port), e.g.
+    /// `tcp/0.0.0.0:7447` for workers on other hosts.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Option<String>,
+    /// With `--transport zenoh`: a Zenoh configuration file (Zenoh's own
+    /// format: TLS, endpoints, lease); `--listen` is applied on top.
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
     /// Set by `fuzzy-irl coordinator`: wait for workers started by hand.
     #[arg(skip)]
     pub manual: bool,
+}
+
+/// The worker transports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TransportKind {
+    /// iceoryx2 shared memory: workers on this host.
+    Iceoryx2,
+    /// Zenoh over TCP: workers on this or other hosts.
+    Zenoh,
 }
 
 impl Default for WorkerArgs {
@@ -45,6 +68,9 @@ impl Default for WorkerArgs {
             worker_bin: None,
             run_id: None,
             connect_timeout_s: CONNECT_TIMEOUT_S,
+            transport: TransportKind::Iceoryx2,
+            listen: None,
+            zenoh_config: None,
             manual: false,
         }
     }
@@ -111,6 +137,7 @@ impl WorkerFlags {
             } else {
                 super::worker_bin(args.worker_bin.as_ref())?
             };
+            check_zenoh_flags(args)?;
             if !(args.connect_timeout_s.is_finite() && args.connect_timeout_s > 0.0) {
                 return Err(usage_msg(format!(
                     "--connect-timeout-s: expected a time > 0, got {}",
@@ -123,6 +150,40 @@ impl WorkerFlags {
                 args: args.clone(),
             }))
         }
+    }
+}
+
+/// Checks `--listen` and `--zenoh-config`: Zenoh's only, and parseable.
+#[cfg(feature = "iceoryx2")]
+fn check_zenoh_flags(args: &WorkerArgs) -> Result<(), Failure> {
+    if args.transport != TransportKind::Zenoh {
+        for (flag, given) in [
+            ("--listen", args.listen.is_some()),
+            ("--zenoh-config", args.zenoh_config.is_some()),
+        ] {
+            if given {
+                return Err(usage_msg(format!("{flag}: only with --transport zenoh")));
+            }
+        }
+        return Ok(());
+    }
+    #[cfg(not(feature = "zenoh"))]
+    {
+        Err(usage_msg(
+            "--transport zenoh: this fuzzy-irl was built without it (cargo feature `zenoh`)".into(),
+        ))
+    }
+    #[cfg(feature = "zenoh")]
+    {
+        use fuzzy_irl::transport::zenoh::{check_config_file, check_endpoint};
+        if let Some(e) = &args.listen {
+            check_endpoint(e).map_err(|why| usage_msg(format!("--listen {e}: {why}")))?;
+        }
+        if let Some(path) = &args.zenoh_config {
+            check_config_file(path)
+                .map_err(|why| usage_msg(format!("--zenoh-config {}: {why}", path.display())))?;
+        }
+        Ok(())
     }
 }
 
@@ -168,22 +229,24 @@ pub(super) fn with_workers(
     let args = run.args;
     let workload = learn_workload(run.config, args.evaluator);
     let tables_path = tables.as_ref().map(|t| t.path.display().to_string());
-    let (transport, mut workers) =
+    let (opened, mut workers) =
         Crew::open(&flags, workload, args.threads, args.quiet, tables_path)?;
     // Every worker is ready, with the tables mapped: the name can go (the
     // maps stay valid), so a coordinator killed later leaves no file.
     drop(tables);
     let quiet = args.quiet;
-    let transport = Fallback::new(
-        transport,
-        InProcess::new(run.eval, run.config),
-        move |why: &str| {
-            if !quiet {
-                eprintln!("coordinator: {why}; the islands now run in the coordinator");
-            }
-        },
-    );
-    let result = super::learn::drive(run, transport);
+    let result = on_transport!(opened, transport => {
+        let transport = Fallback::new(
+            transport,
+            InProcess::new(run.eval, run.config),
+            move |why: &str| {
+                if !quiet {
+                    eprintln!("coordinator: {why}; the islands now run in the coordinator");
+                }
+            },
+        );
+        super::learn::drive(run, transport)
+    });
     workers.finish();
     result
 }
@@ -281,20 +344,135 @@ impl Drop for TablesFile {
 #[cfg(feature = "iceoryx2")]
 pub(super) struct Crew;
 
+/// A run's worker transport, opened, its workers ready.
+#[cfg(feature = "iceoryx2")]
+pub(super) enum Opened {
+    /// Over iceoryx2.
+    Iceoryx(Box<fuzzy_irl::transport::iceoryx::IceoryxTransport>),
+    /// Over Zenoh.
+    #[cfg(feature = "zenoh")]
+    Zenoh(Box<fuzzy_irl::transport::zenoh::ZenohTransport>),
+}
+
+/// Evaluates `$body` with `$t` bound to the transport inside `$opened`
+/// (each backend is its own type; the code on top is generic).
+#[cfg(feature = "iceoryx2")]
+macro_rules! on_transport {
+    ($opened:expr, $t:ident => $body:expr) => {
+        match $opened {
+            super::coordinator::Opened::Iceoryx($t) => {
+                let $t = *$t;
+                $body
+            }
+            #[cfg(feature = "zenoh")]
+            super::coordinator::Opened::Zenoh($t) => {
+                let $t = *$t;
+                $body
+            }
+        }
+    };
+}
+#[cfg(feature = "iceoryx2")]
+pub(super) use on_transport;
+
 #[cfg(feature = "iceoryx2")]
 impl Crew {
-    /// Opens the services, starts (or admits) the workers and has them
-    /// get ready for `workload`. `threads` per worker (default: the cores
-    /// shared out).
+    /// Opens the run's transport, starts (or admits) the workers and has
+    /// them get ready for `workload`. `threads` per worker (default: the
+    /// cores shared out).
     pub(super) fn open(
         flags: &WorkerFlags,
         workload: fuzzy_irl::transport::messages::Workload,
         threads: Option<usize>,
         quiet: bool,
         tables_file: Option<String>,
+    ) -> Result<(Opened, fuzzy_irl::transport::supervise::WorkerProcesses), Failure> {
+        use anyhow::Context;
+        use fuzzy_irl::transport::iceoryx::IceoryxTransport;
+        use fuzzy_irl::transport::supervise::run_secret;
+
+        let args = &flags.args;
+        let run_id = &flags.run_id;
+        let secret = run_secret(run_id);
+        match args.transport {
+            TransportKind::Iceoryx2 => {
+                let transport = IceoryxTransport::open(run_id, args.workers, workload, secret)
+                    .context("cannot open the iceoryx2 services")?;
+                let stale = transport.stale_cleanup();
+                if !quiet && stale.removed + stale.failed > 0 {
+                    eprintln!(
+                        "coordinator: removed the resources of {} dead iceoryx2 node(s) of crashed runs ({} could not be removed)",
+                        stale.removed, stale.failed
+                    );
+                }
+                let (t, w) =
+                    Self::ready(flags, transport, secret, threads, quiet, tables_file, &[])?;
+                Ok((Opened::Iceoryx(Box::new(t)), w))
+            }
+            #[cfg(feature = "zenoh")]
+            TransportKind::Zenoh => {
+                use fuzzy_irl::transport::zenoh::{
+                    ZenohEndpoint, ZenohTransport, listen_endpoints,
+                };
+                let (listen, connect) = match (&args.listen, &args.zenoh_config) {
+                    // The file says where to listen.
+                    (None, Some(_)) => (None, None),
+                    (given, _) => {
+                        let (l, c) = listen_endpoints(given.as_deref())
+                            .map_err(|e| usage_msg(format!("--listen: {e}")))?;
+                        (Some(l), Some(c))
+                    }
+                };
+                let at = ZenohEndpoint {
+                    endpoint: listen.clone(),
+                    config_file: args.zenoh_config.clone(),
+                };
+                let transport =
+                    ZenohTransport::open_zenoh(run_id, &at, args.workers, workload, secret)
+                        .context("cannot open the Zenoh session")?;
+                if let Some(l) = &listen
+                    && (!quiet || args.manual)
+                {
+                    eprintln!("coordinator: listening on {l}");
+                }
+                let mut extra = vec!["--transport".to_string(), "zenoh".to_string()];
+                if let Some(c) = &connect {
+                    extra.extend(["--connect".to_string(), c.clone()]);
+                }
+                if let Some(f) = &args.zenoh_config {
+                    extra.extend(["--zenoh-config".to_string(), f.display().to_string()]);
+                }
+                let (t, w) = Self::ready(
+                    flags,
+                    transport,
+                    secret,
+                    threads,
+                    quiet,
+                    tables_file,
+                    &extra,
+                )?;
+                Ok((Opened::Zenoh(Box::new(t)), w))
+            }
+            #[cfg(not(feature = "zenoh"))]
+            TransportKind::Zenoh => Err(usage_msg(
+                "--transport zenoh: this fuzzy-irl was built without it".into(),
+            )),
+        }
+    }
+
+    /// Starts (or admits) the workers of an opened `transport`, each
+    /// started with `extra` arguments, and has them get ready.
+    fn ready<L: fuzzy_irl::transport::remote::CoordinatorLink>(
+        flags: &WorkerFlags,
+        mut transport: fuzzy_irl::transport::remote::RemoteTransport<L>,
+        secret: u64,
+        threads: Option<usize>,
+        quiet: bool,
+        tables_file: Option<String>,
+        extra: &[String],
     ) -> Result<
         (
-            fuzzy_irl::transport::iceoryx::IceoryxTransport,
+            fuzzy_irl::transport::remote::RemoteTransport<L>,
             fuzzy_irl::transport::supervise::WorkerProcesses,
         ),
         Failure,
@@ -302,32 +480,22 @@ impl Crew {
         use std::time::Duration;
 
         use anyhow::Context;
-        use fuzzy_irl::transport::iceoryx::IceoryxTransport;
-        use fuzzy_irl::transport::supervise::{WorkerProcesses, run_secret};
+        use fuzzy_irl::transport::supervise::WorkerProcesses;
 
         let args = &flags.args;
         let run_id = &flags.run_id;
-        let secret = run_secret(run_id);
-        let mut transport = IceoryxTransport::open(run_id, args.workers, workload, secret)
-            .context("cannot open the iceoryx2 services")?;
-        let stale = transport.stale_cleanup();
-        if !quiet && stale.removed + stale.failed > 0 {
-            eprintln!(
-                "coordinator: removed the resources of {} dead iceoryx2 node(s) of crashed runs ({} could not be removed)",
-                stale.removed, stale.failed
-            );
-        }
         let workers = if args.manual {
             eprintln!(
-                "coordinator: run {run_id} waiting for {} worker(s): start each with `fuzzy-irl-worker --run-id {run_id}`",
-                args.workers
+                "coordinator: run {run_id} waiting for {} worker(s): start each with `fuzzy-irl-worker --run-id {run_id}{}`",
+                args.workers,
+                extra.iter().map(|a| format!(" {a}")).collect::<String>()
             );
             transport
                 .admit_workers(Duration::from_secs_f64(args.connect_timeout_s))
                 .context("the workers did not join")?;
             WorkerProcesses::none()
         } else {
-            start_workers(flags, threads, quiet, secret, &mut transport)?
+            start_workers(flags, threads, quiet, secret, extra, &mut transport)?
         };
         transport.set_tables_file(tables_file);
         transport
@@ -349,12 +517,13 @@ pub(super) fn worker_threads(threads: Option<usize>, workers: u32) -> usize {
 /// Starts the `--workers` worker processes of the run and waits until
 /// they all listen.
 #[cfg(feature = "iceoryx2")]
-fn start_workers(
+fn start_workers<L: fuzzy_irl::transport::remote::CoordinatorLink>(
     flags: &WorkerFlags,
     threads: Option<usize>,
     quiet: bool,
     secret: u64,
-    transport: &mut fuzzy_irl::transport::iceoryx::IceoryxTransport,
+    extra: &[String],
+    transport: &mut fuzzy_irl::transport::remote::RemoteTransport<L>,
 ) -> Result<fuzzy_irl::transport::supervise::WorkerProcesses, Failure> {
     use fuzzy_irl::transport::supervise::{WorkerLaunch, WorkerProcesses};
 
@@ -375,6 +544,7 @@ fn start_workers(
         threads,
         quiet,
         secret,
+        extra,
     };
     let mut started = WorkerProcesses::start(&launch, |i, pid| {
         if !quiet {

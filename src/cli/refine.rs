@@ -312,19 +312,22 @@ impl Run<'_> {
 
         let workload = Workload::Refine(Box::new(self.job.clone()));
         let quiet = self.args.quiet;
-        let (transport, mut workers) =
+        let (opened, mut workers) =
             super::coordinator::Crew::open(flags, workload, self.args.threads, quiet, None)?;
-        let mut pool = FallbackPool::new(transport, InProcessPool, |why: &str| {
-            if !quiet {
-                eprintln!("coordinator: {why}; the rule bases are now driven in the coordinator");
+        let result = super::coordinator::on_transport!(opened, transport => {
+            let mut pool = FallbackPool::new(transport, InProcessPool, |why: &str| {
+                if !quiet {
+                    eprintln!("coordinator: {why}; the rule bases are now driven in the coordinator");
+                }
+            });
+            let result = self.drive(state, &mut pool);
+            if let Some(t) = pool.first()
+                && let Err(e) = t.stop()
+            {
+                eprintln!("warning: could not tell the workers to stop: {e}");
             }
+            result
         });
-        let result = self.drive(state, &mut pool);
-        if let Some(t) = pool.first()
-            && let Err(e) = t.stop()
-        {
-            eprintln!("warning: could not tell the workers to stop: {e}");
-        }
         workers.finish();
         result
     }

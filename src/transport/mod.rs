@@ -22,6 +22,8 @@ pub mod in_process;
 pub mod messages;
 pub mod remote;
 pub mod supervise;
+#[cfg(feature = "zenoh")]
+pub mod zenoh;
 
 use crate::ga::archipelago::IslandResult;
 

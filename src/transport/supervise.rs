@@ -103,6 +103,8 @@ pub struct WorkerLaunch<'a> {
     pub quiet: bool,
     /// The run's secret (handed over in [`SECRET_ENV`]).
     pub secret: u64,
+    /// More arguments for every worker (its transport's flags).
+    pub extra: &'a [String],
 }
 
 /// Worker processes of one run, killed (and reaped) if still running when
@@ -136,6 +138,7 @@ impl WorkerProcesses {
                 } else {
                     &[][..]
                 })
+                .args(launch.extra)
                 .env(SECRET_ENV, launch.secret.to_string())
                 .spawn()
                 .map_err(|source| SuperviseError::Spawn {

@@ -1,7 +1,8 @@
 //! `fuzzy-irl-worker`: a worker process of the island model. It joins the
 //! run named by `--run-id`, runs the islands the coordinator assigns it,
-//! exchanges migrants with the other workers over iceoryx2, and exits when
-//! the coordinator says stop or disappears.
+//! exchanges migrants with the other workers over iceoryx2 (or Zenoh:
+//! `--transport zenoh`), and exits when the coordinator says stop or
+//! disappears.
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -10,6 +11,7 @@ use clap::Parser;
 use fuzzy_irl::transport::iceoryx::{WorkerExit, join_and_run_worker, run_worker};
 use fuzzy_irl::transport::messages::check_run_id;
 use fuzzy_irl::transport::supervise::SECRET_ENV;
+use fuzzy_irl::transport::zenoh::{ZenohEndpoint, check_config_file, check_endpoint};
 
 /// A worker of a `fuzzy-irl learn --workers N` run.
 #[derive(Debug, Parser)]
@@ -38,6 +40,27 @@ struct Args {
     /// Print nothing but errors.
     #[arg(long)]
     quiet: bool,
+    /// How to reach the coordinator: `iceoryx2` (shared memory, same
+    /// host) or `zenoh` (TCP, with `--connect`).
+    #[arg(long, value_enum, default_value_t = Transport::Iceoryx2)]
+    transport: Transport,
+    /// With `--transport zenoh`: the coordinator's endpoint, e.g.
+    /// `tcp/10.0.0.1:7447`.
+    #[arg(long, value_name = "ENDPOINT")]
+    connect: Option<String>,
+    /// With `--transport zenoh`: a Zenoh configuration file (Zenoh's own
+    /// format); `--connect` is applied on top.
+    #[arg(long, value_name = "FILE")]
+    zenoh_config: Option<std::path::PathBuf>,
+}
+
+/// The worker transports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Transport {
+    /// iceoryx2 shared memory: the coordinator on this host.
+    Iceoryx2,
+    /// Zenoh over TCP: the coordinator on this or another host.
+    Zenoh,
 }
 
 fn main() -> ExitCode {
@@ -52,6 +75,32 @@ fn main() -> ExitCode {
         eprintln!(
             "error: --index: expected 0 <= index < workers, got index {index} of {workers} workers"
         );
+        return ExitCode::from(2);
+    }
+    if args.transport == Transport::Zenoh {
+        match &args.connect {
+            None if args.zenoh_config.is_none() => {
+                eprintln!(
+                    "error: --transport zenoh: expected --connect ENDPOINT (or --zenoh-config FILE)"
+                );
+                return ExitCode::from(2);
+            }
+            Some(e) => {
+                if let Err(why) = check_endpoint(e) {
+                    eprintln!("error: --connect {e}: {why}");
+                    return ExitCode::from(2);
+                }
+            }
+            None => {}
+        }
+        if let Some(path) = &args.zenoh_config
+            && let Err(why) = check_config_file(path)
+        {
+            eprintln!("error: --zenoh-config {}: {why}", path.display());
+            return ExitCode::from(2);
+        }
+    } else if args.connect.is_some() || args.zenoh_config.is_some() {
+        eprintln!("error: --connect and --zenoh-config go with --transport zenoh");
         return ExitCode::from(2);
     }
     if !(args.join_timeout_s.is_finite() && args.join_timeout_s > 0.0) {
@@ -110,13 +159,23 @@ fn main() -> ExitCode {
             ),
         }
     }
-    let outcome = match args.index {
-        Some(index) => run_worker(&args.run_id, index, secret, orphan),
-        None => join_and_run_worker(
-            &args.run_id,
-            Duration::from_secs_f64(args.join_timeout_s),
-            orphan,
-        ),
+    let join_timeout = Duration::from_secs_f64(args.join_timeout_s);
+    let outcome = match args.transport {
+        Transport::Iceoryx2 => match args.index {
+            Some(index) => run_worker(&args.run_id, index, secret, orphan),
+            None => join_and_run_worker(&args.run_id, join_timeout, orphan),
+        },
+        Transport::Zenoh => {
+            use fuzzy_irl::transport::zenoh as z;
+            let at = ZenohEndpoint {
+                endpoint: args.connect.clone(),
+                config_file: args.zenoh_config.clone(),
+            };
+            match args.index {
+                Some(index) => z::run_worker(&args.run_id, &at, index, secret, orphan),
+                None => z::join_and_run_worker(&args.run_id, &at, join_timeout, orphan),
+            }
+        }
     };
     match outcome {
         Ok(exit) => {

@@ -11,7 +11,7 @@ use super::channel::{Access, Opened, Services, node};
 use super::cleanup::{Cleanup, worker_node_name};
 use super::coordinator::coordinator_node_name;
 use super::link::IceoryxLink;
-use crate::transport::remote::worker::{WorkerExit, join, serve};
+use crate::transport::remote::worker::{WorkerExit, open_and_join, serve};
 use crate::transport::remote::{RemoteError, WorkerLink};
 
 impl WorkerLink for IceoryxLink {
@@ -65,15 +65,13 @@ pub fn join_and_run_worker(
     join_timeout: Duration,
     orphan_timeout: Duration,
 ) -> Result<WorkerExit, RemoteError> {
-    let began = Instant::now();
-    let Some(link) = open(run_id, join_timeout)? else {
-        return Err(RemoteError::Timeout {
-            what: format!("the services of run {run_id} (is its coordinator running?)"),
-            seconds: join_timeout.as_secs_f64(),
-        });
-    };
-    let left = join_timeout.saturating_sub(began.elapsed());
-    join(&link, run_id, left, orphan_timeout)
+    open_and_join(
+        |timeout| open(run_id, timeout),
+        run_id,
+        &format!("the services of run {run_id} (is its coordinator running?)"),
+        join_timeout,
+        orphan_timeout,
+    )
 }
 
 /// Runs worker `index` of run `run_id` (whose starts carry `secret`) until

@@ -32,6 +32,28 @@ pub enum WorkerExit {
     CoordinatorGone,
 }
 
+/// Opens a worker's link with `open` (given how long it may wait for the
+/// coordinator to be reachable; `None` if it never was, then `unreachable`
+/// names what was awaited) and joins as [`join`] within what is left of
+/// `join_timeout`.
+pub fn open_and_join<L: WorkerLink>(
+    open: impl FnOnce(Duration) -> Result<Option<L>, RemoteError>,
+    run: &str,
+    unreachable: &str,
+    join_timeout: Duration,
+    orphan_timeout: Duration,
+) -> Result<WorkerExit, RemoteError> {
+    let began = Instant::now();
+    let Some(link) = open(join_timeout)? else {
+        return Err(RemoteError::Timeout {
+            what: unreachable.to_string(),
+            seconds: join_timeout.as_secs_f64(),
+        });
+    };
+    let left = join_timeout.saturating_sub(began.elapsed());
+    join(&link, run, left, orphan_timeout)
+}
+
 /// Joins a run as a worker started by hand: says hello (again every
 /// second) with this process's id until the coordinator admits it, then
 /// works as [`serve`] with the index, worker count and secret it was

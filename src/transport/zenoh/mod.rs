@@ -1,0 +1,425 @@
+//! The island model across hosts over Zenoh (cargo feature `zenoh`, on by
+//! default): the same generic protocol as iceoryx2
+//! ([`crate::transport::remote`]), carried over TCP.
+//!
+//! # Shape
+//! A star, as Zenoh's own notes advise since peers stopped relaying for
+//! each other (1.9): the coordinator's session is a `router` listening on
+//! one endpoint, every worker's session a `client` connected to it;
+//! multicast scouting is off, so nothing joins by accident. Every key
+//! starts with `fuzzy-irl/<run id>/`, so two runs never see each other's
+//! messages:
+//! - `…/coord`, `…/migrate`, `…/result`: the three channels, one byte
+//!   payload (the bincode message) per sample; every publisher blocks
+//!   rather than drops under congestion, and is express (no batching);
+//! - `…/alive/coordinator`, `…/alive/worker/<pid>`: liveliness tokens.
+//!   A process's token vanishes when its session ends: at once when it is
+//!   killed (its TCP socket closes), at the lease's end when the link is
+//!   cut. That is how each side sees the other die.
+//!
+//! `--zenoh-config FILE` gives Zenoh's own configuration (TLS, other
+//! endpoints, lease); the role's mode, and the `--listen`/`--connect`
+//! endpoint when given, are set on top of it.
+
+use std::collections::{HashSet, VecDeque};
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::CongestionControl;
+use zenoh::sample::{Sample, SampleKind};
+use zenoh::{Config, Session, Wait};
+
+use crate::transport::messages::Workload;
+use crate::transport::remote::worker::{WorkerExit, open_and_join, serve};
+use crate::transport::remote::{
+    Channel, CoordinatorLink, Link, RemoteError, RemoteTransport, WorkerLink,
+};
+
+/// The coordinator's side over Zenoh.
+pub type ZenohTransport = RemoteTransport<ZenohLink>;
+
+/// Samples a subscriber queues before Zenoh waits for the process to take
+/// them (back-pressure, not loss).
+const QUEUE: usize = 4096;
+
+/// The default endpoint of a coordinator with local workers: loopback, a
+/// port the system picks.
+pub const LOOPBACK: &str = "tcp/127.0.0.1:0";
+
+/// How often a worker tries again to reach a coordinator that is not there
+/// yet.
+const CONNECT_RETRY: Duration = Duration::from_millis(200);
+
+fn zerr(e: impl std::fmt::Display) -> RemoteError {
+    RemoteError::Link(format!("zenoh: {e}"))
+}
+
+/// Key prefix of run `run_id`.
+pub fn prefix(run_id: &str) -> String {
+    format!("fuzzy-irl/{run_id}")
+}
+
+/// Where a process's session connects.
+#[derive(Debug, Clone, Default)]
+pub struct ZenohEndpoint {
+    /// The coordinator's listen endpoint, or the worker's connect endpoint
+    /// (Zenoh's locator syntax, `tcp/HOST:PORT`).
+    pub endpoint: Option<String>,
+    /// A Zenoh configuration file to start from.
+    pub config_file: Option<std::path::PathBuf>,
+}
+
+/// Checks an endpoint's syntax (`tcp/HOST:PORT`), for the CLI's flags.
+pub fn check_endpoint(endpoint: &str) -> Result<(), String> {
+    endpoint
+        .parse::<zenoh::config::EndPoint>()
+        .map(|_| ())
+        .map_err(|e| format!("expected an endpoint such as tcp/10.0.0.1:7447: {e}"))
+}
+
+/// Checks that Zenoh accepts a configuration file, for the CLI's flags.
+pub fn check_config_file(path: &Path) -> Result<(), String> {
+    Config::from_file(path)
+        .map(|_| ())
+        .map_err(|e| e.to_string())
+}
+
+/// The session configuration of a coordinator (`router`, listening) or a
+/// worker (`client`, connecting).
+fn session_config(coordinator: bool, at: &ZenohEndpoint) -> Result<Config, RemoteError> {
+    let mut c = match &at.config_file {
+        Some(path) => Config::from_file(path)
+            .map_err(|e| RemoteError::Setup(format!("{}: {e}", path.display())))?,
+        None => {
+            let mut c = Config::default();
+            c.insert_json5("scouting/multicast/enabled", "false")
+                .map_err(zerr)?;
+            c
+        }
+    };
+    let mode = if coordinator { "router" } else { "client" };
+    c.insert_json5("mode", &format!("\"{mode}\""))
+        .map_err(zerr)?;
+    if let Some(e) = &at.endpoint {
+        check_endpoint(e).map_err(RemoteError::Setup)?;
+        let key = if coordinator {
+            "listen/endpoints"
+        } else {
+            "connect/endpoints"
+        };
+        c.insert_json5(key, &format!("[\"{e}\"]")).map_err(zerr)?;
+    }
+    Ok(c)
+}
+
+/// One channel's ends in this process.
+struct Port {
+    publisher: Option<Publisher<'static>>,
+    subscriber: Option<Subscriber<FifoChannelHandler<Sample>>>,
+    /// Samples taken off the subscriber while waiting, not yet received.
+    pending: Mutex<VecDeque<Vec<u8>>>,
+}
+
+impl Port {
+    fn open(
+        session: &Session,
+        key: String,
+        publish: bool,
+        listen: bool,
+    ) -> Result<Self, RemoteError> {
+        let publisher = if publish {
+            Some(
+                session
+                    .declare_publisher(key.clone())
+                    .congestion_control(CongestionControl::Block)
+                    .express(true)
+                    .wait()
+                    .map_err(zerr)?,
+            )
+        } else {
+            None
+        };
+        let subscriber = if listen {
+            Some(
+                session
+                    .declare_subscriber(key)
+                    .with(zenoh::handlers::FifoChannel::new(QUEUE))
+                    .wait()
+                    .map_err(zerr)?,
+            )
+        } else {
+            None
+        };
+        Ok(Self {
+            publisher,
+            subscriber,
+            pending: Mutex::new(VecDeque::new()),
+        })
+    }
+}
+
+/// One process's Zenoh session and its ends of the run's channels.
+pub struct ZenohLink {
+    session: Session,
+    ports: [Port; 3],
+    /// The liveliness keys present now (`alive/...` suffixes).
+    alive: Arc<Mutex<HashSet<String>>>,
+    _token: LivelinessToken,
+    _watch: Subscriber<()>,
+    run_id: String,
+}
+
+impl std::fmt::Debug for ZenohLink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ZenohLink")
+            .field("run_id", &self.run_id)
+            .field("zid", &self.session.zid())
+            .finish_non_exhaustive()
+    }
+}
+
+fn index(channel: Channel) -> usize {
+    match channel {
+        Channel::Coord => 0,
+        Channel::Migrate => 1,
+        Channel::Result => 2,
+    }
+}
+
+impl ZenohLink {
+    /// Opens this process's end of run `run_id` on `session`.
+    fn new(session: Session, run_id: &str, coordinator: bool) -> Result<Self, RemoteError> {
+        let p = prefix(run_id);
+        let worker = !coordinator;
+        let port = |name: &str, publish, listen| {
+            Port::open(&session, format!("{p}/{name}"), publish, listen)
+        };
+        let ports = [
+            port("coord", coordinator, worker)?,
+            port("migrate", worker, worker)?,
+            port("result", worker, coordinator)?,
+        ];
+        let alive: Arc<Mutex<HashSet<String>>> = Arc::default();
+        let seen = alive.clone();
+        let alive_prefix = format!("{p}/alive/");
+        let watch = session
+            .liveliness()
+            .declare_subscriber(format!("{p}/alive/**"))
+            .history(true)
+            .callback(move |s: Sample| {
+                let Some(name) = s.key_expr().as_str().strip_prefix(&alive_prefix) else {
+                    return;
+                };
+                if let Ok(mut set) = seen.lock() {
+                    match s.kind() {
+                        SampleKind::Put => set.insert(name.to_string()),
+                        SampleKind::Delete => set.remove(name),
+                    };
+                }
+            })
+            .wait()
+            .map_err(zerr)?;
+        let me = if coordinator {
+            "coordinator".to_string()
+        } else {
+            format!("worker/{}", std::process::id())
+        };
+        let token = session
+            .liveliness()
+            .declare_token(format!("{p}/alive/{me}"))
+            .wait()
+            .map_err(zerr)?;
+        Ok(Self {
+            session,
+            ports,
+            alive,
+            _token: token,
+            _watch: watch,
+            run_id: run_id.to_string(),
+        })
+    }
+
+    fn alive_names(&self) -> HashSet<String> {
+        self.alive.lock().map(|s| s.clone()).unwrap_or_default()
+    }
+}
+
+impl Link for ZenohLink {
+    fn send_bytes(&self, channel: Channel, bytes: &[u8]) -> Result<(), RemoteError> {
+        let Some(publisher) = &self.ports[index(channel)].publisher else {
+            return Err(RemoteError::Message(
+                "this process does not send on this channel".into(),
+            ));
+        };
+        publisher.put(bytes.to_vec()).wait().map_err(zerr)
+    }
+
+    fn receive_bytes(&self, channel: Channel) -> Result<Vec<Vec<u8>>, RemoteError> {
+        let port = &self.ports[index(channel)];
+        let mut out: Vec<Vec<u8>> = port
+            .pending
+            .lock()
+            .map(|mut q| q.drain(..).collect())
+            .unwrap_or_default();
+        if let Some(sub) = &port.subscriber {
+            while let Some(s) = sub.try_recv().map_err(zerr)? {
+                out.push(s.payload().to_bytes().into_owned());
+            }
+        }
+        Ok(out)
+    }
+
+    fn wait(&self, channel: Channel, timeout: Duration) -> Result<(), RemoteError> {
+        let port = &self.ports[index(channel)];
+        let Some(sub) = &port.subscriber else {
+            return Ok(());
+        };
+        if port.pending.lock().is_ok_and(|q| !q.is_empty()) {
+            return Ok(());
+        }
+        if let Some(s) = sub.recv_timeout(timeout).map_err(zerr)?
+            && let Ok(mut q) = port.pending.lock()
+        {
+            q.push_back(s.payload().to_bytes().into_owned());
+        }
+        Ok(())
+    }
+}
+
+impl CoordinatorLink for ZenohLink {
+    fn connected_workers(&self) -> usize {
+        self.alive_names()
+            .iter()
+            .filter(|n| n.starts_with("worker/"))
+            .count()
+    }
+
+    fn workers_alive(&self, pids: &[u32]) -> Vec<bool> {
+        let alive = self.alive_names();
+        pids.iter()
+            .map(|pid| alive.contains(&format!("worker/{pid}")))
+            .collect()
+    }
+}
+
+impl WorkerLink for ZenohLink {
+    fn coordinator_alive(&self) -> bool {
+        self.alive_names().contains("coordinator")
+    }
+}
+
+/// Where a coordinator listens and where local workers connect to it:
+/// `listen` (`tcp/HOST:PORT`, default [`LOOPBACK`]) with a port of 0
+/// replaced by a free one (the system picks it now: Zenoh does not report
+/// the port it was given), and for the workers the same address, with a
+/// wildcard host (`0.0.0.0`, `[::]`) replaced by loopback.
+pub fn listen_endpoints(listen: Option<&str>) -> Result<(String, String), RemoteError> {
+    let listen = listen.unwrap_or(LOOPBACK);
+    check_endpoint(listen).map_err(RemoteError::Setup)?;
+    let Some(addr) = listen.strip_prefix("tcp/") else {
+        // Another protocol: used as given, workers connect to the same.
+        return Ok((listen.to_string(), listen.to_string()));
+    };
+    let (host, port) = addr
+        .rsplit_once(':')
+        .ok_or_else(|| RemoteError::Setup(format!("{listen}: expected tcp/HOST:PORT")))?;
+    let port: u16 = if port == "0" {
+        let bound = std::net::TcpListener::bind(format!(
+            "{}:0",
+            host.trim_start_matches('[').trim_end_matches(']')
+        ))
+        .map_err(|e| RemoteError::Setup(format!("{listen}: cannot find a free port: {e}")))?;
+        bound
+            .local_addr()
+            .map_err(|e| RemoteError::Setup(format!("{listen}: {e}")))?
+            .port()
+    } else {
+        port.parse()
+            .map_err(|_| RemoteError::Setup(format!("{listen}: expected a port number")))?
+    };
+    let local = match host {
+        "0.0.0.0" => "127.0.0.1",
+        "[::]" => "[::1]",
+        h => h,
+    };
+    Ok((format!("tcp/{host}:{port}"), format!("tcp/{local}:{port}")))
+}
+
+impl RemoteTransport<ZenohLink> {
+    /// Opens run `run_id`'s channels as coordinator for `workers` workers
+    /// working on `workload`, listening at `at` (its endpoint is used as
+    /// given: see [`listen_endpoints`]).
+    pub fn open_zenoh(
+        run_id: &str,
+        at: &ZenohEndpoint,
+        workers: u32,
+        workload: Workload,
+        secret: u64,
+    ) -> Result<Self, RemoteError> {
+        let session = zenoh::open(session_config(true, at)?)
+            .wait()
+            .map_err(|e| RemoteError::Setup(format!("cannot open the Zenoh session: {e}")))?;
+        let link = ZenohLink::new(session, run_id, true)?;
+        Ok(RemoteTransport::new(link, workers, workload, secret))
+    }
+}
+
+/// This worker's end of run `run_id`, connected at `at`, retrying until
+/// `timeout` while the coordinator is not there yet; `None` if it never
+/// was.
+fn open_worker(
+    run_id: &str,
+    at: &ZenohEndpoint,
+    timeout: Duration,
+) -> Result<Option<ZenohLink>, RemoteError> {
+    let config = session_config(false, at)?;
+    let began = Instant::now();
+    loop {
+        match zenoh::open(config.clone()).wait() {
+            Ok(session) => return ZenohLink::new(session, run_id, false).map(Some),
+            Err(e) if began.elapsed() > timeout => {
+                eprintln!("fuzzy-irl-worker: cannot reach the coordinator: {e}");
+                return Ok(None);
+            }
+            Err(_) => std::thread::sleep(CONNECT_RETRY),
+        }
+    }
+}
+
+/// Joins run `run_id` over Zenoh as a worker started by hand, connected at
+/// `at` (see [`crate::transport::remote::worker::join`]); waits up to
+/// `join_timeout` in all for its coordinator.
+pub fn join_and_run_worker(
+    run_id: &str,
+    at: &ZenohEndpoint,
+    join_timeout: Duration,
+    orphan_timeout: Duration,
+) -> Result<WorkerExit, RemoteError> {
+    open_and_join(
+        |timeout| open_worker(run_id, at, timeout),
+        run_id,
+        &format!("a coordinator of run {run_id} to reach"),
+        join_timeout,
+        orphan_timeout,
+    )
+}
+
+/// Runs worker `index` of run `run_id` over Zenoh, connected at `at`,
+/// until the coordinator stops it or has not been seen for
+/// `orphan_timeout` (also when it cannot be reached at all).
+pub fn run_worker(
+    run_id: &str,
+    at: &ZenohEndpoint,
+    index: u32,
+    secret: u64,
+    orphan_timeout: Duration,
+) -> Result<WorkerExit, RemoteError> {
+    match open_worker(run_id, at, orphan_timeout)? {
+        Some(link) => serve(&link, index, secret, orphan_timeout),
+        None => Ok(WorkerExit::CoordinatorGone),
+    }
+}
