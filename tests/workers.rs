@@ -127,6 +127,67 @@ fn zenoh_workers_on_loopback_give_the_in_process_bytes() {
     }
 }
 
+/// Over Zenoh, a process on the network without the run's key copies
+/// every message it sees and sends it again, as it was (a replay), with a
+/// byte flipped and sealed under its own key (forgeries): each is dropped
+/// and logged, and the rule base is the in-process one.
+#[cfg(feature = "zenoh")]
+#[test]
+fn replayed_and_forged_zenoh_messages_are_dropped() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let dir = tempfile::tempdir().unwrap();
+    let clean = learn_with(&dir.path().join("clean"), 0, "zrclean", &["--delta", "0.9"]);
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let id = run_id("zreplay");
+    let out = dir.path().join("attacked");
+    let command = coordinator(
+        &out,
+        2,
+        &id,
+        &[
+            "--quiet",
+            "--delta",
+            "0.9",
+            "--transport",
+            "zenoh",
+            "--listen",
+            &endpoint,
+        ],
+    );
+    let (guard, _lines, log) = spawn_logged(command);
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let intruder = {
+        let (id, endpoint, stop) = (id.clone(), endpoint.clone(), stop.clone());
+        std::thread::spawn(move || {
+            let began = Instant::now();
+            // The coordinator may not listen yet.
+            loop {
+                match fuzzy_irl::transport::zenoh::replay_and_forge(&id, &endpoint, &stop) {
+                    Ok(n) => return n,
+                    Err(_) if began.elapsed() < Duration::from_secs(30) => {
+                        std::thread::sleep(Duration::from_millis(50));
+                    }
+                    Err(e) => panic!("the intruder could not connect: {e}"),
+                }
+            }
+        })
+    };
+    let o = guard.wait(Duration::from_secs(120));
+    stop.store(true, Ordering::Relaxed);
+    let replayed = intruder.join().unwrap();
+    let err = log.join().unwrap();
+    assert!(o.status.success(), "{err}");
+    assert!(replayed > 0, "the intruder saw no message");
+    assert!(err.contains("replayed"), "no replay was reported: {err}");
+    assert!(err.contains("bad tag"), "no forgery was reported: {err}");
+    assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
+}
+
 #[test]
 fn two_runs_at_the_same_time_do_not_mix() {
     let dir = tempfile::tempdir().unwrap();

@@ -47,6 +47,14 @@ pub struct WorkerArgs {
     /// format: TLS, endpoints, lease); `--listen` is applied on top.
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
+    /// With `--transport zenoh`: the run's key (64 hex digits; a fresh
+    /// random key is written there, mode 0600, if the file does not
+    /// exist). Every message carries an HMAC-SHA256 tag under it; give the
+    /// same file to the workers (`fuzzy-irl-worker --key-file`). Needed by
+    /// `coordinator`; `learn` makes a key of its own without it and hands
+    /// it to the workers it starts.
+    #[arg(long, value_name = "PATH")]
+    pub key_file: Option<PathBuf>,
     /// Set by `fuzzy-irl coordinator`: wait for workers started by hand.
     #[arg(skip)]
     pub manual: bool,
@@ -71,6 +79,7 @@ impl Default for WorkerArgs {
             transport: TransportKind::Iceoryx2,
             listen: None,
             zenoh_config: None,
+            key_file: None,
             manual: false,
         }
     }
@@ -160,6 +169,7 @@ fn check_zenoh_flags(args: &WorkerArgs) -> Result<(), Failure> {
         for (flag, given) in [
             ("--listen", args.listen.is_some()),
             ("--zenoh-config", args.zenoh_config.is_some()),
+            ("--key-file", args.key_file.is_some()),
         ] {
             if given {
                 return Err(usage_msg(format!("{flag}: only with --transport zenoh")));
@@ -182,6 +192,17 @@ fn check_zenoh_flags(args: &WorkerArgs) -> Result<(), Failure> {
         if let Some(path) = &args.zenoh_config {
             check_config_file(path)
                 .map_err(|why| usage_msg(format!("--zenoh-config {}: {why}", path.display())))?;
+        }
+        if args.manual && args.key_file.is_none() {
+            return Err(usage_msg(
+                "--transport zenoh: expected --key-file PATH (the run's key, made there if missing; give the workers the same file)".into(),
+            ));
+        }
+        if let Some(path) = &args.key_file
+            && path.exists()
+        {
+            fuzzy_irl::transport::auth::RunKey::load(path)
+                .map_err(|e| usage_msg(format!("--key-file: {e}")))?;
         }
         Ok(())
     }
@@ -405,8 +426,15 @@ impl Crew {
                         stale.removed, stale.failed
                     );
                 }
-                let (t, w) =
-                    Self::ready(flags, transport, secret, threads, quiet, tables_file, &[])?;
+                let (t, w) = Self::ready(
+                    flags,
+                    transport,
+                    secret,
+                    threads,
+                    quiet,
+                    tables_file,
+                    (&[], &[]),
+                )?;
                 Ok((Opened::Iceoryx(Box::new(t)), w))
             }
             #[cfg(feature = "zenoh")]
@@ -427,8 +455,24 @@ impl Crew {
                     endpoint: listen.clone(),
                     config_file: args.zenoh_config.clone(),
                 };
+                use fuzzy_irl::transport::auth::{KEY_ENV, RunKey};
+                let key = match &args.key_file {
+                    Some(path) => {
+                        let (key, created) = RunKey::load_or_create(path)
+                            .map_err(|e| usage_msg(format!("--key-file: {e}")))?;
+                        if created {
+                            eprintln!(
+                                "coordinator: wrote a new run key to {} (give the workers this file)",
+                                path.display()
+                            );
+                        }
+                        key
+                    }
+                    None => RunKey::generate().map_err(|e| anyhow::anyhow!(e))?,
+                };
+                let envs = [(KEY_ENV, key.to_hex())];
                 let transport =
-                    ZenohTransport::open_zenoh(run_id, &at, args.workers, workload, secret)
+                    ZenohTransport::open_zenoh(run_id, &at, key, args.workers, workload, secret)
                         .context("cannot open the Zenoh session")?;
                 if let Some(l) = &listen
                     && (!quiet || args.manual)
@@ -449,7 +493,7 @@ impl Crew {
                     threads,
                     quiet,
                     tables_file,
-                    &extra,
+                    (&extra, &envs),
                 )?;
                 Ok((Opened::Zenoh(Box::new(t)), w))
             }
@@ -461,7 +505,8 @@ impl Crew {
     }
 
     /// Starts (or admits) the workers of an opened `transport`, each
-    /// started with `extra` arguments, and has them get ready.
+    /// started with `extra` arguments and environment variables, and has
+    /// them get ready.
     fn ready<L: fuzzy_irl::transport::remote::CoordinatorLink>(
         flags: &WorkerFlags,
         mut transport: fuzzy_irl::transport::remote::RemoteTransport<L>,
@@ -469,7 +514,7 @@ impl Crew {
         threads: Option<usize>,
         quiet: bool,
         tables_file: Option<String>,
-        extra: &[String],
+        (extra, envs): (&[String], &[(&str, String)]),
     ) -> Result<
         (
             fuzzy_irl::transport::remote::RemoteTransport<L>,
@@ -495,7 +540,7 @@ impl Crew {
                 .context("the workers did not join")?;
             WorkerProcesses::none()
         } else {
-            start_workers(flags, threads, quiet, secret, extra, &mut transport)?
+            start_workers(flags, threads, quiet, secret, (extra, envs), &mut transport)?
         };
         transport.set_tables_file(tables_file);
         transport
@@ -522,7 +567,7 @@ fn start_workers<L: fuzzy_irl::transport::remote::CoordinatorLink>(
     threads: Option<usize>,
     quiet: bool,
     secret: u64,
-    extra: &[String],
+    (extra, envs): (&[String], &[(&str, String)]),
     transport: &mut fuzzy_irl::transport::remote::RemoteTransport<L>,
 ) -> Result<fuzzy_irl::transport::supervise::WorkerProcesses, Failure> {
     use fuzzy_irl::transport::supervise::{WorkerLaunch, WorkerProcesses};
@@ -545,6 +590,7 @@ fn start_workers<L: fuzzy_irl::transport::remote::CoordinatorLink>(
         quiet,
         secret,
         extra,
+        envs,
     };
     let mut started = WorkerProcesses::start(&launch, |i, pid| {
         if !quiet {

@@ -15,6 +15,8 @@
 //! host; [`supervise`] starts, watches and ends local worker processes for
 //! any backend.
 
+#[cfg(feature = "zenoh")]
+pub mod auth;
 pub mod fallback;
 #[cfg(feature = "iceoryx2")]
 pub mod iceoryx;

@@ -105,6 +105,8 @@ pub struct WorkerLaunch<'a> {
     pub secret: u64,
     /// More arguments for every worker (its transport's flags).
     pub extra: &'a [String],
+    /// More environment variables for every worker (e.g. the run's key).
+    pub envs: &'a [(&'a str, String)],
 }
 
 /// Worker processes of one run, killed (and reaped) if still running when
@@ -139,6 +141,7 @@ impl WorkerProcesses {
                     &[][..]
                 })
                 .args(launch.extra)
+                .envs(launch.envs.iter().map(|(k, v)| (*k, v.as_str())))
                 .env(SECRET_ENV, launch.secret.to_string())
                 .spawn()
                 .map_err(|source| SuperviseError::Spawn {

@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
+use fuzzy_irl::transport::auth::{KEY_ENV, RunKey};
 use fuzzy_irl::transport::iceoryx::{WorkerExit, join_and_run_worker, run_worker};
 use fuzzy_irl::transport::messages::check_run_id;
 use fuzzy_irl::transport::supervise::SECRET_ENV;
@@ -52,6 +53,11 @@ struct Args {
     /// format); `--connect` is applied on top.
     #[arg(long, value_name = "FILE")]
     zenoh_config: Option<std::path::PathBuf>,
+    /// With `--transport zenoh`: the run's key file, the coordinator's
+    /// `--key-file` (default: the key in FUZZY_IRL_RUN_KEY, which a
+    /// coordinator sets for the workers it starts).
+    #[arg(long, value_name = "PATH")]
+    key_file: Option<std::path::PathBuf>,
 }
 
 /// The worker transports.
@@ -99,10 +105,28 @@ fn main() -> ExitCode {
             eprintln!("error: --zenoh-config {}: {why}", path.display());
             return ExitCode::from(2);
         }
-    } else if args.connect.is_some() || args.zenoh_config.is_some() {
-        eprintln!("error: --connect and --zenoh-config go with --transport zenoh");
+    } else if args.connect.is_some() || args.zenoh_config.is_some() || args.key_file.is_some() {
+        eprintln!("error: --connect, --zenoh-config and --key-file go with --transport zenoh");
         return ExitCode::from(2);
     }
+    let key = if args.transport == Transport::Zenoh {
+        let key = match (&args.key_file, std::env::var(KEY_ENV)) {
+            (Some(path), _) => RunKey::load(path).map_err(|e| format!("--key-file: {e}")),
+            (None, Ok(hex)) => RunKey::from_hex(&hex).map_err(|e| format!("{KEY_ENV}: {e}")),
+            (None, Err(_)) => Err(format!(
+                "--transport zenoh: expected --key-file PATH (the coordinator's) or {KEY_ENV}"
+            )),
+        };
+        match key {
+            Ok(k) => Some(k),
+            Err(why) => {
+                eprintln!("error: {why}");
+                return ExitCode::from(2);
+            }
+        }
+    } else {
+        None
+    };
     if !(args.join_timeout_s.is_finite() && args.join_timeout_s > 0.0) {
         eprintln!(
             "error: --join-timeout-s: expected a time > 0, got {}",
@@ -171,9 +195,12 @@ fn main() -> ExitCode {
                 endpoint: args.connect.clone(),
                 config_file: args.zenoh_config.clone(),
             };
+            let Some(key) = &key else {
+                return ExitCode::from(2);
+            };
             match args.index {
-                Some(index) => z::run_worker(&args.run_id, &at, index, secret, orphan),
-                None => z::join_and_run_worker(&args.run_id, &at, join_timeout, orphan),
+                Some(index) => z::run_worker(&args.run_id, &at, key, index, secret, orphan),
+                None => z::join_and_run_worker(&args.run_id, &at, key, join_timeout, orphan),
             }
         }
     };
@@ -190,6 +217,11 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("fuzzy-irl-worker {who}: error: {e}");
+            if args.transport == Transport::Zenoh && args.index.is_none() {
+                eprintln!(
+                    "fuzzy-irl-worker {who}: a coordinator drops every message sealed under another key: is --key-file the coordinator's?"
+                );
+            }
             ExitCode::from(1)
         }
     }

@@ -17,6 +17,10 @@
 //!   killed (its TCP socket closes), at the lease's end when the link is
 //!   cut. That is how each side sees the other die.
 //!
+//! Every payload is sealed ([`crate::transport::auth`]): an HMAC-SHA256
+//! tag under the run's key, with the sender and a counter; a message
+//! without the right tag, or replayed, is dropped and logged.
+//!
 //! `--zenoh-config FILE` gives Zenoh's own configuration (TLS, other
 //! endpoints, lease); the role's mode, and the `--listen`/`--connect`
 //! endpoint when given, are set on top of it.
@@ -33,6 +37,7 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::{Sample, SampleKind};
 use zenoh::{Config, Session, Wait};
 
+use crate::transport::auth::{RunKey, Seal};
 use crate::transport::messages::Workload;
 use crate::transport::remote::worker::{WorkerExit, open_and_join, serve};
 use crate::transport::remote::{
@@ -171,6 +176,9 @@ pub struct ZenohLink {
     _token: LivelinessToken,
     _watch: Subscriber<()>,
     run_id: String,
+    seal: Seal,
+    /// Who this process is, in its log lines.
+    who: &'static str,
 }
 
 impl std::fmt::Debug for ZenohLink {
@@ -192,7 +200,13 @@ fn index(channel: Channel) -> usize {
 
 impl ZenohLink {
     /// Opens this process's end of run `run_id` on `session`.
-    fn new(session: Session, run_id: &str, coordinator: bool) -> Result<Self, RemoteError> {
+    fn new(
+        session: Session,
+        run_id: &str,
+        key: RunKey,
+        coordinator: bool,
+    ) -> Result<Self, RemoteError> {
+        let seal = Seal::new(key, run_id).map_err(|e| RemoteError::Setup(e.to_string()))?;
         let p = prefix(run_id);
         let worker = !coordinator;
         let port = |name: &str, publish, listen| {
@@ -240,7 +254,27 @@ impl ZenohLink {
             _token: token,
             _watch: watch,
             run_id: run_id.to_string(),
+            seal,
+            who: if coordinator { "coordinator" } else { "worker" },
         })
+    }
+
+    /// The payload of a received sample if it is sealed under the run's key
+    /// and not replayed; otherwise says why it is dropped.
+    fn unseal(&self, channel: Channel, sample: &Sample) -> Option<Vec<u8>> {
+        let bytes = sample.payload().to_bytes();
+        match self.seal.open(channel.name(), &bytes) {
+            Ok(payload) => Some(payload.to_vec()),
+            Err(e) => {
+                eprintln!(
+                    "{}: dropped an unauthenticated message on {} ({} bytes): {e}",
+                    self.who,
+                    channel.name(),
+                    bytes.len()
+                );
+                None
+            }
+        }
     }
 
     fn alive_names(&self) -> HashSet<String> {
@@ -255,7 +289,10 @@ impl Link for ZenohLink {
                 "this process does not send on this channel".into(),
             ));
         };
-        publisher.put(bytes.to_vec()).wait().map_err(zerr)
+        publisher
+            .put(self.seal.seal(channel.name(), bytes))
+            .wait()
+            .map_err(zerr)
     }
 
     fn receive_bytes(&self, channel: Channel) -> Result<Vec<Vec<u8>>, RemoteError> {
@@ -267,7 +304,7 @@ impl Link for ZenohLink {
             .unwrap_or_default();
         if let Some(sub) = &port.subscriber {
             while let Some(s) = sub.try_recv().map_err(zerr)? {
-                out.push(s.payload().to_bytes().into_owned());
+                out.extend(self.unseal(channel, &s));
             }
         }
         Ok(out)
@@ -282,9 +319,10 @@ impl Link for ZenohLink {
             return Ok(());
         }
         if let Some(s) = sub.recv_timeout(timeout).map_err(zerr)?
+            && let Some(payload) = self.unseal(channel, &s)
             && let Ok(mut q) = port.pending.lock()
         {
-            q.push_back(s.payload().to_bytes().into_owned());
+            q.push_back(payload);
         }
         Ok(())
     }
@@ -352,10 +390,11 @@ pub fn listen_endpoints(listen: Option<&str>) -> Result<(String, String), Remote
 impl RemoteTransport<ZenohLink> {
     /// Opens run `run_id`'s channels as coordinator for `workers` workers
     /// working on `workload`, listening at `at` (its endpoint is used as
-    /// given: see [`listen_endpoints`]).
+    /// given: see [`listen_endpoints`]), its messages sealed under `key`.
     pub fn open_zenoh(
         run_id: &str,
         at: &ZenohEndpoint,
+        key: RunKey,
         workers: u32,
         workload: Workload,
         secret: u64,
@@ -363,7 +402,7 @@ impl RemoteTransport<ZenohLink> {
         let session = zenoh::open(session_config(true, at)?)
             .wait()
             .map_err(|e| RemoteError::Setup(format!("cannot open the Zenoh session: {e}")))?;
-        let link = ZenohLink::new(session, run_id, true)?;
+        let link = ZenohLink::new(session, run_id, key, true)?;
         Ok(RemoteTransport::new(link, workers, workload, secret))
     }
 }
@@ -374,13 +413,14 @@ impl RemoteTransport<ZenohLink> {
 fn open_worker(
     run_id: &str,
     at: &ZenohEndpoint,
+    key: &RunKey,
     timeout: Duration,
 ) -> Result<Option<ZenohLink>, RemoteError> {
     let config = session_config(false, at)?;
     let began = Instant::now();
     loop {
         match zenoh::open(config.clone()).wait() {
-            Ok(session) => return ZenohLink::new(session, run_id, false).map(Some),
+            Ok(session) => return ZenohLink::new(session, run_id, key.clone(), false).map(Some),
             Err(e) if began.elapsed() > timeout => {
                 eprintln!("fuzzy-irl-worker: cannot reach the coordinator: {e}");
                 return Ok(None);
@@ -396,11 +436,12 @@ fn open_worker(
 pub fn join_and_run_worker(
     run_id: &str,
     at: &ZenohEndpoint,
+    key: &RunKey,
     join_timeout: Duration,
     orphan_timeout: Duration,
 ) -> Result<WorkerExit, RemoteError> {
     open_and_join(
-        |timeout| open_worker(run_id, at, timeout),
+        |timeout| open_worker(run_id, at, key, timeout),
         run_id,
         &format!("a coordinator of run {run_id} to reach"),
         join_timeout,
@@ -414,12 +455,77 @@ pub fn join_and_run_worker(
 pub fn run_worker(
     run_id: &str,
     at: &ZenohEndpoint,
+    key: &RunKey,
     index: u32,
     secret: u64,
     orphan_timeout: Duration,
 ) -> Result<WorkerExit, RemoteError> {
-    match open_worker(run_id, at, orphan_timeout)? {
+    match open_worker(run_id, at, key, orphan_timeout)? {
         Some(link) => serve(&link, index, secret, orphan_timeout),
         None => Ok(WorkerExit::CoordinatorGone),
     }
+}
+
+/// What a process on the network without the run's key can do, for
+/// isolation tests: connected at `connect`, until `stop` says so, it
+/// copies every message it sees on run `run_id`'s channels and publishes
+/// it again (a replay), once as it was and once with a byte flipped (a
+/// forgery), and publishes a sealed message under a key of its own.
+/// Returns how many messages it replayed.
+pub fn replay_and_forge(
+    run_id: &str,
+    connect: &str,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<usize, RemoteError> {
+    use std::sync::atomic::Ordering;
+    let at = ZenohEndpoint {
+        endpoint: Some(connect.to_string()),
+        config_file: None,
+    };
+    let session = zenoh::open(session_config(false, &at)?)
+        .wait()
+        .map_err(zerr)?;
+    let p = prefix(run_id);
+    let own = Seal::new(
+        RunKey::generate().map_err(|e| RemoteError::Setup(e.to_string()))?,
+        run_id,
+    )
+    .map_err(|e| RemoteError::Setup(e.to_string()))?;
+    let channels = [Channel::Coord, Channel::Migrate, Channel::Result];
+    let mut ports = Vec::new();
+    for c in channels {
+        let key = format!("{p}/{}", c.name());
+        // Its own copies go to the others only, never back to itself.
+        let publisher = session
+            .declare_publisher(key.clone())
+            .congestion_control(CongestionControl::Block)
+            .allowed_destination(zenoh::sample::Locality::Remote)
+            .wait()
+            .map_err(zerr)?;
+        let subscriber = session
+            .declare_subscriber(key)
+            .with(zenoh::handlers::FifoChannel::new(QUEUE))
+            .wait()
+            .map_err(zerr)?;
+        ports.push((c, publisher, subscriber));
+    }
+    let mut replayed = 0;
+    while !stop.load(Ordering::Relaxed) {
+        for (c, publisher, sub) in &ports {
+            while let Some(s) = sub.try_recv().map_err(zerr)? {
+                let bytes = s.payload().to_bytes().into_owned();
+                let mut flipped = bytes.clone();
+                if let Some(b) = flipped.first_mut() {
+                    *b ^= 0x40;
+                }
+                let forged = own.seal(c.name(), &bytes[..bytes.len().saturating_sub(48)]);
+                for m in [bytes, flipped, forged] {
+                    publisher.put(m).wait().map_err(zerr)?;
+                }
+                replayed += 1;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    Ok(replayed)
 }
