@@ -6,12 +6,12 @@
 #![cfg(feature = "iceoryx2")]
 
 use std::path::Path;
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
 
-use common::{BIN, small, worker_bin};
+use common::{BIN, Guard, small, worker_bin};
 
 fn run_id(test: &str) -> String {
     let nanos = std::time::SystemTime::now()
@@ -19,33 +19,6 @@ fn run_id(test: &str) -> String {
         .unwrap()
         .as_nanos();
     format!("test-{test}-{}-{nanos}", std::process::id())
-}
-
-/// A child process that is killed if the test fails before it ends.
-struct Guard(Option<Child>);
-
-impl Guard {
-    fn wait(mut self, limit: Duration) -> Output {
-        let mut child = self.0.take().unwrap();
-        let start = Instant::now();
-        while child.try_wait().unwrap().is_none() {
-            if start.elapsed() > limit {
-                let _ = child.kill();
-                panic!("the coordinator did not finish within {limit:?}");
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        child.wait_with_output().unwrap()
-    }
-}
-
-impl Drop for Guard {
-    fn drop(&mut self) {
-        if let Some(c) = &mut self.0 {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
 }
 
 fn coordinator(out: &Path, workers: u32, id: &str, extra: &[&str]) -> Command {

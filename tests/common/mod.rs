@@ -63,3 +63,33 @@ pub fn small_rules(dir: &Path) -> PathBuf {
 pub fn json(p: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
 }
+
+/// A child process that is killed (by pid) and reaped if the test ends,
+/// or fails, before it does.
+pub struct Guard(pub Option<std::process::Child>);
+
+impl Guard {
+    /// Its output once it ends; kills it and fails after `limit`.
+    pub fn wait(mut self, limit: std::time::Duration) -> std::process::Output {
+        let mut child = self.0.take().unwrap();
+        let start = std::time::Instant::now();
+        while child.try_wait().unwrap().is_none() {
+            if start.elapsed() > limit {
+                let _ = child.kill();
+                let _ = child.wait();
+                panic!("a process did not finish within {limit:?}");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        child.wait_with_output().unwrap()
+    }
+}
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        if let Some(c) = &mut self.0 {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}

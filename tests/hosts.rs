@@ -1,0 +1,368 @@
+//! "Across hosts" on one machine: two network namespaces joined by a veth
+//! pair, each process tree in its own mount namespace with a private
+//! `/dev/shm` and `/tmp/iceoryx2` (a network namespace alone does not
+//! isolate shared memory), the coordinator in one, its workers in the
+//! other, connected only by TCP over the veth, over Zenoh.
+//!
+//! Needs root and `ip netns` (CI runs as root). Where namespaces cannot be
+//! made, each test says so on stderr and returns without checking
+//! anything. Every namespace (which takes its veth end with it) and every
+//! process is removed by a guard, also when a test fails.
+
+#![cfg(feature = "zenoh")]
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+mod common;
+
+use common::{BIN, Guard, small, worker_bin};
+
+/// Two "hosts": namespaces `a` (the coordinator's, address `a_ip`) and `b`
+/// (the workers'), with veth ends `dev_a` and `dev_b`. Deleted on drop.
+struct Hosts {
+    a: String,
+    b: String,
+    dev_b: String,
+    a_ip: String,
+}
+
+fn ip(args: &[&str]) -> Result<(), String> {
+    let o = Command::new("ip")
+        .args(args)
+        .output()
+        .map_err(|e| format!("ip: {e}"))?;
+    if o.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "ip {}: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&o.stderr).trim()
+        ))
+    }
+}
+
+impl Hosts {
+    /// Makes the two namespaces and their link, or says why not.
+    fn make(tag: &str) -> Result<Self, String> {
+        // Names unique per test and process (veth names: 15 bytes at most).
+        let n = std::process::id() % 10_000;
+        let hosts = Self {
+            a: format!("fz{tag}a{n}"),
+            b: format!("fz{tag}b{n}"),
+            dev_b: format!("fz{tag}vb{n}"),
+            a_ip: format!("10.213.{}.1", n % 250),
+        };
+        let dev_a = format!("fz{tag}va{n}");
+        let b_ip = format!("10.213.{}.2", n % 250);
+        ip(&["netns", "add", &hosts.a])?;
+        // From here on, drop removes what was made.
+        ip(&["netns", "add", &hosts.b])?;
+        ip(&[
+            "link",
+            "add",
+            &dev_a,
+            "type",
+            "veth",
+            "peer",
+            "name",
+            &hosts.dev_b,
+        ])?;
+        ip(&["link", "set", &dev_a, "netns", &hosts.a])?;
+        ip(&["link", "set", &hosts.dev_b, "netns", &hosts.b])?;
+        ip(&[
+            "-n",
+            &hosts.a,
+            "addr",
+            "add",
+            &format!("{}/24", hosts.a_ip),
+            "dev",
+            &dev_a,
+        ])?;
+        ip(&[
+            "-n",
+            &hosts.b,
+            "addr",
+            "add",
+            &format!("{b_ip}/24"),
+            "dev",
+            &hosts.dev_b,
+        ])?;
+        for (ns, dev) in [(&hosts.a, &dev_a), (&hosts.b, &hosts.dev_b)] {
+            ip(&["-n", ns, "link", "set", "lo", "up"])?;
+            ip(&["-n", ns, "link", "set", dev, "up"])?;
+        }
+        Ok(hosts)
+    }
+
+    /// `program args` inside namespace `ns`, in a private mount namespace
+    /// with its own tmpfs on `/dev/shm` and `/tmp/iceoryx2`; the process
+    /// keeps the child's pid (every step execs).
+    fn command(ns: &str, program: &Path, args: &[String]) -> Command {
+        let mut c = Command::new("ip");
+        c.args([
+            "netns",
+            "exec",
+            ns,
+            "unshare",
+            "--mount",
+            "--propagation",
+            "private",
+        ])
+        .args([
+            "sh",
+            "-c",
+            "mount -t tmpfs tmpfs /dev/shm && mkdir -p /tmp/iceoryx2 && \
+                 mount -t tmpfs tmpfs /tmp/iceoryx2 && exec \"$@\"",
+            "sh",
+        ])
+        .arg(program)
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+        c
+    }
+
+    /// Bytes received on host b's end of the link.
+    fn rx_bytes_b(&self) -> u64 {
+        let o = Command::new("ip")
+            .args(["-n", &self.b, "-s", "link", "show", &self.dev_b])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&o.stdout);
+        // "    RX:  bytes packets ..." then the numbers on the next line.
+        let mut lines = text.lines();
+        while let Some(l) = lines.next() {
+            if l.trim_start().starts_with("RX:") {
+                return lines
+                    .next()
+                    .and_then(|n| n.split_whitespace().next())
+                    .and_then(|n| n.parse().ok())
+                    .unwrap_or(0);
+            }
+        }
+        0
+    }
+}
+
+impl Drop for Hosts {
+    fn drop(&mut self) {
+        // Deleting a namespace deletes the veth end inside it, and so the pair.
+        let _ = ip(&["netns", "del", &self.a]);
+        let _ = ip(&["netns", "del", &self.b]);
+    }
+}
+
+/// The namespaces, or `None` with a visible reason to skip.
+fn hosts_or_skip(tag: &str) -> Option<Hosts> {
+    match Hosts::make(tag) {
+        Ok(h) => Some(h),
+        Err(why) => {
+            eprintln!("SKIPPED: cannot make network namespaces here ({why})");
+            None
+        }
+    }
+}
+
+fn learn_args(out: &Path, extra: &[&str]) -> Vec<String> {
+    let mut v: Vec<String> = ["--islands", "3", "--delta", "0.9", "--config"]
+        .map(String::from)
+        .to_vec();
+    v.push(small().display().to_string());
+    v.push("--out".into());
+    v.push(out.display().to_string());
+    v.extend(extra.iter().map(|s| s.to_string()));
+    v
+}
+
+/// The in-process bytes of the same run.
+fn in_process(out: &Path) -> Vec<u8> {
+    let o = Command::new(BIN)
+        .arg("learn")
+        .arg("--quiet")
+        .args(learn_args(out, &[]))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::read(out.join("rules.json")).unwrap()
+}
+
+/// A run spread over the two hosts: the coordinator in a, two workers in
+/// b, connected at `endpoint`; `zenoh_config` for every process.
+struct Spread {
+    coord: Guard,
+    workers: Vec<Guard>,
+    out: std::path::PathBuf,
+}
+
+fn spread(hosts: &Hosts, dir: &Path, zenoh_config: Option<&Path>) -> Spread {
+    let key = dir.join("run.key");
+    let out = dir.join("remote");
+    let endpoint = format!("tcp/{}:7447", hosts.a_ip);
+    let run_id = format!("hosts-{}", std::process::id());
+    let mut common: Vec<String> = vec!["--transport".into(), "zenoh".into()];
+    if let Some(c) = zenoh_config {
+        common.extend(["--zenoh-config".to_string(), c.display().to_string()]);
+    }
+    common.extend(["--key-file".to_string(), key.display().to_string()]);
+    let mut args: Vec<String> = [
+        "coordinator",
+        "--quiet",
+        "--run-id",
+        &run_id,
+        "--workers",
+        "2",
+        "--listen",
+        &endpoint,
+        "--connect-timeout-s",
+        "60",
+    ]
+    .map(String::from)
+    .to_vec();
+    args.extend(common.iter().cloned());
+    args.extend(learn_args(&out, &[]));
+    let coord = Guard(Some(
+        Hosts::command(&hosts.a, Path::new(BIN), &args)
+            .spawn()
+            .unwrap(),
+    ));
+    // The key file appears once the coordinator has checked its flags.
+    let began = Instant::now();
+    while !key.exists() {
+        assert!(began.elapsed() < Duration::from_secs(30), "no key file");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let mut worker_args: Vec<String> = [
+        "--run-id",
+        &run_id,
+        "--connect",
+        &endpoint,
+        "--join-timeout-s",
+        "60",
+    ]
+    .map(String::from)
+    .to_vec();
+    worker_args.extend(common);
+    let workers = (0..2)
+        .map(|_| {
+            Guard(Some(
+                Hosts::command(&hosts.b, &worker_bin(), &worker_args)
+                    .spawn()
+                    .unwrap(),
+            ))
+        })
+        .collect();
+    Spread {
+        coord,
+        workers,
+        out,
+    }
+}
+
+/// Waits for the run's first checkpoint (the rounds are under way).
+fn after_first_checkpoint(out: &Path) {
+    let began = Instant::now();
+    while !out.join("checkpoint.bin").exists() {
+        assert!(
+            began.elapsed() < Duration::from_secs(60),
+            "no checkpoint appeared"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// A coordinator in host a and two workers in host b, over the veth only:
+/// the in-process bytes; traffic crossed the link; the workers could not
+/// map the coordinator's tables (their `/dev/shm` is their own) and built
+/// their own.
+#[test]
+fn workers_on_another_host_give_the_in_process_bytes() {
+    let Some(hosts) = hosts_or_skip("s") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let clean = in_process(&dir.path().join("clean"));
+    let rx_before = hosts.rx_bytes_b();
+    let run = spread(&hosts, dir.path(), None);
+    let o = run.coord.wait(Duration::from_secs(180));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for w in run.workers {
+        let wo = w.wait(Duration::from_secs(30));
+        let err = String::from_utf8_lossy(&wo.stderr);
+        assert!(wo.status.success(), "{err}");
+        assert!(err.contains("admitted as worker"), "{err}");
+        assert!(err.contains("building the score tables here"), "{err}");
+    }
+    assert_eq!(std::fs::read(run.out.join("rules.json")).unwrap(), clean);
+    let crossed = hosts.rx_bytes_b().saturating_sub(rx_before);
+    assert!(crossed > 10_000, "only {crossed} bytes crossed the link");
+}
+
+/// A remote worker SIGKILLed mid-run: its session's liveliness token
+/// vanishes (its TCP socket closes), the coordinator moves its islands to
+/// the other worker, and the bytes are the fault-free ones.
+#[test]
+fn a_killed_remote_worker_does_not_change_the_result() {
+    let Some(hosts) = hosts_or_skip("k") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let clean = in_process(&dir.path().join("clean"));
+    let mut run = spread(&hosts, dir.path(), None);
+    after_first_checkpoint(&run.out);
+    let victim = run.workers.remove(0);
+    if let Some(c) = &victim.0 {
+        let kill = Command::new("kill")
+            .args(["-9", &c.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(kill.success());
+    }
+    let o = run.coord.wait(Duration::from_secs(120));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("is gone"), "the death was not noticed: {err}");
+    assert_eq!(std::fs::read(run.out.join("rules.json")).unwrap(), clean);
+    drop(victim);
+}
+
+/// The link cut mid-run (`ip link set … down`): with a 1 s lease the
+/// coordinator sees both remote workers gone, runs the islands itself and
+/// ends with the fault-free bytes; the workers, cut off from their
+/// coordinator, exit on their own.
+#[test]
+fn a_cut_link_does_not_change_the_result() {
+    let Some(hosts) = hosts_or_skip("c") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let clean = in_process(&dir.path().join("clean"));
+    let config = dir.path().join("zenoh.json5");
+    std::fs::write(
+        &config,
+        "{ scouting: { multicast: { enabled: false } }, \
+         transport: { link: { tx: { lease: 1000, keep_alive: 4 } } } }",
+    )
+    .unwrap();
+    let run = spread(&hosts, dir.path(), Some(&config));
+    after_first_checkpoint(&run.out);
+    ip(&["-n", &hosts.b, "link", "set", &hosts.dev_b, "down"]).unwrap();
+    let cut = Instant::now();
+    let o = run.coord.wait(Duration::from_secs(120));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("is gone"), "the cut was not noticed: {err}");
+    assert_eq!(std::fs::read(run.out.join("rules.json")).unwrap(), clean);
+    for w in run.workers {
+        let wo = w.wait(Duration::from_secs(30));
+        let werr = String::from_utf8_lossy(&wo.stderr);
+        assert!(werr.contains("coordinator is gone"), "{werr}");
+    }
+    assert!(
+        cut.elapsed() < Duration::from_secs(60),
+        "{:?}",
+        cut.elapsed()
+    );
+}
