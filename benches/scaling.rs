@@ -1,5 +1,6 @@
 //! Scaling of the island model on this machine: the paper's configuration
-//! with K = 2 islands, in-process and with 1 and 2 worker processes, with
+//! with K = 2 islands, in-process and with 1 and 2 worker processes (over
+//! iceoryx2, then over Zenoh on loopback), with
 //! the `grid` evaluator (a whole run) and the `scan` evaluator (3 rules,
 //! `--max-rules`). Each worker runs one thread (`--threads 1`), so N
 //! workers use N cores; the in-process run uses every core. Prints a
@@ -31,8 +32,10 @@ type Figures = (f64, Option<f64>, u64, f64, f64);
 
 /// Median of three runs (this machine's timings vary by ±20 % run to run),
 /// by learning wall time; the whole-process time is its own median.
-fn run(out: &Path, evaluator: &str, workers: u32) -> Figures {
-    let mut runs: Vec<Figures> = (0..3).map(|_| run_once(out, evaluator, workers)).collect();
+fn run(out: &Path, evaluator: &str, workers: u32, transport: &str) -> Figures {
+    let mut runs: Vec<Figures> = (0..3)
+        .map(|_| run_once(out, evaluator, workers, transport))
+        .collect();
     let mut process: Vec<f64> = runs.iter().map(|r| r.3).collect();
     process.sort_by(f64::total_cmp);
     let pss = runs.iter().map(|r| r.4).fold(0.0, f64::max);
@@ -40,7 +43,7 @@ fn run(out: &Path, evaluator: &str, workers: u32) -> Figures {
     (runs[1].0, runs[1].1, runs[1].2, process[1], pss)
 }
 
-fn run_once(out: &Path, evaluator: &str, workers: u32) -> Figures {
+fn run_once(out: &Path, evaluator: &str, workers: u32, transport: &str) -> Figures {
     let mut c = Command::new(BIN);
     c.args([
         "learn",
@@ -53,7 +56,7 @@ fn run_once(out: &Path, evaluator: &str, workers: u32) -> Figures {
     .args(["--workers", &workers.to_string()]);
     if workers > 0 {
         // A worker is one core: N workers use N of them.
-        c.args(["--threads", "1"]);
+        c.args(["--threads", "1", "--transport", transport]);
     }
     c.arg("--out").arg(out);
     if evaluator == "scan" {
@@ -214,19 +217,34 @@ fn learn_rows(dir: &Path) {
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
     for evaluator in ["grid", "scan"] {
-        let rows: Vec<(String, u32, Figures)> =
-            [(0u32, "in-process"), (1, "1 worker"), (2, "2 workers")]
+        let modes = [
+            (0u32, "iceoryx2", "in-process"),
+            (1, "iceoryx2", "1 worker"),
+            (2, "iceoryx2", "2 workers"),
+            (1, "zenoh", "1 worker, Zenoh loopback"),
+            (2, "zenoh", "2 workers, Zenoh loopback"),
+        ];
+        let rows: Vec<(String, u32, &str, Figures)> = modes
+            .iter()
+            .map(|&(w, transport, name)| {
+                let out = dir.join(format!("{evaluator}-{w}-{transport}"));
+                (
+                    name.to_string(),
+                    w,
+                    transport,
+                    run(&out, evaluator, w, transport),
+                )
+            })
+            .collect();
+        for (name, w, transport, (wall, msg, rules, process, pss)) in &rows {
+            // Speedups against 1 worker of the same transport.
+            let Some((_, _, _, one)) = rows
                 .iter()
-                .map(|&(w, name)| {
-                    (
-                        name.to_string(),
-                        w,
-                        run(&dir.join(format!("{evaluator}-{w}")), evaluator, w),
-                    )
-                })
-                .collect();
-        let (one, one_process) = (rows[1].2.0, rows[1].2.3);
-        for (name, w, (wall, msg, rules, process, pss)) in &rows {
+                .find(|r| r.1 == 1 && (r.2 == *transport || *w == 0))
+            else {
+                continue;
+            };
+            let (one, one_process) = (one.0, one.3);
             let speedup = one / wall;
             let efficiency = if *w > 0 {
                 format!("{:.2}", speedup / f64::from(*w))
@@ -239,6 +257,17 @@ fn learn_rows(dir: &Path) {
                 one_process / process
             );
         }
+        let rows: Vec<(String, u32, Figures)> =
+            rows.into_iter().map(|(n, w, _, f)| (n, w, f)).collect();
+        let zenoh_extra_ms = match (rows[4].2.1, rows[2].2.1) {
+            (Some(z), Some(i)) => format!("{:+.3}", (z - i) * 1e3),
+            _ => "–".into(),
+        };
+        println!(
+            "| {evaluator} | 2 workers, Zenoh vs iceoryx2 | | {:+.0} % | | | {zenoh_extra_ms} | {:+.0} % | | |",
+            (rows[4].2.0 / rows[2].2.0 - 1.0) * 100.0,
+            (rows[4].2.3 / rows[2].2.3 - 1.0) * 100.0
+        );
         let overhead = rows[2].2.0 / rows[0].2.0 - 1.0;
         let process_overhead = rows[2].2.3 / rows[0].2.3 - 1.0;
         println!(
