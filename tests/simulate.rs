@@ -124,6 +124,11 @@ fn bad_environments_and_rules_exit_2_naming_the_problem() {
             "wall[0].points_m",
         ),
         (
+            "three_coordinates.toml",
+            ROOM.replace("[[0.0, 0.0], [7.0, 0.0]", "[[0.0, 0.0, 5.0], [7.0, 0.0]"),
+            "expected a point [x, y], got 3 coordinates",
+        ),
+        (
             "zero.toml",
             ROOM.replace("[7.0, 0.0], [7.0, 4.0]", "[7.0, 0.0], [7.0, 0.0]"),
             "zero-length",

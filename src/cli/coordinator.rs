@@ -9,10 +9,10 @@ use std::path::PathBuf;
 use super::learn::{LearnArgs, LearnSetup};
 use super::{Failure, usage_msg};
 
-/// Default of `--connect-timeout-s`, s.
+/// Default of `--connect-timeout-s` for the workers a run starts, s.
 const CONNECT_TIMEOUT_S: f64 = 30.0;
-/// `--connect-timeout-s` of `coordinator` when left at its default:
-/// people start workers by hand, so they get time.
+/// Default of `--connect-timeout-s` of `coordinator`: people start its
+/// workers by hand, so they get time.
 const MANUAL_CONNECT_TIMEOUT_S: f64 = 600.0;
 
 /// The worker-process flags of `learn`, `coordinator` and `refine`.
@@ -31,8 +31,10 @@ pub struct WorkerArgs {
     #[arg(long, value_name = "ID")]
     pub run_id: Option<String>,
     /// How long to wait for the workers to connect, s.
-    #[arg(long, value_name = "S", default_value_t = CONNECT_TIMEOUT_S)]
-    pub connect_timeout_s: f64,
+    /// (Default: 30 s for the workers a run starts, 600 s for
+    /// `coordinator`, whose workers are started by hand.)
+    #[arg(long, value_name = "S")]
+    pub connect_timeout_s: Option<f64>,
     /// How the workers are reached: `iceoryx2` (shared memory, this host
     /// only) or `zenoh` (TCP: local workers over loopback, or workers
     /// started by hand on other hosts, see `--listen`).
@@ -60,6 +62,17 @@ pub struct WorkerArgs {
     pub manual: bool,
 }
 
+impl WorkerArgs {
+    /// `--connect-timeout-s`, or its default for this kind of run.
+    pub fn connect_timeout_s(&self) -> f64 {
+        self.connect_timeout_s.unwrap_or(if self.manual {
+            MANUAL_CONNECT_TIMEOUT_S
+        } else {
+            CONNECT_TIMEOUT_S
+        })
+    }
+}
+
 /// The worker transports.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum TransportKind {
@@ -75,7 +88,7 @@ impl Default for WorkerArgs {
             workers: 0,
             worker_bin: None,
             run_id: None,
-            connect_timeout_s: CONNECT_TIMEOUT_S,
+            connect_timeout_s: None,
             transport: TransportKind::Iceoryx2,
             listen: None,
             zenoh_config: None,
@@ -93,9 +106,6 @@ pub fn run(mut args: LearnArgs) -> Result<(), Failure> {
         return Err(usage_msg(
             "coordinator: expected --run-id ID and --workers N (N >= 1)".into(),
         ));
-    }
-    if w.connect_timeout_s == CONNECT_TIMEOUT_S {
-        w.connect_timeout_s = MANUAL_CONNECT_TIMEOUT_S;
     }
     super::learn::run(args)
 }
@@ -147,10 +157,11 @@ impl WorkerFlags {
                 super::worker_bin(args.worker_bin.as_ref())?
             };
             check_zenoh_flags(args)?;
-            if !(args.connect_timeout_s.is_finite() && args.connect_timeout_s > 0.0) {
+            let connect_timeout_s = args.connect_timeout_s();
+            if !(connect_timeout_s.is_finite() && connect_timeout_s > 0.0) {
                 return Err(usage_msg(format!(
                     "--connect-timeout-s: expected a time > 0, got {}",
-                    args.connect_timeout_s
+                    connect_timeout_s
                 )));
             }
             Ok(Some(Self {
@@ -536,7 +547,7 @@ impl Crew {
                 extra.iter().map(|a| format!(" {a}")).collect::<String>()
             );
             transport
-                .admit_workers(Duration::from_secs_f64(args.connect_timeout_s))
+                .admit_workers(Duration::from_secs_f64(args.connect_timeout_s()))
                 .context("the workers did not join")?;
             WorkerProcesses::none()
         } else {
@@ -600,7 +611,24 @@ fn start_workers<L: fuzzy_irl::transport::remote::CoordinatorLink>(
     .map_err(|e| anyhow::anyhow!(e))?;
     transport.set_worker_pids(started.pids());
     started
-        .wait_connected(|| transport.connected_workers(), args.connect_timeout_s)
+        .wait_connected(|| transport.connected_workers(), args.connect_timeout_s())
         .map_err(|e| anyhow::anyhow!(e))?;
     Ok(started)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::WorkerArgs;
+
+    /// `coordinator --connect-timeout-s 30` means 30 s, not its 600 s
+    /// default (the default was once recognised by its value).
+    #[test]
+    fn an_explicit_connect_timeout_is_kept_for_coordinator_too() {
+        let mut a = WorkerArgs::default();
+        assert_eq!(a.connect_timeout_s(), 30.0);
+        a.manual = true;
+        assert_eq!(a.connect_timeout_s(), 600.0);
+        a.connect_timeout_s = Some(30.0);
+        assert_eq!(a.connect_timeout_s(), 30.0);
+    }
 }

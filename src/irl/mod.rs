@@ -31,6 +31,10 @@ pub enum IrlError {
     /// The commit observer (e.g. the checkpoint writer) failed.
     #[error("{0}")]
     Observer(String),
+    /// An invariant of the algorithm did not hold (a bug, reported rather
+    /// than applied): nothing was committed.
+    #[error("internal error: {0}")]
+    Invariant(String),
 }
 
 /// Everything the coordinator holds between rounds: enough to resume.
@@ -173,11 +177,20 @@ impl<'a, T: Transport> Learner<'a, T> {
         let genes = genes.unwrap_or_default();
         self.state.rule_evaluations += 2;
         let asf = self.eval.asf(&genes);
-        let mut newly = 0u32;
-        for l in self.eval.fired_examples(&genes) {
-            newly += u32::from(self.state.covered.cover(l));
+        // The rule's FF is the number of examples it newly covers: checked
+        // before anything is committed, in every build.
+        let fired = self.eval.fired_examples(&genes);
+        let newly = fired.iter().filter(|&&l| !covered.is_covered(l)).count() as u32;
+        let ff = fitness.map(|f| f.ff);
+        if ff != Some(newly) {
+            return Err(IrlError::Invariant(format!(
+                "round {}: the rule newly covers {newly} examples but its FF is {ff:?}",
+                self.state.round
+            )));
         }
-        debug_assert_eq!(Some(newly), fitness.map(|f| f.ff));
+        for l in fired {
+            self.state.covered.cover(l);
+        }
         let index = self.state.rules.len();
         self.state.rules.push(ScoredRule {
             genes,

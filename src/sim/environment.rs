@@ -40,11 +40,58 @@ pub struct Start {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Wall {
-    /// Vertices, metres.
+    /// Vertices, metres: each exactly `[x, y]` (a third coordinate is
+    /// an error, not ignored).
+    #[serde(deserialize_with = "points_2d")]
     pub points_m: Vec<[f64; 2]>,
     /// Join the last vertex to the first.
     #[serde(default)]
     pub closed: bool,
+}
+
+/// Reads a list of `[x, y]` points, refusing any other number of
+/// coordinates (serde's fixed-size arrays ignore a third one in TOML).
+/// Each point is read as a 2-tuple, so binary encodings (the refine
+/// stage's messages) read as before.
+fn points_2d<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<[f64; 2]>, D::Error> {
+    struct Point([f64; 2]);
+    impl<'de> Deserialize<'de> for Point {
+        fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            struct V;
+            impl<'de> serde::de::Visitor<'de> for V {
+                type Value = Point;
+                fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                    f.write_str("a point [x, y]")
+                }
+                fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                    self,
+                    mut seq: A,
+                ) -> Result<Point, A::Error> {
+                    use serde::de::Error;
+                    let x = seq
+                        .next_element()?
+                        .ok_or_else(|| A::Error::invalid_length(0, &self))?;
+                    let y = seq
+                        .next_element()?
+                        .ok_or_else(|| A::Error::invalid_length(1, &self))?;
+                    let mut extra = 0usize;
+                    while seq.next_element::<serde::de::IgnoredAny>()?.is_some() {
+                        extra += 1;
+                    }
+                    if extra > 0 {
+                        return Err(A::Error::custom(format!(
+                            "expected a point [x, y], got {} coordinates",
+                            2 + extra
+                        )));
+                    }
+                    Ok(Point([x, y]))
+                }
+            }
+            d.deserialize_tuple(2, V)
+        }
+    }
+    let points: Vec<Point> = Vec::deserialize(d)?;
+    Ok(points.into_iter().map(|p| p.0).collect())
 }
 
 /// An environment as written in its file.
