@@ -164,8 +164,15 @@ impl CoordinatorWatch {
 /// The evaluator a worker keeps between rounds, with what it was built for.
 type CachedEvaluator = Option<(Config, EvaluatorKind, Evaluator)>;
 
-/// Migrants received ahead of their boundary: `(round, generation, to)`.
-type PendingMigrants = HashMap<(u32, u32, u32), Vec<Vec<u16>>>;
+/// Migrants received ahead of their boundary, by `(round, generation, to,
+/// tag)`: the tag (the start's digest) is kept until the migrants are
+/// used, so a plausible message with another tag that arrives first for a
+/// later round never stands in for the genuine one.
+type PendingMigrants = HashMap<(u32, u32, u32, u64), Vec<Vec<u16>>>;
+
+/// Most migrant messages a worker keeps ahead of their boundary, per
+/// island of the run (a flood of plausible ones is dropped beyond it).
+const PENDING_PER_ISLAND: usize = 64;
 
 /// One worker's state between the coordinator's messages.
 struct Worker<'l, L> {
@@ -382,8 +389,11 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
         eval: &Evaluator,
     ) -> Result<Vec<IslandResult>, RemoteError> {
         let mine = islands_of(start, config, eval, self.index)?;
-        self.pending
-            .retain(|&(round, _, _), _| round >= start.round);
+        // This round's migrants under another tag can never be used.
+        let tag = start.digest();
+        self.pending.retain(|&(round, _, _, t), _| {
+            round > start.round || (round == start.round && t == tag)
+        });
         let view = eval.view(&start.covered);
         let spec = RoundSpec {
             seed: config.seed,
@@ -514,7 +524,7 @@ impl Boundary<'_> {
             .collect();
         self.await_migrants(worker, generation, &needed)?;
         for to in needed {
-            if let Some(g) = worker.pending.remove(&(round, generation, to)) {
+            if let Some(g) = worker.pending.remove(&(round, generation, to, self.tag)) {
                 incoming.push((to, g));
             }
         }
@@ -536,10 +546,14 @@ impl Boundary<'_> {
                 .link
                 .drain::<Migration>(Channel::Migrate, &worker.who)?
             {
-                if self.plausible(&m) {
+                // This round's own migrants always have room; those kept
+                // for the next round (whose tag is not known yet) are capped.
+                let room = m.round == round
+                    || worker.pending.len() < PENDING_PER_ISLAND * self.k() as usize;
+                if self.plausible(&m) && room {
                     worker
                         .pending
-                        .insert((m.round, m.generation, m.to), m.genomes);
+                        .insert((m.round, m.generation, m.to, m.tag), m.genomes);
                 } else {
                     eprintln!(
                         "{}: dropped an implausible migration (round {}, island {} -> {})",
@@ -547,10 +561,11 @@ impl Boundary<'_> {
                     );
                 }
             }
-            if needed
-                .iter()
-                .all(|to| worker.pending.contains_key(&(round, generation, *to)))
-            {
+            if needed.iter().all(|to| {
+                worker
+                    .pending
+                    .contains_key(&(round, generation, *to, self.tag))
+            }) {
                 return Ok(());
             }
             if worker.watch.gone(worker.link) {
@@ -582,6 +597,9 @@ impl Boundary<'_> {
         let round = self.start.round;
         m.round >= round
             && m.to < k
+            // The next round's migrants can come before its start does;
+            // none from further ahead can be genuine.
+            && m.round <= round.saturating_add(1)
             && (m.round > round || m.tag == self.tag)
             && m.from == (m.to + k - 1) % k
             && m.genomes.len() <= self.config.ga.population
