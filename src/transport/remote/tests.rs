@@ -124,6 +124,14 @@ fn in_process(
 
 #[test]
 fn workers_over_bytes_alone_give_the_in_process_rule_base() {
+    learn_on_two_workers(|_, _, _| {});
+}
+
+/// Six rules of the small config with K = 3 over two workers on an
+/// in-memory bus, after `before` (given an extra endpoint on the bus, the
+/// config and the evaluator) has sent what it likes: the in-process rule
+/// base, messaging measured, both workers stopped.
+fn learn_on_two_workers(before: impl FnOnce(&MemoryLink, &crate::config::Config, &Evaluator)) {
     let mut config = small_config();
     config.islands.count = 3;
     config.islands.migration_interval = 10;
@@ -132,6 +140,7 @@ fn workers_over_bytes_alone_give_the_in_process_rule_base() {
     let secret = 0x5eed;
     let link = |me| endpoint(&bus, me);
     let reference = in_process(&eval, &config, 6);
+    before(&link(0), &config, &eval);
     let exits = std::thread::scope(|s| {
         let workers: Vec<_> = (1..=2)
             .map(|me| {
@@ -163,49 +172,23 @@ fn workers_over_bytes_alone_give_the_in_process_rule_base() {
 #[test]
 fn forged_migrants_for_later_rounds_are_never_used() {
     use crate::transport::messages::Migration;
-    let mut config = small_config();
-    config.islands.count = 3;
-    config.islands.migration_interval = 10;
-    let eval = Evaluator::build(config.problem(), config.delta, EvaluatorKind::Grid).unwrap();
-    let bus = bus(2);
-    let secret = 0x5eed;
-    let link = |me| endpoint(&bus, me);
-    let reference = in_process(&eval, &config, 6);
-    let intruder = link(0);
-    let k = config.islands.count as u32;
-    let forged = eval.seed_genome(0);
-    for round in 0..6 {
-        for generation in (0..config.ga.generations).step_by(10) {
-            for to in 0..k {
-                let m = Migration {
-                    round,
-                    generation,
-                    from: (to + k - 1) % k,
-                    to,
-                    tag: 0x0bad,
-                    genomes: vec![forged.clone(); 2],
-                };
-                intruder.send(Channel::Migrate, &m).unwrap();
+    learn_on_two_workers(|intruder, config, eval| {
+        let k = config.islands.count as u32;
+        let forged = eval.seed_genome(0);
+        for round in 0..6 {
+            for generation in (0..config.ga.generations).step_by(10) {
+                for to in 0..k {
+                    let m = Migration {
+                        round,
+                        generation,
+                        from: (to + k - 1) % k,
+                        to,
+                        tag: 0x0bad,
+                        genomes: vec![forged.clone(); 2],
+                    };
+                    intruder.send(Channel::Migrate, &m).unwrap();
+                }
             }
-        }
-    }
-    std::thread::scope(|s| {
-        let workers: Vec<_> = (1..=2)
-            .map(|me| {
-                let l = link(me);
-                s.spawn(move || worker::serve(&l, me as u32 - 1, secret, Duration::from_secs(30)))
-            })
-            .collect();
-        let mut transport =
-            RemoteTransport::new(link(0), 2, learn(&config, EvaluatorKind::Grid), secret);
-        transport.prepare_workers(Duration::from_secs(60)).unwrap();
-        let mut l = Learner::new(&eval, transport).max_rules(Some(6));
-        l.run(|_| Ok(())).unwrap();
-        let (state, mut transport) = l.into_parts();
-        assert_eq!(state, reference);
-        crate::transport::Transport::close(&mut transport).unwrap();
-        for w in workers {
-            assert_eq!(w.join().unwrap().unwrap(), WorkerExit::Stopped);
         }
     });
 }
