@@ -8,7 +8,9 @@
 //!
 //! The points: `worker-hello` (a worker started by hand, before its first
 //! hello), `worker-prepare` (a worker that received the prepare, before it
-//! answers ready).
+//! answers ready), `write:<file name>` (the first atomic write of a file
+//! of that name, with half its bytes in the temporary file, before the
+//! rename: `write:rules.json`, `write:checkpoint.bin`).
 
 /// The environment variable naming the fault point.
 pub const FAULT_ENV: &str = "FUZZY_IRL_FAULT";
@@ -27,12 +29,27 @@ pub fn stall_if_named(point: &str, worker: Option<u32>) {
     let Ok(spec) = std::env::var(FAULT_ENV) else {
         return;
     };
-    if !matches(&spec, point, worker) {
-        return;
+    if matches(&spec, point, worker) {
+        stall(point);
     }
+}
+
+/// Says where this process stalls, and stalls there for good.
+fn stall(point: &str) -> ! {
     eprintln!("fault: pid {} stalls at {point}", std::process::id());
     loop {
         std::thread::park();
+    }
+}
+
+/// Stalls this process forever, midway through writing a file named
+/// `file_name`, if [`FAULT_ENV`] is `write:<file_name>`.
+pub fn stall_if_writing(file_name: &str) {
+    let Ok(spec) = std::env::var(FAULT_ENV) else {
+        return;
+    };
+    if spec.strip_prefix("write:") == Some(file_name) {
+        stall(&spec);
     }
 }
 

@@ -19,7 +19,9 @@ use crate::problem::{Role, Variable};
 pub const RULES_FORMAT: &str = "fuzzy-irl/rules/1";
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same
-/// directory, flushed to disk, then renamed over `path`.
+/// directory, flushed to disk, then renamed over `path` (and the
+/// directory flushed): a reader, or a run killed at any instant, sees the
+/// old file or the new one, never part of one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
@@ -32,14 +34,53 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+        let (first, rest) = bytes.split_at(bytes.len() / 2);
+        f.write_all(first)?;
+        crate::fault::stall_if_writing(&name);
+        f.write_all(rest)?;
         f.sync_all()?;
-        std::fs::rename(&tmp, path)
+        std::fs::rename(&tmp, path)?;
+        // The rename itself reaches the disk with the directory.
+        if let Ok(d) = std::fs::File::open(dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// Removes the temporary files [`write_atomic`] left in `dir` when its
+/// process was killed before the rename (`.NAME.tmp.PID` where no process
+/// PID runs any more), so a killed run leaves nothing half-written behind
+/// once the next run starts there. Errors are ignored: a file that cannot
+/// be removed is harmless, never read.
+pub fn remove_stale_temporaries(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    if !Path::new("/proc/self").exists() {
+        // No way to tell a live writer from a dead one here.
+        return;
+    }
+    let me = std::process::id();
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        let Some(pid) = name
+            .strip_prefix('.')
+            .and_then(|n| n.rsplit_once(".tmp."))
+            .and_then(|(_, pid)| pid.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        let alive = Path::new("/proc").join(pid.to_string()).exists();
+        if pid != me && !alive {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
 }
 
 /// One input term of a rule: the trapezoid of Fig. 1.
@@ -182,11 +223,16 @@ impl RulesFile {
     /// Reads and checks a `rules.json`.
     pub fn load(path: &Path) -> Result<Self, RulesError> {
         let (file, text) = read_input(path)?;
-        let rules: RulesFile = serde_json::from_str(&text).map_err(|e| RulesError::Parse {
-            file: file.clone(),
+        Self::from_json_str(&text, &file)
+    }
+
+    /// Parses and checks the text of a `rules.json` read from `file`.
+    pub fn from_json_str(text: &str, file: &str) -> Result<Self, RulesError> {
+        let rules: RulesFile = serde_json::from_str(text).map_err(|e| RulesError::Parse {
+            file: file.into(),
             message: format!("not a fuzzy-irl rules file: {e}"),
         })?;
-        rules.validate(&file)?;
+        rules.validate(file)?;
         Ok(rules)
     }
 

@@ -119,6 +119,7 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
     pool.install(|| {
         std::fs::create_dir_all(&out)
             .with_context(|| format!("cannot create output directory {}", out.display()))?;
+        fuzzy_irl::output::remove_stale_temporaries(&out);
         let problem = std::sync::Arc::new(config.problem());
         let t0 = Instant::now();
         let eval = Evaluator::build_shared(problem.clone(), config.delta, args.evaluator)

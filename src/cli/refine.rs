@@ -249,6 +249,7 @@ pub fn run(args: RefineArgs) -> Result<(), Failure> {
         Some(_) => super::coordinator::worker_threads(args.threads, args.procs.workers),
     };
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    fuzzy_irl::output::remove_stale_temporaries(&out);
     let run = Run {
         args: &args,
         job: &job,

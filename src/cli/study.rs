@@ -151,6 +151,7 @@ pub fn run(args: StudyArgs) -> Result<(), Failure> {
     let pending: Vec<PointKey> = keys.iter().filter(|k| !study.has(k)).copied().collect();
     std::fs::create_dir_all(args.out.join("points"))
         .with_context(|| format!("cannot create {}", args.out.join("points").display()))?;
+    fuzzy_irl::output::remove_stale_temporaries(&args.out);
     if !args.quiet && pending.len() < keys.len() {
         eprintln!(
             "study: {} of {} point(s) already in {}, skipped",
@@ -324,6 +325,7 @@ fn point_in_process(sh: &StudyContext<'_>, k: PointKey) -> Result<StudyPoint, Fa
     drop(eval);
     let dir = sh.out.join("points").join(k.dir_name());
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    fuzzy_irl::output::remove_stale_temporaries(&dir);
     let mut bytes = serde_json::to_vec_pretty(&rules).context("cannot encode JSON")?;
     bytes.push(b'\n');
     let path = dir.join("rules.json");

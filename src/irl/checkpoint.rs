@@ -71,12 +71,17 @@ impl Checkpoint {
             file: file.clone(),
             source,
         })?;
+        Self::from_bytes(&bytes, &file)
+    }
+
+    /// Decodes and checks the bytes of a checkpoint read from `file`.
+    pub fn from_bytes(bytes: &[u8], file: &str) -> Result<Self, CheckpointError> {
         let format = |message: String| CheckpointError::Format {
-            file: file.clone(),
+            file: file.into(),
             message,
         };
         let (cp, used): (Checkpoint, usize) =
-            bincode::serde::decode_from_slice(&bytes, bincode::config::standard())
+            bincode::serde::decode_from_slice(bytes, bincode::config::standard())
                 .map_err(|e| format(e.to_string()))?;
         if used != bytes.len() {
             return Err(format(format!("{} trailing bytes", bytes.len() - used)));
@@ -88,7 +93,7 @@ impl Checkpoint {
             )));
         }
         cp.config
-            .validate(&file)
+            .validate(file)
             .map_err(|e| format(format!("its configuration is invalid: {e}")))?;
         Ok(cp)
     }

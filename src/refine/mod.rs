@@ -631,9 +631,21 @@ impl RefineCheckpoint {
             message,
         };
         let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
-        let (c, _): (Self, usize) =
-            bincode::serde::decode_from_slice(&bytes, bincode::config::standard())
+        Self::from_bytes(&bytes, &path.display().to_string())
+    }
+
+    /// Decodes and checks the bytes of a checkpoint read from `file`.
+    pub fn from_bytes(bytes: &[u8], file: &str) -> Result<Self, RefineError> {
+        let err = |message: String| RefineError::Checkpoint {
+            file: file.into(),
+            message,
+        };
+        let (c, used): (Self, usize) =
+            bincode::serde::decode_from_slice(bytes, bincode::config::standard())
                 .map_err(|e| err(format!("not a refine checkpoint: {e}")))?;
+        if used != bytes.len() {
+            return Err(err(format!("{} trailing bytes", bytes.len() - used)));
+        }
         if c.format != REFINE_CHECKPOINT_FORMAT {
             return Err(err(format!(
                 "expected format {REFINE_CHECKPOINT_FORMAT:?}, got {:?}",

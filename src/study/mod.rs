@@ -212,13 +212,18 @@ impl StudyFile {
     /// Reads `study.json`.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let (file, text) = read_input(path)?;
-        let s: StudyFile = serde_json::from_str(&text).map_err(|e| ConfigError::Parse {
-            file: file.clone(),
+        Self::from_json_str(&text, &file)
+    }
+
+    /// Parses and checks the text of a `study.json` read from `file`.
+    pub fn from_json_str(text: &str, file: &str) -> Result<Self, ConfigError> {
+        let s: StudyFile = serde_json::from_str(text).map_err(|e| ConfigError::Parse {
+            file: file.into(),
             message: format!("not a fuzzy-irl study: {e}"),
         })?;
         if s.format != STUDY_FORMAT {
             return Err(InputError::expected(
-                &file,
+                file,
                 "format",
                 format!("{STUDY_FORMAT:?}, got {:?}", s.format),
             ));

@@ -228,6 +228,10 @@ pub enum MessageError {
     /// Bytes left over after the message.
     #[error("{0} trailing bytes after the message")]
     Trailing(usize),
+    /// A valid message in a form `encode` never writes (a number in more
+    /// bytes than it needs): refused, so each message has one encoding.
+    #[error("a message not in its one canonical encoding")]
+    NotCanonical,
 }
 
 /// Encodes a message with bincode's standard configuration.
@@ -236,12 +240,18 @@ pub fn encode<T: Serialize>(msg: &T) -> Result<Vec<u8>, MessageError> {
         .map_err(|e| MessageError::Decode(e.to_string()))
 }
 
-/// Decodes a message; the whole slice must be one message.
-pub fn decode<T: for<'de> Deserialize<'de>>(bytes: &[u8]) -> Result<T, MessageError> {
+/// Decodes a message; the whole slice must be one message, in the one
+/// encoding [`encode`] gives it (bincode's varints also read numbers
+/// written in more bytes than needed; those are refused), so a decoded
+/// message always re-encodes to the bytes it came from.
+pub fn decode<T: Serialize + for<'de> Deserialize<'de>>(bytes: &[u8]) -> Result<T, MessageError> {
     let (msg, used) = bincode::serde::decode_from_slice(bytes, bincode::config::standard())
         .map_err(|e| MessageError::Decode(e.to_string()))?;
     if used != bytes.len() {
         return Err(MessageError::Trailing(bytes.len() - used));
+    }
+    if encode(&msg)? != bytes {
+        return Err(MessageError::NotCanonical);
     }
     Ok(msg)
 }
@@ -276,5 +286,29 @@ mod tests {
             Err(MessageError::Trailing(1))
         ));
         assert!(decode::<RoundStart>(&[0xff; 3]).is_err());
+    }
+
+    #[test]
+    fn a_number_in_more_bytes_than_it_needs_is_refused() {
+        let m = Migration {
+            round: 5,
+            generation: 1,
+            from: 0,
+            to: 1,
+            tag: 2,
+            genomes: vec![vec![3; 12]],
+        };
+        let bytes = encode(&m).unwrap();
+        assert_eq!(bytes[0], 5);
+        // Round 5 as a two-byte varint (marker 251, then 5 as a u16).
+        let long = [&[251, 5, 0][..], &bytes[1..]].concat();
+        let (lenient, _): (Migration, usize) =
+            bincode::serde::decode_from_slice(&long, bincode::config::standard()).unwrap();
+        assert_eq!(lenient, m, "bincode alone reads it");
+        assert!(matches!(
+            decode::<Migration>(&long),
+            Err(MessageError::NotCanonical)
+        ));
+        assert_eq!(decode::<Migration>(&bytes).unwrap(), m);
     }
 }

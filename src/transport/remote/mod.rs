@@ -130,7 +130,7 @@ pub trait Link {
 
     /// Decodes every waiting message on `channel`; undecodable ones are
     /// logged (as `who`) and dropped.
-    fn drain<T: for<'de> Deserialize<'de>>(
+    fn drain<T: Serialize + for<'de> Deserialize<'de>>(
         &self,
         channel: Channel,
         who: &str,

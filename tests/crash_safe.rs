@@ -1,0 +1,337 @@
+//! Crash-safe files (issue 13): the process is SIGKILLed at random
+//! instants, again and again, while it writes `checkpoint.bin`,
+//! `rules.json`, `learn.json` and `study.json`. After every kill each of
+//! them is absent or a complete file that loads; `--resume` always works;
+//! the run finally gives the bytes of an uninterrupted one; no temporary
+//! file is left. The instants come from a seeded stream, spread over the
+//! length of an uninterrupted run measured first.
+
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+mod common;
+
+use common::{BIN, small};
+use fuzzy_irl::irl::checkpoint::Checkpoint;
+use fuzzy_irl::output::RulesFile;
+use fuzzy_irl::study::StudyFile;
+
+/// Kills per file set.
+const KILLS: usize = 30;
+
+/// Starts `fuzzy-irl ARGS` writing into `out` (`--out out`, unless ARGS
+/// resume, which writes where it resumes).
+fn spawn(args: &[&str], out: &Path) -> Child {
+    let mut cmd = Command::new(BIN);
+    cmd.args(args);
+    if !args.contains(&"--resume") {
+        cmd.arg("--out").arg(out);
+    }
+    cmd.stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the binary starts")
+}
+
+/// Runs to the end; its wall time.
+fn finish(args: &[&str], out: &Path) -> Duration {
+    let t = Instant::now();
+    let o = spawn(args, out).wait_with_output().expect("waits");
+    assert!(
+        o.status.success(),
+        "{args:?} failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    t.elapsed()
+}
+
+/// Kills `child` after `after`, unless it ends first; true if killed.
+/// A run that ends by itself must succeed.
+fn kill_after(mut child: Child, after: Duration) -> bool {
+    let deadline = Instant::now() + after;
+    loop {
+        if let Some(status) = child.try_wait().expect("polls") {
+            let mut err = String::new();
+            if let Some(mut e) = child.stderr.take() {
+                let _ = std::io::Read::read_to_string(&mut e, &mut err);
+            }
+            assert!(status.success(), "a run after a kill failed: {err}");
+            return false;
+        }
+        if Instant::now() >= deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            return true;
+        }
+        std::thread::yield_now();
+    }
+}
+
+fn no_temporary_files(dir: &Path) {
+    let left: Vec<String> = std::fs::read_dir(dir)
+        .expect("the output directory reads")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp."))
+        .collect();
+    assert!(left.is_empty(), "temporary files left: {left:?}");
+}
+
+#[test]
+fn learn_killed_at_random_instants_leaves_whole_files_and_resumes_to_the_same_bytes() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let config = small();
+    let config = config.to_str().expect("utf-8 path");
+    let fresh = ["learn", "--quiet", "--threads", "1", "--config", config];
+    let reference = dir.path().join("reference");
+    let span = finish(&fresh, &reference);
+    let want = std::fs::read(reference.join("rules.json")).expect("reference rules");
+
+    let out = dir.path().join("killed");
+    let out_s = out.to_str().expect("utf-8 path").to_string();
+    let resume = ["learn", "--quiet", "--threads", "1", "--resume", &out_s];
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(13);
+    let (mut kills, mut finished) = (0, 0);
+    for _ in 0..KILLS {
+        let args: &[&str] = if out.join("checkpoint.bin").exists() {
+            &resume
+        } else {
+            &fresh
+        };
+        let after = span.mul_f64(rng.random_range(0.0..1.0));
+        if kill_after(spawn(args, &out), after) {
+            kills += 1;
+        } else {
+            // Done: learn again from scratch over the finished files, so
+            // later kills also land while rules.json is being replaced.
+            finished += 1;
+            assert_eq!(std::fs::read(out.join("rules.json")).expect("rules"), want);
+            std::fs::remove_file(out.join("checkpoint.bin")).expect("removes");
+        }
+        if out.join("checkpoint.bin").exists() {
+            Checkpoint::load(&out.join("checkpoint.bin")).expect("a whole checkpoint");
+        }
+        if out.join("rules.json").exists() {
+            RulesFile::load(&out.join("rules.json")).expect("a whole rules.json");
+        }
+        if out.join("learn.json").exists() {
+            let text = std::fs::read_to_string(out.join("learn.json")).expect("reads");
+            serde_json::from_str::<serde_json::Value>(&text).expect("a whole learn.json");
+        }
+    }
+    assert!(
+        kills >= KILLS / 2,
+        "only {kills} of {KILLS} runs were killed"
+    );
+    let args: &[&str] = if out.join("checkpoint.bin").exists() {
+        &resume
+    } else {
+        &fresh
+    };
+    finish(args, &out);
+    assert_eq!(
+        std::fs::read(out.join("rules.json")).expect("rules"),
+        want,
+        "after {kills} kills ({finished} runs ended by themselves) the rules differ"
+    );
+    no_temporary_files(&out);
+}
+
+#[test]
+fn study_killed_at_random_instants_leaves_a_whole_study_json_and_resumes() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let config = small();
+    let config = config.to_str().expect("utf-8 path");
+    let args = [
+        "study",
+        "--quiet",
+        "--seeds",
+        "1",
+        "--runs",
+        "1",
+        "--threads",
+        "1",
+        "--deltas",
+        "0.3,0.6,0.9",
+        "--config",
+        config,
+    ];
+    let strip = |p: &Path| {
+        let mut v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(p).expect("reads")).expect("json");
+        for p in v["points"].as_array_mut().expect("points") {
+            p["learn_wall_s"] = 0.into();
+        }
+        v
+    };
+    let reference = dir.path().join("reference");
+    let span = finish(&args, &reference);
+    let out = dir.path().join("killed");
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(14);
+    let mut kills = 0;
+    for _ in 0..KILLS {
+        let after = span.mul_f64(rng.random_range(0.0..1.0));
+        if kill_after(spawn(&args, &out), after) {
+            kills += 1;
+        } else {
+            // Done: study again over the finished files.
+            std::fs::remove_file(out.join("study.json")).expect("removes");
+        }
+        if out.join("study.json").exists() {
+            StudyFile::load(&out.join("study.json")).expect("a whole study.json");
+        }
+    }
+    assert!(
+        kills >= KILLS / 2,
+        "only {kills} of {KILLS} runs were killed"
+    );
+    finish(&args, &out);
+    assert_eq!(
+        strip(&out.join("study.json")),
+        strip(&reference.join("study.json"))
+    );
+    no_temporary_files(&out);
+}
+
+/// Waits for the fault line of a child stalled at `point`; its pid.
+fn stalled_pid(child: &mut Child, point: &str) -> u32 {
+    use std::io::BufRead;
+    let err = child.stderr.take().expect("piped stderr");
+    for line in std::io::BufReader::new(err).lines() {
+        let line = line.expect("reads stderr");
+        if let Some(rest) = line.strip_prefix("fault: pid ") {
+            assert!(line.ends_with(&format!("stalls at {point}")), "{line}");
+            return rest
+                .split_whitespace()
+                .next()
+                .and_then(|p| p.parse().ok())
+                .expect("a pid");
+        }
+    }
+    panic!("the child ended without reaching {point}");
+}
+
+#[test]
+fn a_kill_in_the_middle_of_a_write_leaves_the_old_file_and_the_next_run_cleans_up() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let config = small();
+    let config = config.to_str().expect("utf-8 path");
+    let learn = |seed: &'static str| {
+        vec![
+            "learn",
+            "--quiet",
+            "--threads",
+            "1",
+            "--config",
+            config,
+            "--seed",
+            seed,
+        ]
+    };
+    let other = dir.path().join("seed2");
+    finish(&learn("2"), &other);
+    for file in ["rules.json", "checkpoint.bin"] {
+        let out = dir.path().join(file);
+        finish(&learn("1"), &out);
+        let old = std::fs::read(out.join(file)).expect("reads");
+        let mut child = Command::new(BIN)
+            .args(learn("2"))
+            .arg("--out")
+            .arg(&out)
+            .env(fuzzy_irl::fault::FAULT_ENV, format!("write:{file}"))
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("starts");
+        let point = format!("write:{file}");
+        let pid = stalled_pid(&mut child, &point);
+        assert_eq!(pid, child.id());
+        child.kill().expect("kills");
+        child.wait().expect("reaps");
+        assert_eq!(
+            std::fs::read(out.join(file)).expect("reads"),
+            old,
+            "{file} is not the old version after a kill mid-write"
+        );
+        let temps = std::fs::read_dir(&out)
+            .expect("lists")
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().contains(".tmp."))
+            .count();
+        assert_eq!(temps, 1, "the half-written temporary file");
+        // The next run removes it and writes the new version whole.
+        finish(&learn("2"), &out);
+        assert_eq!(
+            std::fs::read(out.join("rules.json")).expect("reads"),
+            std::fs::read(other.join("rules.json")).expect("reads")
+        );
+        no_temporary_files(&out);
+    }
+}
+
+/// A tmpfs of `size` mounted at a directory, unmounted when dropped (also
+/// when the test fails).
+struct TinyDisk(std::path::PathBuf);
+
+impl TinyDisk {
+    fn mount(at: &Path, size: &str) -> Result<Self, String> {
+        std::fs::create_dir_all(at).map_err(|e| e.to_string())?;
+        let o = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+            .arg(at)
+            .output()
+            .map_err(|e| e.to_string())?;
+        if !o.status.success() {
+            return Err(String::from_utf8_lossy(&o.stderr).trim().to_string());
+        }
+        Ok(Self(at.to_path_buf()))
+    }
+}
+
+impl Drop for TinyDisk {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+#[test]
+fn a_full_disk_is_a_clear_error_and_leaves_the_previous_files_whole() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let disk = match TinyDisk::mount(&dir.path().join("disk"), "32k") {
+        Ok(d) => d,
+        Err(why) => {
+            eprintln!("SKIPPED: cannot mount a tmpfs here ({why})");
+            return;
+        }
+    };
+    let out = disk.0.join("run");
+    let config = small();
+    let config = config.to_str().expect("utf-8 path");
+    let base = ["learn", "--quiet", "--threads", "1", "--config", config];
+    // A short run fits (its rules.json is a few kB)...
+    finish(&[&base[..], &["--max-rules", "3"]].concat(), &out);
+    let old: Vec<Vec<u8>> = ["rules.json", "checkpoint.bin", "learn.json"]
+        .iter()
+        .map(|f| std::fs::read(out.join(f)).expect("reads"))
+        .collect();
+    // ...the whole one does not (55 kB of rules).
+    let o = spawn(&base, &out).wait_with_output().expect("waits");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("rules.json") && err.contains("No space left"),
+        "the error names the file and the cause: {err}"
+    );
+    let rules = std::fs::read(out.join("rules.json")).expect("reads");
+    assert_eq!(rules, old[0], "rules.json is not the previous one");
+    RulesFile::load(&out.join("rules.json")).expect("the previous rules load");
+    assert_eq!(
+        std::fs::read(out.join("learn.json")).expect("reads"),
+        old[2]
+    );
+    Checkpoint::load(&out.join("checkpoint.bin")).expect("a whole checkpoint");
+    no_temporary_files(&out);
+}
