@@ -9,7 +9,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-pub use crate::input::{InputError, read_input};
+pub use crate::input::{InputError, Limit, read_input};
 
 use crate::controller::ProportionalController;
 use crate::ga::{GaConfig, IslandConfig};
@@ -28,6 +28,10 @@ pub const DEFAULT_CONFIG_NAME: &str = "<embedded configs/wall_following.toml>";
 
 /// A configuration error: which file, which field, what was expected.
 pub type ConfigError = InputError;
+
+/// The most generations a configuration may ask for per rule (the paper
+/// uses 50): more is refused rather than run for days.
+pub const MAX_GENERATIONS: u32 = 100_000;
 
 /// The whole learning configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -66,7 +70,7 @@ impl Config {
 
     /// Reads, parses and validates a TOML file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let (file, text) = read_input(path)?;
+        let (file, text) = read_input(path, Limit::CONFIG)?;
         Self::from_toml_str(&text, &file)
     }
 
@@ -182,6 +186,15 @@ impl Config {
         }
         if ga.generations < 1 {
             return Err(bad("ga.generations", "at least 1 generation, got 0".into()));
+        }
+        if ga.generations > MAX_GENERATIONS {
+            return Err(bad(
+                "ga.generations",
+                format!(
+                    "at most {MAX_GENERATIONS} generations, got {}",
+                    ga.generations
+                ),
+            ));
         }
         probability(file, "ga.crossover_probability", ga.crossover_probability)?;
         probability(file, "ga.mutation_probability", ga.mutation_probability)?;

@@ -15,6 +15,10 @@ use crate::genome::ScoredRule;
 use crate::input::{InputError, read_input};
 use crate::problem::{Role, Variable};
 
+/// The most rules a `rules.json` may hold (the default grid has 27,360
+/// examples, and every learned rule covers at least one).
+pub const MAX_RULES: usize = 100_000;
+
 /// Format tag of `rules.json`.
 pub const RULES_FORMAT: &str = "fuzzy-irl/rules/1";
 
@@ -222,7 +226,7 @@ pub type RulesError = InputError;
 impl RulesFile {
     /// Reads and checks a `rules.json`.
     pub fn load(path: &Path) -> Result<Self, RulesError> {
-        let (file, text) = read_input(path)?;
+        let (file, text) = read_input(path, crate::input::Limit::JSON)?;
         Self::from_json_str(&text, &file)
     }
 
@@ -262,6 +266,15 @@ impl RulesFile {
             return Err(bad(
                 "variables".into(),
                 "expected at least one input and one output".into(),
+            ));
+        }
+        if self.rules.len() > MAX_RULES {
+            return Err(bad(
+                "rules".into(),
+                format!(
+                    "expected at most {MAX_RULES} rules, got {}",
+                    self.rules.len()
+                ),
             ));
         }
         for (r, rule) in self.rules.iter().enumerate() {

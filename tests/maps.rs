@@ -24,7 +24,7 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 #[test]
 fn the_shipped_suites_are_what_their_seeds_generate() {
     let dir = tempfile::tempdir().unwrap();
-    for suite in ["training", "evaluation"] {
+    for suite in ["training", "evaluation", "validation"] {
         let out = dir.path().join(suite);
         ok(&[
             "maps",

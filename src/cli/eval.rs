@@ -1,10 +1,10 @@
 //! `fuzzy-irl eval`: run a rule base on input rows (CSV) and write the
 //! outputs of eq. (13) as CSV.
 
-use std::io::Read;
 use std::path::PathBuf;
 
 use fuzzy_irl::export::rows;
+use fuzzy_irl::input::{Limit, read_bytes_limited, read_input};
 use fuzzy_irl::output::RulesFile;
 
 use super::export::emit;
@@ -32,22 +32,14 @@ pub fn run(args: EvalArgs) -> Result<(), Failure> {
     let conjunction = conjunction(&args.conjunction)?;
     let file = RulesFile::load(&args.rules).map_err(usage)?;
     let rb = file.rule_base(conjunction);
-    let (text, source) = match &args.input {
-        Some(p) => (
-            std::fs::read_to_string(p).map_err(|e| {
-                usage(anyhow::anyhow!(
-                    "{}: cannot read the file: {e}",
-                    p.display()
-                ))
-            })?,
-            p.display().to_string(),
-        ),
+    let (source, text) = match &args.input {
+        Some(p) => read_input(p, Limit::ROWS).map_err(usage)?,
         None => {
-            let mut s = String::new();
-            std::io::stdin()
-                .read_to_string(&mut s)
-                .map_err(|e| usage(anyhow::anyhow!("stdin: cannot read: {e}")))?;
-            (s, "stdin".to_string())
+            let bytes =
+                read_bytes_limited(std::io::stdin(), "stdin", Limit::ROWS).map_err(usage)?;
+            let text = String::from_utf8(bytes)
+                .map_err(|_| usage(anyhow::anyhow!("stdin: not UTF-8 text")))?;
+            ("stdin".to_string(), text)
         }
     };
     let input_rows = rows::read_rows(&text, &rb.inputs, &source).map_err(usage)?;

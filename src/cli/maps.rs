@@ -41,7 +41,7 @@ pub struct GenerateArgs {
     /// Map names (and files) are PREFIX-00, PREFIX-01, ...
     #[arg(long, value_name = "PREFIX", default_value = "map")]
     prefix: String,
-    /// Write a suite of configs/suites.toml (training or evaluation): its seed, count, style and prefix.
+    /// Write a suite of configs/suites.toml (training, evaluation or validation): its seed, count, style and prefix.
     #[arg(long, value_name = "NAME", conflicts_with_all = ["count", "seed"])]
     suite: Option<String>,
     /// Also write DIR/<name>.svg for every map.
@@ -55,7 +55,7 @@ pub struct GenerateArgs {
 /// The flags of `maps show`.
 #[derive(Debug, clap::Args)]
 pub struct ShowArgs {
-    /// A map file, a folder of maps, or a suite name (training, evaluation).
+    /// A map file, a folder of maps, or a suite name (training, evaluation, validation).
     #[arg(value_name = "DIR")]
     path: String,
     /// Write <name>.svg for every map (into --out) instead of sketching on stdout.
@@ -81,7 +81,7 @@ fn generate(args: GenerateArgs) -> Result<(), Failure> {
             let suites = Suites::embedded().map_err(usage)?;
             let spec = suites.get(name).ok_or_else(|| {
                 usage_msg(format!(
-                    "--suite: expected training or evaluation, got `{name}`"
+                    "--suite: expected training, evaluation or validation, got `{name}`"
                 ))
             })?;
             (spec.seed, spec.count, spec.style, spec.prefix.clone())

@@ -26,7 +26,7 @@ pub struct SimulateArgs {
     /// An environment file (TOML); repeat for several. Default: the three shipped ones.
     #[arg(long = "env", value_name = "PATH")]
     pub envs: Vec<PathBuf>,
-    /// A suite of maps: training or evaluation (configs/suites.toml), or a
+    /// A suite of maps: training, evaluation or validation (configs/suites.toml), or a
     /// folder of .toml maps; repeat for several. Combines with --env.
     #[arg(long = "suite", value_name = "NAME|DIR")]
     pub suites: Vec<String>,

@@ -67,10 +67,15 @@ impl Checkpoint {
     /// Reads and checks a checkpoint.
     pub fn load(path: &Path) -> Result<Self, CheckpointError> {
         let file = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io {
+        let f = std::fs::File::open(path).map_err(|source| CheckpointError::Io {
             file: file.clone(),
             source,
         })?;
+        let bytes = crate::input::read_bytes_limited(f, &file, crate::input::Limit::CHECKPOINT)
+            .map_err(|e| CheckpointError::Format {
+                file: file.clone(),
+                message: e.to_string(),
+            })?;
         Self::from_bytes(&bytes, &file)
     }
 

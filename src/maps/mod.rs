@@ -15,8 +15,9 @@
 //! The split: [`Suites::embedded`] names the seeds of the `training` and
 //! `evaluation` suites (`configs/suites.toml`); the files shipped in
 //! `configs/suites/` are exactly what those seeds generate (a test checks
-//! it). Every closed-loop choice is made on `training`; `evaluation` and
-//! the hand-made a, b, c only report.
+//! it). Every closed-loop choice is made on `training`, and settings of a
+//! stage that searched on `training` are compared on the held-out
+//! `validation` suite; `evaluation` and the hand-made a, b, c only report.
 
 pub mod check;
 pub mod shapes;
@@ -157,7 +158,7 @@ pub enum MapError {
     Input(#[from] InputError),
     /// A suite folder holds no map.
     #[error(
-        "{dir}: expected a suite name (training, evaluation) or a folder of .toml maps, found no .toml file"
+        "{dir}: expected a suite name (training, evaluation, validation) or a folder of .toml maps, found no .toml file"
     )]
     Empty {
         /// The folder.
@@ -479,6 +480,10 @@ pub struct Suites {
     pub training: SuiteSpec,
     /// These only report.
     pub evaluation: SuiteSpec,
+    /// Held-out maps of the training side: two settings of a stage that
+    /// ran on `training` are compared here (their runs judge no rule base
+    /// inside a search); never reported as a result.
+    pub validation: SuiteSpec,
 }
 
 /// The embedded `configs/suites.toml`.
@@ -498,14 +503,23 @@ impl Suites {
                 "a seed other than the training suite's",
             ));
         }
+        if [s.training.seed, s.evaluation.seed].contains(&s.validation.seed) {
+            return Err(InputError::expected(
+                "configs/suites.toml",
+                "validation.seed",
+                "a seed other than the training and evaluation suites'",
+            ));
+        }
         Ok(s)
     }
 
-    /// The spec of suite `name` (`training` or `evaluation`).
+    /// The spec of suite `name` (`training`, `evaluation` or
+    /// `validation`).
     pub fn get(&self, name: &str) -> Option<&SuiteSpec> {
         match name {
             "training" => Some(&self.training),
             "evaluation" => Some(&self.evaluation),
+            "validation" => Some(&self.validation),
             _ => None,
         }
     }

@@ -630,7 +630,13 @@ impl RefineCheckpoint {
             file: path.display().to_string(),
             message,
         };
-        let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
+        let f = std::fs::File::open(path).map_err(|e| err(format!("cannot read: {e}")))?;
+        let bytes = crate::input::read_bytes_limited(
+            f,
+            &path.display().to_string(),
+            crate::input::Limit::CHECKPOINT,
+        )
+        .map_err(|e| err(e.to_string()))?;
         Self::from_bytes(&bytes, &path.display().to_string())
     }
 

@@ -94,6 +94,13 @@ fn points_2d<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<[f64; 2]>, D:
     Ok(points.into_iter().map(|p| p.0).collect())
 }
 
+/// The longest run a map may ask for, s.
+pub const MAX_TIME_S: f64 = 86_400.0;
+
+/// The most wall points a map may have (with 4 MiB per map file, the
+/// limit of [`crate::input::Limit::MAP`]).
+pub const MAX_WALL_POINTS: usize = 100_000;
+
 /// An environment as written in its file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -152,7 +159,7 @@ impl Environment {
 
     /// Reads, parses and checks an environment file.
     pub fn load(path: &Path, body_radius_m: f64) -> Result<Self, EnvError> {
-        let (file, text) = read_input(path)?;
+        let (file, text) = read_input(path, crate::input::Limit::MAP)?;
         Self::from_toml_str(&text, &file, body_radius_m)
     }
 
@@ -207,6 +214,22 @@ impl Environment {
             return Err(bad(
                 "max_time_s".into(),
                 format!("expected a finite time > 0, got {}", self.max_time_s),
+            ));
+        }
+        if self.max_time_s > MAX_TIME_S {
+            return Err(bad(
+                "max_time_s".into(),
+                format!(
+                    "expected at most {MAX_TIME_S} s (a day), got {}",
+                    self.max_time_s
+                ),
+            ));
+        }
+        let points: usize = self.wall.iter().map(|w| w.points_m.len()).sum();
+        if points > MAX_WALL_POINTS {
+            return Err(bad(
+                "wall".into(),
+                format!("expected at most {MAX_WALL_POINTS} wall points in a map, got {points}"),
             ));
         }
         for (field, v) in [

@@ -70,7 +70,7 @@ impl StudySpec {
 
     /// Reads and checks a study TOML.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let (file, text) = read_input(path)?;
+        let (file, text) = read_input(path, crate::input::Limit::CONFIG)?;
         Self::from_toml_str(&text, &file)
     }
 
@@ -211,7 +211,7 @@ impl StudyFile {
 
     /// Reads `study.json`.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let (file, text) = read_input(path)?;
+        let (file, text) = read_input(path, crate::input::Limit::JSON)?;
         Self::from_json_str(&text, &file)
     }
 

@@ -1,0 +1,555 @@
+//! The whole bad-input surface in one table (issue 13): malformed
+//! configurations, study files, maps, rule files, checkpoints, CSV rows and
+//! flags, each with its expected outcome. Every case must exit 2 (a usage
+//! or input error) with a message naming the file or flag and what was
+//! expected, write nothing, and never panic or hang; inputs beyond the
+//! documented limits are refused with a message naming the limit.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+mod common;
+
+use common::{BIN, small, small_rules};
+
+/// One malformed input: a file to write (name, content), the command
+/// line (`{F}` stands for that file, `{D}` for the scratch folder, `{R}`
+/// for a good rules file, `{O}` for an output folder that must stay
+/// unwritten), and what the message must contain.
+struct Case {
+    what: &'static str,
+    file: (&'static str, Content),
+    args: &'static [&'static str],
+    needles: &'static [&'static str],
+}
+
+/// A file's content, made when the case runs.
+enum Content {
+    None,
+    Text(String),
+    Bytes(Vec<u8>),
+}
+
+fn small_config() -> String {
+    std::fs::read_to_string(small()).expect("tests/data/small.toml")
+}
+
+fn config_with(old: &str, new: &str) -> Content {
+    let text = small_config();
+    assert!(text.contains(old), "the small config lacks {old:?}");
+    Content::Text(text.replacen(old, new, 1))
+}
+
+const MAP: &str = "name = \"m\"\nmax_time_s = 60.0\n[start]\nx_m = 1.0\ny_m = 0.6\nheading_deg = 0.0\n[[wall]]\npoints_m = [[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [0.0, 3.0]]\nclosed = true\n";
+
+fn map_with(old: &str, new: &str) -> Content {
+    assert!(MAP.contains(old), "the map lacks {old:?}");
+    Content::Text(MAP.replacen(old, new, 1))
+}
+
+fn rules_json(dir: &Path) -> String {
+    std::fs::read_to_string(dir.join("learn/rules.json")).expect("rules")
+}
+
+fn cases(dir: &Path) -> Vec<Case> {
+    let rules = rules_json(dir);
+    let rules_with = |old: &str, new: &str| {
+        assert!(rules.contains(old), "rules.json lacks {old:?}");
+        Content::Text(rules.replacen(old, new, 1))
+    };
+    let checkpoint = std::fs::read(dir.join("learn/checkpoint.bin")).expect("checkpoint");
+    let one_rule = {
+        let v: serde_json::Value = serde_json::from_str(&rules).expect("json");
+        serde_json::to_string(&v["rules"][0]).expect("a rule")
+    };
+    let million_rules = {
+        let mut s = rules.clone();
+        let at = s.find("\"rules\": [").expect("rules key") + "\"rules\": [".len();
+        let extra = format!("{one_rule},").repeat(400_000);
+        s.insert_str(at, &extra);
+        s
+    };
+    let million_walls = {
+        let pts: Vec<String> = (0..1_000_000)
+            .map(|i| format!("[{}.0, {}.0]", i % 1000, i / 1000))
+            .collect();
+        MAP.replacen(
+            "points_m = [[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [0.0, 3.0]]",
+            &format!("points_m = [{}]", pts.join(", ")),
+            1,
+        )
+    };
+    let long_line = format!("RD,DQ,orientation,LV\n{}\n", "1".repeat(100 << 20));
+    let c = |what, file, args, needles| Case {
+        what,
+        file,
+        args,
+        needles,
+    };
+    use Content::{Bytes, None, Text};
+    vec![
+        // Learner configurations.
+        c(
+            "empty config",
+            ("c.toml", Text(String::new())),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["c.toml", "missing field"],
+        ),
+        c(
+            "config not TOML",
+            ("c.toml", Text("[[[".into())),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["c.toml"],
+        ),
+        c(
+            "config not UTF-8",
+            ("c.toml", Bytes(vec![0xff, 0xfe, 0x00])),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["c.toml", "UTF-8"],
+        ),
+        c(
+            "delta a string",
+            ("c.toml", config_with("delta = 0.5", "delta = \"high\"")),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["c.toml", "delta"],
+        ),
+        c(
+            "delta NaN",
+            ("c.toml", config_with("delta = 0.5", "delta = nan")),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["c.toml", "delta", "NaN"],
+        ),
+        c(
+            "delta infinite",
+            ("c.toml", config_with("delta = 0.5", "delta = inf")),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["c.toml", "delta", "inf"],
+        ),
+        c(
+            "delta negative",
+            ("c.toml", config_with("delta = 0.5", "delta = -0.1")),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["c.toml", "delta"],
+        ),
+        c(
+            "population huge",
+            (
+                "c.toml",
+                config_with("population = 300", "population = 1000000000"),
+            ),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["ga.population", "1000000"],
+        ),
+        c(
+            "generations huge",
+            (
+                "c.toml",
+                config_with("generations = 50", "generations = 4000000000"),
+            ),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["ga.generations", "100000"],
+        ),
+        c(
+            "mutation probability 1.5",
+            (
+                "c.toml",
+                config_with("mutation_probability = 0.4", "mutation_probability = 1.5"),
+            ),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["ga.mutation_probability"],
+        ),
+        c(
+            "precision zero",
+            ("c.toml", config_with("precision = 0.6", "precision = 0.0")),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["variables[0].precision"],
+        ),
+        c(
+            "precision tiny (a huge grid)",
+            (
+                "c.toml",
+                config_with("precision = 0.6", "precision = 0.000001"),
+            ),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["variables[0].precision", "65535"],
+        ),
+        c(
+            "upper below lower",
+            ("c.toml", config_with("upper = 3.0", "upper = -3.0")),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["variables[0]"],
+        ),
+        c(
+            "islands huge",
+            ("c.toml", config_with("\ncount = 1", "\ncount = 1000000")),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["islands.count", "4096"],
+        ),
+        c(
+            "unknown topology",
+            (
+                "c.toml",
+                config_with("topology = \"ring\"", "topology = \"star\""),
+            ),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["c.toml", "star"],
+        ),
+        c(
+            "config over 1 MiB",
+            (
+                "c.toml",
+                Text(format!("{}\n#{}\n", small_config(), "x".repeat(2 << 20))),
+            ),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["c.toml", "1 MiB limit"],
+        ),
+        c(
+            "config missing",
+            ("unused", None),
+            &["learn", "--config", "{D}/absent.toml", "--out", "{O}"],
+            &["absent.toml"],
+        ),
+        // Study files.
+        c(
+            "study without deltas",
+            (
+                "s.toml",
+                Text("deltas = []\nseeds = 1\nruns_per_env = 1\n".into()),
+            ),
+            &["study", "--study", "{F}", "--out", "{O}"],
+            &["s.toml", "deltas"],
+        ),
+        c(
+            "study delta 2",
+            (
+                "s.toml",
+                Text("deltas = [2.0]\nseeds = 1\nruns_per_env = 1\n".into()),
+            ),
+            &["study", "--study", "{F}", "--out", "{O}"],
+            &["s.toml", "delta"],
+        ),
+        c(
+            "study runs 0",
+            (
+                "s.toml",
+                Text("deltas = [0.5]\nseeds = 1\nruns_per_env = 0\n".into()),
+            ),
+            &["study", "--study", "{F}", "--out", "{O}"],
+            &["s.toml", "runs_per_env"],
+        ),
+        c(
+            "study seeds a float",
+            (
+                "s.toml",
+                Text("deltas = [0.5]\nseeds = 1.5\nruns_per_env = 1\n".into()),
+            ),
+            &["study", "--study", "{F}", "--out", "{O}"],
+            &["s.toml", "seeds"],
+        ),
+        // Maps.
+        c(
+            "empty map",
+            ("m.toml", Text(String::new())),
+            &["simulate", "--baseline", "--env", "{F}", "--out", "{O}"],
+            &["m.toml"],
+        ),
+        c(
+            "map with a one-point wall",
+            (
+                "m.toml",
+                map_with(
+                    "[[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [0.0, 3.0]]",
+                    "[[0.0, 0.0]]",
+                ),
+            ),
+            &["simulate", "--baseline", "--env", "{F}", "--out", "{O}"],
+            &["m.toml", "wall[0]"],
+        ),
+        c(
+            "map point with three coordinates",
+            ("m.toml", map_with("[4.0, 0.0]", "[4.0, 0.0, 1.0]")),
+            &["simulate", "--baseline", "--env", "{F}", "--out", "{O}"],
+            &["m.toml", "3 coordinates"],
+        ),
+        c(
+            "map point NaN",
+            ("m.toml", map_with("[4.0, 0.0]", "[nan, 0.0]")),
+            &["simulate", "--baseline", "--env", "{F}", "--out", "{O}"],
+            &["m.toml", "wall[0]"],
+        ),
+        c(
+            "map time negative",
+            ("m.toml", map_with("max_time_s = 60.0", "max_time_s = -1.0")),
+            &["simulate", "--baseline", "--env", "{F}", "--out", "{O}"],
+            &["m.toml", "max_time_s"],
+        ),
+        c(
+            "map time of a century",
+            (
+                "m.toml",
+                map_with("max_time_s = 60.0", "max_time_s = 3.2e9"),
+            ),
+            &["simulate", "--baseline", "--env", "{F}", "--out", "{O}"],
+            &["m.toml", "max_time_s", "86400"],
+        ),
+        c(
+            "map start inside a wall",
+            ("m.toml", map_with("y_m = 0.6", "y_m = 0.1")),
+            &["simulate", "--baseline", "--env", "{F}", "--out", "{O}"],
+            &["m.toml", "start"],
+        ),
+        c(
+            "map with a bad name",
+            ("m.toml", map_with("name = \"m\"", "name = \"../x\"")),
+            &["simulate", "--baseline", "--env", "{F}", "--out", "{O}"],
+            &["m.toml", "name"],
+        ),
+        c(
+            "map with a million wall points",
+            ("m.toml", Text(million_walls)),
+            &["simulate", "--baseline", "--env", "{F}", "--out", "{O}"],
+            &["m.toml", "4 MiB limit"],
+        ),
+        c(
+            "empty suite folder",
+            ("suite/.keep", Text(String::new())),
+            &[
+                "simulate",
+                "--baseline",
+                "--suite",
+                "{D}/suite",
+                "--out",
+                "{O}",
+            ],
+            &["suite", "no .toml"],
+        ),
+        // Rule files.
+        c(
+            "empty rules",
+            ("r.json", Text(String::new())),
+            &["simulate", "--rules", "{F}", "--out", "{O}"],
+            &["r.json", "not a fuzzy-irl rules file"],
+        ),
+        c(
+            "truncated rules",
+            ("r.json", Text(rules[..rules.len() / 2].to_string())),
+            &["simulate", "--rules", "{F}", "--out", "{O}"],
+            &["r.json", "not a fuzzy-irl rules file"],
+        ),
+        c(
+            "rules of another format",
+            (
+                "r.json",
+                rules_with("fuzzy-irl/rules/1", "fuzzy-irl/rules/0"),
+            ),
+            &["simulate", "--rules", "{F}", "--out", "{O}"],
+            &["r.json", "format"],
+        ),
+        c(
+            "rules with an infinite number",
+            ("r.json", rules_with("\"a\": ", "\"a\": 1e999, \"x\": ")),
+            &["simulate", "--rules", "{F}", "--out", "{O}"],
+            &["r.json"],
+        ),
+        c(
+            "rules with a shoulder outside the universe",
+            ("r.json", rules_with("\"b\": ", "\"b\": -99.0, \"_b\": ")),
+            &["simulate", "--rules", "{F}", "--out", "{O}"],
+            &["r.json"],
+        ),
+        c(
+            "rules over 64 MiB (400,000 extra rules)",
+            ("r.json", Text(million_rules)),
+            &["simulate", "--rules", "{F}", "--out", "{O}"],
+            &["r.json", "64 MiB limit"],
+        ),
+        c(
+            "rules for export, not JSON",
+            ("r.json", Bytes(vec![0x00; 16])),
+            &[
+                "export",
+                "--rules",
+                "{F}",
+                "--format",
+                "fll",
+                "--output",
+                "{O}/x.fll",
+            ],
+            &["r.json"],
+        ),
+        // Checkpoints.
+        c(
+            "empty checkpoint",
+            ("ck/checkpoint.bin", Bytes(Vec::new())),
+            &["learn", "--resume", "{D}/ck"],
+            &["checkpoint.bin", "not a fuzzy-irl checkpoint"],
+        ),
+        c(
+            "truncated checkpoint",
+            (
+                "ck/checkpoint.bin",
+                Bytes(checkpoint[..checkpoint.len() / 2].to_vec()),
+            ),
+            &["learn", "--resume", "{D}/ck"],
+            &["checkpoint.bin", "not a fuzzy-irl checkpoint"],
+        ),
+        c(
+            "checkpoint with trailing bytes",
+            (
+                "ck/checkpoint.bin",
+                Bytes([checkpoint.clone(), vec![0]].concat()),
+            ),
+            &["learn", "--resume", "{D}/ck"],
+            &["checkpoint.bin", "trailing"],
+        ),
+        c(
+            "checkpoint claiming 2^60 rules",
+            (
+                "ck/checkpoint.bin",
+                Bytes([&[1u8][..], &[0xfd], &(1u64 << 60).to_le_bytes()].concat()),
+            ),
+            &["learn", "--resume", "{D}/ck"],
+            &["checkpoint.bin"],
+        ),
+        c(
+            "refine checkpoint of garbage",
+            ("rk/checkpoint.bin", Bytes(b"garbage".to_vec())),
+            &["refine", "--rules", "{R}", "--resume", "{D}/rk"],
+            &["checkpoint.bin"],
+        ),
+        // eval's CSV rows.
+        c(
+            "rows of the wrong width",
+            ("x.csv", Text("0.5,1.0\n".into())),
+            &["eval", "--rules", "{R}", "--input", "{F}"],
+            &["x.csv", "line 1"],
+        ),
+        c(
+            "a row that is not a number",
+            ("x.csv", Text("0.5,1.0,0,0.2\n0.5,1.0,0,abc\n".into())),
+            &["eval", "--rules", "{R}", "--input", "{F}"],
+            &["x.csv", "abc"],
+        ),
+        c(
+            "a header naming no input",
+            ("x.csv", Text("RD,DQ,heading,LV\n0.5,1,0,0.2\n".into())),
+            &["eval", "--rules", "{R}", "--input", "{F}"],
+            &["x.csv", "heading"],
+        ),
+        c(
+            "a 100 MB line",
+            ("x.csv", Text(long_line)),
+            &["eval", "--rules", "{R}", "--input", "{F}"],
+            &["x.csv", "line 2"],
+        ),
+        // Flags.
+        c(
+            "max rules 0",
+            ("unused", None),
+            &["learn", "--max-rules", "0", "--out", "{O}"],
+            &["--max-rules"],
+        ),
+        c(
+            "threads 0",
+            ("unused", None),
+            &["learn", "--threads", "0", "--out", "{O}"],
+            &["--threads"],
+        ),
+        c(
+            "a negative seed",
+            ("unused", None),
+            &["learn", "--seed=-1", "--out", "{O}"],
+            &["--seed"],
+        ),
+        c(
+            "runs 0",
+            ("unused", None),
+            &["simulate", "--baseline", "--runs", "0", "--out", "{O}"],
+            &["--runs"],
+        ),
+        c(
+            "refine max rules 0",
+            ("unused", None),
+            &[
+                "refine",
+                "--rules",
+                "{R}",
+                "--max-rules",
+                "0",
+                "--out",
+                "{O}",
+            ],
+            &["--max-rules"],
+        ),
+        c(
+            "maps count 0",
+            ("unused", None),
+            &[
+                "maps", "generate", "--count", "0", "--seed", "1", "--out", "{O}",
+            ],
+            &["--count"],
+        ),
+        c("an unknown command", ("unused", None), &["lern"], &["lern"]),
+        c(
+            "a bad run id",
+            ("unused", None),
+            &["learn", "--workers", "1", "--run-id", "a/b", "--out", "{O}"],
+            &["--run-id"],
+        ),
+    ]
+}
+
+#[test]
+fn every_malformed_input_exits_2_naming_what_was_expected_and_writes_nothing() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    small_rules(dir.path());
+    let good = dir.path().join("learn/rules.json");
+    let all = cases(dir.path());
+    assert!(all.len() >= 40, "{} cases", all.len());
+    for (i, case) in all.iter().enumerate() {
+        let scratch = dir.path().join(format!("case{i}"));
+        std::fs::create_dir_all(&scratch).expect("mkdir");
+        let file = scratch.join(case.file.0);
+        if let Some(parent) = file.parent() {
+            std::fs::create_dir_all(parent).expect("mkdir");
+        }
+        match &case.file.1 {
+            Content::None => {}
+            Content::Text(t) => std::fs::write(&file, t).expect("writes"),
+            Content::Bytes(b) => std::fs::write(&file, b).expect("writes"),
+        }
+        let out = scratch.join("out");
+        let fill = |a: &str| {
+            a.replace("{F}", file.to_str().expect("utf-8"))
+                .replace("{D}", scratch.to_str().expect("utf-8"))
+                .replace("{R}", good.to_str().expect("utf-8"))
+                .replace("{O}", out.to_str().expect("utf-8"))
+        };
+        let args: Vec<String> = case.args.iter().map(|a| fill(a)).collect();
+        let child = Command::new(BIN)
+            .args(&args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("starts");
+        let o = common::Guard(Some(child)).wait(Duration::from_secs(60));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{}: {args:?}: {err}", case.what);
+        assert!(!err.contains("panicked"), "{}: {err}", case.what);
+        for n in case.needles {
+            assert!(
+                err.contains(n),
+                "{}: the message lacks `{n}`: {err}",
+                case.what
+            );
+        }
+        assert!(
+            !out.exists(),
+            "{}: {} was written",
+            case.what,
+            out.display()
+        );
+    }
+}
