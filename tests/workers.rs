@@ -533,6 +533,69 @@ fn finish_after_killing_pids(
     log
 }
 
+/// Sends `signal` (`-STOP`, `-CONT`, ...) to `pid`.
+fn signal(signal: &str, pid: u32) {
+    let s = Command::new("kill")
+        .args([signal, &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(s.success(), "kill {signal} {pid}");
+}
+
+/// Waits (at most 30 s) for a line of `lines` holding `marker`.
+fn wait_for_line(lines: &std::sync::mpsc::Receiver<String>, marker: &str) -> Option<String> {
+    let began = Instant::now();
+    loop {
+        let left = Duration::from_secs(30).checked_sub(began.elapsed())?;
+        let line = lines.recv_timeout(left).ok()?;
+        if line.contains(marker) {
+            return Some(line);
+        }
+    }
+}
+
+/// A worker stopped with SIGSTOP (not killed) mid-run is taken for dead
+/// once it has been stopped for `STOPPED_LIMIT`: its islands move to the other
+/// worker. Woken with SIGCONT, it is dismissed and exits, saying so;
+/// nothing it computed is applied: the run ends with the fault-free bytes
+/// and leaves nothing behind.
+#[test]
+fn a_stopped_worker_is_taken_for_dead_and_dismissed_when_it_wakes() {
+    let dir = tempfile::tempdir().unwrap();
+    let clean = learn_with(
+        &dir.path().join("clean"),
+        0,
+        "stopclean",
+        &["--delta", "0.9"],
+    );
+    let out = dir.path().join("stopped");
+    let id = run_id("stop");
+    let (guard, lines, log) = spawn_logged(coordinator(&out, 2, &id, &["--delta", "0.9"]));
+    let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
+    // Mid-run: once the first rule is committed.
+    let began = Instant::now();
+    while !out.join("checkpoint.bin").exists() {
+        assert!(began.elapsed() < Duration::from_secs(60), "no checkpoint");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    signal("-STOP", pids[1]);
+    let stopped = Instant::now();
+    let line = wait_for_line(&lines, "taken for dead").expect("the coordinator gives up on it");
+    assert!(line.contains("worker 1"), "{line}");
+    assert!(stopped.elapsed() >= fuzzy_irl::transport::remote::coordinator::STOPPED_LIMIT);
+    signal("-CONT", pids[1]);
+    let log = finish_after_killing_pids((guard, log), &[], &out, &id, &clean);
+    assert!(
+        log.contains("worker 1: dismissed"),
+        "the woken worker was not told: {log}"
+    );
+    assert!(
+        !Path::new(&format!("/proc/{}", pids[1])).exists(),
+        "the stopped worker {} is still there",
+        pids[1]
+    );
+}
+
 /// A worker SIGKILLed while it prepares (after the prepare, before it
 /// answers ready) does not hang the coordinator: the run goes on with the
 /// other worker, ends within seconds with the fault-free bytes, and leaves

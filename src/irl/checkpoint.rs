@@ -86,7 +86,7 @@ impl Checkpoint {
             message,
         };
         let (cp, used): (Checkpoint, usize) =
-            bincode::serde::decode_from_slice(bytes, bincode::config::standard())
+            bincode::serde::decode_from_slice(bytes, crate::input::bincode_decoding())
                 .map_err(|e| format(e.to_string()))?;
         if used != bytes.len() {
             return Err(format(format!("{} trailing bytes", bytes.len() - used)));

@@ -647,7 +647,7 @@ impl RefineCheckpoint {
             message,
         };
         let (c, used): (Self, usize) =
-            bincode::serde::decode_from_slice(bytes, bincode::config::standard())
+            bincode::serde::decode_from_slice(bytes, crate::input::bincode_decoding())
                 .map_err(|e| err(format!("not a refine checkpoint: {e}")))?;
         if used != bytes.len() {
             return Err(err(format!("{} trailing bytes", bytes.len() - used)));

@@ -133,6 +133,15 @@ pub enum CoordMsg {
         /// The run's secret.
         secret: u64,
     },
+    /// Tells a worker it was taken for dead (it was stopped, or silent,
+    /// too long) and its islands were given to others: it is to exit
+    /// without answering anything more.
+    Dismiss {
+        /// The worker.
+        worker: u32,
+        /// The run's secret.
+        secret: u64,
+    },
 }
 
 /// Messages from a worker to the coordinator.
@@ -245,7 +254,7 @@ pub fn encode<T: Serialize>(msg: &T) -> Result<Vec<u8>, MessageError> {
 /// written in more bytes than needed; those are refused), so a decoded
 /// message always re-encodes to the bytes it came from.
 pub fn decode<T: Serialize + for<'de> Deserialize<'de>>(bytes: &[u8]) -> Result<T, MessageError> {
-    let (msg, used) = bincode::serde::decode_from_slice(bytes, bincode::config::standard())
+    let (msg, used) = bincode::serde::decode_from_slice(bytes, crate::input::bincode_decoding())
         .map_err(|e| MessageError::Decode(e.to_string()))?;
     if used != bytes.len() {
         return Err(MessageError::Trailing(bytes.len() - used));

@@ -56,6 +56,19 @@ pub enum SuperviseError {
     },
 }
 
+/// Whether process `pid` of this host is stopped (SIGSTOP, or held by a
+/// debugger: state `T` or `t` in `/proc/PID/stat`); false where that cannot
+/// be read (the process is gone, or not Linux).
+pub fn process_stopped(pid: u32) -> bool {
+    let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+        return false;
+    };
+    // "PID (COMM) STATE ...": COMM may hold spaces and parentheses.
+    stat.rsplit_once(')')
+        .and_then(|(_, rest)| rest.split_whitespace().next())
+        .is_some_and(|state| state == "T" || state == "t")
+}
+
 /// The worker executable beside the running one.
 pub fn default_worker_bin() -> Result<PathBuf, SuperviseError> {
     Ok(std::env::current_exe()

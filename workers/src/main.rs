@@ -210,6 +210,7 @@ fn main() -> ExitCode {
                 let why = match exit {
                     WorkerExit::Stopped => "stopped by the coordinator",
                     WorkerExit::CoordinatorGone => "the coordinator is gone",
+                    WorkerExit::Dismissed => "dismissed by the coordinator",
                 };
                 eprintln!("fuzzy-irl-worker {who}: {why}");
             }

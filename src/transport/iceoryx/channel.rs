@@ -182,10 +182,15 @@ impl PubSub {
         Ok(out)
     }
 
-    /// Blocks until notified or `timeout` passes.
+    /// Blocks until notified or `timeout` passes. A signal that
+    /// interrupts the wait (a stopped process woken by SIGCONT) ends it
+    /// early, like a notification: the callers poll again.
     pub(super) fn wait(&self, timeout: Duration) -> Result<(), RemoteError> {
         if let Some(l) = &self.listener {
-            l.timed_wait(|_| {}, timeout).map_err(ice)?;
+            match l.timed_wait(|_| {}, timeout) {
+                Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
+                Err(e) => return Err(ice(e)),
+            }
         }
         Ok(())
     }

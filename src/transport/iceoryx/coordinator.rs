@@ -64,6 +64,12 @@ impl CoordinatorLink for IceoryxLink {
             .collect()
     }
 
+    fn workers_stopped(&self, pids: &[u32]) -> Vec<bool> {
+        pids.iter()
+            .map(|&pid| crate::transport::supervise::process_stopped(pid))
+            .collect()
+    }
+
     fn worker_died(&self) {
         // The dead worker's node, ports and shared memory.
         let _ = clean_dead_nodes();

@@ -37,9 +37,17 @@ pub struct RemoteTransport<L> {
     rounds: u64,
     messaging_s: f64,
     dead: Vec<bool>,
+    /// Since when each worker's process has been seen stopped.
+    stopped_since: Vec<Option<Instant>>,
     pids: Vec<u32>,
     tables_file: Option<String>,
 }
+
+/// A worker whose process stays stopped (SIGSTOP, a debugger) this long is
+/// taken for dead: its islands or rule bases go to the others, and it is
+/// told so ([`CoordMsg::Dismiss`]); whatever it sends after waking is
+/// refused.
+pub const STOPPED_LIMIT: Duration = Duration::from_secs(2);
 
 impl<L: CoordinatorLink> RemoteTransport<L> {
     /// The coordinator of a run of `workers` workers over `link` working
@@ -57,6 +65,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             rounds: 0,
             messaging_s: 0.0,
             dead: vec![false; workers as usize],
+            stopped_since: vec![None; workers as usize],
             pids: Vec::new(),
             tables_file: None,
         }
@@ -228,6 +237,9 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
                 .drain::<WorkerMsg>(Channel::Result, "coordinator")?
             {
                 let WorkerMsg::Result(m) = m else { continue };
+                if self.refused(m.worker, "a result") {
+                    continue;
+                }
                 if m.round != start.round || m.digest != digest {
                     eprintln!(
                         "coordinator: dropped a result of worker {} for another start (round {})",
@@ -322,14 +334,35 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             .collect()
     }
 
-    /// Marks workers whose process is no longer alive; true if one newly died.
+    /// Marks workers whose process is no longer alive, or has been stopped
+    /// for [`STOPPED_LIMIT`], and dismisses them; true if one newly died.
     fn notice_dead_workers(&mut self) -> bool {
         let alive = self.link.workers_alive(&self.pids);
+        let stopped = self.link.workers_stopped(&self.pids);
+        let now = Instant::now();
         let mut newly = false;
         for w in 0..self.workers {
-            if !self.dead[w as usize] && alive.get(w as usize) == Some(&false) {
+            let i = w as usize;
+            if self.dead[i] {
+                continue;
+            }
+            if stopped.get(i) == Some(&true) {
+                let since = *self.stopped_since[i].get_or_insert(now);
+                if now - since >= STOPPED_LIMIT {
+                    eprintln!(
+                        "coordinator: worker {w} has been stopped for {} s; taken for dead, its islands move to the others",
+                        STOPPED_LIMIT.as_secs()
+                    );
+                    self.dead[i] = true;
+                    newly = true;
+                    self.dismiss(w);
+                }
+            } else {
+                self.stopped_since[i] = None;
+            }
+            if !self.dead[i] && alive.get(i) == Some(&false) {
                 eprintln!("coordinator: worker {w} is gone; its islands move to the others");
-                self.dead[w as usize] = true;
+                self.dead[i] = true;
                 newly = true;
             }
         }
@@ -337,6 +370,29 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             self.link.worker_died();
         }
         newly
+    }
+
+    /// Tells worker `w`, taken for dead, to exit (best effort: a process
+    /// that is gone reads nothing).
+    fn dismiss(&self, w: u32) {
+        let m = CoordMsg::Dismiss {
+            worker: w,
+            secret: self.secret,
+        };
+        if let Err(e) = self.link.send(Channel::Coord, &m) {
+            eprintln!("coordinator: could not dismiss worker {w}: {e}");
+        }
+    }
+
+    /// True (and the worker dismissed again) if `w` was taken for dead:
+    /// what it sends is refused.
+    fn refused(&self, w: u32, what: &str) -> bool {
+        if self.dead.get(w as usize) != Some(&true) {
+            return false;
+        }
+        eprintln!("coordinator: refused {what} of worker {w}, taken for dead; dismissed it");
+        self.dismiss(w);
+        true
     }
 }
 
@@ -378,7 +434,9 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 .drain::<WorkerMsg>(Channel::Result, "coordinator")?
             {
                 if let WorkerMsg::Evaluated(m) = m {
-                    Self::take_answer(&mut batch, m, batch_id);
+                    if !self.refused(m.worker, "objectives") {
+                        Self::take_answer(&mut batch, m, batch_id);
+                    }
                 }
             }
             if batch.out.iter().all(Option::is_some) {

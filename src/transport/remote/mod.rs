@@ -157,6 +157,13 @@ pub trait CoordinatorLink: Link {
     /// Per process id, whether that worker is still alive.
     fn workers_alive(&self, pids: &[u32]) -> Vec<bool>;
 
+    /// Per process id, whether that worker's process is stopped (SIGSTOP,
+    /// or a debugger) as far as this host can tell; a backend whose
+    /// workers run elsewhere says no (it finds them by their lease).
+    fn workers_stopped(&self, pids: &[u32]) -> Vec<bool> {
+        vec![false; pids.len()]
+    }
+
     /// Told once a worker was found dead (a backend may clean up after it).
     fn worker_died(&self) {}
 }

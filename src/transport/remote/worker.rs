@@ -30,6 +30,9 @@ pub enum WorkerExit {
     Stopped,
     /// The coordinator went away.
     CoordinatorGone,
+    /// The coordinator took this worker for dead (it had been stopped or
+    /// silent too long) and gave its islands to others.
+    Dismissed,
 }
 
 /// Opens a worker's link with `open` (given how long it may wait for the
@@ -276,6 +279,15 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             }
             CoordMsg::Start(start) => start,
             CoordMsg::Welcome { .. } => return Ok(None),
+            CoordMsg::Dismiss { worker, secret } => {
+                if worker == self.index && secret == self.secret {
+                    eprintln!(
+                        "{who}: dismissed: the coordinator took this worker for dead (stopped or silent too long) and gave its islands to others"
+                    );
+                    return Ok(Some(WorkerExit::Dismissed));
+                }
+                return Ok(None);
+            }
         };
         let began = Instant::now();
         let results = match self.run_round(&start) {
@@ -577,6 +589,8 @@ impl Boundary<'_> {
             if worker.inbox.iter().any(|m| {
                 matches!(m, CoordMsg::Stop)
                     || matches!(m, CoordMsg::Start(s) if s.secret == self.start.secret)
+                    || matches!(m, CoordMsg::Dismiss { worker: w, secret }
+                        if *w == worker.index && *secret == self.start.secret)
             }) {
                 return Err(RemoteError::Superseded);
             }
