@@ -433,10 +433,10 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 .link
                 .drain::<WorkerMsg>(Channel::Result, "coordinator")?
             {
-                if let WorkerMsg::Evaluated(m) = m {
-                    if !self.refused(m.worker, "objectives") {
-                        Self::take_answer(&mut batch, m, batch_id);
-                    }
+                if let WorkerMsg::Evaluated(m) = m
+                    && !self.refused(m.worker, "objectives")
+                {
+                    Self::take_answer(&mut batch, m, batch_id);
                 }
             }
             if batch.out.iter().all(Option::is_some) {
