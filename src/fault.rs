@@ -6,11 +6,14 @@
 //! phase, with no timing guesswork. Without the variable a point costs one
 //! environment lookup.
 //!
-//! The points: `worker-hello` (a worker started by hand, before its first
-//! hello), `worker-prepare` (a worker that received the prepare, before it
-//! answers ready), `write:<file name>` (the first atomic write of a file
+//! The points: `worker-start` (a worker started by its coordinator, before
+//! it opens its link), `worker-hello` (a worker started by hand, before its
+//! first hello), `worker-prepare` (a worker that received the prepare,
+//! before it answers ready), `worker-between-rounds` (a worker that sent
+//! its results of a round, before it reads the next start), `write:<file name>` (the first atomic write of a file
 //! of that name, with half its bytes in the temporary file, before the
-//! rename: `write:rules.json`, `write:checkpoint.bin`).
+//! rename: `write:rules.json`, `write:checkpoint.bin`; `write:NAME:N`, its
+//! N-th write).
 
 /// The environment variable naming the fault point.
 pub const FAULT_ENV: &str = "FUZZY_IRL_FAULT";
@@ -42,13 +45,23 @@ fn stall(point: &str) -> ! {
     }
 }
 
-/// Stalls this process forever, midway through writing a file named
-/// `file_name`, if [`FAULT_ENV`] is `write:<file_name>`.
+/// Stalls this process forever, midway through its `n`-th write of a file
+/// named `file_name`, if [`FAULT_ENV`] is `write:<file_name>` (`n` = 1) or
+/// `write:<file_name>:<n>`.
 pub fn stall_if_writing(file_name: &str) {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static WRITES: AtomicU32 = AtomicU32::new(0);
     let Ok(spec) = std::env::var(FAULT_ENV) else {
         return;
     };
-    if spec.strip_prefix("write:") == Some(file_name) {
+    let Some(rest) = spec.strip_prefix("write:") else {
+        return;
+    };
+    let (name, n) = match rest.rsplit_once(':') {
+        Some((name, n)) => (name, n.parse::<u32>().unwrap_or(0)),
+        None => (rest, 1),
+    };
+    if name == file_name && WRITES.fetch_add(1, Ordering::Relaxed) + 1 == n {
         stall(&spec);
     }
 }

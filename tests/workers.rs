@@ -417,7 +417,19 @@ fn workers_outlive_no_dead_coordinator_and_resume_finishes_the_run() {
     let clean = learn_with(&dir.path().join("clean"), 0, "kclean", &["--delta", "0.9"]);
     let out = dir.path().join("killed");
     let id = run_id("kill");
-    let (mut guard, pids, _log) = running_after_first_rule(&out, &id);
+    let (guard, pids, _log) = running_after_first_rule(&out, &id);
+    resume_after_killing_the_coordinator(guard, &pids, &out, &id, &clean);
+}
+
+/// Kills the coordinator `guard` holds, waits for its workers `pids` to
+/// exit by themselves, and resumes the run in `out` to the `clean` bytes.
+fn resume_after_killing_the_coordinator(
+    mut guard: Guard,
+    pids: &[u32],
+    out: &Path,
+    id: &str,
+    clean: &[u8],
+) {
     let mut c = guard.0.take().unwrap();
     c.kill().unwrap();
     c.wait().unwrap();
@@ -436,7 +448,7 @@ fn workers_outlive_no_dead_coordinator_and_resume_finishes_the_run() {
     }
     let o = Command::new(BIN)
         .args(["learn", "--quiet", "--workers", "2", "--resume"])
-        .arg(&out)
+        .arg(out)
         .arg("--worker-bin")
         .arg(worker_bin())
         .output()
@@ -444,7 +456,29 @@ fn workers_outlive_no_dead_coordinator_and_resume_finishes_the_run() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
     // The resumed run's coordinator removed the dead coordinator's node.
-    assert_nothing_left(&id);
+    assert_nothing_left(id);
+}
+
+/// A coordinator SIGKILLed in the middle of writing its third checkpoint
+/// (fault point `write:checkpoint.bin:3`): the checkpoint on disk is the
+/// second one, whole; the workers exit; `--resume` finishes with the
+/// fault-free bytes.
+#[test]
+fn a_coordinator_killed_while_it_writes_a_checkpoint_resumes_to_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let clean = learn_with(&dir.path().join("clean"), 0, "ckclean", &["--delta", "0.9"]);
+    let out = dir.path().join("killed");
+    let id = run_id("ckkill");
+    let mut command = coordinator(&out, 2, &id, &["--delta", "0.9"]);
+    command.env(fuzzy_irl::fault::FAULT_ENV, "write:checkpoint.bin:3");
+    let (guard, lines, _log) = spawn_logged(command);
+    let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
+    let stalled = wait_for_pids(&lines, "fault: pid ", 1).expect("the coordinator stalls")[0];
+    assert_eq!(Some(stalled), guard.0.as_ref().map(std::process::Child::id));
+    let cp = fuzzy_irl::irl::checkpoint::Checkpoint::load(&out.join("checkpoint.bin"))
+        .expect("the second checkpoint, whole");
+    assert_eq!(cp.state.rules.len(), 2);
+    resume_after_killing_the_coordinator(guard, &pids, &out, &id, &clean);
 }
 
 /// A worker killed with SIGKILL in the middle of the run: the coordinator
@@ -596,36 +630,57 @@ fn a_stopped_worker_is_taken_for_dead_and_dismissed_when_it_wakes() {
     );
 }
 
+/// A coordinator of 2 workers with `fault` set, until the fault line's
+/// pid: a worker stalled at that point, killed there; the run must end
+/// within a minute with the fault-free bytes and leave nothing behind.
+fn worker_killed_at(fault: &str, test: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let clean = learn_with(
+        &dir.path().join("clean"),
+        0,
+        &format!("{test}clean"),
+        &["--delta", "0.9"],
+    );
+    let out = dir.path().join("faulty");
+    let id = run_id(test);
+    let mut command = coordinator(&out, 2, &id, &["--delta", "0.9"]);
+    command.env(fuzzy_irl::fault::FAULT_ENV, fault);
+    let (guard, lines, log) = spawn_logged(command);
+    let pid = wait_for_pids(&lines, "fault: pid ", 1).expect("the worker reaches the fault")[0];
+    let killed = Instant::now();
+    finish_after_killing_pids((guard, log), &[pid], &out, &id, &clean);
+    assert!(
+        killed.elapsed() < Duration::from_secs(60),
+        "{fault}: the run took {:?} after the kill",
+        killed.elapsed()
+    );
+    assert!(
+        !Path::new(&format!("/proc/{pid}")).exists(),
+        "{fault}: the killed worker {pid} is still there (a zombie?)"
+    );
+}
+
+/// A worker SIGKILLed before it connects (fault point `worker-start`):
+/// the run goes on with the other.
+#[test]
+fn a_worker_killed_before_it_connects_does_not_stop_the_run() {
+    worker_killed_at("worker-start:1", "startkill");
+}
+
+/// A worker SIGKILLed between rounds (after it sent a round's results,
+/// before it reads the next start).
+#[test]
+fn a_worker_killed_between_rounds_does_not_stop_the_run() {
+    worker_killed_at("worker-between-rounds:1", "betweenkill");
+}
+
 /// A worker SIGKILLed while it prepares (after the prepare, before it
 /// answers ready) does not hang the coordinator: the run goes on with the
 /// other worker, ends within seconds with the fault-free bytes, and leaves
 /// no process, zombie or resource behind.
 #[test]
 fn a_worker_killed_while_preparing_does_not_hang_the_run() {
-    let dir = tempfile::tempdir().unwrap();
-    let clean = learn_with(
-        &dir.path().join("clean"),
-        0,
-        "prepclean",
-        &["--delta", "0.9"],
-    );
-    let out = dir.path().join("faulty");
-    let id = run_id("prepkill");
-    let mut command = coordinator(&out, 2, &id, &["--delta", "0.9"]);
-    command.env(fuzzy_irl::fault::FAULT_ENV, "worker-prepare:1");
-    let (guard, lines, log) = spawn_logged(command);
-    let pid = wait_for_pids(&lines, "fault: pid ", 1).expect("worker 1 stalls in its prepare")[0];
-    let killed = Instant::now();
-    finish_after_killing_pids((guard, log), &[pid], &out, &id, &clean);
-    assert!(
-        killed.elapsed() < Duration::from_secs(60),
-        "the run took {:?} after the kill",
-        killed.elapsed()
-    );
-    assert!(
-        !Path::new(&format!("/proc/{pid}")).exists(),
-        "the killed worker {pid} is still there (a zombie?)"
-    );
+    worker_killed_at("worker-prepare:1", "prepkill");
 }
 
 /// `refine` of `rules` into `out` with `workers` worker processes (0: in

@@ -172,28 +172,41 @@ impl WorkerProcesses {
         self.children.iter().map(Child::id).collect()
     }
 
-    /// Waits until `connected()` counts every worker, failing if one exits
-    /// first or `timeout_s` passes.
+    /// Waits until `connected()` counts every worker still running: a
+    /// worker that exits before it connects is left out (said on stderr;
+    /// the coordinator finds it dead and gives its islands to the others);
+    /// fails if every worker exits, or `timeout_s` passes.
     pub fn wait_connected(
         &mut self,
         connected: impl Fn() -> usize,
         timeout_s: f64,
     ) -> Result<(), SuperviseError> {
         let start = Instant::now();
-        let want = self.children.len();
+        let mut exited = vec![false; self.children.len()];
         loop {
+            for (index, c) in self.children.iter_mut().enumerate() {
+                if exited[index] {
+                    continue;
+                }
+                if let Ok(Some(status)) = c.try_wait() {
+                    exited[index] = true;
+                    if exited.iter().all(|&e| e) {
+                        return Err(SuperviseError::Exited {
+                            index,
+                            pid: c.id(),
+                            status,
+                        });
+                    }
+                    eprintln!(
+                        "coordinator: worker {index} (pid {}) exited with {status} before connecting; the run goes on without it",
+                        c.id()
+                    );
+                }
+            }
+            let want = exited.iter().filter(|&&e| !e).count();
             let n = connected();
             if n >= want {
                 return Ok(());
-            }
-            for (index, c) in self.children.iter_mut().enumerate() {
-                if let Ok(Some(status)) = c.try_wait() {
-                    return Err(SuperviseError::Exited {
-                        index,
-                        pid: c.id(),
-                        status,
-                    });
-                }
             }
             if start.elapsed().as_secs_f64() > timeout_s {
                 return Err(SuperviseError::Timeout {

@@ -316,6 +316,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
                     results,
                 }),
             )?;
+            crate::fault::stall_if_named("worker-between-rounds", Some(self.index));
         }
         Ok(None)
     }

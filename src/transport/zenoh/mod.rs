@@ -460,6 +460,7 @@ pub fn run_worker(
     secret: u64,
     orphan_timeout: Duration,
 ) -> Result<WorkerExit, RemoteError> {
+    crate::fault::stall_if_named("worker-start", Some(index));
     match open_worker(run_id, at, key, orphan_timeout)? {
         Some(link) => serve(&link, index, secret, orphan_timeout),
         None => Ok(WorkerExit::CoordinatorGone),
