@@ -824,3 +824,41 @@ fn workers_started_by_hand_join_the_coordinator() {
     assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), in_process);
     assert_nothing_left(&id);
 }
+
+/// Load: 8 learning runs with 2 workers each at once on this machine (24
+/// processes, 8 sets of iceoryx2 services and score-table files) all give
+/// the in-process bytes and leave nothing behind.
+#[test]
+fn eight_runs_of_two_workers_at_once_give_the_in_process_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let clean = learn_with(
+        &dir.path().join("clean"),
+        0,
+        "loadclean",
+        &["--delta", "0.9"],
+    );
+    let runs: Vec<(String, std::path::PathBuf, Guard)> = (0..8)
+        .map(|i| {
+            let id = run_id(&format!("load{i}"));
+            let out = dir.path().join(format!("run{i}"));
+            let child = coordinator(&out, 2, &id, &["--delta", "0.9", "--quiet"])
+                .spawn()
+                .unwrap();
+            (id, out, Guard(Some(child)))
+        })
+        .collect();
+    for (id, out, guard) in runs {
+        let o = guard.wait(Duration::from_secs(300));
+        assert!(
+            o.status.success(),
+            "run {id}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert_eq!(
+            std::fs::read(out.join("rules.json")).unwrap(),
+            clean,
+            "run {id}"
+        );
+        assert_nothing_left(&id);
+    }
+}
