@@ -492,10 +492,18 @@ fn cases(dir: &Path) -> Vec<Case> {
         ),
         c("an unknown command", ("unused", None), &["lern"], &["lern"]),
         c(
-            "a bad run id",
+            "an unknown conjunction",
             ("unused", None),
-            &["learn", "--workers", "1", "--run-id", "a/b", "--out", "{O}"],
-            &["--run-id"],
+            &[
+                "simulate",
+                "--rules",
+                "{R}",
+                "--conjunction",
+                "max",
+                "--out",
+                "{O}",
+            ],
+            &["max"],
         ),
     ]
 }

@@ -20,8 +20,8 @@ use fuzzy_irl::irl::checkpoint::Checkpoint;
 use fuzzy_irl::output::RulesFile;
 use fuzzy_irl::study::StudyFile;
 
-/// Kills per file set.
-const KILLS: usize = 30;
+/// Kills per test (two tests: 50 kills in all).
+const KILLS: usize = 25;
 
 /// Starts `fuzzy-irl ARGS` writing into `out` (`--out out`, unless ARGS
 /// resume, which writes where it resumes).
@@ -96,13 +96,19 @@ fn learn_killed_at_random_instants_leaves_whole_files_and_resumes_to_the_same_by
     let resume = ["learn", "--quiet", "--threads", "1", "--resume", &out_s];
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(13);
     let (mut kills, mut finished) = (0, 0);
-    for _ in 0..KILLS {
+    let mut attempts = 0;
+    while kills < KILLS {
+        attempts += 1;
+        assert!(
+            attempts <= 4 * KILLS,
+            "only {kills} kills in {attempts} runs"
+        );
         let args: &[&str] = if out.join("checkpoint.bin").exists() {
             &resume
         } else {
             &fresh
         };
-        let after = span.mul_f64(rng.random_range(0.0..1.0));
+        let after = span.mul_f64(rng.random_range(0.0..0.8));
         if kill_after(spawn(args, &out), after) {
             kills += 1;
         } else {
@@ -123,10 +129,6 @@ fn learn_killed_at_random_instants_leaves_whole_files_and_resumes_to_the_same_by
             serde_json::from_str::<serde_json::Value>(&text).expect("a whole learn.json");
         }
     }
-    assert!(
-        kills >= KILLS / 2,
-        "only {kills} of {KILLS} runs were killed"
-    );
     let args: &[&str] = if out.join("checkpoint.bin").exists() {
         &resume
     } else {
@@ -173,8 +175,14 @@ fn study_killed_at_random_instants_leaves_a_whole_study_json_and_resumes() {
     let out = dir.path().join("killed");
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(14);
     let mut kills = 0;
-    for _ in 0..KILLS {
-        let after = span.mul_f64(rng.random_range(0.0..1.0));
+    let mut attempts = 0;
+    while kills < KILLS {
+        attempts += 1;
+        assert!(
+            attempts <= 4 * KILLS,
+            "only {kills} kills in {attempts} runs"
+        );
+        let after = span.mul_f64(rng.random_range(0.0..0.8));
         if kill_after(spawn(&args, &out), after) {
             kills += 1;
         } else {
@@ -185,10 +193,6 @@ fn study_killed_at_random_instants_leaves_a_whole_study_json_and_resumes() {
             StudyFile::load(&out.join("study.json")).expect("a whole study.json");
         }
     }
-    assert!(
-        kills >= KILLS / 2,
-        "only {kills} of {KILLS} runs were killed"
-    );
     finish(&args, &out);
     assert_eq!(
         strip(&out.join("study.json")),
