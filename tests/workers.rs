@@ -72,8 +72,16 @@ fn learn_with(out: &Path, workers: u32, test: &str, extra: &[&str]) -> Vec<u8> {
 fn assert_nothing_left(id: &str) {
     let left = fuzzy_irl::transport::iceoryx::leftovers(id).unwrap();
     assert!(left.is_empty(), "run {id} left {left:?}");
-    let tables = Path::new("/dev/shm").join(format!("fuzzy-irl-{id}.tables"));
-    assert!(!tables.exists(), "run {id} left {}", tables.display());
+    let prefix = format!("fuzzy-irl-{id}.");
+    let tables: Vec<String> = std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(&prefix) && n.ends_with(".tables"))
+                .collect()
+        })
+        .unwrap_or_default();
+    assert!(tables.is_empty(), "run {id} left {tables:?}");
 }
 
 #[test]
@@ -861,4 +869,47 @@ fn eight_runs_of_two_workers_at_once_give_the_in_process_bytes() {
         );
         assert_nothing_left(&id);
     }
+}
+
+/// A coordinator SIGKILLed while its workers prepare (both stalled at
+/// `worker-prepare`) leaves its score-tables file in `/dev/shm`; the next
+/// coordinator on the host removes it (its pid is dead), and its own run
+/// gives the in-process bytes.
+#[test]
+fn a_coordinator_killed_while_workers_prepare_leaves_no_tables_file_for_long() {
+    let dir = tempfile::tempdir().unwrap();
+    let clean = learn_with(
+        &dir.path().join("clean"),
+        0,
+        "tabclean",
+        &["--delta", "0.9"],
+    );
+    let id = run_id("tabkill");
+    let mut command = coordinator(&dir.path().join("killed"), 2, &id, &["--delta", "0.9"]);
+    command.env(fuzzy_irl::fault::FAULT_ENV, "worker-prepare");
+    let (mut guard, lines, _log) = spawn_logged(command);
+    let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
+    wait_for_pids(&lines, "fault: pid ", 2).expect("both workers stall in their prepare");
+    let coordinator_pid = guard.0.as_ref().map(std::process::Child::id).unwrap();
+    let left = Path::new("/dev/shm").join(format!("fuzzy-irl-{id}.{coordinator_pid}.tables"));
+    assert!(left.exists(), "{} is not there", left.display());
+    let mut c = guard.0.take().unwrap();
+    c.kill().unwrap();
+    c.wait().unwrap();
+    // The stalled workers never read again: end them here.
+    for pid in &pids {
+        signal("-9", *pid);
+    }
+    assert!(
+        left.exists(),
+        "the killed coordinator's file went away by itself"
+    );
+    let again = learn_with(
+        &dir.path().join("again"),
+        2,
+        "tabagain",
+        &["--delta", "0.9"],
+    );
+    assert_eq!(again, clean);
+    assert!(!left.exists(), "{} outlived the next run", left.display());
 }

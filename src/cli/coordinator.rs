@@ -330,9 +330,11 @@ fn learn_workload(
 }
 
 /// The run's score-tables file (`Evaluator::write_tables_file`), in
-/// `/dev/shm` when there is one (else the temporary directory), removed
-/// when dropped: once the workers are ready, so it exists only while they
-/// start (a coordinator killed in those milliseconds leaves it behind).
+/// `/dev/shm` when there is one (else the temporary directory), named
+/// `fuzzy-irl-<run>.<coordinator pid>.tables`, removed when dropped: once
+/// the workers are ready, so it exists only while they start. One left by
+/// a coordinator killed in those moments is removed by the next
+/// coordinator on the host (its pid no longer runs).
 #[cfg(feature = "iceoryx2")]
 pub(super) struct TablesFile {
     path: std::path::PathBuf,
@@ -349,7 +351,8 @@ impl TablesFile {
         } else {
             std::env::temp_dir()
         };
-        let path = dir.join(format!("fuzzy-irl-{run_id}.tables"));
+        remove_tables_of_dead_coordinators(&dir);
+        let path = dir.join(format!("fuzzy-irl-{run_id}.{}.tables", std::process::id()));
         match eval.write_tables_file(&path, digest) {
             Ok(()) => Some(Self { path }),
             Err(e) => {
@@ -361,6 +364,33 @@ impl TablesFile {
                 }
                 None
             }
+        }
+    }
+}
+
+/// Removes the tables files in `dir` whose coordinator (the pid in the
+/// name) no longer runs on this host.
+#[cfg(feature = "iceoryx2")]
+fn remove_tables_of_dead_coordinators(dir: &std::path::Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    if !std::path::Path::new("/proc/self").exists() {
+        return;
+    }
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        let Some(pid) = name
+            .strip_prefix("fuzzy-irl-")
+            .and_then(|n| n.strip_suffix(".tables"))
+            .and_then(|n| n.rsplit_once('.'))
+            .and_then(|(_, pid)| pid.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        if !std::path::Path::new("/proc").join(pid.to_string()).exists() {
+            let _ = std::fs::remove_file(entry.path());
         }
     }
 }
