@@ -13,7 +13,8 @@
 //! its results of a round, before it reads the next start), `write:<file name>` (the first atomic write of a file
 //! of that name, with half its bytes in the temporary file, before the
 //! rename: `write:rules.json`, `write:checkpoint.bin`; `write:NAME:N`, its
-//! N-th write).
+//! N-th write; `pause-write:NAME[:N]` stops the process there instead,
+//! until a SIGCONT).
 
 /// The environment variable naming the fault point.
 pub const FAULT_ENV: &str = "FUZZY_IRL_FAULT";
@@ -45,25 +46,45 @@ fn stall(point: &str) -> ! {
     }
 }
 
-/// Stalls this process forever, midway through its `n`-th write of a file
-/// named `file_name`, if [`FAULT_ENV`] is `write:<file_name>` (`n` = 1) or
-/// `write:<file_name>:<n>`.
+/// Midway through its `n`-th write of a file named `file_name`: stalls
+/// this process forever if [`FAULT_ENV`] is `write:<file_name>` (`n` = 1)
+/// or `write:<file_name>:<n>`; stops it (SIGSTOP, until a SIGCONT) if it
+/// is `pause-write:<file_name>[:<n>]`, saying `fault: pid P pauses at …`.
 pub fn stall_if_writing(file_name: &str) {
     use std::sync::atomic::{AtomicU32, Ordering};
     static WRITES: AtomicU32 = AtomicU32::new(0);
     let Ok(spec) = std::env::var(FAULT_ENV) else {
         return;
     };
-    let Some(rest) = spec.strip_prefix("write:") else {
-        return;
+    let (rest, pausing) = match (
+        spec.strip_prefix("write:"),
+        spec.strip_prefix("pause-write:"),
+    ) {
+        (Some(rest), _) => (rest, false),
+        (None, Some(rest)) => (rest, true),
+        (None, None) => return,
     };
     let (name, n) = match rest.rsplit_once(':') {
         Some((name, n)) => (name, n.parse::<u32>().unwrap_or(0)),
         None => (rest, 1),
     };
     if name == file_name && WRITES.fetch_add(1, Ordering::Relaxed) + 1 == n {
-        stall(&spec);
+        if pausing {
+            pause(&spec);
+        } else {
+            stall(&spec);
+        }
     }
+}
+
+/// Says where this process pauses, and stops itself there (SIGSTOP) until
+/// it is continued.
+fn pause(point: &str) {
+    let pid = std::process::id();
+    eprintln!("fault: pid {pid} pauses at {point}");
+    let _ = std::process::Command::new("kill")
+        .args(["-STOP", &pid.to_string()])
+        .status();
 }
 
 #[cfg(test)]

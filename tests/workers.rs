@@ -913,3 +913,38 @@ fn a_coordinator_killed_while_workers_prepare_leaves_no_tables_file_for_long() {
     assert_eq!(again, clean);
     assert!(!left.exists(), "{} outlived the next run", left.display());
 }
+
+/// A worker SIGKILLed while the coordinator is in the middle of writing
+/// its third checkpoint (paused there by `pause-write:checkpoint.bin:3`,
+/// then continued): the coordinator finishes the write, finds the worker
+/// dead in the next round, and the run gives the fault-free bytes.
+#[test]
+fn a_worker_killed_while_the_coordinator_writes_a_checkpoint_does_not_change_the_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let clean = learn_with(
+        &dir.path().join("clean"),
+        0,
+        "cpwclean",
+        &["--delta", "0.9"],
+    );
+    let out = dir.path().join("faulty");
+    let id = run_id("cpwkill");
+    let mut command = coordinator(&out, 2, &id, &["--delta", "0.9"]);
+    command.env(fuzzy_irl::fault::FAULT_ENV, "pause-write:checkpoint.bin:3");
+    let (guard, lines, log) = spawn_logged(command);
+    let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
+    let paused = wait_for_pids(&lines, "fault: pid ", 1).expect("the coordinator pauses")[0];
+    assert_eq!(Some(paused), guard.0.as_ref().map(std::process::Child::id));
+    let began = Instant::now();
+    while !fuzzy_irl::transport::supervise::process_stopped(paused) {
+        assert!(
+            began.elapsed() < Duration::from_secs(10),
+            "it never stopped"
+        );
+        std::thread::yield_now();
+    }
+    signal("-9", pids[1]);
+    signal("-CONT", paused);
+    let log = finish_after_killing_pids((guard, log), &[], &out, &id, &clean);
+    assert!(log.contains("worker 1 is gone"), "{log}");
+}
