@@ -473,13 +473,15 @@ fn resume_after_killing_the_coordinator(
 /// fault-free bytes.
 #[test]
 fn a_coordinator_killed_while_it_writes_a_checkpoint_resumes_to_the_same_bytes() {
-    let dir = tempfile::tempdir().unwrap();
-    let clean = learn_with(&dir.path().join("clean"), 0, "ckclean", &["--delta", "0.9"]);
-    let out = dir.path().join("killed");
-    let id = run_id("ckkill");
-    let mut command = coordinator(&out, 2, &id, &["--delta", "0.9"]);
-    command.env(fuzzy_irl::fault::FAULT_ENV, "write:checkpoint.bin:3");
-    let (guard, lines, _log) = spawn_logged(command);
+    let FaultyRun {
+        dir: _dir,
+        clean,
+        out,
+        id,
+        guard,
+        lines,
+        ..
+    } = faulty_run("ckkill", Some("write:checkpoint.bin:3"));
     let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
     let stalled = wait_for_pids(&lines, "fault: pid ", 1).expect("the coordinator stalls")[0];
     assert_eq!(Some(stalled), guard.0.as_ref().map(std::process::Child::id));
@@ -603,16 +605,16 @@ fn wait_for_line(lines: &std::sync::mpsc::Receiver<String>, marker: &str) -> Opt
 /// and leaves nothing behind.
 #[test]
 fn a_stopped_worker_is_taken_for_dead_and_dismissed_when_it_wakes() {
-    let dir = tempfile::tempdir().unwrap();
-    let clean = learn_with(
-        &dir.path().join("clean"),
-        0,
-        "stopclean",
-        &["--delta", "0.9"],
-    );
-    let out = dir.path().join("stopped");
-    let id = run_id("stop");
-    let (guard, lines, log) = spawn_logged(coordinator(&out, 2, &id, &["--delta", "0.9"]));
+    let FaultyRun {
+        dir: _dir,
+        clean,
+        out,
+        id,
+        guard,
+        lines,
+        log,
+        ..
+    } = faulty_run("stop", None);
     let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
     // Mid-run: once the first rule is committed.
     let began = Instant::now();
@@ -638,10 +640,22 @@ fn a_stopped_worker_is_taken_for_dead_and_dismissed_when_it_wakes() {
     );
 }
 
-/// A coordinator of 2 workers with `fault` set, until the fault line's
-/// pid: a worker stalled at that point, killed there; the run must end
-/// within a minute with the fault-free bytes and leave nothing behind.
-fn worker_killed_at(fault: &str, test: &str) {
+/// A run of 2 workers (`--delta 0.9`) with fault point `fault` set (none:
+/// `None`), its stderr followed: the scratch folder, the fault-free bytes
+/// (learned in this process first), the output folder, the run id, the
+/// coordinator and its stderr (lines as they come, and all of it at the
+/// end).
+struct FaultyRun {
+    dir: tempfile::TempDir,
+    clean: Vec<u8>,
+    out: std::path::PathBuf,
+    id: String,
+    guard: Guard,
+    lines: std::sync::mpsc::Receiver<String>,
+    log: std::thread::JoinHandle<String>,
+}
+
+fn faulty_run(test: &str, fault: Option<&str>) -> FaultyRun {
     let dir = tempfile::tempdir().unwrap();
     let clean = learn_with(
         &dir.path().join("clean"),
@@ -652,8 +666,35 @@ fn worker_killed_at(fault: &str, test: &str) {
     let out = dir.path().join("faulty");
     let id = run_id(test);
     let mut command = coordinator(&out, 2, &id, &["--delta", "0.9"]);
-    command.env(fuzzy_irl::fault::FAULT_ENV, fault);
+    if let Some(f) = fault {
+        command.env(fuzzy_irl::fault::FAULT_ENV, f);
+    }
     let (guard, lines, log) = spawn_logged(command);
+    FaultyRun {
+        dir,
+        clean,
+        out,
+        id,
+        guard,
+        lines,
+        log,
+    }
+}
+
+/// A coordinator of 2 workers with `fault` set, until the fault line's
+/// pid: a worker stalled at that point, killed there; the run must end
+/// within a minute with the fault-free bytes and leave nothing behind.
+fn worker_killed_at(fault: &str, test: &str) {
+    let FaultyRun {
+        dir: _dir,
+        clean,
+        out,
+        id,
+        guard,
+        lines,
+        log,
+        ..
+    } = faulty_run(test, Some(fault));
     let pid = wait_for_pids(&lines, "fault: pid ", 1).expect("the worker reaches the fault")[0];
     let killed = Instant::now();
     finish_after_killing_pids((guard, log), &[pid], &out, &id, &clean);
@@ -877,17 +918,14 @@ fn eight_runs_of_two_workers_at_once_give_the_in_process_bytes() {
 /// gives the in-process bytes.
 #[test]
 fn a_coordinator_killed_while_workers_prepare_leaves_no_tables_file_for_long() {
-    let dir = tempfile::tempdir().unwrap();
-    let clean = learn_with(
-        &dir.path().join("clean"),
-        0,
-        "tabclean",
-        &["--delta", "0.9"],
-    );
-    let id = run_id("tabkill");
-    let mut command = coordinator(&dir.path().join("killed"), 2, &id, &["--delta", "0.9"]);
-    command.env(fuzzy_irl::fault::FAULT_ENV, "worker-prepare");
-    let (mut guard, lines, _log) = spawn_logged(command);
+    let FaultyRun {
+        dir,
+        clean,
+        id,
+        mut guard,
+        lines,
+        ..
+    } = faulty_run("tabkill", Some("worker-prepare"));
     let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
     wait_for_pids(&lines, "fault: pid ", 2).expect("both workers stall in their prepare");
     let coordinator_pid = guard.0.as_ref().map(std::process::Child::id).unwrap();
@@ -920,18 +958,16 @@ fn a_coordinator_killed_while_workers_prepare_leaves_no_tables_file_for_long() {
 /// dead in the next round, and the run gives the fault-free bytes.
 #[test]
 fn a_worker_killed_while_the_coordinator_writes_a_checkpoint_does_not_change_the_result() {
-    let dir = tempfile::tempdir().unwrap();
-    let clean = learn_with(
-        &dir.path().join("clean"),
-        0,
-        "cpwclean",
-        &["--delta", "0.9"],
-    );
-    let out = dir.path().join("faulty");
-    let id = run_id("cpwkill");
-    let mut command = coordinator(&out, 2, &id, &["--delta", "0.9"]);
-    command.env(fuzzy_irl::fault::FAULT_ENV, "pause-write:checkpoint.bin:3");
-    let (guard, lines, log) = spawn_logged(command);
+    let FaultyRun {
+        dir: _dir,
+        clean,
+        out,
+        id,
+        guard,
+        lines,
+        log,
+        ..
+    } = faulty_run("cpwkill", Some("pause-write:checkpoint.bin:3"));
     let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
     let paused = wait_for_pids(&lines, "fault: pid ", 1).expect("the coordinator pauses")[0];
     assert_eq!(Some(paused), guard.0.as_ref().map(std::process::Child::id));
