@@ -325,6 +325,13 @@ fn garbage_on_the_services_does_not_change_the_result() {
         err.contains("dropped"),
         "nothing was reported dropped: {err}"
     );
+    // One by one at most DROPS_REPORTED times per process (the
+    // coordinator and its 2 workers), however much garbage came.
+    let one_by_one = err.matches("dropped a bad message").count() as u64;
+    assert!(
+        one_by_one <= 3 * fuzzy_irl::transport::remote::DROPS_REPORTED,
+        "{one_by_one} drop lines"
+    );
     assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
 }
 

@@ -142,12 +142,29 @@ pub trait Link {
         for bytes in self.receive_bytes(channel)? {
             match decode::<T>(&bytes) {
                 Ok(m) => out.push(m),
-                Err(e) => eprintln!("{who}: dropped a bad message ({} bytes): {e}", bytes.len()),
+                Err(e) => report_dropped(who, bytes.len(), &e),
             }
         }
         Ok(out)
     }
 }
+
+/// Says that an undecodable message was dropped: the first
+/// [`DROPS_REPORTED`] of this process one by one, then every 1000th with
+/// the count, so a flood of garbage cannot flood the log.
+fn report_dropped(who: &str, len: usize, e: &crate::transport::messages::MessageError) {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static DROPPED: AtomicU64 = AtomicU64::new(0);
+    let n = DROPPED.fetch_add(1, Ordering::Relaxed) + 1;
+    if n <= DROPS_REPORTED {
+        eprintln!("{who}: dropped a bad message ({len} bytes): {e}");
+    } else if n % 1000 == 0 {
+        eprintln!("{who}: dropped {n} bad messages so far (the last: {len} bytes, {e})");
+    }
+}
+
+/// How many dropped messages a process reports one by one.
+pub const DROPS_REPORTED: u64 = 20;
 
 /// The coordinator's end: who is there.
 pub trait CoordinatorLink: Link {
