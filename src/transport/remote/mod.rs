@@ -158,7 +158,7 @@ fn report_dropped(who: &str, len: usize, e: &crate::transport::messages::Message
     let n = DROPPED.fetch_add(1, Ordering::Relaxed) + 1;
     if n <= DROPS_REPORTED {
         eprintln!("{who}: dropped a bad message ({len} bytes): {e}");
-    } else if n % 1000 == 0 {
+    } else if n.is_multiple_of(1000) {
         eprintln!("{who}: dropped {n} bad messages so far (the last: {len} bytes, {e})");
     }
 }
