@@ -23,6 +23,7 @@ pub type Check = fn(&[u8]);
 
 /// Every target: its name (the folder of its corpus) and its check.
 pub fn targets() -> Vec<(&'static str, Check)> {
+    #[cfg_attr(not(feature = "zenoh"), allow(unused_mut))]
     let mut all: Vec<(&'static str, Check)> = vec![
         ("config_toml", config_toml),
         ("study_toml", study_toml),

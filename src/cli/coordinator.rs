@@ -10,9 +10,11 @@ use super::learn::{LearnArgs, LearnSetup};
 use super::{Failure, usage_msg};
 
 /// Default of `--connect-timeout-s` for the workers a run starts, s.
+#[cfg(feature = "iceoryx2")]
 const CONNECT_TIMEOUT_S: f64 = 30.0;
 /// Default of `--connect-timeout-s` of `coordinator`: people start its
 /// workers by hand, so they get time.
+#[cfg(feature = "iceoryx2")]
 const MANUAL_CONNECT_TIMEOUT_S: f64 = 600.0;
 
 /// The worker-process flags of `learn`, `coordinator` and `refine`.
@@ -64,6 +66,7 @@ pub struct WorkerArgs {
 
 impl WorkerArgs {
     /// `--connect-timeout-s`, or its default for this kind of run.
+    #[cfg(feature = "iceoryx2")]
     pub fn connect_timeout_s(&self) -> f64 {
         self.connect_timeout_s.unwrap_or(if self.manual {
             MANUAL_CONNECT_TIMEOUT_S
@@ -646,7 +649,7 @@ fn start_workers<L: fuzzy_irl::transport::remote::CoordinatorLink>(
     Ok(started)
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "iceoryx2"))]
 mod tests {
     use super::WorkerArgs;
 
