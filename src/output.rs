@@ -62,26 +62,27 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// once the next run starts there. Errors are ignored: a file that cannot
 /// be removed is harmless, never read.
 pub fn remove_stale_temporaries(dir: &Path) {
+    remove_files_of_dead_processes(dir, |name| {
+        name.strip_prefix('.')
+            .and_then(|n| n.rsplit_once(".tmp."))
+            .and_then(|(_, pid)| pid.parse().ok())
+    });
+}
+
+/// Removes the files in `dir` whose owner, the process id `owner` reads
+/// from a file's name (`None`: not such a file), no longer runs on this
+/// host. Does nothing where that cannot be told (no `/proc`); errors are
+/// ignored.
+pub fn remove_files_of_dead_processes(dir: &Path, owner: impl Fn(&str) -> Option<u32>) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
-    if !Path::new("/proc/self").exists() {
-        // No way to tell a live writer from a dead one here.
-        return;
-    }
-    let me = std::process::id();
     for entry in entries.flatten() {
-        let name = entry.file_name();
-        let name = name.to_string_lossy();
-        let Some(pid) = name
-            .strip_prefix('.')
-            .and_then(|n| n.rsplit_once(".tmp."))
-            .and_then(|(_, pid)| pid.parse::<u32>().ok())
-        else {
-            continue;
-        };
-        let alive = Path::new("/proc").join(pid.to_string()).exists();
-        if pid != me && !alive {
+        let pid = owner(&entry.file_name().to_string_lossy());
+        if pid.is_some_and(|p| !Path::new("/proc").join(p.to_string()).exists()) {
             let _ = std::fs::remove_file(entry.path());
         }
     }

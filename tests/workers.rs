@@ -474,6 +474,22 @@ fn resume_after_killing_the_coordinator(
     assert_nothing_left(id);
 }
 
+/// The pids of the 2 workers of the coordinator `guard` holds, and its
+/// own, once its stderr `lines` say it reached its fault point.
+fn workers_and_faulty_coordinator(
+    lines: &std::sync::mpsc::Receiver<String>,
+    guard: &Guard,
+) -> (Vec<u32>, u32) {
+    let pids = wait_for_pids(lines, "is pid ", 2).expect("the coordinator names its workers");
+    let at_fault =
+        wait_for_pids(lines, "fault: pid ", 1).expect("the coordinator reaches its fault")[0];
+    assert_eq!(
+        Some(at_fault),
+        guard.0.as_ref().map(std::process::Child::id)
+    );
+    (pids, at_fault)
+}
+
 /// A coordinator SIGKILLed in the middle of writing its third checkpoint
 /// (fault point `write:checkpoint.bin:3`): the checkpoint on disk is the
 /// second one, whole; the workers exit; `--resume` finishes with the
@@ -489,9 +505,7 @@ fn a_coordinator_killed_while_it_writes_a_checkpoint_resumes_to_the_same_bytes()
         lines,
         ..
     } = faulty_run("ckkill", Some("write:checkpoint.bin:3"));
-    let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
-    let stalled = wait_for_pids(&lines, "fault: pid ", 1).expect("the coordinator stalls")[0];
-    assert_eq!(Some(stalled), guard.0.as_ref().map(std::process::Child::id));
+    let (pids, _) = workers_and_faulty_coordinator(&lines, &guard);
     let cp = fuzzy_irl::irl::checkpoint::Checkpoint::load(&out.join("checkpoint.bin"))
         .expect("the second checkpoint, whole");
     assert_eq!(cp.state.rules.len(), 2);
@@ -975,9 +989,7 @@ fn a_worker_killed_while_the_coordinator_writes_a_checkpoint_does_not_change_the
         log,
         ..
     } = faulty_run("cpwkill", Some("pause-write:checkpoint.bin:3"));
-    let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
-    let paused = wait_for_pids(&lines, "fault: pid ", 1).expect("the coordinator pauses")[0];
-    assert_eq!(Some(paused), guard.0.as_ref().map(std::process::Child::id));
+    let (pids, paused) = workers_and_faulty_coordinator(&lines, &guard);
     let began = Instant::now();
     while !fuzzy_irl::transport::supervise::process_stopped(paused) {
         assert!(

@@ -50,35 +50,22 @@ fn text(data: &[u8]) -> Option<&str> {
 /// A learner configuration that parses is valid, and it writes back to
 /// TOML that parses to the same configuration.
 pub fn config_toml(data: &[u8]) {
-    let Some(t) = text(data) else { return };
-    if let Ok(c) = Config::from_toml_str(t, "fuzz.toml") {
-        let again = toml::to_string(&c).expect("a valid config writes as TOML");
-        let back = Config::from_toml_str(&again, "again.toml").expect("its TOML reads back");
-        assert_eq!(back, c, "a config changed through TOML");
-    }
+    toml_round_trip(data, Config::from_toml_str);
 }
 
 /// A study file that parses is valid, and reads back through TOML.
 pub fn study_toml(data: &[u8]) {
-    let Some(t) = text(data) else { return };
-    if let Ok(s) = StudySpec::from_toml_str(t, "fuzz.toml") {
-        let again = toml::to_string(&s).expect("a valid study writes as TOML");
-        let back = StudySpec::from_toml_str(&again, "again.toml").expect("its TOML reads back");
-        assert_eq!(back, s, "a study changed through TOML");
-    }
+    toml_round_trip(data, StudySpec::from_toml_str);
 }
 
 /// A map that parses is valid, reads back through TOML, and the robot can
 /// be driven in it (the baseline, for at most 5 simulated seconds).
 pub fn environment_toml(data: &[u8]) {
-    let Some(t) = text(data) else { return };
-    let Ok(mut env) = Environment::from_toml_str(t, "fuzz.toml", BODY_RADIUS_M) else {
+    let Some(mut env) =
+        toml_round_trip(data, |t, f| Environment::from_toml_str(t, f, BODY_RADIUS_M))
+    else {
         return;
     };
-    let again = toml::to_string(&env).expect("a valid map writes as TOML");
-    let back = Environment::from_toml_str(&again, "again.toml", BODY_RADIUS_M)
-        .expect("its TOML reads back");
-    assert_eq!(back, env, "a map changed through TOML");
     let config = Config::embedded_default().expect("the embedded config is valid");
     env.max_time_s = env.max_time_s.min(5.0);
     let mut baseline = config.baseline();
@@ -89,30 +76,44 @@ pub fn environment_toml(data: &[u8]) {
     );
 }
 
+/// If `parse` accepts `data`, what it gives writes as TOML that parses to
+/// the same value; that value.
+fn toml_round_trip<T, E>(data: &[u8], parse: fn(&str, &str) -> Result<T, E>) -> Option<T>
+where
+    T: serde::Serialize + PartialEq + std::fmt::Debug,
+{
+    let v = parse(text(data)?, "fuzz.toml").ok()?;
+    let again = toml::to_string(&v).expect("a parsed file writes as TOML");
+    let Ok(back) = parse(&again, "again.toml") else {
+        panic!("its TOML does not read back: {again}");
+    };
+    assert_eq!(back, v, "a file changed through TOML");
+    Some(v)
+}
+
 /// A rules file that parses is valid, and reads back through JSON.
 pub fn rules_json(data: &[u8]) {
-    let Some(t) = text(data) else { return };
-    if let Ok(r) = RulesFile::from_json_str(t, "fuzz.json") {
-        let again = serde_json::to_string(&r).expect("a valid rules file writes as JSON");
-        let back = RulesFile::from_json_str(&again, "again.json").expect("its JSON reads back");
-        assert_eq!(
-            serde_json::to_string(&back).expect("writes"),
-            again,
-            "a rules file changed through JSON"
-        );
-    }
+    json_round_trip(data, RulesFile::from_json_str);
 }
 
 /// A study.json that parses reads back through JSON.
 pub fn study_json(data: &[u8]) {
+    json_round_trip(data, StudyFile::from_json_str);
+}
+
+/// If `parse` accepts `data`, what it gives writes as JSON that parses
+/// and writes again to the same text.
+fn json_round_trip<T: serde::Serialize, E>(data: &[u8], parse: fn(&str, &str) -> Result<T, E>) {
     let Some(t) = text(data) else { return };
-    if let Ok(s) = StudyFile::from_json_str(t, "fuzz.json") {
-        let again = serde_json::to_string(&s).expect("a study writes as JSON");
-        let back = StudyFile::from_json_str(&again, "again.json").expect("its JSON reads back");
+    if let Ok(v) = parse(t, "fuzz.json") {
+        let again = serde_json::to_string(&v).expect("a parsed file writes as JSON");
+        let Ok(back) = parse(&again, "again.json") else {
+            panic!("its JSON does not read back: {again}");
+        };
         assert_eq!(
             serde_json::to_string(&back).expect("writes"),
             again,
-            "a study changed through JSON"
+            "a file changed through JSON"
         );
     }
 }
@@ -121,25 +122,29 @@ pub fn study_json(data: &[u8]) {
 /// the same checkpoint (bincode reads some numbers in more than one form,
 /// so the first bytes need not come back).
 pub fn checkpoint_bin(data: &[u8]) {
-    if let Ok(c) = Checkpoint::from_bytes(data, "fuzz.bin") {
-        let bytes = bincode::serde::encode_to_vec(&c, bincode::config::standard())
-            .expect("a checkpoint encodes");
-        let back = Checkpoint::from_bytes(&bytes, "again.bin").expect("its bytes decode");
-        let again = bincode::serde::encode_to_vec(&back, bincode::config::standard())
-            .expect("a checkpoint encodes");
-        assert_eq!(again, bytes, "a checkpoint changed through bincode");
-    }
+    bincode_round_trip(data, Checkpoint::from_bytes);
 }
 
 /// The same for a refinement checkpoint.
 pub fn refine_checkpoint_bin(data: &[u8]) {
-    if let Ok(c) = RefineCheckpoint::from_bytes(data, "fuzz.bin") {
-        let bytes = bincode::serde::encode_to_vec(&c, bincode::config::standard())
-            .expect("a checkpoint encodes");
-        let back = RefineCheckpoint::from_bytes(&bytes, "again.bin").expect("its bytes decode");
-        let again = bincode::serde::encode_to_vec(&back, bincode::config::standard())
-            .expect("a checkpoint encodes");
-        assert_eq!(again, bytes, "a refine checkpoint changed through bincode");
+    bincode_round_trip(data, RefineCheckpoint::from_bytes);
+}
+
+/// If `decode` accepts `data`, what it gives encodes to bytes that decode
+/// and encode again to the same bytes.
+fn bincode_round_trip<T: serde::Serialize, E>(
+    data: &[u8],
+    decode: fn(&[u8], &str) -> Result<T, E>,
+) {
+    if let Ok(v) = decode(data, "fuzz.bin") {
+        let encode = |v: &T| {
+            bincode::serde::encode_to_vec(v, bincode::config::standard()).expect("it encodes")
+        };
+        let bytes = encode(&v);
+        let Ok(back) = decode(&bytes, "again.bin") else {
+            panic!("its bytes do not decode");
+        };
+        assert_eq!(encode(&back), bytes, "a checkpoint changed through bincode");
     }
 }
 

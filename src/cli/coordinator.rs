@@ -375,27 +375,12 @@ impl TablesFile {
 /// name) no longer runs on this host.
 #[cfg(feature = "iceoryx2")]
 fn remove_tables_of_dead_coordinators(dir: &std::path::Path) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    if !std::path::Path::new("/proc/self").exists() {
-        return;
-    }
-    for entry in entries.flatten() {
-        let name = entry.file_name();
-        let name = name.to_string_lossy();
-        let Some(pid) = name
-            .strip_prefix("fuzzy-irl-")
+    fuzzy_irl::output::remove_files_of_dead_processes(dir, |name| {
+        name.strip_prefix("fuzzy-irl-")
             .and_then(|n| n.strip_suffix(".tables"))
             .and_then(|n| n.rsplit_once('.'))
-            .and_then(|(_, pid)| pid.parse::<u32>().ok())
-        else {
-            continue;
-        };
-        if !std::path::Path::new("/proc").join(pid.to_string()).exists() {
-            let _ = std::fs::remove_file(entry.path());
-        }
-    }
+            .and_then(|(_, pid)| pid.parse().ok())
+    });
 }
 
 #[cfg(feature = "iceoryx2")]
