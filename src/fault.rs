@@ -10,7 +10,15 @@
 //! it opens its link), `worker-hello` (a worker started by hand, before its
 //! first hello), `worker-prepare` (a worker that received the prepare,
 //! before it answers ready), `worker-between-rounds` (a worker that sent
-//! its results of a round, before it reads the next start), `write:<file name>` (the first atomic write of a file
+//! its results of a round, before it reads the next start),
+//! `coordinator-hello` (a coordinator that started its workers, before any
+//! says hello), `coordinator-prepare` (a coordinator that sent the
+//! prepare, before the workers' ready), `coordinator-mid-round` (a
+//! coordinator that sent a round's start, before its results) and
+//! `coordinator-between-rounds` (a coordinator that checkpointed a round,
+//! before it sends the next start): for the two round points the number
+//! after the colon is the round, not a worker (`coordinator-mid-round:2`);
+//! `write:<file name>` (the first atomic write of a file
 //! of that name, with half its bytes in the temporary file, before the
 //! rename: `write:rules.json`, `write:checkpoint.bin`; `write:NAME:N`, its
 //! N-th write; `pause-write:NAME[:N]` stops the process there instead,

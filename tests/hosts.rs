@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 
 mod common;
 
-use common::{BIN, Guard, small, worker_bin};
+use common::{BIN, Guard, signal, small, worker_bin};
 
 /// Two "hosts": namespaces `a` (the coordinator's, address `a_ip`) and `b`
 /// (the workers'), with veth ends `dev_a` and `dev_b`. Deleted on drop.
@@ -263,14 +263,7 @@ fn spread(hosts: &Hosts, dir: &Path, zenoh_config: Option<&Path>) -> Spread {
 
 /// Waits for the run's first checkpoint (the rounds are under way).
 fn after_first_checkpoint(out: &Path) {
-    let began = Instant::now();
-    while !out.join("checkpoint.bin").exists() {
-        assert!(
-            began.elapsed() < Duration::from_secs(60),
-            "no checkpoint appeared"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    common::wait_for_progress(out);
 }
 
 /// A coordinator in host a and two workers in host b, over the veth only:
@@ -314,11 +307,7 @@ fn a_killed_remote_worker_does_not_change_the_result() {
     after_first_checkpoint(&run.out);
     let victim = run.workers.remove(0);
     if let Some(c) = &victim.0 {
-        let kill = Command::new("kill")
-            .args(["-9", &c.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(kill.success());
+        signal("-9", c.id());
     }
     let o = run.coord.wait(Duration::from_secs(120));
     let err = String::from_utf8_lossy(&o.stderr);
@@ -326,6 +315,60 @@ fn a_killed_remote_worker_does_not_change_the_result() {
     assert!(err.contains("is gone"), "the death was not noticed: {err}");
     assert_eq!(std::fs::read(run.out.join("rules.json")).unwrap(), clean);
     drop(victim);
+}
+
+/// A remote worker stopped (SIGSTOP) mid-run, with a 1 s lease: its
+/// session stops sending keep-alives, the coordinator's router closes it
+/// when the lease runs out, the coordinator takes the worker for dead and
+/// finishes on the other one with the fault-free bytes. Woken afterwards
+/// (SIGCONT), the worker finds no coordinator and exits on its own.
+#[test]
+fn a_stopped_remote_worker_is_taken_for_dead() {
+    let Some(hosts) = hosts_or_skip("p") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let clean = in_process(&dir.path().join("clean"));
+    let config = short_lease(dir.path());
+    let mut run = spread(&hosts, dir.path(), Some(&config));
+    after_first_checkpoint(&run.out);
+    let sleeper = run.workers.remove(0);
+    let pid = sleeper.0.as_ref().map(std::process::Child::id).unwrap();
+    signal("-STOP", pid);
+    let stopped = Instant::now();
+    let o = run.coord.wait(Duration::from_secs(120));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("is gone"), "the stop was not noticed: {err}");
+    assert_eq!(std::fs::read(run.out.join("rules.json")).unwrap(), clean);
+    assert!(
+        stopped.elapsed() < Duration::from_secs(60),
+        "{:?}",
+        stopped.elapsed()
+    );
+    signal("-CONT", pid);
+    let wo = sleeper.wait(Duration::from_secs(30));
+    let werr = String::from_utf8_lossy(&wo.stderr);
+    assert!(
+        werr.contains("coordinator is gone") || werr.contains("dismissed"),
+        "{werr}"
+    );
+    for w in run.workers {
+        w.wait(Duration::from_secs(30));
+    }
+}
+
+/// A Zenoh configuration file in `dir` with a 1 s lease (a dead peer is
+/// found within about a second) and multicast scouting off.
+fn short_lease(dir: &Path) -> std::path::PathBuf {
+    let config = dir.join("zenoh.json5");
+    std::fs::write(
+        &config,
+        "{ scouting: { multicast: { enabled: false } }, \
+         transport: { link: { tx: { lease: 1000, keep_alive: 4 } } } }",
+    )
+    .unwrap();
+    config
 }
 
 /// The link cut mid-run (`ip link set … down`): with a 1 s lease the
@@ -339,13 +382,7 @@ fn a_cut_link_does_not_change_the_result() {
     };
     let dir = tempfile::tempdir().unwrap();
     let clean = in_process(&dir.path().join("clean"));
-    let config = dir.path().join("zenoh.json5");
-    std::fs::write(
-        &config,
-        "{ scouting: { multicast: { enabled: false } }, \
-         transport: { link: { tx: { lease: 1000, keep_alive: 4 } } } }",
-    )
-    .unwrap();
+    let config = short_lease(dir.path());
     let run = spread(&hosts, dir.path(), Some(&config));
     after_first_checkpoint(&run.out);
     ip(&["-n", &hosts.b, "link", "set", &hosts.dev_b, "down"]).unwrap();

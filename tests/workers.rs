@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 mod common;
 
-use common::{BIN, Guard, small, worker_bin};
+use common::{BIN, Guard, signal, small, worker_bin};
 
 fn run_id(test: &str) -> String {
     let nanos = std::time::SystemTime::now()
@@ -406,14 +406,7 @@ fn running_after_first_checkpoint(
 ) -> (Guard, Vec<u32>, std::thread::JoinHandle<String>) {
     let (guard, lines, log) = spawn_logged(command);
     let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
-    let start = Instant::now();
-    while !out.join("checkpoint.bin").exists() {
-        assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "no checkpoint appeared"
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    common::wait_for_progress(out);
     // The check that nothing is left behind can see a live run.
     let live = fuzzy_irl::transport::iceoryx::leftovers(id).unwrap();
     assert!(
@@ -491,8 +484,8 @@ fn workers_and_faulty_coordinator(
 }
 
 /// A coordinator SIGKILLed in the middle of writing its third checkpoint
-/// (fault point `write:checkpoint.bin:3`): the checkpoint on disk is the
-/// second one, whole; the workers exit; `--resume` finishes with the
+/// (fault point `write:checkpoint.bin:4`: the first write is the empty
+/// state's): the checkpoint on disk is the one after the second rule, whole; the workers exit; `--resume` finishes with the
 /// fault-free bytes.
 #[test]
 fn a_coordinator_killed_while_it_writes_a_checkpoint_resumes_to_the_same_bytes() {
@@ -504,12 +497,57 @@ fn a_coordinator_killed_while_it_writes_a_checkpoint_resumes_to_the_same_bytes()
         guard,
         lines,
         ..
-    } = faulty_run("ckkill", Some("write:checkpoint.bin:3"));
+    } = faulty_run("ckkill", Some("write:checkpoint.bin:4"));
     let (pids, _) = workers_and_faulty_coordinator(&lines, &guard);
     let cp = fuzzy_irl::irl::checkpoint::Checkpoint::load(&out.join("checkpoint.bin"))
         .expect("the second checkpoint, whole");
     assert_eq!(cp.state.rules.len(), 2);
     resume_after_killing_the_coordinator(guard, &pids, &out, &id, &clean);
+}
+
+/// A coordinator of 2 workers SIGKILLed where it stalls at `fault`: its
+/// workers exit by themselves within seconds, and `learn --resume`
+/// finishes the run with the fault-free bytes and leaves nothing behind.
+fn coordinator_killed_at(fault: &str, test: &str) {
+    let FaultyRun {
+        dir: _dir,
+        clean,
+        out,
+        id,
+        guard,
+        lines,
+        ..
+    } = faulty_run(test, Some(fault));
+    let (pids, _) = workers_and_faulty_coordinator(&lines, &guard);
+    resume_after_killing_the_coordinator(guard, &pids, &out, &id, &clean);
+}
+
+/// The coordinator SIGKILLed after it started its workers, before any
+/// says hello: `--resume` starts from the empty state's checkpoint.
+#[test]
+fn a_coordinator_killed_before_its_workers_say_hello_resumes_to_the_same_bytes() {
+    coordinator_killed_at("coordinator-hello", "chello");
+}
+
+/// The coordinator SIGKILLed after it sent the prepare, before the
+/// workers' ready.
+#[test]
+fn a_coordinator_killed_while_its_workers_prepare_resumes_to_the_same_bytes() {
+    coordinator_killed_at("coordinator-prepare", "cprep");
+}
+
+/// The coordinator SIGKILLed after it sent round 2's start, while the
+/// workers compute it.
+#[test]
+fn a_coordinator_killed_mid_round_resumes_to_the_same_bytes() {
+    coordinator_killed_at("coordinator-mid-round:2", "cmid");
+}
+
+/// The coordinator SIGKILLed between rounds: round 1 checkpointed, round
+/// 2's start not sent.
+#[test]
+fn a_coordinator_killed_between_rounds_resumes_to_the_same_bytes() {
+    coordinator_killed_at("coordinator-between-rounds:2", "cbetween");
 }
 
 /// A worker killed with SIGKILL in the middle of the run: the coordinator
@@ -599,13 +637,6 @@ fn finish_after_killing_pids(
 }
 
 /// Sends `signal` (`-STOP`, `-CONT`, ...) to `pid`.
-fn signal(signal: &str, pid: u32) {
-    let s = Command::new("kill")
-        .args([signal, &pid.to_string()])
-        .status()
-        .unwrap();
-    assert!(s.success(), "kill {signal} {pid}");
-}
 
 /// Waits (at most 30 s) for a line of `lines` holding `marker`.
 fn wait_for_line(lines: &std::sync::mpsc::Receiver<String>, marker: &str) -> Option<String> {
@@ -638,11 +669,7 @@ fn a_stopped_worker_is_taken_for_dead_and_dismissed_when_it_wakes() {
     } = faulty_run("stop", None);
     let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
     // Mid-run: once the first rule is committed.
-    let began = Instant::now();
-    while !out.join("checkpoint.bin").exists() {
-        assert!(began.elapsed() < Duration::from_secs(60), "no checkpoint");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    common::wait_for_progress(&out);
     signal("-STOP", pids[1]);
     let stopped = Instant::now();
     let line = wait_for_line(&lines, "taken for dead").expect("the coordinator gives up on it");

@@ -628,6 +628,7 @@ fn start_workers<L: fuzzy_irl::transport::remote::CoordinatorLink>(
     })
     .map_err(|e| anyhow::anyhow!(e))?;
     transport.set_worker_pids(started.pids());
+    fuzzy_irl::fault::stall_if_named("coordinator-hello", None);
     started
         .wait_connected(|| transport.connected_workers(), args.connect_timeout_s())
         .map_err(|e| anyhow::anyhow!(e))?;

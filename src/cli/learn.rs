@@ -125,6 +125,18 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
         let eval = Evaluator::build_shared(problem.clone(), config.delta, args.evaluator)
             .map_err(usage)?;
         let precompute_s = t0.elapsed().as_secs_f64();
+        // A fresh run checkpoints its empty state before any worker starts:
+        // `--resume` then works from the first moment, wherever a kill lands.
+        if state.is_none() {
+            Checkpoint {
+                version: CHECKPOINT_VERSION,
+                config: config.clone(),
+                state: LearnState::new(eval.examples().len()),
+                learn_wall_s: 0.0,
+            }
+            .save(&out.join(CHECKPOINT_FILE))
+            .context("cannot write the first checkpoint")?;
+        }
         // With workers, the tables go to a file they map, and this process
         // maps it too.
         let (eval, tables) = match &workers {

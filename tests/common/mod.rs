@@ -59,6 +59,44 @@ pub fn small_rules(dir: &Path) -> PathBuf {
     out.join("rules.json")
 }
 
+/// Whether `out/checkpoint.bin` is there and holds some progress: for a
+/// learning run (which checkpoints its empty state first) at least one
+/// rule; for a refinement run (a file `learn` cannot read), its first
+/// generation.
+pub fn checkpoint_shows_progress(out: &Path) -> bool {
+    let path = out.join("checkpoint.bin");
+    if !path.exists() {
+        return false;
+    }
+    match fuzzy_irl::irl::checkpoint::Checkpoint::load(&path) {
+        Ok(cp) => !cp.state.rules.is_empty(),
+        Err(_) => fuzzy_irl::refine::RefineCheckpoint::load(&path).is_ok(),
+    }
+}
+
+/// Waits (polling) until [`checkpoint_shows_progress`] for `out`; fails
+/// after a minute.
+pub fn wait_for_progress(out: &Path) {
+    let start = std::time::Instant::now();
+    while !checkpoint_shows_progress(out) {
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(60),
+            "no checkpoint with progress appeared in {}",
+            out.display()
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
+/// Sends `signal` (`-9`, `-STOP`, `-CONT`, …) to process `pid`.
+pub fn signal(signal: &str, pid: u32) {
+    let s = std::process::Command::new("kill")
+        .args([signal, &pid.to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(s.success(), "kill {signal} {pid}");
+}
+
 /// A JSON file, parsed.
 pub fn json(p: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()

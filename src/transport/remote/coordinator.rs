@@ -169,6 +169,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 tables_file: self.tables_file.clone(),
             },
         )?;
+        crate::fault::stall_if_named("coordinator-prepare", None);
         let began = Instant::now();
         let mut ready = vec![false; self.workers as usize];
         let mut last_check = Instant::now();
@@ -228,7 +229,11 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
         let k = config.islands.count as u32;
         let began = Instant::now();
         let mut compute_s = 0.0f64;
+        if start.round > 0 {
+            crate::fault::stall_if_named("coordinator-between-rounds", Some(start.round));
+        }
         let (mut assignment, mut digest) = self.send_start(start)?;
+        crate::fault::stall_if_named("coordinator-mid-round", Some(start.round));
         let mut results: Vec<Option<IslandResult>> = vec![None; k as usize];
         let mut last_check = Instant::now();
         while results.iter().any(Option::is_none) {

@@ -21,6 +21,12 @@ struct Bus {
     queues: Mutex<Queues>,
     arrived: Condvar,
     workers: usize,
+    /// A hostile network for migrants: each is delivered twice, ahead of
+    /// those still waiting (reordered), together with a replay of a
+    /// migrant sent long before (a past boundary or round).
+    tamper_migrants: bool,
+    /// Every migrant sent so far, when tampering.
+    migrants_sent: Mutex<Vec<Vec<u8>>>,
 }
 
 #[derive(Debug, Clone)]
@@ -41,10 +47,22 @@ impl Link for MemoryLink {
             Channel::Result => vec![0],
         };
         let mut q = self.bus.queues.lock().unwrap();
-        for e in to {
-            q.entry((key(channel), e))
-                .or_default()
-                .push_back(bytes.to_vec());
+        if self.bus.tamper_migrants && channel == Channel::Migrate {
+            let mut sent = self.bus.migrants_sent.lock().unwrap();
+            let replayed = sent.len().checked_sub(7).map(|i| sent[i].clone());
+            for e in to {
+                let waiting = q.entry((key(channel), e)).or_default();
+                waiting.push_front(bytes.to_vec());
+                waiting.push_front(bytes.to_vec());
+                waiting.extend(replayed.clone());
+            }
+            sent.push(bytes.to_vec());
+        } else {
+            for e in to {
+                q.entry((key(channel), e))
+                    .or_default()
+                    .push_back(bytes.to_vec());
+            }
         }
         self.bus.arrived.notify_all();
         Ok(())
@@ -124,19 +142,51 @@ fn in_process(
 
 #[test]
 fn workers_over_bytes_alone_give_the_in_process_rule_base() {
-    learn_on_two_workers(|_, _, _| {});
+    learn_on_two_workers(bus(2), |_, _, _| {});
+}
+
+/// Every migrant duplicated, delivered ahead of those still waiting, and
+/// followed by a replay of one sent seven migrants before (past boundaries
+/// and, across round ends, past rounds): none is used twice or out of
+/// place, and the rule base is the in-process one.
+#[test]
+fn duplicated_reordered_and_replayed_migrants_do_not_change_the_rule_base() {
+    let hostile = Arc::new(Bus {
+        workers: 2,
+        tamper_migrants: true,
+        ..Bus::default()
+    });
+    learn_on_two_workers(Arc::clone(&hostile), |_, _, _| {});
+    let sent = hostile.migrants_sent.lock().unwrap();
+    let rounds: std::collections::BTreeSet<u32> = sent
+        .iter()
+        .map(|b| {
+            crate::transport::messages::decode::<crate::transport::messages::Migration>(b)
+                .unwrap()
+                .round
+        })
+        .collect();
+    // Migrants crossed between the workers in several rounds, so replays
+    // reached later rounds.
+    assert!(
+        sent.len() > 20 && rounds.len() > 2,
+        "{} {rounds:?}",
+        sent.len()
+    );
 }
 
 /// Six rules of the small config with K = 3 over two workers on an
 /// in-memory bus, after `before` (given an extra endpoint on the bus, the
 /// config and the evaluator) has sent what it likes: the in-process rule
 /// base, messaging measured, both workers stopped.
-fn learn_on_two_workers(before: impl FnOnce(&MemoryLink, &crate::config::Config, &Evaluator)) {
+fn learn_on_two_workers(
+    bus: Arc<Bus>,
+    before: impl FnOnce(&MemoryLink, &crate::config::Config, &Evaluator),
+) {
     let mut config = small_config();
     config.islands.count = 3;
     config.islands.migration_interval = 10;
     let eval = Evaluator::build(config.problem(), config.delta, EvaluatorKind::Grid).unwrap();
-    let bus = bus(2);
     let secret = 0x5eed;
     let link = |me| endpoint(&bus, me);
     let reference = in_process(&eval, &config, 6);
@@ -172,7 +222,7 @@ fn learn_on_two_workers(before: impl FnOnce(&MemoryLink, &crate::config::Config,
 #[test]
 fn forged_migrants_for_later_rounds_are_never_used() {
     use crate::transport::messages::Migration;
-    learn_on_two_workers(|intruder, config, eval| {
+    learn_on_two_workers(bus(2), |intruder, config, eval| {
         let k = config.islands.count as u32;
         let forged = eval.seed_genome(0);
         for round in 0..6 {
