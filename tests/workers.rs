@@ -636,8 +636,6 @@ fn finish_after_killing_pids(
     log
 }
 
-/// Sends `signal` (`-STOP`, `-CONT`, ...) to `pid`.
-
 /// Waits (at most 30 s) for a line of `lines` holding `marker`.
 fn wait_for_line(lines: &std::sync::mpsc::Receiver<String>, marker: &str) -> Option<String> {
     let began = Instant::now();

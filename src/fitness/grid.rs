@@ -11,7 +11,7 @@ use rayon::prelude::*;
 
 use crate::coverage::CoverageMask;
 use crate::fitness::shared::Cells;
-use crate::fitness::{Fitness, Judge};
+use crate::fitness::{Fitness, Judge, KeySlots};
 use crate::problem::next_grid_point;
 
 /// Most input variables the corner arrays are sized for.
@@ -259,25 +259,37 @@ impl GridTables {
         self.fails = cells;
     }
 
-    /// Fills every action's table and turns it into a summed-area table,
-    /// a task per action (the table stays in cache from the first cell to
-    /// the last prefix sum): example `l` rejects action `a` unless the
-    /// judge says it accepts it.
+    /// Judges every action's table from the SF keys the first pass left
+    /// in its cells and turns it into a summed-area table, a task per
+    /// action (the table stays in cache from the first cell to the last
+    /// prefix sum): example `l` rejects action `a` unless the judge says it
+    /// accepts it.
     pub(super) fn fill(&mut self, judge: &Judge<'_>) {
         let size = self.geo.size;
         let geo = &self.geo;
-        let Some(fails) = self.fails.owned_mut() else {
+        let Some(cells) = self.fails.owned_mut() else {
             return;
         };
-        fails
-            .par_chunks_mut(size)
-            .enumerate()
-            .for_each_init(Vec::new, |column, (a, f)| {
-                judge.action(a, column, |l, pass| {
-                    f[geo.cell_of_example[l] as usize] = u16::from(!pass);
-                });
-                geo.prefix(f);
-            });
+        cells.par_chunks_mut(size).enumerate().for_each(|(a, f)| {
+            for (l, &c) in geo.cell_of_example.iter().enumerate() {
+                let c = c as usize;
+                f[c] = u16::from(!judge.accepts(a, l, f[c]));
+            }
+            geo.prefix(f);
+        });
+    }
+
+    /// The cells as room for the first pass's SF keys (each example's at
+    /// its cell; the padding stays zero), if the tables are this
+    /// process's own.
+    pub(super) fn key_slots(&mut self) -> Option<KeySlots<'_>> {
+        let stride = self.geo.size;
+        let slots = &self.geo.cell_of_example;
+        self.fails.owned_mut().map(|keys| KeySlots {
+            keys,
+            stride,
+            slots,
+        })
     }
 
     /// Sets example `l`'s cell of `action` (for a reference construction

@@ -140,14 +140,33 @@ fn check_shape(
     Ok(())
 }
 
-/// Max SF and the first action reaching it, per example: a task per
-/// action (`column(a, out)` gives its SF on every example), folded into
-/// per-task maxima and merged (larger SF, then the smaller action: the
-/// answer of a scan in action order, whatever the split). An SF outside
-/// `[0, 1]` is an error (the first by example, then action).
+/// 16 bits of an SF in `[0, 1]`, monotone (`s ≤ t` ⇒ `sf_key(s) ≤
+/// sf_key(t)`): the first pass keeps every (action, example)'s key, and the
+/// second decides condition (3) from it, computing SF again only where
+/// the key ties the threshold's.
+fn sf_key(s: f64) -> u16 {
+    (s * f64::from(u16::MAX)) as u16
+}
+
+/// Where the first pass leaves each (action, example)'s [`sf_key`]: action
+/// `a`'s keys are `keys[a * stride..(a + 1) * stride]`, example `l`'s at
+/// `slots[l]` in it (the grid evaluator's own table cells, which the second
+/// pass then overwrites in place).
+struct KeySlots<'a> {
+    keys: &'a mut [u16],
+    stride: usize,
+    slots: &'a [u32],
+}
+
+/// Max SF and the first action reaching it, per example, and every SF's
+/// key into `keys`: a task per action (`column(a, out)` gives its SF on
+/// every example), folded into per-task maxima and merged (larger SF, then
+/// the smaller action: the answer of a scan in action order, whatever the
+/// split). An SF outside `[0, 1]` is an error (the first by example, then
+/// action).
 fn best_actions(
     column: &(impl Fn(usize, &mut [f64]) + Sync),
-    n_actions: usize,
+    keys: KeySlots<'_>,
     max_sf: &mut [f64],
     best_action: &mut [u32],
 ) -> Result<(), FitnessError> {
@@ -168,17 +187,40 @@ fn best_actions(
         (Some(p), Some(q)) => Some(if (q.0, q.1) < (p.0, p.1) { q } else { p }),
         (p, q) => p.or(q),
     };
-    let best = (0..n_actions)
-        .into_par_iter()
-        .fold(fresh, |mut acc, a| {
+    let slots = keys.slots;
+    // At most a few folds per thread: each holds the maxima of every
+    // example, and the merge visits them all.
+    let per_fold = keys.keys.len() / keys.stride.max(1) / (4 * rayon::current_num_threads());
+    let best = keys
+        .keys
+        .par_chunks_mut(keys.stride)
+        .enumerate()
+        .with_min_len(per_fold.max(1))
+        .fold(fresh, |mut acc, (a, dest)| {
             column(a, &mut acc.column);
-            for (l, &s) in acc.column.iter().enumerate() {
-                if !(0.0..=1.0).contains(&s) {
-                    acc.bad = first_bad(acc.bad, Some((l, a, s)));
-                } else if s > acc.max_sf[l] || (s == acc.max_sf[l] && (a as u32) < acc.action[l]) {
-                    acc.max_sf[l] = s;
-                    acc.action[l] = a as u32;
-                }
+            let a32 = a as u32;
+            // One pass: range, max, keys. A fold sees its actions in
+            // increasing order, so a tie keeps the earlier action: `>` alone
+            // is the scan's rule (the merge below breaks ties between folds
+            // by action). Values out of range make the whole build fail, so
+            // what they leave in the maxima and keys is never read.
+            let mut in_range = true;
+            let maxima = acc.max_sf.iter_mut().zip(acc.action.iter_mut());
+            for ((&s, (m, best)), &slot) in acc.column.iter().zip(maxima).zip(slots) {
+                in_range &= (0.0..=1.0).contains(&s);
+                let better = s > *m;
+                *m = if better { s } else { *m };
+                *best = if better { a32 } else { *best };
+                dest[slot as usize] = sf_key(s);
+            }
+            if !in_range {
+                let (l, &s) = acc
+                    .column
+                    .iter()
+                    .enumerate()
+                    .find(|(_, s)| !(0.0..=1.0).contains(*s))
+                    .unwrap_or((0, &f64::NAN));
+                acc.bad = first_bad(acc.bad, Some((l, a, s)));
             }
             acc
         })
@@ -224,26 +266,52 @@ pub struct Fitness {
     pub ff: u32,
 }
 
-/// Condition (3) of every (example, action), from SF and each example's
-/// max.
+/// Condition (3) of every (example, action), `SF > δ·max ∨ SF = max`,
+/// from the first pass's [`sf_key`]s: a key above the threshold's accepts,
+/// one below rejects (below the max's too: not the max), and only a tie
+/// computes SF again, exactly.
 struct Judge<'a> {
-    /// `column(a, out)`: SF of every example against action `a`.
-    column: &'a (dyn Fn(usize, &mut [f64]) + Sync),
+    /// `exact(a, l)`: SF of example `l` against action `a`, the value the
+    /// first pass saw.
+    exact: &'a (dyn Fn(usize, usize) -> f64 + Sync),
     /// Max SF per example.
     max_sf: &'a [f64],
     delta: f64,
+    /// `sf_key(δ·max)` and `sf_key(max)` per example.
+    threshold_keys: Vec<u16>,
+    max_keys: Vec<u16>,
 }
 
-impl Judge<'_> {
-    /// Action `a`'s SF on every example into `sf` (scratch), then `each(l,
-    /// accepts)` per example in order: whether example `l` accepts the
-    /// action.
-    fn action(&self, a: usize, sf: &mut Vec<f64>, mut each: impl FnMut(usize, bool)) {
-        sf.resize(self.max_sf.len(), 0.0);
-        (self.column)(a, sf);
-        for (l, (&s, &m)) in sf.iter().zip(self.max_sf).enumerate() {
-            each(l, s > self.delta * m || s == m);
+impl<'a> Judge<'a> {
+    fn new(exact: &'a (dyn Fn(usize, usize) -> f64 + Sync), max_sf: &'a [f64], delta: f64) -> Self {
+        Self {
+            exact,
+            max_sf,
+            delta,
+            threshold_keys: max_sf.iter().map(|&m| sf_key(delta * m)).collect(),
+            max_keys: max_sf.iter().map(|&m| sf_key(m)).collect(),
         }
+    }
+
+    /// Whether example `l` accepts action `a`, whose SF has key `key`.
+    #[inline]
+    fn accepts(&self, a: usize, l: usize, key: u16) -> bool {
+        let t = self.threshold_keys[l];
+        if key > t {
+            // key(s) > key(δ·m) ⇒ s > δ·m.
+            return true;
+        }
+        if key < t && key < self.max_keys[l] {
+            // s < δ·m and s < m.
+            return false;
+        }
+        let m = self.max_sf[l];
+        if m == 0.0 {
+            // Every SF of the example is 0 (in [0, m]): each is the max.
+            return true;
+        }
+        let s = (self.exact)(a, l);
+        s > self.delta * m || s == m
     }
 }
 
@@ -354,25 +422,46 @@ impl Evaluator {
     ) -> Result<Self, FitnessError> {
         let mut eval = Self::skeleton(problem, delta, kind)?;
         eval.problem.prepare_scoring();
-        // Two passes over SF (a few nanoseconds each from the problem's
-        // caches): every example's max, then the tables action by action,
-        // each action's table filled and summed while it is in cache.
+        // One pass over SF (a few nanoseconds each from the problem's
+        // caches): every example's max and every SF's 16-bit key; then the
+        // tables action by action from the keys, each action's table
+        // judged and summed while it is in cache.
         let n_out = eval.actions.dims().len();
         let n_act = eval.actions.len();
         let (problem, action_indices) = (&eval.problem, &eval.action_indices);
         let column = |a: usize, out: &mut [f64]| {
             problem.score_examples(&action_indices[a * n_out..(a + 1) * n_out], out);
         };
-        let table = &mut eval.table;
-        best_actions(&column, n_act, &mut table.max_sf, &mut table.best_action)?;
-        let judge = Judge {
-            column: &column,
-            max_sf: &table.max_sf,
-            delta,
+        let exact = |a: usize, l: usize| {
+            problem.score_grid(
+                eval.examples.example(l),
+                &action_indices[a * n_out..(a + 1) * n_out],
+            )
         };
+        let table = &mut eval.table;
+        // The grid evaluator's tables hold the keys until they are judged;
+        // the scan evaluator's bits need room of their own meanwhile.
+        let n_ex = table.max_sf.len();
+        let mut scan_keys = Vec::new();
+        let identity: Vec<u32>;
+        let keys = match &mut eval.tables {
+            Tables::Grid(g) => g.key_slots(),
+            Tables::Scan(_) => {
+                scan_keys = vec![0u16; n_act * n_ex];
+                identity = (0..n_ex as u32).collect();
+                Some(KeySlots {
+                    keys: &mut scan_keys,
+                    stride: n_ex,
+                    slots: &identity,
+                })
+            }
+        };
+        let keys = keys.ok_or(FitnessError::Empty)?;
+        best_actions(&column, keys, &mut table.max_sf, &mut table.best_action)?;
+        let judge = Judge::new(&exact, &table.max_sf, delta);
         match &mut eval.tables {
             Tables::Grid(g) => g.fill(&judge),
-            Tables::Scan(s) => s.fill(&judge),
+            Tables::Scan(s) => s.fill(&judge, &scan_keys),
         }
         Ok(eval)
     }

@@ -38,22 +38,24 @@ impl ScanTables {
         self.pass = cells;
     }
 
-    /// Fills every action's acceptance bits, a task per action.
-    pub(super) fn fill(&mut self, judge: &Judge<'_>) {
-        let words = self.words;
+    /// Fills every action's acceptance bits from the first pass's SF keys
+    /// (`keys`: each action's, example by example), a task per action.
+    pub(super) fn fill(&mut self, judge: &Judge<'_>, keys: &[u16]) {
+        let (words, n_ex) = (self.words, self.n_ex);
         let Some(pass) = self.pass.owned_mut() else {
             return;
         };
         pass.par_chunks_mut(words)
+            .zip(keys.par_chunks(n_ex))
             .enumerate()
-            .for_each_init(Vec::new, |column, (a, bits)| {
-                judge.action(a, column, |l, pass| {
-                    bits[l / 64] |= u64::from(pass) << (l % 64);
-                });
+            .for_each(|(a, (bits, keys))| {
+                for (l, &key) in keys.iter().enumerate() {
+                    bits[l / 64] |= u64::from(judge.accepts(a, l, key)) << (l % 64);
+                }
             });
     }
 
-    fn accepts(&self, action: usize, l: usize) -> bool {
+    pub(super) fn accepts(&self, action: usize, l: usize) -> bool {
         self.pass.as_slice()[action * self.words + l / 64] >> (l % 64) & 1 == 1
     }
 

@@ -193,15 +193,39 @@ proptest! {
 #[test]
 fn the_paper_grid_tables_match_a_construction_by_the_definition() {
     let config = Config::embedded_default().unwrap();
-    let p = config.problem();
-    let eval = Evaluator::build(p.clone(), config.delta, EvaluatorKind::Grid).unwrap();
+    tables_match_the_definition(&config.problem(), &[config.delta], &[EvaluatorKind::Grid]);
+}
+
+/// Both evaluators' tables at δ from small to 1 (every SF key tie, an
+/// example whose actions all score 0, a threshold equal to the max) on the
+/// coarser grid.
+#[test]
+fn tables_match_the_definition_for_every_delta_and_both_evaluators() {
+    tables_match_the_definition(
+        &small_config().problem(),
+        &[0.01, 0.06, 0.2, 0.5, 0.9, 1.0],
+        &[EvaluatorKind::Grid, EvaluatorKind::Scan],
+    );
+}
+
+/// The evaluators of `p` built at each of `deltas` (in parallel, from
+/// 16-bit SF keys with exact ties, a task per action) equal bit for bit a
+/// construction by the definition: `Problem::score` on the grid values
+/// per (example, action), condition (3) one cell at a time.
+fn tables_match_the_definition(p: &crate::WallFollowing, deltas: &[f64], kinds: &[EvaluatorKind]) {
     let (ex, actions) = (p.examples(), ActionGrid::new(p.outputs()));
     let n_out = p.outputs().len();
     let mut idx = vec![0u16; actions.len() * n_out];
     for (a, out) in idx.chunks_exact_mut(n_out).enumerate() {
         actions.decode(a, out);
     }
-    let mut reference = GridTables::new(ex.dims(), actions.len());
+    let mut references: Vec<GridTables> = deltas
+        .iter()
+        .map(|_| GridTables::new(ex.dims(), actions.len()))
+        .collect();
+    let mut accepted: Vec<Vec<bool>> =
+        vec![Vec::with_capacity(ex.len() * actions.len()); deltas.len()];
+    let mut maxima = Vec::with_capacity(ex.len());
     for l in 0..ex.len() {
         let x = grid_values(p.inputs(), ex.example(l));
         let row: Vec<f64> = idx
@@ -214,18 +238,43 @@ fn the_paper_grid_tables_match_a_construction_by_the_definition() {
                 (m, best) = (s, a as u32);
             }
         }
-        assert_eq!(eval.table().max_sf[l].to_bits(), m.to_bits(), "example {l}");
-        assert_eq!(eval.table().best_action[l], best, "example {l}");
-        for (a, &s) in row.iter().enumerate() {
-            let pass = s > config.delta * m || s == m;
-            reference.set(a, l, pass);
+        maxima.push((m, best));
+        for (d, &delta) in deltas.iter().enumerate() {
+            for (a, &s) in row.iter().enumerate() {
+                let pass = s > delta * m || s == m;
+                references[d].set(a, l, pass);
+                accepted[d].push(pass);
+            }
         }
     }
-    reference.finish();
-    let Tables::Grid(built) = &eval.tables else {
-        panic!("a grid evaluator");
-    };
-    assert!(built.cells() == reference.cells());
+    for (d, &delta) in deltas.iter().enumerate() {
+        references[d].finish();
+        for &kind in kinds {
+            let eval = Evaluator::build(p.clone(), delta, kind).unwrap();
+            for (l, &(m, best)) in maxima.iter().enumerate() {
+                assert_eq!(eval.table().max_sf[l].to_bits(), m.to_bits(), "example {l}");
+                assert_eq!(eval.table().best_action[l], best, "example {l}");
+            }
+            match &eval.tables {
+                Tables::Grid(built) => {
+                    assert!(
+                        built.cells() == references[d].cells(),
+                        "grid, delta {delta}"
+                    );
+                }
+                Tables::Scan(built) => {
+                    for (k, &pass) in accepted[d].iter().enumerate() {
+                        let (l, a) = (k / actions.len(), k % actions.len());
+                        assert_eq!(
+                            built.accepts(a, l),
+                            pass,
+                            "scan, delta {delta}, example {l}, action {a}"
+                        );
+                    }
+                }
+            }
+        }
+    }
 }
 
 #[test]

@@ -255,17 +255,22 @@ impl WallFollowing {
         } else {
             (0..n_sines).map(sine).collect()
         };
+        // Velocity profiles per (LV, acceleration), few and cheap.
+        let profiles: Vec<(Vec<f64>, f64)> = (0..steps[1] * steps[2])
+            .map(|k| self.velocity_profile(values[1][k / steps[2]], values[2][k % steps[2]]))
+            .collect();
         let motion = |mut k: usize| {
             let mut idx = [0usize; 4];
             for d in (0..4).rev() {
                 idx[d] = k % steps[d];
                 k /= steps[d];
             }
-            self.integrate(
+            let (velocities, v_end) = &profiles[idx[1] * steps[2] + idx[2]];
+            self.integrate_profile(
                 values[0][idx[0]] / TENTHS_DEG_PER_RAD,
-                values[1][idx[1]],
-                values[2][idx[2]],
                 values[3][idx[3]],
+                velocities,
+                *v_end,
                 &sines[idx[0] * steps[3] + idx[3]],
             )
         };
@@ -372,9 +377,17 @@ impl WallFollowing {
         omega_rad_s: f64,
         sines: &[f64],
     ) -> Motion {
+        let (velocities, v_end) = self.velocity_profile(v0_m_s, accel_m_s2);
+        self.integrate_profile(theta0_rad, omega_rad_s, &velocities, v_end, sines)
+    }
+
+    /// The velocity at every midpoint of the integration and at its end,
+    /// from `v0_m_s` under `accel_m_s2`: it depends on (LV, acceleration)
+    /// alone, so the motion cache shares it across every (θ₀, ω).
+    fn velocity_profile(&self, v0_m_s: f64, accel_m_s2: f64) -> (Vec<f64>, f64) {
         let vmax = self.sf.max_velocity_m_s;
         let t_ctrl = self.model.control_period_s;
-        let (total, _, dt) = self.integration_steps();
+        let (total, n, dt) = self.integration_steps();
         let accel_until = if self.model.hold_acceleration {
             total
         } else {
@@ -382,10 +395,24 @@ impl WallFollowing {
         };
         let v0 = v0_m_s.clamp(0.0, vmax);
         let velocity = |t: f64| (v0 + accel_m_s2 * t.min(accel_until)).clamp(0.0, vmax);
+        let midpoints = (0..n).map(|i| velocity((i as f64 + 0.5) * dt)).collect();
+        (midpoints, velocity(total))
+    }
+
+    /// The motion from the velocity profile (`velocities` at the
+    /// midpoints, `v_end` at the end) and the heading's `sines`.
+    fn integrate_profile(
+        &self,
+        theta0_rad: f64,
+        omega_rad_s: f64,
+        velocities: &[f64],
+        v_end: f64,
+        sines: &[f64],
+    ) -> Motion {
+        let (total, _, dt) = self.integration_steps();
         let (mut lateral, mut max, mut min) = (0.0f64, 0.0f64, 0.0f64);
-        for (i, &sin) in sines.iter().enumerate() {
-            let tm = (i as f64 + 0.5) * dt;
-            lateral += velocity(tm) * sin * dt;
+        for (&v, &sin) in velocities.iter().zip(sines) {
+            lateral += v * sin * dt;
             max = max.max(lateral);
             min = min.min(lateral);
         }
@@ -393,7 +420,7 @@ impl WallFollowing {
             lateral_end_m: lateral,
             lateral_max_m: max,
             lateral_min_m: min,
-            velocity_end_m_s: velocity(total),
+            velocity_end_m_s: v_end,
             theta_end_rad: self.heading_at(theta0_rad, omega_rad_s, total),
         }
     }
@@ -498,6 +525,82 @@ impl WallFollowing {
     }
 }
 
+/// One action's motions over every (orientation, LV), row-major, field by
+/// field (the layout [`sf_row`]'s loop vectorises over).
+struct MotionRows {
+    lateral_end_m: Vec<f64>,
+    lateral_max_m: Vec<f64>,
+    lateral_min_m: Vec<f64>,
+    velocity_end_m_s: Vec<f64>,
+    orientation_terms: Vec<f64>,
+}
+
+impl MotionRows {
+    /// The motions of action (`ia`, `iw`) from `cache`, whose grid steps
+    /// are `steps` (orientation, LV, acceleration, angular velocity).
+    fn of_action(cache: &MotionCache, steps: [usize; 4], ia: usize, iw: usize) -> Self {
+        let [n_or, n_lv, n_acc, n_om] = steps;
+        let index = |k: usize| (k * n_acc + ia) * n_om + iw;
+        let field = |f: fn(&Motion) -> f64| -> Vec<f64> {
+            (0..n_or * n_lv)
+                .map(|k| f(&cache.motions[index(k)]))
+                .collect()
+        };
+        Self {
+            lateral_end_m: field(|m| m.lateral_end_m),
+            lateral_max_m: field(|m| m.lateral_max_m),
+            lateral_min_m: field(|m| m.lateral_min_m),
+            velocity_end_m_s: field(|m| m.velocity_end_m_s),
+            orientation_terms: (0..n_or * n_lv)
+                .map(|k| cache.orientation_terms[index(k)])
+                .collect(),
+        }
+    }
+}
+
+/// The constants of eqs. (9)–(12) that [`sf_row`] reads.
+struct RowConstants {
+    distance_weight: f64,
+    velocity_weight: f64,
+    precision_rd: f64,
+    precision_lv: f64,
+    zero_on_collision: bool,
+}
+
+/// SF of `situation` against each of `rows`' motions into `out`: the
+/// operations of [`WallFollowing::predict_in`] and
+/// [`WallFollowing::score_with`] in the same order (so the same bits),
+/// with selects for their branches so that the loop vectorises.
+fn sf_row(situation: &Situation, rows: &MotionRows, k: &RowConstants, out: &mut [f64]) {
+    let n = out.len();
+    let s = *situation;
+    let (end, max, min) = (
+        &rows.lateral_end_m[..n],
+        &rows.lateral_max_m[..n],
+        &rows.lateral_min_m[..n],
+    );
+    let (v_end, a3) = (&rows.velocity_end_m_s[..n], &rows.orientation_terms[..n]);
+    for j in 0..n {
+        // Every load unconditional, every branch a select.
+        let (straight, v_free) = (s.rd_m - end[j], v_end[j]);
+        let hits_right = s.rd_m - max[j] < 0.0;
+        let hits_left = s.left_wall & (s.ld_m + min[j] < 0.0);
+        let collided = hits_right | hits_left;
+        let rd = select(hits_right, 0.0, select(hits_left, s.width_m, straight));
+        let v = select(collided, 0.0, v_free);
+        let a1 = k.distance_weight * (rd - s.reference_m).abs() / k.precision_rd;
+        let a2 = k.velocity_weight * (s.target_velocity_m_s - v).abs() / k.precision_lv;
+        let sf = 1.0 / (a1 + a2 + a3[j] + 1.0);
+        out[j] = select(collided & k.zero_on_collision, 0.0, sf);
+    }
+}
+
+/// `if c { a } else { b }` for two computed values.
+#[inline(always)]
+fn select(c: bool, a: f64, b: f64) -> f64 {
+    if c { a } else { b }
+}
+
 impl WallFollowing {
     /// SF from grid indices, from the cached situation and motion (the
     /// same value as from scratch: both caches hold what the prediction
@@ -566,17 +669,31 @@ impl Problem for WallFollowing {
             strides[j] = strides[j + 1] * dims[j + 1];
         }
         let [s_rd, s_dq, s_or, s_lv] = self.input_pos.map(|p| strides[p]);
-        let cache = self.motions();
-        for io in 0..n_or {
-            for il in 0..n_lv {
-                let m = ((io * n_lv + il) * n_acc + ia) * n_om + iw;
-                let (motion, a3) = (&cache.motions[m], cache.orientation_terms[m]);
-                let base = io * s_or + il * s_lv;
-                for ir in 0..n_rd {
-                    for iq in 0..n_dq {
-                        let situation = &self.situations[ir * n_dq + iq];
-                        out[base + ir * s_rd + iq * s_dq] =
-                            self.score_with(&self.predict_in(situation, motion), a3);
+        let rows = MotionRows::of_action(self.motions(), self.motion_steps, ia, iw);
+        let consts = RowConstants {
+            distance_weight: self.sf.distance_weight,
+            velocity_weight: self.sf.velocity_weight,
+            precision_rd: self.inputs[self.input_pos[0]].precision,
+            precision_lv: self.inputs[self.input_pos[3]].precision,
+            zero_on_collision: self.model.collision_scores_zero,
+        };
+        let n_m = n_or * n_lv;
+        // With the grid in its natural order a situation's row is one run
+        // of the output; otherwise it goes through a scratch row.
+        let contiguous = s_lv == 1 && s_or == n_lv;
+        let mut row = vec![0.0; if contiguous { 0 } else { n_m }];
+        for ir in 0..n_rd {
+            for iq in 0..n_dq {
+                let situation = &self.situations[ir * n_dq + iq];
+                let base = ir * s_rd + iq * s_dq;
+                if contiguous {
+                    sf_row(situation, &rows, &consts, &mut out[base..base + n_m]);
+                } else {
+                    sf_row(situation, &rows, &consts, &mut row);
+                    for io in 0..n_or {
+                        for il in 0..n_lv {
+                            out[base + io * s_or + il * s_lv] = row[io * n_lv + il];
+                        }
                     }
                 }
             }
