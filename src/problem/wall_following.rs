@@ -570,8 +570,30 @@ struct RowConstants {
 /// SF of `situation` against each of `rows`' motions into `out`: the
 /// operations of [`WallFollowing::predict_in`] and
 /// [`WallFollowing::score_with`] in the same order (so the same bits),
-/// with selects for their branches so that the loop vectorises.
+/// with selects for their branches so that the loop vectorises. Where the
+/// processor has AVX2 the same loop runs four lanes wide instead of two:
+/// IEEE arithmetic rounds each operation the same at any width (and Rust
+/// never fuses a multiply and an add), so the bits do not depend on it.
 fn sf_row(situation: &Situation, rows: &MotionRows, k: &RowConstants, out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2, checked just above.
+        unsafe { sf_row_avx2(situation, rows, k, out) };
+        return;
+    }
+    sf_row_portable(situation, rows, k, out);
+}
+
+/// [`sf_row`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn sf_row_avx2(situation: &Situation, rows: &MotionRows, k: &RowConstants, out: &mut [f64]) {
+    sf_row_portable(situation, rows, k, out);
+}
+
+/// The body of [`sf_row`], inlined into each compiled form.
+#[inline(always)]
+fn sf_row_portable(situation: &Situation, rows: &MotionRows, k: &RowConstants, out: &mut [f64]) {
     let n = out.len();
     let s = *situation;
     let (end, max, min) = (
@@ -602,6 +624,17 @@ fn select(c: bool, a: f64, b: f64) -> f64 {
 }
 
 impl WallFollowing {
+    /// The constants [`sf_row`] reads.
+    fn row_constants(&self) -> RowConstants {
+        RowConstants {
+            distance_weight: self.sf.distance_weight,
+            velocity_weight: self.sf.velocity_weight,
+            precision_rd: self.inputs[self.input_pos[0]].precision,
+            precision_lv: self.inputs[self.input_pos[3]].precision,
+            zero_on_collision: self.model.collision_scores_zero,
+        }
+    }
+
     /// SF from grid indices, from the cached situation and motion (the
     /// same value as from scratch: both caches hold what the prediction
     /// computes from the same grid values).
@@ -670,13 +703,7 @@ impl Problem for WallFollowing {
         }
         let [s_rd, s_dq, s_or, s_lv] = self.input_pos.map(|p| strides[p]);
         let rows = MotionRows::of_action(self.motions(), self.motion_steps, ia, iw);
-        let consts = RowConstants {
-            distance_weight: self.sf.distance_weight,
-            velocity_weight: self.sf.velocity_weight,
-            precision_rd: self.inputs[self.input_pos[0]].precision,
-            precision_lv: self.inputs[self.input_pos[3]].precision,
-            zero_on_collision: self.model.collision_scores_zero,
-        };
+        let consts = self.row_constants();
         let n_m = n_or * n_lv;
         // With the grid in its natural order a situation's row is one run
         // of the output; otherwise it goes through a scratch row.
@@ -734,6 +761,43 @@ mod tests {
 
     fn problem() -> WallFollowing {
         Config::embedded_default().unwrap().problem()
+    }
+
+    /// A column of SF by rows (vectorised, AVX2 where there is AVX2) has
+    /// the bits of SF example by example, and the portable row the bits of
+    /// the dispatched one, on the paper's grid for a spread of actions.
+    #[test]
+    fn sf_by_rows_has_the_bits_of_sf_one_by_one() {
+        let p = problem();
+        p.prepare_scoring();
+        let actions = crate::problem::ActionGrid::new(p.outputs());
+        let mut action = vec![0u16; p.outputs().len()];
+        let mut column = vec![0.0; p.examples().len()];
+        for a in (0..actions.len()).step_by(29) {
+            actions.decode(a, &mut action);
+            p.score_examples(&action, &mut column);
+            for (l, &s) in column.iter().enumerate() {
+                let one = p.score_grid(p.examples().example(l), &action);
+                assert_eq!(s.to_bits(), one.to_bits(), "action {a}, example {l}");
+            }
+            let [ia, iw] = p.output_pos.map(|i| usize::from(action[i]));
+            let rows = MotionRows::of_action(p.motions(), p.motion_steps, ia, iw);
+            let consts = RowConstants {
+                zero_on_collision: true,
+                ..p.row_constants()
+            };
+            let n = rows.lateral_end_m.len();
+            for situation in &p.situations {
+                let (mut wide, mut portable) = (vec![0.0; n], vec![0.0; n]);
+                sf_row(situation, &rows, &consts, &mut wide);
+                sf_row_portable(situation, &rows, &consts, &mut portable);
+                assert!(
+                    wide.iter()
+                        .zip(&portable)
+                        .all(|(x, y)| x.to_bits() == y.to_bits())
+                );
+            }
+        }
     }
 
     #[test]
