@@ -81,6 +81,32 @@ fn no_temporary_files(dir: &Path) {
     assert!(left.is_empty(), "temporary files left: {left:?}");
 }
 
+/// Starts the command `args()` names, writing into `out`, again and again,
+/// and SIGKILLs each run at a seeded random instant within the first 80 %
+/// of `span`, until [`KILLS`] kills have landed (failing after 4 × `KILLS`
+/// runs); after each run, `after(killed)` checks the files it left.
+fn kill_at_random_instants<'a>(
+    seed: u64,
+    span: Duration,
+    out: &Path,
+    mut args: impl FnMut() -> &'a [&'a str],
+    mut after: impl FnMut(bool),
+) {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let (mut kills, mut attempts) = (0, 0);
+    while kills < KILLS {
+        attempts += 1;
+        assert!(
+            attempts <= 4 * KILLS,
+            "only {kills} kills in {attempts} runs"
+        );
+        let at = span.mul_f64(rng.random_range(0.0..0.8));
+        let killed = kill_after(spawn(args(), out), at);
+        kills += usize::from(killed);
+        after(killed);
+    }
+}
+
 #[test]
 fn learn_killed_at_random_instants_leaves_whole_files_and_resumes_to_the_same_bytes() {
     let dir = tempfile::tempdir().expect("a temp dir");
@@ -94,24 +120,16 @@ fn learn_killed_at_random_instants_leaves_whole_files_and_resumes_to_the_same_by
     let out = dir.path().join("killed");
     let out_s = out.to_str().expect("utf-8 path").to_string();
     let resume = ["learn", "--quiet", "--threads", "1", "--resume", &out_s];
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(13);
-    let (mut kills, mut finished) = (0, 0);
-    let mut attempts = 0;
-    while kills < KILLS {
-        attempts += 1;
-        assert!(
-            attempts <= 4 * KILLS,
-            "only {kills} kills in {attempts} runs"
-        );
-        let args: &[&str] = if out.join("checkpoint.bin").exists() {
+    let mut finished = 0;
+    let next = || -> &[&str] {
+        if out.join("checkpoint.bin").exists() {
             &resume
         } else {
             &fresh
-        };
-        let after = span.mul_f64(rng.random_range(0.0..0.8));
-        if kill_after(spawn(args, &out), after) {
-            kills += 1;
-        } else {
+        }
+    };
+    kill_at_random_instants(13, span, &out, next, |killed| {
+        if !killed {
             // Done: learn again from scratch over the finished files, so
             // later kills also land while rules.json is being replaced.
             finished += 1;
@@ -128,17 +146,12 @@ fn learn_killed_at_random_instants_leaves_whole_files_and_resumes_to_the_same_by
             let text = std::fs::read_to_string(out.join("learn.json")).expect("reads");
             serde_json::from_str::<serde_json::Value>(&text).expect("a whole learn.json");
         }
-    }
-    let args: &[&str] = if out.join("checkpoint.bin").exists() {
-        &resume
-    } else {
-        &fresh
-    };
-    finish(args, &out);
+    });
+    finish(next(), &out);
     assert_eq!(
         std::fs::read(out.join("rules.json")).expect("rules"),
         want,
-        "after {kills} kills ({finished} runs ended by themselves) the rules differ"
+        "after {KILLS} kills ({finished} runs ended by themselves) the rules differ"
     );
     no_temporary_files(&out);
 }
@@ -173,26 +186,21 @@ fn study_killed_at_random_instants_leaves_a_whole_study_json_and_resumes() {
     let reference = dir.path().join("reference");
     let span = finish(&args, &reference);
     let out = dir.path().join("killed");
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(14);
-    let mut kills = 0;
-    let mut attempts = 0;
-    while kills < KILLS {
-        attempts += 1;
-        assert!(
-            attempts <= 4 * KILLS,
-            "only {kills} kills in {attempts} runs"
-        );
-        let after = span.mul_f64(rng.random_range(0.0..0.8));
-        if kill_after(spawn(&args, &out), after) {
-            kills += 1;
-        } else {
-            // Done: study again over the finished files.
-            std::fs::remove_file(out.join("study.json")).expect("removes");
-        }
-        if out.join("study.json").exists() {
-            StudyFile::load(&out.join("study.json")).expect("a whole study.json");
-        }
-    }
+    kill_at_random_instants(
+        14,
+        span,
+        &out,
+        || &args,
+        |killed| {
+            if !killed {
+                // Done: study again over the finished files.
+                std::fs::remove_file(out.join("study.json")).expect("removes");
+            }
+            if out.join("study.json").exists() {
+                StudyFile::load(&out.join("study.json")).expect("a whole study.json");
+            }
+        },
+    );
     finish(&args, &out);
     assert_eq!(
         strip(&out.join("study.json")),

@@ -483,32 +483,25 @@ fn workers_and_faulty_coordinator(
     (pids, at_fault)
 }
 
-/// A coordinator SIGKILLed in the middle of writing its third checkpoint
-/// (fault point `write:checkpoint.bin:4`: the first write is the empty
-/// state's): the checkpoint on disk is the one after the second rule, whole; the workers exit; `--resume` finishes with the
-/// fault-free bytes.
+/// A coordinator SIGKILLed in the middle of writing the checkpoint of its
+/// third rule (fault point `write:checkpoint.bin:4`: the first write is
+/// the empty state's): the checkpoint on disk is the one after the second
+/// rule, whole; the workers exit; `--resume` finishes with the fault-free
+/// bytes.
 #[test]
 fn a_coordinator_killed_while_it_writes_a_checkpoint_resumes_to_the_same_bytes() {
-    let FaultyRun {
-        dir: _dir,
-        clean,
-        out,
-        id,
-        guard,
-        lines,
-        ..
-    } = faulty_run("ckkill", Some("write:checkpoint.bin:4"));
-    let (pids, _) = workers_and_faulty_coordinator(&lines, &guard);
-    let cp = fuzzy_irl::irl::checkpoint::Checkpoint::load(&out.join("checkpoint.bin"))
-        .expect("the second checkpoint, whole");
-    assert_eq!(cp.state.rules.len(), 2);
-    resume_after_killing_the_coordinator(guard, &pids, &out, &id, &clean);
+    coordinator_killed_at("write:checkpoint.bin:4", "ckkill", |out| {
+        let cp = fuzzy_irl::irl::checkpoint::Checkpoint::load(&out.join("checkpoint.bin"))
+            .expect("the second rule's checkpoint, whole");
+        assert_eq!(cp.state.rules.len(), 2);
+    });
 }
 
-/// A coordinator of 2 workers SIGKILLed where it stalls at `fault`: its
-/// workers exit by themselves within seconds, and `learn --resume`
-/// finishes the run with the fault-free bytes and leaves nothing behind.
-fn coordinator_killed_at(fault: &str, test: &str) {
+/// A coordinator of 2 workers SIGKILLed where it stalls at `fault`, once
+/// `at_fault` has looked at its output folder: its workers exit by
+/// themselves within seconds, and `learn --resume` finishes the run with
+/// the fault-free bytes and leaves nothing behind.
+fn coordinator_killed_at(fault: &str, test: &str, at_fault: impl FnOnce(&Path)) {
     let FaultyRun {
         dir: _dir,
         clean,
@@ -519,6 +512,7 @@ fn coordinator_killed_at(fault: &str, test: &str) {
         ..
     } = faulty_run(test, Some(fault));
     let (pids, _) = workers_and_faulty_coordinator(&lines, &guard);
+    at_fault(&out);
     resume_after_killing_the_coordinator(guard, &pids, &out, &id, &clean);
 }
 
@@ -526,28 +520,28 @@ fn coordinator_killed_at(fault: &str, test: &str) {
 /// says hello: `--resume` starts from the empty state's checkpoint.
 #[test]
 fn a_coordinator_killed_before_its_workers_say_hello_resumes_to_the_same_bytes() {
-    coordinator_killed_at("coordinator-hello", "chello");
+    coordinator_killed_at("coordinator-hello", "chello", |_| {});
 }
 
 /// The coordinator SIGKILLed after it sent the prepare, before the
 /// workers' ready.
 #[test]
 fn a_coordinator_killed_while_its_workers_prepare_resumes_to_the_same_bytes() {
-    coordinator_killed_at("coordinator-prepare", "cprep");
+    coordinator_killed_at("coordinator-prepare", "cprep", |_| {});
 }
 
 /// The coordinator SIGKILLed after it sent round 2's start, while the
 /// workers compute it.
 #[test]
 fn a_coordinator_killed_mid_round_resumes_to_the_same_bytes() {
-    coordinator_killed_at("coordinator-mid-round:2", "cmid");
+    coordinator_killed_at("coordinator-mid-round:2", "cmid", |_| {});
 }
 
 /// The coordinator SIGKILLed between rounds: round 1 checkpointed, round
 /// 2's start not sent.
 #[test]
 fn a_coordinator_killed_between_rounds_resumes_to_the_same_bytes() {
-    coordinator_killed_at("coordinator-between-rounds:2", "cbetween");
+    coordinator_killed_at("coordinator-between-rounds:2", "cbetween", |_| {});
 }
 
 /// A worker killed with SIGKILL in the middle of the run: the coordinator
