@@ -366,25 +366,36 @@ fn spawn_logged(
 
 /// The first `n` pids that follow `marker` in `lines`, however the lines
 /// run together (a progress bar or another process's output may share a
-/// line with one or more of them: every occurrence counts, digits only);
-/// `None` after 30 s or when the log ends first.
+/// line with one or more of them: every occurrence counts, digits only).
+/// An error, with every line seen, after 120 s (a loaded machine: the
+/// other tests of the binary run beside this one) or when the log ends
+/// first.
 fn wait_for_pids(
     lines: &std::sync::mpsc::Receiver<String>,
     marker: &str,
     n: usize,
-) -> Option<Vec<u32>> {
+) -> Result<Vec<u32>, String> {
     let began = Instant::now();
     let mut pids = Vec::new();
+    let mut seen = String::new();
     while pids.len() < n {
-        let left = Duration::from_secs(30).checked_sub(began.elapsed())?;
-        let line = lines.recv_timeout(left).ok()?;
+        let left = Duration::from_secs(120).saturating_sub(began.elapsed());
+        let line = lines.recv_timeout(left).map_err(|e| {
+            format!(
+                "{} of {n} pids after \"{marker}\" ({e} after {:?}); the log so far:\n{seen}",
+                pids.len(),
+                began.elapsed()
+            )
+        })?;
         pids.extend(line.split(marker).skip(1).filter_map(|p| {
             let digits: String = p.chars().take_while(char::is_ascii_digit).collect();
             digits.parse::<u32>().ok()
         }));
+        seen.push_str(&line);
+        seen.push('\n');
     }
     pids.truncate(n);
-    Some(pids)
+    Ok(pids)
 }
 
 /// A running coordinator with 2 workers, after its first checkpoint: the
@@ -405,7 +416,8 @@ fn running_after_first_checkpoint(
     id: &str,
 ) -> (Guard, Vec<u32>, std::thread::JoinHandle<String>) {
     let (guard, lines, log) = spawn_logged(command);
-    let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
+    let pids = wait_for_pids(&lines, "is pid ", 2)
+        .unwrap_or_else(|e| panic!("the coordinator names its workers: {e}"));
     common::wait_for_progress(out);
     // The check that nothing is left behind can see a live run.
     let live = fuzzy_irl::transport::iceoryx::leftovers(id).unwrap();
@@ -473,9 +485,10 @@ fn workers_and_faulty_coordinator(
     lines: &std::sync::mpsc::Receiver<String>,
     guard: &Guard,
 ) -> (Vec<u32>, u32) {
-    let pids = wait_for_pids(lines, "is pid ", 2).expect("the coordinator names its workers");
-    let at_fault =
-        wait_for_pids(lines, "fault: pid ", 1).expect("the coordinator reaches its fault")[0];
+    let pids = wait_for_pids(lines, "is pid ", 2)
+        .unwrap_or_else(|e| panic!("the coordinator names its workers: {e}"));
+    let at_fault = wait_for_pids(lines, "fault: pid ", 1)
+        .unwrap_or_else(|e| panic!("the coordinator reaches its fault: {e}"))[0];
     assert_eq!(
         Some(at_fault),
         guard.0.as_ref().map(std::process::Child::id)
@@ -659,7 +672,8 @@ fn a_stopped_worker_is_taken_for_dead_and_dismissed_when_it_wakes() {
         log,
         ..
     } = faulty_run("stop", None);
-    let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
+    let pids = wait_for_pids(&lines, "is pid ", 2)
+        .unwrap_or_else(|e| panic!("the coordinator names its workers: {e}"));
     // Mid-run: once the first rule is committed.
     common::wait_for_progress(&out);
     signal("-STOP", pids[1]);
@@ -735,7 +749,8 @@ fn worker_killed_at(fault: &str, test: &str) {
         log,
         ..
     } = faulty_run(test, Some(fault));
-    let pid = wait_for_pids(&lines, "fault: pid ", 1).expect("the worker reaches the fault")[0];
+    let pid = wait_for_pids(&lines, "fault: pid ", 1)
+        .unwrap_or_else(|e| panic!("the worker reaches the fault: {e}"))[0];
     let killed = Instant::now();
     finish_after_killing_pids((guard, log), &[pid], &out, &id, &clean);
     assert!(
@@ -966,8 +981,10 @@ fn a_coordinator_killed_while_workers_prepare_leaves_no_tables_file_for_long() {
         lines,
         ..
     } = faulty_run("tabkill", Some("worker-prepare"));
-    let pids = wait_for_pids(&lines, "is pid ", 2).expect("the coordinator names its workers");
-    wait_for_pids(&lines, "fault: pid ", 2).expect("both workers stall in their prepare");
+    let pids = wait_for_pids(&lines, "is pid ", 2)
+        .unwrap_or_else(|e| panic!("the coordinator names its workers: {e}"));
+    wait_for_pids(&lines, "fault: pid ", 2)
+        .unwrap_or_else(|e| panic!("both workers stall in their prepare: {e}"));
     let coordinator_pid = guard.0.as_ref().map(std::process::Child::id).unwrap();
     let left = Path::new("/dev/shm").join(format!("fuzzy-irl-{id}.{coordinator_pid}.tables"));
     assert!(left.exists(), "{} is not there", left.display());

@@ -43,6 +43,10 @@ pub struct RemoteTransport<L> {
     tables_file: Option<String>,
 }
 
+/// How long [`RemoteTransport::prepare_workers`] waits for every worker's
+/// ready before it sends the prepare again.
+pub const PREPARE_RESEND: Duration = Duration::from_secs(2);
+
 /// A worker whose process stays stopped (SIGSTOP, a debugger) this long is
 /// taken for dead: its islands or rule bases go to the others, and it is
 /// told so ([`CoordMsg::Dismiss`]); whatever it sends after waking is
@@ -160,20 +164,28 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// Has every worker get ready for the workload (build its score
     /// tables, or its refiner), and waits until all say they are ready (or
     /// `timeout` passes).
+    ///
+    /// The prepare is sent again every [`PREPARE_RESEND`] until then: a
+    /// message can be lost on a link that has not settled (a subscriber
+    /// not yet matched), and a worker answers a repeated prepare of the
+    /// workload it holds at once.
     pub fn prepare_workers(&mut self, timeout: Duration) -> Result<(), RemoteError> {
-        self.link.send(
-            Channel::Coord,
-            &CoordMsg::Prepare {
-                workload: self.workload.clone(),
-                secret: self.secret,
-                tables_file: self.tables_file.clone(),
-            },
-        )?;
+        let prepare = CoordMsg::Prepare {
+            workload: self.workload.clone(),
+            secret: self.secret,
+            tables_file: self.tables_file.clone(),
+        };
+        self.link.send(Channel::Coord, &prepare)?;
         crate::fault::stall_if_named("coordinator-prepare", None);
         let began = Instant::now();
         let mut ready = vec![false; self.workers as usize];
         let mut last_check = Instant::now();
+        let mut last_sent = Instant::now();
         loop {
+            if last_sent.elapsed() >= PREPARE_RESEND {
+                last_sent = Instant::now();
+                self.link.send(Channel::Coord, &prepare)?;
+            }
             for m in self
                 .link
                 .drain::<WorkerMsg>(Channel::Result, "coordinator")?

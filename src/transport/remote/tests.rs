@@ -27,6 +27,9 @@ struct Bus {
     tamper_migrants: bool,
     /// Every migrant sent so far, when tampering.
     migrants_sent: Mutex<Vec<Vec<u8>>>,
+    /// The first this many messages of the coordinator's channel never
+    /// reach worker endpoint 1 (a message lost before a link settled).
+    lose_first_coord: std::sync::atomic::AtomicUsize,
 }
 
 #[derive(Debug, Clone)]
@@ -59,6 +62,20 @@ impl Link for MemoryLink {
             sent.push(bytes.to_vec());
         } else {
             for e in to {
+                if channel == Channel::Coord
+                    && e == 1
+                    && self
+                        .bus
+                        .lose_first_coord
+                        .fetch_update(
+                            std::sync::atomic::Ordering::SeqCst,
+                            std::sync::atomic::Ordering::SeqCst,
+                            |n| n.checked_sub(1),
+                        )
+                        .is_ok()
+                {
+                    continue;
+                }
                 q.entry((key(channel), e))
                     .or_default()
                     .push_back(bytes.to_vec());
@@ -143,6 +160,24 @@ fn in_process(
 #[test]
 fn workers_over_bytes_alone_give_the_in_process_rule_base() {
     learn_on_two_workers(bus(2), |_, _, _| {});
+}
+
+/// The prepare lost on its way to one worker: the coordinator sends it
+/// again until every worker is ready, and the run goes on.
+#[test]
+fn a_lost_prepare_is_sent_again() {
+    let lossy = Arc::new(Bus {
+        workers: 2,
+        lose_first_coord: 1.into(),
+        ..Bus::default()
+    });
+    learn_on_two_workers(Arc::clone(&lossy), |_, _, _| {});
+    assert_eq!(
+        lossy
+            .lose_first_coord
+            .load(std::sync::atomic::Ordering::SeqCst),
+        0
+    );
 }
 
 /// Every migrant duplicated, delivered ahead of those still waiting, and

@@ -334,6 +334,10 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
                 let tables = tables_file.map(|path| (std::path::Path::new(path), digest));
                 prepare(&mut self.evaluator, &config, evaluator, tables, &self.who)
             }
+            // A repeated prepare of the refinement held: ready as it is.
+            Workload::Refine(_) if self.refine.as_ref().is_some_and(|(d, _)| *d == digest) => {
+                Ok(())
+            }
             Workload::Refine(job) => {
                 job.refiner("<coordinator's rules>")
                     .map_err(|e| RemoteError::Setup(e.to_string()))?;
