@@ -26,6 +26,9 @@ struct Hosts {
     b: String,
     dev_b: String,
     a_ip: String,
+    /// A third host linked to a only (see [`Hosts::add_third`]): its
+    /// namespace and a's end of that link.
+    third: Option<(String, String)>,
 }
 
 fn ip(args: &[&str]) -> Result<(), String> {
@@ -54,6 +57,7 @@ impl Hosts {
             b: format!("fz{tag}b{n}"),
             dev_b: format!("fz{tag}vb{n}"),
             a_ip: format!("10.213.{}.1", n % 250),
+            third: None,
         };
         let dev_a = format!("fz{tag}va{n}");
         let b_ip = format!("10.213.{}.2", n % 250);
@@ -97,6 +101,51 @@ impl Hosts {
         Ok(hosts)
     }
 
+    /// Adds host c, linked to host a alone by a veth pair of its own
+    /// (another subnet, c's default route through a), so that c reaches
+    /// the coordinator's address on a but never b directly.
+    fn add_third(&mut self, tag: &str) -> Result<String, String> {
+        let n = std::process::id() % 10_000;
+        let c = format!("fz{tag}c{n}");
+        let dev_ac = format!("fz{tag}vac{n}");
+        let dev_c = format!("fz{tag}vc{n}");
+        let (ac_ip, c_ip) = (
+            format!("10.214.{}.1", n % 250),
+            format!("10.214.{}.2", n % 250),
+        );
+        ip(&["netns", "add", &c])?;
+        // From here on, drop removes it.
+        self.third = Some((c.clone(), dev_ac.clone()));
+        ip(&[
+            "link", "add", &dev_ac, "type", "veth", "peer", "name", &dev_c,
+        ])?;
+        ip(&["link", "set", &dev_ac, "netns", &self.a])?;
+        ip(&["link", "set", &dev_c, "netns", &c])?;
+        ip(&[
+            "-n",
+            &self.a,
+            "addr",
+            "add",
+            &format!("{ac_ip}/24"),
+            "dev",
+            &dev_ac,
+        ])?;
+        ip(&[
+            "-n",
+            &c,
+            "addr",
+            "add",
+            &format!("{c_ip}/24"),
+            "dev",
+            &dev_c,
+        ])?;
+        ip(&["-n", &self.a, "link", "set", &dev_ac, "up"])?;
+        ip(&["-n", &c, "link", "set", "lo", "up"])?;
+        ip(&["-n", &c, "link", "set", &dev_c, "up"])?;
+        ip(&["-n", &c, "route", "add", "default", "via", &ac_ip])?;
+        Ok(c)
+    }
+
     /// `program args` inside namespace `ns`, in a private mount namespace
     /// with its own tmpfs on `/dev/shm` and `/tmp/iceoryx2`; the process
     /// keeps the child's pid (every step execs).
@@ -127,24 +176,29 @@ impl Hosts {
 
     /// Bytes received on host b's end of the link.
     fn rx_bytes_b(&self) -> u64 {
-        let o = Command::new("ip")
-            .args(["-n", &self.b, "-s", "link", "show", &self.dev_b])
-            .output()
-            .unwrap();
-        let text = String::from_utf8_lossy(&o.stdout);
-        // "    RX:  bytes packets ..." then the numbers on the next line.
-        let mut lines = text.lines();
-        while let Some(l) = lines.next() {
-            if l.trim_start().starts_with("RX:") {
-                return lines
-                    .next()
-                    .and_then(|n| n.split_whitespace().next())
-                    .and_then(|n| n.parse().ok())
-                    .unwrap_or(0);
-            }
-        }
-        0
+        rx_bytes(&self.b, &self.dev_b)
     }
+}
+
+/// Bytes received on interface `dev` of namespace `ns`.
+fn rx_bytes(ns: &str, dev: &str) -> u64 {
+    let o = Command::new("ip")
+        .args(["-n", ns, "-s", "link", "show", dev])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    // "    RX:  bytes packets ..." then the numbers on the next line.
+    let mut lines = text.lines();
+    while let Some(l) = lines.next() {
+        if l.trim_start().starts_with("RX:") {
+            return lines
+                .next()
+                .and_then(|n| n.split_whitespace().next())
+                .and_then(|n| n.parse().ok())
+                .unwrap_or(0);
+        }
+    }
+    0
 }
 
 impl Drop for Hosts {
@@ -152,6 +206,9 @@ impl Drop for Hosts {
         // Deleting a namespace deletes the veth end inside it, and so the pair.
         let _ = ip(&["netns", "del", &self.a]);
         let _ = ip(&["netns", "del", &self.b]);
+        if let Some((c, _)) = &self.third {
+            let _ = ip(&["netns", "del", c]);
+        }
     }
 }
 
@@ -195,6 +252,8 @@ struct Spread {
     coord: Guard,
     workers: Vec<Guard>,
     out: std::path::PathBuf,
+    run_id: String,
+    endpoint: String,
 }
 
 fn spread(hosts: &Hosts, dir: &Path, zenoh_config: Option<&Path>) -> Spread {
@@ -236,9 +295,9 @@ fn spread(hosts: &Hosts, dir: &Path, zenoh_config: Option<&Path>) -> Spread {
     }
     let mut worker_args: Vec<String> = [
         "--run-id",
-        &run_id,
+        run_id.as_str(),
         "--connect",
-        &endpoint,
+        endpoint.as_str(),
         "--join-timeout-s",
         "60",
     ]
@@ -258,6 +317,8 @@ fn spread(hosts: &Hosts, dir: &Path, zenoh_config: Option<&Path>) -> Spread {
         coord,
         workers,
         out,
+        run_id,
+        endpoint,
     }
 }
 
@@ -402,4 +463,121 @@ fn a_cut_link_does_not_change_the_result() {
         "{:?}",
         cut.elapsed()
     );
+}
+
+/// The environment variable that makes [`intruder`] act: `RUN_ID ENDPOINT`.
+const INTRUDER_ENV: &str = "FUZZY_IRL_INTRUDER";
+
+/// A third host, c, on the network of the coordinator's host a (its own
+/// link to a, none to b), runs an intruder without the run's key: it
+/// copies every message it sees and sends it again as it was (a
+/// replay), with a byte flipped, and sealed under a key of its own
+/// (forgeries). Its traffic crosses c's link; the coordinator and the
+/// remote workers drop and log every copy; the bytes are the in-process
+/// ones.
+#[test]
+fn forged_and_replayed_messages_from_a_third_host_are_dropped() {
+    let Some(mut hosts) = hosts_or_skip("i") else {
+        return;
+    };
+    let c = match hosts.add_third("i") {
+        Ok(c) => c,
+        Err(why) => {
+            eprintln!("SKIPPED: cannot make a third namespace here ({why})");
+            return;
+        }
+    };
+    let dev_ac = hosts.third.as_ref().map(|(_, d)| d.clone()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let clean = in_process(&dir.path().join("clean"));
+    let run = spread(&hosts, dir.path(), None);
+    let from_c_before = rx_bytes(&hosts.a, &dev_ac);
+    // The test binary itself, run again in c as the intruder (see
+    // [`intruder`]); it connects once the coordinator listens.
+    let mut intruder = Guard(Some(
+        Command::new("ip")
+            .args(["netns", "exec", &c])
+            .arg(std::env::current_exe().unwrap())
+            .args(["--exact", "intruder", "--ignored", "--nocapture"])
+            .env(INTRUDER_ENV, format!("{} {}", run.run_id, run.endpoint))
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    ));
+    let o = run.coord.wait(Duration::from_secs(180));
+    let err = String::from_utf8_lossy(&o.stderr);
+    // Closing its stdin ends the intruder.
+    drop(intruder.0.as_mut().and_then(|i| i.stdin.take()));
+    let io = intruder.wait(Duration::from_secs(30));
+    let said = String::from_utf8_lossy(&io.stdout);
+    assert!(o.status.success(), "{err}");
+    let replayed: usize = said
+        .split("intruder replayed ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| {
+            panic!(
+                "the intruder did not report: {said} {}",
+                String::from_utf8_lossy(&io.stderr)
+            )
+        });
+    assert!(replayed > 0, "the intruder saw no message");
+    assert!(err.contains("replayed"), "no replay was reported: {err}");
+    assert!(err.contains("bad tag"), "no forgery was reported: {err}");
+    for w in run.workers {
+        let wo = w.wait(Duration::from_secs(30));
+        let werr = String::from_utf8_lossy(&wo.stderr);
+        assert!(wo.status.success(), "{werr}");
+        assert!(
+            werr.contains("dropped an unauthenticated message"),
+            "{werr}"
+        );
+    }
+    assert_eq!(std::fs::read(run.out.join("rules.json")).unwrap(), clean);
+    // The copies came over c's own link.
+    let from_c = rx_bytes(&hosts.a, &dev_ac).saturating_sub(from_c_before);
+    assert!(from_c > 10_000, "only {from_c} bytes came from host c");
+}
+
+/// Not a test by itself: the intruder process of
+/// [`forged_and_replayed_messages_from_a_third_host_are_dropped`], which
+/// runs this test binary again in its third namespace with
+/// [`INTRUDER_ENV`] set. Copies and forges the run's messages (see
+/// `fuzzy_irl::transport::zenoh::replay_and_forge`) until its stdin
+/// closes, then prints how many it replayed. Without the variable it does
+/// nothing.
+#[test]
+#[ignore = "the intruder process of forged_and_replayed_messages_from_a_third_host_are_dropped"]
+fn intruder() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let Ok(spec) = std::env::var(INTRUDER_ENV) else {
+        return;
+    };
+    let (run_id, endpoint) = spec.split_once(' ').unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        std::thread::spawn(move || {
+            let _ = std::io::copy(&mut std::io::stdin(), &mut std::io::sink());
+            stop.store(true, Ordering::Relaxed);
+        });
+    }
+    let began = Instant::now();
+    // The coordinator may not listen yet.
+    let replayed = loop {
+        match fuzzy_irl::transport::zenoh::replay_and_forge(run_id, endpoint, &stop) {
+            Ok(n) => break n,
+            Err(_)
+                if began.elapsed() < Duration::from_secs(60) && !stop.load(Ordering::Relaxed) =>
+            {
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            Err(e) => panic!("the intruder could not connect: {e}"),
+        }
+    };
+    println!("intruder replayed {replayed}");
 }

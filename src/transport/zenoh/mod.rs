@@ -179,6 +179,25 @@ pub struct ZenohLink {
     seal: Seal,
     /// Who this process is, in its log lines.
     who: &'static str,
+    /// Messages dropped so far as unauthenticated or replayed.
+    dropped: std::sync::atomic::AtomicU64,
+}
+
+/// Dropped messages logged one by one; after them, only the running count
+/// at each power of ten (a flood of forgeries cannot flood the log, nor
+/// block a process whose stderr is a pipe nobody reads fast).
+const DROPS_LOGGED_IN_FULL: u64 = 10;
+
+/// Whether the `n`-th dropped message (from 1) gets a log line.
+fn drop_logged(n: u64) -> bool {
+    n <= DROPS_LOGGED_IN_FULL || is_power_of_ten(n)
+}
+
+fn is_power_of_ten(mut n: u64) -> bool {
+    while n >= 10 && n % 10 == 0 {
+        n /= 10;
+    }
+    n == 1
 }
 
 impl std::fmt::Debug for ZenohLink {
@@ -256,6 +275,7 @@ impl ZenohLink {
             run_id: run_id.to_string(),
             seal,
             who: if coordinator { "coordinator" } else { "worker" },
+            dropped: 0.into(),
         })
     }
 
@@ -266,12 +286,25 @@ impl ZenohLink {
         match self.seal.open(channel.name(), &bytes) {
             Ok(payload) => Some(payload.to_vec()),
             Err(e) => {
-                eprintln!(
-                    "{}: dropped an unauthenticated message on {} ({} bytes): {e}",
-                    self.who,
-                    channel.name(),
-                    bytes.len()
-                );
+                let n = self
+                    .dropped
+                    .fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+                    + 1;
+                if n <= DROPS_LOGGED_IN_FULL {
+                    eprintln!(
+                        "{}: dropped an unauthenticated message on {} ({} bytes): {e}",
+                        self.who,
+                        channel.name(),
+                        bytes.len()
+                    );
+                } else if drop_logged(n) {
+                    eprintln!(
+                        "{}: {n} unauthenticated or replayed messages dropped so far \
+                         (the latest on {}: {e}); only each power of ten is logged now",
+                        self.who,
+                        channel.name()
+                    );
+                }
                 None
             }
         }
@@ -529,4 +562,17 @@ pub fn replay_and_forge(
         std::thread::sleep(Duration::from_millis(5));
     }
     Ok(replayed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::drop_logged;
+
+    #[test]
+    fn dropped_messages_are_logged_in_full_then_at_each_power_of_ten() {
+        let logged: Vec<u64> = (1..=100_000).filter(|&n| drop_logged(n)).collect();
+        let mut expected: Vec<u64> = (1..=10).collect();
+        expected.extend([100, 1000, 10_000, 100_000]);
+        assert_eq!(logged, expected);
+    }
 }
