@@ -1,6 +1,8 @@
 //! Scaling of the island model on this machine: the paper's configuration
 //! with K = 2 islands, in-process and with 1 and 2 worker processes (over
-//! iceoryx2, then over Zenoh on loopback), with
+//! iceoryx2, then over Zenoh on loopback, then over Zenoh across a veth
+//! pair between two network namespaces when run as root: the
+//! coordinator in one, its workers in the other, as on two hosts), with
 //! the `grid` evaluator (a whole run) and the `scan` evaluator (3 rules,
 //! `--max-rules`). Each worker runs one thread (`--threads 1`), so N
 //! workers use N cores; the in-process run uses every core. Prints a
@@ -23,6 +25,9 @@
 use std::path::Path;
 use std::process::Command;
 
+#[path = "../tests/common/netns.rs"]
+mod netns;
+
 const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
 
 /// Learning wall time (s), messaging per round (s), rules, whole process
@@ -32,9 +37,18 @@ type Figures = (f64, Option<f64>, u64, f64, f64);
 
 /// Median of three runs (this machine's timings vary by ±20 % run to run),
 /// by learning wall time; the whole-process time is its own median.
-fn run(out: &Path, evaluator: &str, workers: u32, transport: &str) -> Figures {
+fn run(
+    out: &Path,
+    evaluator: &str,
+    workers: u32,
+    transport: &str,
+    hosts: Option<&netns::Hosts>,
+) -> Figures {
     let mut runs: Vec<Figures> = (0..3)
-        .map(|_| run_once(out, evaluator, workers, transport))
+        .map(|_| match (transport, hosts) {
+            ("zenoh-veth", Some(h)) => run_across(h, out, evaluator, workers),
+            _ => run_once(out, evaluator, workers, transport),
+        })
         .collect();
     let mut process: Vec<f64> = runs.iter().map(|r| r.3).collect();
     process.sort_by(f64::total_cmp);
@@ -43,24 +57,28 @@ fn run(out: &Path, evaluator: &str, workers: u32, transport: &str) -> Figures {
     (runs[1].0, runs[1].1, runs[1].2, process[1], pss)
 }
 
+/// The learn flags of every row: K = 2, `evaluator`, into `out` (3 rules
+/// with `scan`).
+fn learn_flags(out: &Path, evaluator: &str) -> Vec<String> {
+    let mut v: Vec<String> = ["--quiet", "--islands", "2", "--evaluator", evaluator]
+        .map(String::from)
+        .to_vec();
+    v.push("--out".into());
+    v.push(out.display().to_string());
+    if evaluator == "scan" {
+        v.extend(["--max-rules".to_string(), "3".to_string()]);
+    }
+    v
+}
+
 fn run_once(out: &Path, evaluator: &str, workers: u32, transport: &str) -> Figures {
     let mut c = Command::new(BIN);
-    c.args([
-        "learn",
-        "--quiet",
-        "--islands",
-        "2",
-        "--evaluator",
-        evaluator,
-    ])
-    .args(["--workers", &workers.to_string()]);
+    c.arg("learn")
+        .args(learn_flags(out, evaluator))
+        .args(["--workers", &workers.to_string()]);
     if workers > 0 {
         // A worker is one core: N workers use N of them.
         c.args(["--threads", "1", "--transport", transport]);
-    }
-    c.arg("--out").arg(out);
-    if evaluator == "scan" {
-        c.args(["--max-rules", "3"]);
     }
     let t0 = std::time::Instant::now();
     let (report, pss_mb) = run_sampling_pss(&mut c, &out.join("learn.json"));
@@ -71,6 +89,96 @@ fn run_once(out: &Path, evaluator: &str, workers: u32, transport: &str) -> Figur
         report["rules"].as_u64().unwrap_or(0),
         process_s,
         pss_mb,
+    )
+}
+
+/// One run across the veth: `fuzzy-irl coordinator` in host a listening
+/// on its end of the link, `workers` workers of one thread each in host b
+/// (their own `/dev/shm`: they build their own score tables), over Zenoh
+/// with a run key. The whole-process time runs from the coordinator's
+/// start to its end; the PSS is the coordinator's and the workers'.
+fn run_across(hosts: &netns::Hosts, out: &Path, evaluator: &str, workers: u32) -> Figures {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static RUNS: AtomicU32 = AtomicU32::new(0);
+    let n = RUNS.fetch_add(1, Ordering::Relaxed);
+    let key = out.with_extension(format!("{n}.key"));
+    let _ = std::fs::remove_file(&key);
+    let run_id = format!("veth-{}-{n}", std::process::id());
+    // A fresh port per run: the last run's socket may linger.
+    let endpoint = format!("tcp/{}:{}", hosts.a_ip, 7500 + n);
+    let mut args: Vec<String> = ["coordinator", "--run-id", &run_id, "--workers"]
+        .map(String::from)
+        .to_vec();
+    args.push(workers.to_string());
+    args.extend(["--transport", "zenoh", "--listen", &endpoint, "--key-file"].map(String::from));
+    args.push(key.display().to_string());
+    args.extend(learn_flags(out, evaluator));
+    let t0 = std::time::Instant::now();
+    let mut coordinator = netns::Hosts::command(&hosts.a, Path::new(BIN), &args)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .expect("the coordinator runs");
+    while !key.exists() {
+        assert!(t0.elapsed().as_secs() < 30, "the coordinator wrote no key");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let worker_bin = Path::new(BIN).with_file_name("fuzzy-irl-worker");
+    let worker_args: Vec<String> = [
+        "--run-id",
+        &run_id,
+        "--transport",
+        "zenoh",
+        "--connect",
+        &endpoint,
+        "--key-file",
+        &key.display().to_string(),
+        "--threads",
+        "1",
+        "--quiet",
+    ]
+    .map(String::from)
+    .to_vec();
+    let mut remote: Vec<std::process::Child> = (0..workers)
+        .map(|_| {
+            netns::Hosts::command(&hosts.b, &worker_bin, &worker_args)
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .expect("a worker runs")
+        })
+        .collect();
+    let mut stderr = coordinator.stderr.take().expect("piped stderr");
+    let drain = std::thread::spawn(move || {
+        use std::io::Read;
+        let mut s = String::new();
+        let _ = stderr.read_to_string(&mut s);
+        s
+    });
+    let mut peak_kb = 0u64;
+    let status = loop {
+        if let Some(status) = coordinator.try_wait().expect("wait") {
+            break status;
+        }
+        peak_kb = peak_kb
+            .max(pss_kb(coordinator.id()) + remote.iter().map(|w| pss_kb(w.id())).sum::<u64>());
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let process_s = t0.elapsed().as_secs_f64();
+    for w in &mut remote {
+        let _ = w.wait();
+    }
+    let err = drain.join().unwrap_or_default();
+    assert!(status.success(), "{err}");
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("learn.json")).expect("the report"))
+            .expect("JSON");
+    let _ = std::fs::remove_file(&key);
+    (
+        report["wall_s"].as_f64().unwrap_or(f64::NAN),
+        report["messaging_s_per_round"].as_f64(),
+        report["rules"].as_u64().unwrap_or(0),
+        process_s,
+        peak_kb as f64 / 1e3,
     )
 }
 
@@ -216,14 +324,26 @@ fn learn_rows(dir: &Path) {
         "| evaluator | mode | rules | rounds s | speedup vs 1 worker | efficiency | messaging ms/round | process s | process speedup vs 1 worker | peak PSS MB |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
+    // Two network namespaces for the rows across the veth (root only).
+    let hosts = match netns::Hosts::make("bn") {
+        Ok(h) => Some(h),
+        Err(why) => {
+            println!("(no rows across the veth: cannot make network namespaces here: {why})");
+            None
+        }
+    };
     for evaluator in ["grid", "scan"] {
-        let modes = [
+        let mut modes = vec![
             (0u32, "iceoryx2", "in-process"),
             (1, "iceoryx2", "1 worker"),
             (2, "iceoryx2", "2 workers"),
             (1, "zenoh", "1 worker, Zenoh loopback"),
             (2, "zenoh", "2 workers, Zenoh loopback"),
         ];
+        if hosts.is_some() {
+            modes.push((1, "zenoh-veth", "1 worker, Zenoh across the veth"));
+            modes.push((2, "zenoh-veth", "2 workers, Zenoh across the veth"));
+        }
         let rows: Vec<(String, u32, &str, Figures)> = modes
             .iter()
             .map(|&(w, transport, name)| {
@@ -232,7 +352,7 @@ fn learn_rows(dir: &Path) {
                     name.to_string(),
                     w,
                     transport,
-                    run(&out, evaluator, w, transport),
+                    run(&out, evaluator, w, transport, hosts.as_ref()),
                 )
             })
             .collect();
@@ -268,6 +388,17 @@ fn learn_rows(dir: &Path) {
             (rows[4].2.0 / rows[2].2.0 - 1.0) * 100.0,
             (rows[4].2.3 / rows[2].2.3 - 1.0) * 100.0
         );
+        if let Some(veth) = rows.get(6) {
+            let extra_ms = match (veth.2.1, rows[2].2.1) {
+                (Some(z), Some(i)) => format!("{:+.3}", (z - i) * 1e3),
+                _ => "–".into(),
+            };
+            println!(
+                "| {evaluator} | 2 workers, Zenoh across the veth vs iceoryx2 | | {:+.0} % | | | {extra_ms} | {:+.0} % | | |",
+                (veth.2.0 / rows[2].2.0 - 1.0) * 100.0,
+                (veth.2.3 / rows[2].2.3 - 1.0) * 100.0
+            );
+        }
         let overhead = rows[2].2.0 / rows[0].2.0 - 1.0;
         let process_overhead = rows[2].2.3 / rows[0].2.3 - 1.0;
         println!(

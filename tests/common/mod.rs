@@ -4,6 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
+pub mod netns;
+
 /// The `fuzzy-irl` binary under test.
 pub const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
 
