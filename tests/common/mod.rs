@@ -116,8 +116,11 @@ impl Guard {
         while child.try_wait().unwrap().is_none() {
             if start.elapsed() > limit {
                 let _ = child.kill();
-                let _ = child.wait();
-                panic!("a process did not finish within {limit:?}");
+                let said = child
+                    .wait_with_output()
+                    .map(|o| String::from_utf8_lossy(&o.stderr).into_owned())
+                    .unwrap_or_default();
+                panic!("a process did not finish within {limit:?}; its stderr:\n{said}");
             }
             std::thread::sleep(std::time::Duration::from_millis(20));
         }

@@ -95,7 +95,12 @@ pub fn check_config_file(path: &Path) -> Result<(), String> {
 
 /// The session configuration of a coordinator (`router`, listening) or a
 /// worker (`client`, connecting).
+///
+/// Zenoh's own log goes to stderr when `RUST_LOG` says so (for instance
+/// `RUST_LOG=zenoh=debug`); without it Zenoh logs nothing.
 fn session_config(coordinator: bool, at: &ZenohEndpoint) -> Result<Config, RemoteError> {
+    static LOG: std::sync::Once = std::sync::Once::new();
+    LOG.call_once(zenoh::try_init_log_from_env);
     let mut c = match &at.config_file {
         Some(path) => Config::from_file(path)
             .map_err(|e| RemoteError::Setup(format!("{}: {e}", path.display())))?,
