@@ -153,13 +153,38 @@ pub trait Link {
 /// [`DROPS_REPORTED`] of this process one by one, then every 1000th with
 /// the count, so a flood of garbage cannot flood the log.
 fn report_dropped(who: &str, len: usize, e: &crate::transport::messages::MessageError) {
-    use std::sync::atomic::{AtomicU64, Ordering};
-    static DROPPED: AtomicU64 = AtomicU64::new(0);
-    let n = DROPPED.fetch_add(1, Ordering::Relaxed) + 1;
+    static DROPPED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    match count_drop(&DROPPED) {
+        DropLine::Full => eprintln!("{who}: dropped a bad message ({len} bytes): {e}"),
+        DropLine::Count(n) => {
+            eprintln!("{who}: dropped {n} bad messages so far (the last: {len} bytes, {e})");
+        }
+        DropLine::Quiet => {}
+    }
+}
+
+/// The log line a dropped message gets (see [`count_drop`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum DropLine {
+    /// One of the first [`DROPS_REPORTED`]: said in full.
+    Full,
+    /// Every 1000th after them: the count so far.
+    Count(u64),
+    /// Otherwise nothing.
+    Quiet,
+}
+
+/// Counts one more dropped message on `counter` and says how to log it,
+/// so that a flood of bad messages can neither flood a log nor block a
+/// process whose stderr is a pipe read slowly.
+pub(crate) fn count_drop(counter: &std::sync::atomic::AtomicU64) -> DropLine {
+    let n = counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
     if n <= DROPS_REPORTED {
-        eprintln!("{who}: dropped a bad message ({len} bytes): {e}");
+        DropLine::Full
     } else if n.is_multiple_of(1000) {
-        eprintln!("{who}: dropped {n} bad messages so far (the last: {len} bytes, {e})");
+        DropLine::Count(n)
+    } else {
+        DropLine::Quiet
     }
 }
 

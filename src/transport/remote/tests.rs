@@ -476,3 +476,16 @@ fn a_worker_drops_forged_rule_bases() {
     assert_eq!(evaluated.len(), 1, "{answers:?}");
     assert_eq!(evaluated[0].objectives, vec![(0, refiner.evaluate(&good))]);
 }
+
+#[test]
+fn dropped_messages_are_logged_in_full_then_every_thousandth() {
+    let counter = std::sync::atomic::AtomicU64::new(0);
+    let lines: Vec<(u64, DropLine)> = (1..=3000)
+        .map(|n| (n, count_drop(&counter)))
+        .filter(|(_, l)| *l != DropLine::Quiet)
+        .collect();
+    let mut expected: Vec<(u64, DropLine)> =
+        (1..=DROPS_REPORTED).map(|n| (n, DropLine::Full)).collect();
+    expected.extend([1000, 2000, 3000].map(|n| (n, DropLine::Count(n))));
+    assert_eq!(lines, expected);
+}

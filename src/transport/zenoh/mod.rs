@@ -39,6 +39,7 @@ use zenoh::{Config, Session, Wait};
 
 use crate::transport::auth::{RunKey, Seal};
 use crate::transport::messages::Workload;
+use crate::transport::remote::DropLine;
 use crate::transport::remote::worker::{WorkerExit, open_and_join, serve};
 use crate::transport::remote::{
     Channel, CoordinatorLink, Link, RemoteError, RemoteTransport, WorkerLink,
@@ -188,23 +189,6 @@ pub struct ZenohLink {
     dropped: std::sync::atomic::AtomicU64,
 }
 
-/// Dropped messages logged one by one; after them, only the running count
-/// at each power of ten (a flood of forgeries cannot flood the log, nor
-/// block a process whose stderr is a pipe nobody reads fast).
-const DROPS_LOGGED_IN_FULL: u64 = 10;
-
-/// Whether the `n`-th dropped message (from 1) gets a log line.
-fn drop_logged(n: u64) -> bool {
-    n <= DROPS_LOGGED_IN_FULL || is_power_of_ten(n)
-}
-
-fn is_power_of_ten(mut n: u64) -> bool {
-    while n >= 10 && n.is_multiple_of(10) {
-        n /= 10;
-    }
-    n == 1
-}
-
 impl std::fmt::Debug for ZenohLink {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ZenohLink")
@@ -291,24 +275,20 @@ impl ZenohLink {
         match self.seal.open(channel.name(), &bytes) {
             Ok(payload) => Some(payload.to_vec()),
             Err(e) => {
-                let n = self
-                    .dropped
-                    .fetch_add(1, std::sync::atomic::Ordering::Relaxed)
-                    + 1;
-                if n <= DROPS_LOGGED_IN_FULL {
-                    eprintln!(
+                match crate::transport::remote::count_drop(&self.dropped) {
+                    DropLine::Full => eprintln!(
                         "{}: dropped an unauthenticated message on {} ({} bytes): {e}",
                         self.who,
                         channel.name(),
                         bytes.len()
-                    );
-                } else if drop_logged(n) {
-                    eprintln!(
-                        "{}: {n} unauthenticated or replayed messages dropped so far \
-                         (the latest on {}: {e}); only each power of ten is logged now",
+                    ),
+                    DropLine::Count(n) => eprintln!(
+                        "{}: dropped {n} unauthenticated or replayed messages so far \
+                         (the last on {}: {e})",
                         self.who,
                         channel.name()
-                    );
+                    ),
+                    DropLine::Quiet => {}
                 }
                 None
             }
@@ -567,17 +547,4 @@ pub fn replay_and_forge(
         std::thread::sleep(Duration::from_millis(5));
     }
     Ok(replayed)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::drop_logged;
-
-    #[test]
-    fn dropped_messages_are_logged_in_full_then_at_each_power_of_ten() {
-        let logged: Vec<u64> = (1..=100_000).filter(|&n| drop_logged(n)).collect();
-        let mut expected: Vec<u64> = (1..=10).collect();
-        expected.extend([100, 1000, 10_000, 100_000]);
-        assert_eq!(logged, expected);
-    }
 }
