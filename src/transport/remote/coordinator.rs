@@ -245,6 +245,7 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
             crate::fault::stall_if_named("coordinator-between-rounds", Some(start.round));
         }
         let (mut assignment, mut digest) = self.send_start(start)?;
+        let mut losses = self.link.links_lost();
         crate::fault::stall_if_named("coordinator-mid-round", Some(start.round));
         let mut results: Vec<Option<IslandResult>> = vec![None; k as usize];
         let mut last_check = Instant::now();
@@ -285,11 +286,21 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
             }
             if last_check.elapsed() >= Duration::from_millis(200) {
                 last_check = Instant::now();
-                if self.notice_dead_workers() {
+                let died = self.notice_dead_workers();
+                let lost = self.link.links_lost() != losses;
+                if lost && !died {
+                    eprintln!(
+                        "coordinator: a worker's link went down and came back in round {}; \
+                         the round is sent again (what was in flight may be lost)",
+                        start.round
+                    );
+                }
+                if died || lost {
                     // Re-run the whole round on the survivors: every island's
                     // work is a function of (seed, round, island, mask), so the
                     // answer is the same.
                     (assignment, digest) = self.send_start(start)?;
+                    losses = self.link.links_lost();
                     results = vec![None; k as usize];
                 }
             }
@@ -444,6 +455,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             out: vec![None; genomes.len()],
         };
         let mut last_check = Instant::now();
+        let mut losses = self.link.links_lost();
         loop {
             self.hand_out(&mut batch, genomes, batch_id, workload)?;
             for m in self
@@ -461,9 +473,14 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             }
             if last_check.elapsed() >= Duration::from_millis(200) {
                 last_check = Instant::now();
-                if self.notice_dead_workers() {
+                let died = self.notice_dead_workers();
+                // After a link went down, any share under way may have lost
+                // its request or its answer: every one is handed out again.
+                let lost = self.link.links_lost() != losses;
+                losses = self.link.links_lost();
+                if died || lost {
                     for w in 0..self.workers as usize {
-                        if self.dead[w] {
+                        if self.dead[w] || lost {
                             let lost = std::mem::take(&mut batch.busy[w]);
                             batch.queue.extend(lost);
                         }

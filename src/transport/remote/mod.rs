@@ -208,6 +208,14 @@ pub trait CoordinatorLink: Link {
 
     /// Told once a worker was found dead (a backend may clean up after it).
     fn worker_died(&self) {}
+
+    /// How many times so far a worker's link went down, even if it came
+    /// back at once: what was in flight on it may be lost. A backend whose
+    /// links cannot drop messages says 0. A round (or a share of a batch)
+    /// under way when this count rises is sent again.
+    fn links_lost(&self) -> u64 {
+        0
+    }
 }
 
 /// A worker's end: whether its coordinator is there.

@@ -30,6 +30,13 @@ struct Bus {
     /// The first this many messages of the coordinator's channel never
     /// reach worker endpoint 1 (a message lost before a link settled).
     lose_first_coord: std::sync::atomic::AtomicUsize,
+    /// The migrant message of this number (from 1; 0: none) is lost, as
+    /// on a link that went down and came back: counted in `losses`.
+    lose_migrant: usize,
+    /// Migrant messages sent so far.
+    migrants: std::sync::atomic::AtomicUsize,
+    /// Links lost so far (see [`CoordinatorLink::links_lost`]).
+    losses: std::sync::atomic::AtomicU64,
 }
 
 #[derive(Debug, Clone)]
@@ -49,6 +56,19 @@ impl Link for MemoryLink {
             Channel::Coord | Channel::Migrate => (1..=self.bus.workers).collect(),
             Channel::Result => vec![0],
         };
+        if channel == Channel::Migrate
+            && self
+                .bus
+                .migrants
+                .fetch_add(1, std::sync::atomic::Ordering::SeqCst)
+                + 1
+                == self.bus.lose_migrant
+        {
+            self.bus
+                .losses
+                .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            return Ok(());
+        }
         let mut q = self.bus.queues.lock().unwrap();
         if self.bus.tamper_migrants && channel == Channel::Migrate {
             let mut sent = self.bus.migrants_sent.lock().unwrap();
@@ -114,6 +134,9 @@ impl CoordinatorLink for MemoryLink {
     fn workers_alive(&self, pids: &[u32]) -> Vec<bool> {
         vec![true; pids.len()]
     }
+    fn links_lost(&self) -> u64 {
+        self.bus.losses.load(std::sync::atomic::Ordering::SeqCst)
+    }
 }
 
 impl WorkerLink for MemoryLink {
@@ -178,6 +201,22 @@ fn a_lost_prepare_is_sent_again() {
             .load(std::sync::atomic::Ordering::SeqCst),
         0
     );
+}
+
+/// A migrant lost on a link that went down and came back (the backend
+/// counts the loss): the coordinator sends the round again, the workers
+/// drop what they were doing for it, and the rule base is the in-process
+/// one.
+#[test]
+fn a_round_with_a_lost_migrant_is_sent_again() {
+    let lossy = Arc::new(Bus {
+        workers: 2,
+        lose_migrant: 15,
+        ..Bus::default()
+    });
+    learn_on_two_workers(Arc::clone(&lossy), |_, _, _| {});
+    assert_eq!(lossy.losses.load(std::sync::atomic::Ordering::SeqCst), 1);
+    assert!(lossy.migrants.load(std::sync::atomic::Ordering::SeqCst) > 15);
 }
 
 /// Every migrant duplicated, delivered ahead of those still waiting, and

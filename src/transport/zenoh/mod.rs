@@ -187,6 +187,9 @@ pub struct ZenohLink {
     who: &'static str,
     /// Messages dropped so far as unauthenticated or replayed.
     dropped: std::sync::atomic::AtomicU64,
+    /// Workers' liveliness tokens that vanished so far (a session closed,
+    /// whether or not it reconnected since).
+    worker_links_lost: Arc<std::sync::atomic::AtomicU64>,
 }
 
 impl std::fmt::Debug for ZenohLink {
@@ -227,6 +230,8 @@ impl ZenohLink {
         ];
         let alive: Arc<Mutex<HashSet<String>>> = Arc::default();
         let seen = alive.clone();
+        let worker_links_lost = Arc::new(std::sync::atomic::AtomicU64::new(0));
+        let lost = worker_links_lost.clone();
         let alive_prefix = format!("{p}/alive/");
         let watch = session
             .liveliness()
@@ -239,7 +244,12 @@ impl ZenohLink {
                 if let Ok(mut set) = seen.lock() {
                     match s.kind() {
                         SampleKind::Put => set.insert(name.to_string()),
-                        SampleKind::Delete => set.remove(name),
+                        SampleKind::Delete => {
+                            if name.starts_with("worker/") {
+                                lost.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            }
+                            set.remove(name)
+                        }
                     };
                 }
             })
@@ -265,6 +275,7 @@ impl ZenohLink {
             seal,
             who: if coordinator { "coordinator" } else { "worker" },
             dropped: 0.into(),
+            worker_links_lost,
         })
     }
 
@@ -352,6 +363,11 @@ impl CoordinatorLink for ZenohLink {
             .iter()
             .filter(|n| n.starts_with("worker/"))
             .count()
+    }
+
+    fn links_lost(&self) -> u64 {
+        self.worker_links_lost
+            .load(std::sync::atomic::Ordering::Relaxed)
     }
 
     fn workers_alive(&self, pids: &[u32]) -> Vec<bool> {
