@@ -48,7 +48,7 @@ pub fn stall_if_named(point: &str, worker: Option<u32>) {
 
 /// Says where this process stalls, and stalls there for good.
 fn stall(point: &str) -> ! {
-    eprintln!("fault: pid {} stalls at {point}", std::process::id());
+    crate::say!("fault: pid {} stalls at {point}", std::process::id());
     loop {
         std::thread::park();
     }
@@ -89,7 +89,7 @@ pub fn stall_if_writing(file_name: &str) {
 /// it is continued.
 fn pause(point: &str) {
     let pid = std::process::id();
-    eprintln!("fault: pid {pid} pauses at {point}");
+    crate::say!("fault: pid {pid} pauses at {point}");
     let _ = std::process::Command::new("kill")
         .args(["-STOP", &pid.to_string()])
         .status();

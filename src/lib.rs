@@ -36,6 +36,7 @@
 //! - [`controller`]: the learned fuzzy controller and a proportional baseline.
 //! - [`export`]: rule bases as FLL, FCL and readable text.
 //! - [`study`]: δ studies and `fig3.svg`.
+//! - [`say`]: stderr lines written whole (processes share a pipe).
 //! - [`config`], [`coverage`], [`input`], [`output`], [`seed`]:
 //!   configuration, the covered mask, bad-input errors, output files,
 //!   derived random streams.
@@ -62,6 +63,7 @@ pub mod maps;
 pub mod output;
 pub mod problem;
 pub mod refine;
+pub mod say;
 pub mod seed;
 pub mod sim;
 pub mod study;

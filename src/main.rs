@@ -12,7 +12,7 @@ fn main() -> ExitCode {
     match cli::Cli::parse().run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            eprintln!("error: {:#}", f.error);
+            fuzzy_irl::say!("error: {:#}", f.error);
             ExitCode::from(f.code)
         }
     }

@@ -276,7 +276,7 @@ pub(super) fn with_workers(
             InProcess::new(run.eval, run.config),
             move |why: &str| {
                 if !quiet {
-                    eprintln!("coordinator: {why}; the islands now run in the coordinator");
+                    fuzzy_irl::say!("coordinator: {why}; the islands now run in the coordinator");
                 }
             },
         );
@@ -313,7 +313,7 @@ pub(super) fn share_tables(
         Ok(mapped) => (mapped, Some(file)),
         Err(e) => {
             if !quiet {
-                eprintln!("coordinator: keeping its own score tables: {e}");
+                fuzzy_irl::say!("coordinator: keeping its own score tables: {e}");
             }
             (eval, Some(file))
         }
@@ -360,7 +360,7 @@ impl TablesFile {
             Ok(()) => Some(Self { path }),
             Err(e) => {
                 if !quiet {
-                    eprintln!(
+                    fuzzy_irl::say!(
                         "coordinator: cannot write the score tables to {} ({e}); each worker builds its own",
                         path.display()
                     );
@@ -450,9 +450,10 @@ impl Crew {
                     .context("cannot open the iceoryx2 services")?;
                 let stale = transport.stale_cleanup();
                 if !quiet && stale.removed + stale.failed > 0 {
-                    eprintln!(
+                    fuzzy_irl::say!(
                         "coordinator: removed the resources of {} dead iceoryx2 node(s) of crashed runs ({} could not be removed)",
-                        stale.removed, stale.failed
+                        stale.removed,
+                        stale.failed
                     );
                 }
                 let (t, w) = Self::ready(
@@ -490,7 +491,7 @@ impl Crew {
                         let (key, created) = RunKey::load_or_create(path)
                             .map_err(|e| usage_msg(format!("--key-file: {e}")))?;
                         if created {
-                            eprintln!(
+                            fuzzy_irl::say!(
                                 "coordinator: wrote a new run key to {} (give the workers this file)",
                                 path.display()
                             );
@@ -506,7 +507,7 @@ impl Crew {
                 if let Some(l) = &listen
                     && (!quiet || args.manual)
                 {
-                    eprintln!("coordinator: listening on {l}");
+                    fuzzy_irl::say!("coordinator: listening on {l}");
                 }
                 let mut extra = vec!["--transport".to_string(), "zenoh".to_string()];
                 if let Some(c) = &connect {
@@ -559,7 +560,7 @@ impl Crew {
         let args = &flags.args;
         let run_id = &flags.run_id;
         let workers = if args.manual {
-            eprintln!(
+            fuzzy_irl::say!(
                 "coordinator: run {run_id} waiting for {} worker(s): start each with `fuzzy-irl-worker --run-id {run_id}{}`",
                 args.workers,
                 extra.iter().map(|a| format!(" {a}")).collect::<String>()
@@ -604,7 +605,7 @@ fn start_workers<L: fuzzy_irl::transport::remote::CoordinatorLink>(
     let args = &flags.args;
     let run_id = &flags.run_id;
     if !quiet {
-        eprintln!(
+        fuzzy_irl::say!(
             "coordinator: run {run_id}, starting {} worker(s) from {}",
             args.workers,
             flags.worker_bin.display()
@@ -623,7 +624,7 @@ fn start_workers<L: fuzzy_irl::transport::remote::CoordinatorLink>(
     };
     let mut started = WorkerProcesses::start(&launch, |i, pid| {
         if !quiet {
-            eprintln!("coordinator: worker {i} is pid {pid}");
+            fuzzy_irl::say!("coordinator: worker {i} is pid {pid}");
         }
     })
     .map_err(|e| anyhow::anyhow!(e))?;

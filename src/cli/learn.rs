@@ -198,7 +198,7 @@ pub(super) fn drive<T: Transport>(mut run: LearnSetup<'_>, transport: T) -> Resu
     bar.finish_and_clear();
     let (state, mut transport) = learner.into_parts();
     if let Err(e) = transport.close() {
-        eprintln!("warning: could not tell the workers to stop: {e}");
+        fuzzy_irl::say!("warning: could not tell the workers to stop: {e}");
     }
     let stop = stop?;
     let report = LearnReport {
@@ -250,7 +250,7 @@ fn write_outputs(
             .as_ref()
             .map_or(DEFAULT_CONFIG_NAME.to_string(), |p| p.display().to_string())
     };
-    eprintln!(
+    fuzzy_irl::say!(
         "{} rules, {}/{} examples covered{} (δ = {}, seed {}, {} island(s), {} evaluator, config {}): learning {:.3} s, precompute {:.3} s",
         report.rules,
         report.examples_covered,
@@ -268,7 +268,7 @@ fn write_outputs(
         report.wall_s,
         report.precompute_s,
     );
-    eprintln!("wrote {}", run.out.join("rules.json").display());
+    fuzzy_irl::say!("wrote {}", run.out.join("rules.json").display());
     Ok(())
 }
 

@@ -222,7 +222,7 @@ pub fn run(args: RefineArgs) -> Result<(), Failure> {
     };
     let sim = input.config.simulator.clone();
     if suite == "evaluation" && !args.quiet {
-        eprintln!(
+        fuzzy_irl::say!(
             "warning: refining on the evaluation suite: what it then reports there measures the set the rules were chosen on"
         );
     }
@@ -318,14 +318,14 @@ impl Run<'_> {
         let result = super::coordinator::on_transport!(opened, transport => {
             let mut pool = FallbackPool::new(transport, InProcessPool, |why: &str| {
                 if !quiet {
-                    eprintln!("coordinator: {why}; the rule bases are now driven in the coordinator");
+                    fuzzy_irl::say!("coordinator: {why}; the rule bases are now driven in the coordinator");
                 }
             });
             let result = self.drive(state, &mut pool);
             if let Some(t) = pool.first()
                 && let Err(e) = t.stop()
             {
-                eprintln!("warning: could not tell the workers to stop: {e}");
+                fuzzy_irl::say!("warning: could not tell the workers to stop: {e}");
             }
             result
         });

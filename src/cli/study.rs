@@ -153,7 +153,7 @@ pub fn run(args: StudyArgs) -> Result<(), Failure> {
         .with_context(|| format!("cannot create {}", args.out.join("points").display()))?;
     fuzzy_irl::output::remove_stale_temporaries(&args.out);
     if !args.quiet && pending.len() < keys.len() {
-        eprintln!(
+        fuzzy_irl::say!(
             "study: {} of {} point(s) already in {}, skipped",
             keys.len() - pending.len(),
             keys.len(),

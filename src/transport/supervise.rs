@@ -197,7 +197,7 @@ impl WorkerProcesses {
                             status,
                         });
                     }
-                    eprintln!(
+                    crate::say!(
                         "coordinator: worker {index} (pid {}) exited with {status} before connecting; the run goes on without it",
                         c.id()
                     );

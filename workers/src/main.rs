@@ -72,13 +72,13 @@ enum Transport {
 fn main() -> ExitCode {
     let args = Args::parse();
     if let Err(e) = check_run_id(&args.run_id) {
-        eprintln!("error: --run-id: {e}");
+        fuzzy_irl::say!("error: --run-id: {e}");
         return ExitCode::from(2);
     }
     if let (Some(index), Some(workers)) = (args.index, args.workers)
         && (workers == 0 || index >= workers)
     {
-        eprintln!(
+        fuzzy_irl::say!(
             "error: --index: expected 0 <= index < workers, got index {index} of {workers} workers"
         );
         return ExitCode::from(2);
@@ -86,14 +86,14 @@ fn main() -> ExitCode {
     if args.transport == Transport::Zenoh {
         match &args.connect {
             None if args.zenoh_config.is_none() => {
-                eprintln!(
+                fuzzy_irl::say!(
                     "error: --transport zenoh: expected --connect ENDPOINT (or --zenoh-config FILE)"
                 );
                 return ExitCode::from(2);
             }
             Some(e) => {
                 if let Err(why) = check_endpoint(e) {
-                    eprintln!("error: --connect {e}: {why}");
+                    fuzzy_irl::say!("error: --connect {e}: {why}");
                     return ExitCode::from(2);
                 }
             }
@@ -102,11 +102,13 @@ fn main() -> ExitCode {
         if let Some(path) = &args.zenoh_config
             && let Err(why) = check_config_file(path)
         {
-            eprintln!("error: --zenoh-config {}: {why}", path.display());
+            fuzzy_irl::say!("error: --zenoh-config {}: {why}", path.display());
             return ExitCode::from(2);
         }
     } else if args.connect.is_some() || args.zenoh_config.is_some() || args.key_file.is_some() {
-        eprintln!("error: --connect, --zenoh-config and --key-file go with --transport zenoh");
+        fuzzy_irl::say!(
+            "error: --connect, --zenoh-config and --key-file go with --transport zenoh"
+        );
         return ExitCode::from(2);
     }
     let key = if args.transport == Transport::Zenoh {
@@ -120,7 +122,7 @@ fn main() -> ExitCode {
         match key {
             Ok(k) => Some(k),
             Err(why) => {
-                eprintln!("error: {why}");
+                fuzzy_irl::say!("error: {why}");
                 return ExitCode::from(2);
             }
         }
@@ -128,14 +130,14 @@ fn main() -> ExitCode {
         None
     };
     if !(args.join_timeout_s.is_finite() && args.join_timeout_s > 0.0) {
-        eprintln!(
+        fuzzy_irl::say!(
             "error: --join-timeout-s: expected a time > 0, got {}",
             args.join_timeout_s
         );
         return ExitCode::from(2);
     }
     if !(args.orphan_timeout_s.is_finite() && args.orphan_timeout_s > 0.0) {
-        eprintln!(
+        fuzzy_irl::say!(
             "error: --orphan-timeout-s: expected a time > 0, got {}",
             args.orphan_timeout_s
         );
@@ -143,14 +145,14 @@ fn main() -> ExitCode {
     }
     if let Some(n) = args.threads {
         if n == 0 {
-            eprintln!("error: --threads: expected at least 1 thread, got 0");
+            fuzzy_irl::say!("error: --threads: expected at least 1 thread, got 0");
             return ExitCode::from(2);
         }
         if let Err(e) = rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build_global()
         {
-            eprintln!("error: cannot start {n} threads: {e}");
+            fuzzy_irl::say!("error: cannot start {n} threads: {e}");
             return ExitCode::from(1);
         }
     }
@@ -159,7 +161,7 @@ fn main() -> ExitCode {
         Ok(v) => match v.parse::<u64>() {
             Ok(s) => s,
             Err(_) => {
-                eprintln!("error: {SECRET_ENV}: expected an unsigned integer, got {v:?}");
+                fuzzy_irl::say!("error: {SECRET_ENV}: expected an unsigned integer, got {v:?}");
                 return ExitCode::from(2);
             }
         },
@@ -171,12 +173,12 @@ fn main() -> ExitCode {
         .map_or_else(|| "(joining)".to_string(), |i| i.to_string());
     if !args.quiet {
         match (args.index, args.workers) {
-            (Some(i), Some(n)) => eprintln!(
+            (Some(i), Some(n)) => fuzzy_irl::say!(
                 "fuzzy-irl-worker {i} of {n} joining run {} (pid {}, {threads} thread(s))",
                 args.run_id,
                 std::process::id()
             ),
-            _ => eprintln!(
+            _ => fuzzy_irl::say!(
                 "fuzzy-irl-worker asking to join run {} (pid {}, {threads} thread(s))",
                 args.run_id,
                 std::process::id()
@@ -212,14 +214,14 @@ fn main() -> ExitCode {
                     WorkerExit::CoordinatorGone => "the coordinator is gone",
                     WorkerExit::Dismissed => "dismissed by the coordinator",
                 };
-                eprintln!("fuzzy-irl-worker {who}: {why}");
+                fuzzy_irl::say!("fuzzy-irl-worker {who}: {why}");
             }
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("fuzzy-irl-worker {who}: error: {e}");
+            fuzzy_irl::say!("fuzzy-irl-worker {who}: error: {e}");
             if args.transport == Transport::Zenoh && args.index.is_none() {
-                eprintln!(
+                fuzzy_irl::say!(
                     "fuzzy-irl-worker {who}: a coordinator drops every message sealed under another key: is --key-file the coordinator's?"
                 );
             }

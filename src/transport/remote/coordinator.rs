@@ -114,7 +114,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     None if pids.len() < self.workers as usize => {
                         nonces.push(nonce);
                         pids.push(pid);
-                        eprintln!("coordinator: worker {} is pid {pid}", pids.len() - 1);
+                        crate::say!("coordinator: worker {} is pid {pid}", pids.len() - 1);
                         (pids.len() - 1) as u32
                     }
                     None => continue,
@@ -259,9 +259,10 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
                     continue;
                 }
                 if m.round != start.round || m.digest != digest {
-                    eprintln!(
+                    crate::say!(
                         "coordinator: dropped a result of worker {} for another start (round {})",
-                        m.worker, m.round
+                        m.worker,
+                        m.round
                     );
                     continue;
                 }
@@ -274,9 +275,10 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
                         let i = r.island as usize;
                         results[i] = Some(r);
                     } else {
-                        eprintln!(
+                        crate::say!(
                             "coordinator: dropped a result for island {} from worker {}",
-                            r.island, m.worker
+                            r.island,
+                            m.worker
                         );
                     }
                 }
@@ -289,7 +291,7 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
                 let died = self.notice_dead_workers();
                 let lost = self.link.links_lost() != losses;
                 if lost && !died {
-                    eprintln!(
+                    crate::say!(
                         "coordinator: a worker's link went down and came back in round {}; \
                          the round is sent again (what was in flight may be lost)",
                         start.round
@@ -377,7 +379,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             if stopped.get(i) == Some(&true) {
                 let since = *self.stopped_since[i].get_or_insert(now);
                 if now - since >= STOPPED_LIMIT {
-                    eprintln!(
+                    crate::say!(
                         "coordinator: worker {w} has been stopped for {} s; taken for dead, its islands move to the others",
                         STOPPED_LIMIT.as_secs()
                     );
@@ -389,7 +391,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 self.stopped_since[i] = None;
             }
             if !self.dead[i] && alive.get(i) == Some(&false) {
-                eprintln!("coordinator: worker {w} is gone; its islands move to the others");
+                crate::say!("coordinator: worker {w} is gone; its islands move to the others");
                 self.dead[i] = true;
                 newly = true;
             }
@@ -408,7 +410,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             secret: self.secret,
         };
         if let Err(e) = self.link.send(Channel::Coord, &m) {
-            eprintln!("coordinator: could not dismiss worker {w}: {e}");
+            crate::say!("coordinator: could not dismiss worker {w}: {e}");
         }
     }
 
@@ -418,7 +420,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         if self.dead.get(w as usize) != Some(&true) {
             return false;
         }
-        eprintln!("coordinator: refused {what} of worker {w}, taken for dead; dismissed it");
+        crate::say!("coordinator: refused {what} of worker {w}, taken for dead; dismissed it");
         self.dismiss(w);
         true
     }
@@ -543,9 +545,10 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         let mut expected = busy.clone();
         expected.sort_unstable();
         if m.batch != batch_id || ids != expected {
-            eprintln!(
+            crate::say!(
                 "coordinator: dropped objectives of worker {} that were not awaited (batch {})",
-                m.worker, m.batch
+                m.worker,
+                m.batch
             );
             return;
         }

@@ -155,9 +155,9 @@ pub trait Link {
 fn report_dropped(who: &str, len: usize, e: &crate::transport::messages::MessageError) {
     static DROPPED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     match count_drop(&DROPPED) {
-        DropLine::Full => eprintln!("{who}: dropped a bad message ({len} bytes): {e}"),
+        DropLine::Full => crate::say!("{who}: dropped a bad message ({len} bytes): {e}"),
         DropLine::Count(n) => {
-            eprintln!("{who}: dropped {n} bad messages so far (the last: {len} bytes, {e})");
+            crate::say!("{who}: dropped {n} bad messages so far (the last: {len} bytes, {e})");
         }
         DropLine::Quiet => {}
     }

@@ -90,7 +90,7 @@ pub fn join<L: WorkerLink>(
             } = m
                 && n == nonce
             {
-                eprintln!("fuzzy-irl-worker: admitted as worker {index} of {workers}");
+                crate::say!("fuzzy-irl-worker: admitted as worker {index} of {workers}");
                 // What came after the welcome (e.g. the prepare) is for us too.
                 return Worker::new(link, index, secret, orphan_timeout, batch).serve();
             }
@@ -235,7 +235,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
         let start = match m {
             CoordMsg::Stop => return Ok(Some(WorkerExit::Stopped)),
             CoordMsg::Prepare { secret, .. } if secret != self.secret => {
-                eprintln!("{who}: dropped a prepare without the run's secret");
+                crate::say!("{who}: dropped a prepare without the run's secret");
                 return Ok(None);
             }
             CoordMsg::Prepare {
@@ -252,13 +252,13 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
                             threads: rayon::current_num_threads() as u32,
                         },
                     )?,
-                    Err(e) => eprintln!("{who}: dropped an unusable prepare: {e}"),
+                    Err(e) => crate::say!("{who}: dropped an unusable prepare: {e}"),
                 }
                 return Ok(None);
             }
             CoordMsg::Evaluate(m) if m.worker != self.index => return Ok(None),
             CoordMsg::Evaluate(m) if m.secret != self.secret => {
-                eprintln!("{who}: dropped rule bases without the run's secret");
+                crate::say!("{who}: dropped rule bases without the run's secret");
                 return Ok(None);
             }
             CoordMsg::Evaluate(m) => {
@@ -266,12 +266,12 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
                     Ok(answer) => self
                         .link
                         .send(Channel::Result, &WorkerMsg::Evaluated(answer))?,
-                    Err(e) => eprintln!("{who}: dropped rule bases of batch {}: {e}", m.batch),
+                    Err(e) => crate::say!("{who}: dropped rule bases of batch {}: {e}", m.batch),
                 }
                 return Ok(None);
             }
             CoordMsg::Start(start) if start.secret != self.secret => {
-                eprintln!(
+                crate::say!(
                     "{who}: dropped a start of round {} without the run's secret",
                     start.round
                 );
@@ -281,7 +281,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             CoordMsg::Welcome { .. } => return Ok(None),
             CoordMsg::Dismiss { worker, secret } => {
                 if worker == self.index && secret == self.secret {
-                    eprintln!(
+                    crate::say!(
                         "{who}: dismissed: the coordinator took this worker for dead (stopped or silent too long) and gave its islands to others"
                     );
                     return Ok(Some(WorkerExit::Dismissed));
@@ -293,7 +293,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
         let results = match self.run_round(&start) {
             Ok(r) => r,
             Err(RemoteError::Setup(e)) => {
-                eprintln!(
+                crate::say!(
                     "{who}: dropped an unusable start of round {}: {e}",
                     start.round
                 );
@@ -475,7 +475,7 @@ fn prepare(
         let mapped = tables.and_then(|(path, digest)| {
             let problem = std::sync::Arc::new(config.problem());
             Evaluator::from_tables_file(problem, config.delta, evaluator, path, digest)
-                .map_err(|e| eprintln!("{who}: building the score tables here: {e}"))
+                .map_err(|e| crate::say!("{who}: building the score tables here: {e}"))
                 .ok()
         });
         let eval = match mapped {
@@ -572,9 +572,12 @@ impl Boundary<'_> {
                         .pending
                         .insert((m.round, m.generation, m.to, m.tag), m.genomes);
                 } else {
-                    eprintln!(
+                    crate::say!(
                         "{}: dropped an implausible migration (round {}, island {} -> {})",
-                        worker.who, m.round, m.from, m.to
+                        worker.who,
+                        m.round,
+                        m.from,
+                        m.to
                     );
                 }
             }

@@ -287,13 +287,13 @@ impl ZenohLink {
             Ok(payload) => Some(payload.to_vec()),
             Err(e) => {
                 match crate::transport::remote::count_drop(&self.dropped) {
-                    DropLine::Full => eprintln!(
+                    DropLine::Full => crate::say!(
                         "{}: dropped an unauthenticated message on {} ({} bytes): {e}",
                         self.who,
                         channel.name(),
                         bytes.len()
                     ),
-                    DropLine::Count(n) => eprintln!(
+                    DropLine::Count(n) => crate::say!(
                         "{}: dropped {n} unauthenticated or replayed messages so far \
                          (the last on {}: {e})",
                         self.who,
@@ -456,7 +456,7 @@ fn open_worker(
         match zenoh::open(config.clone()).wait() {
             Ok(session) => return ZenohLink::new(session, run_id, key.clone(), false).map(Some),
             Err(e) if began.elapsed() > timeout => {
-                eprintln!("fuzzy-irl-worker: cannot reach the coordinator: {e}");
+                crate::say!("fuzzy-irl-worker: cannot reach the coordinator: {e}");
                 return Ok(None);
             }
             Err(_) => std::thread::sleep(CONNECT_RETRY),
