@@ -80,11 +80,22 @@ pub struct ZenohEndpoint {
 }
 
 /// Checks an endpoint's syntax (`tcp/HOST:PORT`), for the CLI's flags.
+///
+/// Only `tcp/…` is accepted: this build carries Zenoh's TCP transport
+/// alone (Zenoh 1.10.2's TLS link drops links under two-way traffic,
+/// zenoh issue #2557; the README gives a tunnel for confidentiality).
 pub fn check_endpoint(endpoint: &str) -> Result<(), String> {
-    endpoint
+    let parsed = endpoint
         .parse::<zenoh::config::EndPoint>()
-        .map(|_| ())
-        .map_err(|e| format!("expected an endpoint such as tcp/10.0.0.1:7447: {e}"))
+        .map_err(|e| format!("expected an endpoint such as tcp/10.0.0.1:7447: {e}"))?;
+    match parsed.protocol().as_str() {
+        "tcp" => Ok(()),
+        other => Err(format!(
+            "expected a tcp/HOST:PORT endpoint: this build has Zenoh's TCP transport only, \
+             not {other:?} (for confidentiality, carry the TCP in an SSH tunnel or WireGuard: \
+             README, \"Across hosts\")"
+        )),
+    }
 }
 
 /// Checks that Zenoh accepts a configuration file, for the CLI's flags.
@@ -563,4 +574,23 @@ pub fn replay_and_forge(
         std::thread::sleep(Duration::from_millis(5));
     }
     Ok(replayed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::check_endpoint;
+
+    #[test]
+    fn only_tcp_endpoints_are_accepted() {
+        assert!(check_endpoint("tcp/10.0.0.1:7447").is_ok());
+        assert!(check_endpoint("tcp/[::1]:7447").is_ok());
+        for bad in ["tls/10.0.0.1:7447", "udp/10.0.0.1:7447", "nonsense", ""] {
+            assert!(check_endpoint(bad).is_err(), "{bad}");
+        }
+        assert!(
+            check_endpoint("tls/10.0.0.1:7447")
+                .unwrap_err()
+                .contains("tunnel")
+        );
+    }
 }
