@@ -81,8 +81,21 @@ fn run_once(out: &Path, evaluator: &str, workers: u32, transport: &str) -> Figur
         c.args(["--threads", "1", "--transport", transport]);
     }
     let t0 = std::time::Instant::now();
-    let (report, pss_mb) = run_sampling_pss(&mut c, &out.join("learn.json"));
-    let process_s = t0.elapsed().as_secs_f64();
+    let child = c
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("fuzzy-irl runs");
+    let pss_mb = sample_to_success(child, &[]);
+    figures(out, t0.elapsed().as_secs_f64(), pss_mb)
+}
+
+/// A row's figures from the `learn.json` in `out`, with the whole
+/// process's wall time and peak PSS measured outside.
+fn figures(out: &Path, process_s: f64, pss_mb: f64) -> Figures {
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("learn.json")).expect("the report"))
+            .expect("JSON");
     (
         report["wall_s"].as_f64().unwrap_or(f64::NAN),
         report["messaging_s_per_round"].as_f64(),
@@ -114,7 +127,7 @@ fn run_across(hosts: &netns::Hosts, out: &Path, evaluator: &str, workers: u32) -
     args.push(key.display().to_string());
     args.extend(learn_flags(out, evaluator));
     let t0 = std::time::Instant::now();
-    let mut coordinator = netns::Hosts::command(&hosts.a, Path::new(BIN), &args)
+    let coordinator = netns::Hosts::command(&hosts.a, Path::new(BIN), &args)
         .stdout(std::process::Stdio::null())
         .spawn()
         .expect("the coordinator runs");
@@ -147,39 +160,14 @@ fn run_across(hosts: &netns::Hosts, out: &Path, evaluator: &str, workers: u32) -
                 .expect("a worker runs")
         })
         .collect();
-    let mut stderr = coordinator.stderr.take().expect("piped stderr");
-    let drain = std::thread::spawn(move || {
-        use std::io::Read;
-        let mut s = String::new();
-        let _ = stderr.read_to_string(&mut s);
-        s
-    });
-    let mut peak_kb = 0u64;
-    let status = loop {
-        if let Some(status) = coordinator.try_wait().expect("wait") {
-            break status;
-        }
-        peak_kb = peak_kb
-            .max(pss_kb(coordinator.id()) + remote.iter().map(|w| pss_kb(w.id())).sum::<u64>());
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    };
+    let remote_pids: Vec<u32> = remote.iter().map(std::process::Child::id).collect();
+    let pss_mb = sample_to_success(coordinator, &remote_pids);
     let process_s = t0.elapsed().as_secs_f64();
     for w in &mut remote {
         let _ = w.wait();
     }
-    let err = drain.join().unwrap_or_default();
-    assert!(status.success(), "{err}");
-    let report: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("learn.json")).expect("the report"))
-            .expect("JSON");
     let _ = std::fs::remove_file(&key);
-    (
-        report["wall_s"].as_f64().unwrap_or(f64::NAN),
-        report["messaging_s_per_round"].as_f64(),
-        report["rules"].as_u64().unwrap_or(0),
-        process_s,
-        peak_kb as f64 / 1e3,
-    )
+    figures(out, process_s, pss_mb)
 }
 
 /// Proportional set size of process `pid`, kB (0 once it is gone): its
@@ -209,15 +197,12 @@ fn tree_pss_kb(pid: u32) -> u64 {
     pss_kb(pid) + children.into_iter().map(pss_kb).sum::<u64>()
 }
 
-/// Runs `command` to success, sampling the PSS of its process tree every
-/// 20 ms; the JSON report it wrote and the peak PSS, MB.
-fn run_sampling_pss(command: &mut Command, report: &Path) -> (serde_json::Value, f64) {
+/// Waits for `child` (its stderr piped) to exit, sampling every 20 ms the
+/// PSS of its process tree plus that of the processes `others` (workers it
+/// did not start); fails with its stderr unless it succeeded. The peak
+/// PSS, MB.
+fn sample_to_success(mut child: std::process::Child, others: &[u32]) -> f64 {
     use std::io::Read;
-    let mut child = command
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("fuzzy-irl runs");
     let mut stderr = child.stderr.take().expect("piped stderr");
     let drain = std::thread::spawn(move || {
         let mut s = String::new();
@@ -229,13 +214,13 @@ fn run_sampling_pss(command: &mut Command, report: &Path) -> (serde_json::Value,
         if let Some(status) = child.try_wait().expect("wait") {
             break status;
         }
-        peak_kb = peak_kb.max(tree_pss_kb(child.id()));
+        let now = tree_pss_kb(child.id()) + others.iter().map(|&p| pss_kb(p)).sum::<u64>();
+        peak_kb = peak_kb.max(now);
         std::thread::sleep(std::time::Duration::from_millis(20));
     };
     let err = drain.join().unwrap_or_default();
     assert!(status.success(), "{err}");
-    let v = serde_json::from_slice(&std::fs::read(report).expect("the report")).expect("JSON");
-    (v, peak_kb as f64 / 1e3)
+    peak_kb as f64 / 1e3
 }
 
 /// Runs `command` to success and reads the JSON report it wrote.
