@@ -3,8 +3,9 @@
 //! iceoryx2, then over Zenoh on loopback, then over Zenoh across a veth
 //! pair between two network namespaces when run as root: the
 //! coordinator in one, its workers in the other, as on two hosts), with
-//! the `grid` evaluator (a whole run) and the `scan` evaluator (3 rules,
-//! `--max-rules`). Each worker runs one thread (`--threads 1`), so N
+//! the `grid` evaluator (a whole run) and the `scan` evaluator (6 rules,
+//! `--max-rules`, as in issue 11's measurement; a real `scan` run learns
+//! hundreds, so its one-off costs weigh less than here). Each worker runs one thread (`--threads 1`), so N
 //! workers use N cores; the in-process run uses every core. Prints a
 //! table: learning wall time (rounds only, from `learn.json`), speedup
 //! against 1 worker, parallel efficiency, the mean time per round spent in
@@ -19,8 +20,9 @@
 //! and 2 workers of one thread each; wall time from `refine.json`, one run
 //! each (a run is minutes long).
 //!
-//! `cargo bench --bench scaling [-- learn|refine]` (needs the worker:
-//! `cargo build --release --workspace`).
+//! `cargo bench --bench scaling [-- learn|refine] [grid|scan]` (needs the
+//! worker: `cargo build --release --workspace`; `grid` or `scan` keeps the
+//! learn rows of that evaluator only).
 
 use std::path::Path;
 use std::process::Command;
@@ -29,6 +31,9 @@ use std::process::Command;
 mod netns;
 
 const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
+
+/// Rules learned in the `scan` rows (`--max-rules`).
+const SCAN_RULES: u32 = 6;
 
 /// Learning wall time (s), messaging per round (s), rules, whole process
 /// wall time (s: problem, score tables, workers' start and their own
@@ -57,7 +62,7 @@ fn run(
     (runs[1].0, runs[1].1, runs[1].2, process[1], pss)
 }
 
-/// The learn flags of every row: K = 2, `evaluator`, into `out` (3 rules
+/// The learn flags of every row: K = 2, `evaluator`, into `out` (`SCAN_RULES` rules
 /// with `scan`).
 fn learn_flags(out: &Path, evaluator: &str) -> Vec<String> {
     let mut v: Vec<String> = ["--quiet", "--islands", "2", "--evaluator", evaluator]
@@ -66,7 +71,7 @@ fn learn_flags(out: &Path, evaluator: &str) -> Vec<String> {
     v.push("--out".into());
     v.push(out.display().to_string());
     if evaluator == "scan" {
-        v.extend(["--max-rules".to_string(), "3".to_string()]);
+        v.extend(["--max-rules".to_string(), SCAN_RULES.to_string()]);
     }
     v
 }
@@ -293,18 +298,22 @@ fn main() {
         .skip(1)
         .filter(|a| !a.starts_with("--"))
         .collect();
-    let wants = |stage: &str| only.is_empty() || only.iter().any(|a| a == stage);
-    if wants("learn") {
-        learn_rows(&dir);
+    let evaluators: Vec<&str> = ["grid", "scan"]
+        .into_iter()
+        .filter(|e| !only.iter().any(|a| a == "grid" || a == "scan") || only.iter().any(|a| a == e))
+        .collect();
+    let staged = only.iter().any(|a| a == "learn" || a == "refine");
+    if !staged || only.iter().any(|a| a == "learn") {
+        learn_rows(&dir, &evaluators);
     }
-    if wants("refine") {
+    if !staged || only.iter().any(|a| a == "refine") {
         refine_rows(&dir);
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The learn rows of the table.
-fn learn_rows(dir: &Path) {
+fn learn_rows(dir: &Path, evaluators: &[&str]) {
     println!(
         "| evaluator | mode | rules | rounds s | speedup vs 1 worker | efficiency | messaging ms/round | process s | process speedup vs 1 worker | peak PSS MB |"
     );
@@ -317,7 +326,7 @@ fn learn_rows(dir: &Path) {
             None
         }
     };
-    for evaluator in ["grid", "scan"] {
+    for &evaluator in evaluators {
         let mut modes = vec![
             (0u32, "iceoryx2", "in-process"),
             (1, "iceoryx2", "1 worker"),

@@ -126,6 +126,14 @@ fn session_config(coordinator: bool, at: &ZenohEndpoint) -> Result<Config, Remot
     let mode = if coordinator { "router" } else { "client" };
     c.insert_json5("mode", &format!("\"{mode}\""))
         .map_err(zerr)?;
+    // A router's open sleeps `scouting/delay` (500 ms by default) whatever
+    // it scouts; with multicast scouting off it waits for nothing, and it
+    // was a third of a short run's overhead. A file that sets it keeps it.
+    let multicast = c.get_json("scouting/multicast/enabled").ok();
+    let delay_unset = c.get_json("scouting/delay").map_or(true, |v| v == "null");
+    if coordinator && multicast.as_deref() == Some("false") && delay_unset {
+        c.insert_json5("scouting/delay", "0").map_err(zerr)?;
+    }
     if let Some(e) = &at.endpoint {
         check_endpoint(e).map_err(RemoteError::Setup)?;
         let key = if coordinator {
@@ -578,7 +586,36 @@ pub fn replay_and_forge(
 
 #[cfg(test)]
 mod tests {
-    use super::check_endpoint;
+    use super::{ZenohEndpoint, check_endpoint, session_config};
+
+    #[test]
+    fn a_router_without_scouting_does_not_sleep_on_open_unless_told_to() {
+        let delay = |coordinator: bool, file: Option<&str>| {
+            let dir = tempfile::tempdir().unwrap();
+            let config_file = file.map(|text| {
+                let p = dir.path().join("z.json5");
+                std::fs::write(&p, text).unwrap();
+                p
+            });
+            let at = ZenohEndpoint {
+                endpoint: None,
+                config_file,
+            };
+            session_config(coordinator, &at)
+                .unwrap()
+                .get_json("scouting/delay")
+                .unwrap()
+        };
+        assert_eq!(delay(true, None), "0");
+        assert_eq!(delay(false, None), "null");
+        let off = r#"{ scouting: { multicast: { enabled: false } } }"#;
+        assert_eq!(delay(true, Some(off)), "0");
+        let kept = r#"{ scouting: { delay: 300, multicast: { enabled: false } } }"#;
+        assert_eq!(delay(true, Some(kept)), "300");
+        // With multicast scouting on, the delay is Zenoh's to keep.
+        let on = r#"{ scouting: { multicast: { enabled: true } } }"#;
+        assert_eq!(delay(true, Some(on)), "null");
+    }
 
     #[test]
     fn only_tcp_endpoints_are_accepted() {
