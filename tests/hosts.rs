@@ -65,6 +65,12 @@ struct Spread {
 }
 
 fn spread(hosts: &Hosts, dir: &Path, zenoh_config: Option<&Path>) -> Spread {
+    spread_with(hosts, dir, zenoh_config, false)
+}
+
+/// [`spread`], with each worker in a pid namespace of its own when
+/// `own_pids` (both are pid 1, as in two containers).
+fn spread_with(hosts: &Hosts, dir: &Path, zenoh_config: Option<&Path>, own_pids: bool) -> Spread {
     let key = dir.join("run.key");
     let out = dir.join("remote");
     let endpoint = format!("tcp/{}:7447", hosts.a_ip);
@@ -114,11 +120,12 @@ fn spread(hosts: &Hosts, dir: &Path, zenoh_config: Option<&Path>) -> Spread {
     worker_args.extend(common);
     let workers = (0..2)
         .map(|_| {
-            Guard(Some(
+            let mut c = if own_pids {
+                Hosts::command_own_pids(&hosts.b, &worker_bin(), &worker_args)
+            } else {
                 Hosts::command(&hosts.b, &worker_bin(), &worker_args)
-                    .spawn()
-                    .unwrap(),
-            ))
+            };
+            Guard(Some(c.spawn().unwrap()))
         })
         .collect();
     Spread {
@@ -184,6 +191,45 @@ fn a_killed_remote_worker_does_not_change_the_result() {
     assert!(err.contains("is gone"), "the death was not noticed: {err}");
     assert_eq!(std::fs::read(run.out.join("rules.json")).unwrap(), clean);
     drop(victim);
+}
+
+/// Two remote workers with the same process id (each is pid 1 in a pid
+/// namespace of its own, as in two containers): the coordinator tells them
+/// apart by their hello's nonce, which also names each one's liveliness
+/// token. One is SIGKILLed mid-run: only it is gone, the other goes on with
+/// both workers' islands (the coordinator runs none), and the bytes are
+/// the fault-free ones. With tokens named by pid alone, the survivor's
+/// token hid the death (or the death hid the survivor).
+#[test]
+fn workers_with_the_same_pid_are_told_apart() {
+    let Some(hosts) = hosts_or_skip("d") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let clean = in_process(&dir.path().join("clean"));
+    let mut run = spread_with(&hosts, dir.path(), None, true);
+    after_first_checkpoint(&run.out);
+    let victim = run.workers.remove(0);
+    if let Some(c) = &victim.0 {
+        signal("-9", c.id());
+    }
+    let o = run.coord.wait(Duration::from_secs(120));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("worker 0 is pid 1\n"), "{err}");
+    assert!(err.contains("worker 1 is pid 1\n"), "{err}");
+    assert_eq!(err.matches("is gone").count(), 1, "{err}");
+    assert!(!err.contains("now run in the coordinator"), "{err}");
+    assert_eq!(std::fs::read(run.out.join("rules.json")).unwrap(), clean);
+    drop(victim);
+    for w in run.workers {
+        let wo = w.wait(Duration::from_secs(30));
+        assert!(
+            wo.status.success(),
+            "{}",
+            String::from_utf8_lossy(&wo.stderr)
+        );
+    }
 }
 
 /// A remote worker stopped (SIGSTOP) mid-run, with a 1 s lease: its

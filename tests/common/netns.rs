@@ -144,6 +144,18 @@ impl Hosts {
     /// with its own tmpfs on `/dev/shm` and `/tmp/iceoryx2`; the process
     /// keeps the child's pid (every step execs).
     pub fn command(ns: &str, program: &Path, args: &[String]) -> Command {
+        Self::command_in(ns, program, args, false)
+    }
+
+    /// [`Hosts::command`], and also in a pid namespace of its own, as in a
+    /// container: `program` is pid 1 there. The returned command's process
+    /// (`unshare`) is its parent; when it dies, `program` is killed too
+    /// (`--kill-child`), so a guard that kills it by pid ends both.
+    pub fn command_own_pids(ns: &str, program: &Path, args: &[String]) -> Command {
+        Self::command_in(ns, program, args, true)
+    }
+
+    fn command_in(ns: &str, program: &Path, args: &[String], own_pids: bool) -> Command {
         let mut c = Command::new("ip");
         c.args([
             "netns",
@@ -153,8 +165,11 @@ impl Hosts {
             "--mount",
             "--propagation",
             "private",
-        ])
-        .args([
+        ]);
+        if own_pids {
+            c.args(["--pid", "--kill-child"]);
+        }
+        c.args([
             "sh",
             "-c",
             "mount -t tmpfs tmpfs /dev/shm && mkdir -p /tmp/iceoryx2 && \

@@ -8,7 +8,7 @@ use super::channel::{Access, Opened, Services, node, peers};
 use super::cleanup::{Cleanup, alive_node_names, clean_dead_nodes, worker_node_name};
 use super::link::IceoryxLink;
 use crate::transport::messages::Workload;
-use crate::transport::remote::{CoordinatorLink, RemoteError, RemoteTransport};
+use crate::transport::remote::{CoordinatorLink, RemoteError, RemoteTransport, WorkerId};
 
 /// The coordinator's side over iceoryx2.
 pub type IceoryxTransport = RemoteTransport<IceoryxLink>;
@@ -57,16 +57,19 @@ impl CoordinatorLink for IceoryxLink {
             .number_of_subscribers()
     }
 
-    fn workers_alive(&self, pids: &[u32]) -> Vec<bool> {
+    fn workers_alive(&self, workers: &[WorkerId]) -> Vec<bool> {
+        // Shared memory is one host's: every worker is here, its pid its own.
         let alive = alive_node_names();
-        pids.iter()
-            .map(|&pid| alive.contains(&worker_node_name(&self.run_id, pid)))
+        workers
+            .iter()
+            .map(|w| alive.contains(&worker_node_name(&self.run_id, w.pid)))
             .collect()
     }
 
-    fn workers_stopped(&self, pids: &[u32]) -> Vec<bool> {
-        pids.iter()
-            .map(|&pid| crate::transport::supervise::process_stopped(pid))
+    fn workers_stopped(&self, workers: &[WorkerId]) -> Vec<bool> {
+        workers
+            .iter()
+            .map(|w| crate::transport::supervise::process_stopped(w.pid))
             .collect()
     }
 

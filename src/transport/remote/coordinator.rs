@@ -9,7 +9,7 @@
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
-use super::{Channel, CoordinatorLink, RemoteError};
+use super::{Channel, CoordinatorLink, RemoteError, WorkerId};
 use crate::ga::archipelago::IslandResult;
 use crate::refine::decode::RefineGenome;
 use crate::refine::objectives::Objectives;
@@ -39,7 +39,7 @@ pub struct RemoteTransport<L> {
     dead: Vec<bool>,
     /// Since when each worker's process has been seen stopped.
     stopped_since: Vec<Option<Instant>>,
-    pids: Vec<u32>,
+    ids: Vec<WorkerId>,
     tables_file: Option<String>,
 }
 
@@ -70,7 +70,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             messaging_s: 0.0,
             dead: vec![false; workers as usize],
             stopped_since: vec![None; workers as usize],
-            pids: Vec::new(),
+            ids: Vec::new(),
             tables_file: None,
         }
     }
@@ -89,7 +89,10 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// Records the process ids of the workers started for this run (worker
     /// `i` is `pids[i]`), so their deaths can be noticed.
     pub fn set_worker_pids(&mut self, pids: Vec<u32>) {
-        self.pids = pids;
+        self.ids = pids
+            .into_iter()
+            .map(|pid| WorkerId { pid, nonce: None })
+            .collect();
     }
 
     /// Admits `workers` workers started by hand: answers each new
@@ -141,7 +144,14 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             self.link
                 .wait(Channel::Result, Duration::from_millis(100))?;
         }
-        self.pids = pids;
+        self.ids = pids
+            .into_iter()
+            .zip(nonces)
+            .map(|(pid, nonce)| WorkerId {
+                pid,
+                nonce: Some(nonce),
+            })
+            .collect();
         Ok(())
     }
 
@@ -367,8 +377,8 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// Marks workers whose process is no longer alive, or has been stopped
     /// for [`STOPPED_LIMIT`], and dismisses them; true if one newly died.
     fn notice_dead_workers(&mut self) -> bool {
-        let alive = self.link.workers_alive(&self.pids);
-        let stopped = self.link.workers_stopped(&self.pids);
+        let alive = self.link.workers_alive(&self.ids);
+        let stopped = self.link.workers_stopped(&self.ids);
         let now = Instant::now();
         let mut newly = false;
         for w in 0..self.workers {

@@ -191,19 +191,33 @@ pub(crate) fn count_drop(counter: &std::sync::atomic::AtomicU64) -> DropLine {
 /// How many dropped messages a process reports one by one.
 pub const DROPS_REPORTED: u64 = 20;
 
+/// Who a worker is: its process id, and for a worker that joined by hand
+/// the nonce of its hello. Process ids repeat across hosts (and every
+/// worker in its own container may be pid 1), so a backend whose workers
+/// may live on other hosts tells them apart by the nonce.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WorkerId {
+    /// The worker's process id, as it said in its hello (in its own pid
+    /// namespace).
+    pub pid: u32,
+    /// The nonce of its hello; `None` for a worker this coordinator
+    /// started itself (on this host, so its pid is enough).
+    pub nonce: Option<u64>,
+}
+
 /// The coordinator's end: who is there.
 pub trait CoordinatorLink: Link {
     /// Workers listening on the run's coordinator channel now.
     fn connected_workers(&self) -> usize;
 
-    /// Per process id, whether that worker is still alive.
-    fn workers_alive(&self, pids: &[u32]) -> Vec<bool>;
+    /// Per worker, whether it is still alive.
+    fn workers_alive(&self, workers: &[WorkerId]) -> Vec<bool>;
 
-    /// Per process id, whether that worker's process is stopped (SIGSTOP,
-    /// or a debugger) as far as this host can tell; a backend whose
-    /// workers run elsewhere says no (it finds them by their lease).
-    fn workers_stopped(&self, pids: &[u32]) -> Vec<bool> {
-        vec![false; pids.len()]
+    /// Per worker, whether its process is stopped (SIGSTOP, or a
+    /// debugger) as far as this host can tell; a backend whose workers run
+    /// elsewhere says no (it finds them by their lease).
+    fn workers_stopped(&self, workers: &[WorkerId]) -> Vec<bool> {
+        vec![false; workers.len()]
     }
 
     /// Told once a worker was found dead (a backend may clean up after it).
@@ -222,6 +236,14 @@ pub trait CoordinatorLink: Link {
 pub trait WorkerLink: Link {
     /// Whether the run's coordinator process is alive now.
     fn coordinator_alive(&self) -> bool;
+
+    /// The nonce this worker's hello must carry, when the backend already
+    /// published it (Zenoh names the worker's liveliness token with it, so
+    /// the coordinator can watch the very worker it admitted); `None`: the
+    /// join draws a fresh one.
+    fn join_nonce(&self) -> Option<u64> {
+        None
+    }
 }
 
 #[cfg(test)]

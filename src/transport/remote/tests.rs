@@ -131,8 +131,8 @@ impl CoordinatorLink for MemoryLink {
     fn connected_workers(&self) -> usize {
         self.bus.workers
     }
-    fn workers_alive(&self, pids: &[u32]) -> Vec<bool> {
-        vec![true; pids.len()]
+    fn workers_alive(&self, workers: &[WorkerId]) -> Vec<bool> {
+        vec![true; workers.len()]
     }
     fn links_lost(&self) -> u64 {
         self.bus.losses.load(std::sync::atomic::Ordering::SeqCst)

@@ -69,7 +69,7 @@ pub fn join<L: WorkerLink>(
     orphan_timeout: Duration,
 ) -> Result<WorkerExit, RemoteError> {
     let pid = std::process::id();
-    let nonce = join_nonce(pid);
+    let nonce = link.join_nonce().unwrap_or_else(|| join_nonce(pid));
     let began = Instant::now();
     let mut last_hello: Option<Instant> = None;
     crate::fault::stall_if_named("worker-hello", None);
@@ -108,7 +108,7 @@ pub fn join<L: WorkerLink>(
 /// A number that tells this join apart from every other: the process id,
 /// the time and a per-process count (several joins in one process, or the
 /// same process id on two hosts, still differ).
-fn join_nonce(pid: u32) -> u64 {
+pub(crate) fn join_nonce(pid: u32) -> u64 {
     use std::hash::{BuildHasher, Hasher};
     use std::sync::atomic::{AtomicU64, Ordering};
     static JOINS: AtomicU64 = AtomicU64::new(0);

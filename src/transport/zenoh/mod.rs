@@ -12,7 +12,9 @@
 //! - `…/coord`, `…/migrate`, `…/result`: the three channels, one byte
 //!   payload (the bincode message) per sample; every publisher blocks
 //!   rather than drops under congestion, and is express (no batching);
-//! - `…/alive/coordinator`, `…/alive/worker/<pid>`: liveliness tokens.
+//! - `…/alive/coordinator`, `…/alive/worker/<pid>-<nonce>`: liveliness
+//!   tokens (the nonce is the one of the worker's hello: pids repeat
+//!   across hosts).
 //!   A process's token vanishes when its session ends: at once when it is
 //!   killed (its TCP socket closes), at the lease's end when the link is
 //!   cut. That is how each side sees the other die.
@@ -42,7 +44,7 @@ use crate::transport::messages::Workload;
 use crate::transport::remote::DropLine;
 use crate::transport::remote::worker::{WorkerExit, open_and_join, serve};
 use crate::transport::remote::{
-    Channel, CoordinatorLink, Link, RemoteError, RemoteTransport, WorkerLink,
+    Channel, CoordinatorLink, Link, RemoteError, RemoteTransport, WorkerId, WorkerLink,
 };
 
 /// The coordinator's side over Zenoh.
@@ -209,6 +211,14 @@ pub struct ZenohLink {
     /// Workers' liveliness tokens that vanished so far (a session closed,
     /// whether or not it reconnected since).
     worker_links_lost: Arc<std::sync::atomic::AtomicU64>,
+    /// A worker's join nonce, also in its liveliness token's name.
+    nonce: u64,
+}
+
+/// The liveliness token of the worker with process id `pid` whose hello
+/// carries `nonce` (`alive/` suffix): pids alone repeat across hosts.
+fn worker_token(pid: u32, nonce: u64) -> String {
+    format!("worker/{pid}-{nonce:016x}")
 }
 
 impl std::fmt::Debug for ZenohLink {
@@ -274,10 +284,12 @@ impl ZenohLink {
             })
             .wait()
             .map_err(zerr)?;
+        let pid = std::process::id();
+        let nonce = crate::transport::remote::worker::join_nonce(pid);
         let me = if coordinator {
             "coordinator".to_string()
         } else {
-            format!("worker/{}", std::process::id())
+            worker_token(pid, nonce)
         };
         let token = session
             .liveliness()
@@ -295,6 +307,7 @@ impl ZenohLink {
             who: if coordinator { "coordinator" } else { "worker" },
             dropped: 0.into(),
             worker_links_lost,
+            nonce,
         })
     }
 
@@ -389,10 +402,18 @@ impl CoordinatorLink for ZenohLink {
             .load(std::sync::atomic::Ordering::Relaxed)
     }
 
-    fn workers_alive(&self, pids: &[u32]) -> Vec<bool> {
+    fn workers_alive(&self, workers: &[WorkerId]) -> Vec<bool> {
         let alive = self.alive_names();
-        pids.iter()
-            .map(|pid| alive.contains(&format!("worker/{pid}")))
+        workers
+            .iter()
+            .map(|w| match w.nonce {
+                Some(n) => alive.contains(&worker_token(w.pid, n)),
+                // Started by this coordinator, on this host: its pid is its own.
+                None => {
+                    let prefix = format!("worker/{}-", w.pid);
+                    alive.iter().any(|a| a.starts_with(&prefix))
+                }
+            })
             .collect()
     }
 }
@@ -400,6 +421,10 @@ impl CoordinatorLink for ZenohLink {
 impl WorkerLink for ZenohLink {
     fn coordinator_alive(&self) -> bool {
         self.alive_names().contains("coordinator")
+    }
+
+    fn join_nonce(&self) -> Option<u64> {
+        Some(self.nonce)
     }
 }
 
