@@ -108,6 +108,53 @@ fn zenoh_workers_on_loopback_give_the_in_process_bytes() {
     }
 }
 
+/// A Zenoh configuration file alone (no `--listen`) that says where to
+/// listen, in either of Zenoh's forms (a list, or per mode): the
+/// coordinator listens there and the workers it starts connect there
+/// (they do not try to listen on the same port: they listen nowhere), and
+/// the rule base is the in-process one.
+#[cfg(feature = "zenoh")]
+#[test]
+fn a_zenoh_config_file_alone_says_where_to_listen() {
+    let dir = tempfile::tempdir().unwrap();
+    let in_process = learn(&dir.path().join("w0"), 0, "zfile0");
+    for (i, form) in [
+        "[\"tcp/127.0.0.1:PORT\"]",
+        "{ router: [\"tcp/127.0.0.1:PORT\"] }",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port();
+        let file = dir.path().join(format!("z{i}.json5"));
+        std::fs::write(
+            &file,
+            format!(
+                "{{ scouting: {{ multicast: {{ enabled: false }} }}, listen: {{ endpoints: {} }} }}",
+                form.replace("PORT", &port.to_string())
+            ),
+        )
+        .unwrap();
+        let out = dir.path().join(format!("z{i}"));
+        let got = learn_with(
+            &out,
+            2,
+            &format!("zfile{}", i + 1),
+            &[
+                "--transport",
+                "zenoh",
+                "--zenoh-config",
+                file.to_str().unwrap(),
+            ],
+        );
+        assert_eq!(got, in_process, "{form}");
+    }
+}
+
 /// Over Zenoh, a process on the network without the run's key copies
 /// every message it sees and sends it again, as it was (a replay), with a
 /// byte flipped and sealed under its own key (forgeries): each is dropped

@@ -473,8 +473,26 @@ impl Crew {
                     ZenohEndpoint, ZenohTransport, listen_endpoints,
                 };
                 let (listen, connect) = match (&args.listen, &args.zenoh_config) {
-                    // The file says where to listen.
-                    (None, Some(_)) => (None, None),
+                    // The file says where to listen: its first TCP endpoint
+                    // is used as `--listen` would be, so the workers started
+                    // here connect to it; without one, they connect where
+                    // the file says.
+                    (None, Some(file)) => {
+                        match fuzzy_irl::transport::zenoh::file_listen_endpoint(file)
+                            .map_err(|e| usage_msg(format!("--zenoh-config: {e}")))?
+                        {
+                            Some(e) => {
+                                let (l, c) = listen_endpoints(Some(&e)).map_err(|err| {
+                                    usage_msg(format!(
+                                        "--zenoh-config: {}: listen endpoint {e}: {err}",
+                                        file.display()
+                                    ))
+                                })?;
+                                (Some(l), Some(c))
+                            }
+                            None => (None, None),
+                        }
+                    }
                     (given, _) => {
                         let (l, c) = listen_endpoints(given.as_deref())
                             .map_err(|e| usage_msg(format!("--listen: {e}")))?;

@@ -107,8 +107,33 @@ pub fn check_config_file(path: &Path) -> Result<(), String> {
         .map_err(|e| e.to_string())
 }
 
+/// The first `tcp/…` endpoint a Zenoh configuration file tells a router
+/// to listen on (`listen.endpoints`, a list or per mode), if any: a
+/// coordinator given a file but no `--listen` listens there, and the
+/// workers it starts connect there.
+pub fn file_listen_endpoint(path: &Path) -> Result<Option<String>, String> {
+    let c = Config::from_file(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let Ok(text) = c.get_json("listen/endpoints") else {
+        return Ok(None);
+    };
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let list = match &value {
+        serde_json::Value::Object(per_mode) => per_mode.get("router").cloned(),
+        v => Some(v.clone()),
+    };
+    Ok(list
+        .and_then(|l| l.as_array().cloned())
+        .unwrap_or_default()
+        .iter()
+        .filter_map(serde_json::Value::as_str)
+        .find(|e| e.starts_with("tcp/"))
+        .map(str::to_string))
+}
+
 /// The session configuration of a coordinator (`router`, listening) or a
-/// worker (`client`, connecting).
+/// worker (`client`, connecting; it listens nowhere, whatever a shared
+/// file says, so it cannot take its coordinator's port).
 ///
 /// Zenoh's own log goes to stderr when `RUST_LOG` says so (for instance
 /// `RUST_LOG=zenoh=debug`); without it Zenoh logs nothing.
@@ -128,6 +153,9 @@ fn session_config(coordinator: bool, at: &ZenohEndpoint) -> Result<Config, Remot
     let mode = if coordinator { "router" } else { "client" };
     c.insert_json5("mode", &format!("\"{mode}\""))
         .map_err(zerr)?;
+    if !coordinator {
+        c.insert_json5("listen/endpoints", "[]").map_err(zerr)?;
+    }
     // A router's open sleeps `scouting/delay` (500 ms by default) whatever
     // it scouts; with multicast scouting off it waits for nothing, and it
     // was a third of a short run's overhead. A file that sets it keeps it.
