@@ -156,7 +156,16 @@ fn workers_on_another_host_give_the_in_process_bytes() {
     let rx_before = hosts.rx_bytes_b();
     let run = spread(&hosts, dir.path(), None);
     let o = run.coord.wait(Duration::from_secs(180));
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cerr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{cerr}");
+    // The coordinator's line for the user names everything a worker needs.
+    let hint = format!(
+        "start each with `fuzzy-irl-worker --run-id {} --transport zenoh --connect {} --key-file {}`",
+        run.run_id,
+        run.endpoint,
+        dir.path().join("run.key").display()
+    );
+    assert!(cerr.contains(&hint), "{hint}\n{cerr}");
     for w in run.workers {
         let wo = w.wait(Duration::from_secs(30));
         let err = String::from_utf8_lossy(&wo.stderr);

@@ -425,6 +425,16 @@ macro_rules! on_transport {
 #[cfg(feature = "iceoryx2")]
 pub(super) use on_transport;
 
+/// Where a worker started by hand connects to a coordinator listening on
+/// `listen`: the same endpoint, with a wildcard host (`0.0.0.0`, `[::]`)
+/// shown as `HOST` (this machine's address as the workers reach it).
+#[cfg(feature = "zenoh")]
+fn manual_connect_hint(listen: &str) -> String {
+    listen
+        .replacen("tcp/0.0.0.0:", "tcp/HOST:", 1)
+        .replacen("tcp/[::]:", "tcp/HOST:", 1)
+}
+
 #[cfg(feature = "iceoryx2")]
 impl Crew {
     /// Opens the run's transport, starts (or admits) the workers and has
@@ -528,11 +538,21 @@ impl Crew {
                     fuzzy_irl::say!("coordinator: listening on {l}");
                 }
                 let mut extra = vec!["--transport".to_string(), "zenoh".to_string()];
-                if let Some(c) = &connect {
-                    extra.extend(["--connect".to_string(), c.clone()]);
+                match (&connect, &listen) {
+                    // Workers started by hand may be on other hosts: the
+                    // listen address as they reach it (a wildcard host
+                    // becomes `HOST`, for the user to fill in), and the key.
+                    (Some(_), Some(l)) if args.manual => {
+                        extra.extend(["--connect".to_string(), manual_connect_hint(l)]);
+                    }
+                    (Some(c), _) => extra.extend(["--connect".to_string(), c.clone()]),
+                    _ => {}
                 }
                 if let Some(f) = &args.zenoh_config {
                     extra.extend(["--zenoh-config".to_string(), f.display().to_string()]);
+                }
+                if let (true, Some(path)) = (args.manual, &args.key_file) {
+                    extra.extend(["--key-file".to_string(), path.display().to_string()]);
                 }
                 let (t, w) = Self::ready(
                     flags,
@@ -578,10 +598,20 @@ impl Crew {
         let args = &flags.args;
         let run_id = &flags.run_id;
         let workers = if args.manual {
+            let command = extra.iter().map(|a| format!(" {a}")).collect::<String>();
+            let host = if command.contains("tcp/HOST:") {
+                " (HOST: this machine's address as the workers reach it)"
+            } else {
+                ""
+            };
+            let key = if command.contains("--key-file") {
+                "; on another host, give the worker a copy of the key file (mode 0600)"
+            } else {
+                ""
+            };
             fuzzy_irl::say!(
-                "coordinator: run {run_id} waiting for {} worker(s): start each with `fuzzy-irl-worker --run-id {run_id}{}`",
+                "coordinator: run {run_id} waiting for {} worker(s): start each with `fuzzy-irl-worker --run-id {run_id}{command}`{host}{key}",
                 args.workers,
-                extra.iter().map(|a| format!(" {a}")).collect::<String>()
             );
             transport
                 .admit_workers(Duration::from_secs_f64(args.connect_timeout_s()))
@@ -657,6 +687,18 @@ fn start_workers<L: fuzzy_irl::transport::remote::CoordinatorLink>(
 #[cfg(all(test, feature = "iceoryx2"))]
 mod tests {
     use super::WorkerArgs;
+
+    #[cfg(feature = "zenoh")]
+    #[test]
+    fn a_wildcard_listen_host_is_shown_as_host_to_workers_started_by_hand() {
+        use super::manual_connect_hint;
+        assert_eq!(manual_connect_hint("tcp/0.0.0.0:7447"), "tcp/HOST:7447");
+        assert_eq!(manual_connect_hint("tcp/[::]:7447"), "tcp/HOST:7447");
+        assert_eq!(
+            manual_connect_hint("tcp/10.1.2.3:7447"),
+            "tcp/10.1.2.3:7447"
+        );
+    }
 
     /// `coordinator --connect-timeout-s 30` means 30 s, not its 600 s
     /// default (the default was once recognised by its value).
