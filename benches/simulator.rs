@@ -1,14 +1,23 @@
 //! Control steps per second of the simulator on environment (b): sonar ring
 //! (16 sensors × 5 rays), perception and controller, one thread.
 //!
+//! Then the sonar's ray casting alone, along the fuzzy controller's path in
+//! (b): every beam's 5 rays cast one by one against every wall
+//! (`geometry::cast`, the simulator's way before the fan cast) against
+//! `WallArrays::cast_fan` (the same bits, tested in `sim::geometry`), and
+//! their ratio from the medians of 7 alternating timings in this run.
+//!
 //! `cargo bench --bench simulator`; criterion's throughput is in control
-//! steps (elements) per second.
+//! steps (elements) per second, and in beams for the casts.
+
+use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use fuzzy_irl::controller::FuzzyController;
 use fuzzy_irl::fuzzy::Conjunction;
 use fuzzy_irl::output::RulesFile;
 use fuzzy_irl::sim::episode::run_episode;
+use fuzzy_irl::sim::geometry::{Vec2, WallArrays, cast, unit};
 use fuzzy_irl::sim::{Controller, Environment};
 use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, Problem};
 
@@ -49,7 +58,90 @@ fn bench(c: &mut Criterion) {
     run("fuzzy", &|| Box::new(fuzzy.clone()));
     run("baseline", &|| Box::new(baseline.clone()));
     group.finish();
+
+    casts(c, &config, &fuzzy, env, "b");
+    let training = fuzzy_irl::maps::load_suite("training", config.simulator.body_radius_m())
+        .expect("the training suite");
+    if let Some(busiest) = training.iter().max_by_key(|e| e.segments().len()) {
+        casts(c, &config, &fuzzy, busiest, &busiest.name);
+    }
 }
 
 criterion_group!(benches, bench);
 criterion_main!(benches);
+
+/// The sonar's casts along the fuzzy controller's path in `env`: per ray
+/// against every wall, and by fans; their ratio.
+fn casts(
+    c: &mut Criterion,
+    config: &Config,
+    fuzzy: &FuzzyController,
+    env: &Environment,
+    name: &str,
+) {
+    // The fans of every control step along the fuzzy controller's path.
+    let setup = config.batch_setup().run_setup(env);
+    let path = run_episode(setup, &mut fuzzy.clone(), 0, 1).path;
+    let sonar = &config.simulator.sonar;
+    let radius = config.simulator.body_radius_m();
+    let half = sonar.beam_width_deg.to_radians() / 2.0;
+    let n = sonar.rays_per_beam;
+    let mut fans: Vec<(Vec2, Vec<Vec2>)> = Vec::new();
+    for w in path.windows(2) {
+        let heading = (w[1].y - w[0].y).atan2(w[1].x - w[0].x);
+        for k in 0..sonar.count {
+            let axis = heading + sonar.sensor_angle_rad(k);
+            let rays = (0..n)
+                .map(|i| {
+                    let o = if n == 1 {
+                        0.0
+                    } else {
+                        -half + 2.0 * half * i as f64 / (n - 1) as f64
+                    };
+                    unit(axis + o)
+                })
+                .collect();
+            fans.push((w[0] + unit(axis) * radius, rays));
+        }
+    }
+    let walls = env.segments();
+    let arrays = WallArrays::new(&walls);
+    let range = sonar.max_range_m;
+    let per_ray = || {
+        fans.iter()
+            .filter_map(|(o, rays)| {
+                rays.iter()
+                    .filter_map(|d| cast(&walls, o, d, range))
+                    .min_by(f64::total_cmp)
+            })
+            .sum::<f64>()
+    };
+    let fan = || {
+        fans.iter()
+            .filter_map(|(o, rays)| arrays.cast_fan(o, rays, range))
+            .sum::<f64>()
+    };
+    assert_eq!(per_ray().to_bits(), fan().to_bits(), "the same readings");
+    let mut group = c.benchmark_group(format!("sonar_casts_{name}"));
+    group.throughput(Throughput::Elements(fans.len() as u64));
+    group.bench_function("per_ray_every_wall", |b| b.iter(|| black_box(per_ray())));
+    group.bench_function("fan_cast", |b| b.iter(|| black_box(fan())));
+    group.finish();
+    let time = |f: &dyn Fn() -> f64| {
+        let t = std::time::Instant::now();
+        black_box(f());
+        t.elapsed().as_secs_f64()
+    };
+    let (mut slow, mut fast): (Vec<f64>, Vec<f64>) =
+        (0..7).map(|_| (time(&per_ray), time(&fan))).unzip();
+    slow.sort_by(f64::total_cmp);
+    fast.sort_by(f64::total_cmp);
+    println!(
+        "sonar casts on {name}, {} beams of {n} rays against {} walls: per ray {:.2} ms, fan {:.2} ms: the fan cast is {:.2}x faster",
+        fans.len(),
+        walls.len(),
+        slow[3] * 1e3,
+        fast[3] * 1e3,
+        slow[3] / fast[3]
+    );
+}

@@ -4,7 +4,7 @@ use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
-use crate::sim::geometry::{Segment, Vec2};
+use crate::sim::geometry::{Segment, Vec2, WallArrays};
 use crate::sim::perception::Perceiver;
 use crate::sim::robot::RobotState;
 use crate::sim::sonar::SonarRing;
@@ -95,6 +95,7 @@ pub fn run_episode(
     let sim = setup.sim;
     let radius = sim.body_radius_m();
     let walls = setup.env.segments();
+    let arrays = WallArrays::new(&walls);
     let ring = SonarRing::new(&sim.sonar, radius);
     let perceiver = Perceiver::new(&sim.perception, &sim.sonar, radius);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
@@ -114,7 +115,7 @@ pub fn run_episode(
     let stall_steps = setup.stall_s.map(|s| (s / dt).ceil() as usize);
     let (mut anchor, mut anchor_step) = (start, 0usize);
     while steps < max_steps {
-        ring.read(&walls, &robot, &mut rng, &mut readings);
+        ring.read_arrays(&arrays, &robot, &mut rng, &mut readings);
         let p = perceiver.perceive(&readings, robot.velocity_m_s);
         let cmd = controller.command(&p);
         no_rule += usize::from(cmd.fallback);

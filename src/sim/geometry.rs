@@ -60,6 +60,107 @@ pub fn cast(walls: &[Segment], origin: &Vec2, dir: &Vec2, max_range: f64) -> Opt
         .min_by(f64::total_cmp)
 }
 
+/// Walls laid out for casting a fan of rays from one origin: per segment
+/// its first end `a` and its direction `b − a`, each coordinate in an array
+/// of its own (the sonar's inner loop, about two thirds of a simulation's
+/// time with one cast per ray and segment).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct WallArrays {
+    ax: Vec<f64>,
+    ay: Vec<f64>,
+    ex: Vec<f64>,
+    ey: Vec<f64>,
+}
+
+/// How far (m, times a ray's length: rays are unit vectors) a segment's
+/// ends must lie outside a fan's wedge for [`WallArrays::cast_fan`] to skip
+/// it: far above the rounding of the per-ray computation (about 1e-15 m
+/// for coordinates of metres), so a skipped segment is one that every
+/// ray's own computation misses too.
+const WEDGE_MARGIN: f64 = 1e-9;
+
+/// `a × b`, the z of the cross product.
+fn cross(a: &Vec2, b: &Vec2) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+impl WallArrays {
+    /// The layout of `walls`.
+    pub fn new(walls: &[Segment]) -> Self {
+        let mut w = Self::default();
+        for s in walls {
+            let e = s.b - s.a;
+            w.ax.push(s.a.x);
+            w.ay.push(s.a.y);
+            w.ex.push(e.x);
+            w.ey.push(e.y);
+        }
+        w
+    }
+
+    /// The nearest hit within `max_range` of the rays `origin + t·d` for
+    /// the unit vectors `d` in `dirs`: the least (in `f64::total_cmp`'s
+    /// order) of [`cast`] over the rays, bit for bit.
+    ///
+    /// Each ray and segment that is tried is computed with the same
+    /// operations as [`Segment::ray_hit`], and `a − origin` and the
+    /// numerator of `t` once per segment for the whole fan. When `dirs` go
+    /// counterclockwise and span less than a half turn (a sonar cone), a
+    /// segment whose two ends lie beyond [`WEDGE_MARGIN`] on the outer side
+    /// of the fan's first or last ray, or behind the fan, cannot be hit by
+    /// any of its rays and is skipped: most of a room's walls, for a 25°
+    /// cone.
+    pub fn cast_fan(&self, origin: &Vec2, dirs: &[Vec2], max_range: f64) -> Option<f64> {
+        let (Some(first), Some(last)) = (dirs.first(), dirs.last()) else {
+            return None;
+        };
+        // The wedge from `first` counterclockwise to `last`, if the rays
+        // make one (each ray inside it, less than a half turn wide).
+        let wedge = cross(first, last) >= 0.0
+            && (first.dot(last) > 0.0 || dirs.len() == 1)
+            && dirs
+                .iter()
+                .all(|d| cross(first, d) >= 0.0 && cross(d, last) >= 0.0);
+        let middle = first + last;
+        let mut best: Option<f64> = None;
+        for i in 0..self.ax.len() {
+            let (ex, ey) = (self.ex[i], self.ey[i]);
+            let wx = self.ax[i] - origin.x;
+            let wy = self.ay[i] - origin.y;
+            if wedge {
+                let wa = Vec2::new(wx, wy);
+                let wb = Vec2::new(wx + ex, wy + ey);
+                // Non-short-circuit `&` and `|`: one well-predicted branch.
+                let right_of_first =
+                    (cross(first, &wa) < -WEDGE_MARGIN) & (cross(first, &wb) < -WEDGE_MARGIN);
+                let left_of_last =
+                    (cross(last, &wa) > WEDGE_MARGIN) & (cross(last, &wb) > WEDGE_MARGIN);
+                let behind = (middle.dot(&wa) < -WEDGE_MARGIN) & (middle.dot(&wb) < -WEDGE_MARGIN);
+                if right_of_first | left_of_last | behind {
+                    continue;
+                }
+            }
+            let t_num = wx * ey - wy * ex;
+            for d in dirs {
+                let denom = d.x * ey - d.y * ex;
+                if denom.abs() < 1e-12 {
+                    continue;
+                }
+                let t = t_num / denom;
+                let u = (wx * d.y - wy * d.x) / denom;
+                if t >= 0.0
+                    && (0.0..=1.0).contains(&u)
+                    && t <= max_range
+                    && best.is_none_or(|b| t.total_cmp(&b).is_lt())
+                {
+                    best = Some(t);
+                }
+            }
+        }
+        best
+    }
+}
+
 /// The unit vector at `angle_rad` from +x.
 pub fn unit(angle_rad: f64) -> Vec2 {
     Vec2::new(angle_rad.cos(), angle_rad.sin())
@@ -97,6 +198,69 @@ mod tests {
         let o = Vec2::zeros();
         assert_eq!(cast(&walls, &o, &unit(0.0), 6.5), Some(1.5));
         assert_eq!(cast(&walls, &o, &unit(0.0), 1.0), None);
+    }
+
+    /// The fan cast is the per-ray cast, bit for bit, on random walls and
+    /// rays (hits, misses, rays from the segments' own lines, and ranges
+    /// that cut hits off).
+    #[test]
+    fn a_fan_cast_is_the_least_of_the_per_ray_casts_bit_for_bit() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+        let (mut hits, mut misses) = (0, 0);
+        for case in 0..5000 {
+            let n = rng.random_range(0..40);
+            let mut walls: Vec<Segment> = (0..n)
+                .map(|_| {
+                    seg(
+                        rng.random_range(-5.0..5.0),
+                        rng.random_range(-5.0..5.0),
+                        rng.random_range(-5.0..5.0),
+                        rng.random_range(-5.0..5.0),
+                    )
+                })
+                .collect();
+            let origin = Vec2::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0));
+            if case % 10 == 0 && n > 0 {
+                // The origin on a wall's line, and a wall through it.
+                walls.push(seg(origin.x - 1.0, origin.y, origin.x + 1.0, origin.y));
+            }
+            let rays = rng.random_range(1..8);
+            let base: f64 = rng.random_range(-4.0..4.0);
+            let dirs: Vec<Vec2> = (0..rays)
+                .map(|k| unit(base + 0.05 * k as f64 + if case % 7 == 0 { 0.0 } else { 1e-3 }))
+                .collect();
+            if case % 5 == 0 {
+                // Walls that end on the fan's edge rays, or just beside them.
+                for (d, k) in [(dirs[0], 1.0), (dirs[rays - 1], -1.0)] {
+                    let r: f64 = rng.random_range(0.5..4.0);
+                    let tip = origin + d * r;
+                    let side = Vec2::new(-d.y, d.x) * k;
+                    let nudge = [0.0, 1e-12, -1e-12, 1e-8][case % 4];
+                    let end = tip + side * nudge;
+                    let out = end - side * rng.random_range(0.1..2.0);
+                    walls.push(Segment { a: end, b: out });
+                    walls.push(Segment { a: out, b: end });
+                }
+            }
+            let range = if case % 3 == 0 { 1.5 } else { 6.5 };
+            let per_ray = dirs
+                .iter()
+                .filter_map(|d| cast(&walls, &origin, d, range))
+                .min_by(f64::total_cmp);
+            let fan = WallArrays::new(&walls).cast_fan(&origin, &dirs, range);
+            assert_eq!(
+                per_ray.map(f64::to_bits),
+                fan.map(f64::to_bits),
+                "case {case}"
+            );
+            if fan.is_some() {
+                hits += 1;
+            } else {
+                misses += 1;
+            }
+        }
+        assert!(hits > 500 && misses > 100, "{hits} hits, {misses} misses");
     }
 
     #[test]

@@ -6,8 +6,11 @@ use rand::Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
-use crate::sim::geometry::{Segment, Vec2, cast, unit};
+use crate::sim::geometry::{Segment, Vec2, WallArrays, unit};
 use crate::sim::robot::RobotState;
+
+/// Most rays per beam (`rays_per_beam`).
+pub const MAX_RAYS: usize = 64;
 
 /// Sonar ring parameters (defaults: a Nomad 200's 16 Polaroid sensors).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -74,10 +77,10 @@ impl SonarConfig {
                 format!("a width in [0, 180), got {}", self.beam_width_deg),
             ));
         }
-        if self.rays_per_beam < 1 || self.rays_per_beam > 64 {
+        if self.rays_per_beam < 1 || self.rays_per_beam > MAX_RAYS {
             return Err((
                 "rays_per_beam",
-                format!("1 to 64 rays, got {}", self.rays_per_beam),
+                format!("1 to {MAX_RAYS} rays, got {}", self.rays_per_beam),
             ));
         }
         if !(self.noise_sd_m >= 0.0 && self.noise_sd_m.is_finite()) {
@@ -156,17 +159,31 @@ impl SonarRing {
         rng: &mut R,
         out: &mut Vec<Option<f64>>,
     ) {
+        self.read_arrays(&WallArrays::new(walls), robot, rng, out);
+    }
+
+    /// [`SonarRing::read`] on walls already laid out for casting (a run
+    /// lays them out once).
+    pub fn read_arrays<R: Rng + ?Sized>(
+        &self,
+        walls: &WallArrays,
+        robot: &RobotState,
+        rng: &mut R,
+        out: &mut Vec<Option<f64>>,
+    ) {
         out.clear();
         let c = &self.config;
         // The robot-frame directions turned by the heading: one sine and
         // cosine per reading instead of one per ray.
         let (sin, cos) = robot.heading_rad.sin_cos();
+        let mut dirs = [Vec2::zeros(); MAX_RAYS];
         for (axis, rays) in &self.beams {
             let origin = robot.position + turned(axis, cos, sin) * self.body_radius_m;
-            let nearest = rays
-                .iter()
-                .filter_map(|d| cast(walls, &origin, &turned(d, cos, sin), c.max_range_m))
-                .min_by(f64::total_cmp);
+            let n = rays.len().min(MAX_RAYS);
+            for (slot, d) in dirs.iter_mut().zip(rays) {
+                *slot = turned(d, cos, sin);
+            }
+            let nearest = walls.cast_fan(&origin, &dirs[..n], c.max_range_m);
             let reading = nearest.and_then(|r| {
                 let noisy = r + self.noise.map_or(0.0, |n| n.sample(rng));
                 (noisy <= c.max_range_m).then(|| noisy.max(c.min_range_m))
