@@ -469,7 +469,10 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         let mut last_check = Instant::now();
         let mut losses = self.link.links_lost();
         loop {
-            self.hand_out(&mut batch, genomes, batch_id, workload)?;
+            // Answers first, then the next shares: a worker that just
+            // answered gets its next share now, not after the next wait
+            // (which, with no other message coming, ran out its 100 ms:
+            // a worker of one thread idled about as long as it drove).
             for m in self
                 .link
                 .drain::<WorkerMsg>(Channel::Result, "coordinator")?
@@ -483,6 +486,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             if batch.out.iter().all(Option::is_some) {
                 break;
             }
+            self.hand_out(&mut batch, genomes, batch_id, workload)?;
             if last_check.elapsed() >= Duration::from_millis(200) {
                 last_check = Instant::now();
                 let died = self.notice_dead_workers();

@@ -37,6 +37,12 @@ struct Bus {
     migrants: std::sync::atomic::AtomicUsize,
     /// Links lost so far (see [`CoordinatorLink::links_lost`]).
     losses: std::sync::atomic::AtomicU64,
+    /// The coordinator's waits for results that ran out their timeout
+    /// (nothing came).
+    coordinator_timeouts: std::sync::atomic::AtomicUsize,
+    /// Messages the coordinator sent on its channel (the prepare, every
+    /// rule-base share, the stop).
+    coord_sends: std::sync::atomic::AtomicUsize,
 }
 
 #[derive(Debug, Clone)]
@@ -56,6 +62,11 @@ impl Link for MemoryLink {
             Channel::Coord | Channel::Migrate => (1..=self.bus.workers).collect(),
             Channel::Result => vec![0],
         };
+        if self.me == 0 && channel == Channel::Coord {
+            self.bus
+                .coord_sends
+                .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        }
         if channel == Channel::Migrate
             && self
                 .bus
@@ -115,7 +126,7 @@ impl Link for MemoryLink {
 
     fn wait(&self, channel: Channel, timeout: Duration) -> Result<(), RemoteError> {
         let q = self.bus.queues.lock().unwrap();
-        let _ = self
+        let (_queues, waited) = self
             .bus
             .arrived
             .wait_timeout_while(q, timeout, |q| {
@@ -123,6 +134,11 @@ impl Link for MemoryLink {
                     .is_none_or(VecDeque::is_empty)
             })
             .unwrap();
+        if self.me == 0 && channel == Channel::Result && waited.timed_out() {
+            self.bus
+                .coordinator_timeouts
+                .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        }
         Ok(())
     }
 }
@@ -460,6 +476,46 @@ fn refine_workers_over_bytes_alone_give_the_in_process_state() {
             assert_eq!(w.join().unwrap().unwrap(), WorkerExit::Stopped);
         }
     });
+}
+
+/// A worker that answers gets its next share at once: the coordinator
+/// takes the answers before it hands out shares, so it never waits out its
+/// timeout with an idle worker. Before, it handed out, then took the
+/// answer, then waited the full 100 ms for a message that could not come:
+/// every share but the first cost a timed-out wait, and one worker of one
+/// thread idled about as long as it drove. (A rule base here drives in
+/// milliseconds, so a wait that times out is one that had nothing to wait
+/// for; the bound leaves room for a loaded machine.)
+#[test]
+fn a_worker_gets_its_next_share_without_a_timed_out_wait() {
+    use crate::refine::RefineState;
+    use std::sync::atomic::Ordering;
+    let job = small_refine_job();
+    let refiner = job.refiner("test").unwrap();
+    let bus = bus(1);
+    let secret = 0xbeef;
+    std::thread::scope(|s| {
+        let _stop = StopOnDrop(endpoint(&bus, 0));
+        let l = endpoint(&bus, 1);
+        let w = s.spawn(move || worker::serve(&l, 0, secret, Duration::from_secs(30)));
+        let workload = Workload::Refine(Box::new(job.clone()));
+        let mut transport = RemoteTransport::new(endpoint(&bus, 0), 1, workload, secret);
+        transport.prepare_workers(Duration::from_secs(60)).unwrap();
+        let mut state: RefineState = refiner.init(&mut transport).unwrap();
+        while !refiner.done(&state) {
+            refiner.step(&mut state, &mut transport).unwrap();
+        }
+        transport.stop().unwrap();
+        assert_eq!(w.join().unwrap().unwrap(), WorkerExit::Stopped);
+    });
+    // All but the prepare and the stop are shares.
+    let shares = bus.coord_sends.load(Ordering::SeqCst).saturating_sub(2);
+    let timeouts = bus.coordinator_timeouts.load(Ordering::SeqCst);
+    assert!(shares >= 10, "{shares} shares");
+    assert!(
+        2 * timeouts < shares,
+        "{timeouts} timed-out waits for {shares} shares"
+    );
 }
 
 /// A worker drops rule bases that are not for it: a wrong secret, another
