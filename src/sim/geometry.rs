@@ -70,13 +70,18 @@ pub struct WallArrays {
     ay: Vec<f64>,
     ex: Vec<f64>,
     ey: Vec<f64>,
+    /// The largest coordinate magnitude of any wall end (at least 1 m).
+    extent_m: f64,
 }
 
-/// How far (m, times a ray's length: rays are unit vectors) a segment's
-/// ends must lie outside a fan's wedge for [`WallArrays::cast_fan`] to skip
-/// it: far above the rounding of the per-ray computation (about 1e-15 m
-/// for coordinates of metres), so a skipped segment is one that every
-/// ray's own computation misses too.
+/// How far (m, times a ray's length: rays are unit vectors), per square
+/// metre of the scene's extent `L` (its largest coordinate, at least 1 m),
+/// a segment's ends must lie outside a fan's wedge for
+/// [`WallArrays::cast_fan`] to skip it. The per-ray computation's cross
+/// products carry rounding errors of about `2.2e-16·L²`, which place a
+/// computed hit at most about that far (perpendicular to the ray) from a
+/// true one; a margin of `1e-9·L²` is millions of times that, so a skipped
+/// segment is one that every ray's own computation misses too.
 const WEDGE_MARGIN: f64 = 1e-9;
 
 /// `a × b`, the z of the cross product.
@@ -95,6 +100,11 @@ impl WallArrays {
             w.ex.push(e.x);
             w.ey.push(e.y);
         }
+        w.extent_m = walls
+            .iter()
+            .flat_map(|s| [s.a.x, s.a.y, s.b.x, s.b.y])
+            .map(f64::abs)
+            .fold(1.0, f64::max);
         w
     }
 
@@ -106,10 +116,10 @@ impl WallArrays {
     /// operations as [`Segment::ray_hit`], and `a − origin` and the
     /// numerator of `t` once per segment for the whole fan. When `dirs` go
     /// counterclockwise and span less than a half turn (a sonar cone), a
-    /// segment whose two ends lie beyond [`WEDGE_MARGIN`] on the outer side
-    /// of the fan's first or last ray, or behind the fan, cannot be hit by
-    /// any of its rays and is skipped: most of a room's walls, for a 25°
-    /// cone.
+    /// segment whose two ends lie beyond the margin (see [`WEDGE_MARGIN`])
+    /// on the outer side of the fan's first or last ray, or behind the fan,
+    /// cannot be hit by any of its rays and is skipped: most of a room's
+    /// walls, for a 25° cone.
     pub fn cast_fan(&self, origin: &Vec2, dirs: &[Vec2], max_range: f64) -> Option<f64> {
         let (Some(first), Some(last)) = (dirs.first(), dirs.last()) else {
             return None;
@@ -122,6 +132,14 @@ impl WallArrays {
                 .iter()
                 .all(|d| cross(first, d) >= 0.0 && cross(d, last) >= 0.0);
         let middle = first + last;
+        let extent = self
+            .extent_m
+            .max(1.0)
+            .max(origin.x.abs())
+            .max(origin.y.abs());
+        let margin = WEDGE_MARGIN * extent * extent;
+        // Not finite (a scene beyond 1e154 m): no skipping.
+        let wedge = wedge && margin.is_finite();
         let mut best: Option<f64> = None;
         for i in 0..self.ax.len() {
             let (ex, ey) = (self.ex[i], self.ey[i]);
@@ -131,11 +149,9 @@ impl WallArrays {
                 let wa = Vec2::new(wx, wy);
                 let wb = Vec2::new(wx + ex, wy + ey);
                 // Non-short-circuit `&` and `|`: one well-predicted branch.
-                let right_of_first =
-                    (cross(first, &wa) < -WEDGE_MARGIN) & (cross(first, &wb) < -WEDGE_MARGIN);
-                let left_of_last =
-                    (cross(last, &wa) > WEDGE_MARGIN) & (cross(last, &wb) > WEDGE_MARGIN);
-                let behind = (middle.dot(&wa) < -WEDGE_MARGIN) & (middle.dot(&wb) < -WEDGE_MARGIN);
+                let right_of_first = (cross(first, &wa) < -margin) & (cross(first, &wb) < -margin);
+                let left_of_last = (cross(last, &wa) > margin) & (cross(last, &wb) > margin);
+                let behind = (middle.dot(&wa) < -margin) & (middle.dot(&wb) < -margin);
                 if right_of_first | left_of_last | behind {
                     continue;
                 }
@@ -244,6 +260,20 @@ mod tests {
                 }
             }
             let range = if case % 3 == 0 { 1.5 } else { 6.5 };
+            // A scene kilometres wide, seen from far from the origin.
+            let (walls, origin, range) = if case % 11 == 0 {
+                let shift = Vec2::new(2500.0, -1800.0);
+                let far: Vec<Segment> = walls
+                    .iter()
+                    .map(|w| Segment {
+                        a: w.a * 300.0 + shift,
+                        b: w.b * 300.0 + shift,
+                    })
+                    .collect();
+                (far, origin * 300.0 + shift, range * 300.0)
+            } else {
+                (walls, origin, range)
+            };
             let per_ray = dirs
                 .iter()
                 .filter_map(|d| cast(&walls, &origin, d, range))
