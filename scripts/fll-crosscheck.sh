@@ -20,7 +20,10 @@ echo "fll-crosscheck: installing pyfuzzylite 8 in $work/venv"
 "$work/venv/bin/pip" install --quiet --disable-pip-version-check "pyfuzzylite==8.*"
 
 cargo build --release --quiet --manifest-path "$root/Cargo.toml" --bin fuzzy-irl
-bin="$root/target/release/fuzzy-irl"
+# Where cargo put it: CARGO_TARGET_DIR (relative to here) if set.
+target_dir=${CARGO_TARGET_DIR:-$root/target}
+case $target_dir in /*) ;; *) target_dir="$PWD/$target_dir" ;; esac
+bin="$target_dir/release/fuzzy-irl"
 rule_bases=${RULES:-}
 if [ -z "$rule_bases" ]; then
   # A complete rule base, and the first 30 rules of one (inputs where no
