@@ -178,6 +178,27 @@ fn workers_on_another_host_give_the_in_process_bytes() {
     assert!(crossed > 10_000, "only {crossed} bytes crossed the link");
 }
 
+/// A run spread over the hosts (each worker in a pid namespace of its own
+/// when `own_pids`) with one remote worker SIGKILLed after the first
+/// checkpoint; checks that the coordinator succeeds with the fault-free
+/// bytes, and gives its stderr and the surviving workers.
+fn kill_one_remote_worker(hosts: &Hosts, own_pids: bool) -> (String, Vec<Guard>) {
+    let dir = tempfile::tempdir().unwrap();
+    let clean = in_process(&dir.path().join("clean"));
+    let mut run = spread_with(hosts, dir.path(), None, own_pids);
+    after_first_checkpoint(&run.out);
+    let victim = run.workers.remove(0);
+    if let Some(c) = &victim.0 {
+        signal("-9", c.id());
+    }
+    let o = run.coord.wait(Duration::from_secs(120));
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{err}");
+    assert_eq!(std::fs::read(run.out.join("rules.json")).unwrap(), clean);
+    drop(victim);
+    (err, run.workers)
+}
+
 /// A remote worker SIGKILLed mid-run: its session's liveliness token
 /// vanishes (its TCP socket closes), the coordinator moves its islands to
 /// the other worker, and the bytes are the fault-free ones.
@@ -186,20 +207,8 @@ fn a_killed_remote_worker_does_not_change_the_result() {
     let Some(hosts) = hosts_or_skip("k") else {
         return;
     };
-    let dir = tempfile::tempdir().unwrap();
-    let clean = in_process(&dir.path().join("clean"));
-    let mut run = spread(&hosts, dir.path(), None);
-    after_first_checkpoint(&run.out);
-    let victim = run.workers.remove(0);
-    if let Some(c) = &victim.0 {
-        signal("-9", c.id());
-    }
-    let o = run.coord.wait(Duration::from_secs(120));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
+    let (err, _survivors) = kill_one_remote_worker(&hosts, false);
     assert!(err.contains("is gone"), "the death was not noticed: {err}");
-    assert_eq!(std::fs::read(run.out.join("rules.json")).unwrap(), clean);
-    drop(victim);
 }
 
 /// Two remote workers with the same process id (each is pid 1 in a pid
@@ -214,24 +223,12 @@ fn workers_with_the_same_pid_are_told_apart() {
     let Some(hosts) = hosts_or_skip("d") else {
         return;
     };
-    let dir = tempfile::tempdir().unwrap();
-    let clean = in_process(&dir.path().join("clean"));
-    let mut run = spread_with(&hosts, dir.path(), None, true);
-    after_first_checkpoint(&run.out);
-    let victim = run.workers.remove(0);
-    if let Some(c) = &victim.0 {
-        signal("-9", c.id());
-    }
-    let o = run.coord.wait(Duration::from_secs(120));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
+    let (err, survivors) = kill_one_remote_worker(&hosts, true);
     assert!(err.contains("worker 0 is pid 1\n"), "{err}");
     assert!(err.contains("worker 1 is pid 1\n"), "{err}");
     assert_eq!(err.matches("is gone").count(), 1, "{err}");
     assert!(!err.contains("now run in the coordinator"), "{err}");
-    assert_eq!(std::fs::read(run.out.join("rules.json")).unwrap(), clean);
-    drop(victim);
-    for w in run.workers {
+    for w in survivors {
         let wo = w.wait(Duration::from_secs(30));
         assert!(
             wo.status.success(),
