@@ -482,6 +482,13 @@ impl Crew {
                 use fuzzy_irl::transport::zenoh::{
                     ZenohEndpoint, ZenohTransport, listen_endpoints,
                 };
+                // Where to listen and where local workers connect; `what`
+                // names the source in errors.
+                let endpoints = |given: Option<&str>, what: &str| {
+                    listen_endpoints(given)
+                        .map(|(l, c)| (Some(l), Some(c)))
+                        .map_err(|e| usage_msg(format!("{what}: {e}")))
+                };
                 let (listen, connect) = match (&args.listen, &args.zenoh_config) {
                     // The file says where to listen: its first TCP endpoint
                     // is used as `--listen` would be, so the workers started
@@ -491,23 +498,14 @@ impl Crew {
                         match fuzzy_irl::transport::zenoh::file_listen_endpoint(file)
                             .map_err(|e| usage_msg(format!("--zenoh-config: {e}")))?
                         {
-                            Some(e) => {
-                                let (l, c) = listen_endpoints(Some(&e)).map_err(|err| {
-                                    usage_msg(format!(
-                                        "--zenoh-config: {}: listen endpoint {e}: {err}",
-                                        file.display()
-                                    ))
-                                })?;
-                                (Some(l), Some(c))
-                            }
+                            Some(e) => endpoints(
+                                Some(&e),
+                                &format!("--zenoh-config: {}: listen endpoint {e}", file.display()),
+                            )?,
                             None => (None, None),
                         }
                     }
-                    (given, _) => {
-                        let (l, c) = listen_endpoints(given.as_deref())
-                            .map_err(|e| usage_msg(format!("--listen: {e}")))?;
-                        (Some(l), Some(c))
-                    }
+                    (given, _) => endpoints(given.as_deref(), "--listen")?,
                 };
                 let at = ZenohEndpoint {
                     endpoint: listen.clone(),
