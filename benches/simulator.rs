@@ -44,7 +44,8 @@ fn bench(c: &mut Criterion) {
     let config = Config::embedded_default().expect("config");
     let envs = Environment::shipped(config.simulator.body_radius_m()).expect("environments");
     let env = &envs[1];
-    let setup = config.batch_setup().run_setup(env);
+    let route = fuzzy_irl::maps::route_of(env, &config.simulator).expect("(b) has a route");
+    let setup = config.batch_setup().run_setup(env, Some(&route));
     let fuzzy = learned(&config);
     let baseline = config.baseline();
     let mut group = c.benchmark_group("simulator_env_b");
@@ -80,7 +81,7 @@ fn casts(
     name: &str,
 ) {
     // The fans of every control step along the fuzzy controller's path.
-    let setup = config.batch_setup().run_setup(env);
+    let setup = config.batch_setup().run_setup(env, None);
     let path = run_episode(setup, &mut fuzzy.clone(), 0, 1).path;
     let sonar = &config.simulator.sonar;
     let radius = config.simulator.body_radius_m();

@@ -58,8 +58,9 @@ pub fn study_toml(data: &[u8]) {
     toml_round_trip(data, StudySpec::from_toml_str);
 }
 
-/// A map that parses is valid, reads back through TOML, and the robot can
-/// be driven in it (the baseline, for at most 5 simulated seconds).
+/// A map that parses is valid, reads back through TOML, has a route or a
+/// reason why not (never a panic), and the robot can be driven in it (the
+/// baseline, for at most 5 simulated seconds, judged against the route).
 pub fn environment_toml(data: &[u8]) {
     let Some(mut env) =
         toml_round_trip(data, |t, f| Environment::from_toml_str(t, f, BODY_RADIUS_M))
@@ -69,7 +70,9 @@ pub fn environment_toml(data: &[u8]) {
     let config = Config::embedded_default().expect("the embedded config is valid");
     env.max_time_s = env.max_time_s.min(5.0);
     let mut baseline = config.baseline();
-    let ep = run_episode(config.batch_setup().run_setup(&env), &mut baseline, 0, 1);
+    let route = fuzzy_irl::maps::route_of(&env, &config.simulator).ok();
+    let setup = config.batch_setup().run_setup(&env, route.as_ref());
+    let ep = run_episode(setup, &mut baseline, 0, 1);
     assert!(
         ep.metrics.time_s <= 5.0 + 1.0,
         "a run outlived its time limit"

@@ -111,6 +111,28 @@ fn usage_msg(msg: String) -> Failure {
     usage(anyhow::anyhow!(msg))
 }
 
+/// Each environment's route ([`fuzzy_irl::sim::route`]), against which
+/// its runs are judged; for one the solvability check cannot follow round,
+/// says why on stderr and gives none (its runs complete on coming back
+/// near their start, whichever way they went).
+fn routes(
+    envs: &[fuzzy_irl::sim::Environment],
+    sim: &fuzzy_irl::sim::SimulatorConfig,
+) -> Vec<Option<fuzzy_irl::sim::route::Route>> {
+    envs.iter()
+        .map(|env| match fuzzy_irl::maps::route_of(env, sim) {
+            Ok(r) => Some(r),
+            Err(e) => {
+                fuzzy_irl::say!(
+                    "{}: no route round its wall ({e}); a run completes on coming back near the start, whichever way it went",
+                    env.name
+                );
+                None
+            }
+        })
+        .collect()
+}
+
 /// Checks `--threads` and builds a rayon pool of that many threads
 /// (default: one per core).
 fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {

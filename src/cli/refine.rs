@@ -137,6 +137,7 @@ fn suite_maps(
     envs.into_iter()
         .map(|env| match check_solvable(&env, sim, SOLVABLE_MARGIN_M) {
             Ok(c) => Ok(SuiteMap {
+                route: c.route.clone(),
                 env,
                 path_length_m: c.path_length_m,
             }),

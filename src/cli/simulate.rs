@@ -100,20 +100,23 @@ pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
     let setup = config.batch_setup();
+    let routes = super::routes(&envs, &config.simulator);
     let episodes = match &fuzzy {
-        Some(f) => run_batch(&envs, setup, args.runs, args.seed, || f.clone()),
-        None => run_batch(&envs, setup, args.runs, args.seed, || config.baseline()),
+        Some(f) => run_batch(&envs, &routes, setup, args.runs, args.seed, || f.clone()),
+        None => run_batch(&envs, &routes, setup, args.runs, args.seed, || {
+            config.baseline()
+        }),
     };
     let label = if fuzzy.is_some() { "fuzzy" } else { "baseline" };
     let rule_count = fuzzy.as_ref().map_or(0, |f| f.rule_base().rules.len());
     let mut summaries = Vec::new();
     let mut all = Vec::new();
-    for (env, eps) in envs.iter().zip(&episodes) {
+    for ((env, eps), route) in envs.iter().zip(&episodes).zip(&routes) {
         let runs: Vec<RunMetrics> = eps.iter().map(|e| e.metrics.clone()).collect();
         summaries.push(summarize(&env.name, &runs));
         all.extend(runs);
         if let Some(first) = eps.first() {
-            write_path_svg(&args.out, env, first, label, rule_count)?;
+            write_path_svg(&args.out, env, route.as_ref(), first, label, rule_count)?;
         }
     }
     let file = MetricsFile {
@@ -169,6 +172,7 @@ fn environments(
 fn write_path_svg(
     out: &Path,
     env: &Environment,
+    route: Option<&fuzzy_irl::sim::route::Route>,
     first: &Episode,
     label: &str,
     rule_count: usize,
@@ -193,7 +197,7 @@ fn write_path_svg(
         m.avg_rd_cm,
         m.avg_velocity_cm_s
     );
-    let svg = path_svg(env, &first.path, &title);
+    let svg = path_svg(env, &first.path, route, &title);
     let path = out.join(format!("{}.svg", env.name));
     write_atomic(&path, svg.as_bytes())
         .with_context(|| format!("cannot write {}", path.display()))?;

@@ -120,6 +120,8 @@ struct StudyContext<'a> {
     base: &'a Config,
     problem: &'a std::sync::Arc<WallFollowing>,
     envs: &'a [Environment],
+    /// Each environment's route (see `super::routes`).
+    routes: &'a [Option<fuzzy_irl::sim::route::Route>],
     runs: usize,
     out: &'a Path,
     evaluator: EvaluatorKind,
@@ -166,10 +168,12 @@ pub fn run(args: StudyArgs) -> Result<(), Failure> {
     bar.set_message("starting");
 
     let problem = std::sync::Arc::new(base.problem());
+    let routes = super::routes(&envs, &base.simulator);
     let context = StudyContext {
         base: &base,
         problem: &problem,
         envs: &envs,
+        routes: &routes,
         runs: spec.runs_per_env,
         out: &args.out,
         evaluator: args.evaluator,
@@ -399,6 +403,7 @@ fn simulate_point(
     })?;
     let episodes = run_batch(
         sh.envs,
+        sh.routes,
         rules.config.batch_setup(),
         sh.runs,
         SIM_SEED,

@@ -10,6 +10,7 @@ use geo::{
     MultiPolygon, Orient, Point, Polygon, orient::Direction,
 };
 
+use crate::sim::route::Route;
 use crate::sim::{Environment, SimulatorConfig};
 
 /// What the check found in a solvable environment.
@@ -20,8 +21,16 @@ pub struct Solvability {
     pub path_length_m: f64,
     /// Farthest the clearance path goes from the start, m.
     pub path_reach_m: f64,
-    /// The clearance path, closed (first point repeated at the end).
+    /// The clearance path, closed (first point repeated at the end), in
+    /// the direction a robot with the wall on its right goes round it: the
+    /// eroded boundary nearest the start. (In a corridor that is not
+    /// always the boundary of the wall on the start's right, which
+    /// [`Self::route`] follows; the path is kept as it was, since the
+    /// generated maps' time limits come from its length.)
     pub path: Vec<[f64; 2]>,
+    /// The eroded boundary of the wall on the start's right, as
+    /// checkpoints: the route a completed run goes round.
+    pub route: Route,
     /// Sharpest corner of the free space the robot starts in, degrees
     /// measured inside the free space (90: a room's corner).
     pub min_corner_deg: f64,
@@ -32,6 +41,18 @@ pub struct Solvability {
     /// Boundary rings of the free space (1 + the obstacles inside it).
     pub rings: usize,
 }
+
+/// The route of `env` ([`crate::sim::route`]): the clearance path of
+/// [`check_solvable`] with [`ROUTE_MARGIN_M`]; why not, for an
+/// environment the check cannot follow round.
+pub fn route_of(env: &Environment, sim: &SimulatorConfig) -> Result<Route, Unsolvable> {
+    check_solvable(env, sim, ROUTE_MARGIN_M).map(|s| s.route)
+}
+
+/// The margin of the routes, m: smaller than the solvability check's, so
+/// that a hand-made map with a passage just wide enough for the body still
+/// has a route.
+pub const ROUTE_MARGIN_M: f64 = 0.02;
 
 /// Why an environment is not solvable.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -167,7 +188,9 @@ pub fn check_solvable(
             eroded.0.len()
         )));
     }
-    let reach = &eroded.0[0];
+    // Free space on the left of every ring (exterior counterclockwise,
+    // holes clockwise): the way a robot with the wall on its right goes.
+    let reach = &eroded.0[0].orient(Direction::Default);
     if reach.interiors().len() != region.interiors().len() {
         return Err(Unsolvable(format!(
             "an obstacle stands closer than {:.2} m to another wall: {} obstacles in the free space, {} once the body is grown",
@@ -182,15 +205,32 @@ pub fn check_solvable(
             "the start is closer than {clearance_m:.2} m to a wall"
         )));
     }
-    let path_ring = std::iter::once(reach.exterior())
-        .chain(reach.interiors())
-        .min_by(|a, b| {
-            Euclidean
-                .distance(&start, *a)
-                .total_cmp(&Euclidean.distance(&start, *b))
-        })
-        .ok_or_else(|| Unsolvable("the eroded free space has no boundary".into()))?;
+    let nearest_ring = |p: &Point| {
+        std::iter::once(reach.exterior())
+            .chain(reach.interiors())
+            .min_by(|a, b| {
+                Euclidean
+                    .distance(p, *a)
+                    .total_cmp(&Euclidean.distance(p, *b))
+            })
+            .ok_or_else(|| Unsolvable("the eroded free space has no boundary".into()))
+    };
+    let path_ring = nearest_ring(&start)?;
     let path: Vec<[f64; 2]> = path_ring.coords().map(|c| [c.x, c.y]).collect();
+    // The followed ring: the one nearest the nearest wall point on the
+    // start's right (the robot starts with that wall on its right).
+    let heading = env.start.heading_deg.to_radians();
+    let right = crate::sim::geometry::Vec2::new(heading.sin(), -heading.cos());
+    let at = crate::sim::geometry::Vec2::new(env.start.x_m, env.start.y_m);
+    let right_wall = env
+        .segments()
+        .iter()
+        .map(|w| w.closest_point(&at))
+        .filter(|q| (q - at).dot(&right) > 0.0)
+        .min_by(|p, q| (p - at).norm().total_cmp(&(q - at).norm()))
+        .map_or(start, |q| Point::new(q.x, q.y));
+    let followed = nearest_ring(&right_wall)?;
+    let route_path: Vec<[f64; 2]> = followed.coords().map(|c| [c.x, c.y]).collect();
     let path_reach_m = path
         .iter()
         .map(|p| ((p[0] - env.start.x_m).powi(2) + (p[1] - env.start.y_m).powi(2)).sqrt())
@@ -215,6 +255,7 @@ pub fn check_solvable(
         path_length_m: Euclidean.length(path_ring),
         path_reach_m,
         path,
+        route: Route::along(&route_path),
         min_corner_deg: angles.iter().copied().fold(f64::INFINITY, f64::min),
         max_corner_deg: angles.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         shortest_segment_m,
@@ -312,5 +353,75 @@ closed = true
         for a in corner_angles_deg(&cw) {
             assert!((a - 270.0).abs() < 1e-9);
         }
+    }
+
+    /// Drives east along the corridor at 0.4 m/s for 14 s, stops, turns
+    /// in place by π, and drives back the same way: back at its start,
+    /// facing the other way, without having gone round.
+    struct UTurn {
+        step: usize,
+    }
+
+    impl crate::sim::Controller for UTurn {
+        fn command(&mut self, p: &crate::sim::Perception) -> crate::sim::Command {
+            // Control period 0.25 s: 56 steps out, 8 to stop, 8 turning
+            // π/2 rad/s (π in all), then out again.
+            let hold = |lv: f64| 4.0 * (0.4 - lv);
+            let (accel_m_s2, omega_rad_s) = match self.step {
+                0..56 => (hold(p.lv_m_s), 0.0),
+                56..64 => (-4.0 * p.lv_m_s, 0.0),
+                64..72 => (-4.0 * p.lv_m_s, std::f64::consts::FRAC_PI_2),
+                _ => (hold(p.lv_m_s), 0.0),
+            };
+            self.step += 1;
+            crate::sim::Command {
+                accel_m_s2,
+                omega_rad_s,
+                fallback: false,
+            }
+        }
+    }
+
+    #[test]
+    fn the_route_goes_the_way_of_the_wall_on_the_right_and_a_u_turn_is_no_lap() {
+        let env = corridor(1.6);
+        let sim = sim();
+        let route = route_of(&env, &sim).unwrap();
+        // The checkpoint nearest the start points east, the start's way.
+        let nearest = route
+            .checkpoints
+            .iter()
+            .min_by(|a, b| {
+                let d = |c: &crate::sim::route::Checkpoint| {
+                    (c.at_m[0] - 1.0).powi(2) + (c.at_m[1] - 0.8).powi(2)
+                };
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap();
+        assert!(nearest.direction[0] > 0.99, "{nearest:?}");
+        let setup = crate::sim::episode::RunSetup {
+            env: &env,
+            sim: &sim,
+            control_period_s: 0.25,
+            max_velocity_m_s: 0.6,
+            rd_cap_m: 2.0,
+            stall_s: None,
+            route: None,
+        };
+        // Without a route, coming back counts as completed.
+        let ep = crate::sim::run_episode(setup, &mut UTurn { step: 0 }, 0, 1);
+        assert!(ep.metrics.completed, "{:?}", ep.metrics);
+        assert_eq!(ep.metrics.collisions, 0);
+        let back_s = ep.metrics.time_s;
+        // With one, it does not: the robot drives on until its time is up.
+        let judged = crate::sim::episode::RunSetup {
+            route: Some(&route),
+            ..setup
+        };
+        let ep = crate::sim::run_episode(judged, &mut UTurn { step: 0 }, 0, 1);
+        assert!(!ep.metrics.completed, "{:?}", ep.metrics);
+        let share = ep.metrics.route_share.unwrap();
+        assert!(share < 0.3, "share {share}");
+        assert!(ep.metrics.time_s > back_s);
     }
 }

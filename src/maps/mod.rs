@@ -33,7 +33,9 @@ use crate::input::InputError;
 use crate::sim::environment::{Start, Wall};
 use crate::sim::geometry::{Segment, Vec2, cast};
 use crate::sim::{Environment, SimulatorConfig};
-pub use check::{SOLVABLE_MARGIN_M, Solvability, Unsolvable, check_solvable};
+pub use check::{
+    ROUTE_MARGIN_M, SOLVABLE_MARGIN_M, Solvability, Unsolvable, check_solvable, route_of,
+};
 use shapes::{Follow, Layout};
 
 /// What kind of maps to generate.

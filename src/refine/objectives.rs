@@ -13,14 +13,18 @@ use crate::problem::Variable;
 use crate::sim::Environment;
 use crate::sim::batch::{BatchSetup, run_seed};
 use crate::sim::episode::run_episode;
+use crate::sim::route::Route;
 
-/// A map of the suite and the length of the path round its followed wall.
+/// A map of the suite, the length of the path round its followed wall
+/// and that path's checkpoints.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SuiteMap {
     /// The map.
     pub env: Environment,
     /// Path length from the solvability check, m.
     pub path_length_m: f64,
+    /// The route a completed run goes round ([`crate::sim::route`]).
+    pub route: Route,
 }
 
 /// What the runs of one rule base on the suite came to.
@@ -38,8 +42,8 @@ pub struct Objectives {
     pub velocity_cm_s: f64,
     /// Mean over completed runs of the mean velocity change, cm/s.
     pub velocity_change_cm_s: f64,
-    /// Mean over runs not completed of the share of the path covered
-    /// before the run ended (distance driven / path length, at most 1).
+    /// Mean over runs not completed of the share of the route's
+    /// checkpoints passed before the run ended.
     pub progress_of_failed: f64,
     /// Control steps where no rule fired, over all runs.
     pub no_rule_steps: u32,
@@ -161,20 +165,19 @@ pub fn evaluate(
         for r in 0..trial.runs_per_map {
             let mut c = controller.clone();
             let ep = run_episode(
-                trial.setup.run_setup(&map.env),
+                trial.setup.run_setup(&map.env, Some(&map.route)),
                 &mut c,
                 r,
                 run_seed(trial.noise_seed, e, r),
             );
             let m = ep.metrics;
-            let driven_m = m.avg_velocity_cm_s / 100.0 * m.time_s;
             runs.push(RunOutcome {
                 completed: m.completed,
                 collided: m.collisions > 0,
                 rd_cm: m.avg_rd_cm,
                 velocity_cm_s: m.avg_velocity_cm_s,
                 velocity_change_cm_s: m.avg_velocity_change_cm_s,
-                progress: (driven_m / map.path_length_m).min(1.0),
+                progress: m.route_share.unwrap_or(0.0),
                 no_rule_steps: m.no_rule_steps as u32,
             });
         }

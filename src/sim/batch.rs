@@ -5,6 +5,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::episode::{Episode, RunMetrics, RunSetup, run_episode};
+use crate::sim::route::Route;
 use crate::sim::{Controller, Environment, SimulatorConfig};
 use rand::Rng;
 
@@ -94,10 +95,11 @@ pub struct BatchSetup<'a> {
 }
 
 impl<'a> BatchSetup<'a> {
-    /// The setup of a run in `env`.
-    pub fn run_setup(&self, env: &'a Environment) -> RunSetup<'a> {
+    /// The setup of a run in `env`, judged against `route` if given.
+    pub fn run_setup(&self, env: &'a Environment, route: Option<&'a Route>) -> RunSetup<'a> {
         RunSetup {
             env,
+            route,
             sim: self.sim,
             control_period_s: self.control_period_s,
             max_velocity_m_s: self.max_velocity_m_s,
@@ -114,10 +116,12 @@ pub fn run_seed(seed: u64, env: usize, run: usize) -> u64 {
 
 /// Runs `runs` episodes in each environment, in parallel; run `r` of
 /// environment `e` draws its sonar noise from a stream derived from
-/// `(seed, e, r)`. `make` builds a fresh controller per run. Episodes come
-/// back grouped by environment, in run order.
+/// `(seed, e, r)` and is judged against `routes[e]` (none: no route, as
+/// for an environment without one). `make` builds a fresh controller per
+/// run. Episodes come back grouped by environment, in run order.
 pub fn run_batch<C: Controller>(
     envs: &[Environment],
+    routes: &[Option<Route>],
     setup: BatchSetup<'_>,
     runs: usize,
     seed: u64,
@@ -126,11 +130,12 @@ pub fn run_batch<C: Controller>(
     envs.iter()
         .enumerate()
         .map(|(e, env)| {
+            let route = routes.get(e).and_then(Option::as_ref);
             (0..runs)
                 .into_par_iter()
                 .map(|r| {
                     let mut c = make();
-                    run_episode(setup.run_setup(env), &mut c, r, run_seed(seed, e, r))
+                    run_episode(setup.run_setup(env, route), &mut c, r, run_seed(seed, e, r))
                 })
                 .collect()
         })

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::sim::geometry::{Segment, Vec2, WallArrays};
 use crate::sim::perception::Perceiver;
 use crate::sim::robot::RobotState;
+use crate::sim::route::{Route, RouteProgress};
 use crate::sim::sonar::SonarRing;
 use crate::sim::{Controller, Environment, SimulatorConfig};
 
@@ -17,7 +18,10 @@ pub struct RunMetrics {
     pub env: String,
     /// Run index.
     pub run: usize,
-    /// Came back near the start after leaving it, in time, without collision.
+    /// Came back near the start after leaving it, in time, without
+    /// collision, and, with a route, after passing its share of the
+    /// route's checkpoints ([`crate::sim::route`]). A robot back near its
+    /// start before that drives on.
     pub completed: bool,
     /// 1 if the run ended in a collision, else 0.
     pub collisions: u32,
@@ -38,6 +42,10 @@ pub struct RunMetrics {
     /// [`STALL_RADIUS_M`] of one point for the setup's `stall_s`.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub stalled: bool,
+    /// With a route, the share of its checkpoints the run passed
+    /// ([`crate::sim::route`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub route_share: Option<f64>,
 }
 
 /// A robot that stays this close to one point for `stall_s` has stalled, m.
@@ -68,6 +76,9 @@ pub struct RunSetup<'a> {
     /// End a run (not completed) once the robot has stayed within
     /// [`STALL_RADIUS_M`] of a point for this long, s; `None`: never.
     pub stall_s: Option<f64>,
+    /// The way round the followed wall; `None`: a run completes on coming
+    /// back near its start, whichever way it went.
+    pub route: Option<&'a Route>,
 }
 
 /// True distance from the body's edge to the nearest wall point on the
@@ -114,6 +125,7 @@ pub fn run_episode(
     let (mut completed, mut collided, mut stalled) = (false, false, false);
     let stall_steps = setup.stall_s.map(|s| (s / dt).ceil() as usize);
     let (mut anchor, mut anchor_step) = (start, 0usize);
+    let mut route = setup.route.map(Route::progress);
     while steps < max_steps {
         ring.read_arrays(&arrays, &robot, &mut rng, &mut readings);
         let p = perceiver.perceive(&readings, robot.velocity_m_s);
@@ -130,9 +142,15 @@ pub fn run_episode(
             collided = true;
             break;
         }
+        if let Some(r) = &mut route {
+            r.visit(robot.position, robot.heading_rad);
+        }
         let from_start = (robot.position - start).norm();
         left_start |= from_start > sim.leave_distance_m;
-        if left_start && from_start < sim.return_distance_m {
+        if left_start
+            && from_start < sim.return_distance_m
+            && route.as_ref().is_none_or(RouteProgress::lapped)
+        {
             completed = true;
             break;
         }
@@ -159,6 +177,7 @@ pub fn run_episode(
             steps,
             no_rule_steps: no_rule,
             stalled,
+            route_share: route.as_ref().map(RouteProgress::share),
         },
         path,
     }

@@ -9,6 +9,7 @@ pub mod episode;
 pub mod geometry;
 pub mod perception;
 pub mod robot;
+pub mod route;
 pub mod sonar;
 pub mod svg;
 

@@ -6,6 +6,7 @@ use std::fmt::Write;
 
 use crate::sim::Environment;
 use crate::sim::geometry::Vec2;
+use crate::sim::route::Route;
 
 /// The frame of a picture: world metres to SVG pixels (world y up, SVG
 /// y down), fitted to every point it must show.
@@ -98,9 +99,22 @@ impl Canvas {
     }
 }
 
-/// An SVG picture of `env` with `path` (metres), titled `title`.
-pub fn path_svg(env: &Environment, path: &[Vec2], title: &str) -> String {
+/// An SVG picture of `env` with `path` (metres) and, if given, the
+/// checkpoints of `route` (orange ticks pointing the route's way), titled
+/// `title`.
+pub fn path_svg(env: &Environment, path: &[Vec2], route: Option<&Route>, title: &str) -> String {
     let mut c = Canvas::new(env, path, title);
+    // The route's checkpoints, each a short tick the way the route goes.
+    for cp in route.map_or(&[][..], |r| r.checkpoints.as_slice()) {
+        let a = Vec2::new(cp.at_m[0], cp.at_m[1]);
+        let b = a + 0.2 * Vec2::new(cp.direction[0], cp.direction[1]);
+        let (p, q) = (c.px(&a), c.px(&b));
+        let _ = writeln!(
+            c.body,
+            r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="orange" stroke-width="2"/>"#,
+            p.0, p.1, q.0, q.1
+        );
+    }
     let r = (0.03 * c.scale).max(1.5);
     for p in path {
         c.mark(p, r, "none", "steelblue");

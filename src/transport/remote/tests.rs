@@ -428,6 +428,7 @@ fn small_refine_job() -> crate::refine::RefineJob {
         maps: vec![SuiteMap {
             env,
             path_length_m: 20.0,
+            route: crate::sim::route::Route::default(),
         }],
         settings,
         seed: 3,
