@@ -34,7 +34,7 @@ pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
     let learn_dir = args.out.join("learn");
     learn::run(learn::default_args(learn_dir.clone(), args.threads))?;
     let refine_dir = args.out.join("refine");
-    fuzzy_irl::say!("refining on the training suite (about a minute and a half on 2 cores)...");
+    fuzzy_irl::say!("refining on the training suite (about two minutes on 2 cores)...");
     refine::run(refine::default_args(
         learn_dir.join("rules.json"),
         refine_dir.clone(),
