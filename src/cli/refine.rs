@@ -89,7 +89,7 @@ pub struct RefineArgs {
 /// The content of `refine.json`.
 #[derive(Debug, serde::Serialize)]
 pub struct RefineReport {
-    /// `fuzzy-irl/refine/1`.
+    /// `fuzzy-irl/refine/2` (2: completed runs go round their route; 1 counted any return to the start).
     pub format: &'static str,
     /// The suite that judged the rule bases.
     pub suite: String,
@@ -407,7 +407,7 @@ impl Run<'_> {
         };
         write_json(&self.out.join("rules.json"), &rules_out)?;
         let report = RefineReport {
-            format: "fuzzy-irl/refine/1",
+            format: "fuzzy-irl/refine/2",
             suite: self.suite.into(),
             maps: self.map_names.to_vec(),
             seed: self.job.seed,

@@ -588,8 +588,10 @@ fn check_settings(s: &RefineSettings) -> Result<(), RefineError> {
     Ok(())
 }
 
-/// Format tag of a refine checkpoint.
-pub const REFINE_CHECKPOINT_FORMAT: &str = "fuzzy-irl/refine-checkpoint/1";
+/// Format tag of a refine checkpoint. Version 2: runs complete by going
+/// round their route (`sim::route`); a version-1 checkpoint holds
+/// objectives counted the old way, so it is refused rather than resumed.
+pub const REFINE_CHECKPOINT_FORMAT: &str = "fuzzy-irl/refine-checkpoint/2";
 
 /// Everything a resume needs: the input, the settings, the state.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -653,8 +655,13 @@ impl RefineCheckpoint {
             return Err(err(format!("{} trailing bytes", bytes.len() - used)));
         }
         if c.format != REFINE_CHECKPOINT_FORMAT {
+            let older = if c.format.starts_with("fuzzy-irl/refine-checkpoint/") {
+                " (written by an older build, which counted completed runs differently: refine again without --resume)"
+            } else {
+                ""
+            };
             return Err(err(format!(
-                "expected format {REFINE_CHECKPOINT_FORMAT:?}, got {:?}",
+                "expected format {REFINE_CHECKPOINT_FORMAT:?}, got {:?}{older}",
                 c.format
             )));
         }
