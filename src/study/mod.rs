@@ -20,8 +20,10 @@ use crate::output::write_atomic;
 
 pub mod plot;
 
-/// Format tag of `study.json`.
-pub const STUDY_FORMAT: &str = "fuzzy-irl/study/1";
+/// Format tag of `study.json`. Version 2: completed runs go round their
+/// route (`sim::route`); a version-1 study counted any return to the start,
+/// so it is refused rather than extended.
+pub const STUDY_FORMAT: &str = "fuzzy-irl/study/2";
 
 /// The study shipped as `configs/delta_study.toml`: the paper's δ range.
 pub const DEFAULT_STUDY: &str = include_str!("../../configs/delta_study.toml");
