@@ -63,6 +63,13 @@ fn simulate_writes_metrics_and_a_path_picture_deterministically() {
         let steps = r["steps"].as_f64().unwrap();
         assert!((r["time_s"].as_f64().unwrap() - steps * 0.25).abs() < 1e-9);
         assert!(r["avg_velocity_cm_s"].as_f64().unwrap() <= 61.0 + 1e-9);
+        // The room has a route: each run says how much of it it passed,
+        // and a completed run passed at least the lap share.
+        let share = r["route_share"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&share), "{r}");
+        if r["completed"].as_bool().unwrap() {
+            assert!(share >= fuzzy_irl::sim::route::LAP_SHARE, "{r}");
+        }
     }
     let env = &m["environments"][0];
     assert_eq!(env["env"], "room");
@@ -81,6 +88,10 @@ fn simulate_writes_metrics_and_a_path_picture_deterministically() {
     );
     let svg = std::fs::read_to_string(out("s1").join("room.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("<circle") && svg.contains("<line"));
+    assert!(
+        svg.contains(r#"stroke="orange""#),
+        "the route's checkpoints are drawn"
+    );
 }
 
 #[test]
