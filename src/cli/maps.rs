@@ -118,7 +118,7 @@ fn generate(args: GenerateArgs) -> Result<(), Failure> {
             write_svg(
                 &args.out,
                 &m.env,
-                &m.check.path,
+                &m.check.followed_path,
                 settings.sim.body_radius_m(),
             )?;
         }
@@ -187,7 +187,10 @@ fn show(args: ShowArgs) -> Result<(), Failure> {
                 println!("{}: NOT solvable: {e}", env.name);
             }
         }
-        let guide: &[[f64; 2]] = check.as_ref().map(|c| c.path.as_slice()).unwrap_or(&[]);
+        let guide: &[[f64; 2]] = check
+            .as_ref()
+            .map(|c| c.followed_path.as_slice())
+            .unwrap_or(&[]);
         if args.svg {
             write_svg(&out, env, guide, settings.sim.body_radius_m())?;
         } else {

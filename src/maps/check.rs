@@ -28,8 +28,11 @@ pub struct Solvability {
     /// [`Self::route`] follows; the path is kept as it was, since the
     /// generated maps' time limits come from its length.)
     pub path: Vec<[f64; 2]>,
-    /// The eroded boundary of the wall on the start's right, as
-    /// checkpoints: the route a completed run goes round.
+    /// The eroded boundary of the wall on the start's right, closed, the
+    /// way a robot with that wall on its right goes round it.
+    pub followed_path: Vec<[f64; 2]>,
+    /// [`Self::followed_path`] as checkpoints: the route a completed run
+    /// goes round.
     pub route: Route,
     /// Sharpest corner of the free space the robot starts in, degrees
     /// measured inside the free space (90: a room's corner).
@@ -256,6 +259,7 @@ pub fn check_solvable(
         path_reach_m,
         path,
         route: Route::along(&route_path),
+        followed_path: route_path,
         min_corner_deg: angles.iter().copied().fold(f64::INFINITY, f64::min),
         max_corner_deg: angles.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         shortest_segment_m,
