@@ -124,7 +124,7 @@ pub struct RefineReport {
     pub workers: u32,
 }
 
-/// The suite's maps with the path lengths of their solvability check.
+/// The suite's maps with the routes of their solvability check.
 fn suite_maps(
     name: &str,
     radius_m: f64,
@@ -139,7 +139,6 @@ fn suite_maps(
             Ok(c) => Ok(SuiteMap {
                 route: c.route.clone(),
                 env,
-                path_length_m: c.path_length_m,
             }),
             Err(e) => Err(usage_msg(format!(
                 "--suite {name}: map `{}` is not solvable: {e}",

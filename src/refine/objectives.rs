@@ -15,14 +15,12 @@ use crate::sim::batch::{BatchSetup, run_seed};
 use crate::sim::episode::run_episode;
 use crate::sim::route::Route;
 
-/// A map of the suite, the length of the path round its followed wall
-/// and that path's checkpoints.
+/// A map of the suite and the checkpoints of the way round its followed
+/// wall.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SuiteMap {
     /// The map.
     pub env: Environment,
-    /// Path length from the solvability check, m.
-    pub path_length_m: f64,
     /// The route a completed run goes round ([`crate::sim::route`]).
     pub route: Route,
 }

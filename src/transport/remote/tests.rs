@@ -427,7 +427,6 @@ fn small_refine_job() -> crate::refine::RefineJob {
         rules,
         maps: vec![SuiteMap {
             env,
-            path_length_m: 20.0,
             route: crate::sim::route::Route::default(),
         }],
         settings,
