@@ -217,12 +217,20 @@ fn print_summary(m: &MetricsFile) {
         m.runs_per_env
     );
     println!(
-        "{:<6} {:>9} {:>10} {:>14} {:>16} {:>22} {:>12} {:>9}",
-        "env", "completed", "collisions", "time s", "RD cm", "velocity cm/s", "Δv cm/s", "no-rule"
+        "{:<6} {:>9} {:>10} {:>14} {:>16} {:>22} {:>12} {:>9} {:>7}",
+        "env",
+        "completed",
+        "collisions",
+        "time s",
+        "RD cm",
+        "velocity cm/s",
+        "Δv cm/s",
+        "no-rule",
+        "route"
     );
     for e in &m.environments {
         println!(
-            "{:<6} {:>6}/{:<2} {:>10} {:>7.1} ± {:<4.1} {:>8.1} ± {:<4.1} {:>14.1} ± {:<4.1} {:>6.2} ± {:<4.2} {:>7}",
+            "{:<6} {:>6}/{:<2} {:>10} {:>7.1} ± {:<4.1} {:>8.1} ± {:<4.1} {:>14.1} ± {:<4.1} {:>6.2} ± {:<4.2} {:>7} {:>7}",
             e.env,
             e.completed_runs,
             e.runs,
@@ -235,7 +243,10 @@ fn print_summary(m: &MetricsFile) {
             e.avg_velocity_cm_s.std,
             e.avg_velocity_change_cm_s.mean,
             e.avg_velocity_change_cm_s.std,
-            e.no_rule_steps
+            e.no_rule_steps,
+            e.route_share
+                .as_ref()
+                .map_or("-".to_string(), |r| format!("{:.0} %", 100.0 * r.mean))
         );
     }
 }

@@ -60,6 +60,9 @@ pub struct EnvSummary {
     pub steps: Stat,
     /// Iterations without a firing rule, summed over runs.
     pub no_rule_steps: usize,
+    /// Share of the route's checkpoints passed, when the runs had a route.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub route_share: Option<Stat>,
 }
 
 /// Summarises the runs of `env`.
@@ -76,6 +79,12 @@ pub fn summarize(env: &str, runs: &[RunMetrics]) -> EnvSummary {
         avg_velocity_change_cm_s: col(|r| r.avg_velocity_change_cm_s),
         steps: col(|r| r.steps as f64),
         no_rule_steps: runs.iter().map(|r| r.no_rule_steps).sum(),
+        route_share: runs
+            .iter()
+            .map(|r| r.route_share)
+            .collect::<Option<Vec<f64>>>()
+            .filter(|v| !v.is_empty())
+            .map(|v| Stat::of(&v)),
     }
 }
 
