@@ -137,7 +137,7 @@ fn suite_maps(
     envs.into_iter()
         .map(|env| match check_solvable(&env, sim, SOLVABLE_MARGIN_M) {
             Ok(c) => Ok(SuiteMap {
-                route: c.route.clone(),
+                route: c.route(),
                 env,
             }),
             Err(e) => Err(usage_msg(format!(

@@ -25,15 +25,13 @@ pub struct Solvability {
     /// the direction a robot with the wall on its right goes round it: the
     /// eroded boundary nearest the start. (In a corridor that is not
     /// always the boundary of the wall on the start's right, which
-    /// [`Self::route`] follows; the path is kept as it was, since the
+    /// [`Self::followed_path`] is; the path is kept as it was, since the
     /// generated maps' time limits come from its length.)
     pub path: Vec<[f64; 2]>,
     /// The eroded boundary of the wall on the start's right, closed, the
-    /// way a robot with that wall on its right goes round it.
+    /// way a robot with that wall on its right goes round it
+    /// ([`Self::route`]).
     pub followed_path: Vec<[f64; 2]>,
-    /// [`Self::followed_path`] as checkpoints: the route a completed run
-    /// goes round.
-    pub route: Route,
     /// Sharpest corner of the free space the robot starts in, degrees
     /// measured inside the free space (90: a room's corner).
     pub min_corner_deg: f64,
@@ -45,11 +43,19 @@ pub struct Solvability {
     pub rings: usize,
 }
 
+impl Solvability {
+    /// [`Self::followed_path`] as checkpoints: the route a completed run
+    /// goes round.
+    pub fn route(&self) -> Route {
+        Route::along(&self.followed_path)
+    }
+}
+
 /// The route of `env` ([`crate::sim::route`]): the clearance path of
 /// [`check_solvable`] with [`ROUTE_MARGIN_M`]; why not, for an
 /// environment the check cannot follow round.
 pub fn route_of(env: &Environment, sim: &SimulatorConfig) -> Result<Route, Unsolvable> {
-    check_solvable(env, sim, ROUTE_MARGIN_M).map(|s| s.route)
+    check_solvable(env, sim, ROUTE_MARGIN_M).map(|s| s.route())
 }
 
 /// The margin of the routes, m: smaller than the solvability check's, so
@@ -258,7 +264,6 @@ pub fn check_solvable(
         path_length_m: Euclidean.length(path_ring),
         path_reach_m,
         path,
-        route: Route::along(&route_path),
         followed_path: route_path,
         min_corner_deg: angles.iter().copied().fold(f64::INFINITY, f64::min),
         max_corner_deg: angles.iter().copied().fold(f64::NEG_INFINITY, f64::max),

@@ -88,6 +88,7 @@ impl Route {
             route: self,
             passed: vec![false; self.checkpoints.len()],
             count: 0,
+            min_cos: PASS_HEADING_DEG.to_radians().cos(),
         }
     }
 }
@@ -98,20 +99,21 @@ pub struct RouteProgress<'a> {
     route: &'a Route,
     passed: Vec<bool>,
     count: usize,
+    /// cos [`PASS_HEADING_DEG`].
+    min_cos: f64,
 }
 
 impl RouteProgress<'_> {
     /// Marks the checkpoints a robot at `at` heading `heading_rad` passes.
     pub fn visit(&mut self, at: Vec2, heading_rad: f64) {
         let (s, c) = heading_rad.sin_cos();
-        let min_cos = PASS_HEADING_DEG.to_radians().cos();
         for (cp, passed) in self.route.checkpoints.iter().zip(&mut self.passed) {
             if *passed {
                 continue;
             }
             let (dx, dy) = (at.x - cp.at_m[0], at.y - cp.at_m[1]);
             if dx * dx + dy * dy <= PASS_RADIUS_M * PASS_RADIUS_M
-                && c * cp.direction[0] + s * cp.direction[1] > min_cos
+                && c * cp.direction[0] + s * cp.direction[1] > self.min_cos
             {
                 *passed = true;
                 self.count += 1;

@@ -54,14 +54,23 @@ impl Canvas {
             escape(title)
         );
         for seg in env.segments() {
-            let (a, b) = (c.px(&seg.a), c.px(&seg.b));
-            let _ = writeln!(
-                c.body,
-                r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="black" stroke-width="3" stroke-linecap="round"/>"#,
-                a.0, a.1, b.0, b.1
+            c.line(
+                &seg.a,
+                &seg.b,
+                r#"stroke="black" stroke-width="3" stroke-linecap="round""#,
             );
         }
         c
+    }
+
+    /// A line from `a` to `b` (metres) with the SVG attributes `style`.
+    fn line(&mut self, a: &Vec2, b: &Vec2, style: &str) {
+        let (p, q) = (self.px(a), self.px(b));
+        let _ = writeln!(
+            self.body,
+            r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" {style}/>"#,
+            p.0, p.1, q.0, q.1
+        );
     }
 
     fn px(&self, p: &Vec2) -> (f64, f64) {
@@ -108,12 +117,7 @@ pub fn path_svg(env: &Environment, path: &[Vec2], route: Option<&Route>, title: 
     for cp in route.map_or(&[][..], |r| r.checkpoints.as_slice()) {
         let a = Vec2::new(cp.at_m[0], cp.at_m[1]);
         let b = a + 0.2 * Vec2::new(cp.direction[0], cp.direction[1]);
-        let (p, q) = (c.px(&a), c.px(&b));
-        let _ = writeln!(
-            c.body,
-            r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="orange" stroke-width="2"/>"#,
-            p.0, p.1, q.0, q.1
-        );
+        c.line(&a, &b, r#"stroke="orange" stroke-width="2""#);
     }
     let r = (0.03 * c.scale).max(1.5);
     for p in path {
