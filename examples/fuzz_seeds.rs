@@ -28,6 +28,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             },
             secret: 7,
             tables_file: Some("/dev/shm/fuzzy-irl-run.tables".into()),
+            // The head of a tables file (its magic), as a remote worker
+            // receives the whole of one.
+            tables: Some(b"FZIRLTB1".to_vec()),
         },
         CoordMsg::Start(Box::new(StartMsg {
             round: 3,

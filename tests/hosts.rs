@@ -144,8 +144,8 @@ fn after_first_checkpoint(out: &Path) {
 
 /// A coordinator in host a and two workers in host b, over the veth only:
 /// the in-process bytes; traffic crossed the link; the workers could not
-/// map the coordinator's tables (their `/dev/shm` is their own) and built
-/// their own.
+/// map the coordinator's tables (their `/dev/shm` is their own) and used
+/// the copy it sent with the prepare instead of building their own.
 #[test]
 fn workers_on_another_host_give_the_in_process_bytes() {
     let Some(hosts) = hosts_or_skip("s") else {
@@ -171,7 +171,11 @@ fn workers_on_another_host_give_the_in_process_bytes() {
         let err = String::from_utf8_lossy(&wo.stderr);
         assert!(wo.status.success(), "{err}");
         assert!(err.contains("admitted as worker"), "{err}");
-        assert!(err.contains("building the score tables here"), "{err}");
+        assert!(
+            err.contains("using the score tables the coordinator sent"),
+            "{err}"
+        );
+        assert!(!err.contains("building the score tables here"), "{err}");
     }
     assert_eq!(std::fs::read(run.out.join("rules.json")).unwrap(), clean);
     let crossed = hosts.rx_bytes_b().saturating_sub(rx_before);

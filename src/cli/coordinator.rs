@@ -263,9 +263,16 @@ pub(super) fn with_workers(
 
     let args = run.args;
     let workload = learn_workload(run.config, args.evaluator);
-    let tables_path = tables.as_ref().map(|t| t.path.display().to_string());
+    let offered = OfferedTables {
+        file: tables.as_ref().map(|t| t.path.display().to_string()),
+        bytes: &|| {
+            let digest = workload.digest();
+            run.eval
+                .tables_bytes(digest, fuzzy_irl::transport::remote::MAX_TABLES_BYTES)
+        },
+    };
     let (opened, mut workers) =
-        Crew::open(&flags, workload, args.threads, args.quiet, tables_path)?;
+        Crew::open(&flags, workload.clone(), args.threads, args.quiet, offered)?;
     // Every worker is ready, with the tables mapped: the name can go (the
     // maps stay valid), so a coordinator killed later leaves no file.
     drop(tables);
@@ -390,6 +397,28 @@ impl Drop for TablesFile {
     }
 }
 
+/// The coordinator's score tables as the workers' prepare offers them: the
+/// file on this host, and (computed only for a transport that may reach
+/// other hosts) their bytes, if small enough to send.
+#[cfg(feature = "iceoryx2")]
+pub(super) struct OfferedTables<'a> {
+    /// The tables file (`TablesFile`), for workers on this host.
+    pub(super) file: Option<String>,
+    /// The tables' bytes (`Evaluator::tables_bytes`), for the others.
+    pub(super) bytes: &'a dyn Fn() -> Option<Vec<u8>>,
+}
+
+#[cfg(feature = "iceoryx2")]
+impl OfferedTables<'_> {
+    /// No tables: a refinement's workers need none.
+    pub(super) fn none() -> OfferedTables<'static> {
+        OfferedTables {
+            file: None,
+            bytes: &|| None,
+        }
+    }
+}
+
 /// The workers of a run, ready for its workload.
 #[cfg(feature = "iceoryx2")]
 pub(super) struct Crew;
@@ -445,7 +474,7 @@ impl Crew {
         workload: fuzzy_irl::transport::messages::Workload,
         threads: Option<usize>,
         quiet: bool,
-        tables_file: Option<String>,
+        tables: OfferedTables<'_>,
     ) -> Result<(Opened, fuzzy_irl::transport::supervise::WorkerProcesses), Failure> {
         use anyhow::Context;
         use fuzzy_irl::transport::iceoryx::IceoryxTransport;
@@ -472,7 +501,7 @@ impl Crew {
                     secret,
                     threads,
                     quiet,
-                    tables_file,
+                    (tables.file, None),
                     (&[], &[]),
                 )?;
                 Ok((Opened::Iceoryx(Box::new(t)), w))
@@ -558,7 +587,7 @@ impl Crew {
                     secret,
                     threads,
                     quiet,
-                    tables_file,
+                    (tables.file, (tables.bytes)()),
                     (&extra, &envs),
                 )?;
                 Ok((Opened::Zenoh(Box::new(t)), w))
@@ -579,7 +608,7 @@ impl Crew {
         secret: u64,
         threads: Option<usize>,
         quiet: bool,
-        tables_file: Option<String>,
+        (tables_file, tables): (Option<String>, Option<Vec<u8>>),
         (extra, envs): (&[String], &[(&str, String)]),
     ) -> Result<
         (
@@ -619,6 +648,7 @@ impl Crew {
             start_workers(flags, threads, quiet, secret, (extra, envs), &mut transport)?
         };
         transport.set_tables_file(tables_file);
+        transport.set_tables_bytes(tables);
         transport
             .prepare_workers(Duration::from_secs(600))
             .context("the workers could not get ready")?;

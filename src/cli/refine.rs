@@ -313,8 +313,13 @@ impl Run<'_> {
 
         let workload = Workload::Refine(Box::new(self.job.clone()));
         let quiet = self.args.quiet;
-        let (opened, mut workers) =
-            super::coordinator::Crew::open(flags, workload, self.args.threads, quiet, None)?;
+        let (opened, mut workers) = super::coordinator::Crew::open(
+            flags,
+            workload,
+            self.args.threads,
+            quiet,
+            super::coordinator::OfferedTables::none(),
+        )?;
         let result = super::coordinator::on_transport!(opened, transport => {
             let mut pool = FallbackPool::new(transport, InProcessPool, |why: &str| {
                 if !quiet {

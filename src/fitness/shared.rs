@@ -2,10 +2,13 @@
 //! map them read-only instead of building their own: the coordinator
 //! writes its evaluator's tables once (`Evaluator::write_tables_file`) and
 //! maps them itself too (`Evaluator::from_tables_file`), so the pages are
-//! held once, whatever the number of workers. Workers on other hosts build
+//! held once, whatever the number of workers. Workers on other hosts get
+//! the same bytes in the prepare message when they are small
+//! (`Evaluator::tables_bytes`, only between little-endian hosts), or build
 //! their own.
 //!
-//! Layout (native endianness: the file never leaves its host): a header of
+//! Layout (native endianness for the cells: the file never leaves its
+//! host, and its bytes are sent only by and to little-endian hosts): a header of
 //! eight little-endian `u64` (magic, workload digest, evaluator kind,
 //! examples, actions, table cells, SF bits, δ's bits), then `max_sf`
 //! (`f64` per example), `best_action` (`u32` per example), padding to 8
@@ -48,6 +51,15 @@ impl<T: bytemuck::Pod> Cells<T> {
             len,
             cell: PhantomData,
         })
+    }
+
+    /// A copy of the `len` cells at byte `offset` of `bytes`, if they hold
+    /// them there (any alignment).
+    pub(super) fn copied(bytes: &[u8], offset: usize, len: usize) -> Option<Self> {
+        let end = offset.checked_add(len.checked_mul(size_of::<T>())?)?;
+        Some(Self::Owned(bytemuck::pod_collect_to_vec(
+            bytes.get(offset..end)?,
+        )))
     }
 
     /// The cells.

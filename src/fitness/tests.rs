@@ -281,13 +281,31 @@ fn tables_match_the_definition(p: &crate::WallFollowing, deltas: &[f64], kinds: 
 fn a_tables_file_maps_to_the_same_evaluator_and_a_foreign_one_is_refused() {
     let config = small_config();
     let dir = tempfile::tempdir().unwrap();
-    for kind in [EvaluatorKind::Grid, EvaluatorKind::Scan] {
+    for (kind, sent) in [
+        (EvaluatorKind::Grid, false),
+        (EvaluatorKind::Scan, false),
+        (EvaluatorKind::Grid, true),
+        (EvaluatorKind::Scan, true),
+    ] {
         let built = Evaluator::build(config.problem(), config.delta, kind).unwrap();
         let path = dir.path().join(format!("{kind}.tables"));
         built.write_tables_file(&path, 42).unwrap();
-        let mapped =
-            Evaluator::from_tables_file(Arc::new(config.problem()), config.delta, kind, &path, 42)
-                .unwrap();
+        let file_bytes = std::fs::read(&path).unwrap();
+        // The bytes a coordinator sends are the file's; received at an odd
+        // address (a buffer need not be aligned), they read the same.
+        let sent_bytes = built.tables_bytes(42, usize::MAX).unwrap();
+        assert_eq!(sent_bytes, file_bytes);
+        assert!(built.tables_bytes(42, file_bytes.len() - 1).is_none());
+        let mut odd = vec![0u8];
+        odd.extend_from_slice(&sent_bytes);
+        let from = |digest, delta, bytes: Option<&[u8]>, path: &std::path::Path| {
+            let problem = Arc::new(config.problem());
+            match bytes {
+                Some(b) => Evaluator::from_tables_bytes(problem, delta, kind, b, digest),
+                None => Evaluator::from_tables_file(problem, delta, kind, path, digest),
+            }
+        };
+        let mapped = from(42, config.delta, sent.then_some(&odd[1..]), &path).unwrap();
         assert_eq!(mapped.table().max_sf, built.table().max_sf);
         assert_eq!(mapped.table().best_action, built.table().best_action);
         let steps: Vec<usize> = config.variables.iter().map(|v| v.steps()).collect();
@@ -308,21 +326,18 @@ fn a_tables_file_maps_to_the_same_evaluator_and_a_foreign_one_is_refused() {
         }
         assert!(valid > 0, "no valid rule: the comparison proves little");
         // Another workload's file, another δ, a cut file, a foreign file.
-        let refused = |path: &std::path::Path, digest, delta| match Evaluator::from_tables_file(
-            Arc::new(config.problem()),
-            delta,
-            kind,
-            path,
-            digest,
-        ) {
-            Err(FitnessError::TablesFile { why, .. }) => why,
-            other => panic!("{kind}: expected a refusal, got {other:?}"),
+        // Another workload's tables, another δ, cut ones, foreign ones.
+        let refused = |path: &std::path::Path, digest, delta| {
+            let bytes = std::fs::read(path).unwrap_or_default();
+            match from(digest, delta, sent.then_some(&bytes[..]), path) {
+                Err(FitnessError::TablesFile { why, .. }) => why,
+                other => panic!("{kind}: expected a refusal, got {other:?}"),
+            }
         };
         assert!(refused(&path, 43, config.delta).contains("workload digest"));
         assert!(refused(&path, 42, config.delta + 0.1).contains("delta"));
-        let bytes = std::fs::read(&path).unwrap();
         let cut = dir.path().join("cut.tables");
-        std::fs::write(&cut, &bytes[..bytes.len() - 1]).unwrap();
+        std::fs::write(&cut, &file_bytes[..file_bytes.len() - 1]).unwrap();
         assert!(refused(&cut, 42, config.delta).contains("cut short"));
         std::fs::write(
             &cut,
@@ -330,7 +345,12 @@ fn a_tables_file_maps_to_the_same_evaluator_and_a_foreign_one_is_refused() {
         )
         .unwrap();
         assert!(refused(&cut, 42, config.delta).contains("not a fuzzy-irl tables file"));
-        assert!(refused(&dir.path().join("missing"), 42, config.delta).contains("No such file"));
+        let missing = refused(&dir.path().join("missing"), 42, config.delta);
+        if sent {
+            assert!(missing.contains("not a fuzzy-irl tables file"));
+        } else {
+            assert!(missing.contains("No such file"));
+        }
         // Nothing half-written is left beside the file.
         assert!(!dir.path().join(format!("{kind}.tables.tmp")).exists());
     }

@@ -115,6 +115,12 @@ pub enum CoordMsg {
         /// one that cannot (another host) builds them.
         #[serde(default)]
         tables_file: Option<String>,
+        /// The same tables' bytes (`Evaluator::tables_bytes`), sent over
+        /// a transport that may reach other hosts when they are small (the
+        /// `scan` evaluator's), so a worker that cannot map the file uses
+        /// them instead of building its own; `None` otherwise.
+        #[serde(default, with = "serde_bytes")]
+        tables: Option<Vec<u8>>,
     },
     /// Run a round (learning).
     Start(Box<StartMsg>),

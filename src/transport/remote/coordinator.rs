@@ -41,6 +41,7 @@ pub struct RemoteTransport<L> {
     stopped_since: Vec<Option<Instant>>,
     ids: Vec<WorkerId>,
     tables_file: Option<String>,
+    tables: Option<Vec<u8>>,
 }
 
 /// How long [`RemoteTransport::prepare_workers`] waits for every worker's
@@ -72,6 +73,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             stopped_since: vec![None; workers as usize],
             ids: Vec::new(),
             tables_file: None,
+            tables: None,
         }
     }
 
@@ -79,6 +81,13 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// (see [`CoordMsg::Prepare`]), for the workers' prepare step.
     pub fn set_tables_file(&mut self, path: Option<String>) {
         self.tables_file = path;
+    }
+
+    /// Gives the bytes of the score tables of a learning workload, sent
+    /// with the prepare for workers that cannot map the file (see
+    /// [`CoordMsg::Prepare`]).
+    pub fn set_tables_bytes(&mut self, bytes: Option<Vec<u8>>) {
+        self.tables = bytes;
     }
 
     /// The backend's end of the channels.
@@ -184,6 +193,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             workload: self.workload.clone(),
             secret: self.secret,
             tables_file: self.tables_file.clone(),
+            tables: self.tables.clone(),
         };
         self.link.send(Channel::Coord, &prepare)?;
         crate::fault::stall_if_named("coordinator-prepare", None);

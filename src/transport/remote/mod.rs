@@ -30,8 +30,17 @@ use crate::transport::messages::{decode, encode};
 pub use coordinator::RemoteTransport;
 pub use worker::WorkerExit;
 
-/// Largest message a worker or the coordinator sends, bytes.
-pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
+/// Largest score tables a coordinator sends with its prepare
+/// ([`crate::transport::messages::CoordMsg::Prepare`]) over a transport
+/// that may reach other hosts (Zenoh), bytes: the `scan` evaluator's 2.7 MB
+/// for the paper's grid go, the `grid` evaluator's 52 MB do not (over a
+/// 1 Gbit/s link they would take longer than a worker takes to build
+/// them), so remote `grid` workers build their own.
+pub const MAX_TABLES_BYTES: usize = 8 << 20;
+
+/// Largest message a worker or the coordinator sends, bytes: 1 MiB, or that
+/// beside a prepare's tables.
+pub const MAX_MESSAGE_BYTES: usize = MAX_TABLES_BYTES + (1 << 20);
 
 /// Most workers a run may have.
 pub const MAX_WORKERS: u32 = 60;

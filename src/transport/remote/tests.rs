@@ -347,6 +347,7 @@ fn a_start_without_the_secret_is_dropped() {
                 workload: learn(&config, EvaluatorKind::Grid),
                 secret: 1,
                 tables_file: None,
+                tables: None,
             },
         )
         .unwrap();
@@ -548,6 +549,7 @@ fn a_worker_drops_forged_rule_bases() {
             workload,
             secret,
             tables_file: None,
+            tables: None,
         },
         msg(secret + 1, digest, good.clone()),
         msg(secret, digest ^ 1, good.clone()),

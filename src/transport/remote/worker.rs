@@ -241,10 +241,15 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             CoordMsg::Prepare {
                 workload,
                 tables_file,
+                tables,
                 ..
             } => {
                 crate::fault::stall_if_named("worker-prepare", Some(self.index));
-                match self.prepare_workload(workload, tables_file.as_deref()) {
+                let shared = SharedTables {
+                    file: tables_file.as_deref().map(std::path::Path::new),
+                    bytes: tables.as_deref(),
+                };
+                match self.prepare_workload(workload, shared) {
                     Ok(()) => self.link.send(
                         Channel::Result,
                         &WorkerMsg::Ready {
@@ -326,14 +331,17 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
     fn prepare_workload(
         &mut self,
         workload: Workload,
-        tables_file: Option<&str>,
+        tables: SharedTables<'_>,
     ) -> Result<(), RemoteError> {
         let digest = workload.digest();
         match workload {
-            Workload::Learn { config, evaluator } => {
-                let tables = tables_file.map(|path| (std::path::Path::new(path), digest));
-                prepare(&mut self.evaluator, &config, evaluator, tables, &self.who)
-            }
+            Workload::Learn { config, evaluator } => prepare(
+                &mut self.evaluator,
+                &config,
+                evaluator,
+                Some((tables, digest)),
+                &self.who,
+            ),
             // A repeated prepare of the refinement held: ready as it is.
             Workload::Refine(_) if self.refine.as_ref().is_some_and(|(d, _)| *d == digest) => {
                 Ok(())
@@ -457,14 +465,25 @@ fn islands_of(
         .collect())
 }
 
+/// The coordinator's score tables, as a prepare offers them.
+#[derive(Clone, Copy)]
+struct SharedTables<'a> {
+    /// A tables file on the coordinator's host.
+    file: Option<&'a std::path::Path>,
+    /// The same tables' bytes.
+    bytes: Option<&'a [u8]>,
+}
+
 /// Builds (or keeps) the score tables for `config` and `evaluator`; with
-/// `tables` (a file and the workload digest it must carry), maps the
-/// coordinator's instead, and builds them only if that file cannot be used.
+/// `tables` (what the coordinator offers and the workload digest it must
+/// carry), maps the coordinator's file, or else copies its bytes, and
+/// builds them only if neither can be used (a file on another host is
+/// not there: said only when no bytes came with it).
 fn prepare(
     cached: &mut CachedEvaluator,
     config: &Config,
     evaluator: EvaluatorKind,
-    tables: Option<(&std::path::Path, u64)>,
+    tables: Option<(SharedTables<'_>, u64)>,
     who: &str,
 ) -> Result<(), RemoteError> {
     let fresh = !matches!(cached, Some((c, k, _)) if c == config && *k == evaluator);
@@ -472,11 +491,44 @@ fn prepare(
         config
             .validate("<coordinator>")
             .map_err(|e| RemoteError::Setup(e.to_string()))?;
-        let mapped = tables.and_then(|(path, digest)| {
+        let mapped = tables.and_then(|(shared, digest)| {
             let problem = std::sync::Arc::new(config.problem());
-            Evaluator::from_tables_file(problem, config.delta, evaluator, path, digest)
-                .map_err(|e| crate::say!("{who}: building the score tables here: {e}"))
-                .ok()
+            let from_file = shared.file.map(|path| {
+                Evaluator::from_tables_file(problem.clone(), config.delta, evaluator, path, digest)
+            });
+            match (from_file, shared.bytes) {
+                (Some(Ok(eval)), _) => Some(eval),
+                (file, Some(bytes)) => {
+                    let why = match file {
+                        Some(Err(e)) => format!(" (its file is not usable here: {e})"),
+                        _ => String::new(),
+                    };
+                    match Evaluator::from_tables_bytes(
+                        problem,
+                        config.delta,
+                        evaluator,
+                        bytes,
+                        digest,
+                    ) {
+                        Ok(eval) => {
+                            crate::say!(
+                                "{who}: using the score tables the coordinator sent ({} bytes){why}",
+                                bytes.len()
+                            );
+                            Some(eval)
+                        }
+                        Err(e) => {
+                            crate::say!("{who}: building the score tables here{why}: {e}");
+                            None
+                        }
+                    }
+                }
+                (Some(Err(e)), None) => {
+                    crate::say!("{who}: building the score tables here: {e}");
+                    None
+                }
+                (None, None) => None,
+            }
         });
         let eval = match mapped {
             Some(eval) => eval,
