@@ -238,16 +238,49 @@ pub(super) fn share_tables(
     (eval, None)
 }
 
+/// Without a worker transport no worker starts.
+#[cfg(not(feature = "iceoryx2"))]
+pub(super) struct Launched;
+
+/// Starts the workers of a learning run: not without a worker transport.
+#[cfg(not(feature = "iceoryx2"))]
+pub(super) fn launch(
+    _flags: &WorkerFlags,
+    _config: &fuzzy_irl::Config,
+    _evaluator: fuzzy_irl::EvaluatorKind,
+    _threads: Option<usize>,
+    _quiet: bool,
+) -> Result<Launched, Failure> {
+    Err(usage_msg(
+        "--workers: this fuzzy-irl was built without a worker transport".into(),
+    ))
+}
+
 /// Runs the learning rounds on worker processes.
 #[cfg(not(feature = "iceoryx2"))]
 pub(super) fn with_workers(
     _run: LearnSetup<'_>,
     _flags: WorkerFlags,
+    _launched: Launched,
     _tables: Option<TablesFile>,
 ) -> Result<(), Failure> {
     Err(usage_msg(
         "--workers: this fuzzy-irl was built without a worker transport".into(),
     ))
+}
+
+/// Opens the transport of a learning run and starts its workers, which
+/// then start while this process builds its score tables
+/// ([`Crew::launch`]).
+#[cfg(feature = "iceoryx2")]
+pub(super) fn launch(
+    flags: &WorkerFlags,
+    config: &fuzzy_irl::Config,
+    evaluator: fuzzy_irl::EvaluatorKind,
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<Launched, Failure> {
+    Crew::launch(flags, learn_workload(config, evaluator), threads, quiet)
 }
 
 /// Runs the learning rounds on worker processes over iceoryx2, with a
@@ -256,6 +289,7 @@ pub(super) fn with_workers(
 pub(super) fn with_workers(
     run: LearnSetup<'_>,
     flags: WorkerFlags,
+    launched: Launched,
     tables: Option<TablesFile>,
 ) -> Result<(), Failure> {
     use fuzzy_irl::InProcess;
@@ -271,8 +305,7 @@ pub(super) fn with_workers(
                 .tables_bytes(digest, fuzzy_irl::transport::remote::MAX_TABLES_BYTES)
         },
     };
-    let (opened, mut workers) =
-        Crew::open(&flags, workload.clone(), args.threads, args.quiet, offered)?;
+    let (opened, mut workers) = launched.ready(&flags, offered)?;
     // Every worker is ready, with the tables mapped: the name can go (the
     // maps stay valid), so a coordinator killed later leaves no file.
     drop(tables);
@@ -476,6 +509,19 @@ impl Crew {
         quiet: bool,
         tables: OfferedTables<'_>,
     ) -> Result<(Opened, fuzzy_irl::transport::supervise::WorkerProcesses), Failure> {
+        Self::launch(flags, workload, threads, quiet)?.ready(flags, tables)
+    }
+
+    /// Opens the run's transport and starts the workers (or says how to
+    /// start them by hand), without waiting for them: they start while
+    /// this process builds its score tables; [`Launched::ready`] then
+    /// admits them and has them get ready.
+    pub(super) fn launch(
+        flags: &WorkerFlags,
+        workload: fuzzy_irl::transport::messages::Workload,
+        threads: Option<usize>,
+        quiet: bool,
+    ) -> Result<Launched, Failure> {
         use anyhow::Context;
         use fuzzy_irl::transport::iceoryx::IceoryxTransport;
         use fuzzy_irl::transport::supervise::run_secret;
@@ -495,16 +541,13 @@ impl Crew {
                         stale.failed
                     );
                 }
-                let (t, w) = Self::ready(
-                    flags,
-                    transport,
-                    secret,
-                    threads,
-                    quiet,
-                    (tables.file, None),
-                    (&[], &[]),
-                )?;
-                Ok((Opened::Iceoryx(Box::new(t)), w))
+                let mut transport = transport;
+                let workers =
+                    Self::spawn(flags, &mut transport, secret, threads, quiet, (&[], &[]))?;
+                Ok(Launched {
+                    opened: Opened::Iceoryx(Box::new(transport)),
+                    workers,
+                })
             }
             #[cfg(feature = "zenoh")]
             TransportKind::Zenoh => {
@@ -581,16 +624,19 @@ impl Crew {
                 if let (true, Some(path)) = (args.manual, &args.key_file) {
                     extra.extend(["--key-file".to_string(), path.display().to_string()]);
                 }
-                let (t, w) = Self::ready(
+                let mut transport = transport;
+                let workers = Self::spawn(
                     flags,
-                    transport,
+                    &mut transport,
                     secret,
                     threads,
                     quiet,
-                    (tables.file, (tables.bytes)()),
                     (&extra, &envs),
                 )?;
-                Ok((Opened::Zenoh(Box::new(t)), w))
+                Ok(Launched {
+                    opened: Opened::Zenoh(Box::new(transport)),
+                    workers,
+                })
             }
             #[cfg(not(feature = "zenoh"))]
             TransportKind::Zenoh => Err(usage_msg(
@@ -599,32 +645,22 @@ impl Crew {
         }
     }
 
-    /// Starts (or admits) the workers of an opened `transport`, each
-    /// started with `extra` arguments and environment variables, and has
-    /// them get ready.
-    fn ready<L: fuzzy_irl::transport::remote::CoordinatorLink>(
+    /// Starts the workers of an opened `transport`, each started with
+    /// `extra` arguments and environment variables, without waiting for
+    /// them; with `--manual`, says how to start them by hand instead.
+    fn spawn<L: fuzzy_irl::transport::remote::CoordinatorLink>(
         flags: &WorkerFlags,
-        mut transport: fuzzy_irl::transport::remote::RemoteTransport<L>,
+        transport: &mut fuzzy_irl::transport::remote::RemoteTransport<L>,
         secret: u64,
         threads: Option<usize>,
         quiet: bool,
-        (tables_file, tables): (Option<String>, Option<Vec<u8>>),
         (extra, envs): (&[String], &[(&str, String)]),
-    ) -> Result<
-        (
-            fuzzy_irl::transport::remote::RemoteTransport<L>,
-            fuzzy_irl::transport::supervise::WorkerProcesses,
-        ),
-        Failure,
-    > {
-        use std::time::Duration;
-
-        use anyhow::Context;
+    ) -> Result<fuzzy_irl::transport::supervise::WorkerProcesses, Failure> {
         use fuzzy_irl::transport::supervise::WorkerProcesses;
 
         let args = &flags.args;
         let run_id = &flags.run_id;
-        let workers = if args.manual {
+        if args.manual {
             let command = extra.iter().map(|a| format!(" {a}")).collect::<String>();
             let host = if command.contains("tcp/HOST:") {
                 " (HOST: this machine's address as the workers reach it)"
@@ -640,19 +676,74 @@ impl Crew {
                 "coordinator: run {run_id} waiting for {} worker(s): start each with `fuzzy-irl-worker --run-id {run_id}{command}`{host}{key}",
                 args.workers,
             );
+            Ok(WorkerProcesses::none())
+        } else {
+            start_workers(flags, threads, quiet, secret, (extra, envs), transport)
+        }
+    }
+
+    /// Admits the workers of `transport` (by hand: their hellos; started
+    /// here: their connections) and has them get ready, with `tables`.
+    fn admit_and_prepare<L: fuzzy_irl::transport::remote::CoordinatorLink>(
+        flags: &WorkerFlags,
+        transport: &mut fuzzy_irl::transport::remote::RemoteTransport<L>,
+        workers: &mut fuzzy_irl::transport::supervise::WorkerProcesses,
+        (tables_file, tables): (Option<String>, Option<Vec<u8>>),
+    ) -> Result<(), Failure> {
+        use std::time::Duration;
+
+        use anyhow::Context;
+
+        let args = &flags.args;
+        if args.manual {
             transport
                 .admit_workers(Duration::from_secs_f64(args.connect_timeout_s()))
                 .context("the workers did not join")?;
-            WorkerProcesses::none()
         } else {
-            start_workers(flags, threads, quiet, secret, (extra, envs), &mut transport)?
-        };
+            fuzzy_irl::fault::stall_if_named("coordinator-hello", None);
+            workers
+                .wait_connected(|| transport.connected_workers(), args.connect_timeout_s())
+                .map_err(|e| anyhow::anyhow!(e))?;
+        }
         transport.set_tables_file(tables_file);
         transport.set_tables_bytes(tables);
         transport
             .prepare_workers(Duration::from_secs(600))
             .context("the workers could not get ready")?;
-        Ok((transport, workers))
+        Ok(())
+    }
+}
+
+/// A run's worker transport, opened, its workers started (or awaited) but
+/// not yet admitted nor ready ([`Crew::launch`]).
+#[cfg(feature = "iceoryx2")]
+pub(super) struct Launched {
+    opened: Opened,
+    workers: fuzzy_irl::transport::supervise::WorkerProcesses,
+}
+
+#[cfg(feature = "iceoryx2")]
+impl Launched {
+    /// Admits the workers and has them get ready, offered `tables` (their
+    /// bytes computed only for a transport that may reach other hosts).
+    pub(super) fn ready(
+        mut self,
+        flags: &WorkerFlags,
+        tables: OfferedTables<'_>,
+    ) -> Result<(Opened, fuzzy_irl::transport::supervise::WorkerProcesses), Failure> {
+        match &mut self.opened {
+            Opened::Iceoryx(t) => {
+                Crew::admit_and_prepare(flags, t, &mut self.workers, (tables.file, None))?
+            }
+            #[cfg(feature = "zenoh")]
+            Opened::Zenoh(t) => Crew::admit_and_prepare(
+                flags,
+                t,
+                &mut self.workers,
+                (tables.file, (tables.bytes)()),
+            )?,
+        }
+        Ok((self.opened, self.workers))
     }
 }
 
@@ -665,8 +756,8 @@ pub(super) fn worker_threads(threads: Option<usize>, workers: u32) -> usize {
     })
 }
 
-/// Starts the `--workers` worker processes of the run and waits until
-/// they all listen.
+/// Starts the `--workers` worker processes of the run (without waiting
+/// for them: [`Crew::admit_and_prepare`] does).
 #[cfg(feature = "iceoryx2")]
 fn start_workers<L: fuzzy_irl::transport::remote::CoordinatorLink>(
     flags: &WorkerFlags,
@@ -698,17 +789,13 @@ fn start_workers<L: fuzzy_irl::transport::remote::CoordinatorLink>(
         extra,
         envs,
     };
-    let mut started = WorkerProcesses::start(&launch, |i, pid| {
+    let started = WorkerProcesses::start(&launch, |i, pid| {
         if !quiet {
             fuzzy_irl::say!("coordinator: worker {i} is pid {pid}");
         }
     })
     .map_err(|e| anyhow::anyhow!(e))?;
     transport.set_worker_pids(started.pids());
-    fuzzy_irl::fault::stall_if_named("coordinator-hello", None);
-    started
-        .wait_connected(|| transport.connected_workers(), args.connect_timeout_s())
-        .map_err(|e| anyhow::anyhow!(e))?;
     Ok(started)
 }
 

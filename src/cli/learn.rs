@@ -121,22 +121,33 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
             .with_context(|| format!("cannot create output directory {}", out.display()))?;
         fuzzy_irl::output::remove_stale_temporaries(&out);
         let problem = std::sync::Arc::new(config.problem());
-        let t0 = Instant::now();
-        let eval = Evaluator::build_shared(problem.clone(), config.delta, args.evaluator)
-            .map_err(usage)?;
-        let precompute_s = t0.elapsed().as_secs_f64();
         // A fresh run checkpoints its empty state before any worker starts:
         // `--resume` then works from the first moment, wherever a kill lands.
         if state.is_none() {
             Checkpoint {
                 version: CHECKPOINT_VERSION,
                 config: config.clone(),
-                state: LearnState::new(eval.examples().len()),
+                state: LearnState::new(problem.examples().len()),
                 learn_wall_s: 0.0,
             }
             .save(&out.join(CHECKPOINT_FILE))
             .context("cannot write the first checkpoint")?;
         }
+        // The workers start (and join) while the tables are built.
+        let launched = match &workers {
+            Some(flags) => Some(super::coordinator::launch(
+                flags,
+                &config,
+                args.evaluator,
+                args.threads,
+                args.quiet,
+            )?),
+            None => None,
+        };
+        let t0 = Instant::now();
+        let eval = Evaluator::build_shared(problem.clone(), config.delta, args.evaluator)
+            .map_err(usage)?;
+        let precompute_s = t0.elapsed().as_secs_f64();
         // With workers, the tables go to a file they map, and this process
         // maps it too.
         let (eval, tables) = match &workers {
@@ -155,9 +166,11 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
             precompute_s,
             out: &out,
         };
-        match workers {
-            None => drive(setup, InProcess::new(&eval, &config)),
-            Some(flags) => super::coordinator::with_workers(setup, flags, tables),
+        match (workers, launched) {
+            (Some(flags), Some(launched)) => {
+                super::coordinator::with_workers(setup, flags, launched, tables)
+            }
+            _ => drive(setup, InProcess::new(&eval, &config)),
         }
     })
 }
