@@ -91,6 +91,29 @@ fn rules_json_holds_exactly_the_selected_rules_and_never_completes_less() {
     check_selection(&rules, &tuned, 2);
 }
 
+/// A refined rule base refined again starts from it as it drives: the
+/// second refinement's input objectives are the first one's chosen ones
+/// (same suite, same noise seeds), and it never completes fewer.
+#[test]
+fn refining_a_refined_rule_base_starts_from_it_as_it_drives() {
+    let dir = tempfile::tempdir().unwrap();
+    let rules = small_rules(dir.path());
+    let (first, second) = (dir.path().join("first"), dir.path().join("second"));
+    refine(&rules, &first, &[]);
+    refine(&first.join("rules.json"), &second, &[]);
+    let (a, b) = (
+        json(&first.join("refine.json")),
+        json(&second.join("refine.json")),
+    );
+    let drove = if a["kept_input"] == true {
+        &a["input"]
+    } else {
+        &a["chosen"]
+    };
+    assert_eq!(&b["input"], drove);
+    assert!(b["chosen"]["completed"].as_u64() >= drove["completed"].as_u64());
+}
+
 fn check_selection(rules: &Path, out: &Path, shift: u8) {
     let input = json(rules);
     let refined = json(&out.join("rules.json"));

@@ -15,10 +15,33 @@
 //! larger FF, then the earlier rule). So every clamped input fires at
 //! least one rule and the controller never falls back to a zero command
 //! on the grid.
+//!
+//! Widening counts from the input's own feet: a rule of `learn` has its
+//! feet one step out (widening 0), a rule of an earlier `refine` may have
+//! them further out (its widening then is where gene 1 starts), so
+//! refining a refined rule base starts from that rule base as it drives.
 
 use crate::fuzzy::{FuzzyRule, Trapezoid};
 use crate::output::{InputTerm, RuleRecord, RulesFile};
 use crate::problem::{Role, Variable, next_grid_point};
+
+/// The term on `v` with core `(b, c)` (grid indices) and feet `w` steps
+/// out: for `w = 0` the IRL term (eqs. 4-5); else `a = b − (1 + w)·p` and
+/// `d = c + (1 + w)·p`, which may lie beyond the universe (inputs are
+/// clamped to it, so the edge grid point still fires).
+fn widened(v: &Variable, (b, c): (u16, u16), w: u16) -> Trapezoid {
+    if w == 0 {
+        return Trapezoid::from_grid(v, b, c);
+    }
+    let reach = f64::from(1 + w) * v.precision;
+    let round = |x: f64| (x * 1e9).round() / 1e9;
+    Trapezoid {
+        a: round(v.value(b) - reach),
+        b: v.value(b),
+        c: v.value(c),
+        d: round(v.value(c) + reach),
+    }
+}
 
 /// One refine genome: a gene per IRL rule.
 pub type RefineGenome = Vec<u8>;
@@ -30,6 +53,9 @@ pub struct BaseRules {
     pub inputs: Vec<Variable>,
     /// Per rule, per input: the core `(b, c)` as grid indices.
     pub cores: Vec<Vec<(u16, u16)>>,
+    /// Per rule, per input: how many steps beyond `learn`'s the file's
+    /// feet already are (0 for a rule of `learn`).
+    pub base_widen: Vec<Vec<u16>>,
     /// Per rule: its FF when committed.
     pub ff: Vec<u32>,
     /// The rules as the file holds them.
@@ -59,7 +85,7 @@ pub struct Decoded {
 /// Why a rules file cannot be refined.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
-    "rules[{rule}].inputs[{input}]: expected shoulders on the grid of `{variable}` (lower + k x precision), got b = {b}, c = {c}"
+    "rules[{rule}].inputs[{input}]: expected shoulders on the grid of `{variable}` (lower + k x precision) and feet a whole number of its steps out, the same on both sides (as `learn` and `refine` write them), got a = {a}, b = {b}, c = {c}, d = {d}"
 )]
 pub struct OffGrid {
     /// Rule index.
@@ -68,10 +94,14 @@ pub struct OffGrid {
     pub input: usize,
     /// Variable name.
     pub variable: String,
-    /// The shoulders found.
+    /// The term found.
+    pub a: f64,
+    /// See `a`.
     pub b: f64,
-    /// See `b`.
+    /// See `a`.
     pub c: f64,
+    /// See `a`.
+    pub d: f64,
 }
 
 impl BaseRules {
@@ -81,23 +111,42 @@ impl BaseRules {
         let inputs = Variable::of_role(&file.variables, Role::Input);
         let outputs = Variable::of_role(&file.variables, Role::Output);
         let mut cores = Vec::with_capacity(file.rules.len());
+        let mut base_widen = Vec::with_capacity(file.rules.len());
         for (r, rule) in file.rules.iter().enumerate() {
             let mut core = Vec::with_capacity(inputs.len());
+            let mut widen = Vec::with_capacity(inputs.len());
             for (j, (t, v)) in rule.inputs.iter().zip(&inputs).enumerate() {
                 let (b, c) = (v.nearest_index(t.b), v.nearest_index(t.c));
+                let off = || OffGrid {
+                    rule: r,
+                    input: j,
+                    variable: v.name.clone(),
+                    a: t.a,
+                    b: t.b,
+                    c: t.c,
+                    d: t.d,
+                };
                 let tol = 1e-6 * v.precision;
                 if (v.value(b) - t.b).abs() > tol || (v.value(c) - t.c).abs() > tol {
-                    return Err(OffGrid {
-                        rule: r,
-                        input: j,
-                        variable: v.name.clone(),
-                        b: t.b,
-                        c: t.c,
-                    });
+                    return Err(off());
+                }
+                // The widening whose term is the file's (either foot
+                // may sit on the universe's edge as `learn` clamps it).
+                let steps =
+                    |x: f64| ((x / v.precision).round().max(1.0) - 1.0).min(f64::from(u16::MAX));
+                let w = steps(t.b - t.a).max(steps(t.d - t.c)) as u16;
+                let term = widened(v, (b, c), w);
+                let same = [(term.a, t.a), (term.d, t.d)]
+                    .iter()
+                    .all(|(x, y)| (x - y).abs() <= tol);
+                if !same {
+                    return Err(off());
                 }
                 core.push((b, c));
+                widen.push(w);
             }
             cores.push(core);
+            base_widen.push(widen);
         }
         let out_index = file
             .rules
@@ -114,6 +163,7 @@ impl BaseRules {
             dims: inputs.iter().map(Variable::steps).collect(),
             inputs,
             cores,
+            base_widen,
             ff: file.rules.iter().map(|r| r.ff).collect(),
             records: file.rules.clone(),
             outputs,
@@ -173,7 +223,12 @@ impl BaseRules {
         let n_out = self.outputs.len();
         let mut widen: Vec<Vec<u16>> = kept
             .iter()
-            .map(|&i| vec![u16::from(genome[i] - 1); n_in])
+            .map(|&i| {
+                self.base_widen[i]
+                    .iter()
+                    .map(|&w| w + u16::from(genome[i] - 1))
+                    .collect()
+            })
             .collect();
         let s = i32::from(self.shift_steps);
         let outputs: Vec<Vec<u16>> = kept
@@ -248,19 +303,20 @@ impl BaseRules {
     /// and `d = c + (1 + w)·p`, which may lie beyond the universe (inputs
     /// are clamped to it, so the edge grid point still fires).
     pub fn term(&self, i: usize, j: usize, w: u16) -> Trapezoid {
-        let v = &self.inputs[j];
-        let (b, c) = self.cores[i][j];
-        if w == 0 {
-            return Trapezoid::from_grid(v, b, c);
-        }
-        let reach = f64::from(1 + w) * v.precision;
-        let round = |x: f64| (x * 1e9).round() / 1e9;
-        Trapezoid {
-            a: round(v.value(b) - reach),
-            b: v.value(b),
-            c: v.value(c),
-            d: round(v.value(c) + reach),
-        }
+        widened(&self.inputs[j], self.cores[i][j], w)
+    }
+
+    /// The rules of the input file as it drives: every rule, with the
+    /// file's own feet and crisp values.
+    pub fn input_rules(&self) -> Vec<FuzzyRule> {
+        (0..self.len())
+            .map(|i| FuzzyRule {
+                antecedent: (0..self.inputs.len())
+                    .map(|j| self.term(i, j, self.base_widen[i][j]))
+                    .collect(),
+                consequent: self.records[i].outputs.iter().map(|o| o.value).collect(),
+            })
+            .collect()
     }
 
     /// The rules of a decoded genome, as inference rules.
@@ -403,6 +459,38 @@ pub(crate) mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_refined_file_is_read_back_with_its_own_feet() {
+        let file = irl_like(12);
+        let base = BaseRules::new(&file, 2).unwrap();
+        assert!(base.base_widen.iter().flatten().all(|&w| w == 0));
+        // Three rules kept, one widened by the genome, the repair widening
+        // the rest; two outputs moved.
+        let mut g = base.genome(&{
+            let mut sel = vec![0u8; 12];
+            (sel[2], sel[5], sel[9]) = (3, 1, 1);
+            sel
+        });
+        g[12 + 5 * 2] = 4;
+        g[12 + 9 * 2 + 1] = 0;
+        let d = base.decode(&g);
+        let mut refined = file.clone();
+        refined.rules = base.records(&d);
+        let again = BaseRules::new(&refined, 2).unwrap();
+        // Widening counts from the refined feet: keeping every rule with
+        // gene 1 is the refined base as it drives, and its input rules
+        // are those the refinement drove.
+        assert_eq!(again.base_widen, d.widen);
+        assert_eq!(again.input_rules(), base.fuzzy_rules(&d));
+        let all = again.decode(&again.genome(&[1, 1, 1]));
+        assert_eq!(all.widen, d.widen);
+        assert_eq!(again.fuzzy_rules(&all), base.fuzzy_rules(&d));
+        // A foot moved off the steps (or one side only) is refused.
+        let mut odd = refined.clone();
+        odd.rules[0].inputs[1].a -= 0.5 * base.inputs[1].precision;
+        assert_eq!(BaseRules::new(&odd, 2).unwrap_err().input, 1);
     }
 
     #[test]

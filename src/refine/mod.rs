@@ -335,21 +335,15 @@ impl<'a> Refiner<'a> {
         )
     }
 
-    /// The input rule base, every rule as learned (no repair), on the trial.
+    /// The input rule base, every rule as the file holds it (no repair),
+    /// on the trial.
     pub fn input_objectives(&self) -> Objectives {
-        let rules = (0..self.base.len())
-            .map(|i| crate::fuzzy::FuzzyRule {
-                antecedent: (0..self.inputs.len())
-                    .map(|j| self.base.term(i, j, 0))
-                    .collect(),
-                consequent: self.base.records[i]
-                    .outputs
-                    .iter()
-                    .map(|o| o.value)
-                    .collect(),
-            })
-            .collect();
-        evaluate(&self.trial, &self.inputs, &self.outputs, rules)
+        evaluate(
+            &self.trial,
+            &self.inputs,
+            &self.outputs,
+            self.base.input_rules(),
+        )
     }
 
     fn evaluate_all(
