@@ -45,6 +45,9 @@ fn report_without_timing(p: &Path) -> serde_json::Value {
     let o = r.as_object_mut().unwrap();
     o.remove("wall_s");
     o.remove("threads");
+    for pass in o["passes"].as_array_mut().unwrap() {
+        pass.as_object_mut().unwrap().remove("wall_s");
+    }
     r
 }
 
@@ -60,21 +63,27 @@ fn refine_is_byte_identical_across_threads_and_a_resume() {
     refine(&rules, &one, &["--threads", "1"]);
     refine(&rules, &two, &["--threads", "2"]);
     let bytes = |d: &Path| std::fs::read(d.join("rules.json")).unwrap();
-    assert_eq!(bytes(&one), bytes(&two));
-    assert_eq!(
-        report_without_timing(&one.join("refine.json")),
-        report_without_timing(&two.join("refine.json"))
-    );
+    let same_as_one = |d: &Path| {
+        assert_eq!(bytes(&one), bytes(d));
+        assert_eq!(
+            report_without_timing(&one.join("refine.json")),
+            report_without_timing(&d.join("refine.json"))
+        );
+    };
+    same_as_one(&two);
     // Stopped after one generation (as a kill between checkpoints would),
     // then resumed: the same bytes.
     refine(&rules, &resumed, &["--stop-after", "1"]);
     assert!(resumed.join("checkpoint.bin").is_file() && !resumed.join("rules.json").exists());
     ok(&["refine", "--quiet", "--resume", resumed.to_str().unwrap()]);
-    assert_eq!(bytes(&one), bytes(&resumed));
-    assert_eq!(
-        report_without_timing(&one.join("refine.json")),
-        report_without_timing(&resumed.join("refine.json"))
-    );
+    same_as_one(&resumed);
+    // Stopped in the second pass (3 generations each), then resumed.
+    let second = dir.path().join("r2");
+    refine(&rules, &second, &["--stop-after", "5"]);
+    assert!(second.join("pass-1/rules.json").is_file() && !second.join("rules.json").exists());
+    ok(&["refine", "--quiet", "--resume", second.to_str().unwrap()]);
+    same_as_one(&second);
+    assert_eq!(bytes(&one.join("pass-1")), bytes(&second.join("pass-1")));
 }
 
 #[test]
@@ -93,14 +102,43 @@ fn rules_json_holds_exactly_the_selected_rules_and_never_completes_less() {
 
 /// A refined rule base refined again starts from it as it drives: the
 /// second refinement's input objectives are the first one's chosen ones
-/// (same suite, same noise seeds), and it never completes fewer.
+/// (same suite, same noise seeds), and it never completes fewer. Two
+/// passes in one go are the same as refining twice.
 #[test]
 fn refining_a_refined_rule_base_starts_from_it_as_it_drives() {
     let dir = tempfile::tempdir().unwrap();
     let rules = small_rules(dir.path());
     let (first, second) = (dir.path().join("first"), dir.path().join("second"));
-    refine(&rules, &first, &[]);
-    refine(&first.join("rules.json"), &second, &[]);
+    refine(&rules, &first, &["--passes", "1"]);
+    refine(&first.join("rules.json"), &second, &["--passes", "1"]);
+    let both = dir.path().join("both");
+    refine(&rules, &both, &["--passes", "2"]);
+    let bytes = |d: &Path| std::fs::read(d.join("rules.json")).unwrap();
+    let two = json(&both.join("refine.json"));
+    if two["passes"].as_array().unwrap().len() == 2 {
+        assert_eq!(bytes(&both), bytes(&second));
+        assert_eq!(bytes(&both.join("pass-1")), bytes(&first));
+        // `kept` names the first input's rules: the passes' kept, composed.
+        let kept = |r: &serde_json::Value| -> Vec<u64> {
+            r["kept"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|k| k.as_u64().unwrap())
+                .collect()
+        };
+        let (k1, k2) = (
+            kept(&json(&first.join("refine.json"))),
+            kept(&json(&second.join("refine.json"))),
+        );
+        let composed: Vec<u64> = k2.iter().map(|&i| k1[i as usize]).collect();
+        assert_eq!(kept(&two), composed);
+        assert_eq!(two["input"], json(&first.join("refine.json"))["input"]);
+    } else {
+        // The first pass kept its input: a second would only repeat it.
+        assert_eq!(two["kept_input"], true);
+        assert_eq!(bytes(&both), bytes(&first));
+    }
     let (a, b) = (
         json(&first.join("refine.json")),
         json(&second.join("refine.json")),
@@ -120,6 +158,9 @@ fn check_selection(rules: &Path, out: &Path, shift: u8) {
     let report = json(&out.join("refine.json"));
     let chosen = &report["chosen"];
     assert!(chosen["completed"].as_u64() >= report["input"]["completed"].as_u64());
+    // Each pass may move an output `shift` steps.
+    let passes = report["passes"].as_array().unwrap().len() as f64;
+    assert!(passes >= 1.0);
     let kept: Vec<usize> = report["kept"]
         .as_array()
         .unwrap()
@@ -156,7 +197,7 @@ fn check_selection(rules: &Path, out: &Path, shift: u8) {
                 i["outputs"][q]["value"].as_f64().unwrap(),
             );
             assert!(
-                (x - y).abs() <= f64::from(shift) * p + 1e-9,
+                (x - y).abs() <= passes * f64::from(shift) * p + 1e-9,
                 "rule {k}: output {q} moved {x} -> {y}"
             );
         }
@@ -226,10 +267,22 @@ fn bad_input_exits_2_and_writes_nothing() {
     }
     let other_problem = dir.path().join("other.json");
     std::fs::write(&other_problem, serde_json::to_vec(&toy).unwrap()).unwrap();
+    // A foot off the grid's steps (half a step further out).
+    let mut odd = json(&rules);
+    let precision = odd["variables"][1]["precision"].as_f64().unwrap();
+    let a = odd["rules"][0]["inputs"][1]["a"].as_f64().unwrap();
+    odd["rules"][0]["inputs"][1]["a"] = (a - 0.5 * precision).into();
+    let odd_feet = dir.path().join("odd_feet.json");
+    std::fs::write(&odd_feet, serde_json::to_vec(&odd).unwrap()).unwrap();
     let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["--rules", odd_feet.to_str().unwrap()],
+            "rules[0].inputs[1]: expected shoulders",
+        ),
         (vec!["--rules", r, "--max-rules", "0"], "--max-rules"),
         (vec!["--rules", r, "--population", "1"], "--population"),
         (vec!["--rules", r, "--islands", "0"], "--islands"),
+        (vec!["--rules", r, "--passes", "0"], "--passes"),
         (
             vec!["--rules", r, "--suite", empty.to_str().unwrap()],
             "no .toml file",
@@ -262,6 +315,9 @@ fn bad_input_exits_2_and_writes_nothing() {
         let err = String::from_utf8_lossy(&res.stderr);
         assert_eq!(res.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(needle), "{args:?}: {err}");
+        if needle.starts_with("rules[0]") {
+            assert_eq!(err.matches(needle).count(), 1, "said twice: {err}");
+        }
         assert!(!out.exists(), "{args:?} wrote something");
     }
 }

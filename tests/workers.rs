@@ -876,6 +876,9 @@ fn refine(
     assert_eq!(r.remove("workers"), Some(workers.into()));
     r.remove("wall_s");
     r.remove("threads");
+    for pass in r["passes"].as_array_mut().unwrap() {
+        pass.as_object_mut().unwrap().remove("wall_s");
+    }
     (std::fs::read(out.join("rules.json")).unwrap(), report)
 }
 

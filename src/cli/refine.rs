@@ -4,6 +4,7 @@
 //! format as `learn`), `refine.json` and `checkpoint.bin`.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use anyhow::Context;
@@ -12,8 +13,8 @@ use fuzzy_irl::maps::{SOLVABLE_MARGIN_M, check_solvable, load_suite};
 use fuzzy_irl::output::RulesFile;
 use fuzzy_irl::refine::objectives::{Objectives, SuiteMap};
 use fuzzy_irl::refine::{
-    EvaluationPool, GenerationRecord, InProcessPool, REFINE_CHECKPOINT_FORMAT, RefineCheckpoint,
-    RefineJob, RefineSettings, RefineState, Refiner,
+    EvaluationPool, GenerationRecord, InProcessPool, PassProgress, PassSummary,
+    REFINE_CHECKPOINT_FORMAT, RefineCheckpoint, RefineJob, RefineSettings, RefineState, Refiner,
 };
 
 use super::{Failure, progress_bar, thread_pool, usage, usage_msg, write_json};
@@ -58,6 +59,11 @@ pub struct RefineArgs {
     /// many grid steps either way (default 2; 0: the consequents stay as learned).
     #[arg(long, value_name = "STEPS", conflicts_with = "resume")]
     pub tune_outputs: Option<u8>,
+    /// Passes: each pass after the first refines the rule base the one
+    /// before wrote, with the same settings and seed (default 2; earlier
+    /// passes' outputs go to DIR/pass-K/).
+    #[arg(long, value_name = "N", conflicts_with = "resume")]
+    pub passes: Option<u32>,
     /// Output folder.
     #[arg(
         long,
@@ -86,10 +92,14 @@ pub struct RefineArgs {
     pub quiet: bool,
 }
 
+/// Passes of a refinement when `--passes` is not given.
+pub const DEFAULT_PASSES: u32 = 2;
+
 /// The content of `refine.json`.
 #[derive(Debug, serde::Serialize)]
 pub struct RefineReport {
-    /// `fuzzy-irl/refine/2` (2: completed runs go round their route; 1 counted any return to the start).
+    /// `fuzzy-irl/refine/3` (3: passes; 2: completed runs go round their
+    /// route; 1 counted any return to the start).
     pub format: &'static str,
     /// The suite that judged the rule bases.
     pub suite: String,
@@ -99,22 +109,26 @@ pub struct RefineReport {
     pub seed: u64,
     /// The settings.
     pub settings: RefineSettings,
-    /// The input rule base on the suite (every rule, as learned).
+    /// The input rule base on the suite (every rule, as the file holds
+    /// it; with passes, the first pass's input).
     pub input: Objectives,
     /// The rule base written to rules.json, on the suite.
     pub chosen: Objectives,
-    /// True when no refined rule base completed as many runs as the
-    /// input: rules.json is then the input, unchanged.
+    /// True when rules.json is the input, unchanged (no refined rule base
+    /// completed as many runs as its pass's input, in every pass).
     pub kept_input: bool,
     /// Indices (into the input's rules) of the rules kept.
     pub kept: Vec<usize>,
-    /// Per generation: the best individual and the means.
+    /// Passes run (a pass that keeps its input ends the passes: the next
+    /// would repeat it).
+    pub passes: Vec<PassSummary>,
+    /// Per generation of the last pass: the best individual and the means.
     pub generations: Vec<GenerationRecord>,
-    /// The last generation's trade-off front (completed runs, collisions,
-    /// cost, rules), fewest rules first; `chosen` is its best-ranked point
-    /// (unless `kept_input`).
+    /// The last pass's last generation's trade-off front (completed runs,
+    /// collisions, cost, rules), fewest rules first; `chosen` is its
+    /// best-ranked point (unless `kept_input`).
     pub front: Vec<Objectives>,
-    /// Rule bases driven.
+    /// Rule bases driven (all passes).
     pub evaluations: u64,
     /// Wall time, s (all invocations).
     pub wall_s: f64,
@@ -149,6 +163,7 @@ fn suite_maps(
 }
 
 /// What a refinement runs on: fresh from the flags, or from a checkpoint.
+#[derive(Clone)]
 struct Job {
     input: RulesFile,
     /// Names the rules in errors.
@@ -160,6 +175,8 @@ struct Job {
     /// A resumed run's state and the map names it was made with.
     resumed: Option<(RefineState, Vec<String>)>,
     prior_wall_s: f64,
+    /// Which pass this is.
+    progress: PassProgress,
 }
 
 impl Job {
@@ -175,6 +192,7 @@ impl Job {
             out: dir.to_path_buf(),
             resumed: Some((c.state, c.maps)),
             prior_wall_s: c.wall_s,
+            progress: c.passes,
         })
     }
 
@@ -191,8 +209,13 @@ impl Job {
         s.search.population = args.population.unwrap_or(s.search.population);
         s.runs_per_map = args.runs.unwrap_or(s.runs_per_map);
         s.search.output_shift_steps = args.tune_outputs.unwrap_or(s.search.output_shift_steps);
+        let passes = args.passes.unwrap_or(DEFAULT_PASSES);
+        if passes == 0 {
+            return Err(usage_msg("--passes: expected at least 1, got 0".into()));
+        }
         Ok(Self {
             seed: args.seed.unwrap_or(input.seed),
+            progress: PassProgress::first(passes, input.rules.len()),
             input,
             rules_name: path.display().to_string(),
             suite: args.suite.clone(),
@@ -202,11 +225,73 @@ impl Job {
             prior_wall_s: 0.0,
         })
     }
+
+    /// The pass after this one, which refines `done`'s rule base; `None`
+    /// when this was the last (or it kept its input: the next pass would
+    /// repeat it).
+    fn next(self, done: PassDone) -> Option<Self> {
+        let p = &self.progress;
+        if p.pass >= p.passes || done.summary.kept_input {
+            return None;
+        }
+        let lineage = done.summary.kept.iter().map(|&i| p.lineage[i]).collect();
+        let mut finished = p.done.clone();
+        finished.push(done.summary);
+        Some(Self {
+            input: done.rules,
+            rules_name: format!("{} (pass {}'s rules)", done.dir.display(), p.pass),
+            progress: PassProgress {
+                pass: p.pass + 1,
+                passes: p.passes,
+                lineage,
+                done: finished,
+                began_wall_s: done.wall_s,
+            },
+            resumed: None,
+            ..self
+        })
+    }
 }
 
-/// Runs `fuzzy-irl refine`.
+/// What a finished pass wrote.
+struct PassDone {
+    /// Its rule base.
+    rules: RulesFile,
+    /// Its figures.
+    summary: PassSummary,
+    /// Where it wrote them.
+    dir: PathBuf,
+    /// Wall time at its end (all passes), s.
+    wall_s: f64,
+}
+
+/// Runs `fuzzy-irl refine`: its passes, one after the other.
 pub fn run(args: RefineArgs) -> Result<(), Failure> {
     let started = Instant::now();
+    let mut job = match &args.resume {
+        Some(dir) => Job::resume(dir)?,
+        None => Job::fresh(&args)?,
+    };
+    // Generations this invocation has run, for --stop-after.
+    let mut generations_run = 0u32;
+    loop {
+        let Some(done) = run_pass(&args, &job, started, &mut generations_run)? else {
+            return Ok(());
+        };
+        match job.next(done) {
+            Some(next) => job = next,
+            None => return Ok(()),
+        }
+    }
+}
+
+/// Runs one pass of `job`; `None` if `--stop-after` stopped it.
+fn run_pass(
+    args: &RefineArgs,
+    job: &Job,
+    started: Instant,
+    generations_run: &mut u32,
+) -> Result<Option<PassDone>, Failure> {
     let Job {
         input,
         rules_name,
@@ -216,10 +301,8 @@ pub fn run(args: RefineArgs) -> Result<(), Failure> {
         out,
         resumed: state,
         prior_wall_s,
-    } = match &args.resume {
-        Some(dir) => Job::resume(dir)?,
-        None => Job::fresh(&args)?,
-    };
+        progress,
+    } = job.clone();
     let sim = input.config.simulator.clone();
     if suite == "evaluation" && !args.quiet {
         fuzzy_irl::say!(
@@ -251,7 +334,7 @@ pub fn run(args: RefineArgs) -> Result<(), Failure> {
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     fuzzy_irl::output::remove_stale_temporaries(&out);
     let run = Run {
-        args: &args,
+        args,
         job: &job,
         refiner: &refiner,
         suite: &suite,
@@ -260,11 +343,15 @@ pub fn run(args: RefineArgs) -> Result<(), Failure> {
         started,
         prior_wall_s,
         threads,
+        progress: &progress,
+        generations_run: std::sync::atomic::AtomicU32::new(*generations_run),
     };
-    pool.install(|| match workers {
+    let done = pool.install(|| match workers {
         None => run.drive(state.map(|(s, _)| s), &mut InProcessPool),
         Some(flags) => run.with_workers(state.map(|(s, _)| s), &flags),
-    })
+    })?;
+    *generations_run = run.generations_run.into_inner();
+    Ok(done)
 }
 
 /// A refinement ready to run, whatever evaluates its rule bases.
@@ -278,6 +365,9 @@ struct Run<'a> {
     started: Instant,
     prior_wall_s: f64,
     threads: usize,
+    progress: &'a PassProgress,
+    /// Generations this invocation has run (all passes), for --stop-after.
+    generations_run: std::sync::atomic::AtomicU32,
 }
 
 impl Run<'_> {
@@ -295,6 +385,7 @@ impl Run<'_> {
             seed: self.job.seed,
             state: state.clone(),
             wall_s: self.wall_s(),
+            passes: self.progress.clone(),
         }
         .save(&self.out.join(CHECKPOINT_FILE))
         .map_err(|e| Failure::from(anyhow::anyhow!(e)))
@@ -307,7 +398,7 @@ impl Run<'_> {
         &self,
         state: Option<RefineState>,
         flags: &super::coordinator::WorkerFlags,
-    ) -> Result<(), Failure> {
+    ) -> Result<Option<PassDone>, Failure> {
         use fuzzy_irl::refine::FallbackPool;
         use fuzzy_irl::transport::messages::Workload;
 
@@ -343,18 +434,19 @@ impl Run<'_> {
         &self,
         _state: Option<RefineState>,
         _flags: &super::coordinator::WorkerFlags,
-    ) -> Result<(), Failure> {
+    ) -> Result<Option<PassDone>, Failure> {
         Err(usage_msg(
             "--workers: this fuzzy-irl was built without a worker transport".into(),
         ))
     }
 
-    /// The generations, a checkpoint after each, then the outputs.
+    /// The generations, a checkpoint after each, then the outputs; `None`
+    /// if `--stop-after` stopped it first.
     fn drive(
         &self,
         state: Option<RefineState>,
         pool: &mut dyn EvaluationPool,
-    ) -> Result<(), Failure> {
+    ) -> Result<Option<PassDone>, Failure> {
         let (args, refiner, settings) = (self.args, self.refiner, self.job.settings);
         let failed = |e: fuzzy_irl::refine::RefineError| Failure::from(anyhow::anyhow!(e));
         let bar = progress_bar(args.quiet, u64::from(settings.generations), "generations")?;
@@ -363,15 +455,17 @@ impl Run<'_> {
             None => refiner.init(pool).map_err(failed)?,
         };
         self.checkpoint(&state)?;
-        let mut this_run = 0u32;
         bar.set_position(u64::from(state.generation));
         while !refiner.done(&state) {
-            if args.stop_after.is_some_and(|n| this_run >= n) {
+            if args
+                .stop_after
+                .is_some_and(|n| self.generations_run.load(Ordering::Relaxed) >= n)
+            {
                 bar.finish_and_clear();
-                return Ok(());
+                return Ok(None);
             }
             refiner.step(&mut state, pool).map_err(failed)?;
-            this_run += 1;
+            self.generations_run.fetch_add(1, Ordering::Relaxed);
             self.checkpoint(&state)?;
             if let Some(r) = state.history.last() {
                 bar.set_message(format!(
@@ -382,13 +476,15 @@ impl Run<'_> {
             bar.set_position(u64::from(state.generation));
         }
         bar.finish_and_clear();
-        self.write_outputs(&state)
+        self.write_outputs(&state).map(Some)
     }
 
     /// rules.json (the best, or the input if it completes more runs),
-    /// refine.json and the summary.
-    fn write_outputs(&self, state: &RefineState) -> Result<(), Failure> {
-        let (refiner, input) = (self.refiner, &self.job.rules);
+    /// refine.json and the summary: in the output folder for the last pass
+    /// (its report then speaks for every pass, `kept` into the first
+    /// pass's input), in `pass-K/` for an earlier one.
+    fn write_outputs(&self, state: &RefineState) -> Result<PassDone, Failure> {
+        let (refiner, input, p) = (self.refiner, &self.job.rules, self.progress);
         let best = refiner
             .best(state)
             .ok_or_else(|| anyhow::anyhow!("no individual left"))?
@@ -399,7 +495,7 @@ impl Run<'_> {
             (
                 input.clone(),
                 input_objectives,
-                (0..input.rules.len()).collect(),
+                (0..input.rules.len()).collect::<Vec<usize>>(),
             )
         } else {
             let d = refiner.base().decode(&best.genome);
@@ -409,29 +505,82 @@ impl Run<'_> {
                 d.kept,
             )
         };
-        write_json(&self.out.join("rules.json"), &rules_out)?;
-        let report = RefineReport {
-            format: "fuzzy-irl/refine/2",
+        let wall_s = self.wall_s();
+        let summary = PassSummary {
+            input: input_objectives,
+            chosen,
+            kept_input,
+            kept: kept.clone(),
+            evaluations: state.evaluations,
+            wall_s: wall_s - p.began_wall_s,
+        };
+        let last = p.pass >= p.passes || kept_input;
+        let dir = if last {
+            self.out.to_path_buf()
+        } else {
+            self.out.join(format!("pass-{}", p.pass))
+        };
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+        write_json(&dir.join("rules.json"), &rules_out)?;
+        let mut passes = p.done.clone();
+        passes.push(summary.clone());
+        let report = if last {
+            RefineReport {
+                input: passes[0].input,
+                kept_input: passes.iter().all(|s| s.kept_input),
+                kept: kept.iter().map(|&i| p.lineage[i]).collect(),
+                evaluations: passes.iter().map(|s| s.evaluations).sum(),
+                wall_s,
+                passes,
+                ..self.report(state, chosen)
+            }
+        } else {
+            RefineReport {
+                input: input_objectives,
+                kept_input,
+                kept,
+                evaluations: state.evaluations,
+                wall_s: summary.wall_s,
+                passes: vec![summary.clone()],
+                ..self.report(state, chosen)
+            }
+        };
+        write_json(&dir.join("refine.json"), &report)?;
+        if !self.args.quiet {
+            if p.passes > 1 {
+                println!("pass {} of {}:", p.pass, p.passes);
+            }
+            print_summary(&report, &dir);
+        }
+        Ok(PassDone {
+            rules: rules_out,
+            summary,
+            dir,
+            wall_s,
+        })
+    }
+
+    /// The report of this pass, whose input-side fields the caller sets.
+    fn report(&self, state: &RefineState, chosen: Objectives) -> RefineReport {
+        RefineReport {
+            format: "fuzzy-irl/refine/3",
             suite: self.suite.into(),
             maps: self.map_names.to_vec(),
             seed: self.job.seed,
             settings: self.job.settings,
-            input: input_objectives,
+            input: chosen,
             chosen,
-            kept_input,
-            kept,
+            kept_input: false,
+            kept: Vec::new(),
+            passes: Vec::new(),
             generations: state.history.clone(),
-            front: refiner.front(state),
+            front: self.refiner.front(state),
             evaluations: state.evaluations,
             wall_s: self.wall_s(),
             threads: self.threads,
             workers: self.args.procs.workers,
-        };
-        write_json(&self.out.join("refine.json"), &report)?;
-        if !self.args.quiet {
-            print_summary(&report, self.out);
         }
-        Ok(())
     }
 }
 
@@ -499,6 +648,7 @@ pub fn default_args(rules: PathBuf, out: PathBuf, threads: Option<usize>) -> Ref
         threads,
         procs: super::coordinator::WorkerArgs::default(),
         stop_after: None,
+        passes: None,
         quiet: true,
     }
 }

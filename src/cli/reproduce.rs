@@ -13,7 +13,7 @@ use super::{Failure, learn, refine, usage};
 
 #[derive(Debug, clap::Args)]
 pub struct ReproduceArgs {
-    /// Output directory (learn/, refine/, refine-2/ and one folder per simulation inside).
+    /// Output directory (learn/, refine/ and one folder per simulation inside).
     #[arg(long, value_name = "DIR", default_value = "out/reproduce")]
     out: PathBuf,
     /// Worker threads (default: one per core).
@@ -33,21 +33,14 @@ const REFERENCE_CM: f64 = 51.0;
 pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
     let learn_dir = args.out.join("learn");
     learn::run(learn::default_args(learn_dir.clone(), args.threads))?;
-    // Two passes: the second refines the first's rule base, with the same
-    // settings and seed (so the same noise seeds: it starts from the first
-    // pass's objectives and never ends below them). Chosen on the training
-    // suite; README, "Rule cooperation".
-    let first_dir = args.out.join("refine");
-    fuzzy_irl::say!("refining on the training suite (about two minutes on 2 cores)...");
+    // `refine`'s defaults: two passes, the second refining the first's
+    // rule base (README, "Rule cooperation").
+    let refine_dir = args.out.join("refine");
+    fuzzy_irl::say!(
+        "refining on the training suite (two passes, about four minutes on 2 cores)..."
+    );
     refine::run(refine::default_args(
         learn_dir.join("rules.json"),
-        first_dir.clone(),
-        args.threads,
-    ))?;
-    let refine_dir = args.out.join("refine-2");
-    fuzzy_irl::say!("refining that rule base again (a second pass, about two minutes)...");
-    refine::run(refine::default_args(
-        first_dir.join("rules.json"),
         refine_dir.clone(),
         args.threads,
     ))?;

@@ -88,13 +88,14 @@ pub enum RefineError {
         /// What was expected, and what was found.
         expected: String,
     },
-    /// The rules' shoulders are not on their variables' grids.
-    #[error("{file}: {source}")]
+    /// The rules' shoulders are not on their variables' grids, or their
+    /// feet not whole steps out.
+    #[error("{file}: {at}")]
     OffGrid {
         /// The rules file.
         file: String,
-        /// Where.
-        source: OffGrid,
+        /// Where (not a `source`: the message says it once).
+        at: OffGrid,
     },
     /// The rules are not a wall-following controller.
     #[error(
@@ -284,7 +285,7 @@ impl<'a> Refiner<'a> {
         let base = BaseRules::new(rules, settings.search.output_shift_steps).map_err(|source| {
             RefineError::OffGrid {
                 file: file.into(),
-                source,
+                at: source,
             }
         })?;
         let inputs = Variable::of_role(&rules.variables, Role::Input);
@@ -582,10 +583,57 @@ fn check_settings(s: &RefineSettings) -> Result<(), RefineError> {
     Ok(())
 }
 
-/// Format tag of a refine checkpoint. Version 2: runs complete by going
-/// round their route (`sim::route`); a version-1 checkpoint holds
-/// objectives counted the old way, so it is refused rather than resumed.
-pub const REFINE_CHECKPOINT_FORMAT: &str = "fuzzy-irl/refine-checkpoint/2";
+/// Format tag of a refine checkpoint. Version 3: it says which pass of how
+/// many it is ([`PassProgress`]). Version 2: runs complete by going round
+/// their route (`sim::route`); a version-1 checkpoint holds objectives
+/// counted the old way. Older ones are refused rather than resumed.
+pub const REFINE_CHECKPOINT_FORMAT: &str = "fuzzy-irl/refine-checkpoint/3";
+
+/// What one pass of a refinement came to (pass `k + 1` refines pass `k`'s
+/// rule base with the same settings and seed).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PassSummary {
+    /// The pass's input rule base on the suite.
+    pub input: Objectives,
+    /// The rule base it wrote, on the suite.
+    pub chosen: Objectives,
+    /// True when it wrote its input unchanged.
+    pub kept_input: bool,
+    /// Indices (into the pass's input) of the rules it kept.
+    pub kept: Vec<usize>,
+    /// Rule bases it drove.
+    pub evaluations: u64,
+    /// Its wall time, s.
+    pub wall_s: f64,
+}
+
+/// Where a refinement of several passes stands.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PassProgress {
+    /// This pass, from 1.
+    pub pass: u32,
+    /// Passes in all.
+    pub passes: u32,
+    /// Per rule of this pass's input: its index in the first pass's input.
+    pub lineage: Vec<usize>,
+    /// The passes done, first to last.
+    pub done: Vec<PassSummary>,
+    /// Wall time when this pass began (all passes before it), s.
+    pub began_wall_s: f64,
+}
+
+impl PassProgress {
+    /// The first of `passes` passes over an input of `rules` rules.
+    pub fn first(passes: u32, rules: usize) -> Self {
+        Self {
+            pass: 1,
+            passes,
+            lineage: (0..rules).collect(),
+            done: Vec::new(),
+            began_wall_s: 0.0,
+        }
+    }
+}
 
 /// Everything a resume needs: the input, the settings, the state.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -604,8 +652,10 @@ pub struct RefineCheckpoint {
     pub seed: u64,
     /// The state after the last generation done.
     pub state: RefineState,
-    /// Wall time spent before this checkpoint, s.
+    /// Wall time spent before this checkpoint, s (all passes).
     pub wall_s: f64,
+    /// Which pass this is.
+    pub passes: PassProgress,
 }
 
 impl RefineCheckpoint {
@@ -650,7 +700,7 @@ impl RefineCheckpoint {
         }
         if c.format != REFINE_CHECKPOINT_FORMAT {
             let older = if c.format.starts_with("fuzzy-irl/refine-checkpoint/") {
-                " (written by an older build, which counted completed runs differently: refine again without --resume)"
+                " (written by an older build: refine again without --resume)"
             } else {
                 ""
             };
