@@ -373,3 +373,29 @@ fn a_refinement_killed_mid_run_resumes_to_the_same_bytes() {
         report_without_timing(&killed.join("refine.json"))
     );
 }
+
+/// A checkpoint whose pass bookkeeping does not fit its input (a lineage
+/// of the wrong length, a pass beyond the passes) is refused with exit 2,
+/// never resumed.
+#[test]
+fn a_checkpoint_whose_passes_do_not_fit_is_refused() {
+    use fuzzy_irl::refine::RefineCheckpoint;
+    let dir = tempfile::tempdir().unwrap();
+    let rules = small_rules(dir.path());
+    let out = dir.path().join("r");
+    refine(&rules, &out, &["--stop-after", "1"]);
+    let path = out.join("checkpoint.bin");
+    let good = RefineCheckpoint::load(&path).unwrap();
+    let mut short = good.clone();
+    short.passes.lineage.pop();
+    let mut beyond = good.clone();
+    beyond.passes.pass = beyond.passes.passes + 1;
+    for (bad, needle) in [(short, "passes.lineage"), (beyond, "pass 3 of 2")] {
+        bad.save(&path).unwrap();
+        let o = run(&["refine", "--quiet", "--resume", out.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains(needle), "{err}");
+        assert!(!out.join("rules.json").exists());
+    }
+}

@@ -709,6 +709,22 @@ impl RefineCheckpoint {
                 c.format
             )));
         }
+        let p = &c.passes;
+        let n = c.input.rules.len();
+        if p.pass == 0 || p.pass > p.passes || p.done.len() + 1 != p.pass as usize {
+            return Err(err(format!(
+                "passes: pass {} of {} with {} done is not a place a refinement can be",
+                p.pass,
+                p.passes,
+                p.done.len()
+            )));
+        }
+        if p.lineage.len() != n {
+            return Err(err(format!(
+                "passes.lineage: expected one index per input rule ({n}), got {}",
+                p.lineage.len()
+            )));
+        }
         Ok(c)
     }
 }
