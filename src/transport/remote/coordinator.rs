@@ -42,6 +42,49 @@ pub struct RemoteTransport<L> {
     ids: Vec<WorkerId>,
     tables_file: Option<String>,
     tables: Option<Vec<u8>>,
+    /// When a round (or a worker's share of a batch) is taken for stalled.
+    stall: StallWatch,
+}
+
+/// When a round, or a worker's share of a refining batch, has gone so long
+/// without its answer that a message is taken for lost even though no
+/// link went down and no worker died (a loss nothing reported): the
+/// round's start, or the share, is sent again.
+///
+/// The `n`-th resend of one round waits `max(floor, FACTOR × the slowest
+/// answer so far) × 2^n`: rounds of one run cost about the same, so a
+/// round eight times slower than any before has lost something. A resent
+/// start has the first one's digest, and a worker given a start it
+/// already has sends again what it sent for it (its migrants so far, its
+/// result if done) and goes on, so a resend for a round that was merely
+/// slow (the first, which has no history, or one on a loaded host) costs
+/// messages, not work; the doubling bounds those. A resent share is
+/// driven again (shares are small). Whatever happens, the answer is the
+/// same: a round's work is a function of (seed, round, island, mask).
+#[derive(Debug, Clone, Copy)]
+struct StallWatch {
+    floor: Duration,
+    /// The slowest round (or share) answered so far.
+    slowest: Duration,
+}
+
+/// See [`StallWatch`]: a round is never taken for stalled sooner.
+pub const STALL_FLOOR: Duration = Duration::from_secs(5);
+
+/// See [`StallWatch`]: how many times the slowest answer so far a round
+/// may take before it is sent again.
+pub const STALL_FACTOR: u32 = 8;
+
+impl StallWatch {
+    /// How long the `resends`-th attempt may go without its answer.
+    fn deadline(&self, resends: u32) -> Duration {
+        self.floor.max(self.slowest * STALL_FACTOR) * 2u32.saturating_pow(resends.min(16))
+    }
+
+    /// Records an answer that took `took`.
+    fn answered(&mut self, took: Duration) {
+        self.slowest = self.slowest.max(took);
+    }
 }
 
 /// How long [`RemoteTransport::prepare_workers`] waits for every worker's
@@ -74,7 +117,17 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             ids: Vec::new(),
             tables_file: None,
             tables: None,
+            stall: StallWatch {
+                floor: STALL_FLOOR,
+                slowest: Duration::ZERO,
+            },
         }
+    }
+
+    /// Sets the least time a round goes without its answer before it is
+    /// sent again ([`STALL_FLOOR`] unless set; see [`StallWatch`]).
+    pub fn set_stall_floor(&mut self, floor: Duration) {
+        self.stall.floor = floor;
     }
 
     /// Names the file holding the score tables of a learning workload
@@ -269,6 +322,8 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
         crate::fault::stall_if_named("coordinator-mid-round", Some(start.round));
         let mut results: Vec<Option<IslandResult>> = vec![None; k as usize];
         let mut last_check = Instant::now();
+        let mut attempt = Instant::now();
+        let mut resends = 0u32;
         while results.iter().any(Option::is_none) {
             for m in self
                 .link
@@ -276,6 +331,11 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
             {
                 let WorkerMsg::Result(m) = m else { continue };
                 if self.refused(m.worker, "a result") {
+                    continue;
+                }
+                if m.round < start.round {
+                    // A late copy of a past round's result: a start sent
+                    // again has its workers send their results again.
                     continue;
                 }
                 if m.round != start.round || m.digest != digest {
@@ -324,6 +384,22 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
                     (assignment, digest) = self.send_start(start)?;
                     losses = self.link.links_lost();
                     results = vec![None; k as usize];
+                    attempt = Instant::now();
+                } else if attempt.elapsed() >= self.stall.deadline(resends) {
+                    let missing = results.iter().filter(|r| r.is_none()).count();
+                    crate::say!(
+                        "coordinator: round {} has gone {:.1} s without {missing} of its {k} \
+                         results, with no link down and no worker dead; a message is taken \
+                         for lost and the start is sent again (the workers repeat what they sent)",
+                        start.round,
+                        attempt.elapsed().as_secs_f64()
+                    );
+                    // The same assignment, so the same digest: the results
+                    // in hand stay good, and late ones of the first
+                    // attempt are as good as the new ones.
+                    (assignment, digest) = self.send_start(start)?;
+                    resends += 1;
+                    attempt = Instant::now();
                 }
             }
             if began.elapsed() > self.round_timeout {
@@ -337,6 +413,7 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
                 .wait(Channel::Result, Duration::from_millis(100))?;
         }
         self.rounds += 1;
+        self.stall.answered(attempt.elapsed());
         self.messaging_s += (began.elapsed().as_secs_f64() - compute_s).max(0.0);
         Ok(results.into_iter().flatten().collect())
     }
@@ -454,6 +531,9 @@ struct Batch {
     queue: VecDeque<u32>,
     /// Per worker, the indices it is driving.
     busy: Vec<Vec<u32>>,
+    /// Per worker, when its share was sent and how often it has been
+    /// sent again for a stall ([`StallWatch`]).
+    sent: Vec<(Instant, u32)>,
     /// The answers so far.
     out: Vec<Option<Objectives>>,
 }
@@ -474,6 +554,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         let mut batch = Batch {
             queue: (0..genomes.len() as u32).collect(),
             busy: vec![Vec::new(); self.workers as usize],
+            sent: vec![(began, 0); self.workers as usize],
             out: vec![None; genomes.len()],
         };
         let mut last_check = Instant::now();
@@ -490,7 +571,11 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 if let WorkerMsg::Evaluated(m) = m
                     && !self.refused(m.worker, "objectives")
                 {
-                    Self::take_answer(&mut batch, m, batch_id);
+                    let w = m.worker as usize;
+                    if Self::take_answer(&mut batch, m, batch_id) {
+                        self.stall.answered(batch.sent[w].0.elapsed());
+                        batch.sent[w].1 = 0;
+                    }
                 }
             }
             if batch.out.iter().all(Option::is_some) {
@@ -515,6 +600,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                         return Err(RemoteError::NoWorkers);
                     }
                 }
+                self.requeue_stalled(&mut batch, batch_id);
             }
             if began.elapsed() > self.round_timeout {
                 return Err(RemoteError::Timeout {
@@ -555,14 +641,37 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             };
             self.link.send(Channel::Coord, &CoordMsg::Evaluate(msg))?;
             batch.busy[wi] = share;
+            batch.sent[wi].0 = Instant::now();
         }
         Ok(())
     }
 
-    /// Records a worker's answer if it is the one awaited from it.
-    fn take_answer(batch: &mut Batch, m: EvaluatedMsg, batch_id: u64) {
+    /// Hands out again each share that has gone past its [`StallWatch`]
+    /// deadline with no link down and its worker alive (its request or its
+    /// answer taken for lost); the next deadline of that worker doubles.
+    fn requeue_stalled(&self, batch: &mut Batch, batch_id: u64) {
+        for w in 0..self.workers as usize {
+            let (since, resends) = batch.sent[w];
+            if batch.busy[w].is_empty() || since.elapsed() < self.stall.deadline(resends) {
+                continue;
+            }
+            crate::say!(
+                "coordinator: worker {w}'s share of batch {batch_id} has gone {:.1} s without \
+                 its answer, with no link down and the worker alive; it is taken for lost \
+                 and handed out again",
+                since.elapsed().as_secs_f64()
+            );
+            let share = std::mem::take(&mut batch.busy[w]);
+            batch.queue.extend(share);
+            batch.sent[w].1 = resends + 1;
+        }
+    }
+
+    /// Records a worker's answer if it is the one awaited from it; true
+    /// if it was.
+    fn take_answer(batch: &mut Batch, m: EvaluatedMsg, batch_id: u64) -> bool {
         let Some(busy) = batch.busy.get_mut(m.worker as usize) else {
-            return;
+            return false;
         };
         let mut ids: Vec<u32> = m.objectives.iter().map(|(i, _)| *i).collect();
         ids.sort_unstable();
@@ -574,12 +683,13 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 m.worker,
                 m.batch
             );
-            return;
+            return false;
         }
         busy.clear();
         for (i, o) in m.objectives {
             batch.out[i as usize] = Some(o);
         }
+        true
     }
 }
 

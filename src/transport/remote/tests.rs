@@ -33,6 +33,21 @@ struct Bus {
     /// The migrant message of this number (from 1; 0: none) is lost, as
     /// on a link that went down and came back: counted in `losses`.
     lose_migrant: usize,
+    /// The loss of `lose_migrant` leaves no trace: no link event is
+    /// counted (a loss nothing reported), so only the coordinator's stall
+    /// watch can see it.
+    lose_silently: bool,
+    /// The coordinator's message of this number on its channel (from 1;
+    /// 0: none) never reaches worker endpoint 1, and nothing reports it.
+    lose_coord_at: usize,
+    /// The message of this number on the results channel (from 1; 0:
+    /// none: the readies count) is lost, and nothing reports it.
+    lose_result_at: usize,
+    /// Messages sent on the results channel so far.
+    result_sends: std::sync::atomic::AtomicUsize,
+    /// Least stall before a round is sent again (see
+    /// `RemoteTransport::set_stall_floor`); zero: the default.
+    stall_floor: Duration,
     /// Migrant messages sent so far.
     migrants: std::sync::atomic::AtomicUsize,
     /// Links lost so far (see [`CoordinatorLink::links_lost`]).
@@ -62,10 +77,24 @@ impl Link for MemoryLink {
             Channel::Coord | Channel::Migrate => (1..=self.bus.workers).collect(),
             Channel::Result => vec![0],
         };
+        if channel == Channel::Result
+            && self
+                .bus
+                .result_sends
+                .fetch_add(1, std::sync::atomic::Ordering::SeqCst)
+                + 1
+                == self.bus.lose_result_at
+        {
+            return Ok(());
+        }
+        let mut lose_for_1 = false;
         if self.me == 0 && channel == Channel::Coord {
-            self.bus
+            let n = self
+                .bus
                 .coord_sends
-                .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                .fetch_add(1, std::sync::atomic::Ordering::SeqCst)
+                + 1;
+            lose_for_1 = n == self.bus.lose_coord_at;
         }
         if channel == Channel::Migrate
             && self
@@ -75,9 +104,11 @@ impl Link for MemoryLink {
                 + 1
                 == self.bus.lose_migrant
         {
-            self.bus
-                .losses
-                .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            if !self.bus.lose_silently {
+                self.bus
+                    .losses
+                    .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            }
             return Ok(());
         }
         let mut q = self.bus.queues.lock().unwrap();
@@ -93,6 +124,9 @@ impl Link for MemoryLink {
             sent.push(bytes.to_vec());
         } else {
             for e in to {
+                if lose_for_1 && e == 1 {
+                    continue;
+                }
                 if channel == Channel::Coord
                     && e == 1
                     && self
@@ -220,9 +254,9 @@ fn a_lost_prepare_is_sent_again() {
 }
 
 /// A migrant lost on a link that went down and came back (the backend
-/// counts the loss): the coordinator sends the round again, the workers
-/// drop what they were doing for it, and the rule base is the in-process
-/// one.
+/// counts the loss): the coordinator sends the round's start again, the
+/// workers send again what they sent for it, and the rule base is the
+/// in-process one.
 #[test]
 fn a_round_with_a_lost_migrant_is_sent_again() {
     let lossy = Arc::new(Bus {
@@ -233,6 +267,43 @@ fn a_round_with_a_lost_migrant_is_sent_again() {
     learn_on_two_workers(Arc::clone(&lossy), |_, _, _| {});
     assert_eq!(lossy.losses.load(std::sync::atomic::Ordering::SeqCst), 1);
     assert!(lossy.migrants.load(std::sync::atomic::Ordering::SeqCst) > 15);
+}
+
+/// A migrant lost with no trace at all (no link event, every worker
+/// alive): the round stalls, the coordinator's stall watch sends its start
+/// again after its floor (short here), the workers send again what they
+/// sent, and the rule base is the in-process one. Without the watch the
+/// run waited for the 600 s round timeout. With a floor this short a slow
+/// round may be sent again for nothing too: that must not change the
+/// answer either.
+#[test]
+fn a_migrant_lost_without_a_trace_is_sent_again_after_a_stall() {
+    let lossy = Arc::new(Bus {
+        workers: 2,
+        lose_migrant: 15,
+        lose_silently: true,
+        stall_floor: Duration::from_millis(300),
+        ..Bus::default()
+    });
+    learn_on_two_workers(Arc::clone(&lossy), |_, _, _| {});
+    assert_eq!(lossy.losses.load(std::sync::atomic::Ordering::SeqCst), 0);
+    assert!(lossy.migrants.load(std::sync::atomic::Ordering::SeqCst) > 15);
+}
+
+/// A worker's result lost with no trace: the stall watch sends the start
+/// again, the worker (done with the round) sends its result again, and the
+/// rule base is the in-process one.
+#[test]
+fn a_result_lost_without_a_trace_is_sent_again_after_a_stall() {
+    let lossy = Arc::new(Bus {
+        workers: 2,
+        // Two readies, then the results of rounds 0 and 1 in some order.
+        lose_result_at: 5,
+        stall_floor: Duration::from_millis(300),
+        ..Bus::default()
+    });
+    learn_on_two_workers(Arc::clone(&lossy), |_, _, _| {});
+    assert!(lossy.result_sends.load(std::sync::atomic::Ordering::SeqCst) > 5);
 }
 
 /// Every migrant duplicated, delivered ahead of those still waiting, and
@@ -290,6 +361,9 @@ fn learn_on_two_workers(
             .collect();
         let mut transport =
             RemoteTransport::new(link(0), 2, learn(&config, EvaluatorKind::Grid), secret);
+        if !bus.stall_floor.is_zero() {
+            transport.set_stall_floor(bus.stall_floor);
+        }
         transport.prepare_workers(Duration::from_secs(60)).unwrap();
         let mut l = Learner::new(&eval, transport).max_rules(Some(6));
         l.run(|_| Ok(())).unwrap();
@@ -477,6 +551,51 @@ fn refine_workers_over_bytes_alone_give_the_in_process_state() {
             assert_eq!(w.join().unwrap().unwrap(), WorkerExit::Stopped);
         }
     });
+}
+
+/// A share of rule bases lost on its way to a worker with no trace (no
+/// link event, the worker alive): the coordinator's stall watch hands it
+/// out again, and the state is the in-process one.
+#[test]
+fn a_share_lost_without_a_trace_is_handed_out_again() {
+    use crate::refine::{InProcessPool, RefineState};
+    let job = small_refine_job();
+    let refiner = job.refiner("test").unwrap();
+    let run = |pool: &mut dyn crate::refine::EvaluationPool| -> RefineState {
+        let mut state = refiner.init(pool).unwrap();
+        while !refiner.done(&state) {
+            refiner.step(&mut state, pool).unwrap();
+        }
+        state
+    };
+    let reference = run(&mut InProcessPool);
+    // Message 1 is the prepare; 2 and 3 the first shares of the two
+    // workers, in either order; the fifth is a share of a later one.
+    let bus = Arc::new(Bus {
+        workers: 2,
+        lose_coord_at: 5,
+        ..Bus::default()
+    });
+    let secret = 0xfeed;
+    std::thread::scope(|s| {
+        let _stop = StopOnDrop(endpoint(&bus, 0));
+        let workers: Vec<_> = (1..=2)
+            .map(|me| {
+                let l = endpoint(&bus, me);
+                s.spawn(move || worker::serve(&l, me as u32 - 1, secret, Duration::from_secs(30)))
+            })
+            .collect();
+        let workload = Workload::Refine(Box::new(job.clone()));
+        let mut transport = RemoteTransport::new(endpoint(&bus, 0), 2, workload, secret);
+        transport.set_stall_floor(Duration::from_millis(300));
+        transport.prepare_workers(Duration::from_secs(60)).unwrap();
+        assert_eq!(run(&mut transport), reference);
+        transport.stop().unwrap();
+        for w in workers {
+            assert_eq!(w.join().unwrap().unwrap(), WorkerExit::Stopped);
+        }
+    });
+    assert!(bus.coord_sends.load(std::sync::atomic::Ordering::SeqCst) > 5);
 }
 
 /// A worker that answers gets its next share at once: the coordinator

@@ -189,6 +189,33 @@ struct Worker<'l, L> {
     pending: PendingMigrants,
     watch: CoordinatorWatch,
     inbox: VecDeque<CoordMsg>,
+    /// What this worker sent for the start it last ran.
+    said: Said,
+}
+
+/// What a worker has sent for one start (by its digest): its migrants so
+/// far and, once the round is done, its result. A start that comes again
+/// with the same digest (the coordinator took a message for lost) is
+/// answered by sending all of it again, not by running the round again:
+/// receivers drop what they already have, and whatever was lost arrives.
+#[derive(Debug, Default)]
+struct Said {
+    digest: u64,
+    migrants: Vec<Migration>,
+    result: Option<ResultMsg>,
+}
+
+impl Said {
+    /// Sends again everything said for the current start.
+    fn again(&self, link: &impl WorkerLink) -> Result<(), RemoteError> {
+        for m in &self.migrants {
+            link.send(Channel::Migrate, m)?;
+        }
+        if let Some(r) = &self.result {
+            link.send(Channel::Result, &WorkerMsg::Result(r.clone()))?;
+        }
+        Ok(())
+    }
 }
 
 impl<'l, L: WorkerLink> Worker<'l, L> {
@@ -209,6 +236,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             pending: HashMap::new(),
             watch: CoordinatorWatch::new(orphan_timeout),
             inbox,
+            said: Said::default(),
         }
     }
 
@@ -282,6 +310,13 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
                 );
                 return Ok(None);
             }
+            CoordMsg::Start(start)
+                if self.said.result.is_some() && start.digest() == self.said.digest =>
+            {
+                // The round is done here: what was lost is in what it said.
+                self.said.again(self.link)?;
+                return Ok(None);
+            }
             CoordMsg::Start(start) => start,
             CoordMsg::Welcome { .. } => return Ok(None),
             CoordMsg::Dismiss { worker, secret } => {
@@ -311,16 +346,16 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
         // A worker given no island this round has nothing to say (a late
         // empty answer would only reach the next round, dropped).
         if !results.is_empty() {
-            self.link.send(
-                Channel::Result,
-                &WorkerMsg::Result(ResultMsg {
-                    worker: self.index,
-                    round: start.round,
-                    digest: start.digest(),
-                    compute_s: began.elapsed().as_secs_f64(),
-                    results,
-                }),
-            )?;
+            let result = ResultMsg {
+                worker: self.index,
+                round: start.round,
+                digest: start.digest(),
+                compute_s: began.elapsed().as_secs_f64(),
+                results,
+            };
+            self.link
+                .send(Channel::Result, &WorkerMsg::Result(result.clone()))?;
+            self.said.result = Some(result);
             crate::fault::stall_if_named("worker-between-rounds", Some(self.index));
         }
         Ok(None)
@@ -419,6 +454,10 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
         self.pending.retain(|&(round, _, _, t), _| {
             round > start.round || (round == start.round && t == tag)
         });
+        self.said = Said {
+            digest: tag,
+            ..Said::default()
+        };
         let view = eval.view(&start.covered);
         let spec = RoundSpec {
             seed: config.seed,
@@ -571,17 +610,16 @@ impl Boundary<'_> {
             if self.mine.contains(&to) {
                 incoming.push((to, genomes));
             } else {
-                worker.link.send(
-                    Channel::Migrate,
-                    &Migration {
-                        round,
-                        generation,
-                        from,
-                        to,
-                        tag: self.tag,
-                        genomes,
-                    },
-                )?;
+                let m = Migration {
+                    round,
+                    generation,
+                    from,
+                    to,
+                    tag: self.tag,
+                    genomes,
+                };
+                worker.link.send(Channel::Migrate, &m)?;
+                worker.said.migrants.push(m);
             }
         }
         // The local islands whose neighbour is remote.
@@ -643,9 +681,19 @@ impl Boundary<'_> {
             if worker.watch.gone(worker.link) {
                 return Err(RemoteError::CoordinatorGone);
             }
-            // A new start (a worker died and islands moved) or a stop ends this round.
+            // A new start (a worker died and islands moved) or a stop ends
+            // this round; this round's start again (a message was taken for
+            // lost) has this worker send again what it sent, and go on.
             let fresh = worker.link.drain::<CoordMsg>(Channel::Coord, &worker.who)?;
             worker.inbox.extend(fresh);
+            let before = worker.inbox.len();
+            worker.inbox.retain(|m| {
+                !matches!(m, CoordMsg::Start(s)
+                    if s.secret == self.start.secret && s.digest() == self.tag)
+            });
+            if worker.inbox.len() != before {
+                worker.said.again(worker.link)?;
+            }
             if worker.inbox.iter().any(|m| {
                 matches!(m, CoordMsg::Stop)
                     || matches!(m, CoordMsg::Start(s) if s.secret == self.start.secret)
