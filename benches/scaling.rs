@@ -23,6 +23,14 @@
 //! `cargo bench --bench scaling [-- learn|refine] [grid|scan]` (needs the
 //! worker: `cargo build --release --workspace`; `grid` or `scan` keeps the
 //! learn rows of that evaluator only).
+//!
+//! `cargo bench --bench scaling -- pairs [grid|scan]` measures the 2-worker
+//! speedup alone, for each transport, the way this noisy machine allows:
+//! [`PAIRS`] pairs of runs, 1 worker then 2 workers back to back, a ratio
+//! per pair (so a slow minute slows both runs of a pair, not one row), and
+//! the median and the range of those ratios, rounds and whole process.
+//! Its first row, `threads`, is the same pair in one process (`--threads
+//! 1` then `--threads 2`): the islands' lockstep without any messaging.
 
 use std::path::Path;
 use std::process::Command;
@@ -31,6 +39,9 @@ use std::process::Command;
 mod netns;
 
 const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");
+
+/// Pairs of runs per transport in the `pairs` stage.
+const PAIRS: usize = 7;
 
 /// Rules learned in the `scan` rows (`--max-rules`).
 const SCAN_RULES: u32 = 6;
@@ -78,10 +89,15 @@ fn learn_flags(out: &Path, evaluator: &str) -> Vec<String> {
 
 fn run_once(out: &Path, evaluator: &str, workers: u32, transport: &str) -> Figures {
     let mut c = Command::new(BIN);
-    c.arg("learn")
-        .args(learn_flags(out, evaluator))
-        .args(["--workers", &workers.to_string()]);
-    if workers > 0 {
+    c.arg("learn").args(learn_flags(out, evaluator));
+    if transport != "threads" {
+        c.args(["--workers", &workers.to_string()]);
+    }
+    if transport == "threads" {
+        // In-process on `workers` threads (the `pairs` stage's yardstick:
+        // the lockstep of the islands without any messaging).
+        c.args(["--workers", "0", "--threads", &workers.to_string()]);
+    } else if workers > 0 {
         // A worker is one core: N workers use N of them.
         c.args(["--threads", "1", "--transport", transport]);
     }
@@ -302,6 +318,11 @@ fn main() {
         .into_iter()
         .filter(|e| !only.iter().any(|a| a == "grid" || a == "scan") || only.iter().any(|a| a == e))
         .collect();
+    if only.iter().any(|a| a == "pairs") {
+        pair_rows(&dir, &evaluators);
+        let _ = std::fs::remove_dir_all(&dir);
+        return;
+    }
     let staged = only.iter().any(|a| a == "learn" || a == "refine");
     if !staged || only.iter().any(|a| a == "learn") {
         learn_rows(&dir, &evaluators);
@@ -310,6 +331,58 @@ fn main() {
         refine_rows(&dir);
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The `pairs` stage: per evaluator and transport, [`PAIRS`] pairs of (1
+/// worker, 2 workers) runs back to back; the speedup of each pair, then
+/// their median and range.
+fn pair_rows(dir: &Path, evaluators: &[&str]) {
+    let hosts = match netns::Hosts::make("bp") {
+        Ok(h) => Some(h),
+        Err(why) => {
+            println!("(no pairs across the veth: cannot make network namespaces here: {why})");
+            None
+        }
+    };
+    println!(
+        "| evaluator | transport | pairs | rounds speedup, median (range) | process speedup, median (range) | pairs with process ≥ 1.8× |"
+    );
+    println!("|---|---|---|---|---|---|");
+    // First the islands in one process on 1 and 2 threads: what lockstep
+    // alone allows on this machine, messaging aside.
+    let mut transports = vec!["threads", "iceoryx2", "zenoh"];
+    if hosts.is_some() {
+        transports.push("zenoh-veth");
+    }
+    for &evaluator in evaluators {
+        for &transport in &transports {
+            let once = |w: u32| {
+                let out = dir.join(format!("pair-{evaluator}-{w}-{transport}"));
+                match (transport, hosts.as_ref()) {
+                    ("zenoh-veth", Some(h)) => run_across(h, &out, evaluator, w),
+                    _ => run_once(&out, evaluator, w, transport),
+                }
+            };
+            let mut rounds = Vec::new();
+            let mut process = Vec::new();
+            for _ in 0..PAIRS {
+                let one = once(1);
+                let two = once(2);
+                rounds.push(one.0 / two.0);
+                process.push(one.3 / two.3);
+            }
+            let met = process.iter().filter(|&&r| r >= 1.8).count();
+            let summary = |v: &mut Vec<f64>| {
+                v.sort_by(f64::total_cmp);
+                format!("{:.2} ({:.2}–{:.2})", v[v.len() / 2], v[0], v[v.len() - 1])
+            };
+            println!(
+                "| {evaluator} | {transport} | {PAIRS} | {} | {} | {met} of {PAIRS} |",
+                summary(&mut rounds),
+                summary(&mut process)
+            );
+        }
+    }
 }
 
 /// The learn rows of the table.
