@@ -37,6 +37,7 @@
 //! - [`export`]: rule bases as FLL, FCL and readable text.
 //! - [`study`]: δ studies and `fig3.svg`.
 //! - [`say`]: stderr lines written whole (processes share a pipe).
+//! - [`interrupt`]: stop signals, and the sections that end cleanly on one.
 //! - [`config`], [`coverage`], [`input`], [`output`], [`seed`]:
 //!   configuration, the covered mask, bad-input errors, output files,
 //!   derived random streams.
@@ -58,6 +59,7 @@ pub mod fuzzy;
 pub mod ga;
 pub mod genome;
 pub mod input;
+pub mod interrupt;
 pub mod irl;
 pub mod maps;
 pub mod output;

@@ -1,6 +1,10 @@
 //! The `fuzzy-irl` command line: parses the arguments and runs the
 //! subcommand (each lives in `src/cli/`); errors print as `error: …` and
-//! exit with 2 for usage and configuration errors, 1 otherwise.
+//! exit with 2 for usage and configuration errors, 1 otherwise, and 130
+//! when a stop signal (SIGINT, SIGTERM, SIGHUP) ended a run that hosts
+//! workers: that run first stops its workers and removes what it made
+//! (`fuzzy_irl::interrupt`); any other run, or a second
+//! signal, ends at once with 130 (its files are crash-safe anyway).
 
 mod cli;
 
@@ -8,9 +12,27 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+/// Exit code after a stop signal (128 + SIGINT, as shells report it).
+const INTERRUPTED: u8 = 130;
+
 fn main() -> ExitCode {
+    let handler = ctrlc::set_handler(|| {
+        if !fuzzy_irl::interrupt::request() {
+            std::process::exit(i32::from(INTERRUPTED));
+        }
+        fuzzy_irl::say!("stopping: the workers are told to stop and this run's files removed");
+    });
+    if let Err(e) = handler {
+        fuzzy_irl::say!(
+            "warning: no handler for stop signals ({e}); a stop leaves shared files behind"
+        );
+    }
     match cli::Cli::parse().run() {
         Ok(()) => ExitCode::SUCCESS,
+        Err(f) if fuzzy_irl::interrupt::requested() => {
+            fuzzy_irl::say!("interrupted: {:#}", f.error);
+            ExitCode::from(INTERRUPTED)
+        }
         Err(f) => {
             fuzzy_irl::say!("error: {:#}", f.error);
             ExitCode::from(f.code)

@@ -102,11 +102,7 @@ fn spread_with(hosts: &Hosts, dir: &Path, zenoh_config: Option<&Path>, own_pids:
             .unwrap(),
     ));
     // The key file appears once the coordinator has checked its flags.
-    let began = Instant::now();
-    while !key.exists() {
-        assert!(began.elapsed() < Duration::from_secs(30), "no key file");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    common::wait_for_file(&key, Duration::from_secs(30));
     let mut worker_args: Vec<String> = [
         "--run-id",
         run_id.as_str(),

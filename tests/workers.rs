@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 mod common;
 
-use common::{BIN, Guard, signal, small, worker_bin};
+use common::{BIN, Guard, exit_within, signal, small, wait_for_file, worker_bin};
 
 fn run_id(test: &str) -> String {
     let nanos = std::time::SystemTime::now()
@@ -672,17 +672,11 @@ fn finish_after_killing_pids(
         assert!(kill.success());
     }
     let mut c = guard.0.take().unwrap();
-    let began = Instant::now();
-    let status = loop {
-        if let Some(s) = c.try_wait().unwrap() {
-            break s;
-        }
-        if began.elapsed() > Duration::from_secs(120) {
-            let _ = c.kill();
-            panic!("the run did not finish after the worker was killed");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let status = exit_within(
+        &mut c,
+        Duration::from_secs(120),
+        "the run did not finish after the worker was killed",
+    );
     let log = log.join().unwrap();
     assert!(status.success(), "{log}");
     assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
@@ -1088,4 +1082,131 @@ fn a_worker_killed_while_the_coordinator_writes_a_checkpoint_does_not_change_the
     signal("-CONT", paused);
     let log = finish_after_killing_pids((guard, log), &[], &out, &id, &clean);
     assert!(log.contains("worker 1 is gone"), "{log}");
+}
+
+/// A worker started by hand that reaches a Zenoh coordinator but with
+/// another key, or another run id, is never admitted: it exits 1 after its
+/// join timeout saying so and naming `--run-id` and `--key-file`; one
+/// whose endpoint nobody answers says that instead, without the key hint.
+/// The coordinator, still waiting for its worker, is then ended by pid.
+#[cfg(feature = "zenoh")]
+#[test]
+fn a_zenoh_worker_with_another_key_or_run_id_is_refused_with_a_clear_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = || {
+        std::net::TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port()
+    };
+    let listen = format!("tcp/127.0.0.1:{}", port());
+    let key = dir.path().join("run.key");
+    let other_key = dir.path().join("other.key");
+    std::fs::write(&other_key, format!("{}\n", "ab".repeat(32))).unwrap();
+    let id = run_id("refused");
+    let coordinator = Guard(Some(
+        Command::new(BIN)
+            .args(["coordinator", "--run-id", &id, "--workers", "1"])
+            .args(["--transport", "zenoh", "--listen", &listen, "--key-file"])
+            .arg(&key)
+            .arg("--config")
+            .arg(small())
+            .arg("--out")
+            .arg(dir.path().join("out"))
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    ));
+    wait_for_file(&key, Duration::from_secs(30));
+    let worker = |run: &str, key: &Path, endpoint: &str| {
+        let child = Command::new(worker_bin())
+            .args([
+                "--run-id",
+                run,
+                "--transport",
+                "zenoh",
+                "--connect",
+                endpoint,
+            ])
+            .arg("--key-file")
+            .arg(key)
+            .args(["--join-timeout-s", "3"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let o = Guard(Some(child)).wait(Duration::from_secs(60));
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    for (run, key) in [
+        (id.as_str(), other_key.as_path()),
+        ("another-run", key.as_path()),
+    ] {
+        let (code, said) = worker(run, key, &listen);
+        assert_eq!(code, Some(1), "{said}");
+        assert!(said.contains("to admit this worker"), "{said}");
+        assert!(
+            said.contains("--run-id") && said.contains("--key-file"),
+            "{said}"
+        );
+    }
+    let nobody = format!("tcp/127.0.0.1:{}", port());
+    let (code, said) = worker(&id, &key, &nobody);
+    assert_eq!(code, Some(1), "{said}");
+    assert!(said.contains("to be reachable"), "{said}");
+    assert!(!said.contains("--key-file"), "{said}");
+    // The coordinator never got its worker: still waiting. A stop signal
+    // ends it cleanly: exit 130, its tables file and iceoryx2 node gone
+    // (a SIGKILL left 52 MB in /dev/shm until the next coordinator).
+    signal("-TERM", coordinator.0.as_ref().unwrap().id());
+    let o = coordinator.wait(Duration::from_secs(30));
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{said}");
+    assert!(said.contains("interrupted"), "{said}");
+    assert_nothing_left(&id);
+}
+
+/// A stop signal mid-run (SIGTERM to the coordinator while it waits for a
+/// round of a worker stalled at a fault point): the coordinator exits 130
+/// within seconds, saying it was interrupted, writes no rule base, and
+/// leaves no worker process, iceoryx2 resource or tables file behind,
+/// the stalled worker included.
+#[test]
+fn a_stop_signal_mid_run_ends_the_run_and_its_workers_cleanly() {
+    let FaultyRun {
+        dir: _dir,
+        out,
+        id,
+        mut guard,
+        lines,
+        log,
+        ..
+    } = faulty_run("sigterm", Some("worker-between-rounds:1"));
+    let workers = wait_for_pids(&lines, "is pid ", 2)
+        .unwrap_or_else(|e| panic!("the coordinator names its workers: {e}"));
+    let stalled = wait_for_pids(&lines, "fault: pid ", 1)
+        .unwrap_or_else(|e| panic!("the worker reaches the fault: {e}"))[0];
+    signal("-TERM", guard.0.as_ref().unwrap().id());
+    let mut c = guard.0.take().unwrap();
+    let status = exit_within(
+        &mut c,
+        Duration::from_secs(60),
+        "the coordinator did not end after SIGTERM",
+    );
+    let log = log.join().unwrap();
+    assert_eq!(status.code(), Some(130), "{log}");
+    assert!(log.contains("interrupted"), "{log}");
+    assert!(!out.join("rules.json").exists(), "{log}");
+    for pid in workers.iter().chain([&stalled]) {
+        assert!(
+            !Path::new(&format!("/proc/{pid}")).exists(),
+            "worker {pid} is still there: {log}"
+        );
+    }
+    assert_nothing_left(&id);
 }

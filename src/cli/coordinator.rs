@@ -322,7 +322,10 @@ pub(super) fn with_workers(
         );
         super::learn::drive(run, transport)
     });
-    workers.finish();
+    if workers.finish() > 0 {
+        // A worker killed here leaves its iceoryx2 node behind.
+        let _ = fuzzy_irl::transport::iceoryx::clean_dead_nodes();
+    }
     result
 }
 

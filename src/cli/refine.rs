@@ -425,7 +425,10 @@ impl Run<'_> {
             }
             result
         });
-        workers.finish();
+        if workers.finish() > 0 {
+            // A worker killed here leaves its iceoryx2 node behind.
+            let _ = fuzzy_irl::transport::iceoryx::clean_dead_nodes();
+        }
         result
     }
 

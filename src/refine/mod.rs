@@ -221,6 +221,9 @@ impl<A: EvaluationPool, B: EvaluationPool, F: FnMut(&str)> EvaluationPool
                 other => return other,
             }
         }
+        if crate::interrupt::requested() {
+            return Err(RefineError::Workers(crate::interrupt::INTERRUPTED.into()));
+        }
         self.second.evaluate(refiner, genomes)
     }
 }

@@ -60,6 +60,13 @@ impl<P: Transport, L: Transport> Transport for Fallback<'_, P, L> {
                 other => return other,
             }
         }
+        if crate::interrupt::requested() {
+            // The primary held the run open for a clean stop; the local
+            // rounds must not carry it on.
+            return Err(TransportError::Io(
+                super::remote::RemoteError::Interrupted.to_string(),
+            ));
+        }
         self.local.run_round(start)
     }
 

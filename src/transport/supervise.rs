@@ -221,8 +221,10 @@ impl WorkerProcesses {
     }
 
     /// Waits up to 5 s for the workers to exit (after they were told to
-    /// stop); [`Drop`] kills the rest.
-    pub fn finish(&mut self) {
+    /// stop), then kills the rest (a worker stalled or hung) and waits for
+    /// them; returns how many it had to kill, whose resources (an iceoryx2
+    /// node) their death left behind for the caller to clear.
+    pub fn finish(&mut self) -> usize {
         let deadline = Instant::now() + Duration::from_secs(5);
         for c in &mut self.children {
             while Instant::now() < deadline {
@@ -232,6 +234,15 @@ impl WorkerProcesses {
                 std::thread::sleep(Duration::from_millis(10));
             }
         }
+        let mut killed = 0;
+        for c in &mut self.children {
+            if let Ok(None) = c.try_wait() {
+                let _ = c.kill();
+                killed += 1;
+            }
+            let _ = c.wait();
+        }
+        killed
     }
 }
 

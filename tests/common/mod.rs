@@ -99,6 +99,35 @@ pub fn signal(signal: &str, pid: u32) {
     assert!(s.success(), "kill {signal} {pid}");
 }
 
+/// Waits (at most `limit`) for `path` to exist; fails naming it.
+pub fn wait_for_file(path: &Path, limit: std::time::Duration) {
+    let began = std::time::Instant::now();
+    while !path.exists() {
+        assert!(began.elapsed() < limit, "no {}", path.display());
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// The exit status of `child` once it ends; kills it and fails, saying
+/// `what` did not happen, after `limit`.
+pub fn exit_within(
+    child: &mut std::process::Child,
+    limit: std::time::Duration,
+    what: &str,
+) -> std::process::ExitStatus {
+    let began = std::time::Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return s;
+        }
+        if began.elapsed() > limit {
+            let _ = child.kill();
+            panic!("{what} within {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
 /// A JSON file, parsed.
 pub fn json(p: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()

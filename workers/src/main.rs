@@ -168,9 +168,10 @@ fn main() -> ExitCode {
         Err(_) => 0,
     };
     let orphan = Duration::from_secs_f64(args.orphan_timeout_s);
-    let who = args
-        .index
-        .map_or_else(|| "(joining)".to_string(), |i| i.to_string());
+    let who = args.index.map_or_else(
+        || format!("(pid {})", std::process::id()),
+        |i| i.to_string(),
+    );
     if !args.quiet {
         match (args.index, args.workers) {
             (Some(i), Some(n)) => fuzzy_irl::say!(
@@ -220,9 +221,14 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             fuzzy_irl::say!("fuzzy-irl-worker {who}: error: {e}");
-            if args.transport == Transport::Zenoh && args.index.is_none() {
+            if args.transport == Transport::Zenoh
+                && matches!(
+                    e,
+                    fuzzy_irl::transport::remote::RemoteError::NotAdmitted { .. }
+                )
+            {
                 fuzzy_irl::say!(
-                    "fuzzy-irl-worker {who}: a coordinator drops every message sealed under another key: is --key-file the coordinator's?"
+                    "fuzzy-irl-worker {who}: the coordinator's endpoint answered, but no coordinator of this run admitted the worker: is --run-id the coordinator's, and --key-file its key (a coordinator drops every message sealed under another key)?"
                 );
             }
             ExitCode::from(1)

@@ -44,6 +44,8 @@ pub struct RemoteTransport<L> {
     tables: Option<Vec<u8>>,
     /// When a round (or a worker's share of a batch) is taken for stalled.
     stall: StallWatch,
+    /// Stop signals are left to this transport's loops while it lives.
+    _graceful: crate::interrupt::Graceful,
 }
 
 /// When a round, or a worker's share of a refining batch, has gone so long
@@ -64,6 +66,8 @@ pub struct RemoteTransport<L> {
 #[derive(Debug, Clone, Copy)]
 struct StallWatch {
     floor: Duration,
+    /// [`STALL_FACTOR`] (tests set 0, so that only the floor counts).
+    factor: u32,
     /// The slowest round (or share) answered so far.
     slowest: Duration,
 }
@@ -78,7 +82,7 @@ pub const STALL_FACTOR: u32 = 8;
 impl StallWatch {
     /// How long the `resends`-th attempt may go without its answer.
     fn deadline(&self, resends: u32) -> Duration {
-        self.floor.max(self.slowest * STALL_FACTOR) * 2u32.saturating_pow(resends.min(16))
+        self.floor.max(self.slowest * self.factor) * 2u32.saturating_pow(resends.min(16))
     }
 
     /// Records an answer that took `took`.
@@ -119,8 +123,10 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             tables: None,
             stall: StallWatch {
                 floor: STALL_FLOOR,
+                factor: STALL_FACTOR,
                 slowest: Duration::ZERO,
             },
+            _graceful: crate::interrupt::Graceful::enter(),
         }
     }
 
@@ -128,6 +134,13 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// sent again ([`STALL_FLOOR`] unless set; see [`StallWatch`]).
     pub fn set_stall_floor(&mut self, floor: Duration) {
         self.stall.floor = floor;
+    }
+
+    /// Takes a round or share for stalled after the floor alone, however
+    /// slow earlier ones were (tests of resends of work still under way).
+    #[cfg(test)]
+    pub(crate) fn stall_on_floor_alone(&mut self) {
+        self.stall.factor = 0;
     }
 
     /// Names the file holding the score tables of a learning workload
@@ -202,6 +215,9 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     what: format!("{} worker(s) to join ({} did)", self.workers, pids.len()),
                     seconds: timeout.as_secs_f64(),
                 });
+            }
+            if crate::interrupt::requested() {
+                return Err(RemoteError::Interrupted);
             }
             self.link
                 .wait(Channel::Result, Duration::from_millis(100))?;
@@ -291,6 +307,9 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     ),
                     seconds: timeout.as_secs_f64(),
                 });
+            }
+            if crate::interrupt::requested() {
+                return Err(RemoteError::Interrupted);
             }
             self.link
                 .wait(Channel::Result, Duration::from_millis(100))?;
@@ -408,6 +427,9 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
                     seconds: self.round_timeout.as_secs_f64(),
                 }
                 .into());
+            }
+            if crate::interrupt::requested() {
+                return Err(RemoteError::Interrupted.into());
             }
             self.link
                 .wait(Channel::Result, Duration::from_millis(100))?;
@@ -600,13 +622,16 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                         return Err(RemoteError::NoWorkers);
                     }
                 }
-                self.requeue_stalled(&mut batch, batch_id);
             }
+            self.requeue_stalled(&mut batch, batch_id);
             if began.elapsed() > self.round_timeout {
                 return Err(RemoteError::Timeout {
                     what: format!("the objectives of batch {batch_id}"),
                     seconds: self.round_timeout.as_secs_f64(),
                 });
+            }
+            if crate::interrupt::requested() {
+                return Err(RemoteError::Interrupted);
             }
             self.link
                 .wait(Channel::Result, Duration::from_millis(100))?;
@@ -677,19 +702,37 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         ids.sort_unstable();
         let mut expected = busy.clone();
         expected.sort_unstable();
-        if m.batch != batch_id || ids != expected {
+        if m.batch == batch_id && ids == expected {
+            busy.clear();
+            for (i, o) in m.objectives {
+                batch.out[i as usize] = Some(o);
+            }
+            return true;
+        }
+        // A share handed out again after a stall, answered late by the
+        // worker first given it: its objectives are as good as the copy's
+        // (each is a function of its rule base), so those still missing
+        // are taken and no longer handed out.
+        let mut took = false;
+        if m.batch == batch_id {
+            for (i, o) in m.objectives {
+                if let Some(slot) = batch.out.get_mut(i as usize)
+                    && slot.is_none()
+                {
+                    *slot = Some(o);
+                    batch.queue.retain(|&q| q != i);
+                    took = true;
+                }
+            }
+        }
+        if !took {
             crate::say!(
                 "coordinator: dropped objectives of worker {} that were not awaited (batch {})",
                 m.worker,
                 m.batch
             );
-            return false;
         }
-        busy.clear();
-        for (i, o) in m.objectives {
-            batch.out[i as usize] = Some(o);
-        }
-        true
+        false
     }
 }
 

@@ -96,12 +96,31 @@ pub enum RemoteError {
     /// Every worker of the run is gone.
     #[error("every worker has died")]
     NoWorkers,
+    /// A stop was asked for (a signal: see [`crate::interrupt`]).
+    #[error("interrupted (a stop signal)")]
+    Interrupted,
+    /// A worker started by hand reached the run's link but no coordinator
+    /// admitted it in time: none is running under that run id, or it
+    /// drops this worker's messages (another key).
+    #[error(
+        "timed out after {seconds:.1} s waiting for a coordinator of run {run} to admit this worker"
+    )]
+    NotAdmitted {
+        /// The run id asked for.
+        run: String,
+        /// How long.
+        seconds: f64,
+    },
 }
 
 impl From<RemoteError> for TransportError {
     fn from(e: RemoteError) -> Self {
         match e {
             RemoteError::Timeout { what, seconds } => TransportError::Timeout { what, seconds },
+            RemoteError::NotAdmitted { run, seconds } => TransportError::Timeout {
+                what: format!("a coordinator of run {run} to admit this worker"),
+                seconds,
+            },
             RemoteError::NoWorkers => {
                 TransportError::Unavailable(RemoteError::NoWorkers.to_string())
             }

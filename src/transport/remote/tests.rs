@@ -558,6 +558,25 @@ fn refine_workers_over_bytes_alone_give_the_in_process_state() {
 /// out again, and the state is the in-process one.
 #[test]
 fn a_share_lost_without_a_trace_is_handed_out_again() {
+    // Message 1 is the prepare; 2 and 3 the first shares of the two
+    // workers, in either order; the fifth is a share of a later one.
+    let bus = refine_on_two_workers(5, Duration::from_millis(300));
+    assert!(bus.coord_sends.load(std::sync::atomic::Ordering::SeqCst) > 5);
+}
+
+/// A stall floor far below the time a share takes: shares still under
+/// way are taken for lost and handed out again, their first workers'
+/// late answers are taken or dropped as duplicates, and the state is the
+/// in-process one.
+#[test]
+fn shares_taken_for_lost_while_still_driven_do_not_change_the_state() {
+    refine_on_two_workers(0, Duration::from_millis(1));
+}
+
+/// The small refinement driven by two workers over a bus that loses the
+/// coordinator's message `lose_coord_at` to worker 1 (0: none), with the
+/// stall floor `floor`: asserts the in-process state; the bus.
+fn refine_on_two_workers(lose_coord_at: usize, floor: Duration) -> Arc<Bus> {
     use crate::refine::{InProcessPool, RefineState};
     let job = small_refine_job();
     let refiner = job.refiner("test").unwrap();
@@ -569,11 +588,9 @@ fn a_share_lost_without_a_trace_is_handed_out_again() {
         state
     };
     let reference = run(&mut InProcessPool);
-    // Message 1 is the prepare; 2 and 3 the first shares of the two
-    // workers, in either order; the fifth is a share of a later one.
     let bus = Arc::new(Bus {
         workers: 2,
-        lose_coord_at: 5,
+        lose_coord_at,
         ..Bus::default()
     });
     let secret = 0xfeed;
@@ -587,7 +604,10 @@ fn a_share_lost_without_a_trace_is_handed_out_again() {
             .collect();
         let workload = Workload::Refine(Box::new(job.clone()));
         let mut transport = RemoteTransport::new(endpoint(&bus, 0), 2, workload, secret);
-        transport.set_stall_floor(Duration::from_millis(300));
+        transport.set_stall_floor(floor);
+        if floor < Duration::from_millis(10) {
+            transport.stall_on_floor_alone();
+        }
         transport.prepare_workers(Duration::from_secs(60)).unwrap();
         assert_eq!(run(&mut transport), reference);
         transport.stop().unwrap();
@@ -595,7 +615,7 @@ fn a_share_lost_without_a_trace_is_handed_out_again() {
             assert_eq!(w.join().unwrap().unwrap(), WorkerExit::Stopped);
         }
     });
-    assert!(bus.coord_sends.load(std::sync::atomic::Ordering::SeqCst) > 5);
+    bus
 }
 
 /// A worker that answers gets its next share at once: the coordinator

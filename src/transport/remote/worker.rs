@@ -96,8 +96,8 @@ pub fn join<L: WorkerLink>(
             }
         }
         if began.elapsed() > join_timeout {
-            return Err(RemoteError::Timeout {
-                what: format!("a coordinator of run {run} to admit this worker"),
+            return Err(RemoteError::NotAdmitted {
+                run: run.to_string(),
                 seconds: join_timeout.as_secs_f64(),
             });
         }

@@ -549,7 +549,10 @@ pub fn join_and_run_worker(
     open_and_join(
         |timeout| open_worker(run_id, at, key, timeout),
         run_id,
-        &format!("a coordinator of run {run_id} to reach"),
+        &format!(
+            "the coordinator's endpoint to be reachable ({})",
+            at.endpoint.as_deref().unwrap_or("from --zenoh-config")
+        ),
         join_timeout,
         orphan_timeout,
     )

@@ -1,0 +1,67 @@
+//! A stop asked for from outside (SIGINT, SIGTERM, SIGHUP: the binary
+//! installs the handler, see `src/main.rs`) and who will notice it.
+//!
+//! A process that hosts workers holds resources a sudden death leaves
+//! behind until the next run clears them: the score-tables file in
+//! `/dev/shm` (52 MB with `grid`), its iceoryx2 node and services, its
+//! Zenoh router. While such a process waits or coordinates it holds a
+//! [`Graceful`] guard (a
+//! [`RemoteTransport`](crate::transport::remote::RemoteTransport) holds one), and its loops look at [`requested`] at every turn (at most
+//! every 100 ms), return an error saying [`INTERRUPTED`] and let every
+//! guard on the way out clean up. With no such guard alive
+//! (in-process learning, exports, simulation) there is nothing to clean
+//! and the handler ends the process at once; a second signal always does.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// What an error says when a stop request ended the work.
+pub const INTERRUPTED: &str = "interrupted (a stop signal)";
+
+static REQUESTED: AtomicBool = AtomicBool::new(false);
+static GRACEFUL: AtomicUsize = AtomicUsize::new(0);
+
+/// Records a stop request; true if a [`Graceful`] section will notice it
+/// and end the process cleanly, false if the caller should end it now
+/// (no such section, or the stop was already asked for once).
+pub fn request() -> bool {
+    let again = REQUESTED.swap(true, Ordering::SeqCst);
+    !again && GRACEFUL.load(Ordering::SeqCst) > 0
+}
+
+/// Whether a stop has been asked for.
+pub fn requested() -> bool {
+    REQUESTED.load(Ordering::SeqCst)
+}
+
+/// While alive, a stop request is left to the loops that look at
+/// [`requested`] instead of ending the process at once.
+#[derive(Debug)]
+pub struct Graceful(());
+
+impl Graceful {
+    /// Enters a section that notices stop requests.
+    pub fn enter() -> Self {
+        GRACEFUL.fetch_add(1, Ordering::SeqCst);
+        Self(())
+    }
+}
+
+impl Drop for Graceful {
+    fn drop(&mut self) {
+        GRACEFUL.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_guard_counts_while_alive() {
+        let before = GRACEFUL.load(Ordering::SeqCst);
+        let g = Graceful::enter();
+        assert_eq!(GRACEFUL.load(Ordering::SeqCst), before + 1);
+        drop(g);
+        assert_eq!(GRACEFUL.load(Ordering::SeqCst), before);
+    }
+}
