@@ -42,6 +42,9 @@ pub enum SuperviseError {
         /// How it ended.
         status: std::process::ExitStatus,
     },
+    /// A stop signal came while the workers were starting.
+    #[error("interrupted (a stop signal) while the workers started")]
+    Interrupted,
     /// Not every worker connected in time.
     #[error(
         "only {connected} of {want} worker(s) connected within {timeout_s} s (--connect-timeout-s)"
@@ -207,6 +210,9 @@ impl WorkerProcesses {
             let n = connected();
             if n >= want {
                 return Ok(());
+            }
+            if crate::interrupt::requested() {
+                return Err(SuperviseError::Interrupted);
             }
             if start.elapsed().as_secs_f64() > timeout_s {
                 return Err(SuperviseError::Timeout {
