@@ -556,6 +556,9 @@ struct Batch {
     /// Per worker, when its share was sent and how often it has been
     /// sent again for a stall ([`StallWatch`]).
     sent: Vec<(Instant, u32)>,
+    /// Per worker, every index it has been given in this batch (a late
+    /// answer counts only for those).
+    given: Vec<Vec<u32>>,
     /// The answers so far.
     out: Vec<Option<Objectives>>,
 }
@@ -577,6 +580,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             queue: (0..genomes.len() as u32).collect(),
             busy: vec![Vec::new(); self.workers as usize],
             sent: vec![(began, 0); self.workers as usize],
+            given: vec![Vec::new(); self.workers as usize],
             out: vec![None; genomes.len()],
         };
         let mut last_check = Instant::now();
@@ -665,6 +669,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 secret: self.secret,
             };
             self.link.send(Channel::Coord, &CoordMsg::Evaluate(msg))?;
+            batch.given[wi].extend(&share);
             batch.busy[wi] = share;
             batch.sent[wi].0 = Instant::now();
         }
@@ -711,12 +716,14 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         }
         // A share handed out again after a stall, answered late by the
         // worker first given it: its objectives are as good as the copy's
-        // (each is a function of its rule base), so those still missing
-        // are taken and no longer handed out.
+        // (each is a function of its rule base), so those it was given and
+        // still missing are taken and no longer handed out.
         let mut took = false;
         if m.batch == batch_id {
+            let given = &batch.given[m.worker as usize];
             for (i, o) in m.objectives {
-                if let Some(slot) = batch.out.get_mut(i as usize)
+                if given.contains(&i)
+                    && let Some(slot) = batch.out.get_mut(i as usize)
                     && slot.is_none()
                 {
                     *slot = Some(o);
