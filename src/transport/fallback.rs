@@ -63,9 +63,7 @@ impl<P: Transport, L: Transport> Transport for Fallback<'_, P, L> {
         if crate::interrupt::requested() {
             // The primary held the run open for a clean stop; the local
             // rounds must not carry it on.
-            return Err(TransportError::Io(
-                super::remote::RemoteError::Interrupted.to_string(),
-            ));
+            return Err(TransportError::Io(crate::interrupt::INTERRUPTED.into()));
         }
         self.local.run_round(start)
     }

@@ -43,7 +43,7 @@ pub enum SuperviseError {
         status: std::process::ExitStatus,
     },
     /// A stop signal came while the workers were starting.
-    #[error("interrupted (a stop signal) while the workers started")]
+    #[error("{} while the workers started", crate::interrupt::INTERRUPTED)]
     Interrupted,
     /// Not every worker connected in time.
     #[error(
@@ -240,6 +240,12 @@ impl WorkerProcesses {
                 std::thread::sleep(Duration::from_millis(10));
             }
         }
+        self.kill_the_rest()
+    }
+
+    /// Kills the workers still running and waits for every one; how many
+    /// it killed.
+    fn kill_the_rest(&mut self) -> usize {
         let mut killed = 0;
         for c in &mut self.children {
             if let Ok(None) = c.try_wait() {
@@ -254,11 +260,6 @@ impl WorkerProcesses {
 
 impl Drop for WorkerProcesses {
     fn drop(&mut self) {
-        for c in &mut self.children {
-            if let Ok(None) = c.try_wait() {
-                let _ = c.kill();
-            }
-            let _ = c.wait();
-        }
+        self.kill_the_rest();
     }
 }

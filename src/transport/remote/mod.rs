@@ -97,7 +97,7 @@ pub enum RemoteError {
     #[error("every worker has died")]
     NoWorkers,
     /// A stop was asked for (a signal: see [`crate::interrupt`]).
-    #[error("interrupted (a stop signal)")]
+    #[error("{}", crate::interrupt::INTERRUPTED)]
     Interrupted,
     /// A worker started by hand reached the run's link but no coordinator
     /// admitted it in time: none is running under that run id, or it

@@ -310,13 +310,6 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
                 );
                 return Ok(None);
             }
-            CoordMsg::Start(start)
-                if self.said.result.is_some() && start.digest() == self.said.digest =>
-            {
-                // The round is done here: what was lost is in what it said.
-                self.said.again(self.link)?;
-                return Ok(None);
-            }
             CoordMsg::Start(start) => start,
             CoordMsg::Welcome { .. } => return Ok(None),
             CoordMsg::Dismiss { worker, secret } => {
@@ -329,8 +322,15 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
                 return Ok(None);
             }
         };
+        // The start's digest tags its migrants and its result.
+        let digest = start.digest();
+        if self.said.result.is_some() && digest == self.said.digest {
+            // The round is done here: what was lost is in what it said.
+            self.said.again(self.link)?;
+            return Ok(None);
+        }
         let began = Instant::now();
-        let results = match self.run_round(&start) {
+        let results = match self.run_round(&start, digest) {
             Ok(r) => r,
             Err(RemoteError::Setup(e)) => {
                 crate::say!(
@@ -349,7 +349,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             let result = ResultMsg {
                 worker: self.index,
                 round: start.round,
-                digest: start.digest(),
+                digest,
                 compute_s: began.elapsed().as_secs_f64(),
                 results,
             };
@@ -422,8 +422,9 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
         })
     }
 
-    /// Runs this worker's islands of the round `start` describes.
-    fn run_round(&mut self, start: &StartMsg) -> Result<Vec<IslandResult>, RemoteError> {
+    /// Runs this worker's islands of the round `start` (of digest `tag`)
+    /// describes.
+    fn run_round(&mut self, start: &StartMsg, tag: u64) -> Result<Vec<IslandResult>, RemoteError> {
         prepare(
             &mut self.evaluator,
             &start.config,
@@ -435,7 +436,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
         // needs `&mut self`: hold it outside `self` for the round.
         let cached = self.evaluator.take();
         let result = match &cached {
-            Some((config, _, eval)) => self.run_islands(start, config, eval),
+            Some((config, _, eval)) => self.run_islands(start, tag, config, eval),
             None => Err(RemoteError::Setup("no evaluator".into())),
         };
         self.evaluator = cached;
@@ -445,12 +446,12 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
     fn run_islands(
         &mut self,
         start: &StartMsg,
+        tag: u64,
         config: &Config,
         eval: &Evaluator,
     ) -> Result<Vec<IslandResult>, RemoteError> {
         let mine = islands_of(start, config, eval, self.index)?;
         // This round's migrants under another tag can never be used.
-        let tag = start.digest();
         self.pending.retain(|&(round, _, _, t), _| {
             round > start.round || (round == start.round && t == tag)
         });
@@ -471,7 +472,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             config,
             eval,
             mine: &mine,
-            tag: start.digest(),
+            tag,
         };
         run_islands(eval, spec, &mine, |generation, out| {
             boundary.exchange(self, generation, out)
