@@ -29,8 +29,12 @@
 //! [`PAIRS`] pairs of runs, 1 worker then 2 workers back to back, a ratio
 //! per pair (so a slow minute slows both runs of a pair, not one row), and
 //! the median and the range of those ratios, rounds and whole process.
-//! Its first row, `threads`, is the same pair in one process (`--threads
-//! 1` then `--threads 2`): the islands' lockstep without any messaging.
+//! Its first row, `independent`, is the machine's own ceiling: one
+//! island (`--islands 1 --threads 1`, half the work of a K = 2 run) alone,
+//! then two such processes at once, with no coordination at all; its
+//! speedup is 2 × the time alone over the time of the pair. Its second
+//! row, `threads`, is the same pair in one process (`--threads 1` then
+//! `--threads 2`): the islands' lockstep without any messaging.
 
 use std::path::Path;
 use std::process::Command;
@@ -109,6 +113,44 @@ fn run_once(out: &Path, evaluator: &str, workers: u32, transport: &str) -> Figur
         .expect("fuzzy-irl runs");
     let pss_mb = sample_to_success(child, &[]);
     figures(out, t0.elapsed().as_secs_f64(), pss_mb)
+}
+
+/// `count` processes at once, each learning one island on one thread
+/// (the `pairs` stage's ceiling: no coordination between them). The
+/// slowest's learning time, the whole pair's wall time, their summed peak
+/// PSS.
+fn run_independent(out: &Path, evaluator: &str, count: u32) -> Figures {
+    let t0 = std::time::Instant::now();
+    let children: Vec<(std::path::PathBuf, std::process::Child)> = (0..count)
+        .map(|i| {
+            let dir = out.join(format!("alone-{i}"));
+            let mut flags = learn_flags(&dir, evaluator);
+            // `learn_flags` asks for K = 2: one island here.
+            if let Some(k) = flags.iter().position(|f| f == "--islands") {
+                flags[k + 1] = "1".into();
+            }
+            let child = Command::new(BIN)
+                .arg("learn")
+                .args(flags)
+                .args(["--workers", "0", "--threads", "1"])
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .expect("fuzzy-irl runs");
+            (dir, child)
+        })
+        .collect();
+    let mut rounds_s: f64 = 0.0;
+    let mut rules = 0;
+    let mut pss_mb = 0.0;
+    for (dir, child) in children {
+        pss_mb += sample_to_success(child, &[]);
+        let f = figures(&dir, 0.0, 0.0);
+        rounds_s = rounds_s.max(f.0);
+        rules = f.2;
+    }
+    let process_s = t0.elapsed().as_secs_f64();
+    (rounds_s, None, rules, process_s, pss_mb)
 }
 
 /// A row's figures from the `learn.json` in `out`, with the whole
@@ -348,9 +390,10 @@ fn pair_rows(dir: &Path, evaluators: &[&str]) {
         "| evaluator | transport | pairs | rounds speedup, median (range) | process speedup, median (range) | pairs with process ≥ 1.8× |"
     );
     println!("|---|---|---|---|---|---|");
-    // First the islands in one process on 1 and 2 threads: what lockstep
-    // alone allows on this machine, messaging aside.
-    let mut transports = vec!["threads", "iceoryx2", "zenoh"];
+    // First two processes that share nothing: what this machine's two
+    // cores allow at all. Then the islands in one process on 1 and 2
+    // threads: what lockstep alone allows, messaging aside.
+    let mut transports = vec!["independent", "threads", "iceoryx2", "zenoh"];
     if hosts.is_some() {
         transports.push("zenoh-veth");
     }
@@ -360,16 +403,19 @@ fn pair_rows(dir: &Path, evaluators: &[&str]) {
                 let out = dir.join(format!("pair-{evaluator}-{w}-{transport}"));
                 match (transport, hosts.as_ref()) {
                     ("zenoh-veth", Some(h)) => run_across(h, &out, evaluator, w),
+                    ("independent", _) => run_independent(&out, evaluator, w),
                     _ => run_once(&out, evaluator, w, transport),
                 }
             };
+            // Two independent runs do twice the work of one.
+            let work = if transport == "independent" { 2.0 } else { 1.0 };
             let mut rounds = Vec::new();
             let mut process = Vec::new();
             for _ in 0..PAIRS {
                 let one = once(1);
                 let two = once(2);
-                rounds.push(one.0 / two.0);
-                process.push(one.3 / two.3);
+                rounds.push(work * one.0 / two.0);
+                process.push(work * one.3 / two.3);
             }
             let met = process.iter().filter(|&&r| r >= 1.8).count();
             let summary = |v: &mut Vec<f64>| {
