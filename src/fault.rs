@@ -15,8 +15,9 @@
 //! says hello), `coordinator-prepare` (a coordinator that sent the
 //! prepare, before the workers' ready), `coordinator-mid-round` (a
 //! coordinator that sent a round's start, before its results) and
-//! `coordinator-between-rounds` (a coordinator that checkpointed a round,
-//! before it sends the next start): for the two round points the number
+//! `coordinator-between-rounds` (a coordinator that committed a round,
+//! and checkpointed it if `--checkpoint-interval-s` said so, before it
+//! sends the next start): for the two round points the number
 //! after the colon is the round, not a worker (`coordinator-mid-round:2`);
 //! `write:<file name>` (the first atomic write of a file
 //! of that name, with half its bytes in the temporary file, before the

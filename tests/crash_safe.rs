@@ -112,14 +112,24 @@ fn learn_killed_at_random_instants_leaves_whole_files_and_resumes_to_the_same_by
     let dir = tempfile::tempdir().expect("a temp dir");
     let config = small();
     let config = config.to_str().expect("utf-8 path");
-    let fresh = ["learn", "--quiet", "--threads", "1", "--config", config];
+    // A checkpoint after every rule, so that kills land in its writes.
+    let every = ["--checkpoint-interval-s", "0"];
+    let fresh = [
+        &["learn", "--quiet", "--threads", "1", "--config", config][..],
+        &every,
+    ]
+    .concat();
     let reference = dir.path().join("reference");
     let span = finish(&fresh, &reference);
     let want = std::fs::read(reference.join("rules.json")).expect("reference rules");
 
     let out = dir.path().join("killed");
     let out_s = out.to_str().expect("utf-8 path").to_string();
-    let resume = ["learn", "--quiet", "--threads", "1", "--resume", &out_s];
+    let resume = [
+        &["learn", "--quiet", "--threads", "1", "--resume", &out_s][..],
+        &every,
+    ]
+    .concat();
     let mut finished = 0;
     let next = || -> &[&str] {
         if out.join("checkpoint.bin").exists() {
@@ -225,6 +235,97 @@ fn stalled_pid(child: &mut Child, point: &str) -> u32 {
         }
     }
     panic!("the child ended without reaching {point}");
+}
+
+/// `--checkpoint-interval-s` longer than the run: the checkpoint is
+/// written twice, the empty state before the first round and the last
+/// rule's state after the run, so fault point `write:checkpoint.bin:3` is
+/// never reached and the run ends by itself; a kill in the middle of the
+/// second write leaves the empty state. With an interval of 0 (a
+/// checkpoint after every rule) the third write is reached, and a kill
+/// there leaves the first rule's. Each killed run resumes to the
+/// uninterrupted bytes.
+#[test]
+fn checkpoints_are_written_at_most_once_per_interval_and_after_the_last_rule() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let config = small();
+    let config = config.to_str().expect("utf-8 path");
+    let args = |every: &'static str| {
+        vec![
+            "learn",
+            "--quiet",
+            "--threads",
+            "1",
+            "--config",
+            config,
+            "--max-rules",
+            "5",
+            "--checkpoint-interval-s",
+            every,
+        ]
+    };
+    let run = |every: &'static str, point: &str, out: &Path| {
+        Command::new(BIN)
+            .args(args(every))
+            .arg("--out")
+            .arg(out)
+            .env(fuzzy_irl::fault::FAULT_ENV, point)
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("starts")
+    };
+    let reference = dir.path().join("reference");
+    finish(&args("0"), &reference);
+    let want = std::fs::read(reference.join("rules.json")).expect("reference rules");
+
+    // A long interval: two writes in all.
+    let out = dir.path().join("long");
+    let mut child = run("3600", "write:checkpoint.bin:3", &out);
+    let status = common::exit_within(
+        &mut child,
+        Duration::from_secs(30),
+        "a run with no third checkpoint write ends by itself",
+    );
+    let mut err = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        use std::io::Read;
+        let _ = e.read_to_string(&mut err);
+    }
+    assert!(status.success() && !err.contains("fault:"), "{err}");
+    assert!(std::fs::read(out.join("rules.json")).expect("rules") == want);
+    let last = Checkpoint::load(&out.join("checkpoint.bin")).expect("a whole checkpoint");
+    assert_eq!(
+        last.state.rules.len(),
+        5,
+        "the last rule's state is written"
+    );
+
+    for (every, point, rules_on_disk) in [
+        ("3600", "write:checkpoint.bin:2", 0),
+        ("0", "write:checkpoint.bin:3", 1),
+    ] {
+        let out = dir.path().join(format!("killed-{every}"));
+        let mut child = run(every, point, &out);
+        let pid = stalled_pid(&mut child, point);
+        assert_eq!(pid, child.id());
+        child.kill().expect("kills");
+        child.wait().expect("reaps");
+        let cp = Checkpoint::load(&out.join("checkpoint.bin")).expect("a whole checkpoint");
+        assert_eq!(
+            cp.state.rules.len(),
+            rules_on_disk,
+            "--checkpoint-interval-s {every}, killed at {point}: the checkpoint left"
+        );
+        // `--max-rules` is a flag of the run, not of its checkpoint.
+        let out_s = out.to_str().expect("utf-8 path");
+        let resume = ["learn", "--quiet", "--threads", "1", "--max-rules", "5"];
+        finish(&[&resume[..], &["--resume", out_s]].concat(), &out);
+        assert!(
+            std::fs::read(out.join("rules.json")).expect("rules") == want,
+            "--checkpoint-interval-s {every}: the resumed run's rules differ"
+        );
+        no_temporary_files(&out);
+    }
 }
 
 #[test]

@@ -760,7 +760,14 @@ fn faulty_run(test: &str, fault: Option<&str>) -> FaultyRun {
     );
     let out = dir.path().join("faulty");
     let id = run_id(test);
-    let mut command = coordinator(&out, 2, &id, &["--delta", "0.9"]);
+    // A checkpoint after every rule, so that a fault point naming the
+    // N-th write of checkpoint.bin names the N-th rule's.
+    let mut command = coordinator(
+        &out,
+        2,
+        &id,
+        &["--delta", "0.9", "--checkpoint-interval-s", "0"],
+    );
     if let Some(f) = fault {
         command.env(fuzzy_irl::fault::FAULT_ENV, f);
     }

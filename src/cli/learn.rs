@@ -58,10 +58,20 @@ pub struct LearnArgs {
     /// Worker processes and how to reach them.
     #[command(flatten)]
     pub procs: super::coordinator::WorkerArgs,
+    /// Write the checkpoint at most once per S seconds (and always after
+    /// the last rule); 0 writes it after every committed rule. A killed
+    /// run resumed loses at most S seconds of rounds, never bytes.
+    #[arg(long, value_name = "S", default_value_t = DEFAULT_CHECKPOINT_INTERVAL_S)]
+    pub checkpoint_interval_s: f64,
     /// No progress bar or summary.
     #[arg(long)]
     pub quiet: bool,
 }
+
+/// The default of `--checkpoint-interval-s`. Each checkpoint is flushed
+/// to disk before its rename (about 0.7 ms here); after every rule that
+/// was about 15 % of a default `learn` (534 rules in under 2 s).
+pub const DEFAULT_CHECKPOINT_INTERVAL_S: f64 = 1.0;
 
 /// What a learning run has ready before its first round, whatever the
 /// transport: the flags, the problem and its evaluator, and the state to
@@ -99,8 +109,17 @@ fn load_config(args: &LearnArgs) -> Result<Config, ConfigError> {
     Ok(config)
 }
 
+/// The longest `--checkpoint-interval-s`, s (a day).
+const MAX_CHECKPOINT_INTERVAL_S: f64 = 86_400.0;
+
 /// Runs `fuzzy-irl learn`.
 pub fn run(args: LearnArgs) -> Result<(), Failure> {
+    let every = args.checkpoint_interval_s;
+    if !(0.0..=MAX_CHECKPOINT_INTERVAL_S).contains(&every) {
+        return Err(usage_msg(format!(
+            "--checkpoint-interval-s: expected seconds from 0 to {MAX_CHECKPOINT_INTERVAL_S}, got {every}"
+        )));
+    }
     let (config, state, prior_wall_s, out) = match &args.resume {
         Some(dir) => {
             let cp = Checkpoint::load(&dir.join(CHECKPOINT_FILE)).map_err(usage)?;
@@ -192,28 +211,49 @@ pub(super) fn drive<T: Transport>(mut run: LearnSetup<'_>, transport: T) -> Resu
     bar.set_position(learner.state().covered.covered() as u64);
 
     let checkpoint_path = run.out.join(CHECKPOINT_FILE);
+    let save = |state: &LearnState, learn_wall_s: f64| {
+        Checkpoint {
+            version: CHECKPOINT_VERSION,
+            config: run.config.clone(),
+            state: state.clone(),
+            learn_wall_s,
+        }
+        .save(&checkpoint_path)
+    };
+    // At most one checkpoint per interval during the run; the last
+    // committed rule's state is written after it in any case.
+    let interval = std::time::Duration::from_secs_f64(run.args.checkpoint_interval_s);
+    let mut saved_at = Instant::now();
+    let mut unsaved = false;
     let t1 = Instant::now();
     let stop = learner
         .run(|s| {
             bar.set_position(s.covered.covered() as u64);
             bar.set_message(format!("round {} · {} rules", s.round, s.rules.len()));
-            Checkpoint {
-                version: CHECKPOINT_VERSION,
-                config: run.config.clone(),
-                state: s.clone(),
-                learn_wall_s: run.prior_wall_s + t1.elapsed().as_secs_f64(),
+            unsaved = saved_at.elapsed() < interval;
+            if !unsaved {
+                save(s, run.prior_wall_s + t1.elapsed().as_secs_f64())
+                    .map_err(|e| e.to_string())?;
+                saved_at = Instant::now();
             }
-            .save(&checkpoint_path)
-            .map_err(|e| e.to_string())
+            Ok(())
         })
         .context("learning failed");
     let wall_s = run.prior_wall_s + t1.elapsed().as_secs_f64();
     bar.finish_and_clear();
     let (state, mut transport) = learner.into_parts();
+    // Also when the run failed: the state of its last committed rule
+    // resumes like any other.
+    let last = if unsaved {
+        save(&state, wall_s).context("learning failed")
+    } else {
+        Ok(())
+    };
     if let Err(e) = transport.close() {
         fuzzy_irl::say!("warning: could not tell the workers to stop: {e}");
     }
     let stop = stop?;
+    last?;
     let report = LearnReport {
         rules: state.rules.len(),
         examples_total: run.eval.examples().len(),
@@ -298,6 +338,7 @@ pub(super) fn default_args(out: PathBuf, threads: Option<usize>) -> LearnArgs {
         resume: None,
         threads,
         procs: super::coordinator::WorkerArgs::default(),
+        checkpoint_interval_s: DEFAULT_CHECKPOINT_INTERVAL_S,
         quiet: false,
     }
 }
