@@ -32,9 +32,18 @@ fn hosts_or_skip(tag: &str) -> Option<Hosts> {
 }
 
 fn learn_args(out: &Path, extra: &[&str]) -> Vec<String> {
-    let mut v: Vec<String> = ["--islands", "3", "--delta", "0.9", "--config"]
-        .map(String::from)
-        .to_vec();
+    // A checkpoint after every rule: the tests watch it for progress.
+    let mut v: Vec<String> = [
+        "--checkpoint-interval-s",
+        "0",
+        "--islands",
+        "3",
+        "--delta",
+        "0.9",
+        "--config",
+    ]
+    .map(String::from)
+    .to_vec();
     v.push(small().display().to_string());
     v.push("--out".into());
     v.push(out.display().to_string());

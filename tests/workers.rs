@@ -23,16 +23,26 @@ fn run_id(test: &str) -> String {
 
 fn coordinator(out: &Path, workers: u32, id: &str, extra: &[&str]) -> Command {
     let mut c = Command::new(BIN);
-    c.args(["learn", "--islands", "3", "--config"])
-        .arg(small())
-        .arg("--out")
-        .arg(out)
-        .args(["--workers", &workers.to_string(), "--run-id", id])
-        .arg("--worker-bin")
-        .arg(worker_bin())
-        .args(extra)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
+    // A checkpoint after every rule: the tests watch it for progress, and
+    // a fault point naming the N-th write of checkpoint.bin names the
+    // N-th rule's.
+    c.args([
+        "learn",
+        "--checkpoint-interval-s",
+        "0",
+        "--islands",
+        "3",
+        "--config",
+    ])
+    .arg(small())
+    .arg("--out")
+    .arg(out)
+    .args(["--workers", &workers.to_string(), "--run-id", id])
+    .arg("--worker-bin")
+    .arg(worker_bin())
+    .args(extra)
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped());
     c
 }
 
@@ -760,14 +770,7 @@ fn faulty_run(test: &str, fault: Option<&str>) -> FaultyRun {
     );
     let out = dir.path().join("faulty");
     let id = run_id(test);
-    // A checkpoint after every rule, so that a fault point naming the
-    // N-th write of checkpoint.bin names the N-th rule's.
-    let mut command = coordinator(
-        &out,
-        2,
-        &id,
-        &["--delta", "0.9", "--checkpoint-interval-s", "0"],
-    );
+    let mut command = coordinator(&out, 2, &id, &["--delta", "0.9"]);
     if let Some(f) = fault {
         command.env(fuzzy_irl::fault::FAULT_ENV, f);
     }
