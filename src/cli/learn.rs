@@ -70,7 +70,7 @@ pub struct LearnArgs {
 
 /// The default of `--checkpoint-interval-s`. Each checkpoint is flushed
 /// to disk before its rename (about 0.7 ms here); after every rule that
-/// was about 15 % of a default `learn` (534 rules in under 2 s).
+/// was 15–25 % of a default `learn` (534 rules in under 2 s).
 pub const DEFAULT_CHECKPOINT_INTERVAL_S: f64 = 1.0;
 
 /// What a learning run has ready before its first round, whatever the
