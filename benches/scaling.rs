@@ -140,10 +140,21 @@ fn run_independent(out: &Path, evaluator: &str, count: u32) -> Figures {
             (dir, child)
         })
         .collect();
+    // Those not waited for yet are killed if one fails.
+    struct Reap(Vec<(std::path::PathBuf, std::process::Child)>);
+    impl Drop for Reap {
+        fn drop(&mut self) {
+            for (_, c) in &mut self.0 {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+        }
+    }
+    let mut children = Reap(children);
     let mut rounds_s: f64 = 0.0;
     let mut rules = 0;
     let mut pss_mb = 0.0;
-    for (dir, child) in children {
+    while let Some((dir, child)) = children.0.pop() {
         pss_mb += sample_to_success(child, &[]);
         let f = figures(&dir, 0.0, 0.0);
         rounds_s = rounds_s.max(f.0);
