@@ -26,15 +26,32 @@ const KILLS: usize = 25;
 /// Starts `fuzzy-irl ARGS` writing into `out` (`--out out`, unless ARGS
 /// resume, which writes where it resumes).
 fn spawn(args: &[&str], out: &Path) -> Child {
+    spawn_faulty(args, out, None)
+}
+
+/// [`spawn`], stalling at fault point `fault` if one is given.
+fn spawn_faulty(args: &[&str], out: &Path, fault: Option<&str>) -> Child {
     let mut cmd = Command::new(BIN);
     cmd.args(args);
     if !args.contains(&"--resume") {
         cmd.arg("--out").arg(out);
     }
+    if let Some(point) = fault {
+        cmd.env(fuzzy_irl::fault::FAULT_ENV, point);
+    }
     cmd.stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .expect("the binary starts")
+}
+
+/// `learn` of the small test config on one thread, quietly, with `extra`.
+fn small_learn<'a>(config: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    [
+        &["learn", "--quiet", "--threads", "1", "--config", config][..],
+        extra,
+    ]
+    .concat()
 }
 
 /// Runs to the end; its wall time.
@@ -114,11 +131,7 @@ fn learn_killed_at_random_instants_leaves_whole_files_and_resumes_to_the_same_by
     let config = config.to_str().expect("utf-8 path");
     // A checkpoint after every rule, so that kills land in its writes.
     let every = ["--checkpoint-interval-s", "0"];
-    let fresh = [
-        &["learn", "--quiet", "--threads", "1", "--config", config][..],
-        &every,
-    ]
-    .concat();
+    let fresh = small_learn(config, &every);
     let reference = dir.path().join("reference");
     let span = finish(&fresh, &reference);
     let want = std::fs::read(reference.join("rules.json")).expect("reference rules");
@@ -219,6 +232,15 @@ fn study_killed_at_random_instants_leaves_a_whole_study_json_and_resumes() {
     no_temporary_files(&out);
 }
 
+/// Waits until `child` stalls at fault point `point` (its fault line
+/// names its own pid), then kills and reaps it.
+fn kill_at_fault(mut child: Child, point: &str) {
+    let pid = stalled_pid(&mut child, point);
+    assert_eq!(pid, child.id());
+    child.kill().expect("kills");
+    child.wait().expect("reaps");
+}
+
 /// Waits for the fault line of a child stalled at `point`; its pid.
 fn stalled_pid(child: &mut Child, point: &str) -> u32 {
     use std::io::BufRead;
@@ -250,29 +272,11 @@ fn checkpoints_are_written_at_most_once_per_interval_and_after_the_last_rule() {
     let dir = tempfile::tempdir().expect("a temp dir");
     let config = small();
     let config = config.to_str().expect("utf-8 path");
-    let args = |every: &'static str| {
-        vec![
-            "learn",
-            "--quiet",
-            "--threads",
-            "1",
-            "--config",
+    let args = |every| {
+        small_learn(
             config,
-            "--max-rules",
-            "5",
-            "--checkpoint-interval-s",
-            every,
-        ]
-    };
-    let run = |every: &'static str, point: &str, out: &Path| {
-        Command::new(BIN)
-            .args(args(every))
-            .arg("--out")
-            .arg(out)
-            .env(fuzzy_irl::fault::FAULT_ENV, point)
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("starts")
+            &["--max-rules", "5", "--checkpoint-interval-s", every],
+        )
     };
     let reference = dir.path().join("reference");
     finish(&args("0"), &reference);
@@ -280,7 +284,7 @@ fn checkpoints_are_written_at_most_once_per_interval_and_after_the_last_rule() {
 
     // A long interval: two writes in all.
     let out = dir.path().join("long");
-    let mut child = run("3600", "write:checkpoint.bin:3", &out);
+    let mut child = spawn_faulty(&args("3600"), &out, Some("write:checkpoint.bin:3"));
     let status = common::exit_within(
         &mut child,
         Duration::from_secs(30),
@@ -305,11 +309,7 @@ fn checkpoints_are_written_at_most_once_per_interval_and_after_the_last_rule() {
         ("0", "write:checkpoint.bin:3", 1),
     ] {
         let out = dir.path().join(format!("killed-{every}"));
-        let mut child = run(every, point, &out);
-        let pid = stalled_pid(&mut child, point);
-        assert_eq!(pid, child.id());
-        child.kill().expect("kills");
-        child.wait().expect("reaps");
+        kill_at_fault(spawn_faulty(&args(every), &out, Some(point)), point);
         let cp = Checkpoint::load(&out.join("checkpoint.bin")).expect("a whole checkpoint");
         assert_eq!(
             cp.state.rules.len(),
@@ -333,37 +333,15 @@ fn a_kill_in_the_middle_of_a_write_leaves_the_old_file_and_the_next_run_cleans_u
     let dir = tempfile::tempdir().expect("a temp dir");
     let config = small();
     let config = config.to_str().expect("utf-8 path");
-    let learn = |seed: &'static str| {
-        vec![
-            "learn",
-            "--quiet",
-            "--threads",
-            "1",
-            "--config",
-            config,
-            "--seed",
-            seed,
-        ]
-    };
+    let learn = |seed| small_learn(config, &["--seed", seed]);
     let other = dir.path().join("seed2");
     finish(&learn("2"), &other);
     for file in ["rules.json", "checkpoint.bin"] {
         let out = dir.path().join(file);
         finish(&learn("1"), &out);
         let old = std::fs::read(out.join(file)).expect("reads");
-        let mut child = Command::new(BIN)
-            .args(learn("2"))
-            .arg("--out")
-            .arg(&out)
-            .env(fuzzy_irl::fault::FAULT_ENV, format!("write:{file}"))
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("starts");
         let point = format!("write:{file}");
-        let pid = stalled_pid(&mut child, &point);
-        assert_eq!(pid, child.id());
-        child.kill().expect("kills");
-        child.wait().expect("reaps");
+        kill_at_fault(spawn_faulty(&learn("2"), &out, Some(&point)), &point);
         assert_eq!(
             std::fs::read(out.join(file)).expect("reads"),
             old,
@@ -423,9 +401,9 @@ fn a_full_disk_is_a_clear_error_and_leaves_the_previous_files_whole() {
     let out = disk.0.join("run");
     let config = small();
     let config = config.to_str().expect("utf-8 path");
-    let base = ["learn", "--quiet", "--threads", "1", "--config", config];
+    let base = small_learn(config, &[]);
     // A short run fits (its rules.json is a few kB)...
-    finish(&[&base[..], &["--max-rules", "3"]].concat(), &out);
+    finish(&small_learn(config, &["--max-rules", "3"]), &out);
     let old: Vec<Vec<u8>> = ["rules.json", "checkpoint.bin", "learn.json"]
         .iter()
         .map(|f| std::fs::read(out.join(f)).expect("reads"))

@@ -674,12 +674,8 @@ fn finish_after_killing_pids(
     id: &str,
     clean: &[u8],
 ) -> String {
-    for pid in pids {
-        let kill = Command::new("kill")
-            .args(["-9", &pid.to_string()])
-            .status()
-            .unwrap();
-        assert!(kill.success());
+    for &pid in pids {
+        signal("-9", pid);
     }
     let mut c = guard.0.take().unwrap();
     let status = exit_within(

@@ -322,10 +322,7 @@ pub(super) fn with_workers(
         );
         super::learn::drive(run, transport)
     });
-    if workers.finish() > 0 {
-        // A worker killed here leaves its iceoryx2 node behind.
-        let _ = fuzzy_irl::transport::iceoryx::clean_dead_nodes();
-    }
+    workers.finish();
     result
 }
 

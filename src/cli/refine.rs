@@ -425,10 +425,7 @@ impl Run<'_> {
             }
             result
         });
-        if workers.finish() > 0 {
-            // A worker killed here leaves its iceoryx2 node behind.
-            let _ = fuzzy_irl::transport::iceoryx::clean_dead_nodes();
-        }
+        workers.finish();
         result
     }
 

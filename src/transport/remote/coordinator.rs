@@ -130,6 +130,16 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         }
     }
 
+    /// Waits up to 100 ms for a message on the result channel, unless a
+    /// stop was asked for (then [`RemoteError::Interrupted`]): every wait
+    /// of the coordinator's loops, so each notices a stop within 100 ms.
+    fn await_results(&self) -> Result<(), RemoteError> {
+        if crate::interrupt::requested() {
+            return Err(RemoteError::Interrupted);
+        }
+        self.link.wait(Channel::Result, Duration::from_millis(100))
+    }
+
     /// Sets the least time a round goes without its answer before it is
     /// sent again ([`STALL_FLOOR`] unless set; see [`StallWatch`]).
     pub fn set_stall_floor(&mut self, floor: Duration) {
@@ -216,11 +226,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     seconds: timeout.as_secs_f64(),
                 });
             }
-            if crate::interrupt::requested() {
-                return Err(RemoteError::Interrupted);
-            }
-            self.link
-                .wait(Channel::Result, Duration::from_millis(100))?;
+            self.await_results()?;
         }
         self.ids = pids
             .into_iter()
@@ -308,11 +314,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     seconds: timeout.as_secs_f64(),
                 });
             }
-            if crate::interrupt::requested() {
-                return Err(RemoteError::Interrupted);
-            }
-            self.link
-                .wait(Channel::Result, Duration::from_millis(100))?;
+            self.await_results()?;
         }
         Ok(())
     }
@@ -428,11 +430,7 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
                 }
                 .into());
             }
-            if crate::interrupt::requested() {
-                return Err(RemoteError::Interrupted.into());
-            }
-            self.link
-                .wait(Channel::Result, Duration::from_millis(100))?;
+            self.await_results()?;
         }
         self.rounds += 1;
         self.stall.answered(attempt.elapsed());
@@ -634,11 +632,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     seconds: self.round_timeout.as_secs_f64(),
                 });
             }
-            if crate::interrupt::requested() {
-                return Err(RemoteError::Interrupted);
-            }
-            self.link
-                .wait(Channel::Result, Duration::from_millis(100))?;
+            self.await_results()?;
         }
         Ok(batch.out.into_iter().flatten().collect())
     }
