@@ -322,8 +322,18 @@ pub(super) fn with_workers(
         );
         super::learn::drive(run, transport)
     });
-    workers.finish();
+    finish_workers(&mut workers);
     result
+}
+
+/// Ends the workers of a run that is over
+/// ([`fuzzy_irl::transport::supervise::WorkerProcesses::finish`])
+/// and clears the iceoryx2 nodes of those it had to kill.
+#[cfg(feature = "iceoryx2")]
+pub(super) fn finish_workers(workers: &mut fuzzy_irl::transport::supervise::WorkerProcesses) {
+    if workers.finish() > 0 {
+        let _ = fuzzy_irl::transport::iceoryx::clean_dead_nodes();
+    }
 }
 
 /// Writes `eval`'s score tables to the run's file for the workers on this

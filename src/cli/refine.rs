@@ -425,7 +425,7 @@ impl Run<'_> {
             }
             result
         });
-        workers.finish();
+        super::coordinator::finish_workers(&mut workers);
         result
     }
 

@@ -227,9 +227,9 @@ impl WorkerProcesses {
     }
 
     /// Waits up to 5 s for the workers to exit (after they were told to
-    /// stop), then kills the rest (a worker stalled or hung), waits for
-    /// them and clears what their death left behind (an iceoryx2 node);
-    /// returns how many it had to kill.
+    /// stop), then kills the rest (a worker stalled or hung) and waits for
+    /// them; returns how many it had to kill, whose resources (an iceoryx2
+    /// node) their death left behind for the caller to clear.
     pub fn finish(&mut self) -> usize {
         let deadline = Instant::now() + Duration::from_secs(5);
         for c in &mut self.children {
@@ -243,8 +243,8 @@ impl WorkerProcesses {
         self.kill_the_rest()
     }
 
-    /// Kills the workers still running, waits for every one, and clears
-    /// the iceoryx2 nodes of those it killed; how many it killed.
+    /// Kills the workers still running and waits for every one; how many
+    /// it killed.
     fn kill_the_rest(&mut self) -> usize {
         let mut killed = 0;
         for c in &mut self.children {
@@ -253,10 +253,6 @@ impl WorkerProcesses {
                 killed += 1;
             }
             let _ = c.wait();
-        }
-        #[cfg(feature = "iceoryx2")]
-        if killed > 0 {
-            let _ = crate::transport::iceoryx::clean_dead_nodes();
         }
         killed
     }
