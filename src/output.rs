@@ -397,8 +397,12 @@ pub struct LearnReport {
     pub precompute_s: f64,
     /// Peak resident memory of this process, bytes (0 if unknown).
     pub peak_rss_bytes: u64,
-    /// Rayon threads used.
+    /// Rayon threads of the learning: this process's, or with workers each
+    /// worker's.
     pub threads: usize,
+    /// Threads the score tables were built on (with workers too: this
+    /// process builds them on every core while the workers wait).
+    pub precompute_threads: usize,
     /// Whether this run continued from a checkpoint.
     pub resumed: bool,
     /// Worker processes (0: islands in this process).

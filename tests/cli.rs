@@ -47,6 +47,7 @@ fn learn_writes_rules_and_report() {
         "rule_evaluations",
         "wall_s",
         "precompute_s",
+        "precompute_threads",
         "peak_rss_bytes",
     ] {
         assert!(

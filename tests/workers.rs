@@ -98,8 +98,21 @@ fn assert_nothing_left(id: &str) {
 fn one_and_two_worker_processes_give_the_in_process_bytes() {
     let dir = tempfile::tempdir().unwrap();
     let in_process = learn(&dir.path().join("w0"), 0, "same0");
-    assert_eq!(learn(&dir.path().join("w1"), 1, "same1"), in_process);
+    let w1 = dir.path().join("w1");
+    assert_eq!(learn_with(&w1, 1, "same1", &["--threads", "1"]), in_process);
     assert_eq!(learn(&dir.path().join("w2"), 2, "same2"), in_process);
+    // `--threads` is each worker's (by default its share of the cores);
+    // the coordinator builds the score tables on every core, since its
+    // workers can only wait for them.
+    let report = |dir: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(dir.join("learn.json")).unwrap()).unwrap()
+    };
+    let cores = std::thread::available_parallelism().unwrap().get() as u64;
+    let (one, two) = (report(&w1), report(&dir.path().join("w2")));
+    assert_eq!(one["threads"], 1, "{one}");
+    assert_eq!(one["precompute_threads"], cores, "{one}");
+    assert_eq!(two["threads"], (cores / 2).max(1), "{two}");
+    assert_eq!(two["precompute_threads"], cores, "{two}");
     // More workers than islands: the extra worker simply has no island.
     assert_eq!(learn(&dir.path().join("w4"), 4, "same4"), in_process);
 }

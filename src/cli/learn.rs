@@ -15,7 +15,7 @@ use fuzzy_irl::{
     Transport, WallFollowing,
 };
 
-use super::{Failure, progress_bar, thread_pool, usage, usage_msg, write_json};
+use super::{Failure, check_threads, progress_bar, thread_pool, usage, usage_msg, write_json};
 
 /// The flags of `learn` and `coordinator`.
 #[derive(Debug, Clone, clap::Args)]
@@ -127,7 +127,6 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
         }
         None => (load_config(&args)?, None, 0.0, args.out.clone()),
     };
-    let pool = thread_pool(args.threads)?;
     if let Some(0) = args.max_rules {
         return Err(usage_msg(
             "--max-rules: expected at least 1 rule, got 0".into(),
@@ -135,6 +134,16 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
     }
     // Check the process flags before anything is written.
     let workers = super::coordinator::WorkerFlags::check(&args.procs)?;
+    // With workers, `--threads` is each worker's: this process builds the
+    // score tables on every core, since the workers can only wait for them
+    // (on one thread, that wait was most of what two local workers lost
+    // against the in-process run).
+    check_threads(args.threads)?;
+    let pool = thread_pool(if workers.is_some() {
+        None
+    } else {
+        args.threads
+    })?;
     pool.install(|| {
         std::fs::create_dir_all(&out)
             .with_context(|| format!("cannot create output directory {}", out.display()))?;
@@ -267,7 +276,11 @@ pub(super) fn drive<T: Transport>(mut run: LearnSetup<'_>, transport: T) -> Resu
         wall_s,
         precompute_s: run.precompute_s,
         peak_rss_bytes: peak_rss_bytes(),
-        threads: rayon::current_num_threads(),
+        threads: match run.args.procs.workers {
+            0 => rayon::current_num_threads(),
+            n => super::coordinator::worker_threads(run.args.threads, n),
+        },
+        precompute_threads: rayon::current_num_threads(),
         resumed,
         workers: run.args.procs.workers,
         messaging_s_per_round: transport.messaging_s_per_round(),

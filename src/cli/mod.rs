@@ -136,17 +136,22 @@ fn routes(
 /// Checks `--threads` and builds a rayon pool of that many threads
 /// (default: one per core).
 fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
+    check_threads(threads)?;
     let mut pool = rayon::ThreadPoolBuilder::new();
-    match threads {
-        Some(0) => {
-            return Err(usage_msg(
-                "--threads: expected at least 1 thread, got 0".into(),
-            ));
-        }
-        Some(n) => pool = pool.num_threads(n),
-        None => {}
+    if let Some(n) = threads {
+        pool = pool.num_threads(n);
     }
     Ok(pool.build().context("cannot start the thread pool")?)
+}
+
+/// Refuses `--threads 0` (exit 2).
+fn check_threads(threads: Option<usize>) -> Result<(), Failure> {
+    match threads {
+        Some(0) => Err(usage_msg(
+            "--threads: expected at least 1 thread, got 0".into(),
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// A progress bar on stderr over `len` steps, hidden when `quiet`;
