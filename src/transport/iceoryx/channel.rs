@@ -11,8 +11,20 @@ use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use super::ice;
 use crate::transport::remote::{Channel, MAX_WORKERS, RemoteError};
 
-/// Samples a subscriber can hold before the oldest is overwritten.
-const BUFFER: usize = 256;
+/// Samples a subscriber of a service for `peers` processes can hold
+/// before the oldest is overwritten: 8 per process, from 32 to 256. A
+/// publisher keeps 8 bytes of bookkeeping per sample it may have out, for
+/// each of its 255 possible segments, and a first segment of 4 KB per
+/// sample: `peers × buffer` samples. A fixed 256 cost each publisher
+/// 3.1 MB of heap and a 6.4 MB segment at 2 workers (most of a worker's own
+/// memory); 48 costs 0.6 MB and 1.2 MB. A subscriber is drained at every
+/// wake-up, and between two a process receives a few messages per peer
+/// (a start, a share of rule bases, a migration per boundary); one that
+/// overflows loses the oldest, which the protocol already survives (lost
+/// messages are sent again).
+fn buffer(peers: usize) -> usize {
+    (8 * peers).clamp(32, 256)
+}
 
 type Pub = iceoryx2::port::publisher::Publisher<ipc::Service, [u8], ()>;
 type Sub = iceoryx2::port::subscriber::Subscriber<ipc::Service, [u8], ()>;
@@ -88,7 +100,7 @@ impl PubSub {
                 .max_publishers(peers)
                 .max_subscribers(peers)
                 .max_nodes(peers)
-                .subscriber_max_buffer_size(BUFFER)
+                .subscriber_max_buffer_size(buffer(peers))
                 .history_size(0)
                 .open_or_create()
                 .map_err(ice)?,
