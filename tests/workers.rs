@@ -87,7 +87,9 @@ fn assert_nothing_left(id: &str) {
         .map(|d| {
             d.filter_map(|e| e.ok())
                 .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|n| n.starts_with(&prefix) && n.ends_with(".tables"))
+                .filter(|n| {
+                    n.starts_with(&prefix) && (n.ends_with(".tables") || n.ends_with(".tables.tmp"))
+                })
                 .collect()
         })
         .unwrap_or_default();

@@ -228,14 +228,17 @@ pub(super) struct TablesFile;
 
 /// Without a worker transport there is nothing to share the tables with.
 #[cfg(not(feature = "iceoryx2"))]
-pub(super) fn share_tables(
-    eval: fuzzy_irl::Evaluator,
-    _config: &fuzzy_irl::Config,
-    _evaluator: fuzzy_irl::EvaluatorKind,
+pub(super) fn build_shared_tables(
+    problem: std::sync::Arc<dyn fuzzy_irl::problem::Problem + Send + Sync>,
+    config: &fuzzy_irl::Config,
+    evaluator: fuzzy_irl::EvaluatorKind,
     _flags: &WorkerFlags,
     _quiet: bool,
-) -> (fuzzy_irl::Evaluator, Option<TablesFile>) {
-    (eval, None)
+) -> Result<(fuzzy_irl::Evaluator, Option<TablesFile>), fuzzy_irl::fitness::FitnessError> {
+    Ok((
+        fuzzy_irl::Evaluator::build_shared(problem, config.delta, evaluator)?,
+        None,
+    ))
 }
 
 /// Without a worker transport no worker starts.
@@ -336,37 +339,41 @@ pub(super) fn finish_workers(workers: &mut fuzzy_irl::transport::supervise::Work
     }
 }
 
-/// Writes `eval`'s score tables to the run's file for the workers on this
-/// host, and gives the evaluator that maps that file instead (the built
-/// copy is dropped, so the host holds the tables once) with the file's
-/// guard; if the file cannot be written or read back, says so and keeps
-/// `eval` (each worker then builds its own).
+/// Builds the score tables in the run's tables file, for the workers on
+/// this host to map (`Evaluator::build_into_file`: built in place, so the
+/// host holds them once and nothing is copied), with the file's guard; if
+/// the file cannot be made, says so and builds them in memory (each worker
+/// then builds its own). A bad configuration is the build's error.
 #[cfg(feature = "iceoryx2")]
-pub(super) fn share_tables(
-    eval: fuzzy_irl::Evaluator,
+pub(super) fn build_shared_tables(
+    problem: std::sync::Arc<dyn fuzzy_irl::problem::Problem + Send + Sync>,
     config: &fuzzy_irl::Config,
     evaluator: fuzzy_irl::EvaluatorKind,
     flags: &WorkerFlags,
     quiet: bool,
-) -> (fuzzy_irl::Evaluator, Option<TablesFile>) {
+) -> Result<(fuzzy_irl::Evaluator, Option<TablesFile>), fuzzy_irl::fitness::FitnessError> {
+    use fuzzy_irl::fitness::FitnessError;
     let digest = learn_workload(config, evaluator).digest();
-    let Some(file) = TablesFile::write(&eval, &flags.run_id, digest, quiet) else {
-        return (eval, None);
-    };
-    match fuzzy_irl::Evaluator::from_tables_file(
-        eval.problem().clone(),
+    let path = TablesFile::path(&flags.run_id);
+    match fuzzy_irl::Evaluator::build_into_file(
+        problem.clone(),
         config.delta,
         evaluator,
-        &file.path,
+        &path,
         digest,
     ) {
-        Ok(mapped) => (mapped, Some(file)),
-        Err(e) => {
+        Ok(eval) => Ok((eval, Some(TablesFile { path }))),
+        Err(FitnessError::TablesFile { why, .. }) => {
             if !quiet {
-                fuzzy_irl::say!("coordinator: keeping its own score tables: {e}");
+                fuzzy_irl::say!(
+                    "coordinator: cannot build the score tables in {} ({why}); each worker builds its own",
+                    path.display()
+                );
             }
-            (eval, Some(file))
+            let eval = fuzzy_irl::Evaluator::build_shared(problem, config.delta, evaluator)?;
+            Ok((eval, None))
         }
+        Err(e) => Err(e),
     }
 }
 
@@ -395,9 +402,10 @@ pub(super) struct TablesFile {
 
 #[cfg(feature = "iceoryx2")]
 impl TablesFile {
-    /// Writes `eval`'s tables for run `run_id`; on failure says so (the
-    /// workers then build their own) and gives `None`.
-    fn write(eval: &fuzzy_irl::Evaluator, run_id: &str, digest: u64, quiet: bool) -> Option<Self> {
+    /// The run's tables file: `fuzzy-irl-<run>.<pid>.tables` in
+    /// `/dev/shm` when there is one (else the temporary directory), once
+    /// the files left there by coordinators that no longer run are gone.
+    fn path(run_id: &str) -> std::path::PathBuf {
         let shm = std::path::Path::new("/dev/shm");
         let dir = if shm.is_dir() {
             shm.to_path_buf()
@@ -405,32 +413,25 @@ impl TablesFile {
             std::env::temp_dir()
         };
         remove_tables_of_dead_coordinators(&dir);
-        let path = dir.join(format!("fuzzy-irl-{run_id}.{}.tables", std::process::id()));
-        match eval.write_tables_file(&path, digest) {
-            Ok(()) => Some(Self { path }),
-            Err(e) => {
-                if !quiet {
-                    fuzzy_irl::say!(
-                        "coordinator: cannot write the score tables to {} ({e}); each worker builds its own",
-                        path.display()
-                    );
-                }
-                None
-            }
-        }
+        dir.join(format!("fuzzy-irl-{run_id}.{}.tables", std::process::id()))
     }
 }
 
 /// Removes the tables files in `dir` whose coordinator (the pid in the
-/// name) no longer runs on this host.
+/// name) no longer runs on this host, whole or half-built (`.tmp`).
 #[cfg(feature = "iceoryx2")]
 fn remove_tables_of_dead_coordinators(dir: &std::path::Path) {
-    fuzzy_irl::output::remove_files_of_dead_processes(dir, |name| {
-        name.strip_prefix("fuzzy-irl-")
-            .and_then(|n| n.strip_suffix(".tables"))
-            .and_then(|n| n.rsplit_once('.'))
-            .and_then(|(_, pid)| pid.parse().ok())
-    });
+    fuzzy_irl::output::remove_files_of_dead_processes(dir, tables_file_pid);
+}
+
+/// The coordinator pid in the name of a tables file
+/// (`fuzzy-irl-<run>.<pid>.tables`, or that `.tmp` while it is built).
+#[cfg(feature = "iceoryx2")]
+fn tables_file_pid(name: &str) -> Option<u32> {
+    name.strip_prefix("fuzzy-irl-")
+        .and_then(|n| n.strip_suffix(".tmp").unwrap_or(n).strip_suffix(".tables"))
+        .and_then(|n| n.rsplit_once('.'))
+        .and_then(|(_, pid)| pid.parse().ok())
 }
 
 #[cfg(feature = "iceoryx2")]
@@ -811,7 +812,17 @@ fn start_workers<L: fuzzy_irl::transport::remote::CoordinatorLink>(
 
 #[cfg(all(test, feature = "iceoryx2"))]
 mod tests {
-    use super::WorkerArgs;
+    use super::{WorkerArgs, tables_file_pid};
+
+    #[test]
+    fn a_tables_file_whole_or_half_built_names_its_coordinator() {
+        assert_eq!(tables_file_pid("fuzzy-irl-7-99.123.tables"), Some(123));
+        assert_eq!(tables_file_pid("fuzzy-irl-7-99.123.tables.tmp"), Some(123));
+        assert_eq!(tables_file_pid("fuzzy-irl-a.b.5.tables"), Some(5));
+        assert_eq!(tables_file_pid("fuzzy-irl-7-99.123.tablesx"), None);
+        assert_eq!(tables_file_pid("iox2_123.tables"), None);
+        assert_eq!(tables_file_pid("fuzzy-irl-run.tables"), None);
+    }
 
     #[cfg(feature = "zenoh")]
     #[test]

@@ -172,18 +172,25 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
             )?),
             None => None,
         };
+        // With workers, the tables are built in a file they map, and this
+        // process maps it too.
         let t0 = Instant::now();
-        let eval = Evaluator::build_shared(problem.clone(), config.delta, args.evaluator)
-            .map_err(usage)?;
-        let precompute_s = t0.elapsed().as_secs_f64();
-        // With workers, the tables go to a file they map, and this process
-        // maps it too.
         let (eval, tables) = match &workers {
-            Some(flags) => {
-                super::coordinator::share_tables(eval, &config, args.evaluator, flags, args.quiet)
-            }
-            None => (eval, None),
+            Some(flags) => super::coordinator::build_shared_tables(
+                problem.clone(),
+                &config,
+                args.evaluator,
+                flags,
+                args.quiet,
+            )
+            .map_err(usage)?,
+            None => (
+                Evaluator::build_shared(problem.clone(), config.delta, args.evaluator)
+                    .map_err(usage)?,
+                None,
+            ),
         };
+        let precompute_s = t0.elapsed().as_secs_f64();
         let setup = LearnSetup {
             args: &args,
             config: &config,

@@ -259,6 +259,11 @@ impl GridTables {
         self.fails = cells;
     }
 
+    /// Where the cells are held.
+    pub(super) fn store(&mut self) -> &mut Cells<u16> {
+        &mut self.fails
+    }
+
     /// Judges every action's table from the SF keys the first pass left
     /// in its cells and turns it into a summed-area table, a task per
     /// action (the table stays in cache from the first cell to the last

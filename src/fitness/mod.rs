@@ -249,6 +249,22 @@ fn best_actions(
     Ok(())
 }
 
+/// The error of the tables file at `path`, from why.
+fn tables_file_error(path: &std::path::Path) -> impl Fn(String) -> FitnessError + Copy + '_ {
+    move |why| FitnessError::TablesFile {
+        path: path.display().to_string(),
+        why,
+    }
+}
+
+/// `path` with `.tmp` appended: where a file is written before it is
+/// renamed into place.
+fn beside_as_tmp(path: &std::path::Path) -> std::path::PathBuf {
+    let mut name = path.as_os_str().to_owned();
+    name.push(".tmp");
+    std::path::PathBuf::from(name)
+}
+
 /// `x.round() as u32` for `0 ≤ x < 2^32`, without a libm call: the
 /// truncation, plus one when the fraction (exact: `x − ⌊x⌋` is a double) is
 /// at least a half, which is `round`'s half away from zero.
@@ -384,6 +400,52 @@ impl Tables {
         Some(())
     }
 
+    /// Moves the cells (still zero) to byte `at` of `map`, to be built
+    /// there; `None` if the map is too short there or misaligned.
+    fn build_in(&mut self, map: memmap2::MmapMut, at: usize) -> Option<()> {
+        match self {
+            Tables::Grid(g) => {
+                let len = g.cells().len();
+                g.use_cells(shared::Cells::writable(map, at, len)?);
+            }
+            Tables::Scan(s) => {
+                let len = s.cells().len();
+                s.use_cells(shared::Cells::writable(map, at, len)?);
+            }
+        }
+        Some(())
+    }
+
+    /// The header bytes of the map the cells are built in, if they are.
+    fn header_mut(&mut self) -> Option<&mut [u8]> {
+        match self {
+            Tables::Grid(g) => g.store().header_mut(),
+            Tables::Scan(s) => s.store().header_mut(),
+        }
+    }
+
+    /// Whether the cells are read from a mapped file.
+    #[cfg(test)]
+    fn mapped(&mut self) -> bool {
+        match self {
+            Tables::Grid(g) => g.store().is_mapped(),
+            Tables::Scan(s) => s.store().is_mapped(),
+        }
+    }
+
+    /// Cells built in a map are mapped read-only from now on.
+    fn freeze(&mut self) -> std::io::Result<()> {
+        fn frozen<T: bytemuck::Pod>(c: &mut shared::Cells<T>) -> std::io::Result<()> {
+            let built = std::mem::replace(c, shared::Cells::Owned(Vec::new()));
+            *c = built.freeze()?;
+            Ok(())
+        }
+        match self {
+            Tables::Grid(g) => frozen(g.store()),
+            Tables::Scan(s) => frozen(s.store()),
+        }
+    }
+
     /// Copies the cells from `len` cells at byte `at` of `bytes` instead;
     /// `None` if they are cut short there.
     fn own_cells(&mut self, bytes: &[u8], at: usize, len: usize) -> Option<()> {
@@ -431,6 +493,76 @@ impl Evaluator {
         kind: EvaluatorKind,
     ) -> Result<Self, FitnessError> {
         let mut eval = Self::skeleton(problem, delta, kind)?;
+        eval.fill_tables()?;
+        Ok(eval)
+    }
+
+    /// [`Self::build_shared`] with the tables built in place in a new
+    /// tables file at `path` (the layout of [`Self::write_tables_file`],
+    /// tagged with `digest`), which the evaluator then maps read-only: the
+    /// host holds the tables once, with no copy made and no second
+    /// buffer. The file is built under a temporary name beside `path` and
+    /// renamed into place once whole, so no reader sees half a file.
+    /// Errors: the build's own ([`FitnessError`] other than `TablesFile`),
+    /// or the file's (`TablesFile`: the caller may build in memory
+    /// instead); on any error no file is left.
+    pub fn build_into_file(
+        problem: Arc<dyn Problem + Send + Sync>,
+        delta: f64,
+        kind: EvaluatorKind,
+        path: &std::path::Path,
+        digest: u64,
+    ) -> Result<Self, FitnessError> {
+        let bad = tables_file_error(path);
+        let mut eval = Self::skeleton(problem, delta, kind)?;
+        let tmp = beside_as_tmp(path);
+        let built = (|| {
+            let at = eval.cells_offset();
+            let (_, _, cells) = eval.tables.file_shape();
+            let file = std::fs::File::options()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(true)
+                .open(&tmp)
+                .map_err(|e| bad(e.to_string()))?;
+            file.set_len((at + cells.len()) as u64)
+                .map_err(|e| bad(e.to_string()))?;
+            let map = shared::map_file_mut(&file).map_err(|e| bad(e.to_string()))?;
+            eval.tables
+                .build_in(map, at)
+                .ok_or_else(|| bad("the map is cut short or misaligned".into()))?;
+            eval.fill_tables()?;
+            let mut header = Vec::with_capacity(at);
+            eval.write_header(&mut header, digest)
+                .map_err(|e| bad(e.to_string()))?;
+            eval.tables
+                .header_mut()
+                .filter(|h| h.len() == header.len())
+                .ok_or_else(|| bad("the header does not fit".into()))?
+                .copy_from_slice(&header);
+            eval.tables.freeze().map_err(|e| bad(e.to_string()))?;
+            std::fs::rename(&tmp, path).map_err(|e| bad(e.to_string()))
+        })();
+        match built {
+            Ok(()) => Ok(eval),
+            Err(e) => {
+                let _ = std::fs::remove_file(&tmp);
+                Err(e)
+            }
+        }
+    }
+
+    /// Whether the tables' cells are read from a mapped file.
+    #[cfg(test)]
+    pub(super) fn tables_mapped(&mut self) -> bool {
+        self.tables.mapped()
+    }
+
+    /// Computes the score table and fills the tables (see [`Self::build`]).
+    fn fill_tables(&mut self) -> Result<(), FitnessError> {
+        let eval = self;
+        let delta = eval.table.delta;
         eval.problem.prepare_scoring();
         // One pass over SF (a few nanoseconds each from the problem's
         // caches): every example's max and every SF's 16-bit key; then the
@@ -473,7 +605,7 @@ impl Evaluator {
             Tables::Grid(g) => g.fill(&judge),
             Tables::Scan(s) => s.fill(&judge, &scan_keys),
         }
-        Ok(eval)
+        Ok(())
     }
 
     /// The evaluator of `problem` with its score table and tables still
@@ -536,9 +668,7 @@ impl Evaluator {
     /// tagged with `digest` (the workload's) for
     /// [`Self::from_tables_file`].
     pub fn write_tables_file(&self, path: &std::path::Path, digest: u64) -> std::io::Result<()> {
-        let mut name = path.as_os_str().to_owned();
-        name.push(".tmp");
-        let tmp = std::path::PathBuf::from(name);
+        let tmp = beside_as_tmp(path);
         let written = (|| {
             let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
             self.write_tables(&mut w, digest)?;
@@ -573,8 +703,20 @@ impl Evaluator {
 
     /// Writes the layout of a tables file ([`shared`]) into `w`.
     fn write_tables(&self, w: &mut impl std::io::Write, digest: u64) -> std::io::Result<()> {
+        self.write_header(w, digest)?;
+        w.write_all(self.tables.file_shape().2)
+    }
+
+    /// Byte offset of the cells in a tables file.
+    fn cells_offset(&self) -> usize {
+        shared::align8(shared::HEADER_BYTES + 12 * self.examples.len())
+    }
+
+    /// Writes a tables file's bytes before its cells into `w`: the
+    /// header, the score table, the padding.
+    fn write_header(&self, w: &mut impl std::io::Write, digest: u64) -> std::io::Result<()> {
         let (n_ex, n_act) = (self.examples.len(), self.actions.len());
-        let (kind, cells_len, cells) = self.tables.file_shape();
+        let (kind, cells_len, _) = self.tables.file_shape();
         let header = [
             shared::MAGIC,
             digest,
@@ -591,8 +733,7 @@ impl Evaluator {
         w.write_all(bytemuck::cast_slice(&self.table.max_sf))?;
         w.write_all(bytemuck::cast_slice(&self.table.best_action))?;
         let at = shared::HEADER_BYTES + 12 * n_ex;
-        w.write_all(&vec![0u8; shared::align8(at) - at])?;
-        w.write_all(cells)
+        w.write_all(&vec![0u8; shared::align8(at) - at])
     }
 
     /// The evaluator of `problem` with the tables of a file written by
@@ -607,10 +748,7 @@ impl Evaluator {
         path: &std::path::Path,
         digest: u64,
     ) -> Result<Self, FitnessError> {
-        let bad = |why: String| FitnessError::TablesFile {
-            path: path.display().to_string(),
-            why,
-        };
+        let bad = tables_file_error(path);
         let mut eval = Self::skeleton(problem, delta, kind)?;
         let file = std::fs::File::open(path).map_err(|e| bad(e.to_string()))?;
         let map = Arc::new(shared::map_file(&file).map_err(|e| bad(e.to_string()))?);

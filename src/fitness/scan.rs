@@ -38,6 +38,11 @@ impl ScanTables {
         self.pass = cells;
     }
 
+    /// Where the bits are held.
+    pub(super) fn store(&mut self) -> &mut Cells<u64> {
+        &mut self.pass
+    }
+
     /// Fills every action's acceptance bits from the first pass's SF keys
     /// (`keys`: each action's, example by example), a task per action.
     pub(super) fn fill(&mut self, judge: &Judge<'_>, keys: &[u16]) {

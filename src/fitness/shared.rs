@@ -18,7 +18,7 @@ use std::fmt;
 use std::marker::PhantomData;
 use std::sync::Arc;
 
-use memmap2::Mmap;
+use memmap2::{Mmap, MmapMut};
 
 /// The first eight bytes of a tables file.
 pub(super) const MAGIC: u64 = u64::from_le_bytes(*b"FZIRLTB1");
@@ -26,13 +26,23 @@ pub(super) const MAGIC: u64 = u64::from_le_bytes(*b"FZIRLTB1");
 /// Bytes of the header.
 pub(super) const HEADER_BYTES: usize = 64;
 
-/// Cells of a table: built in this process, or a slice of a mapped file.
+/// Cells of a table: built in this process, a slice of a mapped file, or
+/// a slice of a tables file this process is building in place.
 pub(super) enum Cells<T> {
     /// Built here.
     Owned(Vec<T>),
     /// `len` cells from byte `offset` of a mapped tables file.
     Mapped {
         map: Arc<Mmap>,
+        offset: usize,
+        len: usize,
+        cell: PhantomData<T>,
+    },
+    /// `len` cells from byte `offset` of a tables file mapped for writing
+    /// while this process builds it ([`Cells::freeze`] then maps it
+    /// read-only); the bytes before `offset` are the file's header.
+    Writable {
+        map: MmapMut,
         offset: usize,
         len: usize,
         cell: PhantomData<T>,
@@ -53,6 +63,44 @@ impl<T: bytemuck::Pod> Cells<T> {
         })
     }
 
+    /// The cells at `offset` of a map to build them in, if it holds them
+    /// there, aligned.
+    pub(super) fn writable(mut map: MmapMut, offset: usize, len: usize) -> Option<Self> {
+        let end = offset.checked_add(len.checked_mul(size_of::<T>())?)?;
+        bytemuck::try_cast_slice_mut::<u8, T>(map.get_mut(offset..end)?).ok()?;
+        Some(Self::Writable {
+            map,
+            offset,
+            len,
+            cell: PhantomData,
+        })
+    }
+
+    /// The bytes before the cells of a map being built (its header), or
+    /// `None` for cells of another kind.
+    pub(super) fn header_mut(&mut self) -> Option<&mut [u8]> {
+        match self {
+            Self::Writable { map, offset, .. } => Some(&mut map[..*offset]),
+            _ => None,
+        }
+    }
+
+    /// Cells being built, mapped read-only from now on (the same pages);
+    /// other cells as they are.
+    pub(super) fn freeze(self) -> std::io::Result<Self> {
+        match self {
+            Self::Writable {
+                map, offset, len, ..
+            } => Ok(Self::Mapped {
+                map: Arc::new(map.make_read_only()?),
+                offset,
+                len,
+                cell: PhantomData,
+            }),
+            other => Ok(other),
+        }
+    }
+
     /// A copy of the `len` cells at byte `offset` of `bytes`, if they hold
     /// them there (any alignment).
     pub(super) fn copied(bytes: &[u8], offset: usize, len: usize) -> Option<Self> {
@@ -70,14 +118,30 @@ impl<T: bytemuck::Pod> Cells<T> {
             Self::Mapped {
                 map, offset, len, ..
             } => bytemuck::cast_slice(&map[*offset..*offset + len * size_of::<T>()]),
+            // Checked in `writable`.
+            Self::Writable {
+                map, offset, len, ..
+            } => bytemuck::cast_slice(&map[*offset..*offset + len * size_of::<T>()]),
         }
     }
 
+    /// Whether the cells are read from a mapped file.
+    #[cfg(test)]
+    pub(super) fn is_mapped(&self) -> bool {
+        matches!(self, Self::Mapped { .. })
+    }
+
     /// The cells to fill: only a table built here can be written.
-    pub(super) fn owned_mut(&mut self) -> Option<&mut Vec<T>> {
+    pub(super) fn owned_mut(&mut self) -> Option<&mut [T]> {
         match self {
             Self::Owned(v) => Some(v),
             Self::Mapped { .. } => None,
+            // Checked in `writable`.
+            Self::Writable {
+                map, offset, len, ..
+            } => Some(bytemuck::cast_slice_mut(
+                &mut map[*offset..*offset + *len * size_of::<T>()],
+            )),
         }
     }
 }
@@ -87,6 +151,7 @@ impl<T> fmt::Debug for Cells<T> {
         match self {
             Self::Owned(v) => write!(f, "Owned({} cells)", v.len()),
             Self::Mapped { len, .. } => write!(f, "Mapped({len} cells)"),
+            Self::Writable { len, .. } => write!(f, "Writable({len} cells)"),
         }
     }
 }
@@ -94,6 +159,15 @@ impl<T> fmt::Debug for Cells<T> {
 /// `n` rounded up to a multiple of 8.
 pub(super) fn align8(n: usize) -> usize {
     n.div_ceil(8) * 8
+}
+
+/// Maps `file` for writing (a tables file this process builds in place).
+pub(super) fn map_file_mut(file: &std::fs::File) -> std::io::Result<MmapMut> {
+    // SAFETY: the file is this process's own, just created under a
+    // temporary name no other process is told; nothing else maps or
+    // truncates it while it is written, and it is renamed into place only
+    // once it is whole.
+    unsafe { MmapMut::map_mut(file) }
 }
 
 /// Maps `file` read-only.

@@ -355,3 +355,44 @@ fn a_tables_file_maps_to_the_same_evaluator_and_a_foreign_one_is_refused() {
         assert!(!dir.path().join(format!("{kind}.tables.tmp")).exists());
     }
 }
+
+#[test]
+fn tables_built_in_place_in_a_file_are_the_written_file_and_the_same_evaluator() {
+    let config = small_config();
+    let dir = tempfile::tempdir().unwrap();
+    for kind in [EvaluatorKind::Grid, EvaluatorKind::Scan] {
+        let built = Evaluator::build(config.problem(), config.delta, kind).unwrap();
+        let written = dir.path().join(format!("{kind}.written"));
+        built.write_tables_file(&written, 42).unwrap();
+        let path = dir.path().join(format!("{kind}.tables"));
+        let problem = Arc::new(config.problem());
+        let mut in_place =
+            Evaluator::build_into_file(problem.clone(), config.delta, kind, &path, 42).unwrap();
+        // The same bytes as a file written from the built evaluator, and
+        // the evaluator reads its cells from the file (no copy of its own).
+        assert_eq!(
+            std::fs::read(&path).unwrap(),
+            std::fs::read(&written).unwrap()
+        );
+        assert!(in_place.tables_mapped());
+        assert_eq!(in_place.table().max_sf, built.table().max_sf);
+        assert_eq!(in_place.table().best_action, built.table().best_action);
+        let mapped = Evaluator::from_tables_file(problem.clone(), config.delta, kind, &path, 42);
+        assert!(mapped.is_ok(), "{mapped:?}");
+        let steps: Vec<usize> = config.variables.iter().map(|v| v.steps()).collect();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        let mask = random_mask(built.examples().len(), 0.3, &mut rng);
+        let (vb, vi) = (built.view(&mask), in_place.view(&mask));
+        for _ in 0..200 {
+            let genes = random_genome(built.layout(), &steps, &mut rng);
+            assert_eq!(in_place.fitness(&vi, &genes), built.fitness(&vb, &genes));
+        }
+        assert!(!dir.path().join(format!("{kind}.tables.tmp")).exists());
+        // A file that cannot be made leaves nothing behind and says why.
+        let nowhere = dir.path().join("missing-dir").join("x.tables");
+        match Evaluator::build_into_file(problem, config.delta, kind, &nowhere, 42) {
+            Err(FitnessError::TablesFile { why, .. }) => assert!(why.contains("No such file")),
+            other => panic!("expected a file error, got {other:?}"),
+        }
+    }
+}
