@@ -526,8 +526,13 @@ impl Evaluator {
                 .truncate(true)
                 .open(&tmp)
                 .map_err(|e| bad(e.to_string()))?;
-            file.set_len((at + cells.len()) as u64)
-                .map_err(|e| bad(e.to_string()))?;
+            let bytes = (at + cells.len()) as u64;
+            file.set_len(bytes).map_err(|e| bad(e.to_string()))?;
+            // The pages are taken now: a full file system says so here, not
+            // with a SIGBUS on the first write through the map.
+            #[cfg(target_os = "linux")]
+            rustix::fs::fallocate(&file, rustix::fs::FallocateFlags::empty(), 0, bytes)
+                .map_err(|e| bad(format!("cannot reserve {bytes} bytes: {e}")))?;
             let map = shared::map_file_mut(&file).map_err(|e| bad(e.to_string()))?;
             eval.tables
                 .build_in(map, at)
