@@ -1231,3 +1231,53 @@ fn a_stop_signal_mid_run_ends_the_run_and_its_workers_cleanly() {
     }
     assert_nothing_left(&id);
 }
+
+/// `/dev/shm` too small for the score tables (a 16 MB tmpfs mounted over
+/// it in a mount namespace of the run's own: root only, skipped
+/// otherwise; the mount goes with the namespace): the coordinator says it
+/// cannot build them there instead of dying of a SIGBUS on a write through
+/// the map, builds them in memory, each worker builds its own, and the
+/// rule base is the in-process one.
+#[test]
+fn a_full_dev_shm_is_said_and_the_run_gives_the_in_process_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = |name: &str| dir.path().join(name).display().to_string();
+    let flags = ["learn", "--islands", "2", "--max-rules", "2"];
+    let o = Command::new(BIN)
+        .args(flags)
+        .args(["--quiet", "--out", &out("w0")])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let id = run_id("fullshm");
+    let script = format!(
+        "mount -t tmpfs -o size=16m tmpfs /dev/shm && exec {BIN} {} --workers 2 --threads 1 --worker-bin {} --run-id {id} --out {}",
+        flags.join(" "),
+        worker_bin().display(),
+        out("w2")
+    );
+    let o = match Command::new("unshare")
+        .args(["-m", "sh", "-c", &script])
+        .output()
+    {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("SKIPPED: cannot run unshare here ({e})");
+            return;
+        }
+    };
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    if !o.status.success() && (stderr.contains("unshare") || stderr.contains("mount")) {
+        eprintln!("SKIPPED: cannot mount a tmpfs in a mount namespace here ({stderr})");
+        return;
+    }
+    assert!(o.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("cannot build the score tables in") && stderr.contains("No space left"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read(dir.path().join("w2/rules.json")).unwrap(),
+        std::fs::read(dir.path().join("w0/rules.json")).unwrap()
+    );
+}
