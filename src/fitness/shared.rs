@@ -110,7 +110,9 @@ impl<T: bytemuck::Pod> Cells<T> {
         )))
     }
 
-    /// The cells.
+    /// The cells (inlined: the evaluator's hot path reads them per
+    /// evaluation).
+    #[inline(always)]
     pub(super) fn as_slice(&self) -> &[T] {
         match self {
             Self::Owned(v) => v,
