@@ -97,6 +97,17 @@ fn generate_is_deterministic_and_show_checks_what_it_wrote() {
     let text = String::from_utf8_lossy(&o.stdout);
     assert_eq!(text.matches(": solvable;").count(), 4, "{text}");
     assert!(text.contains('#'), "a sketch of the walls: {text}");
+    // Corridor loops are 0.8-1.6 m wide, and `show` measures them so.
+    let widths: Vec<f64> = text
+        .lines()
+        .filter_map(|l| l.split("narrowest passage ").nth(1))
+        .map(|w| w.trim_end_matches(" m").parse().unwrap())
+        .collect();
+    assert_eq!(widths.len(), 4, "{text}");
+    assert!(
+        widths.iter().all(|w| (0.79..=1.61).contains(w)),
+        "{widths:?}"
+    );
     // A suite by name, drawn as SVG.
     let svg = dir.path().join("svg");
     ok(&[

@@ -154,6 +154,15 @@ fn write_svg(
     Ok(())
 }
 
+/// [`maps::narrowest_passage_m`] as `maps show` prints it.
+fn passage(env: &Environment) -> String {
+    match maps::narrowest_passage_m(env) {
+        Some(w) if w.is_finite() => format!("{w:.2} m"),
+        Some(_) => "none (open space)".into(),
+        None => "none passable".into(),
+    }
+}
+
 fn show(args: ShowArgs) -> Result<(), Failure> {
     let settings = GeneratorSettings::default();
     let envs = maps::load_suite(&args.path, settings.sim.body_radius_m()).map_err(usage)?;
@@ -174,13 +183,14 @@ fn show(args: ShowArgs) -> Result<(), Failure> {
         let check = check_solvable(env, &settings.sim, settings.margin_m);
         match &check {
             Ok(c) => println!(
-                "{}: solvable; path round the followed wall {:.1} m, time limit {:.0} s, corners {:.0}-{:.0} deg, {} wall rings",
+                "{}: solvable; path round the followed wall {:.1} m, time limit {:.0} s, corners {:.0}-{:.0} deg, {} wall rings, narrowest passage {}",
                 env.name,
                 c.path_length_m,
                 env.max_time_s,
                 c.min_corner_deg,
                 c.max_corner_deg,
-                c.rings
+                c.rings,
+                passage(env)
             ),
             Err(e) => {
                 unsolvable += 1;

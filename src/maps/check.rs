@@ -272,6 +272,47 @@ pub fn check_solvable(
     })
 }
 
+/// The narrowest passage of the free space the robot starts in, m, to
+/// within [`PASSAGE_TOLERANCE_M`]: twice the largest clearance at which the
+/// eroded free space is still one region with all its obstacles apart,
+/// i.e. the narrowest doorway, corridor or gap beside an obstacle that a
+/// robot going everywhere must pass (a dead-end alcove that closes does
+/// not count). A wall follower keeping `reference` from the wall on its
+/// right needs `reference + body diameter` there. `None` if the free
+/// space is not one passable region even for a point robot.
+pub fn narrowest_passage_m(env: &Environment) -> Option<f64> {
+    let region = free_space(env).ok()?;
+    let holes = region.interiors().len();
+    let passable = |clearance_m: f64| {
+        let eroded = region.buffer(-clearance_m);
+        eroded.0.len() == 1 && eroded.0[0].interiors().len() == holes
+    };
+    let (mut lo, mut hi) = (0.0_f64, 0.05_f64);
+    if !passable(PASSAGE_TOLERANCE_M / 4.0) {
+        return None;
+    }
+    // Widen the bracket until it pinches, then halve it.
+    while passable(hi) {
+        lo = hi;
+        hi *= 2.0;
+        if hi > 1e3 {
+            return Some(f64::INFINITY);
+        }
+    }
+    while hi - lo > PASSAGE_TOLERANCE_M / 2.0 {
+        let mid = 0.5 * (lo + hi);
+        if passable(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(lo + hi)
+}
+
+/// How closely [`narrowest_passage_m`] brackets a width, m.
+pub const PASSAGE_TOLERANCE_M: f64 = 0.01;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -337,6 +378,34 @@ closed = true
         );
         let err = check_solvable(&corridor(0.7), &sim(), 0.1).unwrap_err();
         assert!(err.0.contains("narrower than 0.73"), "{err}");
+    }
+
+    #[test]
+    fn the_narrowest_passage_is_a_loop_corridors_width_or_a_doorways() {
+        for width_m in [0.8, 1.04, 1.3] {
+            let w = narrowest_passage_m(&corridor(width_m)).unwrap();
+            assert!((w - width_m).abs() <= PASSAGE_TOLERANCE_M, "{width_m}: {w}");
+        }
+        // A room split by a wall with a 0.9 m doorway, and a dead-end
+        // alcove 0.5 m wide that does not count (nothing lies beyond it).
+        let text = r#"
+name = "d"
+max_time_s = 100.0
+[start]
+x_m = 1.0
+y_m = 1.0
+heading_deg = 0.0
+[[wall]]
+points_m = [[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [4.5, 3.0], [4.5, 0.0], [10.0, 0.0], [10.0, 6.0], [0.0, 6.0]]
+closed = true
+[[wall]]
+points_m = [[6.0, 0.0], [6.0, 5.1]]
+closed = false
+"#;
+        let env = Environment::from_toml_str(text, "d.toml", 0.265).unwrap();
+        let w = narrowest_passage_m(&env).unwrap();
+        // The doorway: 6 - 5.1 = 0.9 m less half the open wall's 2 cm.
+        assert!((w - 0.89).abs() <= PASSAGE_TOLERANCE_M, "{w}");
     }
 
     #[test]

@@ -34,7 +34,8 @@ use crate::sim::environment::{Start, Wall};
 use crate::sim::geometry::{Segment, Vec2, cast};
 use crate::sim::{Environment, SimulatorConfig};
 pub use check::{
-    ROUTE_MARGIN_M, SOLVABLE_MARGIN_M, Solvability, Unsolvable, check_solvable, route_of,
+    PASSAGE_TOLERANCE_M, ROUTE_MARGIN_M, SOLVABLE_MARGIN_M, Solvability, Unsolvable,
+    check_solvable, narrowest_passage_m, route_of,
 };
 use shapes::{Follow, Layout};
 
