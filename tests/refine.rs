@@ -45,6 +45,7 @@ fn report_without_timing(p: &Path) -> serde_json::Value {
     let o = r.as_object_mut().unwrap();
     o.remove("wall_s");
     o.remove("threads");
+    o.remove("coordinator_threads");
     for pass in o["passes"].as_array_mut().unwrap() {
         pass.as_object_mut().unwrap().remove("wall_s");
     }

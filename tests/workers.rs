@@ -890,7 +890,12 @@ fn refine(
     let r = report.as_object_mut().unwrap();
     assert_eq!(r.remove("workers"), Some(workers.into()));
     r.remove("wall_s");
-    r.remove("threads");
+    assert_eq!(r.remove("threads"), Some(1.into()));
+    // `--threads 1` is each worker's; the coordinator keeps every core
+    // for when it drives the rule bases itself.
+    let cores = std::thread::available_parallelism().unwrap().get();
+    let coordinator = if workers == 0 { 1 } else { cores };
+    assert_eq!(r.remove("coordinator_threads"), Some(coordinator.into()));
     for pass in r["passes"].as_array_mut().unwrap() {
         pass.as_object_mut().unwrap().remove("wall_s");
     }

@@ -15,7 +15,7 @@ use fuzzy_irl::{
     Transport, WallFollowing,
 };
 
-use super::{Failure, check_threads, progress_bar, thread_pool, usage, usage_msg, write_json};
+use super::{Failure, coordinator_pool, progress_bar, usage, usage_msg, write_json};
 
 /// The flags of `learn` and `coordinator`.
 #[derive(Debug, Clone, clap::Args)]
@@ -138,12 +138,7 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
     // score tables on every core, since the workers can only wait for them
     // (on one thread, that wait was most of what two local workers lost
     // against the in-process run).
-    check_threads(args.threads)?;
-    let pool = thread_pool(if workers.is_some() {
-        None
-    } else {
-        args.threads
-    })?;
+    let pool = coordinator_pool(args.threads, workers.is_some())?;
     pool.install(|| {
         std::fs::create_dir_all(&out)
             .with_context(|| format!("cannot create output directory {}", out.display()))?;

@@ -144,6 +144,18 @@ fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
     Ok(pool.build().context("cannot start the thread pool")?)
 }
 
+/// The pool of a process that may have worker processes: with workers,
+/// `--threads` is each worker's and this process keeps every core (it
+/// builds what the workers wait for, and drives when they are gone);
+/// without, `--threads` is its own. `--threads 0` is refused either way.
+fn coordinator_pool(
+    threads: Option<usize>,
+    with_workers: bool,
+) -> Result<rayon::ThreadPool, Failure> {
+    check_threads(threads)?;
+    thread_pool(if with_workers { None } else { threads })
+}
+
 /// Refuses `--threads 0` (exit 2).
 fn check_threads(threads: Option<usize>) -> Result<(), Failure> {
     match threads {

@@ -17,7 +17,7 @@ use fuzzy_irl::refine::{
     REFINE_CHECKPOINT_FORMAT, RefineCheckpoint, RefineJob, RefineSettings, RefineState, Refiner,
 };
 
-use super::{Failure, progress_bar, thread_pool, usage, usage_msg, write_json};
+use super::{Failure, coordinator_pool, progress_bar, usage, usage_msg, write_json};
 
 /// File name of the refine checkpoint inside its output folder.
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
@@ -134,6 +134,10 @@ pub struct RefineReport {
     pub wall_s: f64,
     /// Threads of this invocation (of each worker, with workers).
     pub threads: usize,
+    /// Threads of this process's own pool: `threads` without workers;
+    /// with workers every core, for driving the rule bases itself once
+    /// every worker is gone.
+    pub coordinator_threads: usize,
     /// Worker processes of this invocation (0: none).
     pub workers: u32,
 }
@@ -326,7 +330,10 @@ fn run_pass(
         )));
     }
     let workers = super::coordinator::WorkerFlags::check(&args.procs)?;
-    let pool = thread_pool(args.threads)?;
+    // With workers, `--threads` is each worker's: the coordinator keeps
+    // every core, since it drives the rule bases itself once every worker
+    // is gone.
+    let pool = coordinator_pool(args.threads, workers.is_some())?;
     let threads = match workers {
         None => pool.current_num_threads(),
         Some(_) => super::coordinator::worker_threads(args.threads, args.procs.workers),
@@ -343,6 +350,7 @@ fn run_pass(
         started,
         prior_wall_s,
         threads,
+        coordinator_threads: pool.current_num_threads(),
         progress: &progress,
         generations_run: std::sync::atomic::AtomicU32::new(*generations_run),
     };
@@ -365,6 +373,7 @@ struct Run<'a> {
     started: Instant,
     prior_wall_s: f64,
     threads: usize,
+    coordinator_threads: usize,
     progress: &'a PassProgress,
     /// Generations this invocation has run (all passes), for --stop-after.
     generations_run: std::sync::atomic::AtomicU32,
@@ -579,6 +588,7 @@ impl Run<'_> {
             evaluations: state.evaluations,
             wall_s: self.wall_s(),
             threads: self.threads,
+            coordinator_threads: self.coordinator_threads,
             workers: self.args.procs.workers,
         }
     }
