@@ -695,9 +695,8 @@ impl Evaluator {
     /// at most `max_bytes` and this host is little-endian (the cells are
     /// in native order); `None` otherwise (such a worker builds its own).
     pub fn tables_bytes(&self, digest: u64, max_bytes: usize) -> Option<Vec<u8>> {
-        let n_ex = self.examples.len();
         let (_, _, cells) = self.tables.file_shape();
-        let len = shared::align8(shared::HEADER_BYTES + 12 * n_ex) + cells.len();
+        let len = self.cells_offset() + cells.len();
         if !cfg!(target_endian = "little") || len > max_bytes {
             return None;
         }
@@ -712,7 +711,8 @@ impl Evaluator {
         w.write_all(self.tables.file_shape().2)
     }
 
-    /// Byte offset of the cells in a tables file.
+    /// Byte offset of the cells in a tables file: the header and the
+    /// score table (12 bytes per example), padded to 8.
     fn cells_offset(&self) -> usize {
         shared::align8(shared::HEADER_BYTES + 12 * self.examples.len())
     }
@@ -738,7 +738,7 @@ impl Evaluator {
         w.write_all(bytemuck::cast_slice(&self.table.max_sf))?;
         w.write_all(bytemuck::cast_slice(&self.table.best_action))?;
         let at = shared::HEADER_BYTES + 12 * n_ex;
-        w.write_all(&vec![0u8; shared::align8(at) - at])
+        w.write_all(&vec![0u8; self.cells_offset() - at])
     }
 
     /// The evaluator of `problem` with the tables of a file written by
@@ -819,7 +819,7 @@ impl Evaluator {
         }
         let max_at = shared::HEADER_BYTES;
         let best_at = max_at + 8 * n_ex;
-        let cells_at = shared::align8(best_at + 4 * n_ex);
+        let cells_at = self.cells_offset();
         let read = |at: usize, len: usize| {
             bytes
                 .get(at..at + len)
