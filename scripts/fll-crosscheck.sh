@@ -36,7 +36,7 @@ fi
 for rules in $rule_bases; do
   echo "fll-crosscheck: $rules"
   for conjunction in product min; do
-    "$bin" export --rules "$rules" --format fll --conjunction "$conjunction" --output "$work/rules.fll"
+    "$bin" export --rules "$rules" --format fll --conjunction "$conjunction" --out "$work/rules.fll"
     "$work/venv/bin/python" "$root/scripts/fll_crosscheck.py" "$rules" "$work/rules.fll" "$bin" "$conjunction" "$n"
   done
 done

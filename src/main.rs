@@ -10,12 +10,20 @@ mod cli;
 
 use std::process::ExitCode;
 
-use clap::Parser;
 
 /// Exit code after a stop signal (128 + SIGINT, as shells report it).
 const INTERRUPTED: u8 = 130;
 
 fn main() -> ExitCode {
+    let cli = cli::Cli::parse_args();
+    // A worker ends on a stop signal as the standalone one does; the
+    // coordinator that started it cleans up after it.
+    if cli.is_worker() {
+        return match cli.run() {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(f) => ExitCode::from(f.code),
+        };
+    }
     let handler = ctrlc::set_handler(|| {
         if !fuzzy_irl::interrupt::request() {
             std::process::exit(i32::from(INTERRUPTED));
@@ -27,14 +35,16 @@ fn main() -> ExitCode {
             "warning: no handler for stop signals ({e}); a stop leaves shared files behind"
         );
     }
-    match cli::Cli::parse().run() {
+    match cli.run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) if fuzzy_irl::interrupt::requested() => {
             fuzzy_irl::say!("interrupted: {:#}", f.error);
             ExitCode::from(INTERRUPTED)
         }
         Err(f) => {
-            fuzzy_irl::say!("error: {:#}", f.error);
+            if !f.said {
+                fuzzy_irl::say!("error: {:#}", f.error);
+            }
             ExitCode::from(f.code)
         }
     }

@@ -296,3 +296,95 @@ fn workers_without_a_worker_transport_are_a_usage_error() {
     );
     assert!(!out.exists());
 }
+
+/// Every output folder given as a file is a usage error that names it,
+/// for every command that writes one, and the file is left as it was.
+#[test]
+fn an_output_folder_that_is_a_file_is_a_usage_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, b"mine").unwrap();
+    let f = file.to_str().unwrap();
+    let cfg = small();
+    let cfg = cfg.to_str().unwrap();
+    let cases: [&[&str]; 6] = [
+        &["learn", "--config", cfg, "--out", f],
+        &["simulate", "--baseline", "--runs", "1", "--out", f],
+        &["study", "--config", cfg, "--deltas", "0.5", "--seeds", "1", "--out", f],
+        &["reproduce", "--out", f],
+        &["maps", "generate", "--count", "1", "--seed", "1", "--out", f],
+        &["learn", "--resume", f],
+    ];
+    for args in cases {
+        let o = run(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(f) && err.contains("is a file"), "{args:?}: {err}");
+        assert_eq!(read(&file), b"mine", "{args:?}");
+    }
+}
+
+/// Bad worker and transport flags exit 2 with a message naming the flag,
+/// before anything is written: `--out` does not exist afterwards.
+#[cfg(feature = "zenoh")]
+#[test]
+fn bad_transport_flags_are_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad_config = dir.path().join("bad.json5");
+    std::fs::write(&bad_config, "{\n  mode: \"router\",\n  bogus_key: 3,\n}\n").unwrap();
+    let bad_config = bad_config.to_str().unwrap();
+    let rules = dir.path().join("rules");
+    learn(&rules, &["--max-rules", "2"]);
+    let rules = rules.join("rules.json");
+    let rules = rules.to_str().unwrap();
+    let cfg = small();
+    let cfg = cfg.to_str().unwrap();
+    let learn_z = ["learn", "--config", cfg, "--workers", "1", "--transport", "zenoh"];
+    let coord_z = ["coordinator", "--config", cfg, "--run-id", "t", "--workers", "1", "--transport", "zenoh"];
+    // (flags, what the message must name)
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        ([&learn_z[..], &["--listen", "tcp/nothost:abc"]].concat(), "expected a port number"),
+        ([&learn_z[..], &["--listen", "tcp/nothost.invalid:7447"]].concat(), "cannot resolve"),
+        ([&learn_z[..], &["--listen", "tls/127.0.0.1:7447"]].concat(), "TCP transport only"),
+        ([&learn_z[..], &["--zenoh-config", bad_config]].concat(), "line 3"),
+        ([&learn_z[..], &["--zenoh-config", "/missing/zenoh.json5"]].concat(), "--zenoh-config"),
+        (vec!["learn", "--config", cfg, "--workers", "1", "--listen", "tcp/127.0.0.1:0"], "only with --transport zenoh"),
+        (vec!["learn", "--config", cfg, "--workers", "1", "--worker-bin", "/missing/worker"], "--worker-bin"),
+        (vec!["learn", "--config", cfg, "--workers", "1", "--run-id", "a b/c"], "--run-id"),
+        ([&coord_z[..], &["--key-file", "/missing/dir/key"]].concat(), "no folder /missing/dir"),
+        (coord_z.to_vec(), "--key-file"),
+        (vec!["coordinator", "--config", cfg, "--workers", "1"], "--run-id"),
+        (vec!["coordinator", "--config", cfg, "--run-id", "t"], "--workers"),
+        (vec!["coordinator", "--config", cfg, "--run-id", "t", "--workers", "0"], "--workers"),
+        (vec!["coordinator", "--config", cfg, "--run-id", "t", "--workers", "1", "--worker-bin", "/x"], "--worker-bin"),
+        (vec!["refine", "--rules", rules, "--workers", "1", "--transport", "zenoh", "--listen", "tcp/nothost:abc"], "expected a port number"),
+    ];
+    for (i, (args, names)) in cases.iter().enumerate() {
+        let out = dir.path().join(format!("out-{i}"));
+        let mut args = args.clone();
+        args.extend(["--out", out.to_str().unwrap()]);
+        let o = run(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(names), "{args:?}: {err}");
+        assert!(!err.contains(".rs:"), "{args:?}: a source path in {err}");
+        assert!(!out.exists(), "{args:?} wrote {}", out.display());
+    }
+}
+
+/// `--output` of `export` and `eval` is kept as a hidden alias of `--out`.
+#[test]
+fn export_and_eval_take_out_and_the_older_output() {
+    let dir = tempfile::tempdir().unwrap();
+    learn(dir.path(), &["--max-rules", "3"]);
+    let rules = dir.path().join("rules.json");
+    let rules = rules.to_str().unwrap();
+    let (a, b) = (dir.path().join("a.fll"), dir.path().join("b.fll"));
+    for (flag, p) in [("--out", &a), ("--output", &b)] {
+        let o = run(&["export", "--rules", rules, "--format", "fll", flag, p.to_str().unwrap()]);
+        assert!(o.status.success(), "{flag}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(read(&a), read(&b));
+    let help = String::from_utf8_lossy(&run(&["export", "--help"]).stdout).to_string();
+    assert!(help.contains("--out <PATH>"), "{help}");
+}

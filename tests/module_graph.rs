@@ -247,6 +247,21 @@ fn cycles(g: &Graphs) -> Vec<String> {
     found
 }
 
+/// The binary's modules: `main.rs` as its root and `cli/` below it.
+fn binary_sources() -> BTreeMap<Module, String> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut out = BTreeMap::new();
+    out.insert(Vec::new(), std::fs::read_to_string(src.join("main.rs")).unwrap());
+    for e in std::fs::read_dir(src.join("cli")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "rs") {
+            let rel = p.strip_prefix(&src).unwrap();
+            out.insert(module_of(rel), std::fs::read_to_string(&p).unwrap());
+        }
+    }
+    out
+}
+
 fn library_sources() -> BTreeMap<Module, String> {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
     let mut out = BTreeMap::new();
@@ -323,6 +338,21 @@ fn the_library_has_no_import_cycles() {
     let g = graphs(&sources);
     // The graph is not empty: the check sees the real dependencies.
     assert!(g[&Vec::new()]["ga"].contains("fitness"), "{g:?}");
+    let found = cycles(&g);
+    assert!(found.is_empty(), "import cycles: {found:#?}");
+}
+
+/// The binary's subcommand modules (`src/cli/`) do not import each other
+/// in a circle either (`coordinator` once used `learn`'s flags and `learn`
+/// its worker machinery).
+#[test]
+fn the_binary_has_no_import_cycles() {
+    let sources = binary_sources();
+    assert!(sources.len() > 10, "read only {} modules", sources.len());
+    let g = graphs(&sources);
+    let cli = &g[&vec!["cli".to_string()]];
+    assert!(cli["coordinator"].contains("learn"), "{g:?}");
+    assert!(cli["learn"].contains("crew"), "{g:?}");
     let found = cycles(&g);
     assert!(found.is_empty(), "import cycles: {found:#?}");
 }

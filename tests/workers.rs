@@ -119,6 +119,49 @@ fn one_and_two_worker_processes_give_the_in_process_bytes() {
     assert_eq!(learn(&dir.path().join("w4"), 4, "same4"), in_process);
 }
 
+/// `learn --workers N` without `--worker-bin` starts this executable's
+/// `worker` subcommand (no second binary to build first) and gives the
+/// in-process bytes; more workers than islands is said, not silent.
+#[test]
+fn the_default_worker_is_this_executables_worker_subcommand() {
+    let dir = tempfile::tempdir().unwrap();
+    let in_process = learn(&dir.path().join("w0"), 0, "sub0");
+    for (workers, idle) in [(2, None), (4, Some("1 worker(s) will idle"))] {
+        let out = dir.path().join(format!("w{workers}"));
+        let id = run_id(&format!("sub{workers}"));
+        let child = Command::new(BIN)
+            .args(["learn", "--islands", "3", "--config"])
+            .arg(small())
+            .arg("--out")
+            .arg(&out)
+            .args(["--workers", &workers.to_string(), "--run-id", &id])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let o = Guard(Some(child)).wait(Duration::from_secs(120));
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{stderr}");
+        let from = stderr
+            .lines()
+            .find(|l| l.contains("starting"))
+            .unwrap_or_else(|| panic!("no start line: {stderr}"));
+        assert!(from.ends_with("fuzzy-irl worker"), "{from}");
+        assert_eq!(
+            stderr.matches("stopped by the coordinator").count(),
+            workers,
+            "{stderr}"
+        );
+        assert!(!stderr.contains("is gone"), "{stderr}");
+        match idle {
+            Some(said) => assert!(stderr.contains(said), "{stderr}"),
+            None => assert!(!stderr.contains("will idle"), "{stderr}"),
+        }
+        assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), in_process);
+        assert_nothing_left(&id);
+    }
+}
+
 /// Over Zenoh on loopback (`--transport zenoh`: the coordinator a router
 /// on 127.0.0.1, its workers clients) the rule base is the in-process one.
 #[cfg(feature = "zenoh")]

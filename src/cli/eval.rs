@@ -15,12 +15,13 @@ pub struct EvalArgs {
     /// The rule base (rules.json from `learn`).
     #[arg(long, value_name = "PATH")]
     rules: PathBuf,
-    /// CSV of input rows (default: stdin): one column per input, in input
+    /// CSV of input rows [default: stdin]: one column per input, in input
     /// order or named by a header line.
     #[arg(long, value_name = "PATH")]
     input: Option<PathBuf>,
-    /// Where to write the outputs CSV (default: stdout). Written atomically.
-    #[arg(long, value_name = "PATH")]
+    /// The outputs CSV to write, atomically [default: stdout]. `--output`
+    /// is an older name of this flag.
+    #[arg(long = "out", alias = "output", value_name = "PATH")]
     output: Option<PathBuf>,
     /// Conjunction of the inference.
     #[arg(long, value_name = "product|min", default_value = "product")]

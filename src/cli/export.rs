@@ -18,8 +18,9 @@ pub struct ExportArgs {
     /// fll (fuzzylite), fcl (IEC 61131-7) or text (readable).
     #[arg(long, value_name = "fll|fcl|text")]
     format: String,
-    /// Where to write (default: stdout). Written atomically.
-    #[arg(long, value_name = "PATH")]
+    /// The file to write, atomically [default: stdout]. `--output` is an
+    /// older name of this flag.
+    #[arg(long = "out", alias = "output", value_name = "PATH")]
     output: Option<PathBuf>,
     /// Conjunction written into FLL and FCL (the one `simulate` and `eval` use).
     #[arg(long, value_name = "product|min", default_value = "product")]

@@ -15,28 +15,32 @@ use fuzzy_irl::{
     Transport, WallFollowing,
 };
 
+use super::crew::{Launched, TablesFile};
+#[cfg(feature = "iceoryx2")]
+use super::crew::{OfferedTables, finish_workers, learn_workload, on_transport};
+use super::procs::WorkerFlags;
 use super::{Failure, coordinator_pool, progress_bar, usage, usage_msg, write_json};
 
 /// The flags of `learn` and `coordinator`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct LearnArgs {
-    /// Configuration file (TOML); default: the embedded configs/wall_following.toml.
+    /// Configuration file (TOML) [default: the embedded configs/wall_following.toml].
     #[arg(long, value_name = "PATH", conflicts_with = "resume")]
     pub config: Option<PathBuf>,
-    /// Override δ of condition (3), in (0, 1].
+    /// δ of condition (3), in (0, 1] [default: the configuration's `delta`, 0.2 in the embedded one].
     #[arg(long, value_name = "D", conflicts_with = "resume")]
     pub delta: Option<f64>,
-    /// Override the seed every random stream derives from.
+    /// The seed every random stream derives from [default: the configuration's `seed`, 1 in the embedded one].
     #[arg(long, value_name = "N", conflicts_with = "resume")]
     pub seed: Option<u64>,
-    /// Override the number of islands K.
+    /// Islands K (at least --workers) [default: the configuration's `islands.count`, 1 in the embedded one].
     #[arg(long, value_name = "K", conflicts_with = "resume")]
     pub islands: Option<usize>,
     /// Rule evaluator: `grid` (summed-area tables) or `scan` (example by example).
     /// Both give the same rule base.
     #[arg(long, value_name = "grid|scan", default_value = "grid")]
     pub evaluator: EvaluatorKind,
-    /// Stop after N committed rules (the run is then reported incomplete).
+    /// Stop after N committed rules (the run is then reported incomplete) [default: when every example is covered].
     #[arg(long, value_name = "N")]
     pub max_rules: Option<usize>,
     /// Output directory.
@@ -51,19 +55,20 @@ pub struct LearnArgs {
     /// and islands are used; outputs go to DIR).
     #[arg(long, value_name = "DIR")]
     pub resume: Option<PathBuf>,
-    /// Threads (default: one per core; with --workers, each worker gets
-    /// cores / N). The result does not depend on it.
+    /// Threads; with --workers, each worker's (this process keeps every
+    /// core) [default: one per core; with --workers, cores / N]. The result
+    /// does not depend on it.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
     /// Worker processes and how to reach them.
     #[command(flatten)]
-    pub procs: super::coordinator::WorkerArgs,
+    pub procs: super::procs::WorkerArgs,
     /// Write the checkpoint at most once per S seconds (and always after
     /// the last rule); 0 writes it after every committed rule. A killed
     /// run resumed loses at most S seconds of rounds, never bytes.
     #[arg(long, value_name = "S", default_value_t = DEFAULT_CHECKPOINT_INTERVAL_S)]
     pub checkpoint_interval_s: f64,
-    /// No progress bar or summary.
+    /// Print only warnings and errors: no progress bar, summary, table or listing.
     #[arg(long)]
     pub quiet: bool,
 }
@@ -114,6 +119,10 @@ const MAX_CHECKPOINT_INTERVAL_S: f64 = 86_400.0;
 
 /// Runs `fuzzy-irl learn`.
 pub fn run(args: LearnArgs) -> Result<(), Failure> {
+    super::check_out_dir(
+        if args.resume.is_some() { "--resume" } else { "--out" },
+        args.resume.as_ref().unwrap_or(&args.out),
+    )?;
     let every = args.checkpoint_interval_s;
     if !(0.0..=MAX_CHECKPOINT_INTERVAL_S).contains(&every) {
         return Err(usage_msg(format!(
@@ -133,7 +142,19 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
         ));
     }
     // Check the process flags before anything is written.
-    let workers = super::coordinator::WorkerFlags::check(&args.procs)?;
+    let workers = WorkerFlags::check(&args.procs)?;
+    // Island k runs on worker k mod N: with fewer islands than workers
+    // some workers idle. The islands are not raised, since K is part of
+    // what is learned (another K is another search, with other bytes).
+    let islands = config.islands.count;
+    if workers.is_some() && (args.procs.workers as usize) > islands {
+        fuzzy_irl::say!(
+            "warning: --workers {} with {islands} island(s): island k runs on worker k mod N, so {} worker(s) will idle; give --islands {} (or more) to use them all",
+            args.procs.workers,
+            args.procs.workers as usize - islands,
+            args.procs.workers
+        );
+    }
     // With workers, `--threads` is each worker's: this process builds the
     // score tables on every core, since the workers can only wait for them
     // (on one thread, that wait was most of what two local workers lost
@@ -158,7 +179,7 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
         }
         // The workers start (and join) while the tables are built.
         let launched = match &workers {
-            Some(flags) => Some(super::coordinator::launch(
+            Some(flags) => Some(super::crew::launch(
                 flags,
                 &config,
                 args.evaluator,
@@ -171,7 +192,7 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
         // process maps it too.
         let t0 = Instant::now();
         let (eval, tables) = match &workers {
-            Some(flags) => super::coordinator::build_shared_tables(
+            Some(flags) => super::crew::build_shared_tables(
                 problem.clone(),
                 &config,
                 args.evaluator,
@@ -198,7 +219,7 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
         };
         match (workers, launched) {
             (Some(flags), Some(launched)) => {
-                super::coordinator::with_workers(setup, flags, launched, tables)
+                with_workers(setup, flags, launched, tables)
             }
             _ => drive(setup, InProcess::new(&eval, &config)),
         }
@@ -280,7 +301,7 @@ pub(super) fn drive<T: Transport>(mut run: LearnSetup<'_>, transport: T) -> Resu
         peak_rss_bytes: peak_rss_bytes(),
         threads: match run.args.procs.workers {
             0 => rayon::current_num_threads(),
-            n => super::coordinator::worker_threads(run.args.threads, n),
+            n => super::procs::worker_threads(run.args.threads, n),
         },
         precompute_threads: rayon::current_num_threads(),
         resumed,
@@ -352,8 +373,64 @@ pub(super) fn default_args(out: PathBuf, threads: Option<usize>) -> LearnArgs {
         out,
         resume: None,
         threads,
-        procs: super::coordinator::WorkerArgs::default(),
+        procs: super::procs::WorkerArgs::default(),
         checkpoint_interval_s: DEFAULT_CHECKPOINT_INTERVAL_S,
         quiet: false,
     }
+}
+
+/// Runs the learning rounds on worker processes.
+#[cfg(not(feature = "iceoryx2"))]
+pub(super) fn with_workers(
+    _run: LearnSetup<'_>,
+    _flags: WorkerFlags,
+    _launched: Launched,
+    _tables: Option<TablesFile>,
+) -> Result<(), Failure> {
+    Err(usage_msg(
+        "--workers: this fuzzy-irl was built without a worker transport".into(),
+    ))
+}
+
+/// Runs the learning rounds on worker processes over iceoryx2, with a
+/// fallback to this process.
+#[cfg(feature = "iceoryx2")]
+pub(super) fn with_workers(
+    run: LearnSetup<'_>,
+    flags: WorkerFlags,
+    launched: Launched,
+    tables: Option<TablesFile>,
+) -> Result<(), Failure> {
+    use fuzzy_irl::InProcess;
+    use fuzzy_irl::transport::Fallback;
+
+    let args = run.args;
+    let workload = learn_workload(run.config, args.evaluator);
+    let offered = OfferedTables {
+        file: tables.as_ref().map(|t| t.path.display().to_string()),
+        bytes: &|| {
+            let digest = workload.digest();
+            run.eval
+                .tables_bytes(digest, fuzzy_irl::transport::remote::MAX_TABLES_BYTES)
+        },
+    };
+    let (opened, mut workers) = launched.ready(&flags, offered)?;
+    // Every worker is ready, with the tables mapped: the name can go (the
+    // maps stay valid), so a coordinator killed later leaves no file.
+    drop(tables);
+    let quiet = args.quiet;
+    let result = on_transport!(opened, transport => {
+        let transport = Fallback::new(
+            transport,
+            InProcess::new(run.eval, run.config),
+            move |why: &str| {
+                if !quiet {
+                    fuzzy_irl::say!("coordinator: {why}; the islands now run in the coordinator");
+                }
+            },
+        );
+        drive(run, transport)
+    });
+    finish_workers(&mut workers);
+    result
 }

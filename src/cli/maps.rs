@@ -47,7 +47,7 @@ pub struct GenerateArgs {
     /// Also write DIR/<name>.svg for every map.
     #[arg(long)]
     svg: bool,
-    /// No listing on stdout.
+    /// Print only warnings and errors: no progress bar, summary, table or listing.
     #[arg(long)]
     quiet: bool,
 }
@@ -61,9 +61,12 @@ pub struct ShowArgs {
     /// Write <name>.svg for every map (into --out) instead of sketching on stdout.
     #[arg(long)]
     svg: bool,
-    /// Folder for the SVG files (default: DIR if it is a folder, else out/maps).
+    /// Folder for the SVG files [default: DIR if it is a folder, else out/maps].
     #[arg(long, value_name = "OUT")]
     out: Option<PathBuf>,
+    /// Print only warnings and errors: no progress bar, summary, table or listing.
+    #[arg(long)]
+    quiet: bool,
 }
 
 /// Runs `fuzzy-irl maps ...`.
@@ -75,6 +78,7 @@ pub fn run(command: MapsCommand) -> Result<(), Failure> {
 }
 
 fn generate(args: GenerateArgs) -> Result<(), Failure> {
+    super::check_out_dir("--out", &args.out)?;
     let settings = GeneratorSettings::default();
     let (seed, count, style, prefix) = match &args.suite {
         Some(name) => {
@@ -175,6 +179,7 @@ fn show(args: ShowArgs) -> Result<(), Failure> {
         }
     });
     if args.svg {
+        super::check_out_dir("--out", &out)?;
         std::fs::create_dir_all(&out)
             .with_context(|| format!("cannot create {}", out.display()))?;
     }
@@ -182,6 +187,7 @@ fn show(args: ShowArgs) -> Result<(), Failure> {
     for env in &envs {
         let check = check_solvable(env, &settings.sim, settings.margin_m);
         match &check {
+            Ok(_) if args.quiet => {}
             Ok(c) => println!(
                 "{}: solvable; path round the followed wall {:.1} m, time limit {:.0} s, corners {:.0}-{:.0} deg, {} wall rings, narrowest passage {}",
                 env.name,
@@ -203,17 +209,18 @@ fn show(args: ShowArgs) -> Result<(), Failure> {
             .unwrap_or(&[]);
         if args.svg {
             write_svg(&out, env, guide, settings.sim.body_radius_m())?;
-        } else {
+        } else if !args.quiet {
             print!("{}", sketch(env, guide, 72));
         }
     }
-    if args.svg {
+    if args.svg && !args.quiet {
         println!("wrote {} SVG files to {}", envs.len(), out.display());
     }
     if unsolvable > 0 {
         return Err(Failure {
             code: 1,
             error: anyhow::anyhow!("{unsolvable} of {} maps are not solvable", envs.len()),
+            said: false,
         });
     }
     Ok(())

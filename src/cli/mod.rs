@@ -3,11 +3,15 @@
 //! the worker executable, `--conjunction`).
 
 mod coordinator;
+mod crew;
 mod eval;
 mod export;
 mod learn;
 mod maps;
+mod procs;
 mod refine;
+#[cfg(test)]
+mod reference;
 mod reproduce;
 mod simulate;
 mod study;
@@ -15,13 +19,13 @@ mod study;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use fuzzy_irl::ConfigError;
 use fuzzy_irl::fuzzy::Conjunction;
 use fuzzy_irl::output::write_atomic;
-use fuzzy_irl::transport::supervise::default_worker_bin;
+use fuzzy_irl::transport::supervise::WorkerExe;
 
 /// Learns fuzzy controllers with the Iterative Rule Learning genetic
 /// algorithm of Mucientes et al.
@@ -38,9 +42,16 @@ enum Command {
     Learn(learn::LearnArgs),
     /// Drive a learned controller in simulated environments (writes DIR/metrics.json, DIR/<env>.svg).
     Simulate(simulate::SimulateArgs),
-    /// Coordinate workers started by hand: like `learn --workers N --run-id ID`,
-    /// but waits for N `fuzzy-irl-worker --run-id ID` to join instead of starting them.
-    Coordinator(learn::LearnArgs),
+    /// Learn with workers started by hand: like `learn --workers N --run-id ID`,
+    /// but waits for N `fuzzy-irl worker --run-id ID` (on this host or, with
+    /// `--transport zenoh`, on others) instead of starting them.
+    Coordinator(coordinator::CoordinatorArgs),
+    /// Be a worker of a run: join the coordinator named by `--run-id` (over
+    /// iceoryx2 on this host, or Zenoh with `--connect`), run the islands or
+    /// drive the rule bases it assigns, exit when it stops or is gone. The
+    /// same code as the standalone `fuzzy-irl-worker`.
+    #[cfg(feature = "iceoryx2")]
+    Worker(fuzzy_irl::transport::worker_cli::WorkerCli),
     /// Learn with the default config, simulate 10 runs per shipped environment,
     /// and print a table shaped like the paper's Table 2.
     Reproduce(reproduce::ReproduceArgs),
@@ -59,12 +70,77 @@ enum Command {
     Maps(maps::MapsCommand),
 }
 
+/// The exit codes of every command but `worker`, for its `--help`.
+pub const EXIT_CODES_HELP: &str = "Exit codes: 0 done, 1 a failure while running, 2 a usage or configuration error (nothing written), 130 stopped by SIGINT, SIGTERM or SIGHUP (a run with workers stops them and removes its shared files first).";
+
+/// The whole command line as clap sees it: [`Cli`] with the exit codes
+/// in every command's help (`worker`'s are its own).
+pub fn command() -> clap::Command {
+    fn footer(cmd: clap::Command) -> clap::Command {
+        let help = if cmd.get_name() == "worker" {
+            fuzzy_irl_worker_exit_codes()
+        } else {
+            EXIT_CODES_HELP
+        };
+        let cmd = cmd.after_help(help);
+        let names: Vec<String> = cmd
+            .get_subcommands()
+            .map(|c| c.get_name().to_string())
+            .collect();
+        names
+            .iter()
+            .fold(cmd, |cmd, name| cmd.mut_subcommand(name, footer))
+    }
+    footer(Cli::command())
+}
+
+/// `worker`'s exit codes.
+fn fuzzy_irl_worker_exit_codes() -> &'static str {
+    #[cfg(feature = "iceoryx2")]
+    {
+        fuzzy_irl::transport::worker_cli::EXIT_CODES_HELP
+    }
+    #[cfg(not(feature = "iceoryx2"))]
+    {
+        EXIT_CODES_HELP
+    }
+}
+
 impl Cli {
+    /// Parses the process's arguments with [`command`] (clap's usage
+    /// errors exit 2, `--help` and `--version` 0).
+    pub fn parse_args() -> Self {
+        let matches = command().get_matches();
+        Self::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
+    }
+
+    /// Whether this is `fuzzy-irl worker`, a process that ends on the first
+    /// stop signal like the standalone worker.
+    pub fn is_worker(&self) -> bool {
+        #[cfg(feature = "iceoryx2")]
+        {
+            matches!(self.command, Command::Worker(_))
+        }
+        #[cfg(not(feature = "iceoryx2"))]
+        {
+            false
+        }
+    }
+
     /// Runs the subcommand.
     pub fn run(self) -> Result<(), Failure> {
         match self.command {
             Command::Learn(args) => learn::run(args),
             Command::Coordinator(args) => coordinator::run(args),
+            #[cfg(feature = "iceoryx2")]
+            Command::Worker(args) => match fuzzy_irl::transport::worker_cli::run(args) {
+                0 => Ok(()),
+                code => Err(Failure {
+                    code,
+                    error: anyhow::anyhow!("the worker stopped with exit code {code}"),
+                    said: true,
+                }),
+            },
             Command::Simulate(args) => simulate::run(args).map(|_| ()),
             Command::Reproduce(args) => reproduce::run(args),
             Command::Study(args) => study::run(args),
@@ -84,11 +160,17 @@ pub struct Failure {
     pub code: u8,
     /// What went wrong.
     pub error: anyhow::Error,
+    /// Already said on stderr (by a worker), not to be said again.
+    pub said: bool,
 }
 
 impl From<anyhow::Error> for Failure {
     fn from(error: anyhow::Error) -> Self {
-        Self { code: 1, error }
+        Self {
+            code: 1,
+            error,
+            said: false,
+        }
     }
 }
 
@@ -103,6 +185,7 @@ fn usage(e: impl Into<anyhow::Error>) -> Failure {
     Failure {
         code: 2,
         error: e.into(),
+        said: false,
     }
 }
 
@@ -192,20 +275,29 @@ fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), Failure
     Ok(())
 }
 
-/// The worker executable: `--worker-bin`, or `fuzzy-irl-worker` beside
-/// this one; checked to exist.
-fn worker_bin(given: Option<&PathBuf>) -> Result<PathBuf, Failure> {
-    let bin = match given {
-        Some(p) => p.clone(),
-        None => default_worker_bin().map_err(|e| anyhow::anyhow!(e))?,
-    };
-    if !bin.is_file() {
-        return Err(usage_msg(format!(
-            "--worker-bin: no worker executable at {} (build it with `cargo build --release --workspace`)",
+/// The worker executable: `--worker-bin` (a standalone `fuzzy-irl-worker`,
+/// checked to exist), or this executable's `worker` subcommand.
+fn worker_bin(given: Option<&PathBuf>) -> Result<WorkerExe, Failure> {
+    match given {
+        Some(bin) if bin.is_file() => Ok(WorkerExe::standalone(bin.clone())),
+        Some(bin) => Err(usage_msg(format!(
+            "--worker-bin: no worker executable at {} (leave the flag out to use `fuzzy-irl worker`, or build `fuzzy-irl-worker` with `cargo build --release --workspace`)",
             bin.display()
+        ))),
+        None => Ok(WorkerExe::this_exe().map_err(|e| anyhow::anyhow!(e))?),
+    }
+}
+
+/// Refuses an output folder that is a file (exit 2, naming it); a folder
+/// that does not exist yet is made later, by the command.
+fn check_out_dir(flag: &str, dir: &Path) -> Result<(), Failure> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(usage_msg(format!(
+            "{flag} {}: is a file, expected a folder (made if missing)",
+            dir.display()
         )));
     }
-    Ok(bin)
+    Ok(())
 }
 
 /// Parses `--conjunction`.

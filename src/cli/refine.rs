@@ -28,8 +28,8 @@ pub struct RefineArgs {
     /// The rule base to refine (rules.json from `learn`).
     #[arg(long, value_name = "PATH", required_unless_present = "resume")]
     pub rules: Option<PathBuf>,
-    /// The suite whose runs judge a rule base: training (default), or a
-    /// folder of maps. Never the evaluation suite for a result you report.
+    /// The suite whose runs judge a rule base: training, or a folder of
+    /// maps. Never the evaluation suite for a result you report.
     #[arg(
         long,
         value_name = "NAME|DIR",
@@ -38,32 +38,32 @@ pub struct RefineArgs {
     )]
     pub suite: String,
     /// Islands K.
-    #[arg(long, value_name = "K", conflicts_with = "resume")]
-    pub islands: Option<u32>,
-    /// Seed of the search and of the sonar noise (default: the rules file's seed).
+    #[arg(long, value_name = "K", conflicts_with = "resume", default_value_t = RefineSettings::default().islands)]
+    pub islands: u32,
+    /// Seed of the search and of the sonar noise [default: the rules file's seed].
     #[arg(long, value_name = "S", conflicts_with = "resume")]
     pub seed: Option<u64>,
-    /// Most rules the result may keep.
-    #[arg(long, value_name = "N", conflicts_with = "resume")]
-    pub max_rules: Option<usize>,
-    /// Generations after the initial one.
-    #[arg(long, value_name = "G", conflicts_with = "resume")]
-    pub generations: Option<u32>,
+    /// Most rules the result may keep (beyond, those of smallest FF go).
+    #[arg(long, value_name = "N", conflicts_with = "resume", default_value_t = RefineSettings::default().search.max_rules)]
+    pub max_rules: usize,
+    /// Generations after the initial one, per pass.
+    #[arg(long, value_name = "G", conflicts_with = "resume", default_value_t = RefineSettings::default().generations)]
+    pub generations: u32,
     /// Individuals per island.
-    #[arg(long, value_name = "P", conflicts_with = "resume")]
-    pub population: Option<usize>,
+    #[arg(long, value_name = "P", conflicts_with = "resume", default_value_t = RefineSettings::default().search.population)]
+    pub population: usize,
     /// Runs per map (different sonar-noise seeds, the same for every individual).
-    #[arg(long, value_name = "R", conflicts_with = "resume")]
-    pub runs: Option<usize>,
+    #[arg(long, value_name = "R", conflicts_with = "resume", default_value_t = RefineSettings::default().runs_per_map)]
+    pub runs: usize,
     /// Output tuning: each kept rule's crisp outputs may move up to this
-    /// many grid steps either way (default 2; 0: the consequents stay as learned).
-    #[arg(long, value_name = "STEPS", conflicts_with = "resume")]
-    pub tune_outputs: Option<u8>,
+    /// many grid steps either way (0: the consequents stay as learned).
+    #[arg(long, value_name = "STEPS", conflicts_with = "resume", default_value_t = RefineSettings::default().search.output_shift_steps)]
+    pub tune_outputs: u8,
     /// Passes: each pass after the first refines the rule base the one
-    /// before wrote, with the same settings and seed (default 2; earlier
-    /// passes' outputs go to DIR/pass-K/).
-    #[arg(long, value_name = "N", conflicts_with = "resume")]
-    pub passes: Option<u32>,
+    /// before wrote, with the same settings and seed (earlier passes'
+    /// outputs go to DIR/pass-K/).
+    #[arg(long, value_name = "N", conflicts_with = "resume", default_value_t = DEFAULT_PASSES)]
+    pub passes: u32,
     /// Output folder.
     #[arg(
         long,
@@ -76,18 +76,19 @@ pub struct RefineArgs {
     /// settings and seed are used; outputs go to DIR).
     #[arg(long, value_name = "DIR")]
     pub resume: Option<PathBuf>,
-    /// Threads (default: one per core; with --workers, each worker gets
-    /// cores / N). The result does not depend on it.
+    /// Threads; with --workers, each worker's (this process keeps every
+    /// core) [default: one per core; with --workers, cores / N]. The result
+    /// does not depend on it.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
     /// Worker processes that drive the rule bases, and how to reach them.
     #[command(flatten)]
-    pub procs: super::coordinator::WorkerArgs,
+    pub procs: super::procs::WorkerArgs,
     /// Stop after this many generations of this invocation (the checkpoint
     /// stays; `--resume` goes on). For tests of the resume.
     #[arg(long, value_name = "G", hide = true)]
     pub stop_after: Option<u32>,
-    /// No progress bar or summary.
+    /// Print only warnings and errors: no progress bar, summary, table or listing.
     #[arg(long)]
     pub quiet: bool,
 }
@@ -207,13 +208,13 @@ impl Job {
             .ok_or_else(|| usage_msg("--rules: expected a rules.json".into()))?;
         let input = RulesFile::load(&path).map_err(usage)?;
         let mut s = RefineSettings::default();
-        s.islands = args.islands.unwrap_or(s.islands);
-        s.search.max_rules = args.max_rules.unwrap_or(s.search.max_rules);
-        s.generations = args.generations.unwrap_or(s.generations);
-        s.search.population = args.population.unwrap_or(s.search.population);
-        s.runs_per_map = args.runs.unwrap_or(s.runs_per_map);
-        s.search.output_shift_steps = args.tune_outputs.unwrap_or(s.search.output_shift_steps);
-        let passes = args.passes.unwrap_or(DEFAULT_PASSES);
+        s.islands = args.islands;
+        s.search.max_rules = args.max_rules;
+        s.generations = args.generations;
+        s.search.population = args.population;
+        s.runs_per_map = args.runs;
+        s.search.output_shift_steps = args.tune_outputs;
+        let passes = args.passes;
         if passes == 0 {
             return Err(usage_msg("--passes: expected at least 1, got 0".into()));
         }
@@ -271,6 +272,10 @@ struct PassDone {
 
 /// Runs `fuzzy-irl refine`: its passes, one after the other.
 pub fn run(args: RefineArgs) -> Result<(), Failure> {
+    super::check_out_dir(
+        if args.resume.is_some() { "--resume" } else { "--out" },
+        args.resume.as_ref().unwrap_or(&args.out),
+    )?;
     let started = Instant::now();
     let mut job = match &args.resume {
         Some(dir) => Job::resume(dir)?,
@@ -329,14 +334,14 @@ fn run_pass(
             "--resume: the suite `{suite}` now holds other maps than when the checkpoint was written"
         )));
     }
-    let workers = super::coordinator::WorkerFlags::check(&args.procs)?;
+    let workers = super::procs::WorkerFlags::check(&args.procs)?;
     // With workers, `--threads` is each worker's: the coordinator keeps
     // every core, since it drives the rule bases itself once every worker
     // is gone.
     let pool = coordinator_pool(args.threads, workers.is_some())?;
     let threads = match workers {
         None => pool.current_num_threads(),
-        Some(_) => super::coordinator::worker_threads(args.threads, args.procs.workers),
+        Some(_) => super::procs::worker_threads(args.threads, args.procs.workers),
     };
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     fuzzy_irl::output::remove_stale_temporaries(&out);
@@ -406,21 +411,21 @@ impl Run<'_> {
     fn with_workers(
         &self,
         state: Option<RefineState>,
-        flags: &super::coordinator::WorkerFlags,
+        flags: &super::procs::WorkerFlags,
     ) -> Result<Option<PassDone>, Failure> {
         use fuzzy_irl::refine::FallbackPool;
         use fuzzy_irl::transport::messages::Workload;
 
         let workload = Workload::Refine(Box::new(self.job.clone()));
         let quiet = self.args.quiet;
-        let (opened, mut workers) = super::coordinator::Crew::open(
+        let (opened, mut workers) = super::crew::Crew::open(
             flags,
             workload,
             self.args.threads,
             quiet,
-            super::coordinator::OfferedTables::none(),
+            super::crew::OfferedTables::none(),
         )?;
-        let result = super::coordinator::on_transport!(opened, transport => {
+        let result = super::crew::on_transport!(opened, transport => {
             let mut pool = FallbackPool::new(transport, InProcessPool, |why: &str| {
                 if !quiet {
                     fuzzy_irl::say!("coordinator: {why}; the rule bases are now driven in the coordinator");
@@ -434,7 +439,7 @@ impl Run<'_> {
             }
             result
         });
-        super::coordinator::finish_workers(&mut workers);
+        super::crew::finish_workers(&mut workers);
         result
     }
 
@@ -442,7 +447,7 @@ impl Run<'_> {
     fn with_workers(
         &self,
         _state: Option<RefineState>,
-        _flags: &super::coordinator::WorkerFlags,
+        _flags: &super::procs::WorkerFlags,
     ) -> Result<Option<PassDone>, Failure> {
         Err(usage_msg(
             "--workers: this fuzzy-irl was built without a worker transport".into(),
@@ -643,22 +648,23 @@ fn print_summary(r: &RefineReport, out: &Path) {
 
 /// The default `refine` of a rules file into `out` (for `reproduce`).
 pub fn default_args(rules: PathBuf, out: PathBuf, threads: Option<usize>) -> RefineArgs {
+    let d = RefineSettings::default();
     RefineArgs {
         rules: Some(rules),
         suite: "training".into(),
-        islands: None,
+        islands: d.islands,
         seed: None,
-        max_rules: None,
-        generations: None,
-        population: None,
-        runs: None,
-        tune_outputs: None,
+        max_rules: d.search.max_rules,
+        generations: d.generations,
+        population: d.search.population,
+        runs: d.runs_per_map,
+        tune_outputs: d.search.output_shift_steps,
         out,
         resume: None,
         threads,
-        procs: super::coordinator::WorkerArgs::default(),
+        procs: super::procs::WorkerArgs::default(),
         stop_after: None,
-        passes: None,
+        passes: DEFAULT_PASSES,
         quiet: true,
     }
 }

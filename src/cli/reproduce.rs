@@ -16,9 +16,12 @@ pub struct ReproduceArgs {
     /// Output directory (learn/, refine/ and one folder per simulation inside).
     #[arg(long, value_name = "DIR", default_value = "out/reproduce")]
     out: PathBuf,
-    /// Worker threads (default: one per core).
+    /// Worker threads [default: one per core].
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
+    /// Print only warnings and errors: no progress bar, summary, table or listing.
+    #[arg(long)]
+    quiet: bool,
 }
 
 const PAPER_TABLE2: [(&str, [f64; 4]); 3] = [
@@ -31,14 +34,28 @@ const PAPER_TABLE2: [(&str, [f64; 4]); 3] = [
 const REFERENCE_CM: f64 = 51.0;
 
 pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
+    super::check_out_dir("--out", &args.out)?;
+    let quiet = args.quiet;
+    // Prints a line of the tables unless --quiet.
+    macro_rules! show {
+        ($($t:tt)*) => {
+            if !quiet {
+                println!($($t)*);
+            }
+        };
+    }
     let learn_dir = args.out.join("learn");
-    learn::run(learn::default_args(learn_dir.clone(), args.threads))?;
+    let mut learn_args = learn::default_args(learn_dir.clone(), args.threads);
+    learn_args.quiet = quiet;
+    learn::run(learn_args)?;
     // `refine`'s defaults: two passes, the second refining the first's
     // rule base (README, "Rule cooperation").
     let refine_dir = args.out.join("refine");
-    fuzzy_irl::say!(
-        "refining on the training suite (two passes, about four minutes on 2 cores)..."
-    );
+    if !quiet {
+        fuzzy_irl::say!(
+            "refining on the training suite (two passes, about four minutes on 2 cores)..."
+        );
+    }
     refine::run(refine::default_args(
         learn_dir.join("rules.json"),
         refine_dir.clone(),
@@ -59,17 +76,17 @@ pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
     let irl = simulate::run(sim(&irl_rules, false, None, "simulate"))?;
     let refined = simulate::run(sim(&refined_rules, false, None, "simulate-refined"))?;
     let baseline = simulate::run(sim(&irl_rules, true, None, "baseline"))?;
-    println!();
-    println!(
+    show!("");
+    show!(
         "Table 2 beside the paper (δ = 0.06, 100 rules): IRL here ({} rules), refined on the training suite ({} rules), proportional baseline; 10 runs each",
         irl.rule_count, refined.rule_count
     );
-    println!(
+    show!(
         "{:<4} {:<9} {:>7} {:>15} {:>22} {:>8} {:>10}",
         "env", "", "RD cm", "velocity cm/s", "velocity change cm/s", "time s", "completed"
     );
     for (name, paper) in PAPER_TABLE2 {
-        println!(
+        show!(
             "{:<4} {:<9} {:>7.0} {:>15.0} {:>22.2} {:>8.0} {:>10}",
             format!("({name})"),
             "paper",
@@ -85,7 +102,7 @@ pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
             ("baseline", &baseline),
         ] {
             if let Some(e) = m.environments.iter().find(|e| e.env == name) {
-                println!(
+                show!(
                     "{:<4} {label:<9} {:>7.1} {:>15.1} {:>22.2} {:>8.1} {:>7}/{}",
                     "",
                     e.avg_rd_cm.mean,
@@ -125,12 +142,12 @@ pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
         })
         .map(|e| e.name)
         .collect();
-    println!();
-    println!(
+    show!("");
+    show!(
         "Robustness on the evaluation suite (12 maps never used to choose anything, 10 runs each; |RD - 51 cm| over the {} maps that are not corridor loops):",
         12 - corridors.len()
     );
-    println!(
+    show!(
         "{:<9} {:>6} {:>10} {:>11} {:>16} {:>22} {:>28}",
         "",
         "rules",
@@ -145,9 +162,11 @@ pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
         ("refined", &eval_refined),
         ("baseline", &eval_base),
     ] {
-        robustness_line(label, m, &corridors);
+        if !quiet {
+            robustness_line(label, m, &corridors);
+        }
     }
-    println!("outputs in {}", args.out.display());
+    show!("outputs in {}", args.out.display());
     Ok(())
 }
 

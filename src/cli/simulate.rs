@@ -23,7 +23,8 @@ pub struct SimulateArgs {
     /// reference distance and velocity. Not needed with --baseline.
     #[arg(long, value_name = "PATH", required_unless_present = "baseline")]
     pub rules: Option<PathBuf>,
-    /// An environment file (TOML); repeat for several. Default: the three shipped ones.
+    /// An environment file (TOML); repeat for several [default, with no
+    /// --suite either: the shipped a, b, c].
     #[arg(long = "env", value_name = "PATH")]
     pub envs: Vec<PathBuf>,
     /// A suite of maps: training, evaluation or validation (configs/suites.toml), or a
@@ -45,7 +46,7 @@ pub struct SimulateArgs {
     /// Conjunction of the fuzzy inference.
     #[arg(long, value_name = "product|min", default_value = "product")]
     pub conjunction: String,
-    /// No table on stdout.
+    /// Print only warnings and errors: no progress bar, summary, table or listing.
     #[arg(long)]
     pub quiet: bool,
 }
@@ -71,6 +72,7 @@ pub struct MetricsFile {
 
 /// Runs `fuzzy-irl simulate`; returns what it wrote to `metrics.json`.
 pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
+    super::check_out_dir("--out", &args.out)?;
     let conjunction = conjunction(&args.conjunction)?;
     if args.runs == 0 {
         return Err(usage(anyhow::anyhow!(

@@ -32,35 +32,40 @@ const SIM_SEED: u64 = 1;
 /// `fuzzy-irl study`.
 #[derive(Debug, clap::Args)]
 pub struct StudyArgs {
-    /// Learner configuration (TOML); default: the study file's `config`, else
-    /// the embedded configs/wall_following.toml. A study file given here
-    /// (one with `deltas`) is taken as --study.
+    /// Learner configuration (TOML); a study file given here (one with
+    /// `deltas`) is taken as --study [default: the study file's `config`,
+    /// else the embedded configs/wall_following.toml]
     #[arg(long, value_name = "PATH")]
     config: Option<PathBuf>,
-    /// Study file (TOML: deltas, seeds, runs_per_env, optional config); default:
-    /// the embedded configs/delta_study.toml.
+    /// Study file (TOML: deltas, seeds, runs_per_env, optional config)
+    /// [default: the embedded configs/delta_study.toml]
     #[arg(long, value_name = "PATH")]
     study: Option<PathBuf>,
-    /// δ values, comma-separated (overrides the study file's).
+    /// δ values, comma-separated [default: the study file's; embedded:
+    /// 0.06, 0.1, 0.15, 0.2, 0.3, …, 0.9]
     #[arg(long, value_name = "D,D,...", value_delimiter = ',')]
     deltas: Option<Vec<f64>>,
-    /// Seeds per δ: the config's seed, seed + 1, … (overrides the study file's).
+    /// Seeds per δ: the config's seed, seed + 1, … [default: the study
+    /// file's; embedded: 3]
     #[arg(long, value_name = "N")]
     seeds: Option<u32>,
-    /// Simulated runs per shipped environment and point (overrides the study file's).
+    /// Simulated runs per environment and point [default: the study file's;
+    /// embedded: 10]
     #[arg(long, value_name = "N")]
     runs: Option<usize>,
     /// Drive each point on a suite (training, evaluation, or a folder of
     /// maps) instead of the shipped environments a, b, c.
     #[arg(long, value_name = "NAME|DIR")]
     suite: Option<String>,
-    /// Learn each point with N worker processes (0: in this process).
+    /// Learn each point with N worker processes on this host (`fuzzy-irl
+    /// worker`, over iceoryx2; 0: in this process).
     #[arg(long, value_name = "N", default_value_t = 0)]
     workers: u32,
-    /// The worker executable (default: fuzzy-irl-worker beside this one).
+    /// A standalone worker executable to start instead (`fuzzy-irl-worker`)
+    /// [default: this executable's `worker` subcommand]
     #[arg(long, value_name = "PATH")]
     worker_bin: Option<PathBuf>,
-    /// Threads of the study (default: one per core).
+    /// Threads of the study [default: one per core].
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
     /// How rules are evaluated.
@@ -69,7 +74,7 @@ pub struct StudyArgs {
     /// Output directory: study.json, study.csv, fig3.svg, points/.
     #[arg(long, value_name = "DIR", default_value = "out/study")]
     out: PathBuf,
-    /// No progress bar and no summary.
+    /// Print only warnings and errors: no progress bar, summary, table or listing.
     #[arg(long)]
     quiet: bool,
 }
@@ -129,17 +134,18 @@ struct StudyContext<'a> {
 
 /// Runs `fuzzy-irl study`.
 pub fn run(args: StudyArgs) -> Result<(), Failure> {
+    super::check_out_dir("--out", &args.out)?;
     let (spec, config_path) = spec(&args)?;
     let pool = thread_pool(args.threads)?;
     let base = match &config_path {
         Some(p) => Config::load(p)?,
         None => Config::embedded_default()?,
     };
-    let worker = if args.workers > 0 {
-        Some(worker_bin(args.worker_bin.as_ref())?)
-    } else {
-        None
-    };
+    // Checked here; each point's `learn` then finds the same worker.
+    if args.workers > 0 {
+        worker_bin(args.worker_bin.as_ref())?;
+    }
+    let worker = (args.workers > 0).then_some(args.worker_bin.as_deref());
     let envs = match &args.suite {
         Some(suite) => fuzzy_irl::maps::load_suite(suite, base.simulator.body_radius_m()),
         None => Environment::shipped(base.simulator.body_radius_m()).map_err(Into::into),
@@ -196,7 +202,7 @@ pub fn run(args: StudyArgs) -> Result<(), Failure> {
         Ok(())
     };
 
-    match &worker {
+    match worker {
         None => {
             if let Err(e) = points_in_process(&pool, &pending, &context, &finished) {
                 bar.abandon();
@@ -343,7 +349,7 @@ fn point_with_workers(
     k: PointKey,
     args: &StudyArgs,
     config_path: Option<&Path>,
-    bin: &Path,
+    bin: Option<&Path>,
     pool: &rayon::ThreadPool,
 ) -> Result<StudyPoint, Failure> {
     point_config(sh.base, k)?;
@@ -361,8 +367,7 @@ fn point_with_workers(
         &k.seed.to_string(),
     ])
     .args(["--workers", &args.workers.to_string()])
-    .arg("--worker-bin")
-    .arg(bin)
+    .args(bin.map(|b| [std::ffi::OsStr::new("--worker-bin"), b.as_os_str()]).into_iter().flatten())
     .args(["--evaluator", &sh.evaluator.to_string()])
     .arg("--out")
     .arg(&dir);

@@ -24,6 +24,8 @@ pub mod in_process;
 pub mod messages;
 pub mod remote;
 pub mod supervise;
+#[cfg(feature = "iceoryx2")]
+pub mod worker_cli;
 #[cfg(feature = "zenoh")]
 pub mod zenoh;
 

@@ -6,7 +6,7 @@
 //! Architecture invariant: nothing here knows a transport; what "connected"
 //! means is the caller's closure.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
@@ -72,11 +72,52 @@ pub fn process_stopped(pid: u32) -> bool {
         .is_some_and(|state| state == "T" || state == "t")
 }
 
-/// The worker executable beside the running one.
+/// The worker executable beside the running one (the standalone
+/// `fuzzy-irl-worker`).
 pub fn default_worker_bin() -> Result<PathBuf, SuperviseError> {
     Ok(std::env::current_exe()
         .map_err(SuperviseError::NoExe)?
         .with_file_name(WORKER_BIN))
+}
+
+/// A worker executable and the arguments that come before a worker's own
+/// flags: this executable's `worker` subcommand, or a standalone
+/// `fuzzy-irl-worker`.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct WorkerExe {
+    /// The executable.
+    pub path: PathBuf,
+    /// Its arguments before the worker's flags (`["worker"]` for
+    /// `fuzzy-irl worker`).
+    pub lead: Vec<String>,
+}
+
+impl WorkerExe {
+    /// This executable's `worker` subcommand (`fuzzy-irl worker`).
+    pub fn this_exe() -> Result<Self, SuperviseError> {
+        Ok(Self {
+            path: std::env::current_exe().map_err(SuperviseError::NoExe)?,
+            lead: vec!["worker".into()],
+        })
+    }
+
+    /// A standalone worker executable, e.g. `fuzzy-irl-worker`.
+    pub fn standalone(path: PathBuf) -> Self {
+        Self {
+            path,
+            lead: Vec::new(),
+        }
+    }
+}
+
+impl std::fmt::Display for WorkerExe {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.path.display())?;
+        for a in &self.lead {
+            write!(f, " {a}")?;
+        }
+        Ok(())
+    }
 }
 
 /// A run id made from the process id and the time (unique on one host).
@@ -108,7 +149,7 @@ pub fn run_secret(run_id: &str) -> u64 {
 #[derive(Debug, Clone)]
 pub struct WorkerLaunch<'a> {
     /// The worker executable.
-    pub bin: &'a Path,
+    pub bin: &'a WorkerExe,
     /// The run id.
     pub run_id: &'a str,
     /// Number of workers N.
@@ -146,7 +187,8 @@ impl WorkerProcesses {
     ) -> Result<Self, SuperviseError> {
         let mut started = Self::default();
         for i in 0..launch.workers {
-            let child = Command::new(launch.bin)
+            let child = Command::new(&launch.bin.path)
+                .args(&launch.bin.lead)
                 .args(["--run-id", launch.run_id])
                 .args(["--index", &i.to_string()])
                 .args(["--workers", &launch.workers.to_string()])
@@ -161,7 +203,7 @@ impl WorkerProcesses {
                 .env(SECRET_ENV, launch.secret.to_string())
                 .spawn()
                 .map_err(|source| SuperviseError::Spawn {
-                    bin: launch.bin.display().to_string(),
+                    bin: launch.bin.to_string(),
                     source,
                 })?;
             on_start(i, child.id());

@@ -85,7 +85,7 @@ pub struct ZenohEndpoint {
 ///
 /// Only `tcp/…` is accepted: this build carries Zenoh's TCP transport
 /// alone (Zenoh 1.10.2's TLS link drops links under two-way traffic,
-/// zenoh issue #2557; the README gives a tunnel for confidentiality).
+/// zenoh issue #2557; `docs/distributed.md` gives a tunnel for confidentiality).
 pub fn check_endpoint(endpoint: &str) -> Result<(), String> {
     let parsed = endpoint
         .parse::<zenoh::config::EndPoint>()
@@ -95,16 +95,91 @@ pub fn check_endpoint(endpoint: &str) -> Result<(), String> {
         other => Err(format!(
             "expected a tcp/HOST:PORT endpoint: this build has Zenoh's TCP transport only, \
              not {other:?} (for confidentiality, carry the TCP in an SSH tunnel or WireGuard: \
-             README, \"Across hosts\")"
+             docs/distributed.md, \"Across hosts with Zenoh\")"
         )),
     }
 }
 
-/// Checks that Zenoh accepts a configuration file, for the CLI's flags.
+/// Checks, before anything is written, that a coordinator can listen on
+/// `endpoint`: a `tcp/HOST:PORT` whose host resolves and whose address
+/// this host can bind now (the listener is closed at once).
+pub fn check_listen_endpoint(endpoint: &str) -> Result<(), String> {
+    check_endpoint(endpoint)?;
+    let (listen, _) = listen_endpoints(Some(endpoint)).map_err(|e| match e {
+        RemoteError::Setup(why) => why,
+        other => other.to_string(),
+    })?;
+    let Some(addr) = listen.strip_prefix("tcp/") else {
+        return Ok(());
+    };
+    let bind = addr.replace(['[', ']'], "");
+    let bind = match bind.rsplit_once(':') {
+        Some((h, p)) if h.contains(':') => format!("[{h}]:{p}"),
+        _ => bind,
+    };
+    use std::net::ToSocketAddrs;
+    let addrs: Vec<_> = bind
+        .to_socket_addrs()
+        .map_err(|e| format!("cannot resolve the host of {endpoint}: {e}"))?
+        .collect();
+    let first = addrs
+        .first()
+        .ok_or_else(|| format!("the host of {endpoint} has no address"))?;
+    std::net::TcpListener::bind(first)
+        .map(drop)
+        .map_err(|e| format!("cannot listen on {first}: {e}"))
+}
+
+/// Checks that Zenoh accepts a configuration file, for the CLI's flags;
+/// the error is Zenoh's message, with the file's line and column where it
+/// gives them ([`tidy_config_error`]).
 pub fn check_config_file(path: &Path) -> Result<(), String> {
-    Config::from_file(path)
-        .map(|_| ())
-        .map_err(|e| e.to_string())
+    load_config_file(path).map(|_| ())
+}
+
+/// Zenoh's configuration file `path`, or Zenoh's reason, tidied.
+fn load_config_file(path: &Path) -> Result<Config, String> {
+    Config::from_file(path).map_err(|e| tidy_config_error(&e.to_string()))
+}
+
+/// Zenoh's error about a configuration file, without the source location
+/// in Zenoh's crate that it appends (` at /…/zenoh-config-…/src/lib.rs:N.`)
+/// and with a JSON5 error's `Message { msg: "…", location: Some(Location
+/// { line: L, column: C }) }` written as `line L, column C: …`.
+pub fn tidy_config_error(raw: &str) -> String {
+    let mut text = raw.trim_end().trim_end_matches('.').to_string();
+    if let Some(at) = text.rfind(" at ")
+        && text[at + 4..].contains(".rs:")
+        && !text[at + 4..].contains(' ')
+    {
+        text.truncate(at);
+    }
+    let Some(start) = text.find("Message { msg: \"") else {
+        return text.trim().to_string();
+    };
+    let rest = &text[start + "Message { msg: \"".len()..];
+    let (msg, tail) = rest.split_once("\", location: ").unwrap_or((rest, ""));
+    let number = |key: &str| {
+        tail.split_once(key).and_then(|(_, t)| {
+            t.trim_start()
+                .split(|c: char| !c.is_ascii_digit())
+                .next()
+                .filter(|n| !n.is_empty())
+                .map(str::to_string)
+        })
+    };
+    let prefix = text[..start].trim();
+    let place = match (number("line:"), number("column:")) {
+        (Some(l), Some(c)) => format!("line {l}, column {c}: "),
+        (Some(l), None) => format!("line {l}: "),
+        _ => String::new(),
+    };
+    let msg = msg.replace("\\\"", "\"");
+    if prefix.is_empty() {
+        format!("{place}{msg}")
+    } else {
+        format!("{prefix} {place}{msg}")
+    }
 }
 
 /// The first `tcp/…` endpoint a Zenoh configuration file tells a router
@@ -112,7 +187,7 @@ pub fn check_config_file(path: &Path) -> Result<(), String> {
 /// coordinator given a file but no `--listen` listens there, and the
 /// workers it starts connect there.
 pub fn file_listen_endpoint(path: &Path) -> Result<Option<String>, String> {
-    let c = Config::from_file(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let c = load_config_file(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let Ok(text) = c.get_json("listen/endpoints") else {
         return Ok(None);
     };
@@ -141,7 +216,7 @@ fn session_config(coordinator: bool, at: &ZenohEndpoint) -> Result<Config, Remot
     static LOG: std::sync::Once = std::sync::Once::new();
     LOG.call_once(zenoh::try_init_log_from_env);
     let mut c = match &at.config_file {
-        Some(path) => Config::from_file(path)
+        Some(path) => load_config_file(path)
             .map_err(|e| RemoteError::Setup(format!("{}: {e}", path.display())))?,
         None => {
             let mut c = Config::default();
@@ -642,6 +717,34 @@ pub fn replay_and_forge(
 
 #[cfg(test)]
 mod tests {
+    /// Zenoh's reason for refusing a configuration file is said with the
+    /// file's line, never with a source path of Zenoh's crate.
+    #[test]
+    fn a_zenoh_config_error_is_tidied() {
+        let raw = "JSON error: Message { msg: \"unknown field `bogus_key`, expected one of `id`, `mode`\", location: Some(Location { line: 4, column: 3 }) } at /root/.cargo/registry/src/index.crates.io-1949cf8c6b5b557f/zenoh-config-1.10.2/src/lib.rs:1484.";
+        assert_eq!(
+            super::tidy_config_error(raw),
+            "JSON error: line 4, column 3: unknown field `bogus_key`, expected one of `id`, `mode`"
+        );
+        let raw = " --> 3:25\n  |\n3 |   listen: { endpoints: [tcp/0.0.0.0:7447 },\n  |                         ^---\n  |\n  = expected array, boolean, null, number, object, or string at /root/.cargo/registry/src/x/zenoh-config-1.10.2/src/lib.rs:1486.";
+        let tidy = super::tidy_config_error(raw);
+        assert!(tidy.starts_with("--> 3:25"), "{tidy}");
+        assert!(tidy.ends_with("object, or string"), "{tidy}");
+        assert!(!tidy.contains(".rs:"), "{tidy}");
+    }
+
+    /// A file that Zenoh refuses is reported through `check_config_file`
+    /// with its line.
+    #[test]
+    fn a_bad_zenoh_config_file_names_its_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("bad.json5");
+        std::fs::write(&p, "{\n  mode: \"router\",\n  bogus_key: 3,\n}\n").unwrap();
+        let e = super::check_config_file(&p).unwrap_err();
+        assert!(e.contains("line 3") && e.contains("bogus_key"), "{e}");
+        assert!(!e.contains(".rs:"), "{e}");
+    }
+
     use super::{ZenohEndpoint, check_endpoint, session_config};
 
     #[test]

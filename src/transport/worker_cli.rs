@@ -1,0 +1,256 @@
+//! The worker process's entry point: its flags ([`WorkerCli`]) and
+//! [`run`], shared by `fuzzy-irl worker` and the standalone
+//! `fuzzy-irl-worker` binary (`workers/`), so both are the same code. A
+//! worker joins the run named by `--run-id`, runs the islands (or drives
+//! the rule bases) the coordinator assigns it, exchanges migrants over
+//! iceoryx2 (or Zenoh: `--transport zenoh`), and exits when the
+//! coordinator says stop or disappears.
+
+use std::time::Duration;
+
+use crate::transport::iceoryx::{WorkerExit, join_and_run_worker, run_worker};
+use crate::transport::messages::check_run_id;
+use crate::transport::supervise::SECRET_ENV;
+#[cfg(feature = "zenoh")]
+use crate::transport::auth::{KEY_ENV, RunKey};
+#[cfg(feature = "zenoh")]
+use crate::transport::zenoh::{ZenohEndpoint, check_config_file, check_endpoint};
+
+/// The exit codes a worker process ends with, for its `--help`.
+pub const EXIT_CODES_HELP: &str = "Exit codes: 0 stopped by the coordinator (or the coordinator is gone), 1 a failure (e.g. not admitted within --join-timeout-s), 2 a usage error.";
+
+/// The flags of a worker process (`fuzzy-irl worker`, `fuzzy-irl-worker`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct WorkerCli {
+    /// Run id of the coordinator to join (its `--run-id`: names the
+    /// run's iceoryx2 services or Zenoh keys).
+    #[arg(long, value_name = "ID")]
+    pub run_id: String,
+    /// This worker's index, 0 .. N−1, when started by the coordinator
+    /// (with --workers). Without it the worker asks the coordinator
+    /// (`fuzzy-irl coordinator`) to admit it.
+    #[arg(long, value_name = "I", requires = "workers")]
+    pub index: Option<u32>,
+    /// Number of workers N of the run (with --index).
+    #[arg(long, value_name = "N", requires = "index")]
+    pub workers: Option<u32>,
+    /// How long a worker started by hand waits to be admitted, s.
+    #[arg(long, value_name = "S", default_value_t = 120.0)]
+    pub join_timeout_s: f64,
+    /// Exit when no coordinator has been seen for this long, s.
+    #[arg(long, value_name = "S", default_value_t = 5.0)]
+    pub orphan_timeout_s: f64,
+    /// Threads for this worker's islands or rule bases [default: one per core].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Print only warnings and errors: no progress bar, summary, table or listing.
+    #[arg(long)]
+    pub quiet: bool,
+    /// How to reach the coordinator: `iceoryx2` (shared memory, same
+    /// host) or `zenoh` (TCP, with `--connect`).
+    #[arg(long, value_enum, default_value_t = Transport::Iceoryx2)]
+    pub transport: Transport,
+    /// With `--transport zenoh`: the coordinator's endpoint, e.g.
+    /// `tcp/10.0.0.1:7447`.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub connect: Option<String>,
+    /// With `--transport zenoh`: a Zenoh configuration file (Zenoh's own
+    /// JSON5 format; this build has the TCP link only); `--connect` is
+    /// applied on top.
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<std::path::PathBuf>,
+    /// With `--transport zenoh`: the run's key file, the coordinator's
+    /// `--key-file` [default: the key in FUZZY_IRL_RUN_KEY, which a
+    /// coordinator sets for the workers it starts].
+    #[arg(long, value_name = "PATH")]
+    pub key_file: Option<std::path::PathBuf>,
+}
+
+/// The worker transports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Transport {
+    /// iceoryx2 shared memory: the coordinator on this host.
+    Iceoryx2,
+    /// Zenoh over TCP: the coordinator on this or another host.
+    Zenoh,
+}
+
+/// Runs a worker process with `args` until the coordinator stops it or
+/// is gone; returns the process exit code (0 done, 1 a failure, 2 a usage
+/// error, said on stderr).
+pub fn run(args: WorkerCli) -> u8 {
+    if let Err(e) = check_run_id(&args.run_id) {
+        crate::say!("error: --run-id: {e}");
+        return 2;
+    }
+    if let (Some(index), Some(workers)) = (args.index, args.workers)
+        && (workers == 0 || index >= workers)
+    {
+        crate::say!(
+            "error: --index: expected 0 <= index < workers, got index {index} of {workers} workers"
+        );
+        return 2;
+    }
+    let key = match zenoh_key(&args) {
+        Ok(k) => k,
+        Err(why) => {
+            crate::say!("error: {why}");
+            return 2;
+        }
+    };
+    if !(args.join_timeout_s.is_finite() && args.join_timeout_s > 0.0) {
+        crate::say!(
+            "error: --join-timeout-s: expected a time > 0, got {}",
+            args.join_timeout_s
+        );
+        return 2;
+    }
+    if !(args.orphan_timeout_s.is_finite() && args.orphan_timeout_s > 0.0) {
+        crate::say!(
+            "error: --orphan-timeout-s: expected a time > 0, got {}",
+            args.orphan_timeout_s
+        );
+        return 2;
+    }
+    if let Some(n) = args.threads {
+        if n == 0 {
+            crate::say!("error: --threads: expected at least 1 thread, got 0");
+            return 2;
+        }
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+        {
+            crate::say!("error: cannot start {n} threads: {e}");
+            return 1;
+        }
+    }
+    let threads = rayon::current_num_threads();
+    let secret = match std::env::var(SECRET_ENV) {
+        Ok(v) => match v.parse::<u64>() {
+            Ok(s) => s,
+            Err(_) => {
+                crate::say!("error: {SECRET_ENV}: expected an unsigned integer, got {v:?}");
+                return 2;
+            }
+        },
+        Err(_) => 0,
+    };
+    let orphan = Duration::from_secs_f64(args.orphan_timeout_s);
+    let who = args.index.map_or_else(
+        || format!("(pid {})", std::process::id()),
+        |i| i.to_string(),
+    );
+    if !args.quiet {
+        match (args.index, args.workers) {
+            (Some(i), Some(n)) => crate::say!(
+                "fuzzy-irl-worker {i} of {n} joining run {} (pid {}, {threads} thread(s))",
+                args.run_id,
+                std::process::id()
+            ),
+            _ => crate::say!(
+                "fuzzy-irl-worker asking to join run {} (pid {}, {threads} thread(s))",
+                args.run_id,
+                std::process::id()
+            ),
+        }
+    }
+    let join_timeout = Duration::from_secs_f64(args.join_timeout_s);
+    let outcome = match args.transport {
+        Transport::Iceoryx2 => match args.index {
+            Some(index) => run_worker(&args.run_id, index, secret, orphan),
+            None => join_and_run_worker(&args.run_id, join_timeout, orphan),
+        },
+        #[cfg(not(feature = "zenoh"))]
+        Transport::Zenoh => {
+            let _ = key;
+            return 2;
+        }
+        #[cfg(feature = "zenoh")]
+        Transport::Zenoh => {
+            use crate::transport::zenoh as z;
+            let at = ZenohEndpoint {
+                endpoint: args.connect.clone(),
+                config_file: args.zenoh_config.clone(),
+            };
+            let Some(key) = &key else {
+                return 2;
+            };
+            match args.index {
+                Some(index) => z::run_worker(&args.run_id, &at, key, index, secret, orphan),
+                None => z::join_and_run_worker(&args.run_id, &at, key, join_timeout, orphan),
+            }
+        }
+    };
+    match outcome {
+        Ok(exit) => {
+            if !args.quiet {
+                let why = match exit {
+                    WorkerExit::Stopped => "stopped by the coordinator",
+                    WorkerExit::CoordinatorGone => "the coordinator is gone",
+                    WorkerExit::Dismissed => "dismissed by the coordinator",
+                };
+                crate::say!("fuzzy-irl-worker {who}: {why}");
+            }
+            0
+        }
+        Err(e) => {
+            crate::say!("fuzzy-irl-worker {who}: error: {e}");
+            if args.transport == Transport::Zenoh
+                && matches!(
+                    e,
+                    crate::transport::remote::RemoteError::NotAdmitted { .. }
+                )
+            {
+                crate::say!(
+                    "fuzzy-irl-worker {who}: the coordinator's endpoint answered, but no coordinator of this run admitted the worker: is --run-id the coordinator's, and --key-file its key (a coordinator drops every message sealed under another key)?"
+                );
+            }
+            1
+        }
+    }
+}
+
+/// The checked Zenoh flags of `args` and the run's key (`None` over
+/// iceoryx2), or the usage error to say.
+#[cfg(feature = "zenoh")]
+fn zenoh_key(args: &WorkerCli) -> Result<Option<RunKey>, String> {
+    if args.transport != Transport::Zenoh {
+        if args.connect.is_some() || args.zenoh_config.is_some() || args.key_file.is_some() {
+            return Err("--connect, --zenoh-config and --key-file go with --transport zenoh".into());
+        }
+        return Ok(None);
+    }
+    match &args.connect {
+        None if args.zenoh_config.is_none() => {
+            return Err(
+                "--transport zenoh: expected --connect ENDPOINT (or --zenoh-config FILE)".into(),
+            );
+        }
+        Some(e) => check_endpoint(e).map_err(|why| format!("--connect {e}: {why}"))?,
+        None => {}
+    }
+    if let Some(path) = &args.zenoh_config {
+        check_config_file(path).map_err(|why| format!("--zenoh-config {}: {why}", path.display()))?;
+    }
+    match (&args.key_file, std::env::var(KEY_ENV)) {
+        (Some(path), _) => RunKey::load(path).map_err(|e| format!("--key-file: {e}")),
+        (None, Ok(hex)) => RunKey::from_hex(&hex).map_err(|e| format!("{KEY_ENV}: {e}")),
+        (None, Err(_)) => Err(format!(
+            "--transport zenoh: expected --key-file PATH (the coordinator's) or {KEY_ENV}"
+        )),
+    }
+    .map(Some)
+}
+
+/// Without Zenoh, only iceoryx2 workers run.
+#[cfg(not(feature = "zenoh"))]
+fn zenoh_key(args: &WorkerCli) -> Result<Option<()>, String> {
+    if args.transport == Transport::Zenoh {
+        return Err("--transport zenoh: this build has no Zenoh (cargo feature `zenoh`)".into());
+    }
+    if args.connect.is_some() || args.zenoh_config.is_some() || args.key_file.is_some() {
+        return Err("--connect, --zenoh-config and --key-file go with --transport zenoh".into());
+    }
+    Ok(None)
+}
