@@ -12,6 +12,7 @@ mod procs;
 mod refine;
 #[cfg(test)]
 mod reference;
+mod report;
 mod reproduce;
 mod simulate;
 mod study;
@@ -65,6 +66,9 @@ enum Command {
     /// Make the rules cooperate: select rules and widen their feet, judged in closed
     /// loop on the training suite (writes DIR/rules.json, DIR/refine.json, DIR/checkpoint.bin).
     Refine(refine::RefineArgs),
+    /// Write DIR/report.html again from a reproduce, study or refine folder
+    /// (also one whose run failed or was stopped): a page of plots and tables.
+    Report(report::ReportArgs),
     /// Procedural environments: `maps generate` writes them, `maps show` checks and draws them.
     #[command(subcommand)]
     Maps(maps::MapsCommand),
@@ -148,6 +152,7 @@ impl Cli {
             Command::Eval(args) => eval::run(args),
             Command::Maps(command) => maps::run(command),
             Command::Refine(args) => refine::run(args),
+            Command::Report(args) => report::run(args),
         }
     }
 }

@@ -270,8 +270,15 @@ struct PassDone {
     wall_s: f64,
 }
 
-/// Runs `fuzzy-irl refine`: its passes, one after the other.
+/// Runs the command, then writes its `report.html` (also when it failed
+/// or was stopped, saying so).
 pub fn run(args: RefineArgs) -> Result<(), Failure> {
+    let dir = args.resume.clone().unwrap_or_else(|| args.out.clone());
+    super::report::after(&dir, super::report::Kind::Refine, run_inner(args))
+}
+
+/// Runs `fuzzy-irl refine`: its passes, one after the other.
+fn run_inner(args: RefineArgs) -> Result<(), Failure> {
     super::check_out_dir(
         if args.resume.is_some() { "--resume" } else { "--out" },
         args.resume.as_ref().unwrap_or(&args.out),

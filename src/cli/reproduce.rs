@@ -33,7 +33,14 @@ const PAPER_TABLE2: [(&str, [f64; 4]); 3] = [
 /// The reference distance of the goals, cm.
 const REFERENCE_CM: f64 = 51.0;
 
+/// Runs the command, then writes its `report.html` (also when it failed
+/// or was stopped, saying so).
 pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
+    let dir = args.out.clone();
+    super::report::after(&dir, super::report::Kind::Reproduce, run_inner(args))
+}
+
+fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     super::check_out_dir("--out", &args.out)?;
     let quiet = args.quiet;
     // Prints a line of the tables unless --quiet.

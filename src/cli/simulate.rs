@@ -1,6 +1,6 @@
 //! `fuzzy-irl simulate`: drive a learned controller (or the baseline) in
-//! simulated environments; writes `metrics.json` and one SVG per
-//! environment.
+//! simulated environments; writes `metrics.json`, `paths.json` (every
+//! run's path, for `report.html`) and one SVG per environment.
 
 use std::path::{Path, PathBuf};
 
@@ -70,6 +70,62 @@ pub struct MetricsFile {
     pub runs: Vec<RunMetrics>,
 }
 
+/// The format of `paths.json`.
+pub const PATHS_FORMAT: &str = "fuzzy-irl/paths/1";
+
+/// The content of `paths.json`: every environment's walls and every run's
+/// path, to the centimetre (what `report.html` draws).
+#[derive(Debug, serde::Serialize)]
+pub struct PathsFile {
+    /// [`PATHS_FORMAT`].
+    pub format: &'static str,
+    /// One entry per environment, in `metrics.json`'s order.
+    pub envs: Vec<EnvPaths>,
+}
+
+/// An environment's walls and its runs' paths.
+#[derive(Debug, serde::Serialize)]
+pub struct EnvPaths {
+    /// The environment's name.
+    pub env: String,
+    /// Its walls: polylines in metres, and whether each is closed.
+    pub walls: Vec<fuzzy_irl::sim::environment::Wall>,
+    /// Its runs, in order.
+    pub runs: Vec<RunPath>,
+}
+
+/// One run's path and how it ended.
+#[derive(Debug, serde::Serialize)]
+pub struct RunPath {
+    /// The run's index.
+    pub run: usize,
+    /// Went round and came back.
+    pub completed: bool,
+    /// Touched a wall (the path's last point is where).
+    pub collided: bool,
+    /// The robot's centre at every control step, cm.
+    pub points_cm: Vec<[i32; 2]>,
+}
+
+impl EnvPaths {
+    fn of(env: &Environment, episodes: &[Episode]) -> Self {
+        let cm = |v: f64| (v * 100.0).round() as i32;
+        Self {
+            env: env.name.clone(),
+            walls: env.wall.clone(),
+            runs: episodes
+                .iter()
+                .map(|e| RunPath {
+                    run: e.metrics.run,
+                    completed: e.metrics.completed,
+                    collided: e.metrics.collisions > 0,
+                    points_cm: e.path.iter().map(|p| [cm(p.x), cm(p.y)]).collect(),
+                })
+                .collect(),
+        }
+    }
+}
+
 /// Runs `fuzzy-irl simulate`; returns what it wrote to `metrics.json`.
 pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
     super::check_out_dir("--out", &args.out)?;
@@ -113,7 +169,12 @@ pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
     let rule_count = fuzzy.as_ref().map_or(0, |f| f.rule_base().rules.len());
     let mut summaries = Vec::new();
     let mut all = Vec::new();
+    let mut paths = PathsFile {
+        format: PATHS_FORMAT,
+        envs: Vec::new(),
+    };
     for ((env, eps), route) in envs.iter().zip(&episodes).zip(&routes) {
+        paths.envs.push(EnvPaths::of(env, eps));
         let runs: Vec<RunMetrics> = eps.iter().map(|e| e.metrics.clone()).collect();
         summaries.push(summarize(&env.name, &runs));
         all.extend(runs);
@@ -130,6 +191,7 @@ pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
         environments: summaries,
         runs: all,
     };
+    write_json(&args.out.join("paths.json"), &paths)?;
     write_json(&args.out.join("metrics.json"), &file)?;
     if !args.quiet {
         print_summary(&file);

@@ -132,8 +132,15 @@ struct StudyContext<'a> {
     evaluator: EvaluatorKind,
 }
 
-/// Runs `fuzzy-irl study`.
+/// Runs the command, then writes its `report.html` (also when it failed
+/// or was stopped, saying so).
 pub fn run(args: StudyArgs) -> Result<(), Failure> {
+    let dir = args.out.clone();
+    super::report::after(&dir, super::report::Kind::Study, run_inner(args))
+}
+
+/// Runs `fuzzy-irl study`.
+fn run_inner(args: StudyArgs) -> Result<(), Failure> {
     super::check_out_dir("--out", &args.out)?;
     let (spec, config_path) = spec(&args)?;
     let pool = thread_pool(args.threads)?;

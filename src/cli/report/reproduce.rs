@@ -1,0 +1,285 @@
+//! The page of a `reproduce` folder: Table 2 beside the paper, the
+//! evaluation suite per map and controller, and every trajectory as a
+//! grid of (map, controller).
+
+use std::fmt::Write;
+use std::path::Path;
+
+use serde_json::Value;
+
+use super::plot::{RunPath, map};
+use super::{Cell, Page, esc, mean, num, table};
+
+/// The paper's Table 2: RD cm, velocity cm/s, velocity change cm/s, time s.
+const PAPER_TABLE2: [(&str, [f64; 4]); 3] = [
+    ("a", [70.0, 57.0, 4.23, 62.0]),
+    ("b", [65.0, 51.0, 4.59, 106.0]),
+    ("c", [63.0, 48.0, 5.48, 87.0]),
+];
+
+/// The controllers, with their folders for (a, b, c) and for the
+/// evaluation suite.
+const CONTROLLERS: [(&str, &str, &str); 3] = [
+    ("IRL", "simulate", "evaluation"),
+    ("refined", "simulate-refined", "evaluation-refined"),
+    ("baseline", "baseline", "evaluation-baseline"),
+];
+
+/// One simulation folder: its `metrics.json` and `paths.json`.
+struct Sim {
+    folder: &'static str,
+    metrics: Option<Value>,
+    paths: Option<Value>,
+}
+
+impl Sim {
+    fn load(dir: &Path, folder: &'static str, page: &mut Page) -> Self {
+        let metrics = page.json(&dir.join(folder).join("metrics.json"), &format!("{folder} figures"));
+        let paths = metrics
+            .as_ref()
+            .and_then(|_| page.json(&dir.join(folder).join("paths.json"), &format!("{folder} trajectories")));
+        Self {
+            folder,
+            metrics,
+            paths,
+        }
+    }
+
+    /// The `environments` entry of `env`.
+    fn env(&self, env: &str) -> Option<&Value> {
+        self.metrics
+            .as_ref()?
+            .get("environments")?
+            .as_array()?
+            .iter()
+            .find(|e| e.get("env").and_then(Value::as_str) == Some(env))
+    }
+
+    /// Environment names, in order.
+    fn envs(&self) -> Vec<String> {
+        self.metrics
+            .as_ref()
+            .and_then(|m| m.get("environments"))
+            .and_then(Value::as_array)
+            .map(|a| {
+                a.iter()
+                    .filter_map(|e| e.get("env").and_then(Value::as_str).map(String::from))
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+
+    fn rules(&self) -> Option<f64> {
+        num(self.metrics.as_ref()?, "rule_count")
+    }
+
+    /// The figure cells of `env`: RD, velocity, Δv, time, laps, collisions.
+    fn cells(&self, env: &str, with_time: bool) -> Vec<Cell> {
+        let e = self.env(env);
+        let key = |f: &str| format!("{}/{env}/{f}", self.folder);
+        let stat = |f: &str, d: usize| Cell::num(e.and_then(|e| mean(e, f)), d, key(f));
+        let mut cells = vec![
+            stat("avg_rd_cm", 1),
+            stat("avg_velocity_cm_s", 1),
+            stat("avg_velocity_change_cm_s", 2),
+        ];
+        if with_time {
+            cells.push(stat("time_s", 1));
+        }
+        let (done, runs) = (
+            e.and_then(|e| num(e, "completed_runs")),
+            e.and_then(|e| num(e, "runs")),
+        );
+        let laps = Cell::num(done, 0, key("completed_runs"));
+        cells.push(laps.mark(done.zip(runs).map(|(d, r)| d >= r)));
+        let hits = e.and_then(|e| num(e, "collisions"));
+        cells.push(Cell::num(hits, 0, key("collisions")).mark(hits.map(|h| h == 0.0)));
+        cells
+    }
+
+    /// The runs' paths in `env`, and the walls.
+    fn paths(&self, env: &str) -> Option<(Vec<(Vec<(f64, f64)>, bool)>, Vec<RunPath>)> {
+        let e = self
+            .paths
+            .as_ref()?
+            .get("envs")?
+            .as_array()?
+            .iter()
+            .find(|e| e.get("env").and_then(Value::as_str) == Some(env))?;
+        let pts = |v: &Value, scale: f64| -> Vec<(f64, f64)> {
+            v.as_array()
+                .map(|a| {
+                    a.iter()
+                        .filter_map(|p| {
+                            let p = p.as_array()?;
+                            Some((p.first()?.as_f64()? * scale, p.get(1)?.as_f64()? * scale))
+                        })
+                        .collect()
+                })
+                .unwrap_or_default()
+        };
+        let walls = e
+            .get("walls")?
+            .as_array()?
+            .iter()
+            .map(|w| {
+                (
+                    pts(w.get("points_m").unwrap_or(&Value::Null), 1.0),
+                    w.get("closed").and_then(Value::as_bool).unwrap_or(false),
+                )
+            })
+            .collect();
+        let runs = e
+            .get("runs")?
+            .as_array()?
+            .iter()
+            .map(|r| RunPath {
+                points_m: pts(r.get("points_cm").unwrap_or(&Value::Null), 0.01),
+                completed: r.get("completed").and_then(Value::as_bool).unwrap_or(false),
+                collided: r.get("collided").and_then(Value::as_bool).unwrap_or(false),
+            })
+            .collect();
+        Some((walls, runs))
+    }
+}
+
+/// Builds the page of the `reproduce` folder `dir`.
+pub(super) fn page(dir: &Path, page: &mut Page) {
+    page.title = "fuzzy-irl reproduce: Table 2 and the evaluation suite".into();
+    let learn = page.json(&dir.join("learn/learn.json"), "learning figures");
+    let table2: Vec<Sim> = CONTROLLERS
+        .iter()
+        .map(|(_, f, _)| Sim::load(dir, f, page))
+        .collect();
+    let eval: Vec<Sim> = CONTROLLERS
+        .iter()
+        .map(|(_, _, f)| Sim::load(dir, f, page))
+        .collect();
+    let mut intro = String::from("<p>");
+    if let Some(l) = &learn {
+        let _ = write!(
+            intro,
+            "Learned: {} rules at δ = {}, seed {}, {} island(s). ",
+            num(l, "rules").unwrap_or(f64::NAN),
+            num(l, "delta").unwrap_or(f64::NAN),
+            num(l, "seed").unwrap_or(f64::NAN),
+            num(l, "islands").unwrap_or(f64::NAN)
+        );
+    }
+    if let Some(r) = table2[1].rules() {
+        let _ = write!(intro, "Refined on the training suite: {r} rules. ");
+    }
+    intro.push_str(
+        "A run is completed when the robot has gone round the wall it follows and is back at its start, without touching a wall. The evaluation suite and (a), (b), (c) never chose anything.</p>",
+    );
+    page.body.push_str(&intro);
+
+    // Table 2.
+    let mut rows = Vec::new();
+    for (env, paper) in PAPER_TABLE2 {
+        let mut cells = vec![Cell::text(format!("({env})")), Cell::text("paper")];
+        for (i, v) in paper.iter().enumerate() {
+            cells.push(Cell::text(format!("{v:.*}", if i == 2 { 2 } else { 0 })));
+        }
+        cells.extend([Cell::text("-"), Cell::text("-")]);
+        rows.push((true, cells));
+        for ((label, _, _), sim) in CONTROLLERS.iter().zip(&table2) {
+            let mut cells = vec![Cell::text(""), Cell::text(*label)];
+            cells.extend(sim.cells(env, true));
+            rows.push((false, cells));
+        }
+    }
+    page.section(
+        "Table 2 beside the paper (10 runs per environment)",
+        &table(
+            &["env", "controller", "RD cm", "velocity cm/s", "velocity change cm/s", "time s", "laps", "collisions"],
+            &rows,
+        ),
+    );
+
+    // The evaluation suite, per map.
+    let maps = eval.iter().map(Sim::envs).max_by_key(Vec::len).unwrap_or_default();
+    if !maps.is_empty() {
+        let mut head = vec!["map".to_string()];
+        for (label, _, _) in CONTROLLERS {
+            for f in ["laps", "coll.", "RD cm", "v cm/s", "Δv cm/s"] {
+                head.push(format!("{label} {f}"));
+            }
+        }
+        let rows: Vec<(bool, Vec<Cell>)> = maps
+            .iter()
+            .map(|m| {
+                let mut cells = vec![Cell::text(m.clone())];
+                for sim in &eval {
+                    let mut c = sim.cells(m, false);
+                    // laps and collisions first, as the header says.
+                    c.rotate_right(2);
+                    cells.extend(c);
+                }
+                (false, cells)
+            })
+            .collect();
+        let head: Vec<&str> = head.iter().map(String::as_str).collect();
+        page.section(
+            "The evaluation suite, per map and controller (10 runs each)",
+            &table(&head, &rows),
+        );
+    }
+
+    // Every trajectory.
+    let all_maps: Vec<(String, &Vec<Sim>)> = ["a", "b", "c"]
+        .iter()
+        .map(|m| (m.to_string(), &table2))
+        .chain(maps.iter().map(|m| (m.clone(), &eval)))
+        .collect();
+    let mut grid = String::from(
+        "<p class=\"legend\"><span>blue: the runs (run 0 dark)</span><span style=\"color:#d62728\">✕ collision</span><span style=\"color:#ff7f0e\">■ ended without completing</span><span style=\"color:#2ca02c\">● start</span></p><div class=\"grid\" style=\"grid-template-columns:70px repeat(3,1fr)\"><div></div>",
+    );
+    for (label, _, _) in CONTROLLERS {
+        let _ = write!(grid, "<div class=\"h\">{label}</div>");
+    }
+    for (m, sims) in &all_maps {
+        let _ = write!(grid, "<div class=\"h\">{}</div>", esc(m));
+        for ((label, _, _), sim) in CONTROLLERS.iter().zip(sims.iter()) {
+            grid.push_str("<div class=\"cell\">");
+            match sim.paths(m) {
+                Some((walls, runs)) => {
+                    let done = runs.iter().filter(|r| r.completed).count();
+                    let hits = runs.iter().filter(|r| r.collided).count();
+                    grid.push_str(&map(&format!("{m}, {label}"), &walls, &runs, 300.0));
+                    let _ = write!(
+                        grid,
+                        "<p>{done}/{} laps, {hits} collision(s)</p>",
+                        runs.len()
+                    );
+                }
+                None => grid.push_str("<p>no trajectories</p>"),
+            }
+            grid.push_str("</div>");
+        }
+    }
+    grid.push_str("</div>");
+    page.section("Every trajectory", &grid);
+
+    // The refinement, and the files.
+    if page
+        .json(&dir.join("refine/refine.json"), "refinement")
+        .is_some()
+    {
+        let mut sub = Page::default();
+        super::refine::page(&dir.join("refine"), &mut sub);
+        page.notes.extend(sub.notes);
+        page.section("The refinement", &sub.body);
+    }
+    let files = [
+        "learn/rules.json",
+        "learn/learn.json",
+        "refine/rules.json",
+        "refine/refine.json",
+    ]
+    .iter()
+    .filter(|f| dir.join(f).is_file())
+    .map(|f| format!("<li><a href=\"{f}\">{f}</a></li>"))
+    .collect::<String>();
+    page.section("Files", &format!("<ul>{files}</ul>"));
+}

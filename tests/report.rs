@@ -1,0 +1,247 @@
+//! `report.html` of `reproduce`, `study` and `refine` folders: every
+//! number the page shows equals the file it came from, and in headless
+//! Chromium the page loads with no console message and renders something.
+//!
+//! Chromium is Debian's `chromium`, which `.ci/run` installs
+//! (`scripts/install-chromium.sh`); `.ci/run` sets
+//! `FUZZY_IRL_REQUIRE_CHROMIUM=1`, so there a missing browser fails the
+//! test instead of skipping its browser half.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use common::{json, ok, run, small};
+
+/// Every `data-key="K">TEXT<` cell of a page.
+fn keyed_cells(html: &str) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    let mut rest = html;
+    while let Some(i) = rest.find("data-key=\"") {
+        rest = &rest[i + 10..];
+        let Some(q) = rest.find('"') else { break };
+        let key = rest[..q].to_string();
+        let Some(gt) = rest.find('>') else { break };
+        let Some(lt) = rest[gt..].find('<') else { break };
+        out.push((key, rest[gt + 1..gt + lt].to_string()));
+        rest = &rest[gt + lt..];
+    }
+    out
+}
+
+/// The value a `FOLDER/ENV/FIELD` key names in `dir/FOLDER/metrics.json`.
+fn metrics_value(dir: &Path, key: &str) -> f64 {
+    let parts: Vec<&str> = key.split('/').collect();
+    assert_eq!(parts.len(), 3, "{key}");
+    let m = json(&dir.join(parts[0]).join("metrics.json"));
+    let env = m["environments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["env"] == parts[1])
+        .unwrap_or_else(|| panic!("{key}: no environment {}", parts[1]));
+    let v = &env[parts[2]];
+    v.get("mean")
+        .unwrap_or(v)
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key}: no number in {env}"))
+}
+
+/// `text` is `want` printed with `text`'s own decimals.
+fn same_number(key: &str, text: &str, want: f64) {
+    let decimals = text.split_once('.').map_or(0, |(_, d)| d.len());
+    assert_eq!(text, format!("{want:.decimals$}"), "{key}: the page says {text}, the file {want}");
+}
+
+/// A small `reproduce` folder: the IRL controller and the baseline on
+/// (a), (b), (c), the IRL one on the evaluation suite; nothing refined.
+fn small_reproduce(dir: &Path) {
+    let d = |s: &str| dir.join(s).to_str().unwrap().to_string();
+    let cfg = small();
+    ok(&["learn", "--quiet", "--config", cfg.to_str().unwrap(), "--out", &d("learn")]);
+    let rules = d("learn/rules.json");
+    ok(&["simulate", "--quiet", "--rules", &rules, "--runs", "2", "--out", &d("simulate")]);
+    ok(&["simulate", "--quiet", "--baseline", "--runs", "2", "--out", &d("baseline")]);
+    ok(&["simulate", "--quiet", "--rules", &rules, "--runs", "1", "--suite", "evaluation", "--out", &d("evaluation")]);
+}
+
+/// Headless Chromium, if there is one (required where
+/// `FUZZY_IRL_REQUIRE_CHROMIUM` is set).
+fn chromium() -> Option<PathBuf> {
+    let found = ["chromium", "chromium-browser", "google-chrome"]
+        .iter()
+        .find_map(|name| {
+            std::env::var_os("PATH").and_then(|paths| {
+                std::env::split_paths(&paths)
+                    .map(|p| p.join(name))
+                    .find(|p| p.is_file())
+            })
+        });
+    if found.is_none() {
+        assert!(
+            std::env::var_os("FUZZY_IRL_REQUIRE_CHROMIUM").is_none(),
+            "no chromium on PATH (scripts/install-chromium.sh installs it)"
+        );
+        eprintln!("SKIPPED: no chromium on PATH; the page was checked as text only");
+    }
+    found
+}
+
+/// What Chromium makes of `page`: its stderr (console messages included)
+/// and, with `shot`, a screenshot there; or the DOM with `dump`.
+fn browse(chrome: &Path, page: &Path, profile: &Path, shot: Option<&Path>) -> (String, String) {
+    let mut c = Command::new(chrome);
+    c.args([
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--hide-scrollbars",
+        "--enable-logging=stderr",
+        "--v=0",
+        "--window-size=1280,1600",
+    ])
+    .arg(format!("--user-data-dir={}", profile.display()));
+    match shot {
+        Some(p) => c.arg(format!("--screenshot={}", p.display())),
+        None => c.arg("--dump-dom"),
+    };
+    let o = c.arg(format!("file://{}", page.display())).output().unwrap();
+    assert!(o.status.success(), "chromium: {}", String::from_utf8_lossy(&o.stderr));
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// The console messages in Chromium's log.
+fn console_lines(log: &str) -> Vec<&str> {
+    log.lines().filter(|l| l.contains(":CONSOLE")).collect()
+}
+
+/// Distinct colours, and the share of pixels that are not the page's
+/// white, of a PNG screenshot.
+fn picture(png_file: &Path) -> (usize, f64) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(png_file).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let channels = info.color_type.samples();
+    let px: Vec<&[u8]> = buf[..info.buffer_size()].chunks(channels).collect();
+    let colours: std::collections::HashSet<&[u8]> = px.iter().copied().collect();
+    let inked = px.iter().filter(|p| p.iter().take(3).any(|&c| c < 200)).count();
+    (colours.len(), inked as f64 / px.len() as f64)
+}
+
+#[test]
+fn a_reproduce_report_shows_the_files_numbers_and_renders_in_chromium() {
+    let dir = tempfile::tempdir().unwrap();
+    let rp = dir.path().join("rp");
+    small_reproduce(&rp);
+    ok(&["report", "--quiet", rp.to_str().unwrap()]);
+    let page = rp.join("report.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    // What is missing is said, not left blank.
+    assert!(html.contains("refine/refine.json is missing"), "no note of the missing refinement");
+    assert!(!html.contains("http://") && !html.contains("https://"), "the page reaches out");
+    let cells = keyed_cells(&html);
+    // 3 environments × 2 controllers × 6 figures, and 12 maps × 5.
+    assert!(cells.len() >= 3 * 2 * 6 + 12 * 5, "only {} numbers on the page", cells.len());
+    for (key, text) in &cells {
+        same_number(key, text, metrics_value(&rp, key));
+    }
+    // Every map has its trajectory cell, with the runs drawn.
+    assert!(html.matches("class=\"run0\"").count() >= 3 * 2 + 12, "trajectories missing");
+
+    let Some(chrome) = chromium() else { return };
+    let profile = dir.path().join("profile");
+    // The console check sees a console message when there is one.
+    let noisy = dir.path().join("noisy.html");
+    std::fs::write(&noisy, "<html><body><script>console.error('boom')</script></body></html>").unwrap();
+    let (_, log) = browse(&chrome, &noisy, &profile, None);
+    assert!(!console_lines(&log).is_empty(), "the console check is blind: {log}");
+    // The page: no console message, the same numbers in the DOM, and a
+    // screenshot that is not blank.
+    let (dom, log) = browse(&chrome, &page, &profile, None);
+    assert!(console_lines(&log).is_empty(), "console: {:?}", console_lines(&log));
+    let dom_cells = keyed_cells(&dom);
+    assert_eq!(dom_cells, cells, "the browser's DOM has other numbers than the file");
+    let shot = dir.path().join("shot.png");
+    let (_, log) = browse(&chrome, &page, &profile, Some(&shot));
+    assert!(console_lines(&log).is_empty(), "console: {:?}", console_lines(&log));
+    let (colours, inked) = picture(&shot);
+    assert!(colours > 20 && inked > 0.02, "a blank screenshot: {colours} colours, {inked:.3} inked");
+}
+
+#[test]
+fn study_and_refine_reports_show_their_files_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = small();
+    let st = dir.path().join("st");
+    ok(&[
+        "study", "--quiet", "--config", cfg.to_str().unwrap(), "--deltas", "0.3,0.9", "--seeds", "2",
+        "--runs", "1", "--out", st.to_str().unwrap(),
+    ]);
+    let html = std::fs::read_to_string(st.join("report.html")).unwrap();
+    let study = json(&st.join("study.json"));
+    let cells = keyed_cells(&html);
+    assert_eq!(cells.len(), 4 * 7, "{cells:?}");
+    for (key, text) in &cells {
+        let p: Vec<&str> = key.split('/').collect();
+        let point = study["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|q| q["delta"].to_string() == p[1] && q["seed"].to_string() == p[2])
+            .unwrap_or_else(|| panic!("{key}: no such point"));
+        same_number(key, text, point[p[3]].as_f64().unwrap());
+    }
+    assert_eq!(html.matches("<svg class=\"plot\"").count(), 4, "Fig. 3 has four panels");
+
+    // A refinement, and one stopped after its first generation (no
+    // refine.json yet): that page says what is missing.
+    let rules = st.join("points/delta-0.3-seed-1/rules.json");
+    let rf = dir.path().join("rf");
+    let base = [
+        "refine", "--quiet", "--rules", rules.to_str().unwrap(), "--generations", "2", "--population", "4",
+        "--runs", "1", "--max-rules", "20", "--passes", "1",
+    ];
+    ok(&[&base[..], &["--out", rf.to_str().unwrap()]].concat());
+    let html = std::fs::read_to_string(rf.join("report.html")).unwrap();
+    let report = json(&rf.join("refine.json"));
+    let cells = keyed_cells(&html);
+    assert!(cells.len() > 2 * 8, "{cells:?}");
+    for (key, text) in &cells {
+        let p: Vec<&str> = key.split('/').collect();
+        let want = match p[1] {
+            "input" | "chosen" => report[p[1]][p[2]].as_f64(),
+            "pass" => None,
+            "rule" => json(&rf.join("rules.json"))["rules"][p[2].parse::<usize>().unwrap()][p[3]].as_f64(),
+            _ if p[1].starts_with("pass ") => {
+                let k: usize = p[1][5..].parse().unwrap();
+                report["passes"][k - 1]["chosen"][p[2]].as_f64()
+            }
+            other => panic!("{key}: unknown key {other}"),
+        };
+        same_number(key, text, want.unwrap_or_else(|| panic!("{key}: not in refine.json")));
+    }
+    let stopped = dir.path().join("stopped");
+    ok(&[&base[..], &["--out", stopped.to_str().unwrap(), "--stop-after", "1"]].concat());
+    let html = std::fs::read_to_string(stopped.join("report.html")).unwrap();
+    assert!(html.contains("refine.json is missing"), "{html}");
+}
+
+#[test]
+fn report_of_a_folder_that_is_none_of_these_is_a_usage_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&["report", dir.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("expected a folder written by reproduce, study or refine"), "{err}");
+    assert!(!dir.path().join("report.html").exists());
+}
