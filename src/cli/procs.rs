@@ -151,7 +151,6 @@ impl WorkerFlags {
             } else {
                 super::worker_bin(args.worker_bin.as_ref())?
             };
-            check_zenoh_flags(args)?;
             let connect_timeout_s = args.connect_timeout_s();
             if !(connect_timeout_s.is_finite() && connect_timeout_s > 0.0) {
                 return Err(usage_msg(format!(
@@ -159,6 +158,7 @@ impl WorkerFlags {
                     connect_timeout_s
                 )));
             }
+            check_zenoh_flags(args)?;
             Ok(Some(Self {
                 run_id,
                 worker_bin,

@@ -13,12 +13,21 @@ use super::{Failure, learn, refine, usage};
 
 #[derive(Debug, clap::Args)]
 pub struct ReproduceArgs {
-    /// Output directory (learn/, refine/ and one folder per simulation inside).
+    /// Output directory (learn/, refine/, one folder per simulation, and
+    /// report.html inside).
     #[arg(long, value_name = "DIR", default_value = "out/reproduce")]
     out: PathBuf,
     /// Worker threads [default: one per core].
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
+    /// Runs per environment, for every controller (the paper's Table 2
+    /// has 10; fewer for a quick look).
+    #[arg(long, value_name = "N", default_value_t = 10)]
+    runs: usize,
+    /// Generations of each refine pass (fewer for a quick look; the
+    /// refined controller is then not the reported one).
+    #[arg(long, value_name = "G", default_value_t = fuzzy_irl::refine::RefineSettings::default().generations)]
+    refine_generations: u32,
     /// Print only warnings and errors: no progress bar, summary, table or listing.
     #[arg(long)]
     quiet: bool,
@@ -63,16 +72,15 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
             "refining on the training suite (two passes, about four minutes on 2 cores)..."
         );
     }
-    refine::run(refine::default_args(
-        learn_dir.join("rules.json"),
-        refine_dir.clone(),
-        args.threads,
-    ))?;
+    let mut refine_args =
+        refine::default_args(learn_dir.join("rules.json"), refine_dir.clone(), args.threads);
+    refine_args.generations = args.refine_generations;
+    refine::run(refine_args)?;
     let sim = |rules: &PathBuf, baseline: bool, suite: Option<&str>, out: &str| SimulateArgs {
         rules: Some(rules.clone()),
         envs: Vec::new(),
         suites: suite.map(|s| vec![s.to_string()]).unwrap_or_default(),
-        runs: 10,
+        runs: args.runs,
         seed: 1,
         out: args.out.join(out),
         baseline,
@@ -85,8 +93,8 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     let baseline = simulate::run(sim(&irl_rules, true, None, "baseline"))?;
     show!("");
     show!(
-        "Table 2 beside the paper (δ = 0.06, 100 rules): IRL here ({} rules), refined on the training suite ({} rules), proportional baseline; 10 runs each",
-        irl.rule_count, refined.rule_count
+        "Table 2 beside the paper (δ = 0.06, 100 rules): IRL here ({} rules), refined on the training suite ({} rules), proportional baseline; {} runs each",
+        irl.rule_count, refined.rule_count, args.runs
     );
     show!(
         "{:<4} {:<9} {:>7} {:>15} {:>22} {:>8} {:>10}",
@@ -151,7 +159,8 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
         .collect();
     show!("");
     show!(
-        "Robustness on the evaluation suite (12 maps never used to choose anything, 10 runs each; |RD - 51 cm| over the {} maps that are not corridor loops):",
+        "Robustness on the evaluation suite (12 maps never used to choose anything, {} runs each; |RD - 51 cm| over the {} maps that are not corridor loops):",
+        args.runs,
         12 - corridors.len()
     );
     show!(

@@ -91,13 +91,6 @@ pub fn run(args: WorkerCli) -> u8 {
         );
         return 2;
     }
-    let key = match zenoh_key(&args) {
-        Ok(k) => k,
-        Err(why) => {
-            crate::say!("error: {why}");
-            return 2;
-        }
-    };
     if !(args.join_timeout_s.is_finite() && args.join_timeout_s > 0.0) {
         crate::say!(
             "error: --join-timeout-s: expected a time > 0, got {}",
@@ -112,6 +105,13 @@ pub fn run(args: WorkerCli) -> u8 {
         );
         return 2;
     }
+    let key = match zenoh_key(&args) {
+        Ok(k) => k,
+        Err(why) => {
+            crate::say!("error: {why}");
+            return 2;
+        }
+    };
     if let Some(n) = args.threads {
         if n == 0 {
             crate::say!("error: --threads: expected at least 1 thread, got 0");

@@ -1,0 +1,191 @@
+//! The docs against the code: the README is short and undated, its links
+//! and the manual's resolve, every configuration key is in
+//! `docs/reference/config.md`, and every command of the README's code
+//! blocks runs (with short budgets where a block is long).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use common::BIN;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn read(rel: &str) -> String {
+    std::fs::read_to_string(root().join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"))
+}
+
+#[test]
+fn the_readme_is_short_and_undated() {
+    let readme = read("README.md");
+    let lines = readme.lines().count();
+    assert!(lines <= 250, "README.md has {lines} lines (at most 250)");
+    for (i, line) in readme.lines().enumerate() {
+        assert!(
+            !line.contains("2026-") && !line.contains("this session") && !line.contains("old criterion"),
+            "README.md:{}: a dated or trial line: {line}",
+            i + 1
+        );
+    }
+}
+
+/// Every relative link `](path)` of the README and the manual names a
+/// file or folder of the repository.
+#[test]
+fn every_relative_link_resolves() {
+    let mut pages = vec![root().join("README.md")];
+    let mut dirs = vec![root().join("docs")];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|x| x == "md") {
+                pages.push(p);
+            }
+        }
+    }
+    let mut checked = 0;
+    for page in &pages {
+        let text = std::fs::read_to_string(page).unwrap();
+        for part in text.split("](").skip(1) {
+            let Some(end) = part.find(')') else { continue };
+            let target = &part[..end];
+            if target.starts_with("http") || target.starts_with('#') || target.contains(' ') {
+                continue;
+            }
+            let file = target.split('#').next().unwrap_or(target);
+            let resolved = page.parent().unwrap().join(file);
+            assert!(resolved.exists(), "{}: a link to {target}, which does not exist", page.display());
+            checked += 1;
+        }
+    }
+    assert!(checked > 20, "only {checked} links checked");
+}
+
+/// Every key of the embedded configuration, at every depth, is named in
+/// `docs/reference/config.md`.
+#[test]
+fn every_configuration_key_is_documented() {
+    let doc = read("docs/reference/config.md");
+    let config = fuzzy_irl::Config::embedded_default().unwrap();
+    let value = toml::Value::try_from(&config).unwrap();
+    fn keys(v: &toml::Value, out: &mut Vec<String>) {
+        match v {
+            toml::Value::Table(t) => {
+                for (k, v) in t {
+                    out.push(k.clone());
+                    keys(v, out);
+                }
+            }
+            toml::Value::Array(a) => a.iter().for_each(|v| keys(v, out)),
+            _ => {}
+        }
+    }
+    let mut all = Vec::new();
+    keys(&value, &mut all);
+    all.sort();
+    all.dedup();
+    assert!(all.len() > 30, "only {} keys", all.len());
+    for k in &all {
+        let named = doc.contains(&format!("`{k}`"))
+            || doc.contains(&format!("[{k}]"))
+            || doc.contains(&format!(".{k}]"))
+            || doc.contains(&format!("[[{k}]]"));
+        assert!(named, "docs/reference/config.md does not name `{k}`");
+    }
+}
+
+/// The shell words of the README's `sh` code blocks that run fuzzy-irl,
+/// one command per entry (continuation lines joined, comments dropped).
+fn readme_commands() -> Vec<Vec<String>> {
+    let readme = read("README.md");
+    let mut out = Vec::new();
+    let mut in_sh = false;
+    let mut pending = String::new();
+    for line in readme.lines() {
+        if line.starts_with("```") {
+            in_sh = line == "```sh";
+            continue;
+        }
+        if !in_sh {
+            continue;
+        }
+        let code = line.split(" #").next().unwrap_or("").trim_end();
+        if let Some(head) = code.strip_suffix('\\') {
+            pending.push_str(head);
+            pending.push(' ');
+            continue;
+        }
+        pending.push_str(code);
+        let words: Vec<String> = pending.split_whitespace().map(String::from).collect();
+        pending.clear();
+        let args = match words.iter().map(String::as_str).collect::<Vec<_>>()[..] {
+            ["cargo", "run", "--release", "--", ..] => words[4..].to_vec(),
+            ["fuzzy-irl", ..] => words[1..].to_vec(),
+            _ => continue,
+        };
+        out.push(args);
+    }
+    out
+}
+
+/// What each README command gets added so that it runs in seconds (the
+/// same command, a smaller budget), or `None` for one that cannot run here
+/// alone (it waits for workers on other hosts: checked by `--help`-free
+/// parsing instead).
+fn short(args: &[String]) -> Option<Vec<&'static str>> {
+    match args[0].as_str() {
+        "reproduce" => Some(vec!["--runs", "1", "--refine-generations", "0", "--quiet"]),
+        "learn" => Some(vec!["--max-rules", "20", "--quiet"]),
+        "refine" => Some(vec!["--generations", "0", "--population", "4", "--runs", "1", "--passes", "1", "--quiet"]),
+        "simulate" => Some(vec!["--runs", "1", "--quiet"]),
+        "coordinator" | "worker" => None,
+        _ => Some(vec![]),
+    }
+}
+
+/// Every fuzzy-irl command of the README's code blocks runs, in order, in
+/// a fresh folder (the pipeline's outputs feed the next command), with a
+/// short budget; the coordinator and worker lines, which wait for each
+/// other across hosts, are checked to be accepted by the parser.
+#[test]
+fn every_readme_command_runs() {
+    let commands = readme_commands();
+    let names: Vec<&str> = commands.iter().map(|c| c[0].as_str()).collect();
+    for want in ["reproduce", "learn", "refine", "simulate", "export", "coordinator", "worker"] {
+        assert!(names.contains(&want), "the README shows no `{want}`: {names:?}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    for args in &commands {
+        let mut c = Command::new(BIN);
+        c.current_dir(dir.path()).args(args);
+        match short(args) {
+            Some(extra) => {
+                let o = c.args(&extra).output().unwrap();
+                assert!(
+                    o.status.success(),
+                    "README: fuzzy-irl {} failed: {}",
+                    args.join(" "),
+                    String::from_utf8_lossy(&o.stderr)
+                );
+            }
+            None => {
+                // A wrong flag is a usage error (2) at once; a right one
+                // would start waiting, so it is given an impossible
+                // --connect-timeout-s / --join-timeout-s of 0 to stop there.
+                let zero = if args[0] == "worker" { "--join-timeout-s" } else { "--connect-timeout-s" };
+                let o = c.args([zero, "0"]).output().unwrap();
+                let err = String::from_utf8_lossy(&o.stderr);
+                assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+                assert!(err.contains(zero), "README: fuzzy-irl {}: not its flags: {err}", args.join(" "));
+            }
+        }
+    }
+    assert!(dir.path().join("out/reproduce/report.html").is_file());
+    assert!(dir.path().join("controller.fll").is_file());
+    assert!(Path::new(&dir.path().join("out/sim/metrics.json")).is_file());
+}
