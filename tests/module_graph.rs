@@ -1,4 +1,5 @@
-//! No import cycles between the library's modules (issue 9).
+//! No import cycles between the library's modules, nor between the
+//! binary's, and no source file over 700 lines.
 //!
 //! The check reads `src/` (the library: not `main.rs` and `cli/`, which
 //! are the binary) and builds the graph of `crate::…`, `super::…` and
@@ -355,4 +356,33 @@ fn the_binary_has_no_import_cycles() {
     assert!(cli["learn"].contains("crew"), "{g:?}");
     let found = cycles(&g);
     assert!(found.is_empty(), "import cycles: {found:#?}");
+}
+
+/// No source file of the crate, its tests, benches, worker binary or fuzz
+/// targets is over 700 lines: a file that grows past that is split by
+/// responsibility.
+#[test]
+fn no_source_file_is_over_700_lines() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut dirs: Vec<std::path::PathBuf> = ["src", "tests", "benches", "workers", "fuzz/src", "fuzz/fuzz_targets", "examples"]
+        .iter()
+        .map(|d| root.join(d))
+        .collect();
+    let mut seen = 0;
+    while let Some(d) = dirs.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else { continue };
+        for e in entries {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                if !p.ends_with("target") {
+                    dirs.push(p);
+                }
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                let lines = std::fs::read_to_string(&p).unwrap().lines().count();
+                assert!(lines <= 700, "{} has {lines} lines (at most 700)", p.display());
+                seen += 1;
+            }
+        }
+    }
+    assert!(seen > 80, "only {seen} files read");
 }

@@ -16,9 +16,14 @@
 //! the thread count, and after a resume from the checkpoint written after
 //! every generation.
 
+mod checkpoint;
 pub mod decode;
 pub mod objectives;
+mod pool;
 pub mod search;
+
+pub use checkpoint::{PassProgress, PassSummary, REFINE_CHECKPOINT_FORMAT, RefineCheckpoint};
+pub use pool::{EvaluationPool, FallbackPool, InProcessPool};
 
 use std::path::Path;
 
@@ -152,81 +157,6 @@ pub struct RefineState {
     pub evaluations: u64,
 }
 
-/// Where the rule bases of a generation are driven: in this process
-/// ([`InProcessPool`]) or on worker processes (the remote transport's
-/// pool). Every genome is evaluated alone, so the answer never depends on
-/// the pool.
-pub trait EvaluationPool {
-    /// The objectives of each genome, in order, on `refiner`'s trial.
-    fn evaluate(
-        &mut self,
-        refiner: &Refiner<'_>,
-        genomes: &[RefineGenome],
-    ) -> Result<Vec<Objectives>, RefineError>;
-}
-
-/// Evaluates on the rayon pool of this process, one genome per task.
-#[derive(Debug, Default, Clone, Copy)]
-pub struct InProcessPool;
-
-impl EvaluationPool for InProcessPool {
-    fn evaluate(
-        &mut self,
-        refiner: &Refiner<'_>,
-        genomes: &[RefineGenome],
-    ) -> Result<Vec<Objectives>, RefineError> {
-        Ok(genomes.par_iter().map(|g| refiner.evaluate(g)).collect())
-    }
-}
-
-/// Uses `first` until it has no worker left, then `second` for the rest
-/// of the run (the answer is the same); `switched` is told once, why.
-#[derive(Debug)]
-pub struct FallbackPool<A, B, F> {
-    first: Option<A>,
-    second: B,
-    switched: F,
-}
-
-impl<A, B, F: FnMut(&str)> FallbackPool<A, B, F> {
-    /// `first`, then `second`.
-    pub fn new(first: A, second: B, switched: F) -> Self {
-        Self {
-            first: Some(first),
-            second,
-            switched,
-        }
-    }
-
-    /// The first pool, while it is in use.
-    pub fn first(&mut self) -> Option<&mut A> {
-        self.first.as_mut()
-    }
-}
-
-impl<A: EvaluationPool, B: EvaluationPool, F: FnMut(&str)> EvaluationPool
-    for FallbackPool<A, B, F>
-{
-    fn evaluate(
-        &mut self,
-        refiner: &Refiner<'_>,
-        genomes: &[RefineGenome],
-    ) -> Result<Vec<Objectives>, RefineError> {
-        if let Some(first) = &mut self.first {
-            match first.evaluate(refiner, genomes) {
-                Err(RefineError::NoWorkers(why)) => {
-                    (self.switched)(&why);
-                    self.first = None;
-                }
-                other => return other,
-            }
-        }
-        if crate::interrupt::requested() {
-            return Err(RefineError::Workers(crate::interrupt::INTERRUPTED.into()));
-        }
-        self.second.evaluate(refiner, genomes)
-    }
-}
 
 /// Everything a refinement is a function of, owned, so it can be sent
 /// to a worker process, which then builds the same [`Refiner`].
@@ -584,150 +514,4 @@ fn check_settings(s: &RefineSettings) -> Result<(), RefineError> {
         return bad("stall_s", format!("a time > 0, got {}", s.stall_s));
     }
     Ok(())
-}
-
-/// Format tag of a refine checkpoint. Version 3: it says which pass of how
-/// many it is ([`PassProgress`]). Version 2: runs complete by going round
-/// their route (`sim::route`); a version-1 checkpoint holds objectives
-/// counted the old way. Older ones are refused rather than resumed.
-pub const REFINE_CHECKPOINT_FORMAT: &str = "fuzzy-irl/refine-checkpoint/3";
-
-/// What one pass of a refinement came to (pass `k + 1` refines pass `k`'s
-/// rule base with the same settings and seed).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PassSummary {
-    /// The pass's input rule base on the suite.
-    pub input: Objectives,
-    /// The rule base it wrote, on the suite.
-    pub chosen: Objectives,
-    /// True when it wrote its input unchanged.
-    pub kept_input: bool,
-    /// Indices (into the pass's input) of the rules it kept.
-    pub kept: Vec<usize>,
-    /// Rule bases it drove.
-    pub evaluations: u64,
-    /// Its wall time, s.
-    pub wall_s: f64,
-}
-
-/// Where a refinement of several passes stands.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PassProgress {
-    /// This pass, from 1.
-    pub pass: u32,
-    /// Passes in all.
-    pub passes: u32,
-    /// Per rule of this pass's input: its index in the first pass's input.
-    pub lineage: Vec<usize>,
-    /// The passes done, first to last.
-    pub done: Vec<PassSummary>,
-    /// Wall time when this pass began (all passes before it), s.
-    pub began_wall_s: f64,
-}
-
-impl PassProgress {
-    /// The first of `passes` passes over an input of `rules` rules.
-    pub fn first(passes: u32, rules: usize) -> Self {
-        Self {
-            pass: 1,
-            passes,
-            lineage: (0..rules).collect(),
-            done: Vec::new(),
-            began_wall_s: 0.0,
-        }
-    }
-}
-
-/// Everything a resume needs: the input, the settings, the state.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RefineCheckpoint {
-    /// [`REFINE_CHECKPOINT_FORMAT`].
-    pub format: String,
-    /// The rules refined, whole.
-    pub input: RulesFile,
-    /// Which suite (a name or a folder) it is refined on.
-    pub suite: String,
-    /// The names of the suite's maps, to check a resume sees the same ones.
-    pub maps: Vec<String>,
-    /// The settings.
-    pub settings: RefineSettings,
-    /// The seed.
-    pub seed: u64,
-    /// The state after the last generation done.
-    pub state: RefineState,
-    /// Wall time spent before this checkpoint, s (all passes).
-    pub wall_s: f64,
-    /// Which pass this is.
-    pub passes: PassProgress,
-}
-
-impl RefineCheckpoint {
-    /// Writes it atomically.
-    pub fn save(&self, path: &Path) -> Result<(), RefineError> {
-        let err = |message: String| RefineError::Checkpoint {
-            file: path.display().to_string(),
-            message,
-        };
-        let bytes = bincode::serde::encode_to_vec(self, bincode::config::standard())
-            .map_err(|e| err(format!("cannot encode: {e}")))?;
-        write_atomic(path, &bytes).map_err(|e| err(format!("cannot write: {e}")))
-    }
-
-    /// Reads one.
-    pub fn load(path: &Path) -> Result<Self, RefineError> {
-        let err = |message: String| RefineError::Checkpoint {
-            file: path.display().to_string(),
-            message,
-        };
-        let f = std::fs::File::open(path).map_err(|e| err(format!("cannot read: {e}")))?;
-        let bytes = crate::input::read_bytes_limited(
-            f,
-            &path.display().to_string(),
-            crate::input::Limit::CHECKPOINT,
-        )
-        .map_err(|e| err(e.to_string()))?;
-        Self::from_bytes(&bytes, &path.display().to_string())
-    }
-
-    /// Decodes and checks the bytes of a checkpoint read from `file`.
-    pub fn from_bytes(bytes: &[u8], file: &str) -> Result<Self, RefineError> {
-        let err = |message: String| RefineError::Checkpoint {
-            file: file.into(),
-            message,
-        };
-        let (c, used): (Self, usize) =
-            bincode::serde::decode_from_slice(bytes, crate::input::bincode_decoding())
-                .map_err(|e| err(format!("not a refine checkpoint: {e}")))?;
-        if used != bytes.len() {
-            return Err(err(format!("{} trailing bytes", bytes.len() - used)));
-        }
-        if c.format != REFINE_CHECKPOINT_FORMAT {
-            let older = if c.format.starts_with("fuzzy-irl/refine-checkpoint/") {
-                " (written by an older build: refine again without --resume)"
-            } else {
-                ""
-            };
-            return Err(err(format!(
-                "expected format {REFINE_CHECKPOINT_FORMAT:?}, got {:?}{older}",
-                c.format
-            )));
-        }
-        let p = &c.passes;
-        let n = c.input.rules.len();
-        if p.pass == 0 || p.pass > p.passes || p.done.len() + 1 != p.pass as usize {
-            return Err(err(format!(
-                "passes: pass {} of {} with {} done is not a place a refinement can be",
-                p.pass,
-                p.passes,
-                p.done.len()
-            )));
-        }
-        if p.lineage.len() != n {
-            return Err(err(format!(
-                "passes.lineage: expected one index per input rule ({n}), got {}",
-                p.lineage.len()
-            )));
-        }
-        Ok(c)
-    }
 }

@@ -5,6 +5,8 @@
 use std::path::{Path, PathBuf};
 
 pub mod netns;
+#[cfg(feature = "iceoryx2")]
+pub mod workers;
 
 /// The `fuzzy-irl` binary under test.
 pub const BIN: &str = env!("CARGO_BIN_EXE_fuzzy-irl");

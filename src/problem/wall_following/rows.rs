@@ -1,0 +1,148 @@
+//! SF of one action over a whole row of motions (every orientation and
+//! LV of a situation), written with selects over field-by-field arrays so
+//! that it vectorises (AVX2 where the processor has it, chosen at run
+//! time), and SF from grid indices through the caches.
+
+use super::*;
+
+/// One action's motions over every (orientation, LV), row-major, field by
+/// field (the layout [`sf_row`]'s loop vectorises over).
+pub(super) struct MotionRows {
+    pub(super) lateral_end_m: Vec<f64>,
+    lateral_max_m: Vec<f64>,
+    lateral_min_m: Vec<f64>,
+    velocity_end_m_s: Vec<f64>,
+    orientation_terms: Vec<f64>,
+}
+
+impl MotionRows {
+    /// The motions of action (`ia`, `iw`) from `cache`, whose grid steps
+    /// are `steps` (orientation, LV, acceleration, angular velocity).
+    pub(super) fn of_action(cache: &MotionCache, steps: [usize; 4], ia: usize, iw: usize) -> Self {
+        let [n_or, n_lv, n_acc, n_om] = steps;
+        let index = |k: usize| (k * n_acc + ia) * n_om + iw;
+        let field = |f: fn(&Motion) -> f64| -> Vec<f64> {
+            (0..n_or * n_lv)
+                .map(|k| f(&cache.motions[index(k)]))
+                .collect()
+        };
+        Self {
+            lateral_end_m: field(|m| m.lateral_end_m),
+            lateral_max_m: field(|m| m.lateral_max_m),
+            lateral_min_m: field(|m| m.lateral_min_m),
+            velocity_end_m_s: field(|m| m.velocity_end_m_s),
+            orientation_terms: (0..n_or * n_lv)
+                .map(|k| cache.orientation_terms[index(k)])
+                .collect(),
+        }
+    }
+}
+
+/// The constants of eqs. (9)–(12) that [`sf_row`] reads.
+pub(super) struct RowConstants {
+    pub(super) distance_weight: f64,
+    pub(super) velocity_weight: f64,
+    pub(super) precision_rd: f64,
+    pub(super) precision_lv: f64,
+    pub(super) zero_on_collision: bool,
+}
+
+/// SF of `situation` against each of `rows`' motions into `out`: the
+/// operations of [`WallFollowing::predict_in`] and
+/// [`WallFollowing::score_with`] in the same order (so the same bits),
+/// with selects for their branches so that the loop vectorises. Where the
+/// processor has AVX2 the same loop runs four lanes wide instead of two:
+/// IEEE arithmetic rounds each operation the same at any width (and Rust
+/// never fuses a multiply and an add), so the bits do not depend on it.
+pub(super) fn sf_row(situation: &Situation, rows: &MotionRows, k: &RowConstants, out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2, checked just above.
+        unsafe { sf_row_avx2(situation, rows, k, out) };
+        return;
+    }
+    sf_row_portable(situation, rows, k, out);
+}
+
+/// [`sf_row`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub(super) fn sf_row_avx2(situation: &Situation, rows: &MotionRows, k: &RowConstants, out: &mut [f64]) {
+    sf_row_portable(situation, rows, k, out);
+}
+
+/// The body of [`sf_row`], inlined into each compiled form.
+#[inline(always)]
+pub(super) fn sf_row_portable(situation: &Situation, rows: &MotionRows, k: &RowConstants, out: &mut [f64]) {
+    let n = out.len();
+    let s = *situation;
+    let (end, max, min) = (
+        &rows.lateral_end_m[..n],
+        &rows.lateral_max_m[..n],
+        &rows.lateral_min_m[..n],
+    );
+    let (v_end, a3) = (&rows.velocity_end_m_s[..n], &rows.orientation_terms[..n]);
+    for j in 0..n {
+        // Every load unconditional, every branch a select.
+        let (straight, v_free) = (s.rd_m - end[j], v_end[j]);
+        let hits_right = s.rd_m - max[j] < 0.0;
+        let hits_left = s.left_wall & (s.ld_m + min[j] < 0.0);
+        let collided = hits_right | hits_left;
+        let rd = select(hits_right, 0.0, select(hits_left, s.width_m, straight));
+        let v = select(collided, 0.0, v_free);
+        let a1 = k.distance_weight * (rd - s.reference_m).abs() / k.precision_rd;
+        let a2 = k.velocity_weight * (s.target_velocity_m_s - v).abs() / k.precision_lv;
+        let sf = 1.0 / (a1 + a2 + a3[j] + 1.0);
+        out[j] = select(collided & k.zero_on_collision, 0.0, sf);
+    }
+}
+
+/// `if c { a } else { b }` for two computed values.
+#[inline(always)]
+fn select(c: bool, a: f64, b: f64) -> f64 {
+    if c { a } else { b }
+}
+
+impl WallFollowing {
+    /// The constants [`sf_row`] reads.
+    pub(super) fn row_constants(&self) -> RowConstants {
+        RowConstants {
+            distance_weight: self.sf.distance_weight,
+            velocity_weight: self.sf.velocity_weight,
+            precision_rd: self.inputs[self.input_pos[0]].precision,
+            precision_lv: self.inputs[self.input_pos[3]].precision,
+            zero_on_collision: self.model.collision_scores_zero,
+        }
+    }
+
+    /// SF from grid indices, from the cached situation and motion (the
+    /// same value as from scratch: both caches hold what the prediction
+    /// computes from the same grid values).
+    pub(super) fn score_indices(&self, example: &[u16], action: &[u16]) -> f64 {
+        let [n_or, n_lv, n_acc, n_om] = self.motion_steps;
+        let [n_rd, n_dq] = self.situation_steps;
+        let [ir, iq, io, il] = self.input_pos.map(|p| usize::from(example[p]));
+        let [ia, iw] = self.output_pos.map(|p| usize::from(action[p]));
+        if ir < n_rd && iq < n_dq && io < n_or && il < n_lv && ia < n_acc && iw < n_om {
+            let situation = &self.situations[ir * n_dq + iq];
+            let m = ((io * n_lv + il) * n_acc + ia) * n_om + iw;
+            let cache = self.motions();
+            self.score_with(
+                &self.predict_in(situation, &cache.motions[m]),
+                cache.orientation_terms[m],
+            )
+        } else {
+            let value = |vars: &[Variable], i: usize, pos: usize| vars[pos].value(i as u16);
+            let p = self.predict(
+                value(&self.inputs, ir, self.input_pos[0]),
+                value(&self.inputs, iq, self.input_pos[1]),
+                value(&self.inputs, io, self.input_pos[2]),
+                value(&self.inputs, il, self.input_pos[3]),
+                value(&self.outputs, ia, self.output_pos[0]),
+                value(&self.outputs, iw, self.output_pos[1]),
+            );
+            self.score_prediction(&p)
+        }
+    }
+}
+
