@@ -189,3 +189,23 @@ fn every_readme_command_runs() {
     assert!(dir.path().join("controller.fll").is_file());
     assert!(Path::new(&dir.path().join("out/sim/metrics.json")).is_file());
 }
+
+/// The example rule base of the guide drives (a), (b), (c) and exports.
+#[test]
+fn the_example_rule_base_drives_and_exports() {
+    let rules = root().join("examples/refined-rules.json");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sim");
+    let o = Command::new(BIN)
+        .args(["simulate", "--quiet", "--runs", "1", "--rules"])
+        .arg(&rules)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(m["rule_count"], 85, "{m}");
+    let o = Command::new(BIN).args(["export", "--format", "text", "--rules"]).arg(&rules).output().unwrap();
+    assert!(o.status.success() && !o.stdout.is_empty());
+}
