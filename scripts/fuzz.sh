@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The fuzz campaign (README, "Reliability"): every cargo-fuzz target in
+# The fuzz campaign (docs/testing.md, "Fuzzing"): every cargo-fuzz target in
 # fuzz/ for SECONDS each, JOBS at a time, then the corpus minimised in place.
 #
 #   scripts/fuzz.sh [SECONDS=300] [JOBS=2] [TARGET...]

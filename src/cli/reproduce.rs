@@ -65,7 +65,7 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     learn_args.quiet = quiet;
     learn::run(learn_args)?;
     // `refine`'s defaults: two passes, the second refining the first's
-    // rule base (README, "Rule cooperation").
+    // rule base (docs/method.md, "Refine").
     let refine_dir = args.out.join("refine");
     if !quiet {
         fuzzy_irl::say!(

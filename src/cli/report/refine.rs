@@ -68,33 +68,27 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
     };
     let best = |f: &'static str| move |g: &Value| g.get("best").and_then(|b| num(b, f));
     let mut plots = String::from("<div class=\"plots\">");
-    plots.push_str(&plot(
-        "laps of the suite's runs",
-        "generation (last pass)",
-        "laps",
-        &[
-            series("best", "#08519c", &best("completed")),
-            series("population mean", "#9ecae1", &|g| num(g, "mean_completed")),
-        ],
-    ));
-    plots.push_str(&plot(
-        "cost (among bases with the best laps and collisions)",
-        "generation (last pass)",
-        "cost",
-        &[
-            series("best", "#a50f15", &best("cost")),
-            series("population mean", "#fcae91", &|g| num(g, "mean_cost")),
-        ],
-    ));
-    plots.push_str(&plot(
-        "rules",
-        "generation (last pass)",
-        "rules",
-        &[
-            series("best", "#006d2c", &best("rules")),
-            series("population mean", "#a1d99b", &|g| num(g, "mean_rules")),
-        ],
-    ));
+    for (title, axis, best_field, mean_field, colors) in [
+        ("laps of the suite's runs", "laps", "completed", "mean_completed", ("#08519c", "#9ecae1")),
+        (
+            "cost (among bases with the best laps and collisions)",
+            "cost",
+            "cost",
+            "mean_cost",
+            ("#a50f15", "#fcae91"),
+        ),
+        ("rules", "rules", "rules", "mean_rules", ("#006d2c", "#a1d99b")),
+    ] {
+        plots.push_str(&plot(
+            title,
+            "generation (last pass)",
+            axis,
+            &[
+                series("best", colors.0, &best(best_field)),
+                series("population mean", colors.1, &|g| num(g, mean_field)),
+            ],
+        ));
+    }
     plots.push_str("</div>");
     page.section("Objectives per generation", &plots);
 

@@ -77,7 +77,7 @@ pub struct WallFollowingConfig {
     pub corridor_velocity_floor: f64,
 }
 
-/// Parameters of the forward model (README, "The forward model").
+/// Parameters of the forward model (docs/method.md, "The forward model").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ForwardModelConfig {

@@ -13,7 +13,8 @@ use crate::transport::remote::RemoteError;
 pub struct Cleanup {
     /// Dead nodes whose resources were removed.
     pub removed: u64,
-    /// Dead nodes whose resources could not be removed (see the README:
+    /// Dead nodes whose resources could not be removed (see
+    /// docs/experiments/scaling.md, "Stale resources":
     /// a process killed while it was creating its node can leave such a
     /// node; it never blocks a run with another run id).
     pub failed: u64,
