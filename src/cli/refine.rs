@@ -274,7 +274,8 @@ struct PassDone {
 /// or was stopped, saying so).
 pub fn run(args: RefineArgs) -> Result<(), Failure> {
     let dir = args.resume.clone().unwrap_or_else(|| args.out.clone());
-    super::report::after(&dir, super::report::Kind::Refine, run_inner(args))
+    let quiet = args.quiet;
+    super::report::after(&dir, super::report::Kind::Refine, quiet, run_inner(args))
 }
 
 /// Runs `fuzzy-irl refine`: its passes, one after the other.

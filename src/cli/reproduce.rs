@@ -46,7 +46,8 @@ const REFERENCE_CM: f64 = 51.0;
 /// or was stopped, saying so).
 pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
     let dir = args.out.clone();
-    super::report::after(&dir, super::report::Kind::Reproduce, run_inner(args))
+    let quiet = args.quiet;
+    super::report::after(&dir, super::report::Kind::Reproduce, quiet, run_inner(args))
 }
 
 fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {

@@ -136,7 +136,8 @@ struct StudyContext<'a> {
 /// or was stopped, saying so).
 pub fn run(args: StudyArgs) -> Result<(), Failure> {
     let dir = args.out.clone();
-    super::report::after(&dir, super::report::Kind::Study, run_inner(args))
+    let quiet = args.quiet;
+    super::report::after(&dir, super::report::Kind::Study, quiet, run_inner(args))
 }
 
 /// Runs `fuzzy-irl study`.

@@ -129,13 +129,19 @@ pub fn write(dir: &Path, kind: Kind, ending: &Ending) -> Result<PathBuf, Failure
 /// Writes the report after a command that returned `result`, saying on
 /// stderr (never failing the command) when it cannot; returns `result`.
 /// A usage error (exit 2) writes nothing, as it promises.
-pub fn after<T>(dir: &Path, kind: Kind, result: Result<T, Failure>) -> Result<T, Failure> {
+pub fn after<T>(
+    dir: &Path,
+    kind: Kind,
+    quiet: bool,
+    result: Result<T, Failure>,
+) -> Result<T, Failure> {
     let usage_error = matches!(&result, Err(f) if f.code == 2);
-    if !usage_error
-        && dir.is_dir()
-        && let Err(e) = write(dir, kind, &Ending::of(&result))
-    {
-        fuzzy_irl::say!("warning: no {REPORT_FILE}: {:#}", e.error);
+    if !usage_error && dir.is_dir() {
+        match write(dir, kind, &Ending::of(&result)) {
+            Ok(path) if !quiet => println!("wrote {}", path.display()),
+            Ok(_) => {}
+            Err(e) => fuzzy_irl::say!("warning: no {REPORT_FILE}: {:#}", e.error),
+        }
     }
     result
 }
