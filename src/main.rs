@@ -26,6 +26,8 @@ fn main() -> ExitCode {
     }
     let handler = ctrlc::set_handler(|| {
         if !fuzzy_irl::interrupt::request() {
+            // Nothing to clean up: the run's report.html says it stopped.
+            cli::report_on_signal();
             std::process::exit(i32::from(INTERRUPTED));
         }
         fuzzy_irl::say!("stopping: the workers are told to stop and this run's files removed");

@@ -245,3 +245,45 @@ fn report_of_a_folder_that_is_none_of_these_is_a_usage_error() {
     assert!(err.contains("expected a folder written by reproduce, study or refine"), "{err}");
     assert!(!dir.path().join("report.html").exists());
 }
+
+/// A study stopped by SIGTERM after its first point (in this process, so
+/// it ends at once, exit 130) leaves a report.html that says it was
+/// stopped and shows the point it had.
+#[test]
+fn a_study_stopped_by_a_signal_leaves_a_report_that_says_so() {
+    use std::time::Duration;
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("st");
+    // The paper's grid: δ = 0.06 finishes in about a second, δ = 0.9 takes
+    // several, so the stop lands while the second point is under way.
+    let child = std::process::Command::new(common::BIN)
+        .args(["study", "--quiet", "--deltas", "0.06,0.9", "--seeds", "1", "--runs", "1", "--out"])
+        .arg(&out)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut guard = common::Guard(Some(child));
+    // study.json is written at the start, then again after each point.
+    let began = std::time::Instant::now();
+    while std::fs::read(out.join("study.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+        .and_then(|v| v["points"].as_array().map(Vec::len))
+        .unwrap_or(0)
+        == 0
+    {
+        assert!(began.elapsed() < Duration::from_secs(120), "no point finished");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let pid = guard.0.as_ref().unwrap().id();
+    common::signal("-TERM", pid);
+    let mut child = guard.0.take().unwrap();
+    let status = common::exit_within(&mut child, Duration::from_secs(30), "the study did not stop");
+    assert_eq!(status.code(), Some(130));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("did not finish (stopped by a signal)"), "{html}");
+    let study = json(&out.join("study.json"));
+    let points = study["points"].as_array().unwrap().len();
+    assert_eq!(points, 1, "the stop came after the second point: {study}");
+    assert_eq!(keyed_cells(&html).len(), 7 * points);
+}

@@ -157,6 +157,12 @@ impl Cli {
     }
 }
 
+/// Writes the report.html of every command under way (a stop signal is
+/// about to end the process).
+pub fn report_on_signal() {
+    report::on_signal();
+}
+
 /// An error with the exit code it maps to: 2 for usage and configuration
 /// errors, 1 for everything else.
 #[derive(Debug)]

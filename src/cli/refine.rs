@@ -275,7 +275,7 @@ struct PassDone {
 pub fn run(args: RefineArgs) -> Result<(), Failure> {
     let dir = args.resume.clone().unwrap_or_else(|| args.out.clone());
     let quiet = args.quiet;
-    super::report::after(&dir, super::report::Kind::Refine, quiet, run_inner(args))
+    super::report::after(&dir, super::report::Kind::Refine, quiet, || run_inner(args))
 }
 
 /// Runs `fuzzy-irl refine`: its passes, one after the other.

@@ -47,7 +47,7 @@ const REFERENCE_CM: f64 = 51.0;
 pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
     let dir = args.out.clone();
     let quiet = args.quiet;
-    super::report::after(&dir, super::report::Kind::Reproduce, quiet, run_inner(args))
+    super::report::after(&dir, super::report::Kind::Reproduce, quiet, || run_inner(args))
 }
 
 fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {

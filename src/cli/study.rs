@@ -137,7 +137,7 @@ struct StudyContext<'a> {
 pub fn run(args: StudyArgs) -> Result<(), Failure> {
     let dir = args.out.clone();
     let quiet = args.quiet;
-    super::report::after(&dir, super::report::Kind::Study, quiet, run_inner(args))
+    super::report::after(&dir, super::report::Kind::Study, quiet, || run_inner(args))
 }
 
 /// Runs `fuzzy-irl study`.

@@ -126,15 +126,43 @@ pub fn write(dir: &Path, kind: Kind, ending: &Ending) -> Result<PathBuf, Failure
     Ok(path)
 }
 
-/// Writes the report after a command that returned `result`, saying on
-/// stderr (never failing the command) when it cannot; returns `result`.
-/// A usage error (exit 2) writes nothing, as it promises.
+/// The reports a stop signal writes before the process ends at once (a
+/// run in this process holds nothing to clean up, so the signal handler
+/// ends it without unwinding): one per command under way, innermost last.
+static ON_SIGNAL: std::sync::Mutex<Vec<(PathBuf, Kind)>> = std::sync::Mutex::new(Vec::new());
+
+/// Writes the report of every command under way, saying it was stopped;
+/// called by the signal handler just before the process ends. Never
+/// blocks: if the list is being changed at that instant, nothing is
+/// written (`fuzzy-irl report DIR` writes it later).
+pub fn on_signal() {
+    let Ok(under_way) = ON_SIGNAL.try_lock() else {
+        return;
+    };
+    for (dir, kind) in under_way.iter().rev() {
+        if dir.is_dir() {
+            let _ = write(dir, *kind, &Ending::Failed("stopped by a signal".into()));
+        }
+    }
+}
+
+/// Runs `command`, then writes its report (also when it failed, or is
+/// stopped by a signal while it runs: [`on_signal`]), saying on stderr
+/// (never failing the command) when it cannot; returns the command's
+/// result. A usage error (exit 2) writes nothing, as it promises.
 pub fn after<T>(
     dir: &Path,
     kind: Kind,
     quiet: bool,
-    result: Result<T, Failure>,
+    command: impl FnOnce() -> Result<T, Failure>,
 ) -> Result<T, Failure> {
+    if let Ok(mut v) = ON_SIGNAL.lock() {
+        v.push((dir.to_path_buf(), kind));
+    }
+    let result = command();
+    if let Ok(mut v) = ON_SIGNAL.lock() {
+        v.pop();
+    }
     let usage_error = matches!(&result, Err(f) if f.code == 2);
     if !usage_error && dir.is_dir() {
         match write(dir, kind, &Ending::of(&result)) {
