@@ -5,7 +5,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Command;
 
 use common::BIN;
@@ -99,6 +99,7 @@ fn every_configuration_key_is_documented() {
     }
 }
 
+#[cfg(feature = "zenoh")]
 /// The shell words of the README's `sh` code blocks that run fuzzy-irl,
 /// one command per entry (continuation lines joined, comments dropped).
 fn readme_commands() -> Vec<Vec<String>> {
@@ -133,6 +134,7 @@ fn readme_commands() -> Vec<Vec<String>> {
     out
 }
 
+#[cfg(feature = "zenoh")]
 /// What each README command gets added so that it runs in seconds (the
 /// same command, a smaller budget), or `None` for one that cannot run here
 /// alone (it waits for workers on other hosts: checked by `--help`-free
@@ -152,6 +154,7 @@ fn short(args: &[String]) -> Option<Vec<&'static str>> {
 /// a fresh folder (the pipeline's outputs feed the next command), with a
 /// short budget; the coordinator and worker lines, which wait for each
 /// other across hosts, are checked to be accepted by the parser.
+#[cfg(feature = "zenoh")]
 #[test]
 fn every_readme_command_runs() {
     let commands = readme_commands();
@@ -187,7 +190,7 @@ fn every_readme_command_runs() {
     }
     assert!(dir.path().join("out/reproduce/report.html").is_file());
     assert!(dir.path().join("controller.fll").is_file());
-    assert!(Path::new(&dir.path().join("out/sim/metrics.json")).is_file());
+    assert!(dir.path().join("out/sim/metrics.json").is_file());
 }
 
 /// The example rule base of the guide drives (a), (b), (c) and exports.
