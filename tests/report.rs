@@ -197,7 +197,7 @@ fn study_and_refine_reports_show_their_files_numbers() {
             .as_array()
             .unwrap()
             .iter()
-            .find(|q| q["delta"].to_string() == p[1] && q["seed"].to_string() == p[2])
+            .find(|q| q["delta"].as_f64() == p[1].parse().ok() && q["seed"].as_f64() == p[2].parse().ok())
             .unwrap_or_else(|| panic!("{key}: no such point"));
         same_number(key, text, point[p[3]].as_f64().unwrap());
     }

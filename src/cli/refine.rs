@@ -207,13 +207,19 @@ impl Job {
             .clone()
             .ok_or_else(|| usage_msg("--rules: expected a rules.json".into()))?;
         let input = RulesFile::load(&path).map_err(usage)?;
-        let mut s = RefineSettings::default();
-        s.islands = args.islands;
-        s.search.max_rules = args.max_rules;
-        s.generations = args.generations;
-        s.search.population = args.population;
-        s.runs_per_map = args.runs;
-        s.search.output_shift_steps = args.tune_outputs;
+        let d = RefineSettings::default();
+        let s = RefineSettings {
+            islands: args.islands,
+            generations: args.generations,
+            runs_per_map: args.runs,
+            search: fuzzy_irl::refine::search::SearchParams {
+                max_rules: args.max_rules,
+                population: args.population,
+                output_shift_steps: args.tune_outputs,
+                ..d.search
+            },
+            ..d
+        };
         let passes = args.passes;
         if passes == 0 {
             return Err(usage_msg("--passes: expected at least 1, got 0".into()));

@@ -170,6 +170,9 @@ pub(super) fn plot(title: &str, x_label: &str, y_label: &str, series: &[Series])
     svg
 }
 
+/// A map's walls: each a polyline in metres, and whether it is closed.
+pub(super) type Walls = Vec<(Vec<(f64, f64)>, bool)>;
+
 /// One run's path on a map, for [`map`].
 #[derive(Debug, Clone)]
 pub(super) struct RunPath {
@@ -186,7 +189,7 @@ pub(super) struct RunPath {
 /// ended without completing; the start in green. `w` pixels wide.
 pub(super) fn map(
     title: &str,
-    walls: &[(Vec<(f64, f64)>, bool)],
+    walls: &Walls,
     runs: &[RunPath],
     w: f64,
 ) -> String {

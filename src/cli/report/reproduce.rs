@@ -7,7 +7,7 @@ use std::path::Path;
 
 use serde_json::Value;
 
-use super::plot::{RunPath, map};
+use super::plot::{RunPath, Walls, map};
 use super::{Cell, Page, esc, mean, num, table};
 
 /// The paper's Table 2: RD cm, velocity cm/s, velocity change cm/s, time s.
@@ -98,7 +98,7 @@ impl Sim {
     }
 
     /// The runs' paths in `env`, and the walls.
-    fn paths(&self, env: &str) -> Option<(Vec<(Vec<(f64, f64)>, bool)>, Vec<RunPath>)> {
+    fn paths(&self, env: &str) -> Option<(Walls, Vec<RunPath>)> {
         let e = self
             .paths
             .as_ref()?
