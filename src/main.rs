@@ -10,7 +10,6 @@ mod cli;
 
 use std::process::ExitCode;
 
-
 /// Exit code after a stop signal (128 + SIGINT, as shells report it).
 const INTERRUPTED: u8 = 130;
 

@@ -310,16 +310,23 @@ fn an_output_folder_that_is_a_file_is_a_usage_error() {
     let cases: [&[&str]; 6] = [
         &["learn", "--config", cfg, "--out", f],
         &["simulate", "--baseline", "--runs", "1", "--out", f],
-        &["study", "--config", cfg, "--deltas", "0.5", "--seeds", "1", "--out", f],
+        &[
+            "study", "--config", cfg, "--deltas", "0.5", "--seeds", "1", "--out", f,
+        ],
         &["reproduce", "--out", f],
-        &["maps", "generate", "--count", "1", "--seed", "1", "--out", f],
+        &[
+            "maps", "generate", "--count", "1", "--seed", "1", "--out", f,
+        ],
         &["learn", "--resume", f],
     ];
     for args in cases {
         let o = run(args);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(f) && err.contains("is a file"), "{args:?}: {err}");
+        assert!(
+            err.contains(f) && err.contains("is a file"),
+            "{args:?}: {err}"
+        );
         assert_eq!(read(&file), b"mine", "{args:?}");
     }
 }
@@ -339,25 +346,137 @@ fn bad_transport_flags_are_refused_before_anything_is_written() {
     let rules = rules.to_str().unwrap();
     let cfg = small();
     let cfg = cfg.to_str().unwrap();
-    let learn_z = ["learn", "--config", cfg, "--workers", "1", "--transport", "zenoh"];
-    let coord_z = ["coordinator", "--config", cfg, "--run-id", "t", "--workers", "1", "--transport", "zenoh"];
+    let learn_z = [
+        "learn",
+        "--config",
+        cfg,
+        "--workers",
+        "1",
+        "--transport",
+        "zenoh",
+    ];
+    let coord_z = [
+        "coordinator",
+        "--config",
+        cfg,
+        "--run-id",
+        "t",
+        "--workers",
+        "1",
+        "--transport",
+        "zenoh",
+    ];
     // (flags, what the message must name)
     let cases: Vec<(Vec<&str>, &str)> = vec![
-        ([&learn_z[..], &["--listen", "tcp/nothost:abc"]].concat(), "expected a port number"),
-        ([&learn_z[..], &["--listen", "tcp/nothost.invalid:7447"]].concat(), "cannot resolve"),
-        ([&learn_z[..], &["--listen", "tls/127.0.0.1:7447"]].concat(), "TCP transport only"),
-        ([&learn_z[..], &["--zenoh-config", bad_config]].concat(), "line 3"),
-        ([&learn_z[..], &["--zenoh-config", "/missing/zenoh.json5"]].concat(), "--zenoh-config"),
-        (vec!["learn", "--config", cfg, "--workers", "1", "--listen", "tcp/127.0.0.1:0"], "only with --transport zenoh"),
-        (vec!["learn", "--config", cfg, "--workers", "1", "--worker-bin", "/missing/worker"], "--worker-bin"),
-        (vec!["learn", "--config", cfg, "--workers", "1", "--run-id", "a b/c"], "--run-id"),
-        ([&coord_z[..], &["--key-file", "/missing/dir/key"]].concat(), "no folder /missing/dir"),
+        (
+            [&learn_z[..], &["--listen", "tcp/nothost:abc"]].concat(),
+            "expected a port number",
+        ),
+        (
+            [&learn_z[..], &["--listen", "tcp/nothost.invalid:7447"]].concat(),
+            "cannot resolve",
+        ),
+        (
+            [&learn_z[..], &["--listen", "tls/127.0.0.1:7447"]].concat(),
+            "TCP transport only",
+        ),
+        (
+            [&learn_z[..], &["--zenoh-config", bad_config]].concat(),
+            "line 3",
+        ),
+        (
+            [&learn_z[..], &["--zenoh-config", "/missing/zenoh.json5"]].concat(),
+            "--zenoh-config",
+        ),
+        (
+            vec![
+                "learn",
+                "--config",
+                cfg,
+                "--workers",
+                "1",
+                "--listen",
+                "tcp/127.0.0.1:0",
+            ],
+            "only with --transport zenoh",
+        ),
+        (
+            vec![
+                "learn",
+                "--config",
+                cfg,
+                "--workers",
+                "1",
+                "--worker-bin",
+                "/missing/worker",
+            ],
+            "--worker-bin",
+        ),
+        (
+            vec![
+                "learn",
+                "--config",
+                cfg,
+                "--workers",
+                "1",
+                "--run-id",
+                "a b/c",
+            ],
+            "--run-id",
+        ),
+        (
+            [&coord_z[..], &["--key-file", "/missing/dir/key"]].concat(),
+            "no folder /missing/dir",
+        ),
         (coord_z.to_vec(), "--key-file"),
-        (vec!["coordinator", "--config", cfg, "--workers", "1"], "--run-id"),
-        (vec!["coordinator", "--config", cfg, "--run-id", "t"], "--workers"),
-        (vec!["coordinator", "--config", cfg, "--run-id", "t", "--workers", "0"], "--workers"),
-        (vec!["coordinator", "--config", cfg, "--run-id", "t", "--workers", "1", "--worker-bin", "/x"], "--worker-bin"),
-        (vec!["refine", "--rules", rules, "--workers", "1", "--transport", "zenoh", "--listen", "tcp/nothost:abc"], "expected a port number"),
+        (
+            vec!["coordinator", "--config", cfg, "--workers", "1"],
+            "--run-id",
+        ),
+        (
+            vec!["coordinator", "--config", cfg, "--run-id", "t"],
+            "--workers",
+        ),
+        (
+            vec![
+                "coordinator",
+                "--config",
+                cfg,
+                "--run-id",
+                "t",
+                "--workers",
+                "0",
+            ],
+            "--workers",
+        ),
+        (
+            vec![
+                "coordinator",
+                "--config",
+                cfg,
+                "--run-id",
+                "t",
+                "--workers",
+                "1",
+                "--worker-bin",
+                "/x",
+            ],
+            "--worker-bin",
+        ),
+        (
+            vec![
+                "refine",
+                "--rules",
+                rules,
+                "--workers",
+                "1",
+                "--transport",
+                "zenoh",
+                "--listen",
+                "tcp/nothost:abc",
+            ],
+            "expected a port number",
+        ),
     ];
     for (i, (args, names)) in cases.iter().enumerate() {
         let out = dir.path().join(format!("out-{i}"));
@@ -381,8 +500,20 @@ fn export_and_eval_take_out_and_the_older_output() {
     let rules = rules.to_str().unwrap();
     let (a, b) = (dir.path().join("a.fll"), dir.path().join("b.fll"));
     for (flag, p) in [("--out", &a), ("--output", &b)] {
-        let o = run(&["export", "--rules", rules, "--format", "fll", flag, p.to_str().unwrap()]);
-        assert!(o.status.success(), "{flag}: {}", String::from_utf8_lossy(&o.stderr));
+        let o = run(&[
+            "export",
+            "--rules",
+            rules,
+            "--format",
+            "fll",
+            flag,
+            p.to_str().unwrap(),
+        ]);
+        assert!(
+            o.status.success(),
+            "{flag}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
     }
     assert_eq!(read(&a), read(&b));
     let help = String::from_utf8_lossy(&run(&["export", "--help"]).stdout).to_string();

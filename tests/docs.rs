@@ -25,7 +25,9 @@ fn the_readme_is_short_and_undated() {
     assert!(lines <= 250, "README.md has {lines} lines (at most 250)");
     for (i, line) in readme.lines().enumerate() {
         assert!(
-            !line.contains("2026-") && !line.contains("this session") && !line.contains("old criterion"),
+            !line.contains("2026-")
+                && !line.contains("this session")
+                && !line.contains("old criterion"),
             "README.md:{}: a dated or trial line: {line}",
             i + 1
         );
@@ -59,7 +61,11 @@ fn every_relative_link_resolves() {
             }
             let file = target.split('#').next().unwrap_or(target);
             let resolved = page.parent().unwrap().join(file);
-            assert!(resolved.exists(), "{}: a link to {target}, which does not exist", page.display());
+            assert!(
+                resolved.exists(),
+                "{}: a link to {target}, which does not exist",
+                page.display()
+            );
             checked += 1;
         }
     }
@@ -143,7 +149,17 @@ fn short(args: &[String]) -> Option<Vec<&'static str>> {
     match args[0].as_str() {
         "reproduce" => Some(vec!["--runs", "1", "--refine-generations", "0", "--quiet"]),
         "learn" => Some(vec!["--max-rules", "20", "--quiet"]),
-        "refine" => Some(vec!["--generations", "0", "--population", "4", "--runs", "1", "--passes", "1", "--quiet"]),
+        "refine" => Some(vec![
+            "--generations",
+            "0",
+            "--population",
+            "4",
+            "--runs",
+            "1",
+            "--passes",
+            "1",
+            "--quiet",
+        ]),
         "simulate" => Some(vec!["--runs", "1", "--quiet"]),
         "coordinator" | "worker" => None,
         _ => Some(vec![]),
@@ -159,8 +175,19 @@ fn short(args: &[String]) -> Option<Vec<&'static str>> {
 fn every_readme_command_runs() {
     let commands = readme_commands();
     let names: Vec<&str> = commands.iter().map(|c| c[0].as_str()).collect();
-    for want in ["reproduce", "learn", "refine", "simulate", "export", "coordinator", "worker"] {
-        assert!(names.contains(&want), "the README shows no `{want}`: {names:?}");
+    for want in [
+        "reproduce",
+        "learn",
+        "refine",
+        "simulate",
+        "export",
+        "coordinator",
+        "worker",
+    ] {
+        assert!(
+            names.contains(&want),
+            "the README shows no `{want}`: {names:?}"
+        );
     }
     let dir = tempfile::tempdir().unwrap();
     for args in &commands {
@@ -180,11 +207,19 @@ fn every_readme_command_runs() {
                 // A wrong flag is a usage error (2) at once; a right one
                 // would start waiting, so it is given an impossible
                 // --connect-timeout-s / --join-timeout-s of 0 to stop there.
-                let zero = if args[0] == "worker" { "--join-timeout-s" } else { "--connect-timeout-s" };
+                let zero = if args[0] == "worker" {
+                    "--join-timeout-s"
+                } else {
+                    "--connect-timeout-s"
+                };
                 let o = c.args([zero, "0"]).output().unwrap();
                 let err = String::from_utf8_lossy(&o.stderr);
                 assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-                assert!(err.contains(zero), "README: fuzzy-irl {}: not its flags: {err}", args.join(" "));
+                assert!(
+                    err.contains(zero),
+                    "README: fuzzy-irl {}: not its flags: {err}",
+                    args.join(" ")
+                );
             }
         }
     }
@@ -207,8 +242,13 @@ fn the_example_rule_base_drives_and_exports() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(m["rule_count"], 85, "{m}");
-    let o = Command::new(BIN).args(["export", "--format", "text", "--rules"]).arg(&rules).output().unwrap();
+    let o = Command::new(BIN)
+        .args(["export", "--format", "text", "--rules"])
+        .arg(&rules)
+        .output()
+        .unwrap();
     assert!(o.status.success() && !o.stdout.is_empty());
 }

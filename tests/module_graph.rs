@@ -252,7 +252,10 @@ fn cycles(g: &Graphs) -> Vec<String> {
 fn binary_sources() -> BTreeMap<Module, String> {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
     let mut out = BTreeMap::new();
-    out.insert(Vec::new(), std::fs::read_to_string(src.join("main.rs")).unwrap());
+    out.insert(
+        Vec::new(),
+        std::fs::read_to_string(src.join("main.rs")).unwrap(),
+    );
     for e in std::fs::read_dir(src.join("cli")).unwrap() {
         let p = e.unwrap().path();
         if p.extension().is_some_and(|x| x == "rs") {
@@ -364,13 +367,23 @@ fn the_binary_has_no_import_cycles() {
 #[test]
 fn no_source_file_is_over_700_lines() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut dirs: Vec<std::path::PathBuf> = ["src", "tests", "benches", "workers", "fuzz/src", "fuzz/fuzz_targets", "examples"]
-        .iter()
-        .map(|d| root.join(d))
-        .collect();
+    let mut dirs: Vec<std::path::PathBuf> = [
+        "src",
+        "tests",
+        "benches",
+        "workers",
+        "fuzz/src",
+        "fuzz/fuzz_targets",
+        "examples",
+    ]
+    .iter()
+    .map(|d| root.join(d))
+    .collect();
     let mut seen = 0;
     while let Some(d) = dirs.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else { continue };
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
         for e in entries {
             let p = e.unwrap().path();
             if p.is_dir() {
@@ -379,7 +392,11 @@ fn no_source_file_is_over_700_lines() {
                 }
             } else if p.extension().is_some_and(|x| x == "rs") {
                 let lines = std::fs::read_to_string(&p).unwrap().lines().count();
-                assert!(lines <= 700, "{} has {lines} lines (at most 700)", p.display());
+                assert!(
+                    lines <= 700,
+                    "{} has {lines} lines (at most 700)",
+                    p.display()
+                );
                 seen += 1;
             }
         }

@@ -23,7 +23,9 @@ fn keyed_cells(html: &str) -> Vec<(String, String)> {
         let Some(q) = rest.find('"') else { break };
         let key = rest[..q].to_string();
         let Some(gt) = rest.find('>') else { break };
-        let Some(lt) = rest[gt..].find('<') else { break };
+        let Some(lt) = rest[gt..].find('<') else {
+            break;
+        };
         out.push((key, rest[gt + 1..gt + lt].to_string()));
         rest = &rest[gt + lt..];
     }
@@ -51,7 +53,11 @@ fn metrics_value(dir: &Path, key: &str) -> f64 {
 /// `text` is `want` printed with `text`'s own decimals.
 fn same_number(key: &str, text: &str, want: f64) {
     let decimals = text.split_once('.').map_or(0, |(_, d)| d.len());
-    assert_eq!(text, format!("{want:.decimals$}"), "{key}: the page says {text}, the file {want}");
+    assert_eq!(
+        text,
+        format!("{want:.decimals$}"),
+        "{key}: the page says {text}, the file {want}"
+    );
 }
 
 /// A small `reproduce` folder: the IRL controller and the baseline on
@@ -59,11 +65,46 @@ fn same_number(key: &str, text: &str, want: f64) {
 fn small_reproduce(dir: &Path) {
     let d = |s: &str| dir.join(s).to_str().unwrap().to_string();
     let cfg = small();
-    ok(&["learn", "--quiet", "--config", cfg.to_str().unwrap(), "--out", &d("learn")]);
+    ok(&[
+        "learn",
+        "--quiet",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        &d("learn"),
+    ]);
     let rules = d("learn/rules.json");
-    ok(&["simulate", "--quiet", "--rules", &rules, "--runs", "2", "--out", &d("simulate")]);
-    ok(&["simulate", "--quiet", "--baseline", "--runs", "2", "--out", &d("baseline")]);
-    ok(&["simulate", "--quiet", "--rules", &rules, "--runs", "1", "--suite", "evaluation", "--out", &d("evaluation")]);
+    ok(&[
+        "simulate",
+        "--quiet",
+        "--rules",
+        &rules,
+        "--runs",
+        "2",
+        "--out",
+        &d("simulate"),
+    ]);
+    ok(&[
+        "simulate",
+        "--quiet",
+        "--baseline",
+        "--runs",
+        "2",
+        "--out",
+        &d("baseline"),
+    ]);
+    ok(&[
+        "simulate",
+        "--quiet",
+        "--rules",
+        &rules,
+        "--runs",
+        "1",
+        "--suite",
+        "evaluation",
+        "--out",
+        &d("evaluation"),
+    ]);
 }
 
 /// Headless Chromium, if there is one (required where
@@ -111,8 +152,15 @@ fn browse(chrome: &Path, page: &Path, profile: &Path, shot: Option<&Path>) -> (S
         Some(p) => c.arg(format!("--screenshot={}", p.display())),
         None => c.arg("--dump-dom"),
     };
-    let o = c.arg(format!("file://{}", page.display())).output().unwrap();
-    assert!(o.status.success(), "chromium: {}", String::from_utf8_lossy(&o.stderr));
+    let o = c
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "chromium: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     (
         String::from_utf8_lossy(&o.stdout).into_owned(),
         String::from_utf8_lossy(&o.stderr).into_owned(),
@@ -127,14 +175,19 @@ fn console_lines(log: &str) -> Vec<&str> {
 /// Distinct colours, and the share of pixels that are not the page's
 /// white, of a PNG screenshot.
 fn picture(png_file: &Path) -> (usize, f64) {
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(png_file).unwrap()));
+    let decoder = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(png_file).unwrap(),
+    ));
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size().unwrap()];
     let info = reader.next_frame(&mut buf).unwrap();
     let channels = info.color_type.samples();
     let px: Vec<&[u8]> = buf[..info.buffer_size()].chunks(channels).collect();
     let colours: std::collections::HashSet<&[u8]> = px.iter().copied().collect();
-    let inked = px.iter().filter(|p| p.iter().take(3).any(|&c| c < 200)).count();
+    let inked = px
+        .iter()
+        .filter(|p| p.iter().take(3).any(|&c| c < 200))
+        .count();
     (colours.len(), inked as f64 / px.len() as f64)
 }
 
@@ -147,35 +200,69 @@ fn a_reproduce_report_shows_the_files_numbers_and_renders_in_chromium() {
     let page = rp.join("report.html");
     let html = std::fs::read_to_string(&page).unwrap();
     // What is missing is said, not left blank.
-    assert!(html.contains("refine/refine.json is missing"), "no note of the missing refinement");
-    assert!(!html.contains("http://") && !html.contains("https://"), "the page reaches out");
+    assert!(
+        html.contains("refine/refine.json is missing"),
+        "no note of the missing refinement"
+    );
+    assert!(
+        !html.contains("http://") && !html.contains("https://"),
+        "the page reaches out"
+    );
     let cells = keyed_cells(&html);
     // 3 environments × 2 controllers × 6 figures, and 12 maps × 5.
-    assert!(cells.len() >= 3 * 2 * 6 + 12 * 5, "only {} numbers on the page", cells.len());
+    assert!(
+        cells.len() >= 3 * 2 * 6 + 12 * 5,
+        "only {} numbers on the page",
+        cells.len()
+    );
     for (key, text) in &cells {
         same_number(key, text, metrics_value(&rp, key));
     }
     // Every map has its trajectory cell, with the runs drawn.
-    assert!(html.matches("class=\"run0\"").count() >= 3 * 2 + 12, "trajectories missing");
+    assert!(
+        html.matches("class=\"run0\"").count() >= 3 * 2 + 12,
+        "trajectories missing"
+    );
 
     let Some(chrome) = chromium() else { return };
     let profile = dir.path().join("profile");
     // The console check sees a console message when there is one.
     let noisy = dir.path().join("noisy.html");
-    std::fs::write(&noisy, "<html><body><script>console.error('boom')</script></body></html>").unwrap();
+    std::fs::write(
+        &noisy,
+        "<html><body><script>console.error('boom')</script></body></html>",
+    )
+    .unwrap();
     let (_, log) = browse(&chrome, &noisy, &profile, None);
-    assert!(!console_lines(&log).is_empty(), "the console check is blind: {log}");
+    assert!(
+        !console_lines(&log).is_empty(),
+        "the console check is blind: {log}"
+    );
     // The page: no console message, the same numbers in the DOM, and a
     // screenshot that is not blank.
     let (dom, log) = browse(&chrome, &page, &profile, None);
-    assert!(console_lines(&log).is_empty(), "console: {:?}", console_lines(&log));
+    assert!(
+        console_lines(&log).is_empty(),
+        "console: {:?}",
+        console_lines(&log)
+    );
     let dom_cells = keyed_cells(&dom);
-    assert_eq!(dom_cells, cells, "the browser's DOM has other numbers than the file");
+    assert_eq!(
+        dom_cells, cells,
+        "the browser's DOM has other numbers than the file"
+    );
     let shot = dir.path().join("shot.png");
     let (_, log) = browse(&chrome, &page, &profile, Some(&shot));
-    assert!(console_lines(&log).is_empty(), "console: {:?}", console_lines(&log));
+    assert!(
+        console_lines(&log).is_empty(),
+        "console: {:?}",
+        console_lines(&log)
+    );
     let (colours, inked) = picture(&shot);
-    assert!(colours > 20 && inked > 0.02, "a blank screenshot: {colours} colours, {inked:.3} inked");
+    assert!(
+        colours > 20 && inked > 0.02,
+        "a blank screenshot: {colours} colours, {inked:.3} inked"
+    );
 }
 
 #[test]
@@ -184,8 +271,18 @@ fn study_and_refine_reports_show_their_files_numbers() {
     let cfg = small();
     let st = dir.path().join("st");
     ok(&[
-        "study", "--quiet", "--config", cfg.to_str().unwrap(), "--deltas", "0.3,0.9", "--seeds", "2",
-        "--runs", "1", "--out", st.to_str().unwrap(),
+        "study",
+        "--quiet",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--deltas",
+        "0.3,0.9",
+        "--seeds",
+        "2",
+        "--runs",
+        "1",
+        "--out",
+        st.to_str().unwrap(),
     ]);
     let html = std::fs::read_to_string(st.join("report.html")).unwrap();
     let study = json(&st.join("study.json"));
@@ -197,19 +294,37 @@ fn study_and_refine_reports_show_their_files_numbers() {
             .as_array()
             .unwrap()
             .iter()
-            .find(|q| q["delta"].as_f64() == p[1].parse().ok() && q["seed"].as_f64() == p[2].parse().ok())
+            .find(|q| {
+                q["delta"].as_f64() == p[1].parse().ok() && q["seed"].as_f64() == p[2].parse().ok()
+            })
             .unwrap_or_else(|| panic!("{key}: no such point"));
         same_number(key, text, point[p[3]].as_f64().unwrap());
     }
-    assert_eq!(html.matches("<svg class=\"plot\"").count(), 4, "Fig. 3 has four panels");
+    assert_eq!(
+        html.matches("<svg class=\"plot\"").count(),
+        4,
+        "Fig. 3 has four panels"
+    );
 
     // A refinement, and one stopped after its first generation (no
     // refine.json yet): that page says what is missing.
     let rules = st.join("points/delta-0.3-seed-1/rules.json");
     let rf = dir.path().join("rf");
     let base = [
-        "refine", "--quiet", "--rules", rules.to_str().unwrap(), "--generations", "2", "--population", "4",
-        "--runs", "1", "--max-rules", "20", "--passes", "1",
+        "refine",
+        "--quiet",
+        "--rules",
+        rules.to_str().unwrap(),
+        "--generations",
+        "2",
+        "--population",
+        "4",
+        "--runs",
+        "1",
+        "--max-rules",
+        "20",
+        "--passes",
+        "1",
     ];
     ok(&[&base[..], &["--out", rf.to_str().unwrap()]].concat());
     let html = std::fs::read_to_string(rf.join("report.html")).unwrap();
@@ -221,17 +336,27 @@ fn study_and_refine_reports_show_their_files_numbers() {
         let want = match p[1] {
             "input" | "chosen" => report[p[1]][p[2]].as_f64(),
             "pass" => None,
-            "rule" => json(&rf.join("rules.json"))["rules"][p[2].parse::<usize>().unwrap()][p[3]].as_f64(),
+            "rule" => {
+                json(&rf.join("rules.json"))["rules"][p[2].parse::<usize>().unwrap()][p[3]].as_f64()
+            }
             _ if p[1].starts_with("pass ") => {
                 let k: usize = p[1][5..].parse().unwrap();
                 report["passes"][k - 1]["chosen"][p[2]].as_f64()
             }
             other => panic!("{key}: unknown key {other}"),
         };
-        same_number(key, text, want.unwrap_or_else(|| panic!("{key}: not in refine.json")));
+        same_number(
+            key,
+            text,
+            want.unwrap_or_else(|| panic!("{key}: not in refine.json")),
+        );
     }
     let stopped = dir.path().join("stopped");
-    ok(&[&base[..], &["--out", stopped.to_str().unwrap(), "--stop-after", "1"]].concat());
+    ok(&[
+        &base[..],
+        &["--out", stopped.to_str().unwrap(), "--stop-after", "1"],
+    ]
+    .concat());
     let html = std::fs::read_to_string(stopped.join("report.html")).unwrap();
     assert!(html.contains("refine.json is missing"), "{html}");
 }
@@ -242,7 +367,10 @@ fn report_of_a_folder_that_is_none_of_these_is_a_usage_error() {
     let o = run(&["report", dir.path().to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("expected a folder written by reproduce, study or refine"), "{err}");
+    assert!(
+        err.contains("expected a folder written by reproduce, study or refine"),
+        "{err}"
+    );
     assert!(!dir.path().join("report.html").exists());
 }
 
@@ -257,7 +385,9 @@ fn a_study_stopped_by_a_signal_leaves_a_report_that_says_so() {
     // The paper's grid: δ = 0.06 finishes in about a second, δ = 0.9 takes
     // several, so the stop lands while the second point is under way.
     let child = std::process::Command::new(common::BIN)
-        .args(["study", "--quiet", "--deltas", "0.06,0.9", "--seeds", "1", "--runs", "1", "--out"])
+        .args([
+            "study", "--quiet", "--deltas", "0.06,0.9", "--seeds", "1", "--runs", "1", "--out",
+        ])
         .arg(&out)
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -272,16 +402,26 @@ fn a_study_stopped_by_a_signal_leaves_a_report_that_says_so() {
         .unwrap_or(0)
         == 0
     {
-        assert!(began.elapsed() < Duration::from_secs(120), "no point finished");
+        assert!(
+            began.elapsed() < Duration::from_secs(120),
+            "no point finished"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     let pid = guard.0.as_ref().unwrap().id();
     common::signal("-TERM", pid);
     let mut child = guard.0.take().unwrap();
-    let status = common::exit_within(&mut child, Duration::from_secs(30), "the study did not stop");
+    let status = common::exit_within(
+        &mut child,
+        Duration::from_secs(30),
+        "the study did not stop",
+    );
     assert_eq!(status.code(), Some(130));
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    assert!(html.contains("did not finish (stopped by a signal)"), "{html}");
+    assert!(
+        html.contains("did not finish (stopped by a signal)"),
+        "{html}"
+    );
     let study = json(&out.join("study.json"));
     let points = study["points"].as_array().unwrap().len();
     assert_eq!(points, 1, "the stop came after the second point: {study}");

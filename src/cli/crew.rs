@@ -5,9 +5,9 @@
 //! The worker processes talk over iceoryx2 (cargo feature `iceoryx2`) or
 //! Zenoh (`zenoh`).
 
+use super::procs::WorkerFlags;
 #[cfg(feature = "iceoryx2")]
 use super::procs::{TransportKind, worker_threads};
-use super::procs::WorkerFlags;
 use super::{Failure, usage_msg};
 
 /// Without a worker transport there is nothing to share the tables with.
@@ -533,7 +533,6 @@ fn start_workers<L: fuzzy_irl::transport::remote::CoordinatorLink>(
     transport.set_worker_pids(started.pids());
     Ok(started)
 }
-
 
 #[cfg(all(test, feature = "iceoryx2"))]
 mod tests {

@@ -120,7 +120,11 @@ const MAX_CHECKPOINT_INTERVAL_S: f64 = 86_400.0;
 /// Runs `fuzzy-irl learn`.
 pub fn run(args: LearnArgs) -> Result<(), Failure> {
     super::check_out_dir(
-        if args.resume.is_some() { "--resume" } else { "--out" },
+        if args.resume.is_some() {
+            "--resume"
+        } else {
+            "--out"
+        },
         args.resume.as_ref().unwrap_or(&args.out),
     )?;
     let every = args.checkpoint_interval_s;
@@ -218,9 +222,7 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
             out: &out,
         };
         match (workers, launched) {
-            (Some(flags), Some(launched)) => {
-                with_workers(setup, flags, launched, tables)
-            }
+            (Some(flags), Some(launched)) => with_workers(setup, flags, launched, tables),
             _ => drive(setup, InProcess::new(&eval, &config)),
         }
     })

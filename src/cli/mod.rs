@@ -9,9 +9,9 @@ mod export;
 mod learn;
 mod maps;
 mod procs;
-mod refine;
 #[cfg(test)]
 mod reference;
+mod refine;
 mod report;
 mod reproduce;
 mod simulate;

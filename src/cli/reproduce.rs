@@ -47,7 +47,9 @@ const REFERENCE_CM: f64 = 51.0;
 pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
     let dir = args.out.clone();
     let quiet = args.quiet;
-    super::report::after(&dir, super::report::Kind::Reproduce, quiet, || run_inner(args))
+    super::report::after(&dir, super::report::Kind::Reproduce, quiet, || {
+        run_inner(args)
+    })
 }
 
 fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
@@ -73,8 +75,11 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
             "refining on the training suite (two passes, about four minutes on 2 cores)..."
         );
     }
-    let mut refine_args =
-        refine::default_args(learn_dir.join("rules.json"), refine_dir.clone(), args.threads);
+    let mut refine_args = refine::default_args(
+        learn_dir.join("rules.json"),
+        refine_dir.clone(),
+        args.threads,
+    );
     refine_args.generations = args.refine_generations;
     refine::run(refine_args)?;
     let sim = |rules: &PathBuf, baseline: bool, suite: Option<&str>, out: &str| SimulateArgs {
@@ -95,11 +100,19 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     show!("");
     show!(
         "Table 2 beside the paper (δ = 0.06, 100 rules): IRL here ({} rules), refined on the training suite ({} rules), proportional baseline; {} runs each",
-        irl.rule_count, refined.rule_count, args.runs
+        irl.rule_count,
+        refined.rule_count,
+        args.runs
     );
     show!(
         "{:<4} {:<9} {:>7} {:>15} {:>22} {:>8} {:>10}",
-        "env", "", "RD cm", "velocity cm/s", "velocity change cm/s", "time s", "completed"
+        "env",
+        "",
+        "RD cm",
+        "velocity cm/s",
+        "velocity change cm/s",
+        "time s",
+        "completed"
     );
     for (name, paper) in PAPER_TABLE2 {
         show!(

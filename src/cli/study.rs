@@ -375,7 +375,11 @@ fn point_with_workers(
         &k.seed.to_string(),
     ])
     .args(["--workers", &args.workers.to_string()])
-    .args(bin.map(|b| [std::ffi::OsStr::new("--worker-bin"), b.as_os_str()]).into_iter().flatten())
+    .args(
+        bin.map(|b| [std::ffi::OsStr::new("--worker-bin"), b.as_os_str()])
+            .into_iter()
+            .flatten(),
+    )
     .args(["--evaluator", &sh.evaluator.to_string()])
     .arg("--out")
     .arg(&dir);

@@ -111,7 +111,6 @@ impl FromStr for EvaluatorKind {
     }
 }
 
-
 /// The error of the tables file at `path`, from why.
 fn tables_file_error(path: &std::path::Path) -> impl Fn(String) -> FitnessError + Copy + '_ {
     move |why| FitnessError::TablesFile {
@@ -144,7 +143,6 @@ pub struct Fitness {
     /// FF: uncovered examples in the box of a valid rule; 0 if invalid.
     pub ff: u32,
 }
-
 
 /// Per-example facts computed before learning.
 #[derive(Debug, Clone)]
@@ -290,7 +288,6 @@ enum Tables {
 }
 
 impl Evaluator {
-
     /// The problem the evaluator scores.
     pub fn problem(&self) -> &Arc<dyn Problem + Send + Sync> {
         &self.problem

@@ -237,7 +237,11 @@ impl Evaluator {
 
     /// Writes a tables file's bytes before its cells into `w`: the
     /// header, the score table, the padding.
-    pub(super) fn write_header(&self, w: &mut impl std::io::Write, digest: u64) -> std::io::Result<()> {
+    pub(super) fn write_header(
+        &self,
+        w: &mut impl std::io::Write,
+        digest: u64,
+    ) -> std::io::Result<()> {
         let (n_ex, n_act) = (self.examples.len(), self.actions.len());
         let (kind, cells_len, _) = self.tables.file_shape();
         let header = [

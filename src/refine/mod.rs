@@ -157,7 +157,6 @@ pub struct RefineState {
     pub evaluations: u64,
 }
 
-
 /// Everything a refinement is a function of, owned, so it can be sent
 /// to a worker process, which then builds the same [`Refiner`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

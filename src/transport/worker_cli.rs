@@ -8,11 +8,11 @@
 
 use std::time::Duration;
 
+#[cfg(feature = "zenoh")]
+use crate::transport::auth::{KEY_ENV, RunKey};
 use crate::transport::iceoryx::{WorkerExit, join_and_run_worker, run_worker};
 use crate::transport::messages::check_run_id;
 use crate::transport::supervise::SECRET_ENV;
-#[cfg(feature = "zenoh")]
-use crate::transport::auth::{KEY_ENV, RunKey};
 #[cfg(feature = "zenoh")]
 use crate::transport::zenoh::{ZenohEndpoint, check_config_file, check_endpoint};
 
@@ -197,10 +197,7 @@ pub fn run(args: WorkerCli) -> u8 {
         Err(e) => {
             crate::say!("fuzzy-irl-worker {who}: error: {e}");
             if args.transport == Transport::Zenoh
-                && matches!(
-                    e,
-                    crate::transport::remote::RemoteError::NotAdmitted { .. }
-                )
+                && matches!(e, crate::transport::remote::RemoteError::NotAdmitted { .. })
             {
                 crate::say!(
                     "fuzzy-irl-worker {who}: the coordinator's endpoint answered, but no coordinator of this run admitted the worker: is --run-id the coordinator's, and --key-file its key (a coordinator drops every message sealed under another key)?"
@@ -217,7 +214,9 @@ pub fn run(args: WorkerCli) -> u8 {
 fn zenoh_key(args: &WorkerCli) -> Result<Option<RunKey>, String> {
     if args.transport != Transport::Zenoh {
         if args.connect.is_some() || args.zenoh_config.is_some() || args.key_file.is_some() {
-            return Err("--connect, --zenoh-config and --key-file go with --transport zenoh".into());
+            return Err(
+                "--connect, --zenoh-config and --key-file go with --transport zenoh".into(),
+            );
         }
         return Ok(None);
     }
@@ -231,7 +230,8 @@ fn zenoh_key(args: &WorkerCli) -> Result<Option<RunKey>, String> {
         None => {}
     }
     if let Some(path) = &args.zenoh_config {
-        check_config_file(path).map_err(|why| format!("--zenoh-config {}: {why}", path.display()))?;
+        check_config_file(path)
+            .map_err(|why| format!("--zenoh-config {}: {why}", path.display()))?;
     }
     match (&args.key_file, std::env::var(KEY_ENV)) {
         (Some(path), _) => RunKey::load(path).map_err(|e| format!("--key-file: {e}")),

@@ -206,7 +206,11 @@ impl Page {
 
     /// Appends a section with a heading.
     pub(super) fn section(&mut self, heading: &str, html: &str) {
-        let _ = write!(self.body, "<section><h2>{}</h2>{html}</section>", esc(heading));
+        let _ = write!(
+            self.body,
+            "<section><h2>{}</h2>{html}</section>",
+            esc(heading)
+        );
     }
 
     /// The whole page.
@@ -296,11 +300,20 @@ impl Cell {
 pub(super) fn table(head: &[&str], rows: &[(bool, Vec<Cell>)]) -> String {
     let mut t = String::from("<table><thead><tr>");
     for (i, h) in head.iter().enumerate() {
-        let _ = write!(t, "<th{}>{}</th>", if i == 0 { " class=\"l\"" } else { "" }, esc(h));
+        let _ = write!(
+            t,
+            "<th{}>{}</th>",
+            if i == 0 { " class=\"l\"" } else { "" },
+            esc(h)
+        );
     }
     t.push_str("</tr></thead><tbody>");
     for (paper, cells) in rows {
-        t.push_str(if *paper { "<tr class=\"paper\">" } else { "<tr>" });
+        t.push_str(if *paper {
+            "<tr class=\"paper\">"
+        } else {
+            "<tr>"
+        });
         for c in cells {
             let key = c
                 .key
@@ -327,5 +340,7 @@ pub(super) fn num(v: &Value, field: &str) -> Option<f64> {
 
 /// `v[field].mean` (a `metrics.json` statistic).
 pub(super) fn mean(v: &Value, field: &str) -> Option<f64> {
-    v.get(field).and_then(|s| s.get("mean")).and_then(Value::as_f64)
+    v.get(field)
+        .and_then(|s| s.get("mean"))
+        .and_then(Value::as_f64)
 }

@@ -80,7 +80,14 @@ pub(super) fn plot(title: &str, x_label: &str, y_label: &str, series: &[Series])
         y1 += 1.0;
     }
     let pad = (y1 - y0) * 0.06;
-    let (y0, y1) = (if y0 >= 0.0 && y0 - pad < 0.0 { 0.0 } else { y0 - pad }, y1 + pad);
+    let (y0, y1) = (
+        if y0 >= 0.0 && y0 - pad < 0.0 {
+            0.0
+        } else {
+            y0 - pad
+        },
+        y1 + pad,
+    );
     if (x1 - x0).abs() < 1e-9 {
         x0 -= 0.5;
         x1 += 0.5;
@@ -187,12 +194,7 @@ pub(super) struct RunPath {
 /// A map's walls with the runs' paths: run 0 drawn dark, the others
 /// faint; a red cross where a run collided, an orange square where one
 /// ended without completing; the start in green. `w` pixels wide.
-pub(super) fn map(
-    title: &str,
-    walls: &Walls,
-    runs: &[RunPath],
-    w: f64,
-) -> String {
+pub(super) fn map(title: &str, walls: &Walls, runs: &[RunPath], w: f64) -> String {
     let all = walls
         .iter()
         .flat_map(|(p, _)| p.iter())
@@ -205,7 +207,10 @@ pub(super) fn map(
         y1 = y1.max(y);
     }
     if x0 > x1 {
-        return format!(r#"<svg class="map" width="{w}" height="40"><text x="4" y="20">{}: no walls</text></svg>"#, esc(title));
+        return format!(
+            r#"<svg class="map" width="{w}" height="40"><text x="4" y="20">{}: no walls</text></svg>"#,
+            esc(title)
+        );
     }
     let pad = 0.3;
     let (x0, x1, y0, y1) = (x0 - pad, x1 + pad, y0 - pad, y1 + pad);
@@ -236,7 +241,11 @@ pub(super) fn map(
     // Faint runs first, run 0 on top.
     for (k, r) in runs.iter().enumerate().rev() {
         let class = if k == 0 { "run0" } else { "run" };
-        let _ = write!(svg, r#"<polyline points="{}" class="{class}"/>"#, pts(&r.points_m, 2));
+        let _ = write!(
+            svg,
+            r#"<polyline points="{}" class="{class}"/>"#,
+            pts(&r.points_m, 2)
+        );
     }
     for (k, r) in runs.iter().enumerate() {
         let Some(&(x, y)) = r.points_m.last() else {

@@ -24,9 +24,17 @@ const OBJECTIVES: [(&str, &str, usize); 7] = [
 fn objective_cells(o: Option<&Value>, what: &str) -> Vec<Cell> {
     let mut cells = vec![Cell::text(what)];
     for (f, _, d) in OBJECTIVES {
-        cells.push(Cell::num(o.and_then(|o| num(o, f)), d, format!("refine/{what}/{f}")));
+        cells.push(Cell::num(
+            o.and_then(|o| num(o, f)),
+            d,
+            format!("refine/{what}/{f}"),
+        ));
     }
-    cells.push(Cell::num(o.and_then(|o| num(o, "cost")), 2, format!("refine/{what}/cost")));
+    cells.push(Cell::num(
+        o.and_then(|o| num(o, "cost")),
+        2,
+        format!("refine/{what}/cost"),
+    ));
     cells
 }
 
@@ -69,7 +77,13 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
     let best = |f: &'static str| move |g: &Value| g.get("best").and_then(|b| num(b, f));
     let mut plots = String::from("<div class=\"plots\">");
     for (title, axis, best_field, mean_field, colors) in [
-        ("laps of the suite's runs", "laps", "completed", "mean_completed", ("#08519c", "#9ecae1")),
+        (
+            "laps of the suite's runs",
+            "laps",
+            "completed",
+            "mean_completed",
+            ("#08519c", "#9ecae1"),
+        ),
         (
             "cost (among bases with the best laps and collisions)",
             "cost",
@@ -77,7 +91,13 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
             "mean_cost",
             ("#a50f15", "#fcae91"),
         ),
-        ("rules", "rules", "rules", "mean_rules", ("#006d2c", "#a1d99b")),
+        (
+            "rules",
+            "rules",
+            "rules",
+            "mean_rules",
+            ("#006d2c", "#a1d99b"),
+        ),
     ] {
         plots.push_str(&plot(
             title,
@@ -101,10 +121,16 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
     ];
     if let Some(passes) = r.get("passes").and_then(Value::as_array) {
         for (k, p) in passes.iter().enumerate() {
-            rows.push((false, objective_cells(p.get("chosen"), &format!("pass {}", k + 1))));
+            rows.push((
+                false,
+                objective_cells(p.get("chosen"), &format!("pass {}", k + 1)),
+            ));
         }
     }
-    page.section("The input and the result, on the suite", &table(&head, &rows));
+    page.section(
+        "The input and the result, on the suite",
+        &table(&head, &rows),
+    );
 
     // The kept rules, from rules.json.
     let Some(rules) = page.json(&dir.join("rules.json"), "kept rules") else {
@@ -144,10 +170,15 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
             let terms = rule.get("inputs").and_then(Value::as_array);
             for (name, lo, hi) in &inputs {
                 let t = terms.and_then(|ts| {
-                    ts.iter().find(|t| t.get("variable").and_then(Value::as_str) == Some(name))
+                    ts.iter()
+                        .find(|t| t.get("variable").and_then(Value::as_str) == Some(name))
                 });
-                let text = match t.and_then(|t| Some([num(t, "a")?, num(t, "b")?, num(t, "c")?, num(t, "d")?])) {
-                    Some([a, b, c, d]) if a <= *lo && b <= *lo && c >= *hi && d >= *hi => "any".into(),
+                let text = match t
+                    .and_then(|t| Some([num(t, "a")?, num(t, "b")?, num(t, "c")?, num(t, "d")?]))
+                {
+                    Some([a, b, c, d]) if a <= *lo && b <= *lo && c >= *hi && d >= *hi => {
+                        "any".into()
+                    }
                     Some([a, b, c, d]) => format!("{a:.2} {b:.2} {c:.2} {d:.2}"),
                     None => "any".into(),
                 };
@@ -158,7 +189,13 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
                 .and_then(Value::as_array)
                 .map(|o| {
                     o.iter()
-                        .filter_map(|v| Some(format!("{} = {}", v.get("variable")?.as_str()?, num(v, "value")?)))
+                        .filter_map(|v| {
+                            Some(format!(
+                                "{} = {}",
+                                v.get("variable")?.as_str()?,
+                                num(v, "value")?
+                            ))
+                        })
                         .collect::<Vec<_>>()
                         .join(", ")
                 })
@@ -168,5 +205,8 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
         })
         .collect();
     let head: Vec<&str> = head.iter().map(String::as_str).collect();
-    page.section(&format!("The {} rules kept", rows.len()), &table(&head, &rows));
+    page.section(
+        &format!("The {} rules kept", rows.len()),
+        &table(&head, &rows),
+    );
 }

@@ -34,10 +34,16 @@ struct Sim {
 
 impl Sim {
     fn load(dir: &Path, folder: &'static str, page: &mut Page) -> Self {
-        let metrics = page.json(&dir.join(folder).join("metrics.json"), &format!("{folder} figures"));
-        let paths = metrics
-            .as_ref()
-            .and_then(|_| page.json(&dir.join(folder).join("paths.json"), &format!("{folder} trajectories")));
+        let metrics = page.json(
+            &dir.join(folder).join("metrics.json"),
+            &format!("{folder} figures"),
+        );
+        let paths = metrics.as_ref().and_then(|_| {
+            page.json(
+                &dir.join(folder).join("paths.json"),
+                &format!("{folder} trajectories"),
+            )
+        });
         Self {
             folder,
             metrics,
@@ -192,13 +198,26 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
     page.section(
         "Table 2 beside the paper (10 runs per environment)",
         &table(
-            &["env", "controller", "RD cm", "velocity cm/s", "velocity change cm/s", "time s", "laps", "collisions"],
+            &[
+                "env",
+                "controller",
+                "RD cm",
+                "velocity cm/s",
+                "velocity change cm/s",
+                "time s",
+                "laps",
+                "collisions",
+            ],
             &rows,
         ),
     );
 
     // The evaluation suite, per map.
-    let maps = eval.iter().map(Sim::envs).max_by_key(Vec::len).unwrap_or_default();
+    let maps = eval
+        .iter()
+        .map(Sim::envs)
+        .max_by_key(Vec::len)
+        .unwrap_or_default();
     if !maps.is_empty() {
         let mut head = vec!["map".to_string()];
         for (label, _, _) in CONTROLLERS {

@@ -12,14 +12,26 @@ use super::{Cell, Page, esc, num, table};
 
 /// The four panels: field, axis label, and what the paper reports.
 const PANELS: [(&str, &str, &str); 4] = [
-    ("rules", "rules", "(a) rules: the paper's rise with δ (100 rules at δ = 0.06)"),
+    (
+        "rules",
+        "rules",
+        "(a) rules: the paper's rise with δ (100 rules at δ = 0.06)",
+    ),
     (
         "avg_velocity_change_cm_s",
         "velocity change, cm/s",
         "(b) velocity change: the paper's falls by more than 65 % from the lowest δ to the highest",
     ),
-    ("avg_rd_cm", "right distance, cm", "(c) right distance: the paper's varies by about 7 %"),
-    ("avg_velocity_cm_s", "velocity, cm/s", "(d) velocity: the paper's varies by about 3 %"),
+    (
+        "avg_rd_cm",
+        "right distance, cm",
+        "(c) right distance: the paper's varies by about 7 %",
+    ),
+    (
+        "avg_velocity_cm_s",
+        "velocity, cm/s",
+        "(d) velocity: the paper's varies by about 3 %",
+    ),
 ];
 
 /// Builds the page of the `study` folder `dir`.
@@ -36,7 +48,12 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
     let envs = study
         .get("environments")
         .and_then(Value::as_array)
-        .map(|a| a.iter().filter_map(Value::as_str).collect::<Vec<_>>().join(", "))
+        .map(|a| {
+            a.iter()
+                .filter_map(Value::as_str)
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
         .unwrap_or_default();
     page.body.push_str(&format!(
         "<p>{} point(s), each a rule base learned at (δ, seed) and driven {} times in each of {}; a point's figures are means over all its runs.</p>",
@@ -71,7 +88,12 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
             .collect();
         let change = match (means.first(), means.last()) {
             (Some(a), Some(b)) if means.len() > 1 && a.1 != 0.0 => {
-                format!("; here {:+.0} % from δ = {} to {}", 100.0 * (b.1 - a.1) / a.1, a.0, b.0)
+                format!(
+                    "; here {:+.0} % from δ = {} to {}",
+                    100.0 * (b.1 - a.1) / a.1,
+                    a.0,
+                    b.0
+                )
             }
             _ => String::new(),
         };
@@ -81,11 +103,25 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
             "δ",
             axis,
             &[
-                Series { name: "each seed".into(), points: each, color: "#9ecae1", dots: true },
-                Series { name: "mean over seeds".into(), points: means, color: "#08519c", dots: false },
+                Series {
+                    name: "each seed".into(),
+                    points: each,
+                    color: "#9ecae1",
+                    dots: true,
+                },
+                Series {
+                    name: "mean over seeds".into(),
+                    points: means,
+                    color: "#08519c",
+                    dots: false,
+                },
             ],
         ));
-        panels.push_str(&format!("<figcaption>{}{}</figcaption></figure>", esc(paper), esc(&change)));
+        panels.push_str(&format!(
+            "<figcaption>{}{}</figcaption></figure>",
+            esc(paper),
+            esc(&change)
+        ));
     }
     panels.push_str("</div>");
     page.section("Fig. 3 (panels a–d)", &panels);
@@ -93,7 +129,10 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
     let rows: Vec<(bool, Vec<Cell>)> = points
         .iter()
         .map(|p| {
-            let (d, s) = (num(p, "delta").unwrap_or(f64::NAN), num(p, "seed").unwrap_or(f64::NAN));
+            let (d, s) = (
+                num(p, "delta").unwrap_or(f64::NAN),
+                num(p, "seed").unwrap_or(f64::NAN),
+            );
             let key = |f: &str| format!("study/{d}/{s}/{f}");
             let n = |f: &str, dec: usize| Cell::num(num(p, f), dec, key(f));
             vec![
@@ -113,7 +152,17 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
     page.section(
         "Every point",
         &table(
-            &["δ", "seed", "rules", "velocity change cm/s", "RD cm", "velocity cm/s", "laps", "runs", "collisions"],
+            &[
+                "δ",
+                "seed",
+                "rules",
+                "velocity change cm/s",
+                "RD cm",
+                "velocity cm/s",
+                "laps",
+                "runs",
+                "collisions",
+            ],
             &rows,
         ),
     );

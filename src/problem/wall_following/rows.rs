@@ -67,13 +67,23 @@ pub(super) fn sf_row(situation: &Situation, rows: &MotionRows, k: &RowConstants,
 /// [`sf_row`] compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-pub(super) fn sf_row_avx2(situation: &Situation, rows: &MotionRows, k: &RowConstants, out: &mut [f64]) {
+pub(super) fn sf_row_avx2(
+    situation: &Situation,
+    rows: &MotionRows,
+    k: &RowConstants,
+    out: &mut [f64],
+) {
     sf_row_portable(situation, rows, k, out);
 }
 
 /// The body of [`sf_row`], inlined into each compiled form.
 #[inline(always)]
-pub(super) fn sf_row_portable(situation: &Situation, rows: &MotionRows, k: &RowConstants, out: &mut [f64]) {
+pub(super) fn sf_row_portable(
+    situation: &Situation,
+    rows: &MotionRows,
+    k: &RowConstants,
+    out: &mut [f64],
+) {
     let n = out.len();
     let s = *situation;
     let (end, max, min) = (
@@ -145,4 +155,3 @@ impl WallFollowing {
         }
     }
 }
-

@@ -48,11 +48,11 @@ use crate::transport::remote::{
 };
 
 mod endpoints;
+use endpoints::session_config;
 pub use endpoints::{
     ZenohEndpoint, check_config_file, check_endpoint, check_listen_endpoint, file_listen_endpoint,
     listen_endpoints, tidy_config_error,
 };
-use endpoints::session_config;
 
 /// The coordinator's side over Zenoh.
 pub type ZenohTransport = RemoteTransport<ZenohLink>;
