@@ -163,6 +163,23 @@ pub fn report_on_signal() {
     report::on_signal();
 }
 
+/// The paper's Table 2 per environment: RD cm, velocity cm/s, velocity
+/// change cm/s, time s (`reproduce` prints it, its report shows it).
+const PAPER_TABLE2: [(&str, [f64; 4]); 3] = [
+    ("a", [70.0, 57.0, 4.23, 62.0]),
+    ("b", [65.0, 51.0, 4.59, 106.0]),
+    ("c", [63.0, 48.0, 5.48, 87.0]),
+];
+
+/// The simulation folders of a `reproduce` folder, per controller: its
+/// label, its folder for (a), (b), (c) and its folder for the evaluation
+/// suite (`reproduce` writes them, its report reads them).
+const REPRODUCE_SIMULATIONS: [(&str, &str, &str); 3] = [
+    ("IRL", "simulate", "evaluation"),
+    ("refined", "simulate-refined", "evaluation-refined"),
+    ("baseline", "baseline", "evaluation-baseline"),
+];
+
 /// An error with the exit code it maps to: 2 for usage and configuration
 /// errors, 1 for everything else.
 #[derive(Debug)]

@@ -9,7 +9,7 @@ use fuzzy_irl::maps::load_suite;
 use fuzzy_irl::sim::batch::EnvSummary;
 
 use super::simulate::{self, MetricsFile, SimulateArgs};
-use super::{Failure, learn, refine, usage};
+use super::{Failure, PAPER_TABLE2, REPRODUCE_SIMULATIONS, learn, refine, usage};
 
 #[derive(Debug, clap::Args)]
 pub struct ReproduceArgs {
@@ -32,12 +32,6 @@ pub struct ReproduceArgs {
     #[arg(long)]
     quiet: bool,
 }
-
-const PAPER_TABLE2: [(&str, [f64; 4]); 3] = [
-    ("a", [70.0, 57.0, 4.23, 62.0]),
-    ("b", [65.0, 51.0, 4.59, 106.0]),
-    ("c", [63.0, 48.0, 5.48, 87.0]),
-];
 
 /// The reference distance of the goals, cm.
 const REFERENCE_CM: f64 = 51.0;
@@ -94,9 +88,10 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
         quiet: true,
     };
     let (irl_rules, refined_rules) = (learn_dir.join("rules.json"), refine_dir.join("rules.json"));
-    let irl = simulate::run(sim(&irl_rules, false, None, "simulate"))?;
-    let refined = simulate::run(sim(&refined_rules, false, None, "simulate-refined"))?;
-    let baseline = simulate::run(sim(&irl_rules, true, None, "baseline"))?;
+    let [irl_dirs, refined_dirs, baseline_dirs] = REPRODUCE_SIMULATIONS;
+    let irl = simulate::run(sim(&irl_rules, false, None, irl_dirs.1))?;
+    let refined = simulate::run(sim(&refined_rules, false, None, refined_dirs.1))?;
+    let baseline = simulate::run(sim(&irl_rules, true, None, baseline_dirs.1))?;
     show!("");
     show!(
         "Table 2 beside the paper (δ = 0.06, 100 rules): IRL here ({} rules), refined on the training suite ({} rules), proportional baseline; {} runs each",
@@ -144,19 +139,10 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
             }
         }
     }
-    let eval_irl = simulate::run(sim(&irl_rules, false, Some("evaluation"), "evaluation"))?;
-    let eval_refined = simulate::run(sim(
-        &refined_rules,
-        false,
-        Some("evaluation"),
-        "evaluation-refined",
-    ))?;
-    let eval_base = simulate::run(sim(
-        &irl_rules,
-        true,
-        Some("evaluation"),
-        "evaluation-baseline",
-    ))?;
+    let evaluation = Some("evaluation");
+    let eval_irl = simulate::run(sim(&irl_rules, false, evaluation, irl_dirs.2))?;
+    let eval_refined = simulate::run(sim(&refined_rules, false, evaluation, refined_dirs.2))?;
+    let eval_base = simulate::run(sim(&irl_rules, true, evaluation, baseline_dirs.2))?;
     // Which evaluation maps are corridor loops (the RD goal is for the others).
     let radius = fuzzy_irl::Config::embedded_default()?
         .simulator

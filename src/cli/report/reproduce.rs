@@ -10,20 +10,7 @@ use serde_json::Value;
 use super::plot::{RunPath, Walls, map};
 use super::{Cell, Page, esc, mean, num, table};
 
-/// The paper's Table 2: RD cm, velocity cm/s, velocity change cm/s, time s.
-const PAPER_TABLE2: [(&str, [f64; 4]); 3] = [
-    ("a", [70.0, 57.0, 4.23, 62.0]),
-    ("b", [65.0, 51.0, 4.59, 106.0]),
-    ("c", [63.0, 48.0, 5.48, 87.0]),
-];
-
-/// The controllers, with their folders for (a, b, c) and for the
-/// evaluation suite.
-const CONTROLLERS: [(&str, &str, &str); 3] = [
-    ("IRL", "simulate", "evaluation"),
-    ("refined", "simulate-refined", "evaluation-refined"),
-    ("baseline", "baseline", "evaluation-baseline"),
-];
+use crate::cli::{PAPER_TABLE2, REPRODUCE_SIMULATIONS as CONTROLLERS};
 
 /// One simulation folder: its `metrics.json` and `paths.json`.
 struct Sim {

@@ -47,13 +47,9 @@ pub fn check_listen_endpoint(endpoint: &str) -> Result<(), String> {
     let Some(addr) = listen.strip_prefix("tcp/") else {
         return Ok(());
     };
-    let bind = addr.replace(['[', ']'], "");
-    let bind = match bind.rsplit_once(':') {
-        Some((h, p)) if h.contains(':') => format!("[{h}]:{p}"),
-        _ => bind,
-    };
+    // `HOST:PORT`, an IPv6 host in brackets, as the socket API reads it.
     use std::net::ToSocketAddrs;
-    let addrs: Vec<_> = bind
+    let addrs: Vec<_> = addr
         .to_socket_addrs()
         .map_err(|e| format!("cannot resolve the host of {endpoint}: {e}"))?
         .collect();
