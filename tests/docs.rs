@@ -8,7 +8,9 @@ mod common;
 use std::path::PathBuf;
 use std::process::Command;
 
-use common::BIN;
+use std::time::Duration;
+
+use common::{BIN, Guard};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -143,8 +145,8 @@ fn readme_commands() -> Vec<Vec<String>> {
 #[cfg(feature = "zenoh")]
 /// What each README command gets added so that it runs in seconds (the
 /// same command, a smaller budget), or `None` for one that cannot run here
-/// alone (it waits for workers on other hosts: checked by `--help`-free
-/// parsing instead).
+/// alone (the coordinator and its workers, which wait for each other: run
+/// together, on this host).
 fn short(args: &[String]) -> Option<Vec<&'static str>> {
     match args[0].as_str() {
         "reproduce" => Some(vec!["--runs", "1", "--refine-generations", "0", "--quiet"]),
@@ -169,7 +171,7 @@ fn short(args: &[String]) -> Option<Vec<&'static str>> {
 /// Every fuzzy-irl command of the README's code blocks runs, in order, in
 /// a fresh folder (the pipeline's outputs feed the next command), with a
 /// short budget; the coordinator and worker lines, which wait for each
-/// other across hosts, are checked to be accepted by the parser.
+/// other across hosts, run together over Zenoh on this host.
 #[cfg(feature = "zenoh")]
 #[test]
 fn every_readme_command_runs() {
@@ -190,6 +192,7 @@ fn every_readme_command_runs() {
         );
     }
     let dir = tempfile::tempdir().unwrap();
+    let mut coordinator: Option<Vec<String>> = None;
     for args in &commands {
         let mut c = Command::new(BIN);
         c.current_dir(dir.path()).args(args);
@@ -203,26 +206,73 @@ fn every_readme_command_runs() {
                     String::from_utf8_lossy(&o.stderr)
                 );
             }
+            // The coordinator waits for its workers: it starts here and
+            // runs once the worker line comes, with as many workers (on
+            // this host, HOST being loopback) as it asks for.
+            None if args[0] == "coordinator" => coordinator = Some(args.clone()),
             None => {
-                // A wrong flag is a usage error (2) at once; a right one
-                // would start waiting, so it is given an impossible
-                // --connect-timeout-s / --join-timeout-s of 0 to stop there.
-                let zero = if args[0] == "worker" {
-                    "--join-timeout-s"
-                } else {
-                    "--connect-timeout-s"
-                };
-                let o = c.args([zero, "0"]).output().unwrap();
-                let err = String::from_utf8_lossy(&o.stderr);
-                assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+                let coord = coordinator
+                    .take()
+                    .expect("the README's worker line comes after its coordinator");
+                let workers: usize = coord
+                    .iter()
+                    .position(|a| a == "--workers")
+                    .and_then(|i| coord.get(i + 1))
+                    .and_then(|n| n.parse().ok())
+                    .expect("the coordinator line says --workers N");
+                let started = Command::new(BIN)
+                    .current_dir(dir.path())
+                    .args(&coord)
+                    .args(["--max-rules", "3", "--quiet", "--out", "out/by-hand"])
+                    .stderr(std::process::Stdio::piped())
+                    .spawn()
+                    .unwrap();
+                let coordinator_run = Guard(Some(started));
+                // The workers read the key the coordinator writes.
+                if let Some(i) = coord.iter().position(|a| a == "--key-file") {
+                    common::wait_for_file(&dir.path().join(&coord[i + 1]), Duration::from_secs(60));
+                }
+                let worker_args: Vec<String> = args
+                    .iter()
+                    .map(|a| a.replace("HOST", "127.0.0.1"))
+                    .collect();
+                let hands: Vec<Guard> = (0..workers)
+                    .map(|_| {
+                        Guard(Some(
+                            Command::new(BIN)
+                                .current_dir(dir.path())
+                                .args(&worker_args)
+                                .arg("--quiet")
+                                .stderr(std::process::Stdio::piped())
+                                .spawn()
+                                .unwrap(),
+                        ))
+                    })
+                    .collect();
+                let o = coordinator_run.wait(Duration::from_secs(120));
                 assert!(
-                    err.contains(zero),
-                    "README: fuzzy-irl {}: not its flags: {err}",
-                    args.join(" ")
+                    o.status.success(),
+                    "README: fuzzy-irl {} failed: {}",
+                    coord.join(" "),
+                    String::from_utf8_lossy(&o.stderr)
                 );
+                for w in hands {
+                    let o = w.wait(Duration::from_secs(60));
+                    assert!(
+                        o.status.success(),
+                        "README: fuzzy-irl {} failed: {}",
+                        args.join(" "),
+                        String::from_utf8_lossy(&o.stderr)
+                    );
+                }
+                assert!(dir.path().join("out/by-hand/rules.json").is_file());
             }
         }
     }
+    assert!(
+        coordinator.is_none(),
+        "the README's coordinator line has no worker line after it"
+    );
     assert!(dir.path().join("out/reproduce/report.html").is_file());
     assert!(dir.path().join("controller.fll").is_file());
     assert!(dir.path().join("out/sim/metrics.json").is_file());

@@ -165,7 +165,7 @@ fn workers_on_another_host_give_the_in_process_bytes() {
     assert!(o.status.success(), "{cerr}");
     // The coordinator's line for the user names everything a worker needs.
     let hint = format!(
-        "start each with `fuzzy-irl-worker --run-id {} --transport zenoh --connect {} --key-file {}`",
+        "start each with `fuzzy-irl worker --run-id {} --transport zenoh --connect {} --key-file {}`",
         run.run_id,
         run.endpoint,
         dir.path().join("run.key").display()

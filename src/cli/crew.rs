@@ -417,7 +417,7 @@ impl Crew {
                 ""
             };
             fuzzy_irl::say!(
-                "coordinator: run {run_id} waiting for {} worker(s): start each with `fuzzy-irl-worker --run-id {run_id}{command}`{host}{key}",
+                "coordinator: run {run_id} waiting for {} worker(s): start each with `fuzzy-irl worker --run-id {run_id}{command}`{host}{key}",
                 args.workers,
             );
             Ok(WorkerProcesses::none())
