@@ -12,8 +12,15 @@
 //! messaging, the whole process's wall time and speedup, and the peak PSS of
 //! the process tree (coordinator and workers, sampled every 20 ms from
 //! `/proc/<pid>/smaps_rollup`: pages shared between them, such as the
-//! mapped score tables, counted once in all; the largest of three runs).
-//! Each time is the median of three runs.
+//! mapped score tables, counted once in all). Each time is the median of
+//! three runs that nothing watches: the process is spawned and waited
+//! for, as from a shell. The PSS comes from a fourth run of its own,
+//! since reading `smaps_rollup` walks each process's page tables under its
+//! memory lock, on cores the workers already fill (sampled during the
+//! timed runs, it made 2 workers 1.46× faster than 1 where bare runs gave
+//! 1.93×). After the `grid` rows, a check: the 2-worker row's speedup
+//! over 1 worker against the same two commands run bare, interleaved, by
+//! `sh -c` (see [`bare_check`]).
 //!
 //! Then the refine stage: the default learned rule base refined with
 //! `--generations 10` (the default search otherwise), in-process and with 1
@@ -55,8 +62,18 @@ const SCAN_RULES: u32 = 6;
 /// tables, rounds, outputs), peak PSS of the process tree (MB).
 type Figures = (f64, Option<f64>, u64, f64, f64);
 
-/// Median of three runs (this machine's timings vary by ±20 % run to run),
-/// by learning wall time; the whole-process time is its own median.
+/// What a run measures: its times (nothing else watches it), or the peak
+/// PSS of its process tree (sampled, which slows it: its times are not
+/// kept).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Measure {
+    Time,
+    Memory,
+}
+
+/// Median of three timed runs (this machine's timings vary by ±20 % run
+/// to run), by learning wall time; the whole-process time is its own
+/// median; the peak PSS from a fourth run, sampled.
 fn run(
     out: &Path,
     evaluator: &str,
@@ -64,15 +81,14 @@ fn run(
     transport: &str,
     hosts: Option<&netns::Hosts>,
 ) -> Figures {
-    let mut runs: Vec<Figures> = (0..3)
-        .map(|_| match (transport, hosts) {
-            ("zenoh-veth", Some(h)) => run_across(h, out, evaluator, workers),
-            _ => run_once(out, evaluator, workers, transport),
-        })
-        .collect();
+    let once = |measure| match (transport, hosts) {
+        ("zenoh-veth", Some(h)) => run_across(h, out, evaluator, workers, measure),
+        _ => run_once(out, evaluator, workers, transport, measure),
+    };
+    let mut runs: Vec<Figures> = (0..3).map(|_| once(Measure::Time)).collect();
+    let pss = once(Measure::Memory).4;
     let mut process: Vec<f64> = runs.iter().map(|r| r.3).collect();
     process.sort_by(f64::total_cmp);
-    let pss = runs.iter().map(|r| r.4).fold(0.0, f64::max);
     runs.sort_by(|a, b| a.0.total_cmp(&b.0));
     (runs[1].0, runs[1].1, runs[1].2, process[1], pss)
 }
@@ -91,7 +107,9 @@ fn learn_flags(out: &Path, evaluator: &str) -> Vec<String> {
     v
 }
 
-fn run_once(out: &Path, evaluator: &str, workers: u32, transport: &str) -> Figures {
+/// The `learn` command of a row: `workers` workers over `transport`
+/// (`threads`: in-process on `workers` threads).
+fn learn_command(out: &Path, evaluator: &str, workers: u32, transport: &str) -> Command {
     let mut c = Command::new(BIN);
     c.arg("learn").args(learn_flags(out, evaluator));
     if transport != "threads" {
@@ -105,13 +123,24 @@ fn run_once(out: &Path, evaluator: &str, workers: u32, transport: &str) -> Figur
         // A worker is one core: N workers use N of them.
         c.args(["--threads", "1", "--transport", transport]);
     }
+    c
+}
+
+fn run_once(
+    out: &Path,
+    evaluator: &str,
+    workers: u32,
+    transport: &str,
+    measure: Measure,
+) -> Figures {
+    let mut c = learn_command(out, evaluator, workers, transport);
     let t0 = std::time::Instant::now();
     let child = c
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("fuzzy-irl runs");
-    let pss_mb = sample_to_success(child, &[]);
+    let pss_mb = to_success(child, &[], measure);
     figures(out, t0.elapsed().as_secs_f64(), pss_mb)
 }
 
@@ -155,7 +184,7 @@ fn run_independent(out: &Path, evaluator: &str, count: u32) -> Figures {
     let mut rules = 0;
     let mut pss_mb = 0.0;
     while let Some((dir, child)) = children.0.pop() {
-        pss_mb += sample_to_success(child, &[]);
+        pss_mb += to_success(child, &[], Measure::Time);
         let f = figures(&dir, 0.0, 0.0);
         rounds_s = rounds_s.max(f.0);
         rules = f.2;
@@ -184,7 +213,13 @@ fn figures(out: &Path, process_s: f64, pss_mb: f64) -> Figures {
 /// (their own `/dev/shm`: they build their own score tables), over Zenoh
 /// with a run key. The whole-process time runs from the coordinator's
 /// start to its end; the PSS is the coordinator's and the workers'.
-fn run_across(hosts: &netns::Hosts, out: &Path, evaluator: &str, workers: u32) -> Figures {
+fn run_across(
+    hosts: &netns::Hosts,
+    out: &Path,
+    evaluator: &str,
+    workers: u32,
+    measure: Measure,
+) -> Figures {
     use std::sync::atomic::{AtomicU32, Ordering};
     static RUNS: AtomicU32 = AtomicU32::new(0);
     let n = RUNS.fetch_add(1, Ordering::Relaxed);
@@ -235,7 +270,7 @@ fn run_across(hosts: &netns::Hosts, out: &Path, evaluator: &str, workers: u32) -
         })
         .collect();
     let remote_pids: Vec<u32> = remote.iter().map(std::process::Child::id).collect();
-    let pss_mb = sample_to_success(coordinator, &remote_pids);
+    let pss_mb = to_success(coordinator, &remote_pids, measure);
     let process_s = t0.elapsed().as_secs_f64();
     for w in &mut remote {
         let _ = w.wait();
@@ -271,11 +306,11 @@ fn tree_pss_kb(pid: u32) -> u64 {
     pss_kb(pid) + children.into_iter().map(pss_kb).sum::<u64>()
 }
 
-/// Waits for `child` (its stderr piped) to exit, sampling every 20 ms the
+/// Waits for `child` (its stderr piped) to exit; fails with its stderr
+/// unless it succeeded. With [`Measure::Memory`], samples every 20 ms the
 /// PSS of its process tree plus that of the processes `others` (workers it
-/// did not start); fails with its stderr unless it succeeded. The peak
-/// PSS, MB.
-fn sample_to_success(mut child: std::process::Child, others: &[u32]) -> f64 {
+/// did not start) and returns the peak, MB; otherwise only waits (0).
+fn to_success(mut child: std::process::Child, others: &[u32], measure: Measure) -> f64 {
     use std::io::Read;
     let mut stderr = child.stderr.take().expect("piped stderr");
     let drain = std::thread::spawn(move || {
@@ -285,6 +320,9 @@ fn sample_to_success(mut child: std::process::Child, others: &[u32]) -> f64 {
     });
     let mut peak_kb = 0u64;
     let status = loop {
+        if measure == Measure::Time {
+            break child.wait().expect("wait");
+        }
         if let Some(status) = child.try_wait().expect("wait") {
             break status;
         }
@@ -413,9 +451,9 @@ fn pair_rows(dir: &Path, evaluators: &[&str]) {
             let once = |w: u32| {
                 let out = dir.join(format!("pair-{evaluator}-{w}-{transport}"));
                 match (transport, hosts.as_ref()) {
-                    ("zenoh-veth", Some(h)) => run_across(h, &out, evaluator, w),
+                    ("zenoh-veth", Some(h)) => run_across(h, &out, evaluator, w, Measure::Time),
                     ("independent", _) => run_independent(&out, evaluator, w),
-                    _ => run_once(&out, evaluator, w, transport),
+                    _ => run_once(&out, evaluator, w, transport, Measure::Time),
                 }
             };
             // Two independent runs do twice the work of one.
@@ -442,6 +480,60 @@ fn pair_rows(dir: &Path, evaluators: &[&str]) {
     }
 }
 
+/// Pairs of bare runs in [`bare_check`].
+const BARE_PAIRS: usize = 3;
+
+/// Checks the table against the CLI as a user runs it: [`BARE_PAIRS`]
+/// pairs of the `grid` 1-worker and 2-worker commands, each run by
+/// `sh -c` with its output to /dev/null and nothing watching it, the
+/// speedup of each pair (rounds from `learn.json`, whole process from the
+/// clock), their median against the table's (`rounds`, `process`). Says
+/// whether they agree within 10 %: the lines to print after the table.
+fn bare_check(dir: &Path, rounds: f64, process: f64) -> Vec<String> {
+    let once = |workers: u32| {
+        let out = dir.join(format!("bare-{workers}"));
+        let c = learn_command(&out, "grid", workers, "iceoryx2");
+        let line: Vec<String> = std::iter::once(c.get_program())
+            .chain(c.get_args())
+            .map(|a| format!("'{}'", a.to_string_lossy()))
+            .collect();
+        let t0 = std::time::Instant::now();
+        let status = Command::new("sh")
+            .args(["-c", &format!("exec {} >/dev/null 2>&1", line.join(" "))])
+            .status()
+            .expect("sh runs");
+        assert!(status.success(), "{line:?} failed");
+        figures(&out, t0.elapsed().as_secs_f64(), 0.0)
+    };
+    let (mut bare_rounds, mut bare_process) = (Vec::new(), Vec::new());
+    for _ in 0..BARE_PAIRS {
+        let (one, two) = (once(1), once(2));
+        bare_rounds.push(one.0 / two.0);
+        bare_process.push(one.3 / two.3);
+    }
+    let mut lines = Vec::new();
+    for (what, table, mut bare) in [
+        ("rounds", rounds, bare_rounds),
+        ("process", process, bare_process),
+    ] {
+        bare.sort_by(f64::total_cmp);
+        let median = bare[bare.len() / 2];
+        let off = table / median - 1.0;
+        lines.push(format!(
+            "check: grid 2 workers vs 1, {what}: {table:.2}× in the table, {median:.2}× bare (median of {BARE_PAIRS} pairs, {:.2}–{:.2}): {:+.0} %{}",
+            bare[0],
+            bare[bare.len() - 1],
+            off * 100.0,
+            if off.abs() <= 0.10 {
+                ", within 10 %"
+            } else {
+                ": MORE THAN 10 % APART, the table is not to be trusted"
+            }
+        ));
+    }
+    lines
+}
+
 /// The learn rows of the table.
 fn learn_rows(dir: &Path, evaluators: &[&str]) {
     println!(
@@ -456,6 +548,7 @@ fn learn_rows(dir: &Path, evaluators: &[&str]) {
             None
         }
     };
+    let mut checks = Vec::new();
     for &evaluator in evaluators {
         let mut modes = vec![
             (0u32, "iceoryx2", "in-process"),
@@ -523,6 +616,9 @@ fn learn_rows(dir: &Path, evaluators: &[&str]) {
                 (veth.2.3 / rows[2].2.3 - 1.0) * 100.0
             );
         }
+        if evaluator == "grid" {
+            checks = bare_check(dir, rows[1].2.0 / rows[2].2.0, rows[1].2.3 / rows[2].2.3);
+        }
         let overhead = rows[2].2.0 / rows[0].2.0 - 1.0;
         let process_overhead = rows[2].2.3 / rows[0].2.3 - 1.0;
         println!(
@@ -531,5 +627,9 @@ fn learn_rows(dir: &Path, evaluators: &[&str]) {
             process_overhead * 100.0,
             rows[2].2.4 / rows[0].2.4
         );
+    }
+    println!();
+    for line in checks {
+        println!("{line}");
     }
 }

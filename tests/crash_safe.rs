@@ -391,13 +391,12 @@ impl Drop for TinyDisk {
 #[test]
 fn a_full_disk_is_a_clear_error_and_leaves_the_previous_files_whole() {
     let dir = tempfile::tempdir().expect("a temp dir");
-    let disk = match TinyDisk::mount(&dir.path().join("disk"), "32k") {
-        Ok(d) => d,
-        Err(why) => {
-            eprintln!("SKIPPED: cannot mount a tmpfs here ({why})");
-            return;
-        }
-    };
+    // Root only: a skip said on stdout, a failure in CI (common::privileged).
+    if !common::privileged::can_run(common::privileged::Need::Mounts) {
+        return;
+    }
+    let disk = TinyDisk::mount(&dir.path().join("disk"), "32k")
+        .unwrap_or_else(|why| panic!("cannot mount a tmpfs: {why}"));
     let out = disk.0.join("run");
     let config = small();
     let config = config.to_str().expect("utf-8 path");

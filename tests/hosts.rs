@@ -4,9 +4,11 @@
 //! isolate shared memory), the coordinator in one, its workers in the
 //! other, connected only by TCP over the veth, over Zenoh.
 //!
-//! Needs root and `ip netns` (CI runs as root). Where namespaces cannot be
-//! made, each test says so on stderr and returns without checking
-//! anything. Every namespace (which takes its veth end with it) and every
+//! Needs root and `ip netns` (CI runs as root). Where this machine cannot
+//! make network namespaces (EPERM or ENOSYS from `unshare`, or no `ip`),
+//! each test prints `skipped: <test>: <reason>` on stdout and checks
+//! nothing; under `FUZZY_IRL_REQUIRE_PRIVILEGED=1` (as `.ci/run` sets it)
+//! it fails instead (`tests/common/privileged.rs`). Every namespace (which takes its veth end with it) and every
 //! process is removed by a guard, also when a test fails.
 
 #![cfg(feature = "zenoh")]
@@ -20,15 +22,15 @@ mod common;
 use common::netns::{Hosts, ip, rx_bytes};
 use common::{BIN, Guard, signal, small, worker_bin};
 
-/// The namespaces, or `None` with a visible reason to skip.
+/// The namespaces, or `None` where this machine cannot make network
+/// namespaces (said on stdout; a failure under
+/// `FUZZY_IRL_REQUIRE_PRIVILEGED=1`, see `common::privileged`). Once the
+/// probe has made one, failing to make these is the test's failure.
 fn hosts_or_skip(tag: &str) -> Option<Hosts> {
-    match Hosts::make(tag) {
-        Ok(h) => Some(h),
-        Err(why) => {
-            eprintln!("SKIPPED: cannot make network namespaces here ({why})");
-            None
-        }
+    if !common::privileged::can_run(common::privileged::Need::NetworkNamespaces) {
+        return None;
     }
+    Some(Hosts::make(tag).unwrap_or_else(|why| panic!("cannot make the namespaces: {why}")))
 }
 
 fn learn_args(out: &Path, extra: &[&str]) -> Vec<String> {
@@ -349,13 +351,9 @@ fn forged_and_replayed_messages_from_a_third_host_are_dropped() {
     let Some(mut hosts) = hosts_or_skip("i") else {
         return;
     };
-    let c = match hosts.add_third("i") {
-        Ok(c) => c,
-        Err(why) => {
-            eprintln!("SKIPPED: cannot make a third namespace here ({why})");
-            return;
-        }
-    };
+    let c = hosts
+        .add_third("i")
+        .unwrap_or_else(|why| panic!("cannot make the third namespace: {why}"));
     let dev_ac = hosts.third.as_ref().map(|(_, d)| d.clone()).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let clean = in_process(&dir.path().join("clean"));

@@ -450,12 +450,16 @@ fn a_stop_signal_mid_run_ends_the_run_and_its_workers_cleanly() {
 
 /// `/dev/shm` too small for the score tables (a 16 MB tmpfs mounted over
 /// it in a mount namespace of the run's own: root only, skipped
-/// otherwise; the mount goes with the namespace): the coordinator says it
+/// otherwise, see `common::privileged`; the mount goes with the namespace): the coordinator says it
 /// cannot build them there instead of dying of a SIGBUS on a write through
 /// the map, builds them in memory, each worker builds its own, and the
 /// rule base is the in-process one.
 #[test]
 fn a_full_dev_shm_is_said_and_the_run_gives_the_in_process_bytes() {
+    // Root only: a skip said on stdout, a failure in CI (common::privileged).
+    if !common::privileged::can_run(common::privileged::Need::Mounts) {
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let out = |name: &str| dir.path().join(name).display().to_string();
     let flags = ["learn", "--islands", "2", "--max-rules", "2"];
@@ -472,21 +476,11 @@ fn a_full_dev_shm_is_said_and_the_run_gives_the_in_process_bytes() {
         worker_bin().display(),
         out("w2")
     );
-    let o = match Command::new("unshare")
+    let o = Command::new("unshare")
         .args(["-m", "sh", "-c", &script])
         .output()
-    {
-        Ok(o) => o,
-        Err(e) => {
-            eprintln!("SKIPPED: cannot run unshare here ({e})");
-            return;
-        }
-    };
+        .unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
-    if !o.status.success() && (stderr.contains("unshare") || stderr.contains("mount")) {
-        eprintln!("SKIPPED: cannot mount a tmpfs in a mount namespace here ({stderr})");
-        return;
-    }
     assert!(o.status.success(), "{stderr}");
     assert!(
         stderr.contains("cannot build the score tables in") && stderr.contains("No space left"),

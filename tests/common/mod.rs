@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 pub mod netns;
+pub mod privileged;
 #[cfg(feature = "iceoryx2")]
 pub mod workers;
 
