@@ -19,6 +19,11 @@
 //! and checkpointed it if `--checkpoint-interval-s` said so, before it
 //! sends the next start): for the two round points the number
 //! after the colon is the round, not a worker (`coordinator-mid-round:2`);
+//! `worker-crash-on-drop` (a worker that drops a message, any message it
+//! cannot use: undecodable, unauthenticated, replayed, without the run's
+//! secret, implausible; the process aborts, SIGABRT, as a worker with a
+//! bug in its message handling would: the tests of forged messages must
+//! then fail, see `tests/workers.rs`);
 //! `write:<file name>` (the first atomic write of a file
 //! of that name, with half its bytes in the temporary file, before the
 //! rename: `write:rules.json`, `write:checkpoint.bin`; `write:NAME:N`, its
@@ -44,6 +49,30 @@ pub fn stall_if_named(point: &str, worker: Option<u32>) {
     };
     if matches(&spec, point, worker) {
         stall(point);
+    }
+}
+
+/// Whether this process runs a worker ([`mark_worker`]).
+static WORKER: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Marks this process as a worker's, for `worker-crash-on-drop`.
+pub fn mark_worker() {
+    WORKER.store(true, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Aborts this process, after saying so, if it runs a worker and
+/// [`FAULT_ENV`] is `worker-crash-on-drop`: called wherever a message is
+/// dropped.
+pub fn crash_if_worker_drops() {
+    if !WORKER.load(std::sync::atomic::Ordering::Relaxed) {
+        return;
+    }
+    if std::env::var(FAULT_ENV).is_ok_and(|s| s == "worker-crash-on-drop") {
+        crate::say!(
+            "fault: pid {} crashes on a dropped message",
+            std::process::id()
+        );
+        std::process::abort();
     }
 }
 

@@ -167,7 +167,6 @@ fn replayed_and_forged_zenoh_messages_are_dropped() {
         2,
         &id,
         &[
-            "--quiet",
             "--delta",
             "0.9",
             "--transport",
@@ -202,6 +201,10 @@ fn replayed_and_forged_zenoh_messages_are_dropped() {
     assert!(replayed > 0, "the intruder saw no message");
     assert!(err.contains("replayed"), "no replay was reported: {err}");
     assert!(err.contains("bad tag"), "no forgery was reported: {err}");
+    assert!(err.contains("bad message(s) in all"), "no count: {err}");
+    // The same bytes would come from the coordinator alone: the workers
+    // must have lived through the forgeries.
+    workers_lived(&err, 2).unwrap_or_else(|why| panic!("{why}: {err}"));
     assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
 }
 
@@ -276,18 +279,50 @@ fn a_worker_that_never_connects_fails_the_run_after_the_timeout() {
 }
 
 /// Publishes garbage and plausible-but-wrong messages on a running run's
-/// services until it ends; the rule base must not change.
+/// services until it ends: the rule base does not change, and both
+/// workers live through it (a worker that died would leave the same bytes:
+/// its islands move to the other, or to the coordinator).
 #[test]
 fn garbage_on_the_services_does_not_change_the_result() {
+    let (clean, got, err) = garbage_run("garbage", None);
+    workers_lived(&err, 2).unwrap_or_else(|why| panic!("{why}: {err}"));
+    assert_eq!(got, clean);
+}
+
+/// The same run with workers that abort on any message they drop
+/// (`FUZZY_IRL_FAULT=worker-crash-on-drop`, as a worker with a bug in its
+/// message handling would): the bytes still match, so only the check that
+/// the workers lived catches it, and it does.
+#[test]
+fn a_worker_that_crashes_on_garbage_fails_the_check_that_workers_lived() {
+    let (clean, got, err) = garbage_run("gcrash", Some("worker-crash-on-drop"));
+    assert!(err.contains("crashes on a dropped message"), "{err}");
+    assert!(err.contains("ended with signal: 6"), "{err}");
+    assert!(workers_lived(&err, 2).is_err(), "{err}");
+    assert_eq!(got, clean, "{err}");
+}
+
+/// A run of 2 workers with garbage published on its services until it
+/// ends, the workers started with `FUZZY_IRL_FAULT=fault` if given: the
+/// clean run's bytes, this run's, and its log.
+fn garbage_run(test: &str, fault: Option<&str>) -> (Vec<u8>, Vec<u8>, String) {
     use fuzzy_irl::transport::iceoryx::publish_raw;
     use fuzzy_irl::transport::messages::{CoordMsg, ResultMsg, StartMsg, WorkerMsg};
     use fuzzy_irl::transport::messages::{Migration, encode};
     let dir = tempfile::tempdir().unwrap();
-    let clean = learn_with(&dir.path().join("clean"), 0, "gclean", &["--delta", "0.9"]);
-    let id = run_id("garbage");
+    let clean = learn_with(
+        &dir.path().join("clean"),
+        0,
+        &format!("{test}clean"),
+        &["--delta", "0.9"],
+    );
+    let id = run_id(test);
     let out = dir.path().join("dirty");
-    let (mut guard, _lines, log) =
-        spawn_logged(coordinator(&out, 2, &id, &["--quiet", "--delta", "0.9"]));
+    let mut command = coordinator(&out, 2, &id, &["--delta", "0.9"]);
+    if let Some(fault) = fault {
+        command.env(fuzzy_irl::fault::FAULT_ENV, fault);
+    }
+    let (mut guard, _lines, log) = spawn_logged(command);
     let mut config = fuzzy_irl::Config::load(&small()).unwrap();
     config.islands.count = 3;
     let covered = fuzzy_irl::CoverageMask::new(840);
@@ -368,7 +403,9 @@ fn garbage_on_the_services_does_not_change_the_result() {
         one_by_one <= 3 * fuzzy_irl::transport::remote::DROPS_REPORTED,
         "{one_by_one} drop lines"
     );
-    assert_eq!(std::fs::read(out.join("rules.json")).unwrap(), clean);
+    assert_nothing_left(&id);
+    let got = std::fs::read(out.join("rules.json")).unwrap();
+    (clean, got, err)
 }
 
 /// `refine` of `rules` into `out` with `workers` worker processes (0: in

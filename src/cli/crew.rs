@@ -62,12 +62,23 @@ pub(super) fn launch(
 }
 
 /// Ends the workers of a run that is over
-/// ([`fuzzy_irl::transport::supervise::WorkerProcesses::finish`])
-/// and clears the iceoryx2 nodes of those it had to kill.
+/// ([`fuzzy_irl::transport::supervise::WorkerProcesses::finish`]), says
+/// how each one that did not exit cleanly ended (killed by a fault or a
+/// test, crashed, or killed after the stop: whatever `quiet` says), and
+/// clears the iceoryx2 nodes of those it had to kill. Then, if this
+/// process dropped bad messages, how many.
 #[cfg(feature = "iceoryx2")]
 pub(super) fn finish_workers(workers: &mut fuzzy_irl::transport::supervise::WorkerProcesses) {
-    if workers.finish() > 0 {
+    let ends = workers.finish();
+    for end in ends.iter().filter(|e| !e.clean()) {
+        fuzzy_irl::say!("coordinator: {end}");
+    }
+    if ends.iter().any(|e| e.killed) {
         let _ = fuzzy_irl::transport::iceoryx::clean_dead_nodes();
+    }
+    let dropped = fuzzy_irl::transport::remote::dropped_in_all();
+    if dropped > 0 {
+        fuzzy_irl::say!("coordinator: dropped {dropped} bad message(s) in all");
     }
 }
 

@@ -270,33 +270,79 @@ impl WorkerProcesses {
 
     /// Waits up to 5 s for the workers to exit (after they were told to
     /// stop), then kills the rest (a worker stalled or hung) and waits for
-    /// them; returns how many it had to kill, whose resources (an iceoryx2
-    /// node) their death left behind for the caller to clear.
-    pub fn finish(&mut self) -> usize {
+    /// them; how each ended, worker `i` at index `i`. Those it had to kill
+    /// left their resources (an iceoryx2 node) behind for the caller to
+    /// clear.
+    pub fn finish(&mut self) -> Vec<WorkerEnd> {
         let deadline = Instant::now() + Duration::from_secs(5);
-        for c in &mut self.children {
-            while Instant::now() < deadline {
-                if let Ok(Some(_)) = c.try_wait() {
-                    break;
+        let mut ends: Vec<WorkerEnd> = Vec::with_capacity(self.children.len());
+        for (index, c) in self.children.iter_mut().enumerate() {
+            let mut status = None;
+            while status.is_none() && Instant::now() < deadline {
+                match c.try_wait() {
+                    Ok(Some(s)) => status = Some(s),
+                    Ok(None) => std::thread::sleep(Duration::from_millis(10)),
+                    Err(_) => break,
                 }
-                std::thread::sleep(Duration::from_millis(10));
             }
+            let (status, killed) = match status {
+                Some(s) => (Some(s), false),
+                None => {
+                    let _ = c.kill();
+                    (c.wait().ok(), true)
+                }
+            };
+            ends.push(WorkerEnd {
+                index: index as u32,
+                pid: c.id(),
+                status,
+                killed,
+            });
         }
-        self.kill_the_rest()
+        ends
     }
 
-    /// Kills the workers still running and waits for every one; how many
-    /// it killed.
-    fn kill_the_rest(&mut self) -> usize {
-        let mut killed = 0;
+    /// Kills the workers still running and waits for every one.
+    fn kill_the_rest(&mut self) {
         for c in &mut self.children {
             if let Ok(None) = c.try_wait() {
                 let _ = c.kill();
-                killed += 1;
             }
             let _ = c.wait();
         }
-        killed
+    }
+}
+
+/// How a worker process ended ([`WorkerProcesses::finish`]).
+#[derive(Debug, Clone, Copy)]
+pub struct WorkerEnd {
+    /// Its index.
+    pub index: u32,
+    /// Its process id.
+    pub pid: u32,
+    /// Its exit status (`None` if it could not be read).
+    pub status: Option<std::process::ExitStatus>,
+    /// Whether it was killed, still running 5 s after the stop.
+    pub killed: bool,
+}
+
+impl WorkerEnd {
+    /// Whether it exited of itself with status 0.
+    pub fn clean(&self) -> bool {
+        !self.killed && self.status.is_some_and(|s| s.success())
+    }
+}
+
+impl std::fmt::Display for WorkerEnd {
+    /// `worker I (pid P) was killed 5 s after the stop` or `… ended with
+    /// STATUS`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "worker {} (pid {})", self.index, self.pid)?;
+        match (self.killed, self.status) {
+            (true, _) => write!(f, " was still running 5 s after the stop and was killed"),
+            (false, Some(s)) => write!(f, " ended with {s}"),
+            (false, None) => write!(f, " ended, its status unknown"),
+        }
     }
 }
 

@@ -182,6 +182,10 @@ pub fn run(args: WorkerCli) -> u8 {
             }
         }
     };
+    let dropped = crate::transport::remote::dropped_in_all();
+    if dropped > 0 {
+        crate::say!("fuzzy-irl-worker {who}: dropped {dropped} bad message(s) in all");
+    }
     match outcome {
         Ok(exit) => {
             if !args.quiet {

@@ -46,20 +46,25 @@ pub fn learn(out: &Path, workers: u32, test: &str) -> Vec<u8> {
     learn_with(out, workers, test, &[])
 }
 
+/// A learning run of `workers` workers (0: in-process) into `out`; its
+/// rule base. Not `--quiet`: the workers' own lines prove that each
+/// lived to the stop ([`workers_lived`]), since a dead worker's islands
+/// move to the others with the same bytes.
 pub fn learn_with(out: &Path, workers: u32, test: &str, extra: &[&str]) -> Vec<u8> {
-    let mut args = vec!["--quiet"];
-    args.extend(extra);
     let id = run_id(test);
-    let child = coordinator(out, workers, &id, &args).spawn().unwrap();
+    let child = coordinator(out, workers, &id, extra).spawn().unwrap();
     let o = Guard(Some(child)).wait(Duration::from_secs(120));
     assert!(
         o.status.success(),
         "workers {workers}: {}",
         String::from_utf8_lossy(&o.stderr)
     );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    if let Err(why) = workers_lived(&stderr, workers as usize) {
+        panic!("workers {workers}: {why}: {stderr}");
+    }
     // The workers mapped the coordinator's score tables (a worker that
     // cannot says it builds its own).
-    let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(
         !stderr.contains("building the score tables here"),
         "workers {workers}: {stderr}"
@@ -71,6 +76,36 @@ pub fn learn_with(out: &Path, workers: u32, test: &str, extra: &[&str]) -> Vec<u
     );
     assert_nothing_left(&id);
     std::fs::read(out.join("rules.json")).unwrap()
+}
+
+/// What a coordinator's log (its workers' lines included) says when a
+/// worker did not live to the end of the run: it died, was taken for dead,
+/// was killed, crashed on a fault, or never connected.
+const A_WORKER_DIED: [&str; 7] = [
+    "is gone",
+    "now run in the coordinator",
+    "now driven in the coordinator",
+    " ended with ",
+    "still running 5 s after the stop",
+    "exited with",
+    "crashes on a dropped message",
+];
+
+/// `Ok` if the log of a run that was not `--quiet` shows each of its
+/// `workers` workers stopped by the coordinator and none of them dead
+/// ([`A_WORKER_DIED`]; the coordinator says how each worker that did not
+/// exit 0 of itself ended); otherwise why not.
+pub fn workers_lived(log: &str, workers: usize) -> Result<(), String> {
+    if let Some(sign) = A_WORKER_DIED.iter().find(|s| log.contains(*s)) {
+        return Err(format!("a worker died: the log says {sign:?}"));
+    }
+    let stopped = log.matches("stopped by the coordinator").count();
+    if stopped != workers {
+        return Err(format!(
+            "{stopped} of {workers} worker(s) said they were stopped by the coordinator"
+        ));
+    }
+    Ok(())
 }
 
 /// No iceoryx2 node (alive or dead) or service of run `id` remains: no

@@ -206,6 +206,8 @@ pub(crate) enum DropLine {
 /// so that a flood of bad messages can neither flood a log nor block a
 /// process whose stderr is a pipe read slowly.
 pub(crate) fn count_drop(counter: &std::sync::atomic::AtomicU64) -> DropLine {
+    crate::fault::crash_if_worker_drops();
+    DROPPED_IN_ALL.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let n = counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
     if n <= DROPS_REPORTED {
         DropLine::Full
@@ -214,6 +216,17 @@ pub(crate) fn count_drop(counter: &std::sync::atomic::AtomicU64) -> DropLine {
     } else {
         DropLine::Quiet
     }
+}
+
+/// Every message this process dropped through [`count_drop`] (undecodable,
+/// unauthenticated, replayed), whatever its counter.
+static DROPPED_IN_ALL: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// How many messages this process has dropped as undecodable,
+/// unauthenticated or replayed (said at the end of a coordinator's run
+/// and of a worker's life when not 0).
+pub fn dropped_in_all() -> u64 {
+    DROPPED_IN_ALL.load(std::sync::atomic::Ordering::Relaxed)
 }
 
 /// How many dropped messages a process reports one by one.

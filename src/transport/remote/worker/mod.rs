@@ -229,6 +229,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
         orphan_timeout: Duration,
         inbox: VecDeque<CoordMsg>,
     ) -> Self {
+        crate::fault::mark_worker();
         Self {
             link,
             who: format!("worker {index}"),
@@ -266,6 +267,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
         let start = match m {
             CoordMsg::Stop => return Ok(Some(WorkerExit::Stopped)),
             CoordMsg::Prepare { secret, .. } if secret != self.secret => {
+                crate::fault::crash_if_worker_drops();
                 crate::say!("{who}: dropped a prepare without the run's secret");
                 return Ok(None);
             }
@@ -294,6 +296,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             }
             CoordMsg::Evaluate(m) if m.worker != self.index => return Ok(None),
             CoordMsg::Evaluate(m) if m.secret != self.secret => {
+                crate::fault::crash_if_worker_drops();
                 crate::say!("{who}: dropped rule bases without the run's secret");
                 return Ok(None);
             }
@@ -307,6 +310,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
                 return Ok(None);
             }
             CoordMsg::Start(start) if start.secret != self.secret => {
+                crate::fault::crash_if_worker_drops();
                 crate::say!(
                     "{who}: dropped a start of round {} without the run's secret",
                     start.round
@@ -336,6 +340,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
         let results = match self.run_round(&start, digest) {
             Ok(r) => r,
             Err(RemoteError::Setup(e)) => {
+                crate::fault::crash_if_worker_drops();
                 crate::say!(
                     "{who}: dropped an unusable start of round {}: {e}",
                     start.round
@@ -566,6 +571,7 @@ impl Boundary<'_> {
                         .pending
                         .insert((m.round, m.generation, m.to, m.tag), m.genomes);
                 } else {
+                    crate::fault::crash_if_worker_drops();
                     crate::say!(
                         "{}: dropped an implausible migration (round {}, island {} -> {})",
                         worker.who,
