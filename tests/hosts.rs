@@ -394,14 +394,20 @@ fn forged_and_replayed_messages_from_a_third_host_are_dropped() {
     assert!(replayed > 0, "the intruder saw no message");
     assert!(err.contains("replayed"), "no replay was reported: {err}");
     assert!(err.contains("bad tag"), "no forgery was reported: {err}");
+    // Both workers lived through the forgeries to the stop (a dead one's
+    // islands would move to the other with the same bytes).
+    assert!(!err.contains("is gone"), "{err}");
+    assert!(!err.contains("now run in the coordinator"), "{err}");
     for w in run.workers {
         let wo = w.wait(Duration::from_secs(30));
         let werr = String::from_utf8_lossy(&wo.stderr);
         assert!(wo.status.success(), "{werr}");
+        assert!(werr.contains("stopped by the coordinator"), "{werr}");
         assert!(
             werr.contains("dropped an unauthenticated message"),
             "{werr}"
         );
+        assert!(werr.contains("bad message(s) in all"), "{werr}");
     }
     assert_eq!(std::fs::read(run.out.join("rules.json")).unwrap(), clean);
     // The copies came over c's own link.

@@ -5,7 +5,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{json, ok, run, small_rules};
+use common::{array_at, at, f64_at, json, ok, run, small_rules, u64_at};
 
 /// The arguments of a quick refinement: 2 islands of 4, `generations`
 /// generations, 1 run per map, at most 20 rules.
@@ -104,98 +104,156 @@ fn rules_json_holds_exactly_the_selected_rules_and_never_completes_less() {
 /// A refined rule base refined again starts from it as it drives: the
 /// second refinement's input objectives are the first one's chosen ones
 /// (same suite, same noise seeds), and it never completes fewer. Two
-/// passes in one go are the same as refining twice.
+/// passes in one go are the same as refining twice, `kept` composed. The
+/// configuration is fixed so that the first pass cannot keep its input:
+/// the small configuration's rule base completes none of the training
+/// runs (asserted), so any refined one completes as many.
 #[test]
-fn refining_a_refined_rule_base_starts_from_it_as_it_drives() {
+fn two_passes_are_two_refinements_with_kept_composed() {
     let dir = tempfile::tempdir().unwrap();
     let rules = small_rules(dir.path());
     let (first, second) = (dir.path().join("first"), dir.path().join("second"));
     refine(&rules, &first, &["--passes", "1"]);
+    let a = json(&first.join("refine.json"));
+    assert_eq!(u64_at(&a, "input.completed"), 0, "{a}");
+    assert_eq!(at(&a, "kept_input"), false);
     refine(&first.join("rules.json"), &second, &["--passes", "1"]);
     let both = dir.path().join("both");
     refine(&rules, &both, &["--passes", "2"]);
     let bytes = |d: &Path| std::fs::read(d.join("rules.json")).unwrap();
     let two = json(&both.join("refine.json"));
-    if two["passes"].as_array().unwrap().len() == 2 {
-        assert_eq!(bytes(&both), bytes(&second));
-        assert_eq!(bytes(&both.join("pass-1")), bytes(&first));
-        // `kept` names the first input's rules: the passes' kept, composed.
-        let kept = |r: &serde_json::Value| -> Vec<u64> {
-            r["kept"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|k| k.as_u64().unwrap())
-                .collect()
-        };
-        let (k1, k2) = (
-            kept(&json(&first.join("refine.json"))),
-            kept(&json(&second.join("refine.json"))),
-        );
-        let composed: Vec<u64> = k2.iter().map(|&i| k1[i as usize]).collect();
-        assert_eq!(kept(&two), composed);
-        assert_eq!(two["input"], json(&first.join("refine.json"))["input"]);
-    } else {
-        // The first pass kept its input: a second would only repeat it.
-        assert_eq!(two["kept_input"], true);
-        assert_eq!(bytes(&both), bytes(&first));
-    }
-    let (a, b) = (
-        json(&first.join("refine.json")),
-        json(&second.join("refine.json")),
-    );
-    let drove = if a["kept_input"] == true {
-        &a["input"]
-    } else {
-        &a["chosen"]
+    assert_eq!(array_at(&two, "passes").len(), 2, "{two}");
+    assert_eq!(bytes(&both), bytes(&second));
+    assert_eq!(bytes(&both.join("pass-1")), bytes(&first));
+    // `kept` names the first input's rules: the passes' kept, composed.
+    let kept = |r: &serde_json::Value| -> Vec<u64> {
+        (0..array_at(r, "kept").len())
+            .map(|i| u64_at(r, &format!("kept.{i}")))
+            .collect()
     };
-    assert_eq!(&b["input"], drove);
-    assert!(b["chosen"]["completed"].as_u64() >= drove["completed"].as_u64());
+    let b = json(&second.join("refine.json"));
+    let (k1, k2) = (kept(&a), kept(&b));
+    let composed: Vec<u64> = k2.iter().map(|&i| k1[i as usize]).collect();
+    assert_eq!(kept(&two), composed);
+    assert_eq!(at(&two, "input"), at(&a, "input"));
+    // The second refinement starts from the first's result as it drives.
+    assert_eq!(at(&b, "input"), at(&a, "chosen"));
+    assert!(u64_at(&b, "chosen.completed") >= u64_at(&a, "chosen.completed"));
+}
+
+/// A pass that keeps its input ends the passes, and rules.json is the
+/// input byte for byte. Fixed to take that branch: the input is a refined
+/// rule base that completes runs (asserted), and the search may keep one
+/// rule (`--max-rules 1`), which completes none.
+#[test]
+fn a_pass_that_keeps_its_input_ends_the_passes() {
+    let dir = tempfile::tempdir().unwrap();
+    let rules = small_rules(dir.path());
+    let first = dir.path().join("first");
+    refine(&rules, &first, &["--passes", "1"]);
+    let a = json(&first.join("refine.json"));
+    assert!(u64_at(&a, "chosen.completed") > 0, "{a}");
+    let kept = dir.path().join("kept");
+    let mut args = refine_args(&first.join("rules.json"), &kept, 3, &["--passes", "2"]);
+    let at_max = args.iter().position(|a| a == "--max-rules").unwrap() + 1;
+    args[at_max] = "1".into();
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let r = json(&kept.join("refine.json"));
+    assert_eq!(at(&r, "kept_input"), true, "{r}");
+    assert_eq!(array_at(&r, "passes").len(), 1, "{r}");
+    assert!(!kept.join("pass-1").exists());
+    assert_eq!(at(&r, "chosen"), at(&r, "input"));
+    assert_eq!(at(&r, "input"), at(&a, "chosen"));
+    let n = array_at(&json(&first.join("rules.json")), "rules").len() as u64;
+    let all: Vec<u64> = (0..n).collect();
+    assert_eq!(at(&r, "kept"), &serde_json::json!(all));
+    assert_eq!(
+        std::fs::read(kept.join("rules.json")).unwrap(),
+        std::fs::read(first.join("rules.json")).unwrap()
+    );
+}
+
+/// Runs completed by `rules` driven by `simulate` on the runs of the
+/// search that `report` (a refine.json) describes: its suite, runs per
+/// map and noise seed.
+fn completed_by_simulate(rules: &Path, report: &serde_json::Value, out: &Path) -> u64 {
+    let suite = at(report, "suite").as_str().expect("a suite name");
+    let runs = u64_at(report, "settings.runs_per_map").to_string();
+    let seed = u64_at(report, "noise_seed").to_string();
+    ok(&[
+        "simulate",
+        "--quiet",
+        "--rules",
+        rules.to_str().unwrap(),
+        "--suite",
+        suite,
+        "--runs",
+        &runs,
+        "--seed",
+        &seed,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let metrics = json(&out.join("metrics.json"));
+    let n = array_at(&metrics, "runs").len();
+    assert_eq!(n as u64, u64_at(report, "input.runs"), "{metrics}");
+    (0..n)
+        .filter(|i| {
+            let c = at(&metrics, &format!("runs.{i}.completed"));
+            c.as_bool()
+                .unwrap_or_else(|| panic!("runs.{i}.completed is {c}"))
+        })
+        .count() as u64
 }
 
 fn check_selection(rules: &Path, out: &Path, shift: u8) {
     let input = json(rules);
     let refined = json(&out.join("rules.json"));
     let report = json(&out.join("refine.json"));
-    let chosen = &report["chosen"];
-    assert!(chosen["completed"].as_u64() >= report["input"]["completed"].as_u64());
+    // Never fewer completed runs: by refine.json's own count, and by an
+    // independent `simulate` of the input and of the result on the
+    // search's runs, which must agree with it.
+    let (was, now) = (
+        u64_at(&report, "input.completed"),
+        u64_at(&report, "chosen.completed"),
+    );
+    assert!(now >= was, "{report}");
+    assert_eq!(
+        completed_by_simulate(rules, &report, &out.join("sim-input")),
+        was
+    );
+    assert_eq!(
+        completed_by_simulate(&out.join("rules.json"), &report, &out.join("sim-output")),
+        now
+    );
     // Each pass may move an output `shift` steps.
-    let passes = report["passes"].as_array().unwrap().len() as f64;
+    let passes = array_at(&report, "passes").len() as f64;
     assert!(passes >= 1.0);
-    let kept: Vec<usize> = report["kept"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|k| k.as_u64().unwrap() as usize)
+    let kept: Vec<usize> = (0..array_at(&report, "kept").len())
+        .map(|i| u64_at(&report, &format!("kept.{i}")) as usize)
         .collect();
-    let out_rules = refined["rules"].as_array().unwrap();
+    let out_rules = array_at(&refined, "rules");
     assert_eq!(out_rules.len(), kept.len());
-    assert_eq!(chosen["rules"].as_u64().unwrap() as usize, kept.len());
-    if report["kept_input"] == false {
+    assert_eq!(u64_at(&report, "chosen.rules") as usize, kept.len());
+    if at(&report, "kept_input") == false {
         assert!(kept.len() <= 20);
     }
-    let precision: Vec<f64> = input["variables"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|v| v["role"] == "output")
-        .map(|v| v["precision"].as_f64().unwrap())
+    let variables = array_at(&input, "variables");
+    let precision: Vec<f64> = (0..variables.len())
+        .filter(|&v| at(&variables[v], "role") == "output")
+        .map(|v| f64_at(&variables[v], "precision"))
         .collect();
+    assert!(!precision.is_empty());
     for (r, &k) in out_rules.iter().zip(&kept) {
-        let i = &input["rules"][k];
+        let i = at(&input, &format!("rules.{k}"));
         for f in ["ff", "asf"] {
-            assert_eq!(r[f], i[f], "rule {k}: {f}");
+            assert_eq!(at(r, f), at(i, f), "rule {k}: {f}");
         }
-        for (q, (o, p)) in r["outputs"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .zip(&precision)
-            .enumerate()
-        {
+        assert_eq!(array_at(r, "outputs").len(), precision.len());
+        for (q, p) in precision.iter().enumerate() {
             let (x, y) = (
-                o["value"].as_f64().unwrap(),
-                i["outputs"][q]["value"].as_f64().unwrap(),
+                f64_at(r, &format!("outputs.{q}.value")),
+                f64_at(i, &format!("outputs.{q}.value")),
             );
             assert!(
                 (x - y).abs() <= passes * f64::from(shift) * p + 1e-9,
@@ -203,35 +261,25 @@ fn check_selection(rules: &Path, out: &Path, shift: u8) {
             );
         }
         if shift == 0 {
-            assert_eq!(r["outputs"], i["outputs"]);
-            assert_eq!(r["genes"], i["genes"]);
+            assert_eq!(at(r, "outputs"), at(i, "outputs"));
+            assert_eq!(at(r, "genes"), at(i, "genes"));
         }
-        for (t, u) in r["inputs"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .zip(i["inputs"].as_array().unwrap())
-        {
+        let inputs = array_at(r, "inputs").len();
+        assert_eq!(inputs, array_at(i, "inputs").len());
+        assert!(inputs > 0);
+        for v in 0..inputs {
+            let (t, u) = (at(r, &format!("inputs.{v}")), at(i, &format!("inputs.{v}")));
             assert_eq!(
-                (&t["b"], &t["c"]),
-                (&u["b"], &u["c"]),
+                (f64_at(t, "b"), f64_at(t, "c")),
+                (f64_at(u, "b"), f64_at(u, "c")),
                 "rule {k}: the core moved"
             );
-            assert!(t["a"].as_f64() <= u["a"].as_f64() && t["d"].as_f64() >= u["d"].as_f64());
+            // The feet only widen.
+            assert!(f64_at(t, "a") <= f64_at(u, "a"), "rule {k}, input {v}");
+            assert!(f64_at(t, "d") >= f64_at(u, "d"), "rule {k}, input {v}");
         }
     }
-    // The refined rules drive and export like learned ones.
-    let sim = out.join("sim");
-    ok(&[
-        "simulate",
-        "--quiet",
-        "--rules",
-        out.join("rules.json").to_str().unwrap(),
-        "--runs",
-        "1",
-        "--out",
-        sim.to_str().unwrap(),
-    ]);
+    // The refined rules export like learned ones.
     let o = ok(&[
         "export",
         "--rules",
@@ -270,8 +318,8 @@ fn bad_input_exits_2_and_writes_nothing() {
     std::fs::write(&other_problem, serde_json::to_vec(&toy).unwrap()).unwrap();
     // A foot off the grid's steps (half a step further out).
     let mut odd = json(&rules);
-    let precision = odd["variables"][1]["precision"].as_f64().unwrap();
-    let a = odd["rules"][0]["inputs"][1]["a"].as_f64().unwrap();
+    let precision = f64_at(&odd, "variables.1.precision");
+    let a = f64_at(&odd, "rules.0.inputs.1.a");
     odd["rules"][0]["inputs"][1]["a"] = (a - 0.5 * precision).into();
     let odd_feet = dir.path().join("odd_feet.json");
     std::fs::write(&odd_feet, serde_json::to_vec(&odd).unwrap()).unwrap();

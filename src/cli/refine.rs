@@ -108,6 +108,11 @@ pub struct RefineReport {
     pub maps: Vec<String>,
     /// The seed.
     pub seed: u64,
+    /// The seed of the sonar-noise streams every rule base was driven on:
+    /// `simulate --suite SUITE --runs R --seed NOISE_SEED` drives the
+    /// search's runs again (a run the search stops as stalled, after
+    /// `settings.stall_s`, `simulate` drives to its end).
+    pub noise_seed: u64,
     /// The settings.
     pub settings: RefineSettings,
     /// The input rule base on the suite (every rule, as the file holds
@@ -600,6 +605,7 @@ impl Run<'_> {
             suite: self.suite.into(),
             maps: self.map_names.to_vec(),
             seed: self.job.seed,
+            noise_seed: self.refiner.noise_seed(),
             settings: self.job.settings,
             input: chosen,
             chosen,

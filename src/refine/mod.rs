@@ -247,6 +247,13 @@ impl<'a> Refiner<'a> {
         })
     }
 
+    /// The seed of the sonar-noise streams every rule base is driven on
+    /// (run `r` of map `e`: `sim::batch::run_seed(noise_seed, e, r)`, as
+    /// `simulate --seed noise_seed` drives them).
+    pub fn noise_seed(&self) -> u64 {
+        self.trial.noise_seed
+    }
+
     /// The settings.
     pub fn settings(&self) -> &RefineSettings {
         &self.settings

@@ -131,6 +131,53 @@ pub fn exit_within(
     }
 }
 
+/// The value at `path` in `v`: keys and array indices joined by dots
+/// (`chosen.completed`, `rules.0.inputs.1.a`). Fails, naming the path and
+/// what is there, when a key or index is missing: a renamed field is a
+/// failure, never a `None` that compares equal to another `None`.
+pub fn at<'a>(v: &'a serde_json::Value, path: &str) -> &'a serde_json::Value {
+    let mut here = v;
+    for (depth, step) in path.split('.').enumerate() {
+        let next = match step.parse::<usize>() {
+            Ok(i) => here.get(i),
+            Err(_) => here.get(step),
+        };
+        here = next.unwrap_or_else(|| {
+            let walked: Vec<&str> = path.split('.').take(depth).collect();
+            let keys: Vec<&String> = here
+                .as_object()
+                .map(|o| o.keys().collect())
+                .unwrap_or_default();
+            panic!(
+                "no `{step}` at `{}` (looking for `{path}`); there: {keys:?}",
+                walked.join(".")
+            )
+        });
+    }
+    here
+}
+
+/// [`at`], an unsigned integer (fails otherwise).
+pub fn u64_at(v: &serde_json::Value, path: &str) -> u64 {
+    let x = at(v, path);
+    x.as_u64()
+        .unwrap_or_else(|| panic!("`{path}` is {x}, not an unsigned integer"))
+}
+
+/// [`at`], a number (fails otherwise).
+pub fn f64_at(v: &serde_json::Value, path: &str) -> f64 {
+    let x = at(v, path);
+    x.as_f64()
+        .unwrap_or_else(|| panic!("`{path}` is {x}, not a number"))
+}
+
+/// [`at`], an array (fails otherwise).
+pub fn array_at<'a>(v: &'a serde_json::Value, path: &str) -> &'a Vec<serde_json::Value> {
+    let x = at(v, path);
+    x.as_array()
+        .unwrap_or_else(|| panic!("`{path}` is {x}, not an array"))
+}
+
 /// A JSON file, parsed.
 pub fn json(p: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
