@@ -508,13 +508,33 @@ fn cases(dir: &Path) -> Vec<Case> {
     ]
 }
 
+/// How many cases the table holds: docs/dev/testing.md says the same
+/// number (checked below).
+const CASES: usize = 55;
+
+#[test]
+fn the_testing_docs_give_the_number_of_cases() {
+    let page =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/dev/testing.md"))
+            .expect("docs/dev/testing.md");
+    let said = format!("{CASES} malformed inputs");
+    assert!(
+        page.contains(&said),
+        "docs/dev/testing.md does not say `{said}`"
+    );
+}
+
 #[test]
 fn every_malformed_input_exits_2_naming_what_was_expected_and_writes_nothing() {
     let dir = tempfile::tempdir().expect("a temp dir");
     small_rules(dir.path());
     let good = dir.path().join("learn/rules.json");
     let all = cases(dir.path());
-    assert!(all.len() >= 40, "{} cases", all.len());
+    assert_eq!(
+        all.len(),
+        CASES,
+        "the table's size, as docs/dev/testing.md says"
+    );
     for (i, case) in all.iter().enumerate() {
         let scratch = dir.path().join(format!("case{i}"));
         std::fs::create_dir_all(&scratch).expect("mkdir");

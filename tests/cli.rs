@@ -215,14 +215,30 @@ fn bad_configs_exit_2_naming_file_and_field_and_write_nothing() {
     let o3 = run(&["learn", "--resume", empty.to_str().unwrap()]);
     assert_eq!(o3.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o3.stderr).contains("not a fuzzy-irl checkpoint"));
+    // A whole checkpoint, so that the refusal can only be the flags':
+    // --resume takes every setting from it.
+    let whole = dir.path().join("whole");
+    learn(&whole, &["--max-rules", "2"]);
+    let checkpoint = std::fs::read(whole.join("checkpoint.bin")).unwrap();
+    fuzzy_irl::irl::checkpoint::Checkpoint::load(&whole.join("checkpoint.bin")).unwrap();
     let o4 = run(&[
         "learn",
         "--resume",
-        empty.to_str().unwrap(),
+        whole.to_str().unwrap(),
         "--delta",
         "0.2",
     ]);
-    assert_eq!(o4.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o4.stderr);
+    assert_eq!(o4.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("'--resume <DIR>' cannot be used with '--delta <D>'"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(whole.join("checkpoint.bin")).unwrap(),
+        checkpoint,
+        "the refused resume touched the checkpoint"
+    );
 }
 
 #[test]

@@ -52,21 +52,39 @@ fn the_shipped_suites_are_what_their_seeds_generate() {
             );
         }
     }
-    // No map is in both suites.
-    let (t, e) = (
-        files(&dir.path().join("training")),
-        files(&dir.path().join("evaluation")),
-    );
-    for (_, a) in &t {
-        for (_, b) in &e {
-            let body = |x: &[u8]| {
-                String::from_utf8_lossy(x)
-                    .lines()
-                    .skip(3)
-                    .collect::<Vec<_>>()
-                    .join("\n")
-            };
-            assert_ne!(body(a), body(b));
+    // No map is in two suites: training, validation and evaluation are
+    // pairwise disjoint (the walls and start compared, the header lines
+    // with the name and seed left out).
+    let body = |x: &[u8]| {
+        String::from_utf8_lossy(x)
+            .lines()
+            .skip(3)
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let suites = ["training", "validation", "evaluation"];
+    let maps: Vec<Vec<String>> = suites
+        .iter()
+        .map(|s| {
+            files(&dir.path().join(s))
+                .iter()
+                .map(|(_, b)| body(b))
+                .collect()
+        })
+        .collect();
+    for i in 0..suites.len() {
+        assert_eq!(maps[i].len(), 12);
+        for j in i + 1..suites.len() {
+            for (n, a) in maps[i].iter().enumerate() {
+                assert!(
+                    a.contains("[[wall]]"),
+                    "{}: map {n} has no walls",
+                    suites[i]
+                );
+                for (m, b) in maps[j].iter().enumerate() {
+                    assert_ne!(a, b, "{} map {n} is {} map {m}", suites[i], suites[j]);
+                }
+            }
         }
     }
 }

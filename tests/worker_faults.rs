@@ -408,44 +408,49 @@ fn a_worker_killed_while_the_coordinator_writes_a_checkpoint_does_not_change_the
     assert!(log.contains("worker 1 is gone"), "{log}");
 }
 
-/// A stop signal mid-run (SIGTERM to the coordinator while it waits for a
-/// round of a worker stalled at a fault point): the coordinator exits 130
-/// within seconds, saying it was interrupted, writes no rule base, and
-/// leaves no worker process, iceoryx2 resource or tables file behind,
-/// the stalled worker included.
+/// A stop signal mid-run (SIGINT, SIGTERM and SIGHUP in turn, to the
+/// coordinator while it waits for a round of a worker stalled at a fault
+/// point): the coordinator exits 130 within seconds, saying it was
+/// interrupted, writes no rule base, and leaves no worker process,
+/// iceoryx2 resource or tables file behind, the stalled worker included.
 #[test]
 fn a_stop_signal_mid_run_ends_the_run_and_its_workers_cleanly() {
-    let FaultyRun {
-        dir: _dir,
-        out,
-        id,
-        mut guard,
-        lines,
-        log,
-        ..
-    } = faulty_run("sigterm", Some("worker-between-rounds:1"));
-    let workers = wait_for_pids(&lines, "is pid ", 2)
-        .unwrap_or_else(|e| panic!("the coordinator names its workers: {e}"));
-    let stalled = wait_for_pids(&lines, "fault: pid ", 1)
-        .unwrap_or_else(|e| panic!("the worker reaches the fault: {e}"))[0];
-    signal("-TERM", guard.0.as_ref().unwrap().id());
-    let mut c = guard.0.take().unwrap();
-    let status = exit_within(
-        &mut c,
-        Duration::from_secs(60),
-        "the coordinator did not end after SIGTERM",
-    );
-    let log = log.join().unwrap();
-    assert_eq!(status.code(), Some(130), "{log}");
-    assert!(log.contains("interrupted"), "{log}");
-    assert!(!out.join("rules.json").exists(), "{log}");
-    for pid in workers.iter().chain([&stalled]) {
-        assert!(
-            !Path::new(&format!("/proc/{pid}")).exists(),
-            "worker {pid} is still there: {log}"
+    for sig in ["-INT", "-TERM", "-HUP"] {
+        let FaultyRun {
+            dir: _dir,
+            out,
+            id,
+            mut guard,
+            lines,
+            log,
+            ..
+        } = faulty_run(
+            &format!("sig{}", &sig[1..]),
+            Some("worker-between-rounds:1"),
         );
+        let workers = wait_for_pids(&lines, "is pid ", 2)
+            .unwrap_or_else(|e| panic!("the coordinator names its workers: {e}"));
+        let stalled = wait_for_pids(&lines, "fault: pid ", 1)
+            .unwrap_or_else(|e| panic!("the worker reaches the fault: {e}"))[0];
+        signal(sig, guard.0.as_ref().unwrap().id());
+        let mut c = guard.0.take().unwrap();
+        let status = exit_within(
+            &mut c,
+            Duration::from_secs(60),
+            "the coordinator did not end after the signal",
+        );
+        let log = log.join().unwrap();
+        assert_eq!(status.code(), Some(130), "{sig}: {log}");
+        assert!(log.contains("interrupted"), "{sig}: {log}");
+        assert!(!out.join("rules.json").exists(), "{sig}: {log}");
+        for pid in workers.iter().chain([&stalled]) {
+            assert!(
+                !Path::new(&format!("/proc/{pid}")).exists(),
+                "{sig}: worker {pid} is still there: {log}"
+            );
+        }
+        assert_nothing_left(&id);
     }
-    assert_nothing_left(&id);
 }
 
 /// `/dev/shm` too small for the score tables (a 16 MB tmpfs mounted over

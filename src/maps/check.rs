@@ -412,7 +412,8 @@ closed = false
     fn a_start_outside_the_walls_or_too_close_is_refused() {
         let mut env = corridor(1.2);
         env.start.y_m = 4.0; // inside the block
-        assert!(check_solvable(&env, &sim(), 0.1).is_err());
+        let err = check_solvable(&env, &sim(), 0.1).unwrap_err();
+        assert!(err.0.contains("start is closer"), "{err}");
         let mut env = corridor(1.2);
         env.start.y_m = 0.3;
         let err = check_solvable(&env, &sim(), 0.1).unwrap_err();
