@@ -210,7 +210,8 @@ fn figures(out: &Path, process_s: f64, pss_mb: f64) -> Figures {
 
 /// One run across the veth: `fuzzy-irl coordinator` in host a listening
 /// on its end of the link, `workers` workers of one thread each in host b
-/// (their own `/dev/shm`: they build their own score tables), over Zenoh
+/// (their own `/dev/shm`: they build their own `grid` tables, and copy
+/// the `scan` ones the coordinator sends), over Zenoh
 /// with a run key. The whole-process time runs from the coordinator's
 /// start to its end; the PSS is the coordinator's and the workers'.
 fn run_across(
