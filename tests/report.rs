@@ -124,7 +124,12 @@ fn chromium() -> Option<PathBuf> {
             std::env::var_os("FUZZY_IRL_REQUIRE_CHROMIUM").is_none(),
             "no chromium on PATH (scripts/install-chromium.sh installs it)"
         );
-        eprintln!("SKIPPED: no chromium on PATH; the page was checked as text only");
+        // Past the harness's capture, so `cargo test` shows it.
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stdout(),
+            "skipped (the browser half): no chromium on PATH; the page was checked as text only"
+        );
     }
     found
 }

@@ -427,8 +427,9 @@ fn refine_command(rules: &Path, out: &Path, workers: u32, id: &str, generations:
     c
 }
 
-/// Runs a quiet `refine_command` to its end; rules.json and refine.json
-/// without what depends on the machine or the workers.
+/// Runs `refine_command` to its end, its workers alive to the stop;
+/// rules.json and refine.json without what depends on the machine or the
+/// workers.
 fn refine(
     rules: &Path,
     out: &Path,
@@ -438,14 +439,16 @@ fn refine(
 ) -> (Vec<u8>, serde_json::Value) {
     let id = run_id(test);
     let mut c = refine_command(rules, out, workers, &id, generations);
-    let o = Guard(Some(c.arg("--quiet").spawn().unwrap())).wait(Duration::from_secs(300));
-    assert!(
-        o.status.success(),
-        "workers {workers}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let o = Guard(Some(c.spawn().unwrap())).wait(Duration::from_secs(300));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "workers {workers}: {err}");
     assert_nothing_left(&id);
     let mut report = common::json(&out.join("refine.json"));
+    // Each worker drove its share to the end: a dead one's rule bases
+    // would be driven by the others, or the coordinator, with the same
+    // bytes. Each pass starts its own workers.
+    let passes = common::array_at(&report, "passes").len();
+    workers_lived(&err, workers as usize * passes).unwrap_or_else(|why| panic!("{why}: {err}"));
     let r = report.as_object_mut().unwrap();
     assert_eq!(r.remove("workers"), Some(workers.into()));
     r.remove("wall_s");
@@ -574,7 +577,7 @@ fn eight_runs_of_two_workers_at_once_give_the_in_process_bytes() {
         .map(|i| {
             let id = run_id(&format!("load{i}"));
             let out = dir.path().join(format!("run{i}"));
-            let child = coordinator(&out, 2, &id, &["--delta", "0.9", "--quiet"])
+            let child = coordinator(&out, 2, &id, &["--delta", "0.9"])
                 .spawn()
                 .unwrap();
             (id, out, Guard(Some(child)))
@@ -582,11 +585,11 @@ fn eight_runs_of_two_workers_at_once_give_the_in_process_bytes() {
         .collect();
     for (id, out, guard) in runs {
         let o = guard.wait(Duration::from_secs(300));
-        assert!(
-            o.status.success(),
-            "run {id}: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "run {id}: {err}");
+        // Under load too, no worker died (its islands would move to the
+        // other with the same bytes).
+        workers_lived(&err, 2).unwrap_or_else(|why| panic!("run {id}: {why}: {err}"));
         assert_eq!(
             std::fs::read(out.join("rules.json")).unwrap(),
             clean,
