@@ -97,7 +97,8 @@ impl Config {
 
     /// The simulator setup this configuration implies: its robot and
     /// sensors, the control period and velocity limit the rules were
-    /// learned for, and RD's upper end as the cap of `avg_rd_cm`.
+    /// learned for, its reference distance, and RD's upper end as the cap
+    /// of the true side distances.
     pub fn batch_setup(&self) -> BatchSetup<'_> {
         BatchSetup {
             sim: &self.simulator,
@@ -108,6 +109,7 @@ impl Config {
                 .iter()
                 .find(|v| v.name == "RD")
                 .map_or(3.0, |v| v.upper),
+            reference_m: self.wall_following.reference_distance_m,
             stall_s: None,
         }
     }

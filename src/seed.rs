@@ -15,6 +15,21 @@ pub fn stream(seed: u64, a: u32, b: u32) -> Xoshiro256PlusPlus {
     Xoshiro256PlusPlus::seed_from_u64(x)
 }
 
+/// The stream for a name and an index under `seed` (e.g. a map's name and
+/// a run): the name's FNV-1a hash in place of the first index.
+pub fn keyed_stream(seed: u64, key: &str, b: u32) -> Xoshiro256PlusPlus {
+    let mut x = splitmix64(seed ^ splitmix64(fnv1a(key.as_bytes())));
+    x = splitmix64(x ^ splitmix64(u64::from(b)));
+    Xoshiro256PlusPlus::seed_from_u64(x)
+}
+
+/// FNV-1a of `bytes`: stable across processes, hosts and builds.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
 fn splitmix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -35,5 +50,10 @@ mod tests {
         assert_ne!(first(1, 2, 3), first(1, 3, 3));
         assert_ne!(first(1, 2, 3), first(1, 2, 4));
         assert_ne!(first(1, 2, 3), first(1, 3, 2));
+        let keyed = |s, k, b| keyed_stream(s, k, b).next_u64();
+        assert_eq!(keyed(1, "a", 3), keyed(1, "a", 3));
+        assert_ne!(keyed(1, "a", 3), keyed(2, "a", 3));
+        assert_ne!(keyed(1, "a", 3), keyed(1, "b", 3));
+        assert_ne!(keyed(1, "a", 3), keyed(1, "a", 4));
     }
 }

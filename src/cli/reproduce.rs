@@ -5,11 +5,10 @@
 
 use std::path::PathBuf;
 
-use fuzzy_irl::maps::load_suite;
 use fuzzy_irl::sim::batch::EnvSummary;
 
 use super::simulate::{self, MetricsFile, SimulateArgs};
-use super::{Failure, PAPER_TABLE2, REPRODUCE_SIMULATIONS, learn, refine, usage};
+use super::{Failure, PAPER_TABLE2, REPRODUCE_SIMULATIONS, learn, refine};
 
 #[derive(Debug, clap::Args)]
 pub struct ReproduceArgs {
@@ -32,9 +31,6 @@ pub struct ReproduceArgs {
     #[arg(long)]
     quiet: bool,
 }
-
-/// The reference distance of the goals, cm.
-const REFERENCE_CM: f64 = 51.0;
 
 /// Runs the command, then writes its `report.html` (also when it failed
 /// or was stopped, saying so).
@@ -100,10 +96,11 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
         args.runs
     );
     show!(
-        "{:<4} {:<9} {:>7} {:>15} {:>22} {:>8} {:>10}",
+        "{:<4} {:<9} {:>7} {:>14} {:>15} {:>22} {:>8} {:>10}",
         "env",
         "",
         "RD cm",
+        "|RD - ref| cm",
         "velocity cm/s",
         "velocity change cm/s",
         "time s",
@@ -111,10 +108,11 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     );
     for (name, paper) in PAPER_TABLE2 {
         show!(
-            "{:<4} {:<9} {:>7.0} {:>15.0} {:>22.2} {:>8.0} {:>10}",
+            "{:<4} {:<9} {:>7.0} {:>14} {:>15.0} {:>22.2} {:>8.0} {:>10}",
             format!("({name})"),
             "paper",
             paper[0],
+            "-",
             paper[1],
             paper[2],
             paper[3],
@@ -127,9 +125,10 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
         ] {
             if let Some(e) = m.environments.iter().find(|e| e.env == name) {
                 show!(
-                    "{:<4} {label:<9} {:>7.1} {:>15.1} {:>22.2} {:>8.1} {:>7}/{}",
+                    "{:<4} {label:<9} {:>7.1} {:>14.1} {:>15.1} {:>22.2} {:>8.1} {:>7}/{}",
                     "",
                     e.avg_rd_cm.mean,
+                    e.rd_error_cm.mean,
                     e.avg_velocity_cm_s.mean,
                     e.avg_velocity_change_cm_s.mean,
                     e.time_s.mean,
@@ -143,25 +142,10 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     let eval_irl = simulate::run(sim(&irl_rules, false, evaluation, irl_dirs.2))?;
     let eval_refined = simulate::run(sim(&refined_rules, false, evaluation, refined_dirs.2))?;
     let eval_base = simulate::run(sim(&irl_rules, true, evaluation, baseline_dirs.2))?;
-    // Which evaluation maps are corridor loops (the RD goal is for the others).
-    let radius = fuzzy_irl::Config::embedded_default()?
-        .simulator
-        .body_radius_m();
-    let corridors: Vec<String> = load_suite("evaluation", radius)
-        .map_err(usage)?
-        .into_iter()
-        .filter(|e| {
-            e.description
-                .as_deref()
-                .is_some_and(|d| d.starts_with("corridors"))
-        })
-        .map(|e| e.name)
-        .collect();
     show!("");
     show!(
-        "Robustness on the evaluation suite (12 maps never used to choose anything, {} runs each; |RD - 51 cm| over the {} maps that are not corridor loops):",
+        "Robustness on the evaluation suite (12 maps never used to choose anything, {} runs each; |RD - ref| per step, ref = min(51 cm, half the passage), averaged over every map):",
         args.runs,
-        12 - corridors.len()
     );
     show!(
         "{:<9} {:>6} {:>10} {:>11} {:>16} {:>22} {:>28}",
@@ -169,7 +153,7 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
         "rules",
         "completed",
         "collisions",
-        "mean |RD-51| cm",
+        "mean |RD-ref| cm",
         "slowest map cm/s",
         "worst map velocity change"
     );
@@ -179,27 +163,19 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
         ("baseline", &eval_base),
     ] {
         if !quiet {
-            robustness_line(label, m, &corridors);
+            robustness_line(label, m);
         }
     }
     show!("outputs in {}", args.out.display());
     Ok(())
 }
 
-fn robustness_line(label: &str, m: &MetricsFile, corridors: &[String]) {
+fn robustness_line(label: &str, m: &MetricsFile) {
     let envs: &[EnvSummary] = &m.environments;
     let completed: usize = envs.iter().map(|e| e.completed_runs).sum();
     let runs: usize = envs.iter().map(|e| e.runs).sum();
     let collisions: u32 = envs.iter().map(|e| e.collisions).sum();
-    let rooms: Vec<&EnvSummary> = envs
-        .iter()
-        .filter(|e| !corridors.contains(&e.env))
-        .collect();
-    let rd = rooms
-        .iter()
-        .map(|e| (e.avg_rd_cm.mean - REFERENCE_CM).abs())
-        .sum::<f64>()
-        / rooms.len().max(1) as f64;
+    let rd = envs.iter().map(|e| e.rd_error_cm.mean).sum::<f64>() / envs.len().max(1) as f64;
     let slowest = envs.iter().min_by(|a, b| {
         a.avg_velocity_cm_s
             .mean

@@ -281,12 +281,13 @@ fn print_summary(m: &MetricsFile) {
         m.runs_per_env
     );
     println!(
-        "{:<6} {:>9} {:>10} {:>14} {:>16} {:>22} {:>12} {:>9} {:>7}",
+        "{:<6} {:>9} {:>10} {:>14} {:>16} {:>16} {:>22} {:>12} {:>9} {:>7}",
         "env",
         "completed",
         "collisions",
         "time s",
         "RD cm",
+        "|RD - ref| cm",
         "velocity cm/s",
         "Δv cm/s",
         "no-rule",
@@ -294,7 +295,7 @@ fn print_summary(m: &MetricsFile) {
     );
     for e in &m.environments {
         println!(
-            "{:<6} {:>6}/{:<2} {:>10} {:>7.1} ± {:<4.1} {:>8.1} ± {:<4.1} {:>14.1} ± {:<4.1} {:>6.2} ± {:<4.2} {:>7} {:>7}",
+            "{:<6} {:>6}/{:<2} {:>10} {:>7.1} ± {:<4.1} {:>8.1} ± {:<4.1} {:>8.1} ± {:<4.1} {:>14.1} ± {:<4.1} {:>6.2} ± {:<4.2} {:>7} {:>7}",
             e.env,
             e.completed_runs,
             e.runs,
@@ -303,6 +304,8 @@ fn print_summary(m: &MetricsFile) {
             e.time_s.std,
             e.avg_rd_cm.mean,
             e.avg_rd_cm.std,
+            e.rd_error_cm.mean,
+            e.rd_error_cm.std,
             e.avg_velocity_cm_s.mean,
             e.avg_velocity_cm_s.std,
             e.avg_velocity_change_cm_s.mean,

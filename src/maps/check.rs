@@ -484,6 +484,7 @@ closed = false
             control_period_s: 0.25,
             max_velocity_m_s: 0.6,
             rd_cap_m: 2.0,
+            reference_m: 0.51,
             stall_s: None,
             route: None,
         };

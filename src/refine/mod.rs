@@ -234,7 +234,6 @@ impl<'a> Refiner<'a> {
             },
             runs_per_map: settings.runs_per_map,
             noise_seed: seed ^ REFINE_SALT,
-            reference_cm: 100.0 * rules.config.wall_following.reference_distance_m,
             scales: settings.scales,
         };
         Ok(Self {
@@ -248,7 +247,7 @@ impl<'a> Refiner<'a> {
     }
 
     /// The seed of the sonar-noise streams every rule base is driven on
-    /// (run `r` of map `e`: `sim::batch::run_seed(noise_seed, e, r)`, as
+    /// (run `r` of map `e`: `sim::batch::run_seed(noise_seed, e's name, r)`, as
     /// `simulate --seed noise_seed` drives them).
     pub fn noise_seed(&self) -> u64 {
         self.trial.noise_seed

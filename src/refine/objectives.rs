@@ -34,7 +34,9 @@ pub struct Objectives {
     pub runs: u32,
     /// Runs ended by a collision.
     pub collisions: u32,
-    /// Mean over completed runs of |mean RD − reference|, cm.
+    /// Mean over completed runs of the run's mean |RD_t − ref_t|, cm
+    /// (`RunMetrics::rd_error_cm`: the paper's reference, half the
+    /// passage where it is narrow).
     pub rd_error_cm: f64,
     /// Mean over completed runs of the mean velocity, cm/s.
     pub velocity_cm_s: f64,
@@ -134,8 +136,6 @@ pub struct Trial<'a> {
     pub runs_per_map: usize,
     /// Seed of the sonar-noise streams, the same for every individual.
     pub noise_seed: u64,
-    /// The reference distance, cm.
-    pub reference_cm: f64,
     /// The cost's weights.
     pub scales: CostScales,
 }
@@ -159,20 +159,20 @@ pub fn evaluate(
         return summarise(trial, n_rules, &[]);
     };
     let mut runs = Vec::with_capacity(trial.suite.len() * trial.runs_per_map);
-    for (e, map) in trial.suite.iter().enumerate() {
+    for map in trial.suite {
         for r in 0..trial.runs_per_map {
             let mut c = controller.clone();
             let ep = run_episode(
                 trial.setup.run_setup(&map.env, Some(&map.route)),
                 &mut c,
                 r,
-                run_seed(trial.noise_seed, e, r),
+                run_seed(trial.noise_seed, &map.env.name, r),
             );
             let m = ep.metrics;
             runs.push(RunOutcome {
                 completed: m.completed,
                 collided: m.collisions > 0,
-                rd_cm: m.avg_rd_cm,
+                rd_error_cm: m.rd_error_cm,
                 velocity_cm_s: m.avg_velocity_cm_s,
                 velocity_change_cm_s: m.avg_velocity_change_cm_s,
                 progress: m.route_share.unwrap_or(0.0),
@@ -186,7 +186,7 @@ pub fn evaluate(
 struct RunOutcome {
     completed: bool,
     collided: bool,
-    rd_cm: f64,
+    rd_error_cm: f64,
     velocity_cm_s: f64,
     velocity_change_cm_s: f64,
     progress: f64,
@@ -204,15 +204,7 @@ fn summarise(trial: &Trial<'_>, rules: u32, runs: &[RunOutcome]) -> Objectives {
             xs.iter().map(|r| f(r)).sum::<f64>() / xs.len() as f64
         }
     };
-    let reference = trial.reference_cm;
-    let rd_error_cm = if done.is_empty() {
-        0.0
-    } else {
-        done.iter()
-            .map(|r| (r.rd_cm - reference).abs())
-            .sum::<f64>()
-            / done.len() as f64
-    };
+    let rd_error_cm = mean(&done, |r| r.rd_error_cm);
     let velocity_cm_s = mean(&done, |r| r.velocity_cm_s);
     let velocity_change_cm_s = mean(&done, |r| r.velocity_change_cm_s);
     let progress_of_failed = mean(&failed, |r| r.progress);

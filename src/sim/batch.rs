@@ -10,7 +10,7 @@ use crate::sim::{Controller, Environment, SimulatorConfig};
 use rand::Rng;
 
 /// Mean and standard deviation of one metric.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stat {
     /// Mean.
     pub mean: f64,
@@ -52,6 +52,9 @@ pub struct EnvSummary {
     pub time_s: Stat,
     /// Mean right distance, cm.
     pub avg_rd_cm: Stat,
+    /// Mean |RD − ref| per step, cm (`RunMetrics::rd_error_cm`).
+    #[serde(default)]
+    pub rd_error_cm: Stat,
     /// Mean velocity, cm/s.
     pub avg_velocity_cm_s: Stat,
     /// Mean velocity change per control iteration, cm/s.
@@ -75,6 +78,7 @@ pub fn summarize(env: &str, runs: &[RunMetrics]) -> EnvSummary {
         collisions: runs.iter().map(|r| r.collisions).sum(),
         time_s: col(|r| r.time_s),
         avg_rd_cm: col(|r| r.avg_rd_cm),
+        rd_error_cm: col(|r| r.rd_error_cm),
         avg_velocity_cm_s: col(|r| r.avg_velocity_cm_s),
         avg_velocity_change_cm_s: col(|r| r.avg_velocity_change_cm_s),
         steps: col(|r| r.steps as f64),
@@ -97,8 +101,10 @@ pub struct BatchSetup<'a> {
     pub control_period_s: f64,
     /// Velocity limit, m/s.
     pub max_velocity_m_s: f64,
-    /// Cap of the right distance in `avg_rd_cm`, m.
+    /// Cap of the right (and left) distance, m.
     pub rd_cap_m: f64,
+    /// See [`RunSetup::reference_m`].
+    pub reference_m: f64,
     /// See [`RunSetup::stall_s`].
     pub stall_s: Option<f64>,
 }
@@ -113,20 +119,23 @@ impl<'a> BatchSetup<'a> {
             control_period_s: self.control_period_s,
             max_velocity_m_s: self.max_velocity_m_s,
             rd_cap_m: self.rd_cap_m,
+            reference_m: self.reference_m,
             stall_s: self.stall_s,
         }
     }
 }
 
-/// The sonar-noise seed of run `run` in environment `env` under `seed`.
-pub fn run_seed(seed: u64, env: usize, run: usize) -> u64 {
-    crate::seed::stream(seed, env as u32, run as u32).next_u64()
+/// The sonar-noise seed of run `run` in the environment named `env` under
+/// `seed`: keyed by the map's name, not its place in a list, so a map's
+/// figures do not depend on which maps are driven with it.
+pub fn run_seed(seed: u64, env: &str, run: usize) -> u64 {
+    crate::seed::keyed_stream(seed, env, run as u32).next_u64()
 }
 
 /// Runs `runs` episodes in each environment, in parallel; run `r` of
 /// environment `e` draws its sonar noise from a stream derived from
-/// `(seed, e, r)` and is judged against `routes[e]` (none: no route, as
-/// for an environment without one). `make` builds a fresh controller per
+/// `(seed, e's name, r)` ([`run_seed`]) and is judged against `routes[e]`
+/// (none: no route, as for an environment without one). `make` builds a fresh controller per
 /// run. Episodes come back grouped by environment, in run order.
 pub fn run_batch<C: Controller>(
     envs: &[Environment],
@@ -144,7 +153,12 @@ pub fn run_batch<C: Controller>(
                 .into_par_iter()
                 .map(|r| {
                     let mut c = make();
-                    run_episode(setup.run_setup(env, route), &mut c, r, run_seed(seed, e, r))
+                    run_episode(
+                        setup.run_setup(env, route),
+                        &mut c,
+                        r,
+                        run_seed(seed, &env.name, r),
+                    )
                 })
                 .collect()
         })
@@ -160,5 +174,25 @@ mod tests {
         let s = Stat::of(&[1.0, 3.0]);
         assert_eq!((s.mean, s.std), (2.0, 1.0));
         assert_eq!(Stat::of(&[]).mean, 0.0);
+    }
+
+    /// A map's runs are the same driven alone and after other maps: their
+    /// noise is keyed by the map's name, not its place in the list.
+    #[test]
+    fn a_maps_runs_do_not_depend_on_the_maps_beside_it() {
+        let config = crate::Config::embedded_default().unwrap();
+        let envs = Environment::shipped(config.simulator.body_radius_m()).unwrap();
+        let base = || config.baseline();
+        let setup = config.batch_setup();
+        let c = envs.iter().find(|e| e.name == "c").unwrap().clone();
+        let alone = run_batch(std::slice::from_ref(&c), &[], setup, 2, 7, base);
+        let listed = run_batch(&envs, &[], setup, 2, 7, base);
+        let at = envs.iter().position(|e| e.name == "c").unwrap();
+        assert!(at > 0, "c must not lead the list for this test");
+        let metrics = |eps: &[Episode]| eps.iter().map(|e| e.metrics.clone()).collect::<Vec<_>>();
+        assert_eq!(metrics(&alone[0]), metrics(&listed[at]));
+        // And the seed still matters.
+        let other = run_batch(std::slice::from_ref(&c), &[], setup, 2, 8, base);
+        assert_ne!(metrics(&alone[0]), metrics(&other[0]));
     }
 }

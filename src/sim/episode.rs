@@ -30,6 +30,12 @@ pub struct RunMetrics {
     /// Mean true distance from the body's edge to the nearest wall on the
     /// right, cm (capped at `rd_cap_m` when no wall is near).
     pub avg_rd_cm: f64,
+    /// Mean over control steps of |RD_t − ref_t|, cm: the paper's
+    /// reference, `ref_t = min(reference, (RD_t + LD_t) / 2)`, half the
+    /// passage where it is narrower than twice the reference (Section 3),
+    /// from the true distances ([`side_distances`]).
+    #[serde(default)]
+    pub rd_error_cm: f64,
     /// Mean velocity, cm/s.
     pub avg_velocity_cm_s: f64,
     /// Mean |v_k − v_(k−1)| over consecutive control iterations, cm/s.
@@ -73,6 +79,9 @@ pub struct RunSetup<'a> {
     pub max_velocity_m_s: f64,
     /// Right distances above this count as this in `avg_rd_cm`, m.
     pub rd_cap_m: f64,
+    /// The reference distance to the right wall, m (the paper's 51 cm);
+    /// half the passage where that is narrower.
+    pub reference_m: f64,
     /// End a run (not completed) once the robot has stayed within
     /// [`STALL_RADIUS_M`] of a point for this long, s; `None`: never.
     pub stall_s: Option<f64>,
@@ -81,17 +90,33 @@ pub struct RunSetup<'a> {
     pub route: Option<&'a Route>,
 }
 
-/// True distance from the body's edge to the nearest wall point on the
-/// robot's right half-plane, capped.
-fn right_distance(walls: &[Segment], robot: &RobotState, radius: f64, cap: f64) -> f64 {
+/// True distances from the body's edge to the nearest wall point on the
+/// robot's right and on its left, m: the line through the robot's centre
+/// along its heading splits the plane in two, and each side's distance is
+/// that of the nearest point of any wall segment strictly in that half
+/// (its centre distance less the body radius), capped at `cap` (also
+/// when no wall is on that side) and at least 0. Noise-free: the walls,
+/// not the sonar.
+pub fn side_distances(walls: &[Segment], robot: &RobotState, radius: f64, cap: f64) -> (f64, f64) {
     let right = Vec2::new(robot.heading_rad.sin(), -robot.heading_rad.cos());
-    walls
-        .iter()
-        .map(|w| w.closest_point(&robot.position) - robot.position)
-        .filter(|d| d.dot(&right) > 0.0)
-        .map(|d| d.norm() - radius)
-        .fold(cap, f64::min)
-        .max(0.0)
+    let (mut rd, mut ld) = (cap, cap);
+    for w in walls {
+        let d = w.closest_point(&robot.position) - robot.position;
+        let side = d.dot(&right);
+        if side > 0.0 {
+            rd = rd.min(d.norm() - radius);
+        } else if side < 0.0 {
+            ld = ld.min(d.norm() - radius);
+        }
+    }
+    (rd.max(0.0), ld.max(0.0))
+}
+
+/// The paper's reference at a step (Section 3): `reference_m`, or half
+/// the passage, `(rd + ld) / 2`, where the passage is narrower than twice
+/// the reference.
+pub fn step_reference_m(rd_m: f64, ld_m: f64, reference_m: f64) -> f64 {
+    reference_m.min(0.5 * (rd_m + ld_m))
 }
 
 /// Drives `controller` in the environment from its start at rest, with the
@@ -120,7 +145,7 @@ pub fn run_episode(
     let max_steps = (setup.env.max_time_s / dt).ceil() as usize;
     let mut readings = Vec::with_capacity(sim.sonar.count);
     let mut path = vec![start];
-    let (mut sum_rd, mut sum_v, mut sum_dv) = (0.0, 0.0, 0.0);
+    let (mut sum_rd, mut sum_rd_error, mut sum_v, mut sum_dv) = (0.0, 0.0, 0.0, 0.0);
     let (mut steps, mut no_rule, mut left_start) = (0usize, 0usize, false);
     let (mut completed, mut collided, mut stalled) = (false, false, false);
     let stall_steps = setup.stall_s.map(|s| (s / dt).ceil() as usize);
@@ -137,7 +162,9 @@ pub fn run_episode(
         path.push(robot.position);
         sum_v += robot.velocity_m_s;
         sum_dv += (robot.velocity_m_s - v_before).abs();
-        sum_rd += right_distance(&walls, &robot, radius, setup.rd_cap_m);
+        let (rd, ld) = side_distances(&walls, &robot, radius, setup.rd_cap_m);
+        sum_rd += rd;
+        sum_rd_error += (rd - step_reference_m(rd, ld, setup.reference_m)).abs();
         if robot.collides(&walls, radius) {
             collided = true;
             break;
@@ -172,6 +199,7 @@ pub fn run_episode(
             collisions: u32::from(collided),
             time_s: steps as f64 * dt,
             avg_rd_cm: 100.0 * sum_rd / n,
+            rd_error_cm: 100.0 * sum_rd_error / n,
             avg_velocity_cm_s: 100.0 * sum_v / n,
             avg_velocity_change_cm_s: 100.0 * sum_dv / n,
             steps,
@@ -180,5 +208,94 @@ pub fn run_episode(
             route_share: route.as_ref().map(RouteProgress::share),
         },
         path,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::{Command, Perception};
+
+    /// Stands still: every step sees the same distances.
+    struct Still;
+
+    impl Controller for Still {
+        fn command(&mut self, _: &Perception) -> Command {
+            Command {
+                accel_m_s2: 0.0,
+                omega_rad_s: 0.0,
+                fallback: false,
+            }
+        }
+    }
+
+    /// A straight corridor `width_m` wide (walls y = 0 and y = width),
+    /// the robot at y = `y_m` heading +x (the y = 0 wall on its right).
+    fn corridor(width_m: f64, y_m: f64) -> Environment {
+        let text = format!(
+            "name = \"corridor\"\nmax_time_s = 2.0\n[start]\nx_m = 2.0\ny_m = {y_m}\nheading_deg = 0.0\n\
+             [[wall]]\npoints_m = [[0.0, 0.0], [20.0, 0.0]]\nclosed = false\n\
+             [[wall]]\npoints_m = [[0.0, {width_m}], [20.0, {width_m}]]\nclosed = false\n"
+        );
+        Environment::from_toml_str(&text, "corridor.toml", 0.265).unwrap()
+    }
+
+    fn rd_error_cm(env: &Environment) -> f64 {
+        let sim = SimulatorConfig::default();
+        assert_eq!(sim.body_radius_m(), 0.265);
+        let setup = RunSetup {
+            env,
+            sim: &sim,
+            control_period_s: 0.25,
+            max_velocity_m_s: 0.61,
+            rd_cap_m: 3.0,
+            reference_m: 0.51,
+            stall_s: None,
+            route: None,
+        };
+        let ep = run_episode(setup, &mut Still, 0, 1);
+        assert_eq!(ep.metrics.steps, 8);
+        ep.metrics.rd_error_cm
+    }
+
+    #[test]
+    fn the_reference_is_half_a_narrow_passage_and_51_cm_in_a_wide_one() {
+        // 0.90 m wide, centre at 0.40 m: RD = 0.40 − 0.265 = 0.135 m,
+        // LD = 0.90 − 0.40 − 0.265 = 0.235 m; the passage (0.37 m between
+        // the body's edges) is narrower than 2 × 51 cm, so ref = 0.185 m
+        // and |RD − ref| = 5.0 cm.
+        let e = rd_error_cm(&corridor(0.9, 0.4));
+        assert!((e - 5.0).abs() < 1e-9, "{e}");
+        // 3 m wide, centre at 0.90 m: RD = 0.635 m, LD = 1.835 m, ref =
+        // 0.51 m: 12.5 cm.
+        let e = rd_error_cm(&corridor(3.0, 0.9));
+        assert!((e - 12.5).abs() < 1e-9, "{e}");
+        // Centred in the narrow one: no error at all.
+        let e = rd_error_cm(&corridor(0.9, 0.45));
+        assert!(e.abs() < 1e-9, "{e}");
+    }
+
+    #[test]
+    fn side_distances_are_the_nearest_wall_on_each_side_capped() {
+        let env = corridor(3.0, 0.9);
+        let walls = env.segments();
+        let robot = RobotState {
+            position: Vec2::new(2.0, 0.9),
+            heading_rad: 0.0,
+            velocity_m_s: 0.0,
+        };
+        let (rd, ld) = side_distances(&walls, &robot, 0.265, 1.0);
+        assert!((rd - 0.635).abs() < 1e-12, "{rd}");
+        assert_eq!(ld, 1.0, "capped");
+        // Turned round, the sides swap.
+        let back = RobotState {
+            heading_rad: std::f64::consts::PI,
+            ..robot
+        };
+        let (rd, ld) = side_distances(&walls, &back, 0.265, 3.0);
+        assert!(
+            (ld - 0.635).abs() < 1e-9 && (rd - 1.835).abs() < 1e-9,
+            "{rd} {ld}"
+        );
     }
 }

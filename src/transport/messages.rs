@@ -38,12 +38,7 @@ impl Workload {
     }
 }
 
-/// FNV-1a of `bytes`: stable across processes and builds.
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
-}
+use crate::seed::fnv1a;
 
 /// Rule bases for one worker to drive (refine stage).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

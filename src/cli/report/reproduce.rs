@@ -66,13 +66,15 @@ impl Sim {
         num(self.metrics.as_ref()?, "rule_count")
     }
 
-    /// The figure cells of `env`: RD, velocity, Δv, time, laps, collisions.
+    /// The figure cells of `env`: RD, |RD − ref|, velocity, Δv, time, laps,
+    /// collisions.
     fn cells(&self, env: &str, with_time: bool) -> Vec<Cell> {
         let e = self.env(env);
         let key = |f: &str| format!("{}/{env}/{f}", self.folder);
         let stat = |f: &str, d: usize| Cell::num(e.and_then(|e| mean(e, f)), d, key(f));
         let mut cells = vec![
             stat("avg_rd_cm", 1),
+            stat("rd_error_cm", 1),
             stat("avg_velocity_cm_s", 1),
             stat("avg_velocity_change_cm_s", 2),
         ];
@@ -173,6 +175,10 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
         let mut cells = vec![Cell::text(format!("({env})")), Cell::text("paper")];
         for (i, v) in paper.iter().enumerate() {
             cells.push(Cell::text(format!("{v:.*}", if i == 2 { 2 } else { 0 })));
+            if i == 0 {
+                // The paper gives no per-step error.
+                cells.push(Cell::text("-"));
+            }
         }
         cells.extend([Cell::text("-"), Cell::text("-")]);
         rows.push((true, cells));
@@ -189,6 +195,7 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
                 "env",
                 "controller",
                 "RD cm",
+                "|RD − ref| cm",
                 "velocity cm/s",
                 "velocity change cm/s",
                 "time s",
@@ -208,7 +215,7 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
     if !maps.is_empty() {
         let mut head = vec!["map".to_string()];
         for (label, _, _) in CONTROLLERS {
-            for f in ["laps", "coll.", "RD cm", "v cm/s", "Δv cm/s"] {
+            for f in ["laps", "coll.", "RD cm", "|RD−ref| cm", "v cm/s", "Δv cm/s"] {
                 head.push(format!("{label} {f}"));
             }
         }
