@@ -120,3 +120,47 @@ fn small_grid_two_islands_scan_in_process() {
     let args = scan_run(&cfg);
     assert_eq!(rules_sha256(&args), SCAN_RUN_SHA256);
 }
+
+/// The SHA-256 of `simulate`'s `paths.json` (every control step's
+/// position, full precision) and `metrics.json` (its `rules` path left
+/// out) for the shipped 85-rule base on the 12 validation maps and two
+/// evaluation maps, 2 runs each: a faster simulator, perception or
+/// inference must drive exactly these trajectories. Taken at commit
+/// 3d6bec5.
+#[test]
+fn simulated_trajectories_are_pinned() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = dir.path().join("sim");
+    let eval = |m: &str| root.join("configs/suites/evaluation").join(m);
+    let o = Command::new(BIN)
+        .args(["simulate", "--quiet", "--runs", "2", "--rules"])
+        .arg(root.join("examples/refined-rules.json"))
+        .args(["--suite", "validation"])
+        .arg("--env")
+        .arg(eval("eval-00.toml"))
+        .arg("--env")
+        .arg(eval("eval-10.toml"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("the binary runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sha = |bytes: &[u8]| -> String {
+        Sha256::digest(bytes)
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect()
+    };
+    let paths = std::fs::read(out.join("paths.json")).unwrap();
+    let mut metrics = common::json(&out.join("metrics.json"));
+    metrics.as_object_mut().unwrap().remove("rules");
+    let metrics = serde_json::to_vec(&metrics).unwrap();
+    assert_eq!(
+        (sha(&paths), sha(&metrics)),
+        (
+            String::from("099bf4596ff6f949b5c6e9a7b7b49b74987c841eb3cf022a1d02ab9cce3d9a84"),
+            String::from("df4890f96da9e009c6703403b0d9dfc54db80e2b521d7bd642211e2a5ec826dd")
+        )
+    );
+}
