@@ -7,6 +7,11 @@
 //! `WallArrays::cast_fan` (the same bits, tested in `sim::geometry`), and
 //! their ratio from the medians of 7 alternating timings in this run.
 //!
+//! Also the fuzzy controller with its firing index against the same
+//! controller trying every rule (`FuzzyController::unindexed`): the same
+//! run, asserted, and their ratio of steps per second from 7 alternating
+//! timings.
+//!
 //! `cargo bench --bench simulator`; criterion's throughput is in control
 //! steps (elements) per second, and in beams for the casts.
 
@@ -57,8 +62,31 @@ fn bench(c: &mut Criterion) {
         });
     };
     run("fuzzy", &|| Box::new(fuzzy.clone()));
+    run("fuzzy_unindexed", &|| Box::new(fuzzy.clone().unindexed()));
     run("baseline", &|| Box::new(baseline.clone()));
     group.finish();
+    // The firing index against every rule tried, in one run: the same
+    // episode (asserted), medians of 7 alternating timings.
+    let indexed = || run_episode(setup, &mut fuzzy.clone(), 0, 1);
+    let unindexed = || run_episode(setup, &mut fuzzy.clone().unindexed(), 0, 1);
+    assert_eq!(indexed().metrics, unindexed().metrics, "the same run");
+    assert_eq!(indexed().path, unindexed().path, "the same path");
+    let time = |f: &dyn Fn() -> fuzzy_irl::sim::episode::Episode| {
+        let t = std::time::Instant::now();
+        let steps = black_box(f()).metrics.steps;
+        steps as f64 / t.elapsed().as_secs_f64()
+    };
+    let (mut slow, mut fast): (Vec<f64>, Vec<f64>) =
+        (0..7).map(|_| (time(&unindexed), time(&indexed))).unzip();
+    slow.sort_by(f64::total_cmp);
+    fast.sort_by(f64::total_cmp);
+    println!(
+        "(b), the default learned rule base ({} rules): every rule tried {:.0} steps/s, the firing index {:.0} steps/s: {:.2}x",
+        fuzzy.rule_base().rules.len(),
+        slow[3],
+        fast[3],
+        fast[3] / slow[3]
+    );
 
     casts(c, &config, &fuzzy, env, "b");
     let training = fuzzy_irl::maps::load_suite("training", config.simulator.body_radius_m())

@@ -2,6 +2,7 @@
 //! hand-written proportional baseline to compare it with.
 
 use crate::fuzzy::RuleBase;
+use crate::fuzzy::index::FiringIndex;
 use crate::sim::{Command, Controller, Perception};
 
 /// The learned controller: inference over a rule base on (RD, DQ,
@@ -11,6 +12,9 @@ use crate::sim::{Command, Controller, Perception};
 #[derive(Debug, Clone)]
 pub struct FuzzyController {
     rule_base: RuleBase,
+    /// Which rules can fire where (the same outputs as `infer`, faster);
+    /// `None`: every rule is tried ([`FuzzyController::unindexed`]).
+    index: Option<FiringIndex>,
     /// Positions of RD, DQ, orientation, LV among the inputs.
     input_pos: [usize; 4],
     /// Positions of linear acceleration and angular velocity among the outputs.
@@ -44,6 +48,7 @@ impl FuzzyController {
         let dq_max = i[input_pos[1]].upper;
         let (ni, no) = (i.len(), o.len());
         Some(Self {
+            index: Some(FiringIndex::new(&rule_base)),
             rule_base,
             input_pos,
             output_pos,
@@ -58,6 +63,14 @@ impl FuzzyController {
     pub fn rule_base(&self) -> &RuleBase {
         &self.rule_base
     }
+
+    /// The same controller trying every rule at every step
+    /// ([`RuleBase::infer`], without the [`FiringIndex`]): the same
+    /// commands, bit for bit, more slowly; for benches and tests.
+    pub fn unindexed(mut self) -> Self {
+        self.index = None;
+        self
+    }
 }
 
 impl Controller for FuzzyController {
@@ -67,7 +80,11 @@ impl Controller for FuzzyController {
         self.x[dq] = p.dq(self.dq_max);
         self.x[or] = p.orientation_tenths_deg;
         self.x[lv] = p.lv_m_s;
-        if self.rule_base.infer(&self.x, &mut self.y) {
+        let fired = match &mut self.index {
+            Some(index) => index.infer(&self.rule_base, &self.x, &mut self.y),
+            None => self.rule_base.infer(&self.x, &mut self.y),
+        };
+        if fired {
             Command {
                 accel_m_s2: self.y[self.output_pos[0]],
                 omega_rad_s: self.y[self.output_pos[1]],

@@ -1,6 +1,7 @@
 //! Fuzzy sets of the learned rules (paper, section 3, Fig. 1 and
 //! eqs. 4–5). Knows nothing of genetic algorithms.
 
+pub mod index;
 pub mod rule_base;
 
 use serde::{Deserialize, Serialize};
