@@ -121,6 +121,54 @@ impl WallArrays {
     /// cannot be hit by any of its rays and is skipped: most of a room's
     /// walls, for a 25° cone.
     pub fn cast_fan(&self, origin: &Vec2, dirs: &[Vec2], max_range: f64) -> Option<f64> {
+        self.cast_fan_over(0..self.ax.len(), origin, dirs, max_range)
+    }
+
+    /// The segments that a ray of at most `reach` m from any origin within
+    /// `radius` m of `centre` can meet (their nearest point within
+    /// `reach + radius`, with a margin for rounding), in order, into
+    /// `out`: [`WallArrays::cast_fan_among`] over them gives
+    /// [`WallArrays::cast_fan`]'s bits for every such fan, since a segment
+    /// left out is one no such ray reaches.
+    pub fn within(&self, centre: &Vec2, radius: f64, reach: f64, out: &mut Vec<u32>) {
+        out.clear();
+        let limit = reach + radius + 1e-6 * (1.0 + reach + radius);
+        for i in 0..self.ax.len() {
+            let (ex, ey) = (self.ex[i], self.ey[i]);
+            let (wx, wy) = (centre.x - self.ax[i], centre.y - self.ay[i]);
+            let len2 = ex * ex + ey * ey;
+            let u = if len2 > 0.0 {
+                ((wx * ex + wy * ey) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let (dx, dy) = (wx - u * ex, wy - u * ey);
+            // Not `>`: a NaN distance keeps the segment.
+            if !(dx * dx + dy * dy > limit * limit) {
+                out.push(i as u32);
+            }
+        }
+    }
+
+    /// [`WallArrays::cast_fan`] over the segments `among` only (indices
+    /// into the layout, ascending: [`WallArrays::within`]).
+    pub fn cast_fan_among(
+        &self,
+        among: &[u32],
+        origin: &Vec2,
+        dirs: &[Vec2],
+        max_range: f64,
+    ) -> Option<f64> {
+        self.cast_fan_over(among.iter().map(|&i| i as usize), origin, dirs, max_range)
+    }
+
+    fn cast_fan_over(
+        &self,
+        indices: impl Iterator<Item = usize>,
+        origin: &Vec2,
+        dirs: &[Vec2],
+        max_range: f64,
+    ) -> Option<f64> {
         let (Some(first), Some(last)) = (dirs.first(), dirs.last()) else {
             return None;
         };
@@ -141,7 +189,7 @@ impl WallArrays {
         // Not finite (a scene beyond 1e154 m): no skipping.
         let wedge = wedge && margin.is_finite();
         let mut best: Option<f64> = None;
-        for i in 0..self.ax.len() {
+        for i in indices {
             let (ex, ey) = (self.ex[i], self.ey[i]);
             let wx = self.ax[i] - origin.x;
             let wy = self.ay[i] - origin.y;
@@ -218,12 +266,13 @@ mod tests {
 
     /// The fan cast is the per-ray cast, bit for bit, on random walls and
     /// rays (hits, misses, rays from the segments' own lines, and ranges
-    /// that cut hits off).
+    /// that cut hits off), and so is the fan cast over the walls within
+    /// reach.
     #[test]
     fn a_fan_cast_is_the_least_of_the_per_ray_casts_bit_for_bit() {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
-        let (mut hits, mut misses) = (0, 0);
+        let (mut hits, mut misses, mut culled) = (0, 0, 0);
         for case in 0..5000 {
             let n = rng.random_range(0..40);
             let mut walls: Vec<Segment> = (0..n)
@@ -278,11 +327,25 @@ mod tests {
                 .iter()
                 .filter_map(|d| cast(&walls, &origin, d, range))
                 .min_by(f64::total_cmp);
-            let fan = WallArrays::new(&walls).cast_fan(&origin, &dirs, range);
+            let arrays = WallArrays::new(&walls);
+            let fan = arrays.cast_fan(&origin, &dirs, range);
             assert_eq!(
                 per_ray.map(f64::to_bits),
                 fan.map(f64::to_bits),
                 "case {case}"
+            );
+            // Over the walls within reach of a body round the origin only
+            // (the origin on its edge): the same bits.
+            let radius: f64 = rng.random_range(0.0..0.5);
+            let centre = origin - unit(rng.random_range(-4.0..4.0)) * radius;
+            let mut near = Vec::new();
+            arrays.within(&centre, radius, range, &mut near);
+            culled += walls.len() - near.len();
+            let among = arrays.cast_fan_among(&near, &origin, &dirs, range);
+            assert_eq!(
+                fan.map(f64::to_bits),
+                among.map(f64::to_bits),
+                "case {case}, near"
             );
             if fan.is_some() {
                 hits += 1;
@@ -291,6 +354,7 @@ mod tests {
             }
         }
         assert!(hits > 500 && misses > 100, "{hits} hits, {misses} misses");
+        assert!(culled > 10_000, "only {culled} walls were out of reach");
     }
 
     #[test]

@@ -177,13 +177,21 @@ impl SonarRing {
         // cosine per reading instead of one per ray.
         let (sin, cos) = robot.heading_rad.sin_cos();
         let mut dirs = [Vec2::zeros(); MAX_RAYS];
+        // The walls any beam can reach this step.
+        let mut near = Vec::with_capacity(64);
+        walls.within(
+            &robot.position,
+            self.body_radius_m,
+            c.max_range_m,
+            &mut near,
+        );
         for (axis, rays) in &self.beams {
             let origin = robot.position + turned(axis, cos, sin) * self.body_radius_m;
             let n = rays.len().min(MAX_RAYS);
             for (slot, d) in dirs.iter_mut().zip(rays) {
                 *slot = turned(d, cos, sin);
             }
-            let nearest = walls.cast_fan(&origin, &dirs[..n], c.max_range_m);
+            let nearest = walls.cast_fan_among(&near, &origin, &dirs[..n], c.max_range_m);
             let reading = nearest.and_then(|r| {
                 let noisy = r + self.noise.map_or(0.0, |n| n.sample(rng));
                 (noisy <= c.max_range_m).then(|| noisy.max(c.min_range_m))
