@@ -324,6 +324,22 @@ fn cases(dir: &Path) -> Vec<Case> {
             ],
             &["suite", "no .toml"],
         ),
+        c(
+            "a suite that is neither a name nor a folder",
+            ("unused", None),
+            &[
+                "simulate",
+                "--baseline",
+                "--suite",
+                "holdout",
+                "--out",
+                "{O}",
+            ],
+            &[
+                "holdout",
+                "expected a suite name (training, evaluation, validation)",
+            ],
+        ),
         // Rule files.
         c(
             "empty rules",
@@ -510,7 +526,7 @@ fn cases(dir: &Path) -> Vec<Case> {
 
 /// How many cases the table holds: docs/dev/testing.md says the same
 /// number (checked below).
-const CASES: usize = 55;
+const CASES: usize = 56;
 
 #[test]
 fn the_testing_docs_give_the_number_of_cases() {

@@ -167,6 +167,14 @@ pub enum MapError {
         /// The folder.
         dir: String,
     },
+    /// Neither a suite's name nor a file or folder that exists.
+    #[error(
+        "{name}: expected a suite name (training, evaluation, validation) or a folder of .toml maps, found neither"
+    )]
+    Unknown {
+        /// What was given.
+        name: String,
+    },
     /// Every attempt failed a check.
     #[error(
         "map {index} of seed {seed}: no draw passed the checks in {attempts} attempts (last: {last})"
@@ -554,6 +562,11 @@ pub fn load_suite(name_or_path: &str, body_radius_m: f64) -> Result<Vec<Environm
     let path = std::path::Path::new(name_or_path);
     if path.is_file() {
         return Ok(vec![Environment::load(path, radius)?]);
+    }
+    if !path.exists() {
+        return Err(MapError::Unknown {
+            name: name_or_path.to_string(),
+        });
     }
     let entries = std::fs::read_dir(path).map_err(|source| InputError::Io {
         file: name_or_path.to_string(),
