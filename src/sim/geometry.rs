@@ -143,8 +143,9 @@ impl WallArrays {
                 0.0
             };
             let (dx, dy) = (wx - u * ex, wy - u * ey);
-            // Not `>`: a NaN distance keeps the segment.
-            if !(dx * dx + dy * dy > limit * limit) {
+            // A NaN distance keeps the segment.
+            let d2 = dx * dx + dy * dy;
+            if d2.is_nan() || d2 <= limit * limit {
                 out.push(i as u32);
             }
         }
