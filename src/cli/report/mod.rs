@@ -233,7 +233,7 @@ impl Page {
 const CSS: &str = "body{font:14px/1.4 system-ui,sans-serif;margin:1.5em auto;max-width:1400px;padding:0 1em;color:#222}\
 h1{font-size:1.5em;margin:0}h2{font-size:1.15em;border-bottom:1px solid #ccc;margin-top:1.6em}.by{color:#777;margin:0}\
 .note{background:#fff4d6;border-left:4px solid #e0a800;padding:.4em .8em}\
-table{border-collapse:collapse;margin:.5em 0;font-variant-numeric:tabular-nums}th,td{border:1px solid #ddd;padding:2px 7px;text-align:right}\
+.wide{overflow-x:auto;max-width:100%}table{border-collapse:collapse;margin:.5em 0;font-variant-numeric:tabular-nums}th,td{border:1px solid #ddd;padding:2px 7px;text-align:right}\
 th{background:#f3f3f3}td.l,th.l{text-align:left}tr.paper td{color:#666;font-style:italic}td.bad{background:#fde2e2}td.good{background:#e3f5e1}\
 .plots{display:flex;flex-wrap:wrap;gap:12px}figure{margin:0;max-width:430px}figcaption{font-size:12px;color:#444}.grid{display:grid;gap:6px;align-items:start}.grid .h{font-weight:600;text-align:center}\
 .cell{border:1px solid #e4e4e4;padding:2px}.cell p{margin:0;font-size:12px;color:#444}\
@@ -296,9 +296,10 @@ impl Cell {
     }
 }
 
-/// A table with a header row; `paper_rows` are drawn as the paper's.
+/// A table with a header row; `paper_rows` are drawn as the paper's. A
+/// table wider than the page scrolls sideways in its own box.
 pub(super) fn table(head: &[&str], rows: &[(bool, Vec<Cell>)]) -> String {
-    let mut t = String::from("<table><thead><tr>");
+    let mut t = String::from("<div class=\"wide\"><table><thead><tr>");
     for (i, h) in head.iter().enumerate() {
         let _ = write!(
             t,
@@ -329,7 +330,7 @@ pub(super) fn table(head: &[&str], rows: &[(bool, Vec<Cell>)]) -> String {
         }
         t.push_str("</tr>");
     }
-    t.push_str("</tbody></table>");
+    t.push_str("</tbody></table></div>");
     t
 }
 
