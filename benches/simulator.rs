@@ -71,21 +71,14 @@ fn bench(c: &mut Criterion) {
     let unindexed = || run_episode(setup, &mut fuzzy.clone().unindexed(), 0, 1);
     assert_eq!(indexed().metrics, unindexed().metrics, "the same run");
     assert_eq!(indexed().path, unindexed().path, "the same path");
-    let time = |f: &dyn Fn() -> fuzzy_irl::sim::episode::Episode| {
-        let t = std::time::Instant::now();
-        let steps = black_box(f()).metrics.steps;
-        steps as f64 / t.elapsed().as_secs_f64()
-    };
-    let (mut slow, mut fast): (Vec<f64>, Vec<f64>) =
-        (0..7).map(|_| (time(&unindexed), time(&indexed))).unzip();
-    slow.sort_by(f64::total_cmp);
-    fast.sort_by(f64::total_cmp);
+    let steps = indexed().metrics.steps as f64;
+    let (slow, fast) = alternating_medians(&unindexed, &indexed);
     println!(
         "(b), the default learned rule base ({} rules): every rule tried {:.0} steps/s, the firing index {:.0} steps/s: {:.2}x",
         fuzzy.rule_base().rules.len(),
-        slow[3],
-        fast[3],
-        fast[3] / slow[3]
+        steps / slow,
+        steps / fast,
+        slow / fast
     );
 
     casts(c, &config, &fuzzy, env, "b");
@@ -156,21 +149,27 @@ fn casts(
     group.bench_function("per_ray_every_wall", |b| b.iter(|| black_box(per_ray())));
     group.bench_function("fan_cast", |b| b.iter(|| black_box(fan())));
     group.finish();
-    let time = |f: &dyn Fn() -> f64| {
-        let t = std::time::Instant::now();
-        black_box(f());
-        t.elapsed().as_secs_f64()
-    };
-    let (mut slow, mut fast): (Vec<f64>, Vec<f64>) =
-        (0..7).map(|_| (time(&per_ray), time(&fan))).unzip();
-    slow.sort_by(f64::total_cmp);
-    fast.sort_by(f64::total_cmp);
+    let (slow, fast) = alternating_medians(&per_ray, &fan);
     println!(
         "sonar casts on {name}, {} beams of {n} rays against {} walls: per ray {:.2} ms, fan {:.2} ms: the fan cast is {:.2}x faster",
         fans.len(),
         walls.len(),
-        slow[3] * 1e3,
-        fast[3] * 1e3,
-        slow[3] / fast[3]
+        slow * 1e3,
+        fast * 1e3,
+        slow / fast
     );
+}
+
+/// The median wall times (s) of 7 alternating runs of `slow` and `fast`,
+/// in one run of the bench (a slow minute slows both).
+fn alternating_medians<T>(slow: &dyn Fn() -> T, fast: &dyn Fn() -> T) -> (f64, f64) {
+    let time = |f: &dyn Fn() -> T| {
+        let t = std::time::Instant::now();
+        black_box(f());
+        t.elapsed().as_secs_f64()
+    };
+    let (mut a, mut b): (Vec<f64>, Vec<f64>) = (0..7).map(|_| (time(slow), time(fast))).unzip();
+    a.sort_by(f64::total_cmp);
+    b.sort_by(f64::total_cmp);
+    (a[3], b[3])
 }

@@ -5,7 +5,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{array_at, at, f64_at, json, ok, run, small_rules, u64_at};
+use common::{array_at, at, f64_at, json, ok, run, small_rules, u64_at, u64s_at};
 
 /// The arguments of a quick refinement: 2 islands of 4, `generations`
 /// generations, 1 run per map, at most 20 rules.
@@ -126,11 +126,7 @@ fn two_passes_are_two_refinements_with_kept_composed() {
     assert_eq!(bytes(&both), bytes(&second));
     assert_eq!(bytes(&both.join("pass-1")), bytes(&first));
     // `kept` names the first input's rules: the passes' kept, composed.
-    let kept = |r: &serde_json::Value| -> Vec<u64> {
-        (0..array_at(r, "kept").len())
-            .map(|i| u64_at(r, &format!("kept.{i}")))
-            .collect()
-    };
+    let kept = |r: &serde_json::Value| u64s_at(r, "kept");
     let b = json(&second.join("refine.json"));
     let (k1, k2) = (kept(&a), kept(&b));
     let composed: Vec<u64> = k2.iter().map(|&i| k1[i as usize]).collect();
@@ -229,8 +225,9 @@ fn check_selection(rules: &Path, out: &Path, shift: u8) {
     // Each pass may move an output `shift` steps.
     let passes = array_at(&report, "passes").len() as f64;
     assert!(passes >= 1.0);
-    let kept: Vec<usize> = (0..array_at(&report, "kept").len())
-        .map(|i| u64_at(&report, &format!("kept.{i}")) as usize)
+    let kept: Vec<usize> = u64s_at(&report, "kept")
+        .into_iter()
+        .map(|k| k as usize)
         .collect();
     let out_rules = array_at(&refined, "rules");
     assert_eq!(out_rules.len(), kept.len());

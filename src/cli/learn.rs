@@ -119,14 +119,7 @@ const MAX_CHECKPOINT_INTERVAL_S: f64 = 86_400.0;
 
 /// Runs `fuzzy-irl learn`.
 pub fn run(args: LearnArgs) -> Result<(), Failure> {
-    super::check_out_dir(
-        if args.resume.is_some() {
-            "--resume"
-        } else {
-            "--out"
-        },
-        args.resume.as_ref().unwrap_or(&args.out),
-    )?;
+    super::check_resume_or_out(args.resume.as_ref(), &args.out)?;
     let every = args.checkpoint_interval_s;
     if !(0.0..=MAX_CHECKPOINT_INTERVAL_S).contains(&every) {
         return Err(usage_msg(format!(

@@ -328,6 +328,15 @@ fn check_out_dir(flag: &str, dir: &Path) -> Result<(), Failure> {
     Ok(())
 }
 
+/// [`check_out_dir`] for a command that writes into `--resume DIR` when
+/// resuming and into `--out DIR` otherwise.
+fn check_resume_or_out(resume: Option<&PathBuf>, out: &Path) -> Result<(), Failure> {
+    match resume {
+        Some(dir) => check_out_dir("--resume", dir),
+        None => check_out_dir("--out", out),
+    }
+}
+
 /// Parses `--conjunction`.
 fn conjunction(s: &str) -> Result<Conjunction, Failure> {
     match s {

@@ -291,14 +291,7 @@ pub fn run(args: RefineArgs) -> Result<(), Failure> {
 
 /// Runs `fuzzy-irl refine`: its passes, one after the other.
 fn run_inner(args: RefineArgs) -> Result<(), Failure> {
-    super::check_out_dir(
-        if args.resume.is_some() {
-            "--resume"
-        } else {
-            "--out"
-        },
-        args.resume.as_ref().unwrap_or(&args.out),
-    )?;
+    super::check_resume_or_out(args.resume.as_ref(), &args.out)?;
     let started = Instant::now();
     let mut job = match &args.resume {
         Some(dir) => Job::resume(dir)?,

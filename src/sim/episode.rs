@@ -144,6 +144,7 @@ pub fn run_episode(
     let dt = setup.control_period_s;
     let max_steps = (setup.env.max_time_s / dt).ceil() as usize;
     let mut readings = Vec::with_capacity(sim.sonar.count);
+    let mut near = Vec::with_capacity(walls.len());
     let mut path = vec![start];
     let (mut sum_rd, mut sum_rd_error, mut sum_v, mut sum_dv) = (0.0, 0.0, 0.0, 0.0);
     let (mut steps, mut no_rule, mut left_start) = (0usize, 0usize, false);
@@ -152,7 +153,7 @@ pub fn run_episode(
     let (mut anchor, mut anchor_step) = (start, 0usize);
     let mut route = setup.route.map(Route::progress);
     while steps < max_steps {
-        ring.read_arrays(&arrays, &robot, &mut rng, &mut readings);
+        ring.read_arrays(&arrays, &robot, &mut rng, &mut readings, &mut near);
         let p = perceiver.perceive(&readings, robot.velocity_m_s);
         let cmd = controller.command(&p);
         no_rule += usize::from(cmd.fallback);

@@ -159,17 +159,20 @@ impl SonarRing {
         rng: &mut R,
         out: &mut Vec<Option<f64>>,
     ) {
-        self.read_arrays(&WallArrays::new(walls), robot, rng, out);
+        self.read_arrays(&WallArrays::new(walls), robot, rng, out, &mut Vec::new());
     }
 
     /// [`SonarRing::read`] on walls already laid out for casting (a run
-    /// lays them out once).
+    /// lays them out once); `near` is scratch for the walls within the
+    /// sonar's reach this step, kept by the caller so that a run's steps
+    /// allocate nothing.
     pub fn read_arrays<R: Rng + ?Sized>(
         &self,
         walls: &WallArrays,
         robot: &RobotState,
         rng: &mut R,
         out: &mut Vec<Option<f64>>,
+        near: &mut Vec<u32>,
     ) {
         out.clear();
         let c = &self.config;
@@ -178,20 +181,14 @@ impl SonarRing {
         let (sin, cos) = robot.heading_rad.sin_cos();
         let mut dirs = [Vec2::zeros(); MAX_RAYS];
         // The walls any beam can reach this step.
-        let mut near = Vec::with_capacity(64);
-        walls.within(
-            &robot.position,
-            self.body_radius_m,
-            c.max_range_m,
-            &mut near,
-        );
+        walls.within(&robot.position, self.body_radius_m, c.max_range_m, near);
         for (axis, rays) in &self.beams {
             let origin = robot.position + turned(axis, cos, sin) * self.body_radius_m;
             let n = rays.len().min(MAX_RAYS);
             for (slot, d) in dirs.iter_mut().zip(rays) {
                 *slot = turned(d, cos, sin);
             }
-            let nearest = walls.cast_fan_among(&near, &origin, &dirs[..n], c.max_range_m);
+            let nearest = walls.cast_fan_among(near.as_slice(), &origin, &dirs[..n], c.max_range_m);
             let reading = nearest.and_then(|r| {
                 let noisy = r + self.noise.map_or(0.0, |n| n.sample(rng));
                 (noisy <= c.max_range_m).then(|| noisy.max(c.min_range_m))

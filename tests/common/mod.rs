@@ -178,6 +178,13 @@ pub fn array_at<'a>(v: &'a serde_json::Value, path: &str) -> &'a Vec<serde_json:
         .unwrap_or_else(|| panic!("`{path}` is {x}, not an array"))
 }
 
+/// [`at`], an array of unsigned integers (fails on anything else in it).
+pub fn u64s_at(v: &serde_json::Value, path: &str) -> Vec<u64> {
+    (0..array_at(v, path).len())
+        .map(|i| u64_at(v, &format!("{path}.{i}")))
+        .collect()
+}
+
 /// A JSON file, parsed.
 pub fn json(p: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
