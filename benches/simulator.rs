@@ -18,31 +18,16 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use fuzzy_irl::Config;
 use fuzzy_irl::controller::FuzzyController;
-use fuzzy_irl::fuzzy::Conjunction;
-use fuzzy_irl::output::RulesFile;
 use fuzzy_irl::sim::episode::run_episode;
 use fuzzy_irl::sim::geometry::{Vec2, WallArrays, cast, unit};
 use fuzzy_irl::sim::{Controller, Environment};
-use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, Problem};
 
 fn learned(config: &Config) -> FuzzyController {
-    let problem = config.problem();
-    let eval =
-        Evaluator::build(problem.clone(), config.delta, EvaluatorKind::Grid).expect("evaluator");
-    let mut l = Learner::new(&eval, InProcess::new(&eval, config));
-    l.run(|_| Ok(())).expect("learning");
-    let s = l.into_state();
-    let file = RulesFile::new(
-        problem.name(),
-        config,
-        &eval,
-        problem.inputs(),
-        problem.outputs(),
-        &s.rules,
-        s.covered.covered(),
-    );
-    FuzzyController::new(file.rule_base(Conjunction::Product)).expect("wall-following rules")
+    let problem = std::sync::Arc::new(config.problem());
+    let rules = fuzzy_irl::measured::learn_rule_base(problem, config).expect("learning");
+    FuzzyController::new(rules).expect("wall-following rules")
 }
 
 fn bench(c: &mut Criterion) {

@@ -25,6 +25,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             workload: Workload::Learn {
                 config: Box::new(config.clone()),
                 evaluator: EvaluatorKind::Grid,
+                measured: None,
             },
             secret: 7,
             tables_file: Some("/dev/shm/fuzzy-irl-run.tables".into()),

@@ -62,6 +62,7 @@ pub mod input;
 pub mod interrupt;
 pub mod irl;
 pub mod maps;
+pub mod measured;
 pub mod output;
 pub mod problem;
 pub mod refine;

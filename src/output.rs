@@ -410,6 +410,25 @@ pub struct LearnReport {
     /// With workers: mean time per round outside the workers' computation
     /// (messages and wake-ups), s.
     pub messaging_s_per_round: Option<f64>,
+    /// With `[examples]`: the measured table the examples scored by.
+    #[serde(default)]
+    pub examples: Option<ExamplesReport>,
+}
+
+/// What `learn.json` says of a measured table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExamplesReport {
+    /// The suite whose maps were visited.
+    pub from: String,
+    /// Cells of the example grid the visits reached.
+    pub cells: usize,
+    /// Of those, the cells where some action scores other than by the
+    /// forward model.
+    pub cells_changed: usize,
+    /// Control steps recorded by the visits (before the per-cell limit).
+    pub visits_recorded: u64,
+    /// Visits scored by a look-ahead of every action.
+    pub lookaheads: u64,
 }
 
 /// Peak resident set size of this process (`VmHWM`), or 0 where unknown.

@@ -507,6 +507,28 @@ fn cases(dir: &Path) -> Vec<Case> {
             &["--count"],
         ),
         c("an unknown command", ("unused", None), &["lern"], &["lern"]),
+        // Measured examples (issue 30).
+        c(
+            "examples from an unknown suite",
+            ("unused", None),
+            &["learn", "--examples-from", "nosuch", "--out", "{O}"],
+            &["--examples-from", "nosuch"],
+        ),
+        c(
+            "examples from an empty folder",
+            ("empty/notes.txt", Text("no maps here\n".into())),
+            &["learn", "--examples-from", "{D}/empty", "--out", "{O}"],
+            &["--examples-from", "empty"],
+        ),
+        c(
+            "an exploration above 1",
+            (
+                "c.toml",
+                Text(small_config() + "\n[examples]\nfrom = \"training\"\nexploration = 2.0\n"),
+            ),
+            &["learn", "--config", "{F}", "--out", "{O}"],
+            &["c.toml", "examples.exploration"],
+        ),
         c(
             "an unknown conjunction",
             ("unused", None),
@@ -526,7 +548,7 @@ fn cases(dir: &Path) -> Vec<Case> {
 
 /// How many cases the table holds: docs/dev/testing.md says the same
 /// number (checked below).
-const CASES: usize = 56;
+const CASES: usize = 59;
 
 #[test]
 fn the_testing_docs_give_the_number_of_cases() {

@@ -3,7 +3,9 @@
 //! a refactor or a rework of hot code that changes a single draw or a
 //! single digit fails here. The hashes were taken before the layout move
 //! of issue 9; change them only with a stated reason (a deliberate change
-//! of draw order or of the file format).
+//! of draw order or of the file format). Changed once since, for the
+//! format: the file's `config` gained `"examples": null` (issue 30; the
+//! rules themselves were checked equal).
 
 use std::path::Path;
 use std::process::Command;
@@ -54,7 +56,7 @@ fn paper_grid_one_island_first_40_rules() {
             "--max-rules",
             "40"
         ]),
-        "bdcc60e608785c8dea00d89acda62950a24d8978abcac4b9fe8ad10d517cec2c"
+        "e4a76886d4c7a3bf2722940951a1c749e38c7b0eed666bd66c4409091875df63"
     );
 }
 
@@ -72,7 +74,7 @@ fn small_grid_three_islands_complete() {
             "--islands",
             "3"
         ]),
-        "166d94090f66dd813a1e620990fc9238705eb5ebc1850170c0fa953e968e6695"
+        "f95d049ecc8cb971f1c10f50db4054730870f5a413d6e812915ce90bdeb0916c"
     );
 }
 
@@ -93,7 +95,7 @@ fn scan_run(cfg: &Path) -> Vec<&str> {
     ]
 }
 
-const SCAN_RUN_SHA256: &str = "739805fd5d72660e59d177892e79e80b7d6fdf930d19a02bbecfd204430bed2b";
+const SCAN_RUN_SHA256: &str = "01d7e14353eefffa6ae146d70d08211b79aa038f99763d7e4593e75ed3c1bd18";
 
 #[cfg(feature = "iceoryx2")]
 #[test]

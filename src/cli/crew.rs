@@ -20,6 +20,7 @@ pub(super) fn build_shared_tables(
     problem: std::sync::Arc<dyn fuzzy_irl::problem::Problem + Send + Sync>,
     config: &fuzzy_irl::Config,
     evaluator: fuzzy_irl::EvaluatorKind,
+    _digest: u64,
     _flags: &WorkerFlags,
     _quiet: bool,
 ) -> Result<(fuzzy_irl::Evaluator, Option<TablesFile>), fuzzy_irl::fitness::FitnessError> {
@@ -37,8 +38,7 @@ pub(super) struct Launched;
 #[cfg(not(feature = "iceoryx2"))]
 pub(super) fn launch(
     _flags: &WorkerFlags,
-    _config: &fuzzy_irl::Config,
-    _evaluator: fuzzy_irl::EvaluatorKind,
+    _workload: fuzzy_irl::transport::messages::Workload,
     _threads: Option<usize>,
     _quiet: bool,
 ) -> Result<Launched, Failure> {
@@ -53,12 +53,11 @@ pub(super) fn launch(
 #[cfg(feature = "iceoryx2")]
 pub(super) fn launch(
     flags: &WorkerFlags,
-    config: &fuzzy_irl::Config,
-    evaluator: fuzzy_irl::EvaluatorKind,
+    workload: fuzzy_irl::transport::messages::Workload,
     threads: Option<usize>,
     quiet: bool,
 ) -> Result<Launched, Failure> {
-    Crew::launch(flags, learn_workload(config, evaluator), threads, quiet)
+    Crew::launch(flags, workload, threads, quiet)
 }
 
 /// Ends the workers of a run that is over
@@ -92,11 +91,11 @@ pub(super) fn build_shared_tables(
     problem: std::sync::Arc<dyn fuzzy_irl::problem::Problem + Send + Sync>,
     config: &fuzzy_irl::Config,
     evaluator: fuzzy_irl::EvaluatorKind,
+    digest: u64,
     flags: &WorkerFlags,
     quiet: bool,
 ) -> Result<(fuzzy_irl::Evaluator, Option<TablesFile>), fuzzy_irl::fitness::FitnessError> {
     use fuzzy_irl::fitness::FitnessError;
-    let digest = learn_workload(config, evaluator).digest();
     let path = TablesFile::path(&flags.run_id);
     match fuzzy_irl::Evaluator::build_into_file(
         problem.clone(),
@@ -121,14 +120,15 @@ pub(super) fn build_shared_tables(
 }
 
 /// The workers' workload of a learning run.
-#[cfg(feature = "iceoryx2")]
 pub(super) fn learn_workload(
     config: &fuzzy_irl::Config,
     evaluator: fuzzy_irl::EvaluatorKind,
+    measured: Option<&fuzzy_irl::measured::MeasuredTable>,
 ) -> fuzzy_irl::transport::messages::Workload {
     fuzzy_irl::transport::messages::Workload::Learn {
         config: Box::new(config.clone()),
         evaluator,
+        measured: measured.map(|t| Box::new(t.clone())),
     }
 }
 

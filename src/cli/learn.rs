@@ -8,16 +8,19 @@ use std::time::Instant;
 use anyhow::Context;
 
 use fuzzy_irl::config::DEFAULT_CONFIG_NAME;
+use fuzzy_irl::config::ExamplesConfig;
 use fuzzy_irl::irl::checkpoint::{CHECKPOINT_FILE, CHECKPOINT_VERSION, Checkpoint};
-use fuzzy_irl::output::{LearnReport, RulesFile, peak_rss_bytes};
+use fuzzy_irl::measured::MeasuredProblem;
+use fuzzy_irl::measured::MeasuredTable;
+use fuzzy_irl::output::{ExamplesReport, LearnReport, RulesFile, peak_rss_bytes};
 use fuzzy_irl::{
     Config, ConfigError, Evaluator, EvaluatorKind, InProcess, LearnState, Learner, Problem, Stop,
-    Transport, WallFollowing,
+    Transport,
 };
 
-use super::crew::{Launched, TablesFile};
+use super::crew::{Launched, TablesFile, learn_workload};
 #[cfg(feature = "iceoryx2")]
-use super::crew::{OfferedTables, finish_workers, learn_workload, on_transport};
+use super::crew::{OfferedTables, finish_workers, on_transport};
 use super::procs::WorkerFlags;
 use super::{Failure, coordinator_pool, progress_bar, usage, usage_msg, write_json};
 
@@ -68,6 +71,17 @@ pub struct LearnArgs {
     /// run resumed loses at most S seconds of rounds, never bytes.
     #[arg(long, value_name = "S", default_value_t = DEFAULT_CHECKPOINT_INTERVAL_S)]
     pub checkpoint_interval_s: f64,
+    /// Learn from a score table measured in this suite's maps (`training`,
+    /// `validation`, `evaluation`, a folder of maps or one map file)
+    /// instead of the forward model's: sets `[examples] from` (docs/method.md,
+    /// "Examples measured in the world") [default: the configuration's
+    /// `[examples]`; none in the embedded one].
+    #[arg(long, value_name = "SUITE", conflicts_with = "resume")]
+    pub examples_from: Option<String>,
+    /// Where measured tables are cached [default: $FUZZY_IRL_CACHE, else
+    /// $XDG_CACHE_HOME/fuzzy-irl, else ~/.cache/fuzzy-irl].
+    #[arg(long, value_name = "DIR")]
+    pub table_cache: Option<PathBuf>,
     /// Print only warnings and errors: no progress bar, summary, table or listing.
     #[arg(long)]
     pub quiet: bool,
@@ -81,11 +95,12 @@ pub const DEFAULT_CHECKPOINT_INTERVAL_S: f64 = 1.0;
 /// What a learning run has ready before its first round, whatever the
 /// transport: the flags, the problem and its evaluator, and the state to
 /// start from.
-#[derive(Debug)]
 pub(super) struct LearnSetup<'a> {
     pub(super) args: &'a LearnArgs,
     pub(super) config: &'a Config,
-    pub(super) problem: &'a WallFollowing,
+    pub(super) problem: &'a (dyn Problem + Send + Sync),
+    /// The measured table the problem scores by, with `[examples]`.
+    pub(super) measured: Option<&'a std::sync::Arc<MeasuredTable>>,
     pub(super) eval: &'a Evaluator,
     pub(super) state: Option<LearnState>,
     pub(super) prior_wall_s: f64,
@@ -111,6 +126,14 @@ fn load_config(args: &LearnArgs) -> Result<Config, ConfigError> {
         config.islands.count = k;
         config.validate("--islands")?;
     }
+    if let Some(suite) = &args.examples_from {
+        let kept = config.examples.take();
+        config.examples = Some(ExamplesConfig {
+            from: suite.clone(),
+            ..kept.unwrap_or_else(|| ExamplesConfig::from_suite(suite))
+        });
+        config.validate("--examples-from")?;
+    }
     Ok(config)
 }
 
@@ -118,7 +141,7 @@ fn load_config(args: &LearnArgs) -> Result<Config, ConfigError> {
 const MAX_CHECKPOINT_INTERVAL_S: f64 = 86_400.0;
 
 /// Runs `fuzzy-irl learn`.
-pub fn run(args: LearnArgs) -> Result<(), Failure> {
+pub fn run(mut args: LearnArgs) -> Result<(), Failure> {
     super::check_resume_or_out(args.resume.as_ref(), &args.out)?;
     let every = args.checkpoint_interval_s;
     if !(0.0..=MAX_CHECKPOINT_INTERVAL_S).contains(&every) {
@@ -140,6 +163,8 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
     }
     // Check the process flags before anything is written.
     let workers = WorkerFlags::check(&args.procs)?;
+    // Without the unvisited cells the examples are not the full grid.
+    args.evaluator = fuzzy_irl::measured::evaluator_kind(&config, args.evaluator);
     // Island k runs on worker k mod N: with fewer islands than workers
     // some workers idle. The islands are not raised, since K is part of
     // what is learned (another K is another search, with other bytes).
@@ -158,10 +183,16 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
     // against the in-process run).
     let pool = coordinator_pool(args.threads, workers.is_some())?;
     pool.install(|| {
+        // The problem first: a bad suite or cached table writes nothing.
+        let (problem, measured) = super::measured::problem(
+            &config,
+            args.table_cache.as_deref(),
+            args.examples_from.is_some(),
+            args.quiet,
+        )?;
         std::fs::create_dir_all(&out)
             .with_context(|| format!("cannot create output directory {}", out.display()))?;
         fuzzy_irl::output::remove_stale_temporaries(&out);
-        let problem = std::sync::Arc::new(config.problem());
         // A fresh run checkpoints its empty state before any worker starts:
         // `--resume` then works from the first moment, wherever a kill lands.
         if state.is_none() {
@@ -175,11 +206,12 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
             .context("cannot write the first checkpoint")?;
         }
         // The workers start (and join) while the tables are built.
+        let workload = learn_workload(&config, args.evaluator, measured.as_deref());
+        let digest = workload.digest();
         let launched = match &workers {
             Some(flags) => Some(super::crew::launch(
                 flags,
-                &config,
-                args.evaluator,
+                workload,
                 args.threads,
                 args.quiet,
             )?),
@@ -193,6 +225,7 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
                 problem.clone(),
                 &config,
                 args.evaluator,
+                digest,
                 flags,
                 args.quiet,
             )
@@ -207,7 +240,8 @@ pub fn run(args: LearnArgs) -> Result<(), Failure> {
         let setup = LearnSetup {
             args: &args,
             config: &config,
-            problem: &problem,
+            problem: &*problem,
+            measured: measured.as_ref(),
             eval: &eval,
             state,
             prior_wall_s,
@@ -302,8 +336,26 @@ pub(super) fn drive<T: Transport>(mut run: LearnSetup<'_>, transport: T) -> Resu
         resumed,
         workers: run.args.procs.workers,
         messaging_s_per_round: transport.messaging_s_per_round(),
+        examples: examples_report(run.config, run.measured),
     };
     write_outputs(&run, &state, &report)
+}
+
+/// What `learn.json` says of the measured table, with `[examples]`.
+fn examples_report(
+    config: &Config,
+    table: Option<&std::sync::Arc<MeasuredTable>>,
+) -> Option<ExamplesReport> {
+    let (ex, t) = (config.examples.as_ref()?, table?);
+    let changed = MeasuredProblem::new(config.problem(), t.clone(), ex.unvisited)
+        .map_or(0, |p| p.cells_changed());
+    Some(ExamplesReport {
+        from: ex.from.clone(),
+        cells: t.cells.len(),
+        cells_changed: changed,
+        visits_recorded: t.visits_recorded,
+        lookaheads: t.lookaheads,
+    })
 }
 
 /// Writes `rules.json` and `learn.json`, and the summary line.
@@ -370,6 +422,8 @@ pub(super) fn default_args(out: PathBuf, threads: Option<usize>) -> LearnArgs {
         threads,
         procs: super::procs::WorkerArgs::default(),
         checkpoint_interval_s: DEFAULT_CHECKPOINT_INTERVAL_S,
+        examples_from: None,
+        table_cache: None,
         quiet: false,
     }
 }
@@ -400,7 +454,7 @@ pub(super) fn with_workers(
     use fuzzy_irl::transport::Fallback;
 
     let args = run.args;
-    let workload = learn_workload(run.config, args.evaluator);
+    let workload = learn_workload(run.config, args.evaluator, run.measured.map(|t| &**t));
     let offered = OfferedTables {
         file: tables.as_ref().map(|t| t.path.display().to_string()),
         bytes: &|| {

@@ -8,6 +8,7 @@ mod eval;
 mod export;
 mod learn;
 mod maps;
+mod measured;
 mod procs;
 #[cfg(test)]
 mod reference;

@@ -10,8 +10,9 @@ use crate::config::Config;
 use crate::irl::LearnState;
 use crate::output::write_atomic;
 
-/// Format version of the checkpoint file.
-pub const CHECKPOINT_VERSION: u32 = 1;
+/// Format version of the checkpoint file (2: the configuration's
+/// `[examples]`).
+pub const CHECKPOINT_VERSION: u32 = 2;
 
 /// File name of the checkpoint inside a run directory.
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
@@ -85,6 +86,16 @@ impl Checkpoint {
             file: file.into(),
             message,
         };
+        // The version leads, so an older format is named as such rather
+        // than failing somewhere in its fields.
+        let (version, _): (u32, usize) =
+            bincode::serde::decode_from_slice(bytes, crate::input::bincode_decoding())
+                .map_err(|e| format(e.to_string()))?;
+        if version != CHECKPOINT_VERSION {
+            return Err(format(format!(
+                "version {version}, expected {CHECKPOINT_VERSION}"
+            )));
+        }
         let (cp, used): (Checkpoint, usize) =
             bincode::serde::decode_from_slice(bytes, crate::input::bincode_decoding())
                 .map_err(|e| format(e.to_string()))?;

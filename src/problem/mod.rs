@@ -4,6 +4,7 @@
 //! The learner is generic over [`Problem`]; [`wall_following`] is the
 //! paper's application (section 4).
 
+pub mod measured;
 pub mod toy;
 pub mod wall_following;
 

@@ -8,7 +8,7 @@ use super::*;
 /// many it is ([`PassProgress`]). Version 2: runs complete by going round
 /// their route (`sim::route`); a version-1 checkpoint holds objectives
 /// counted the old way. Older ones are refused rather than resumed.
-pub const REFINE_CHECKPOINT_FORMAT: &str = "fuzzy-irl/refine-checkpoint/3";
+pub const REFINE_CHECKPOINT_FORMAT: &str = "fuzzy-irl/refine-checkpoint/4";
 
 /// What one pass of a refinement came to (pass `k + 1` refines pass `k`'s
 /// rule base with the same settings and seed).
@@ -113,22 +113,26 @@ impl RefineCheckpoint {
             file: file.into(),
             message,
         };
-        let (c, used): (Self, usize) =
+        // The format leads, so an older one is named as such rather than
+        // failing somewhere in its fields.
+        let (format, _): (String, usize) =
             bincode::serde::decode_from_slice(bytes, crate::input::bincode_decoding())
                 .map_err(|e| err(format!("not a refine checkpoint: {e}")))?;
-        if used != bytes.len() {
-            return Err(err(format!("{} trailing bytes", bytes.len() - used)));
-        }
-        if c.format != REFINE_CHECKPOINT_FORMAT {
-            let older = if c.format.starts_with("fuzzy-irl/refine-checkpoint/") {
+        if format != REFINE_CHECKPOINT_FORMAT {
+            let older = if format.starts_with("fuzzy-irl/refine-checkpoint/") {
                 " (written by an older build: refine again without --resume)"
             } else {
                 ""
             };
             return Err(err(format!(
-                "expected format {REFINE_CHECKPOINT_FORMAT:?}, got {:?}{older}",
-                c.format
+                "expected format {REFINE_CHECKPOINT_FORMAT:?}, got {format:?}{older}"
             )));
+        }
+        let (c, used): (Self, usize) =
+            bincode::serde::decode_from_slice(bytes, crate::input::bincode_decoding())
+                .map_err(|e| err(format!("not a refine checkpoint: {e}")))?;
+        if used != bytes.len() {
+            return Err(err(format!("{} trailing bytes", bytes.len() - used)));
         }
         let p = &c.passes;
         let n = c.input.rules.len();

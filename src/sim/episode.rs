@@ -5,7 +5,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::geometry::{Segment, Vec2, WallArrays};
-use crate::sim::perception::Perceiver;
+use crate::sim::perception::{Perceiver, Perception};
 use crate::sim::robot::RobotState;
 use crate::sim::route::{Route, RouteProgress};
 use crate::sim::sonar::SonarRing;
@@ -98,18 +98,58 @@ pub struct RunSetup<'a> {
 /// when no wall is on that side) and at least 0. Noise-free: the walls,
 /// not the sonar.
 pub fn side_distances(walls: &[Segment], robot: &RobotState, radius: f64, cap: f64) -> (f64, f64) {
-    let right = Vec2::new(robot.heading_rad.sin(), -robot.heading_rad.cos());
+    let s = side_geometry(walls, robot, radius, cap);
+    (s.rd_m, s.ld_m)
+}
+
+/// The true situation of the robot among the walls: [`side_distances`]
+/// and the orientation to the right wall.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SideGeometry {
+    /// Distance from the body's edge to the nearest wall on the right, m.
+    pub rd_m: f64,
+    /// The same on the left, m.
+    pub ld_m: f64,
+    /// Orientation to the right wall, rad, positive when approaching it:
+    /// `asin(h · n)` for the heading's unit vector `h` and the unit vector
+    /// `n` from the centre to the nearest wall point on the right (on a
+    /// straight wall, the angle between the heading and the wall); 0 when
+    /// no wall is on the right within the cap.
+    pub orientation_rad: f64,
+}
+
+/// [`side_distances`] with the orientation to the right wall (see
+/// [`SideGeometry`]); the same distances, bit for bit.
+pub fn side_geometry(walls: &[Segment], robot: &RobotState, radius: f64, cap: f64) -> SideGeometry {
+    let (sin, cos) = robot.heading_rad.sin_cos();
+    let right = Vec2::new(sin, -cos);
     let (mut rd, mut ld) = (cap, cap);
+    let (mut nearest_right, mut nearest_right_m) = (None, f64::INFINITY);
     for w in walls {
         let d = w.closest_point(&robot.position) - robot.position;
         let side = d.dot(&right);
         if side > 0.0 {
-            rd = rd.min(d.norm() - radius);
+            let n = d.norm();
+            rd = rd.min(n - radius);
+            if n < nearest_right_m {
+                (nearest_right, nearest_right_m) = (Some(d), n);
+            }
         } else if side < 0.0 {
             ld = ld.min(d.norm() - radius);
         }
     }
-    (rd.max(0.0), ld.max(0.0))
+    let orientation_rad = nearest_right
+        .filter(|_| nearest_right_m - radius < cap)
+        .map_or(0.0, |d: Vec2| {
+            (Vec2::new(cos, sin).dot(&d) / nearest_right_m)
+                .clamp(-1.0, 1.0)
+                .asin()
+        });
+    SideGeometry {
+        rd_m: rd.max(0.0),
+        ld_m: ld.max(0.0),
+        orientation_rad,
+    }
 }
 
 /// The paper's reference at a step (Section 3): `reference_m`, or half
@@ -127,6 +167,19 @@ pub fn run_episode(
     controller: &mut dyn Controller,
     run: usize,
     seed: u64,
+) -> Episode {
+    run_episode_observed(setup, controller, run, seed, |_, _| {})
+}
+
+/// [`run_episode`], showing `observe` the true state and the perception
+/// of every control step before the controller answers it (the visits of
+/// [`crate::measured`]). The run is the same, bit for bit.
+pub fn run_episode_observed(
+    setup: RunSetup<'_>,
+    controller: &mut dyn Controller,
+    run: usize,
+    seed: u64,
+    mut observe: impl FnMut(&RobotState, &Perception),
 ) -> Episode {
     let sim = setup.sim;
     let radius = sim.body_radius_m();
@@ -155,6 +208,7 @@ pub fn run_episode(
     while steps < max_steps {
         ring.read_arrays(&arrays, &robot, &mut rng, &mut readings, &mut near);
         let p = perceiver.perceive(&readings, robot.velocity_m_s);
+        observe(&robot, &p);
         let cmd = controller.command(&p);
         no_rule += usize::from(cmd.fallback);
         let v_before = robot.velocity_m_s;

@@ -10,6 +10,7 @@ use crate::config::Config;
 use crate::coverage::CoverageMask;
 use crate::fitness::EvaluatorKind;
 use crate::ga::archipelago::IslandResult;
+use crate::problem::measured::MeasuredTable;
 use crate::refine::RefineJob;
 use crate::refine::decode::RefineGenome;
 use crate::refine::objectives::Objectives;
@@ -24,6 +25,9 @@ pub enum Workload {
         config: Box<Config>,
         /// The evaluator to use.
         evaluator: EvaluatorKind,
+        /// With `[examples]`, the measured table the examples score by
+        /// (built once, by the coordinator): a worker needs it for ASF.
+        measured: Option<Box<MeasuredTable>>,
     },
     /// The refine stage: workers drive the rule bases the coordinator's
     /// islands bred, on the suite.

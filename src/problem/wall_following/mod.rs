@@ -457,18 +457,11 @@ impl WallFollowing {
     /// What the prediction needs of a situation's distances, whatever the
     /// action: the left wall, the corridor rule's reference and target.
     fn situation(&self, rd_m: f64, dq: f64) -> Situation {
-        let vmax = self.sf.max_velocity_m_s;
         let dq_var = &self.inputs[self.input_pos[1]];
         let left_wall = dq < dq_var.upper;
         let ld_m = dq * rd_m;
-        let reference = self.sf.reference_distance_m;
         let width_m = rd_m + ld_m;
-        let (reference_m, target_velocity_m_s) = if left_wall && width_m < 2.0 * reference {
-            let fraction = (width_m / (2.0 * reference)).max(self.sf.corridor_velocity_floor);
-            (width_m / 2.0, vmax * fraction)
-        } else {
-            (reference, vmax)
-        };
+        let (reference_m, target_velocity_m_s) = self.targets(width_m, left_wall);
         Situation {
             rd_m,
             ld_m,
@@ -477,6 +470,31 @@ impl WallFollowing {
             reference_m,
             target_velocity_m_s,
         }
+    }
+
+    /// The corridor rule: the reference distance and target velocity in
+    /// force in a passage `width_m` wide between the body's edges (with a
+    /// wall on the left; without one, the configured reference and the
+    /// maximum velocity).
+    pub fn targets(&self, width_m: f64, left_wall: bool) -> (f64, f64) {
+        let vmax = self.sf.max_velocity_m_s;
+        let reference = self.sf.reference_distance_m;
+        if left_wall && width_m < 2.0 * reference {
+            let fraction = (width_m / (2.0 * reference)).max(self.sf.corridor_velocity_floor);
+            (width_m / 2.0, vmax * fraction)
+        } else {
+            (reference, vmax)
+        }
+    }
+
+    /// The forward model's parameters.
+    pub fn model(&self) -> &ForwardModelConfig {
+        &self.model
+    }
+
+    /// SF's parameters.
+    pub fn sf_config(&self) -> &WallFollowingConfig {
+        &self.sf
     }
 
     /// The prediction in a situation after a computed motion.

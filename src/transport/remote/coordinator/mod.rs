@@ -453,7 +453,10 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// Sends the round's start with islands spread over the live workers;
     /// returns the assignment and the start's digest.
     fn send_start(&self, start: &RoundStart) -> Result<(Vec<u32>, u64), RemoteError> {
-        let Workload::Learn { config, evaluator } = &self.workload else {
+        let Workload::Learn {
+            config, evaluator, ..
+        } = &self.workload
+        else {
             return Err(RemoteError::Setup("not a learning run".into()));
         };
         let k = config.islands.count as u32;

@@ -216,6 +216,7 @@ fn learn(config: &crate::config::Config, evaluator: EvaluatorKind) -> Workload {
     Workload::Learn {
         config: Box::new(config.clone()),
         evaluator,
+        measured: None,
     }
 }
 

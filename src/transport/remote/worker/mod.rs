@@ -378,11 +378,15 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
     ) -> Result<(), RemoteError> {
         let digest = workload.digest();
         match workload {
-            Workload::Learn { config, evaluator } => prepare(
+            Workload::Learn {
+                config,
+                evaluator,
+                measured,
+            } => prepare(
                 &mut self.evaluator,
                 &config,
                 evaluator,
-                Some((tables, digest)),
+                Some((tables, digest, measured.map(|t| std::sync::Arc::new(*t)))),
                 &self.who,
             ),
             // A repeated prepare of the refinement held: ready as it is.

@@ -3,6 +3,8 @@
 //! islands a start gives this worker ([`islands_of`]).
 
 use super::*;
+use crate::problem::measured::MeasuredTable;
+use std::sync::Arc;
 
 /// Checks a start against the prepared problem; the islands `index` runs.
 pub(super) fn islands_of(
@@ -47,7 +49,7 @@ pub(super) fn prepare(
     cached: &mut CachedEvaluator,
     config: &Config,
     evaluator: EvaluatorKind,
-    tables: Option<(SharedTables<'_>, u64)>,
+    tables: Option<(SharedTables<'_>, u64, Option<Arc<MeasuredTable>>)>,
     who: &str,
 ) -> Result<(), RemoteError> {
     let fresh = !matches!(cached, Some((c, k, _)) if c == config && *k == evaluator);
@@ -55,8 +57,20 @@ pub(super) fn prepare(
         config
             .validate("<coordinator>")
             .map_err(|e| RemoteError::Setup(e.to_string()))?;
-        let mapped = tables.and_then(|(shared, digest)| {
-            let problem = std::sync::Arc::new(config.problem());
+        // A measured run's problem needs the table its workload carried: a
+        // round's start alone cannot prepare it.
+        let measured = tables.as_ref().and_then(|t| t.2.clone());
+        if config.examples.is_some() != measured.is_some() {
+            return Err(RemoteError::Setup(
+                "a measured configuration ([examples]) needs its table, and only it may carry one"
+                    .into(),
+            ));
+        }
+        let problem = config
+            .problem_with(measured)
+            .map_err(|e| RemoteError::Setup(format!("the measured table: {e}")))?;
+        let mapped = tables.and_then(|(shared, digest, _)| {
+            let problem = problem.clone();
             let from_file = shared.file.map(|path| {
                 Evaluator::from_tables_file(problem.clone(), config.delta, evaluator, path, digest)
             });
@@ -96,7 +110,7 @@ pub(super) fn prepare(
         });
         let eval = match mapped {
             Some(eval) => eval,
-            None => Evaluator::build(config.problem(), config.delta, evaluator)
+            None => Evaluator::build_shared(problem, config.delta, evaluator)
                 .map_err(|e| RemoteError::Setup(e.to_string()))?,
         };
         *cached = Some((config.clone(), evaluator, eval));

@@ -1,0 +1,109 @@
+//! The problem a command learns from: the forward model's, or one whose
+//! scores come from a table measured in a suite's maps, read from the
+//! cache or built (and cached) here.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+use fuzzy_irl::Config;
+use fuzzy_irl::maps::load_suite;
+use fuzzy_irl::measured::{MeasuredTable, build_table, cache, problem_of};
+use fuzzy_irl::problem::Problem;
+
+use super::{Failure, usage, usage_msg};
+
+/// A shared problem and, when it is measured, its table.
+type MeasuredOrNot = (Arc<dyn Problem + Send + Sync>, Option<Arc<MeasuredTable>>);
+
+/// The problem of `config`: with `[examples]`, its measured table from
+/// the cache in `cache_dir` (or the default folder), built and cached if
+/// it is not there. `from_flag` names `--examples-from` rather than
+/// `examples.from` in errors about the suite.
+pub(super) fn problem(
+    config: &Config,
+    cache_dir: Option<&Path>,
+    from_flag: bool,
+    quiet: bool,
+) -> Result<MeasuredOrNot, Failure> {
+    let table = match &config.examples {
+        None => None,
+        Some(_) => Some(Arc::new(table(config, cache_dir, from_flag, quiet)?)),
+    };
+    let problem = problem_of(config, table.clone())
+        .map_err(|e| usage_msg(format!("the measured table: {e}")))?;
+    Ok((problem, table))
+}
+
+/// The measured table of `config`: cached, or built and cached.
+pub(super) fn table(
+    config: &Config,
+    cache_dir: Option<&Path>,
+    from_flag: bool,
+    quiet: bool,
+) -> Result<MeasuredTable, Failure> {
+    let Some(ex) = &config.examples else {
+        return Err(usage_msg(
+            "the configuration has no [examples] section".into(),
+        ));
+    };
+    let what = if from_flag {
+        "--examples-from"
+    } else {
+        "examples.from"
+    };
+    let radius = config.simulator.body_radius_m();
+    let maps = load_suite(&ex.from, radius).map_err(|e| usage_msg(format!("{what}: {e}")))?;
+    if maps.is_empty() {
+        return Err(usage_msg(format!(
+            "{what}: the suite `{}` has no maps",
+            ex.from
+        )));
+    }
+    let dir = cache_dir.map(Path::to_path_buf).or_else(cache::default_dir);
+    let path = dir.as_ref().map(|d| cache::path_in(d, config, &maps));
+    if let Some(p) = &path
+        && let Some(t) = cache::load(p, config, &maps).map_err(usage)?
+    {
+        if !quiet {
+            fuzzy_irl::say!(
+                "examples: the table measured in `{}` from the cache ({}: {} cells)",
+                ex.from,
+                p.display(),
+                t.cells.len()
+            );
+        }
+        return Ok(t);
+    }
+    let t0 = Instant::now();
+    let table = build_table(config, &maps, |line| {
+        if !quiet {
+            fuzzy_irl::say!("{line}");
+        }
+    })
+    .map_err(|e| Failure::from(anyhow::anyhow!("building the measured table: {e}")))?;
+    if !quiet {
+        fuzzy_irl::say!(
+            "examples: measured in `{}` in {:.1} s: {} cells, {} look-aheads",
+            ex.from,
+            t0.elapsed().as_secs_f64(),
+            table.cells.len(),
+            table.lookaheads
+        );
+    }
+    match &path {
+        Some(p) => {
+            if let Err(e) = cache::save(p, config, &maps, &table) {
+                fuzzy_irl::say!(
+                    "warning: cannot cache the measured table in {}: {e}",
+                    p.display()
+                );
+            }
+        }
+        None => fuzzy_irl::say!(
+            "warning: no cache folder (set {} or HOME): the measured table is not kept",
+            cache::CACHE_ENV
+        ),
+    }
+    Ok(table)
+}

@@ -1,0 +1,129 @@
+//! The on-disk cache of measured tables: a table is a pure function of
+//! the configuration (seed included) and the suite's maps, so a later
+//! `learn`, `refine`, `study` or `reproduce` of the same ones reads it
+//! instead of driving the visits again.
+//!
+//! A table lives in `DIR/examples-<key>.bin`, `<key>` a hash of the
+//! configuration and the maps; the file also holds both in full, and a
+//! file whose configuration or maps are not the asked ones is refused (a
+//! hash collision, or a file copied by hand), naming the file.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::Config;
+use crate::input::InputError;
+use crate::measured::MeasuredTable;
+use crate::output::write_atomic;
+use crate::sim::Environment;
+
+/// Format version of a cached table.
+pub const CACHE_FORMAT: u32 = 1;
+
+/// The environment variable that names the cache folder.
+pub const CACHE_ENV: &str = "FUZZY_IRL_CACHE";
+
+/// What a cached table was built from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct CacheFile {
+    format: u32,
+    config: Config,
+    maps: Vec<Environment>,
+    table: MeasuredTable,
+}
+
+/// The default cache folder: `$FUZZY_IRL_CACHE`, else
+/// `$XDG_CACHE_HOME/fuzzy-irl`, else `$HOME/.cache/fuzzy-irl`; `None`
+/// when none is set.
+pub fn default_dir() -> Option<PathBuf> {
+    let var = |k: &str| {
+        std::env::var_os(k)
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+    };
+    var(CACHE_ENV)
+        .or_else(|| var("XDG_CACHE_HOME").map(|d| d.join("fuzzy-irl")))
+        .or_else(|| var("HOME").map(|d| d.join(".cache").join("fuzzy-irl")))
+}
+
+/// The file in `dir` that holds the table of `config` in `maps`.
+pub fn path_in(dir: &Path, config: &Config, maps: &[Environment]) -> PathBuf {
+    let json = serde_json::to_string(&(config, maps)).unwrap_or_default();
+    let key = crate::seed::fnv1a(json.as_bytes());
+    dir.join(format!("examples-{key:016x}.bin"))
+}
+
+/// Reads the table at `path` if there is one: `Ok(None)` when the file
+/// does not exist, an error naming the file when it is not a table of
+/// `config` in `maps`.
+pub fn load(
+    path: &Path,
+    config: &Config,
+    maps: &[Environment],
+) -> Result<Option<MeasuredTable>, InputError> {
+    let file = path.display().to_string();
+    let f = match std::fs::File::open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(source) => return Err(InputError::Io { file, source }),
+    };
+    let bytes = crate::input::read_bytes_limited(f, &file, crate::input::Limit::CHECKPOINT)?;
+    let parse = |message: String| InputError::Parse {
+        file: file.clone(),
+        message,
+    };
+    let (format, _): (u32, usize) =
+        bincode::serde::decode_from_slice(&bytes, crate::input::bincode_decoding())
+            .map_err(|e| parse(format!("not a measured table: {e}")))?;
+    if format != CACHE_FORMAT {
+        return Err(parse(format!(
+            "a measured table of format {format}, expected {CACHE_FORMAT}; delete it to rebuild"
+        )));
+    }
+    let (cached, used): (CacheFile, usize) =
+        bincode::serde::decode_from_slice(&bytes, crate::input::bincode_decoding())
+            .map_err(|e| parse(format!("not a measured table: {e}")))?;
+    if used != bytes.len() {
+        return Err(parse(format!("{} trailing bytes", bytes.len() - used)));
+    }
+    if cached.config != *config {
+        return Err(InputError::expected(
+            &file,
+            "config",
+            "a table built with this configuration; it was built with another (delete it to rebuild)",
+        ));
+    }
+    if cached.maps != maps {
+        return Err(InputError::expected(
+            &file,
+            "maps",
+            format!(
+                "a table built in the maps of `{}`; it was built in other maps (delete it to rebuild)",
+                config.examples.as_ref().map_or("", |e| e.from.as_str())
+            ),
+        ));
+    }
+    Ok(Some(cached.table))
+}
+
+/// Writes `table` to `path` (temp file, then rename), creating its folder.
+pub fn save(
+    path: &Path,
+    config: &Config,
+    maps: &[Environment],
+    table: &MeasuredTable,
+) -> std::io::Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let file = CacheFile {
+        format: CACHE_FORMAT,
+        config: config.clone(),
+        maps: maps.to_vec(),
+        table: table.clone(),
+    };
+    let bytes = bincode::serde::encode_to_vec(&file, bincode::config::standard())
+        .map_err(std::io::Error::other)?;
+    write_atomic(path, &bytes)
+}

@@ -1,0 +1,137 @@
+//! `learn --examples-from` (issue 30): the score table measured in a
+//! suite's maps is built once, cached and read back with the same bytes,
+//! gives the same rule base through worker processes as in this process,
+//! and a cached table of another configuration is refused.
+
+use std::path::Path;
+use std::process::Command;
+
+mod common;
+
+use common::{BIN, small};
+
+/// A corridor round a 4 m × 1 m block: short runs, a quick table.
+const MAP: &str = "name = \"tiny\"\nmax_time_s = 15.0\n[start]\nx_m = 2.0\ny_m = 1.6\nheading_deg = 0.0\n\
+[[wall]]\npoints_m = [[0.0, 0.0], [4.0, 0.0], [4.0, 1.0], [0.0, 1.0]]\nclosed = true\n\
+[[wall]]\npoints_m = [[-1.5, -1.5], [5.5, -1.5], [5.5, 2.5], [-1.5, 2.5]]\nclosed = true\n";
+
+/// The maps folder and cache folder of a test in `dir`.
+fn setup(dir: &Path) -> (String, String) {
+    let maps = dir.join("maps");
+    std::fs::create_dir_all(&maps).unwrap();
+    std::fs::write(maps.join("tiny.toml"), MAP).unwrap();
+    let cache = dir.join("cache");
+    (
+        maps.to_str().unwrap().to_string(),
+        cache.to_str().unwrap().to_string(),
+    )
+}
+
+/// `learn` on the small configuration from the maps, with the cache.
+fn learn(maps: &str, cache: &str, out: &Path, extra: &[&str]) -> std::process::Output {
+    Command::new(BIN)
+        .arg("learn")
+        .arg("--config")
+        .arg(small())
+        .args(["--examples-from", maps, "--table-cache", cache, "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn cached(cache: &str) -> Vec<std::path::PathBuf> {
+    let mut files: Vec<_> = std::fs::read_dir(cache)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "bin"))
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn the_table_is_built_once_cached_and_read_back_with_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let (maps, cache) = setup(dir.path());
+    let first = learn(&maps, &cache, &dir.path().join("a"), &[]);
+    let said = String::from_utf8_lossy(&first.stderr);
+    assert!(first.status.success(), "{said}");
+    assert!(said.contains("examples: measured in"), "{said}");
+    assert_eq!(cached(&cache).len(), 1, "one table in the cache");
+    let again = learn(&maps, &cache, &dir.path().join("b"), &[]);
+    let said = String::from_utf8_lossy(&again.stderr);
+    assert!(again.status.success(), "{said}");
+    assert!(said.contains("from the cache"), "{said}");
+    assert!(!said.contains("examples: round"), "{said}");
+    let rules = |d: &str| std::fs::read(dir.path().join(d).join("rules.json")).unwrap();
+    assert_eq!(rules("a"), rules("b"));
+    // learn.json says what the table held.
+    let report = common::json(&dir.path().join("a/learn.json"));
+    assert_eq!(
+        common::at(&report, "examples.from").as_str(),
+        Some(maps.as_str())
+    );
+    let cells = common::u64_at(&report, "examples.cells");
+    assert!(cells > 0);
+    assert!(common::u64_at(&report, "examples.cells_changed") <= cells);
+    assert!(
+        common::u64_at(&report, "examples.visits_recorded")
+            >= common::u64_at(&report, "examples.lookaheads")
+    );
+}
+
+#[test]
+fn a_cached_table_of_another_configuration_is_refused_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let (maps, cache) = setup(dir.path());
+    for (seed, out) in [("1", "s1"), ("2", "s2")] {
+        let o = learn(
+            &maps,
+            &cache,
+            &dir.path().join(out),
+            &["--seed", seed, "--quiet"],
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let files = cached(&cache);
+    assert_eq!(files.len(), 2);
+    // Seed 2's table replaced by seed 1's: refused, nothing written.
+    let of_seed_1 = std::fs::read(dir.path().join("s1/rules.json")).unwrap();
+    assert!(!of_seed_1.is_empty());
+    let (a, b) = (&files[0], &files[1]);
+    let bytes_a = std::fs::read(a).unwrap();
+    std::fs::write(b, &bytes_a).unwrap();
+    let mut refused = 0;
+    for seed in ["1", "2"] {
+        let out = dir.path().join(format!("again{seed}"));
+        let o = learn(&maps, &cache, &out, &["--seed", seed, "--quiet"]);
+        let said = String::from_utf8_lossy(&o.stderr);
+        if o.status.success() {
+            continue;
+        }
+        assert_eq!(o.status.code(), Some(2), "{said}");
+        assert!(said.contains(b.to_str().unwrap()), "{said}");
+        assert!(said.contains("config"), "{said}");
+        assert!(!out.exists(), "nothing written");
+        refused += 1;
+    }
+    assert_eq!(refused, 1, "exactly the seed whose file was replaced");
+}
+
+#[cfg(feature = "iceoryx2")]
+#[test]
+fn workers_learn_the_in_process_bytes_from_the_measured_table() {
+    use common::workers::learn_with;
+    let dir = tempfile::tempdir().unwrap();
+    let (maps, cache) = setup(dir.path());
+    let extra = [
+        "--examples-from",
+        maps.as_str(),
+        "--table-cache",
+        cache.as_str(),
+    ];
+    let in_process = learn_with(&dir.path().join("w0"), 0, "measured0", &extra);
+    let two = learn_with(&dir.path().join("w2"), 2, "measured2", &extra);
+    assert_eq!(two, in_process);
+}
