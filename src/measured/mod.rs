@@ -63,6 +63,9 @@ pub enum MeasuredError {
     /// A learned rule base cannot drive the robot.
     #[error("a learned rule base has no wall-following variables")]
     NoController,
+    /// The table does not fit the configuration's grids.
+    #[error("the measured table: {0}")]
+    Table(String),
 }
 
 /// The problem `config` describes, shared: the forward model's, or, with
@@ -222,8 +225,7 @@ pub fn build_table(
         ));
         let t = Arc::new(t);
         if round + 1 < ex.rounds {
-            let problem =
-                problem_of(config, Some(t.clone())).map_err(|_| MeasuredError::NoController)?;
+            let problem = problem_of(config, Some(t.clone())).map_err(MeasuredError::Table)?;
             rule_base = learn_rule_base(problem, config)?;
         }
         table = Some(t);
