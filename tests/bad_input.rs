@@ -506,6 +506,20 @@ fn cases(dir: &Path) -> Vec<Case> {
             ],
             &["--count"],
         ),
+        c(
+            "refine evaluations 0",
+            ("unused", None),
+            &[
+                "refine",
+                "--rules",
+                "{R}",
+                "--evaluations",
+                "0",
+                "--out",
+                "{O}",
+            ],
+            &["--evaluations"],
+        ),
         c("an unknown command", ("unused", None), &["lern"], &["lern"]),
         // Measured examples (issue 30).
         c(
@@ -548,7 +562,7 @@ fn cases(dir: &Path) -> Vec<Case> {
 
 /// How many cases the table holds: docs/dev/testing.md says the same
 /// number (checked below).
-const CASES: usize = 59;
+const CASES: usize = 60;
 
 #[test]
 fn the_testing_docs_give_the_number_of_cases() {

@@ -445,3 +445,37 @@ fn a_checkpoint_whose_passes_do_not_fit_is_refused() {
         assert!(!out.join("rules.json").exists());
     }
 }
+
+/// `--evaluations N` stops the search before the generation that would
+/// start past N rule bases driven (over all passes), and starts no pass
+/// after; a budget never reached changes nothing.
+#[test]
+fn an_evaluation_budget_ends_the_search_once_spent() {
+    let dir = tempfile::tempdir().unwrap();
+    let rules = small_rules(dir.path());
+    let (free, capped, roomy) = (
+        dir.path().join("free"),
+        dir.path().join("capped"),
+        dir.path().join("roomy"),
+    );
+    refine(&rules, &free, &[]);
+    refine(&rules, &roomy, &["--evaluations", "1000000"]);
+    let bytes = |d: &Path| std::fs::read(d.join("rules.json")).unwrap();
+    assert_eq!(bytes(&free), bytes(&roomy));
+    let report = json(&free.join("refine.json"));
+    let all = u64_at(&report, "evaluations");
+    let first_pass = array_at(&report, "passes")[0]["evaluations"]
+        .as_u64()
+        .expect("the first pass's evaluations");
+    // A budget spent within the first pass's generations.
+    let budget = first_pass / 2;
+    assert!(budget > 0 && budget <= all);
+    refine(&rules, &capped, &["--evaluations", &budget.to_string()]);
+    let r = json(&capped.join("refine.json"));
+    let spent = u64_at(&r, "evaluations");
+    assert!(spent >= budget, "{spent} < {budget}");
+    assert!(spent < first_pass, "{spent} >= {first_pass}");
+    assert_eq!(array_at(&r, "passes").len(), 1, "no pass after the budget");
+    assert!(!capped.join("pass-1").exists());
+    assert_eq!(u64_at(&r, "settings.max_evaluations"), budget);
+}

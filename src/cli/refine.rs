@@ -59,6 +59,12 @@ pub struct RefineArgs {
     /// many grid steps either way (0: the consequents stay as learned).
     #[arg(long, value_name = "STEPS", conflicts_with = "resume", default_value_t = RefineSettings::default().search.output_shift_steps)]
     pub tune_outputs: u8,
+    /// A budget of rule bases driven, over all passes: a pass stops before
+    /// the generation that would start past it, and no pass starts after
+    /// (a generation is not cut short) [default: no budget, the
+    /// generations decide].
+    #[arg(long, value_name = "N", conflicts_with = "resume")]
+    pub evaluations: Option<u64>,
     /// Passes: each pass after the first refines the rule base the one
     /// before wrote, with the same settings and seed (earlier passes'
     /// outputs go to DIR/pass-K/).
@@ -223,6 +229,7 @@ impl Job {
                 output_shift_steps: args.tune_outputs,
                 ..d.search
             },
+            max_evaluations: args.evaluations,
             ..d
         };
         let passes = args.passes;
@@ -247,7 +254,8 @@ impl Job {
     /// repeat it).
     fn next(self, done: PassDone) -> Option<Self> {
         let p = &self.progress;
-        if p.pass >= p.passes || done.summary.kept_input {
+        let driven = p.done.iter().map(|s| s.evaluations).sum::<u64>() + done.summary.evaluations;
+        if p.pass >= p.passes || done.summary.kept_input || self.settings.budget_spent(driven) {
             return None;
         }
         let lineage = done.summary.kept.iter().map(|&i| p.lineage[i]).collect();
@@ -486,7 +494,8 @@ impl Run<'_> {
         };
         self.checkpoint(&state)?;
         bar.set_position(u64::from(state.generation));
-        while !refiner.done(&state) {
+        let earlier = self.progress.done.iter().map(|s| s.evaluations).sum();
+        while !refiner.done_after(&state, earlier) {
             if args
                 .stop_after
                 .is_some_and(|n| self.generations_run.load(Ordering::Relaxed) >= n)
@@ -544,7 +553,10 @@ impl Run<'_> {
             evaluations: state.evaluations,
             wall_s: wall_s - p.began_wall_s,
         };
-        let last = p.pass >= p.passes || kept_input;
+        // The budget spent, no pass follows (`Job::next`).
+        let earlier: u64 = p.done.iter().map(|s| s.evaluations).sum();
+        let spent = self.job.settings.budget_spent(earlier + state.evaluations);
+        let last = p.pass >= p.passes || kept_input || spent;
         let dir = if last {
             self.out.to_path_buf()
         } else {
@@ -676,6 +688,7 @@ pub fn default_args(rules: PathBuf, out: PathBuf, threads: Option<usize>) -> Ref
         population: d.search.population,
         runs: d.runs_per_map,
         tune_outputs: d.search.output_shift_steps,
+        evaluations: d.max_evaluations,
         out,
         resume: None,
         threads,

@@ -57,6 +57,13 @@ pub struct RefineSettings {
     pub stall_s: f64,
     /// The cost's weights.
     pub scales: CostScales,
+    /// A budget of rule bases driven over all passes (`--evaluations`): a
+    /// pass stops before a generation once its passes together have
+    /// driven this many (a generation is not cut short, so the last one
+    /// may pass the budget by its children), and no pass starts after;
+    /// `None`: the generations alone decide.
+    #[serde(default)]
+    pub max_evaluations: Option<u64>,
 }
 
 impl Default for RefineSettings {
@@ -78,6 +85,7 @@ impl Default for RefineSettings {
             runs_per_map: 3,
             stall_s: 15.0,
             scales: CostScales::default(),
+            max_evaluations: None,
         }
     }
 }
@@ -367,9 +375,17 @@ impl<'a> Refiner<'a> {
         })
     }
 
-    /// Whether every generation is done.
+    /// Whether every generation is done, or the budget spent (counting
+    /// none driven by earlier passes).
     pub fn done(&self, state: &RefineState) -> bool {
+        self.done_after(state, 0)
+    }
+
+    /// Whether every generation is done, or the budget spent by this pass
+    /// with `earlier` rule bases driven by the passes before it.
+    pub fn done_after(&self, state: &RefineState, earlier: u64) -> bool {
         state.generation >= self.settings.generations
+            || self.settings.budget_spent(earlier + state.evaluations)
     }
 
     /// One generation on every island (its children evaluated on `pool`),
@@ -483,8 +499,18 @@ fn best_of(islands: &[Vec<Individual>]) -> Option<&Individual> {
     })
 }
 
+impl RefineSettings {
+    /// Whether `driven` rule bases spend the budget (never without one).
+    pub fn budget_spent(&self, driven: u64) -> bool {
+        self.max_evaluations.is_some_and(|n| driven >= n)
+    }
+}
+
 fn check_settings(s: &RefineSettings) -> Result<(), RefineError> {
     let bad = |field: &'static str, expected: String| Err(RefineError::Setting { field, expected });
+    if s.max_evaluations == Some(0) {
+        return bad("--evaluations", "at least 1 rule base, got 0".into());
+    }
     if s.search.max_rules == 0 {
         return bad("--max-rules", "at least 1 rule, got 0".into());
     }
