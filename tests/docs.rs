@@ -195,7 +195,11 @@ fn every_readme_command_runs() {
     let mut coordinator: Option<Vec<String>> = None;
     for args in &commands {
         let mut c = Command::new(BIN);
-        c.current_dir(dir.path()).args(args);
+        // Measured tables (reproduce's second controller) stay in the
+        // test's folder.
+        c.current_dir(dir.path())
+            .env("FUZZY_IRL_CACHE", dir.path().join("cache"))
+            .args(args);
         match short(args) {
             Some(extra) => {
                 let o = c.args(&extra).output().unwrap();

@@ -175,8 +175,9 @@ const PAPER_TABLE2: [(&str, [f64; 4]); 3] = [
 /// The simulation folders of a `reproduce` folder, per controller: its
 /// label, its folder for (a), (b), (c) and its folder for the evaluation
 /// suite (`reproduce` writes them, its report reads them).
-const REPRODUCE_SIMULATIONS: [(&str, &str, &str); 3] = [
+const REPRODUCE_SIMULATIONS: [(&str, &str, &str); 4] = [
     ("IRL", "simulate", "evaluation"),
+    ("IRL meas.", "simulate-measured", "evaluation-measured"),
     ("refined", "simulate-refined", "evaluation-refined"),
     ("baseline", "baseline", "evaluation-baseline"),
 ];

@@ -1,7 +1,8 @@
-//! `fuzzy-irl reproduce`: learn with the default config, refine the rules
-//! on the training suite (two passes), drive the learned, the refined and the baseline
-//! controllers in the shipped environments (Table 2) and on the
-//! evaluation suite (one robustness line per controller).
+//! `fuzzy-irl reproduce`: learn with the default config, learn again from
+//! the score table measured in the training maps, refine the first rules
+//! on the training suite (two passes), drive the learned ones, the refined
+//! and the baseline controllers in the shipped environments (Table 2) and
+//! on the evaluation suite (one robustness line per controller).
 
 use std::path::PathBuf;
 
@@ -57,6 +58,16 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     let mut learn_args = learn::default_args(learn_dir.clone(), args.threads);
     learn_args.quiet = quiet;
     learn::run(learn_args)?;
+    // The same learning from the table measured in the training maps
+    // (built once, then read from the cache).
+    let measured_dir = args.out.join("learn-measured");
+    let mut measured_args = learn::default_args(measured_dir.clone(), args.threads);
+    measured_args.quiet = true;
+    measured_args.examples_from = Some("training".into());
+    if !quiet {
+        fuzzy_irl::say!("learning again from the score table measured in the training maps...");
+    }
+    learn::run(measured_args)?;
     // `refine`'s defaults: two passes, the second refining the first's
     // rule base (docs/method.md, "Refine").
     let refine_dir = args.out.join("refine");
@@ -84,19 +95,22 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
         quiet: true,
     };
     let (irl_rules, refined_rules) = (learn_dir.join("rules.json"), refine_dir.join("rules.json"));
-    let [irl_dirs, refined_dirs, baseline_dirs] = REPRODUCE_SIMULATIONS;
+    let measured_rules = measured_dir.join("rules.json");
+    let [irl_dirs, measured_dirs, refined_dirs, baseline_dirs] = REPRODUCE_SIMULATIONS;
     let irl = simulate::run(sim(&irl_rules, false, None, irl_dirs.1))?;
+    let measured = simulate::run(sim(&measured_rules, false, None, measured_dirs.1))?;
     let refined = simulate::run(sim(&refined_rules, false, None, refined_dirs.1))?;
     let baseline = simulate::run(sim(&irl_rules, true, None, baseline_dirs.1))?;
     show!("");
     show!(
-        "Table 2 beside the paper (δ = 0.06, 100 rules): IRL here ({} rules), refined on the training suite ({} rules), proportional baseline; {} runs each",
+        "Table 2 beside the paper (δ = 0.06, 100 rules): IRL here ({} rules), IRL on the table measured in the training maps ({} rules), the first refined on the training suite ({} rules), proportional baseline; {} runs each",
         irl.rule_count,
+        measured.rule_count,
         refined.rule_count,
         args.runs
     );
     show!(
-        "{:<4} {:<9} {:>7} {:>14} {:>15} {:>22} {:>8} {:>10}",
+        "{:<4} {:<10} {:>7} {:>14} {:>15} {:>22} {:>8} {:>10}",
         "env",
         "",
         "RD cm",
@@ -108,7 +122,7 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     );
     for (name, paper) in PAPER_TABLE2 {
         show!(
-            "{:<4} {:<9} {:>7.0} {:>14} {:>15.0} {:>22.2} {:>8.0} {:>10}",
+            "{:<4} {:<10} {:>7.0} {:>14} {:>15.0} {:>22.2} {:>8.0} {:>10}",
             format!("({name})"),
             "paper",
             paper[0],
@@ -120,12 +134,13 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
         );
         for (label, m) in [
             ("IRL", &irl),
+            ("IRL meas.", &measured),
             ("refined", &refined),
             ("baseline", &baseline),
         ] {
             if let Some(e) = m.environments.iter().find(|e| e.env == name) {
                 show!(
-                    "{:<4} {label:<9} {:>7.1} {:>14.1} {:>15.1} {:>22.2} {:>8.1} {:>7}/{}",
+                    "{:<4} {label:<10} {:>7.1} {:>14.1} {:>15.1} {:>22.2} {:>8.1} {:>7}/{}",
                     "",
                     e.avg_rd_cm.mean,
                     e.rd_error_cm.mean,
@@ -140,6 +155,7 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     }
     let evaluation = Some("evaluation");
     let eval_irl = simulate::run(sim(&irl_rules, false, evaluation, irl_dirs.2))?;
+    let eval_measured = simulate::run(sim(&measured_rules, false, evaluation, measured_dirs.2))?;
     let eval_refined = simulate::run(sim(&refined_rules, false, evaluation, refined_dirs.2))?;
     let eval_base = simulate::run(sim(&irl_rules, true, evaluation, baseline_dirs.2))?;
     show!("");
@@ -148,7 +164,7 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
         args.runs,
     );
     show!(
-        "{:<9} {:>6} {:>10} {:>11} {:>16} {:>22} {:>28}",
+        "{:<10} {:>6} {:>10} {:>11} {:>16} {:>22} {:>28}",
         "",
         "rules",
         "completed",
@@ -159,6 +175,7 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     );
     for (label, m) in [
         ("IRL", &eval_irl),
+        ("IRL meas.", &eval_measured),
         ("refined", &eval_refined),
         ("baseline", &eval_base),
     ] {
@@ -192,7 +209,7 @@ fn robustness_line(label: &str, m: &MetricsFile) {
         m.rule_count.to_string()
     };
     println!(
-        "{label:<9} {rules:>6} {:>6}/{:<3} {collisions:>11} {rd:>16.1} {:>22} {:>28}",
+        "{label:<10} {rules:>6} {:>6}/{:<3} {collisions:>11} {rd:>16.1} {:>22} {:>28}",
         completed,
         runs,
         slowest.map_or("-".into(), |e| format!(

@@ -161,7 +161,14 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
             num(l, "islands").unwrap_or(f64::NAN)
         );
     }
-    if let Some(r) = table2[1].rules() {
+    let of = |label: &str| CONTROLLERS.iter().position(|c| c.0 == label);
+    if let Some(r) = of("IRL meas.").and_then(|i| table2[i].rules()) {
+        let _ = write!(
+            intro,
+            "Learned from a score table measured in the training maps: {r} rules. "
+        );
+    }
+    if let Some(r) = of("refined").and_then(|i| table2[i].rules()) {
         let _ = write!(intro, "Refined on the training suite: {r} rules. ");
     }
     intro.push_str(
