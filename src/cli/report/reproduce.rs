@@ -253,7 +253,14 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
         .chain(maps.iter().map(|m| (m.clone(), &eval)))
         .collect();
     let mut grid = String::from(
-        "<p class=\"legend\"><span>blue: the runs (run 0 dark)</span><span style=\"color:#d62728\">✕ collision</span><span style=\"color:#ff7f0e\">■ ended without completing</span><span style=\"color:#2ca02c\">● start</span></p><div class=\"grid\" style=\"grid-template-columns:70px repeat(3,1fr)\"><div></div>",
+        "<p class=\"legend\"><span>blue: the runs (run 0 dark)</span><span style=\"color:#d62728\">✕ collision</span><span style=\"color:#ff7f0e\">■ ended without completing</span><span style=\"color:#2ca02c\">● start</span></p>",
+    );
+    // A column per controller, within a 1280 px window.
+    let map_px = (1120.0 / CONTROLLERS.len() as f64).min(300.0);
+    let _ = write!(
+        grid,
+        "<div class=\"grid\" style=\"grid-template-columns:70px repeat({},1fr)\"><div></div>",
+        CONTROLLERS.len()
     );
     for (label, _, _) in CONTROLLERS {
         let _ = write!(grid, "<div class=\"h\">{label}</div>");
@@ -266,7 +273,7 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
                 Some((walls, runs)) => {
                     let done = runs.iter().filter(|r| r.completed).count();
                     let hits = runs.iter().filter(|r| r.collided).count();
-                    grid.push_str(&map(&format!("{m}, {label}"), &walls, &runs, 300.0));
+                    grid.push_str(&map(&format!("{m}, {label}"), &walls, &runs, map_px));
                     let _ = write!(
                         grid,
                         "<p>{done}/{} laps, {hits} collision(s)</p>",
