@@ -57,6 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         WorkerMsg::Hello {
             pid: 4242,
             nonce: 11,
+            protocol: fuzzy_irl::transport::messages::PROTOCOL,
         },
     ];
     let migration = Migration {

@@ -44,6 +44,12 @@ impl Workload {
 
 use crate::seed::fnv1a;
 
+/// The version of these messages, sent in every hello: a coordinator
+/// refuses a worker of another (a binary of another build) at once,
+/// rather than waiting on answers it cannot read. Raised whenever a
+/// message changes (2: the learning workload carries a measured table).
+pub const PROTOCOL: u32 = 2;
+
 /// Rule bases for one worker to drive (refine stage).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvaluateMsg {
@@ -169,6 +175,8 @@ pub enum WorkerMsg {
         pid: u32,
         /// A number to recognise the answer by.
         nonce: u64,
+        /// The [`PROTOCOL`] it speaks: a coordinator refuses another.
+        protocol: u32,
     },
 }
 

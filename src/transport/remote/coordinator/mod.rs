@@ -15,7 +15,7 @@ use crate::refine::decode::RefineGenome;
 use crate::refine::objectives::Objectives;
 use crate::refine::{EvaluationPool, RefineError, Refiner};
 use crate::transport::messages::{
-    CoordMsg, EvaluateMsg, EvaluatedMsg, StartMsg, WorkerMsg, Workload,
+    CoordMsg, EvaluateMsg, EvaluatedMsg, PROTOCOL, StartMsg, WorkerMsg, Workload,
 };
 use crate::transport::{RoundStart, Transport, TransportError};
 
@@ -196,9 +196,19 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 .link
                 .drain::<WorkerMsg>(Channel::Result, "coordinator")?
             {
-                let WorkerMsg::Hello { pid, nonce } = m else {
+                let WorkerMsg::Hello {
+                    pid,
+                    nonce,
+                    protocol,
+                } = m
+                else {
                     continue;
                 };
+                if protocol != PROTOCOL {
+                    return Err(RemoteError::Setup(format!(
+                        "worker pid {pid} speaks protocol {protocol}, this coordinator {PROTOCOL}: start workers of the same build (--worker-bin)"
+                    )));
+                }
                 let index = match nonces.iter().position(|&n| n == nonce) {
                     Some(i) => i as u32,
                     None if pids.len() < self.workers as usize => {

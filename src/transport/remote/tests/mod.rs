@@ -11,7 +11,7 @@ use crate::fitness::tests::small_config;
 use crate::fitness::{Evaluator, EvaluatorKind};
 use crate::irl::Learner;
 use crate::transport::InProcess;
-use crate::transport::messages::Workload;
+use crate::transport::messages::{WorkerMsg, Workload};
 
 /// Waiting messages per (channel, endpoint); endpoint 0 is the coordinator.
 type Queues = HashMap<(u8, usize), VecDeque<Vec<u8>>>;
@@ -475,3 +475,25 @@ fn workers_that_join_by_hello_get_distinct_indices_and_the_same_answer() {
 }
 
 mod refine;
+
+/// A worker of another build (another protocol) is refused at its hello,
+/// naming both protocols, instead of being waited for.
+#[test]
+fn a_worker_of_another_protocol_is_refused_at_its_hello() {
+    let config = small_config();
+    let bus = bus(1);
+    let worker = endpoint(&bus, 1);
+    let hello = WorkerMsg::Hello {
+        pid: 77,
+        nonce: 5,
+        protocol: crate::transport::messages::PROTOCOL + 1,
+    };
+    worker.send(Channel::Result, &hello).unwrap();
+    let mut transport =
+        RemoteTransport::new(endpoint(&bus, 0), 1, learn(&config, EvaluatorKind::Scan), 7);
+    let e = transport
+        .admit_workers(Duration::from_secs(30))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("pid 77") && e.contains("protocol"), "{e}");
+}

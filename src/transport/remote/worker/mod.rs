@@ -78,7 +78,14 @@ pub fn join<L: WorkerLink>(
     crate::fault::stall_if_named("worker-hello", None);
     loop {
         if last_hello.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
-            link.send(Channel::Result, &WorkerMsg::Hello { pid, nonce })?;
+            link.send(
+                Channel::Result,
+                &WorkerMsg::Hello {
+                    pid,
+                    nonce,
+                    protocol: crate::transport::messages::PROTOCOL,
+                },
+            )?;
             last_hello = Some(Instant::now());
         }
         let mut batch: VecDeque<CoordMsg> = link
