@@ -193,6 +193,10 @@ impl WorkerProcesses {
                 .args(["--index", &i.to_string()])
                 .args(["--workers", &launch.workers.to_string()])
                 .args(["--threads", &launch.threads.to_string()])
+                .args([
+                    "--protocol",
+                    &crate::transport::messages::PROTOCOL.to_string(),
+                ])
                 .args(if launch.quiet {
                     &["--quiet"][..]
                 } else {

@@ -64,6 +64,11 @@ pub struct WorkerCli {
     /// coordinator sets for the workers it starts].
     #[arg(long, value_name = "PATH")]
     pub key_file: Option<std::path::PathBuf>,
+    /// The message protocol of the coordinator that started this worker
+    /// (it passes its own): another than this worker's ends it at once
+    /// (exit 2), as an older worker ends on the unknown flag.
+    #[arg(long, value_name = "N", hide = true)]
+    pub protocol: Option<u32>,
 }
 
 /// The worker transports.
@@ -88,6 +93,15 @@ pub fn run(args: WorkerCli) -> u8 {
     {
         crate::say!(
             "error: --index: expected 0 <= index < workers, got index {index} of {workers} workers"
+        );
+        return 2;
+    }
+    let ours = crate::transport::messages::PROTOCOL;
+    if let Some(theirs) = args.protocol
+        && theirs != ours
+    {
+        crate::say!(
+            "error: --protocol: this worker speaks protocol {ours}, the coordinator that started it {theirs}: start workers of the same build (--worker-bin)"
         );
         return 2;
     }
