@@ -496,3 +496,24 @@ fn a_full_dev_shm_is_said_and_the_run_gives_the_in_process_bytes() {
         std::fs::read(dir.path().join("w0/rules.json")).unwrap()
     );
 }
+
+/// A worker started for a coordinator of another message protocol (a
+/// binary of another build) ends at once, saying both.
+#[test]
+fn a_worker_of_another_protocol_ends_at_once_saying_so() {
+    let o = Command::new(worker_bin())
+        .args([
+            "--run-id",
+            "test-protocol",
+            "--index",
+            "0",
+            "--workers",
+            "1",
+        ])
+        .args(["--protocol", "999"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("protocol") && err.contains("999"), "{err}");
+}

@@ -685,24 +685,3 @@ fn a_zenoh_worker_with_another_key_or_run_id_is_refused_with_a_clear_message() {
     assert!(said.contains("interrupted"), "{said}");
     assert_nothing_left(&id);
 }
-
-/// A worker started for a coordinator of another message protocol (a
-/// binary of another build) ends at once, saying both.
-#[test]
-fn a_worker_of_another_protocol_ends_at_once_saying_so() {
-    let o = Command::new(worker_bin())
-        .args([
-            "--run-id",
-            "test-protocol",
-            "--index",
-            "0",
-            "--workers",
-            "1",
-        ])
-        .args(["--protocol", "999"])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("protocol") && err.contains("999"), "{err}");
-}
