@@ -520,6 +520,20 @@ fn cases(dir: &Path) -> Vec<Case> {
             ],
             &["--evaluations"],
         ),
+        c(
+            "refine an unknown selection",
+            ("unused", None),
+            &[
+                "refine",
+                "--rules",
+                "{R}",
+                "--selection",
+                "nsga",
+                "--out",
+                "{O}",
+            ],
+            &["--selection", "nsga", "pareto"],
+        ),
         c("an unknown command", ("unused", None), &["lern"], &["lern"]),
         // Measured examples (issue 30).
         c(
@@ -562,7 +576,7 @@ fn cases(dir: &Path) -> Vec<Case> {
 
 /// How many cases the table holds: docs/dev/testing.md says the same
 /// number (checked below).
-const CASES: usize = 60;
+const CASES: usize = 61;
 
 #[test]
 fn the_testing_docs_give_the_number_of_cases() {

@@ -174,6 +174,14 @@ fn a_pass_that_keeps_its_input_ends_the_passes() {
 /// map and noise seed.
 fn completed_by_simulate(rules: &Path, report: &serde_json::Value, out: &Path) -> u64 {
     let suite = at(report, "suite").as_str().expect("a suite name");
+    let (completed, runs) = completed_on(rules, suite, report, out);
+    assert_eq!(runs, u64_at(report, "input.runs"));
+    completed
+}
+
+/// Runs completed by `rules` driven by `simulate` on `suite` with the
+/// runs per map and noise seed of `report`, and the runs in all.
+fn completed_on(rules: &Path, suite: &str, report: &serde_json::Value, out: &Path) -> (u64, u64) {
     let runs = u64_at(report, "settings.runs_per_map").to_string();
     let seed = u64_at(report, "noise_seed").to_string();
     ok(&[
@@ -192,14 +200,14 @@ fn completed_by_simulate(rules: &Path, report: &serde_json::Value, out: &Path) -
     ]);
     let metrics = json(&out.join("metrics.json"));
     let n = array_at(&metrics, "runs").len();
-    assert_eq!(n as u64, u64_at(report, "input.runs"), "{metrics}");
-    (0..n)
+    let completed = (0..n)
         .filter(|i| {
             let c = at(&metrics, &format!("runs.{i}.completed"));
             c.as_bool()
                 .unwrap_or_else(|| panic!("runs.{i}.completed is {c}"))
         })
-        .count() as u64
+        .count() as u64;
+    (completed, n as u64)
 }
 
 fn check_selection(rules: &Path, out: &Path, shift: u8) {
@@ -478,4 +486,96 @@ fn an_evaluation_budget_ends_the_search_once_spent() {
     assert_eq!(array_at(&r, "passes").len(), 1, "no pass after the budget");
     assert!(!capped.join("pass-1").exists());
     assert_eq!(u64_at(&r, "settings.max_evaluations"), budget);
+}
+
+/// What the front of `--selection pareto` compares (docs/method.md), from
+/// a point of refine.json's front: its failed runs (the constraint), then
+/// collisions, the RD error, velocity and velocity change against their
+/// goals, and rules.
+fn pareto_point(p: &serde_json::Value, scales: &serde_json::Value) -> (f64, [f64; 5]) {
+    let violation = (u64_at(p, "runs") - u64_at(p, "completed")) as f64;
+    let goal = |k: &str| f64_at(scales, k);
+    let unknown = u64_at(p, "completed") == 0;
+    let or_unknown = |x: f64| if unknown { 1e9 } else { x };
+    (
+        violation,
+        [
+            u64_at(p, "collisions") as f64,
+            or_unknown((f64_at(p, "rd_error_cm") - goal("rd_error_goal_cm")).max(0.0)),
+            or_unknown((goal("velocity_goal_cm_s") - f64_at(p, "velocity_cm_s")).max(0.0)),
+            or_unknown(
+                (f64_at(p, "velocity_change_cm_s") - goal("velocity_change_goal_cm_s")).max(0.0),
+            ),
+            u64_at(p, "rules") as f64,
+        ],
+    )
+}
+
+/// `--selection pareto`: the same bytes on 1 and 2 threads; the front is
+/// non-dominated (recomputed here from refine.json), every point
+/// completes at least the input's runs and was driven on the validation
+/// suite, and rules.json is the one point picked, the best there, which
+/// `simulate` on the validation suite confirms.
+#[test]
+fn a_pareto_refinement_picks_the_fronts_best_on_validation() {
+    let dir = tempfile::tempdir().unwrap();
+    let rules = small_rules(dir.path());
+    let (one, two) = (dir.path().join("t1"), dir.path().join("t2"));
+    let flags = ["--selection", "pareto", "--passes", "1"];
+    refine(&rules, &one, &[&flags[..], &["--threads", "1"]].concat());
+    refine(&rules, &two, &[&flags[..], &["--threads", "2"]].concat());
+    let bytes = |d: &Path| std::fs::read(d.join("rules.json")).unwrap();
+    assert_eq!(bytes(&one), bytes(&two));
+    assert_eq!(
+        report_without_timing(&one.join("refine.json")),
+        report_without_timing(&two.join("refine.json"))
+    );
+    let r = json(&one.join("refine.json"));
+    assert_eq!(at(&r, "picked_on"), "validation");
+    assert_eq!(at(&r, "settings.selection"), "pareto");
+    assert_eq!(at(&r, "kept_input"), false, "{r}");
+    let front = array_at(&r, "front");
+    assert!(!front.is_empty(), "{r}");
+    let scales = at(&r, "settings.scales");
+    let points: Vec<(f64, [f64; 5])> = front.iter().map(|p| pareto_point(p, scales)).collect();
+    let dominates = |a: &(f64, [f64; 5]), b: &(f64, [f64; 5])| {
+        a.0 < b.0
+            || (a.0 == b.0
+                && a.1.iter().zip(&b.1).all(|(x, y)| x <= y)
+                && a.1.iter().zip(&b.1).any(|(x, y)| x < y))
+    };
+    for (i, a) in points.iter().enumerate() {
+        for (j, b) in points.iter().enumerate() {
+            assert!(!dominates(b, a), "front point {j} dominates {i}: {r}");
+        }
+    }
+    let input_completed = u64_at(&r, "input.completed");
+    for p in front {
+        assert!(u64_at(p, "completed") >= input_completed, "{p}");
+        assert!(u64_at(p, "validation.runs") > 0, "{p}");
+    }
+    let picked: Vec<&serde_json::Value> = front.iter().filter(|p| p["picked"] == true).collect();
+    assert_eq!(picked.len(), 1, "{r}");
+    let v = at(picked[0], "validation");
+    assert_eq!(at(&r, "chosen_picked_on"), v);
+    assert_eq!(at(&r, "chosen.completed"), at(picked[0], "completed"));
+    // The best on validation: completed runs first, then collisions.
+    let key = |p: &serde_json::Value| {
+        (
+            std::cmp::Reverse(u64_at(p, "validation.completed")),
+            u64_at(p, "validation.collisions"),
+        )
+    };
+    assert!(front.iter().all(|p| key(p) >= key(picked[0])), "{r}");
+    // And simulate drives the same runs there: it completes every one the
+    // pick did (and may complete one the search stopped as stalled after
+    // `settings.stall_s`, which simulate drives to its end).
+    let (completed, runs) = completed_on(
+        &one.join("rules.json"),
+        "validation",
+        &r,
+        &dir.path().join("sim"),
+    );
+    assert_eq!(runs, u64_at(v, "runs"));
+    assert!(completed >= u64_at(v, "completed"), "{completed} < {v}");
 }

@@ -432,13 +432,14 @@ fn refine_command(rules: &Path, out: &Path, workers: u32, id: &str, generations:
 /// workers.
 fn refine(
     rules: &Path,
-    out: &Path,
+    (out, extra): (&Path, &[&str]),
     workers: u32,
     test: &str,
     generations: u32,
 ) -> (Vec<u8>, serde_json::Value) {
     let id = run_id(test);
     let mut c = refine_command(rules, out, workers, &id, generations);
+    c.args(extra);
     let o = Guard(Some(c.spawn().unwrap())).wait(Duration::from_secs(300));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "workers {workers}: {err}");
@@ -465,18 +466,22 @@ fn refine(
 }
 
 /// The refine stage on worker processes: the coordinator's islands, the
-/// rule bases driven by 1 or 2 workers, give the in-process bytes.
+/// rule bases driven by 1 or 2 workers, give the in-process bytes; so
+/// does the Pareto search, whose pick on the validation suite the
+/// coordinator drives.
 #[test]
 fn refine_on_worker_processes_gives_the_in_process_bytes() {
     let dir = tempfile::tempdir().unwrap();
     let rules = common::small_rules(dir.path());
-    let in_process = refine(&rules, &dir.path().join("r0"), 0, "ref0", 3);
+    let at = |name: &str| dir.path().join(name);
+    let in_process = refine(&rules, (&at("r0"), &[]), 0, "ref0", 3);
+    assert_eq!(refine(&rules, (&at("r1"), &[]), 1, "ref1", 3), in_process);
+    assert_eq!(refine(&rules, (&at("r2"), &[]), 2, "ref2", 3), in_process);
+    let pareto: &[&str] = &["--selection", "pareto"];
+    let in_process = refine(&rules, (&at("p0"), pareto), 0, "par0", 3);
+    assert_eq!(in_process.1["picked_on"], "validation");
     assert_eq!(
-        refine(&rules, &dir.path().join("r1"), 1, "ref1", 3),
-        in_process
-    );
-    assert_eq!(
-        refine(&rules, &dir.path().join("r2"), 2, "ref2", 3),
+        refine(&rules, (&at("p2"), pareto), 2, "par2", 3),
         in_process
     );
 }
@@ -489,7 +494,7 @@ fn killed_refine_workers_do_not_change_the_result() {
     let dir = tempfile::tempdir().unwrap();
     let rules = common::small_rules(dir.path());
     let clean_out = dir.path().join("clean");
-    let clean = refine(&rules, &clean_out, 0, "rkclean", 6).0;
+    let clean = refine(&rules, (&clean_out, &[]), 0, "rkclean", 6).0;
     for (which, name) in [(&[1][..], "rkill1"), (&[0, 1][..], "rkillall")] {
         let out = dir.path().join(name);
         let id = run_id(name);

@@ -4,11 +4,13 @@
 
 use super::*;
 
-/// Format tag of a refine checkpoint. Version 3: it says which pass of how
+/// Format tag of a refine checkpoint. Version 5: the settings say the
+/// selection and the state the floor of completed runs. Version 4: the
+/// learner's config holds `[examples]`. Version 3: it says which pass of how
 /// many it is ([`PassProgress`]). Version 2: runs complete by going round
 /// their route (`sim::route`); a version-1 checkpoint holds objectives
 /// counted the old way. Older ones are refused rather than resumed.
-pub const REFINE_CHECKPOINT_FORMAT: &str = "fuzzy-irl/refine-checkpoint/4";
+pub const REFINE_CHECKPOINT_FORMAT: &str = "fuzzy-irl/refine-checkpoint/5";
 
 /// What one pass of a refinement came to (pass `k + 1` refines pass `k`'s
 /// rule base with the same settings and seed).

@@ -5,7 +5,8 @@
 //! - [`decode`]: genome → rule base (selection, widening, the coverage
 //!   repair, the rule cap);
 //! - [`objectives`]: the closed-loop fitness and its order;
-//! - [`search`]: the GA of one island.
+//! - [`search`]: the GA of one island;
+//! - [`pareto`]: NSGA-II's ranking (constrained non-domination, crowding).
 //!
 //! Islands evolve in lockstep, one generation per step; every
 //! `migration_interval` generations island `k`'s best `migrants` replace
@@ -19,6 +20,7 @@
 mod checkpoint;
 pub mod decode;
 pub mod objectives;
+pub mod pareto;
 mod pool;
 pub mod search;
 
@@ -35,7 +37,8 @@ use crate::problem::{Role, Variable};
 use crate::sim::batch::BatchSetup;
 use decode::{BaseRules, OffGrid, RefineGenome};
 use objectives::{CostScales, Objectives, SuiteMap, Trial, evaluate};
-use search::{Individual, SearchParams, immigrate, initial_genomes, next_genomes, ranked};
+pub use search::Selection;
+use search::{Individual, Ranking, SearchParams, immigrate, initial_genomes, next_genomes};
 
 /// The stage's settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -64,6 +67,8 @@ pub struct RefineSettings {
     /// `None`: the generations alone decide.
     #[serde(default)]
     pub max_evaluations: Option<u64>,
+    /// How the GA selects (`--selection`).
+    pub selection: Selection,
 }
 
 impl Default for RefineSettings {
@@ -86,6 +91,7 @@ impl Default for RefineSettings {
             stall_s: 15.0,
             scales: CostScales::default(),
             max_evaluations: None,
+            selection: Selection::Ranked,
         }
     }
 }
@@ -163,6 +169,10 @@ pub struct RefineState {
     pub history: Vec<GenerationRecord>,
     /// Rule bases driven so far.
     pub evaluations: u64,
+    /// Runs the input completes on the suite: under [`Selection::Pareto`]
+    /// the pick is made among rule bases that complete at least as many
+    /// (0 under [`Selection::Ranked`], which does not use it).
+    pub floor_completed: u32,
 }
 
 /// Everything a refinement is a function of, owned, so it can be sent
@@ -367,11 +377,16 @@ impl<'a> Refiner<'a> {
             .collect();
         let evaluations = sizes.iter().sum::<usize>() as u64;
         let history = vec![self.record(0, &islands)];
+        let floor_completed = match self.settings.selection {
+            Selection::Ranked => 0,
+            Selection::Pareto => self.input_objectives().completed,
+        };
         Ok(RefineState {
             generation: 0,
             islands,
             history,
             evaluations,
+            floor_completed,
         })
     }
 
@@ -396,13 +411,25 @@ impl<'a> Refiner<'a> {
         pool: &mut dyn EvaluationPool,
     ) -> Result<(), RefineError> {
         let g = state.generation + 1;
+        let elitism = match self.settings.selection {
+            Selection::Ranked => self.settings.search.elitism,
+            Selection::Pareto => 0,
+        };
         let next: Vec<Vec<Result<Individual, RefineGenome>>> = state
             .islands
             .iter()
             .enumerate()
             .map(|(k, pop)| {
                 let mut rng = crate::seed::stream(self.seed, g, k as u32);
-                next_genomes(&self.base, pop, &self.settings.search, &mut rng)
+                let ranking = self.ranking(pop);
+                next_genomes(
+                    &self.base,
+                    pop,
+                    &ranking,
+                    elitism,
+                    &self.settings.search,
+                    &mut rng,
+                )
             })
             .collect();
         let children: Vec<RefineGenome> = next
@@ -413,15 +440,33 @@ impl<'a> Refiner<'a> {
         let n_children = children.len() as u64;
         let mut evaluated = self.evaluate_all(pool, children)?.into_iter();
         state.evaluations += n_children;
+        let parents = std::mem::take(&mut state.islands);
         state.islands = next
             .into_iter()
-            .map(|pop| {
-                pop.into_iter()
+            .zip(parents)
+            .map(|(pop, parents)| {
+                let children: Vec<Individual> = pop
+                    .into_iter()
                     .filter_map(|x| match x {
                         Ok(elite) => Some(elite),
                         Err(_) => evaluated.next(),
                     })
-                    .collect()
+                    .collect();
+                match self.settings.selection {
+                    Selection::Ranked => children,
+                    // NSGA-II's environmental selection: parents and
+                    // children ranked together, the better half kept.
+                    Selection::Pareto => {
+                        let merged: Vec<Individual> = parents.into_iter().chain(children).collect();
+                        let keep = self.settings.search.population;
+                        self.ranking(&merged)
+                            .order
+                            .into_iter()
+                            .take(keep)
+                            .map(|i| merged[i].clone())
+                            .collect()
+                    }
+                }
             })
             .collect();
         let k = state.islands.len();
@@ -431,7 +476,8 @@ impl<'a> Refiner<'a> {
                 .islands
                 .iter()
                 .map(|pop| {
-                    ranked(pop)
+                    self.ranking(pop)
+                        .order
                         .into_iter()
                         .take(self.settings.migrants)
                         .map(|i| pop[i].clone())
@@ -439,13 +485,52 @@ impl<'a> Refiner<'a> {
                 })
                 .collect();
             for (from, group) in emigrants.iter().enumerate() {
-                immigrate(&mut state.islands[(from + 1) % k], group);
+                let to = &mut state.islands[(from + 1) % k];
+                let order = self.ranking(to).order;
+                immigrate(to, &order, group);
             }
         }
         state.generation = g;
         let record = self.record(g, &state.islands);
         state.history.push(record);
         Ok(())
+    }
+
+    /// The ranking of a population under the settings' selection.
+    fn ranking(&self, pop: &[Individual]) -> Ranking {
+        Ranking::of(pop, self.settings.selection, &self.settings.scales)
+    }
+
+    /// Under [`Selection::Pareto`]: the individuals of every island that
+    /// no other dominates ([`pareto::Point::dominates`]) and that complete
+    /// at least the input's runs, distinct genomes, best first (empty
+    /// under [`Selection::Ranked`]).
+    pub fn pareto_front(&self, state: &RefineState) -> Vec<Individual> {
+        if self.settings.selection != Selection::Pareto {
+            return Vec::new();
+        }
+        let all: Vec<Individual> = state.islands.iter().flatten().cloned().collect();
+        pareto::feasible_front(&all, &self.settings.scales, state.floor_completed)
+            .into_iter()
+            .map(|i| all[i].clone())
+            .collect()
+    }
+
+    /// Drives the genome's rule base on another suite (`maps`), with the
+    /// trial's runs, noise seed and weights: how a pick is made on the
+    /// validation suite.
+    pub fn evaluate_on(&self, maps: &[SuiteMap], genome: &[u8]) -> Objectives {
+        let d = self.base.decode(genome);
+        let trial = Trial {
+            suite: maps,
+            ..self.trial
+        };
+        evaluate(
+            &trial,
+            &self.inputs,
+            &self.outputs,
+            self.base.fuzzy_rules(&d),
+        )
     }
 
     /// The trade-off front of the populations: the distinct objectives no

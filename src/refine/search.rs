@@ -7,7 +7,7 @@ use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
 use crate::refine::decode::{BaseRules, RefineGenome};
-use crate::refine::objectives::Objectives;
+use crate::refine::objectives::{CostScales, Objectives};
 
 /// An evaluated individual.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -121,14 +121,89 @@ pub fn mutate<R: Rng + ?Sized>(
     }
 }
 
-/// The index of the winner of a binary tournament.
-fn tournament<R: Rng + ?Sized>(pop: &[Individual], rng: &mut R) -> usize {
-    let a = rng.random_range(0..pop.len());
-    let b = rng.random_range(0..pop.len());
-    if pop[b].objectives.beats(&pop[a].objectives) {
-        b
-    } else {
-        a
+/// The index of the winner of a binary tournament; `better(b, a)`: `b`
+/// wins against `a`.
+fn tournament<R: Rng + ?Sized>(
+    n: usize,
+    better: &dyn Fn(usize, usize) -> bool,
+    rng: &mut R,
+) -> usize {
+    let a = rng.random_range(0..n);
+    let b = rng.random_range(0..n);
+    if better(b, a) { b } else { a }
+}
+
+/// How a population is ordered, best first, and who wins a tournament.
+#[derive(Debug, Clone)]
+pub struct Ranking {
+    /// The population's indices, best first.
+    pub order: Vec<usize>,
+    /// Each individual's place in `order`, for [`Selection::Pareto`];
+    /// empty for [`Selection::Ranked`] (its tournaments compare
+    /// objectives).
+    place: Vec<usize>,
+}
+
+impl Ranking {
+    /// The ranking of `pop` under `selection`.
+    pub fn of(pop: &[Individual], selection: Selection, scales: &CostScales) -> Self {
+        match selection {
+            Selection::Ranked => Self {
+                order: ranked(pop),
+                place: Vec::new(),
+            },
+            Selection::Pareto => {
+                let order = crate::refine::pareto::order(pop, scales);
+                let mut place = vec![0; pop.len()];
+                for (p, &i) in order.iter().enumerate() {
+                    place[i] = p;
+                }
+                Self { order, place }
+            }
+        }
+    }
+
+    /// Whether individual `b` wins a tournament against `a`.
+    fn better(&self, pop: &[Individual], b: usize, a: usize) -> bool {
+        if self.place.is_empty() {
+            pop[b].objectives.beats(&pop[a].objectives)
+        } else {
+            self.place[b] < self.place[a]
+        }
+    }
+}
+
+/// How the refine GA selects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Selection {
+    /// One order (completed runs, collisions, cost, rules), `elitism`
+    /// best kept, the rest children.
+    Ranked,
+    /// NSGA-II ([`crate::refine::pareto`]): parents and as many children
+    /// ranked together by non-domination (fewer failed runs first) and
+    /// crowding, the better half kept.
+    Pareto,
+}
+
+impl std::str::FromStr for Selection {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "ranked" => Ok(Self::Ranked),
+            "pareto" => Ok(Self::Pareto),
+            other => Err(format!("expected `pareto` or `ranked`, got `{other}`")),
+        }
+    }
+}
+
+impl std::fmt::Display for Selection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Ranked => "ranked",
+            Self::Pareto => "pareto",
+        })
     }
 }
 
@@ -139,23 +214,29 @@ pub fn ranked(pop: &[Individual]) -> Vec<usize> {
     order
 }
 
-/// The next generation's genomes: the `elitism` best unchanged (and
-/// not re-evaluated: they come back as `Ok`), the rest children to
-/// evaluate (`Err`).
+/// The next generation's genomes: the `elitism` best of `ranking`
+/// unchanged (and not re-evaluated: they come back as `Ok`), the rest
+/// children of tournament winners to evaluate (`Err`).
 pub fn next_genomes<R: Rng + ?Sized>(
     base: &BaseRules,
     pop: &[Individual],
+    ranking: &Ranking,
+    elitism: usize,
     params: &SearchParams,
     rng: &mut R,
 ) -> Vec<Result<Individual, RefineGenome>> {
-    let order = ranked(pop);
-    let mut out: Vec<Result<Individual, RefineGenome>> = order
+    let mut out: Vec<Result<Individual, RefineGenome>> = ranking
+        .order
         .iter()
-        .take(params.elitism.min(pop.len()))
+        .take(elitism.min(pop.len()))
         .map(|&i| Ok(pop[i].clone()))
         .collect();
+    let better = |b: usize, a: usize| ranking.better(pop, b, a);
     while out.len() < params.population {
-        let (a, b) = (tournament(pop, rng), tournament(pop, rng));
+        let (a, b) = (
+            tournament(pop.len(), &better, rng),
+            tournament(pop.len(), &better, rng),
+        );
         let mut child = pop[a].genome.clone();
         if uniform(rng) < params.crossover_probability {
             for (c, &o) in child.iter_mut().zip(&pop[b].genome) {
@@ -171,10 +252,9 @@ pub fn next_genomes<R: Rng + ?Sized>(
     out
 }
 
-/// Replaces the worst individuals of `pop` by `immigrants` (best first in,
-/// worst first out).
-pub fn immigrate(pop: &mut [Individual], immigrants: &[Individual]) {
-    let order = ranked(pop);
+/// Replaces the worst individuals of `pop` (by `order`, best first) by
+/// `immigrants` (best first in, worst first out).
+pub fn immigrate(pop: &mut [Individual], order: &[usize], immigrants: &[Individual]) {
     for (slot, m) in order.iter().rev().zip(immigrants) {
         pop[*slot] = m.clone();
     }
@@ -209,7 +289,8 @@ mod tests {
             ind(vec![2], 1, 1.0),
             ind(vec![3], 2, 1.0),
         ];
-        immigrate(&mut pop, &[ind(vec![9], 4, 0.0)]);
+        let order = ranked(&pop);
+        immigrate(&mut pop, &order, &[ind(vec![9], 4, 0.0)]);
         assert_eq!(
             pop.iter().map(|i| i.genome[0]).collect::<Vec<_>>(),
             [1, 9, 3]

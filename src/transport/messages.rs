@@ -47,8 +47,9 @@ use crate::seed::fnv1a;
 /// The version of these messages, sent in every hello: a coordinator
 /// refuses a worker of another (a binary of another build) at once,
 /// rather than waiting on answers it cannot read. Raised whenever a
-/// message changes (2: the learning workload carries a measured table).
-pub const PROTOCOL: u32 = 2;
+/// message changes (3: the refine settings say the selection; 2: the
+/// learning workload carries a measured table).
+pub const PROTOCOL: u32 = 3;
 
 /// Rule bases for one worker to drive (refine stage).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -11,13 +11,15 @@ use anyhow::Context;
 
 use fuzzy_irl::maps::{SOLVABLE_MARGIN_M, check_solvable, load_suite};
 use fuzzy_irl::output::RulesFile;
-use fuzzy_irl::refine::objectives::{Objectives, SuiteMap};
+use fuzzy_irl::refine::objectives::SuiteMap;
 use fuzzy_irl::refine::{
-    EvaluationPool, GenerationRecord, InProcessPool, PassProgress, PassSummary,
-    REFINE_CHECKPOINT_FORMAT, RefineCheckpoint, RefineJob, RefineSettings, RefineState, Refiner,
+    EvaluationPool, InProcessPool, PassProgress, PassSummary, REFINE_CHECKPOINT_FORMAT,
+    RefineCheckpoint, RefineJob, RefineSettings, RefineState, Refiner,
 };
 
-use super::{Failure, coordinator_pool, progress_bar, usage, usage_msg, write_json};
+use super::{Failure, coordinator_pool, progress_bar, usage, usage_msg};
+
+mod outputs;
 
 /// File name of the refine checkpoint inside its output folder.
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
@@ -65,6 +67,13 @@ pub struct RefineArgs {
     /// generations decide].
     #[arg(long, value_name = "N", conflicts_with = "resume")]
     pub evaluations: Option<u64>,
+    /// How the GA selects: `pareto` (NSGA-II on failed runs, collisions,
+    /// RD error, velocity, velocity change and rules; the pick is the
+    /// front's best on the validation suite) or `ranked` (one order:
+    /// completed runs, collisions, cost, rules; the pick is the best on
+    /// the suite).
+    #[arg(long, value_name = "pareto|ranked", conflicts_with = "resume", default_value_t = RefineSettings::default().selection)]
+    pub selection: fuzzy_irl::refine::Selection,
     /// Passes: each pass after the first refines the rule base the one
     /// before wrote, with the same settings and seed (earlier passes'
     /// outputs go to DIR/pass-K/).
@@ -101,58 +110,6 @@ pub struct RefineArgs {
 
 /// Passes of a refinement when `--passes` is not given.
 pub const DEFAULT_PASSES: u32 = 2;
-
-/// The content of `refine.json`.
-#[derive(Debug, serde::Serialize)]
-pub struct RefineReport {
-    /// `fuzzy-irl/refine/3` (3: passes; 2: completed runs go round their
-    /// route; 1 counted any return to the start).
-    pub format: &'static str,
-    /// The suite that judged the rule bases.
-    pub suite: String,
-    /// Its maps.
-    pub maps: Vec<String>,
-    /// The seed.
-    pub seed: u64,
-    /// The seed of the sonar-noise streams every rule base was driven on:
-    /// `simulate --suite SUITE --runs R --seed NOISE_SEED` drives the
-    /// search's runs again (a run the search stops as stalled, after
-    /// `settings.stall_s`, `simulate` drives to its end).
-    pub noise_seed: u64,
-    /// The settings.
-    pub settings: RefineSettings,
-    /// The input rule base on the suite (every rule, as the file holds
-    /// it; with passes, the first pass's input).
-    pub input: Objectives,
-    /// The rule base written to rules.json, on the suite.
-    pub chosen: Objectives,
-    /// True when rules.json is the input, unchanged (no refined rule base
-    /// completed as many runs as its pass's input, in every pass).
-    pub kept_input: bool,
-    /// Indices (into the input's rules) of the rules kept.
-    pub kept: Vec<usize>,
-    /// Passes run (a pass that keeps its input ends the passes: the next
-    /// would repeat it).
-    pub passes: Vec<PassSummary>,
-    /// Per generation of the last pass: the best individual and the means.
-    pub generations: Vec<GenerationRecord>,
-    /// The last pass's last generation's trade-off front (completed runs,
-    /// collisions, cost, rules), fewest rules first; `chosen` is its
-    /// best-ranked point (unless `kept_input`).
-    pub front: Vec<Objectives>,
-    /// Rule bases driven (all passes).
-    pub evaluations: u64,
-    /// Wall time, s (all invocations).
-    pub wall_s: f64,
-    /// Threads of this invocation (of each worker, with workers).
-    pub threads: usize,
-    /// Threads of this process's own pool: `threads` without workers;
-    /// with workers every core, for driving the rule bases itself once
-    /// every worker is gone.
-    pub coordinator_threads: usize,
-    /// Worker processes of this invocation (0: none).
-    pub workers: u32,
-}
 
 /// The suite's maps with the routes of their solvability check.
 fn suite_maps(
@@ -230,6 +187,7 @@ impl Job {
                 ..d.search
             },
             max_evaluations: args.evaluations,
+            selection: args.selection,
             ..d
         };
         let passes = args.passes;
@@ -343,6 +301,18 @@ fn run_pass(
         );
     }
     let maps = suite_maps(&suite, sim.body_radius_m(), &sim)?;
+    // The suite the Pareto front's pick is made on.
+    let pick_maps = match settings.selection {
+        fuzzy_irl::refine::Selection::Pareto => {
+            if suite == "validation" && !args.quiet {
+                fuzzy_irl::say!(
+                    "warning: refining on the validation suite, where --selection pareto also makes its pick"
+                );
+            }
+            Some(suite_maps("validation", sim.body_radius_m(), &sim)?)
+        }
+        fuzzy_irl::refine::Selection::Ranked => None,
+    };
     let map_names: Vec<String> = maps.iter().map(|m| m.env.name.clone()).collect();
     let job = RefineJob {
         rules: input,
@@ -382,6 +352,7 @@ fn run_pass(
         coordinator_threads: pool.current_num_threads(),
         progress: &progress,
         generations_run: std::sync::atomic::AtomicU32::new(*generations_run),
+        pick_maps: pick_maps.as_deref(),
     };
     let done = pool.install(|| match workers {
         None => run.drive(state.map(|(s, _)| s), &mut InProcessPool),
@@ -406,6 +377,8 @@ struct Run<'a> {
     progress: &'a PassProgress,
     /// Generations this invocation has run (all passes), for --stop-after.
     generations_run: std::sync::atomic::AtomicU32,
+    /// The maps a `pareto` pick is made on (the validation suite).
+    pick_maps: Option<&'a [SuiteMap]>,
 }
 
 impl Run<'_> {
@@ -517,162 +490,6 @@ impl Run<'_> {
         bar.finish_and_clear();
         self.write_outputs(&state).map(Some)
     }
-
-    /// rules.json (the best, or the input if it completes more runs),
-    /// refine.json and the summary: in the output folder for the last pass
-    /// (its report then speaks for every pass, `kept` into the first
-    /// pass's input), in `pass-K/` for an earlier one.
-    fn write_outputs(&self, state: &RefineState) -> Result<PassDone, Failure> {
-        let (refiner, input, p) = (self.refiner, &self.job.rules, self.progress);
-        let best = refiner
-            .best(state)
-            .ok_or_else(|| anyhow::anyhow!("no individual left"))?
-            .clone();
-        let input_objectives = refiner.input_objectives();
-        let kept_input = best.objectives.completed < input_objectives.completed;
-        let (rules_out, chosen, kept) = if kept_input {
-            (
-                input.clone(),
-                input_objectives,
-                (0..input.rules.len()).collect::<Vec<usize>>(),
-            )
-        } else {
-            let d = refiner.base().decode(&best.genome);
-            (
-                refiner.rules_file(input, &best.genome),
-                best.objectives,
-                d.kept,
-            )
-        };
-        let wall_s = self.wall_s();
-        let summary = PassSummary {
-            input: input_objectives,
-            chosen,
-            kept_input,
-            kept: kept.clone(),
-            evaluations: state.evaluations,
-            wall_s: wall_s - p.began_wall_s,
-        };
-        // The budget spent, no pass follows (`Job::next`).
-        let earlier: u64 = p.done.iter().map(|s| s.evaluations).sum();
-        let spent = self.job.settings.budget_spent(earlier + state.evaluations);
-        let last = p.pass >= p.passes || kept_input || spent;
-        let dir = if last {
-            self.out.to_path_buf()
-        } else {
-            self.out.join(format!("pass-{}", p.pass))
-        };
-        std::fs::create_dir_all(&dir)
-            .with_context(|| format!("cannot create {}", dir.display()))?;
-        write_json(&dir.join("rules.json"), &rules_out)?;
-        let mut passes = p.done.clone();
-        passes.push(summary.clone());
-        let report = if last {
-            RefineReport {
-                input: passes[0].input,
-                kept_input: passes.iter().all(|s| s.kept_input),
-                kept: kept.iter().map(|&i| p.lineage[i]).collect(),
-                evaluations: passes.iter().map(|s| s.evaluations).sum(),
-                wall_s,
-                passes,
-                ..self.report(state, chosen)
-            }
-        } else {
-            RefineReport {
-                input: input_objectives,
-                kept_input,
-                kept,
-                evaluations: state.evaluations,
-                wall_s: summary.wall_s,
-                passes: vec![summary.clone()],
-                ..self.report(state, chosen)
-            }
-        };
-        write_json(&dir.join("refine.json"), &report)?;
-        if !self.args.quiet {
-            if p.passes > 1 {
-                println!("pass {} of {}:", p.pass, p.passes);
-            }
-            print_summary(&report, &dir);
-        }
-        Ok(PassDone {
-            rules: rules_out,
-            summary,
-            dir,
-            wall_s,
-        })
-    }
-
-    /// The report of this pass, whose input-side fields the caller sets.
-    fn report(&self, state: &RefineState, chosen: Objectives) -> RefineReport {
-        RefineReport {
-            format: "fuzzy-irl/refine/3",
-            suite: self.suite.into(),
-            maps: self.map_names.to_vec(),
-            seed: self.job.seed,
-            noise_seed: self.refiner.noise_seed(),
-            settings: self.job.settings,
-            input: chosen,
-            chosen,
-            kept_input: false,
-            kept: Vec::new(),
-            passes: Vec::new(),
-            generations: state.history.clone(),
-            front: self.refiner.front(state),
-            evaluations: state.evaluations,
-            wall_s: self.wall_s(),
-            threads: self.threads,
-            coordinator_threads: self.coordinator_threads,
-            workers: self.args.procs.workers,
-        }
-    }
-}
-
-fn print_summary(r: &RefineReport, out: &Path) {
-    let line = |name: &str, o: &Objectives| {
-        println!(
-            "{name:<8} {:>4} rules  {:>3}/{} runs completed  {:>2} collisions  |RD - ref| {:>5.1} cm  velocity {:>5.1} cm/s  change {:>4.2} cm/s  cost {:.3}",
-            o.rules,
-            o.completed,
-            o.runs,
-            o.collisions,
-            o.rd_error_cm,
-            o.velocity_cm_s,
-            o.velocity_change_cm_s,
-            o.cost
-        );
-    };
-    println!(
-        "refined on suite `{}` ({} maps, {} runs each):",
-        r.suite,
-        r.maps.len(),
-        r.settings.runs_per_map
-    );
-    line("input", &r.input);
-    line("refined", &r.chosen);
-    if r.kept_input {
-        println!(
-            "no refined rule base completed as many runs as the input: rules.json is the input, unchanged"
-        );
-    }
-    let points: Vec<String> = r
-        .front
-        .iter()
-        .map(|o| {
-            format!(
-                "{} rules {}/{} cost {:.2}",
-                o.rules, o.completed, o.runs, o.cost
-            )
-        })
-        .collect();
-    println!("front of the last generation: {}", points.join(" · "));
-    println!(
-        "{} rule bases driven in {:.1} s; wrote {} and {}",
-        r.evaluations,
-        r.wall_s,
-        out.join("rules.json").display(),
-        out.join("refine.json").display()
-    );
 }
 
 /// The default `refine` of a rules file into `out` (for `reproduce`).
@@ -689,6 +506,7 @@ pub fn default_args(rules: PathBuf, out: PathBuf, threads: Option<usize>) -> Ref
         runs: d.runs_per_map,
         tune_outputs: d.search.output_shift_steps,
         evaluations: d.max_evaluations,
+        selection: d.selection,
         out,
         resume: None,
         threads,
