@@ -558,6 +558,15 @@ fn cases(dir: &Path) -> Vec<Case> {
             &["c.toml", "examples.exploration"],
         ),
         c(
+            "a study of a config with [examples]",
+            (
+                "c.toml",
+                Text(small_config() + "\n[examples]\nfrom = \"training\"\n"),
+            ),
+            &["study", "--config", "{F}", "--out", "{O}"],
+            &["c.toml", "examples", "--examples-from"],
+        ),
+        c(
             "an unknown conjunction",
             ("unused", None),
             &[
@@ -576,7 +585,7 @@ fn cases(dir: &Path) -> Vec<Case> {
 
 /// How many cases the table holds: docs/dev/testing.md says the same
 /// number (checked below).
-const CASES: usize = 61;
+const CASES: usize = 62;
 
 #[test]
 fn the_testing_docs_give_the_number_of_cases() {

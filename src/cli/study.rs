@@ -23,7 +23,7 @@ use fuzzy_irl::sim::{Environment, RunMetrics};
 use fuzzy_irl::study::{PointKey, StudyFile, StudyPoint, StudySpec, is_study_toml, run_means};
 use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, Problem, WallFollowing};
 
-use super::{Failure, progress_bar, thread_pool, usage, worker_bin};
+use super::{Failure, progress_bar, thread_pool, usage, usage_msg, worker_bin};
 
 /// Seed of the sonar-noise streams of every point's runs: the same for all
 /// points (common random numbers), so points differ only by their rules.
@@ -149,6 +149,15 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
         Some(p) => Config::load(p)?,
         None => Config::embedded_default()?,
     };
+    // A measured table depends on each point's δ and seed (its later
+    // rounds drive the controller learned at them): not shared, so not
+    // built here yet, and never silently dropped.
+    if let (Some(p), Some(_)) = (&config_path, &base.examples) {
+        return Err(usage_msg(format!(
+            "{}: examples: `study` learns from the forward model only (a measured table depends on each point's δ and seed); remove [examples], or learn each point with `learn --examples-from`",
+            p.display()
+        )));
+    }
     // Checked here; each point's `learn` then finds the same worker.
     if args.workers > 0 {
         worker_bin(args.worker_bin.as_ref())?;
