@@ -25,6 +25,15 @@ pub struct SuiteMap {
     pub route: Route,
 }
 
+/// An evaluated individual of the refine GA.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Individual {
+    /// The genome (capped).
+    pub genome: crate::refine::decode::RefineGenome,
+    /// Its objectives.
+    pub objectives: Objectives,
+}
+
 /// What the runs of one rule base on the suite came to.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Objectives {

@@ -14,8 +14,7 @@
 //! Every function here is a pure function of its arguments, ties broken
 //! by index, so the order is the same on every host.
 
-use super::objectives::{CostScales, Objectives};
-use super::search::Individual;
+use super::objectives::{CostScales, Individual, Objectives};
 
 /// How many objectives a rule base has in the Pareto search (failed runs,
 /// the constraint, aside).

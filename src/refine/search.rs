@@ -7,16 +7,9 @@ use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
 use crate::refine::decode::{BaseRules, RefineGenome};
-use crate::refine::objectives::{CostScales, Objectives};
+use crate::refine::objectives::CostScales;
 
-/// An evaluated individual.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Individual {
-    /// The genome (capped).
-    pub genome: RefineGenome,
-    /// Its objectives.
-    pub objectives: Objectives,
-}
+pub use crate::refine::objectives::Individual;
 
 /// The GA's parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -263,6 +256,7 @@ pub fn immigrate(pop: &mut [Individual], order: &[usize], immigrants: &[Individu
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::refine::objectives::Objectives;
 
     fn ind(genome: Vec<u8>, completed: u32, cost: f64) -> Individual {
         Individual {
