@@ -269,7 +269,7 @@ impl Run<'_> {
 pub(super) fn print_summary(r: &RefineReport, out: &Path) {
     let line = |name: &str, o: &Objectives| {
         println!(
-            "{name:<8} {:>4} rules  {:>3}/{} runs completed  {:>2} collisions  |RD - ref| {:>5.1} cm  velocity {:>5.1} cm/s  change {:>4.2} cm/s  cost {:.3}",
+            "{name:<10} {:>4} rules  {:>3}/{} runs completed  {:>2} collisions  |RD - ref| {:>5.1} cm  velocity {:>5.1} cm/s  change {:>4.2} cm/s  cost {:.3}",
             o.rules,
             o.completed,
             o.runs,
@@ -294,7 +294,7 @@ pub(super) fn print_summary(r: &RefineReport, out: &Path) {
         );
     }
     if let (Some(suite), Some(o)) = (&r.picked_on, &r.chosen_picked_on) {
-        line(suite.get(..8).unwrap_or(suite), o);
+        line(suite, o);
     }
     let points: Vec<String> = r
         .front
