@@ -283,13 +283,7 @@ impl<'a> Refiner<'a> {
 
     /// Drives the genome's rule base on the trial.
     pub fn evaluate(&self, genome: &[u8]) -> Objectives {
-        let d = self.base.decode(genome);
-        evaluate(
-            &self.trial,
-            &self.inputs,
-            &self.outputs,
-            self.base.fuzzy_rules(&d),
-        )
+        self.evaluate_on(self.trial.suite, genome)
     }
 
     /// The input rule base, every rule as the file holds it (no repair),

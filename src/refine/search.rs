@@ -167,37 +167,20 @@ impl Ranking {
 }
 
 /// How the refine GA selects.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum Selection {
     /// One order (completed runs, collisions, cost, rules), `elitism`
     /// best kept, the rest children.
+    #[value(
+        help = "one order: completed runs, collisions, cost, rules; the best on the suite is written"
+    )]
     Ranked,
     /// NSGA-II ([`crate::refine::pareto`]): parents and as many children
     /// ranked together by non-domination (fewer failed runs first) and
     /// crowding, the better half kept.
+    #[value(help = "NSGA-II; the front's best on the validation suite is written")]
     Pareto,
-}
-
-impl std::str::FromStr for Selection {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "ranked" => Ok(Self::Ranked),
-            "pareto" => Ok(Self::Pareto),
-            other => Err(format!("expected `pareto` or `ranked`, got `{other}`")),
-        }
-    }
-}
-
-impl std::fmt::Display for Selection {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Self::Ranked => "ranked",
-            Self::Pareto => "pareto",
-        })
-    }
 }
 
 /// Ranks a population, best first (ties keep their order).

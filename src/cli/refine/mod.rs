@@ -72,7 +72,7 @@ pub struct RefineArgs {
     /// front's best on the validation suite) or `ranked` (one order:
     /// completed runs, collisions, cost, rules; the pick is the best on
     /// the suite).
-    #[arg(long, value_name = "pareto|ranked", conflicts_with = "resume", default_value_t = RefineSettings::default().selection)]
+    #[arg(long, value_enum, value_name = "pareto|ranked", conflicts_with = "resume", default_value_t = RefineSettings::default().selection)]
     pub selection: fuzzy_irl::refine::Selection,
     /// Passes: each pass after the first refines the rule base the one
     /// before wrote, with the same settings and seed (earlier passes'
