@@ -534,6 +534,20 @@ fn cases(dir: &Path) -> Vec<Case> {
             ],
             &["--selection", "nsga", "pareto"],
         ),
+        c(
+            "refine racing neither on nor off",
+            ("unused", None),
+            &[
+                "refine",
+                "--rules",
+                "{R}",
+                "--racing",
+                "sometimes",
+                "--out",
+                "{O}",
+            ],
+            &["--racing", "sometimes", "off"],
+        ),
         c("an unknown command", ("unused", None), &["lern"], &["lern"]),
         // Measured examples (issue 30).
         c(
@@ -585,7 +599,7 @@ fn cases(dir: &Path) -> Vec<Case> {
 
 /// How many cases the table holds: docs/dev/testing.md says the same
 /// number (checked below).
-const CASES: usize = 62;
+const CASES: usize = 63;
 
 #[test]
 fn the_testing_docs_give_the_number_of_cases() {

@@ -455,8 +455,8 @@ fn a_checkpoint_whose_passes_do_not_fit_is_refused() {
 }
 
 /// `--evaluations N` stops the search before the generation that would
-/// start past N rule bases driven (over all passes), and starts no pass
-/// after; a budget never reached changes nothing.
+/// start past N rule bases' runs driven (over all passes), and starts no
+/// pass after; a budget never reached changes nothing.
 #[test]
 fn an_evaluation_budget_ends_the_search_once_spent() {
     let dir = tempfile::tempdir().unwrap();
@@ -471,21 +471,77 @@ fn an_evaluation_budget_ends_the_search_once_spent() {
     let bytes = |d: &Path| std::fs::read(d.join("rules.json")).unwrap();
     assert_eq!(bytes(&free), bytes(&roomy));
     let report = json(&free.join("refine.json"));
-    let all = u64_at(&report, "evaluations");
-    let first_pass = array_at(&report, "passes")[0]["evaluations"]
+    let per_base = u64_at(&report, "input.runs");
+    let all = u64_at(&report, "runs_driven");
+    let first_pass = array_at(&report, "passes")[0]["runs_driven"]
         .as_u64()
-        .expect("the first pass's evaluations");
+        .expect("the first pass's runs");
     // A budget spent within the first pass's generations.
-    let budget = first_pass / 2;
-    assert!(budget > 0 && budget <= all);
+    let budget = first_pass / per_base / 2;
+    assert!(budget > 0 && budget * per_base <= all);
     refine(&rules, &capped, &["--evaluations", &budget.to_string()]);
     let r = json(&capped.join("refine.json"));
-    let spent = u64_at(&r, "evaluations");
-    assert!(spent >= budget, "{spent} < {budget}");
+    let spent = u64_at(&r, "runs_driven");
+    assert!(
+        spent >= budget * per_base,
+        "{spent} < {budget} × {per_base}"
+    );
     assert!(spent < first_pass, "{spent} >= {first_pass}");
     assert_eq!(array_at(&r, "passes").len(), 1, "no pass after the budget");
     assert!(!capped.join("pass-1").exists());
     assert_eq!(u64_at(&r, "settings.max_evaluations"), budget);
+}
+
+/// Racing stops children that cannot win: under `pareto` it drives fewer
+/// runs and leaves the search's result and front as they are without it,
+/// bit for bit; under `ranked` (the default) it drives fewer runs than
+/// its rule bases have, and with it off every rule base is driven whole.
+/// From the shipped refined controller, whose populations hold rule bases
+/// that complete every run beside children that fail many.
+#[test]
+fn racing_drives_fewer_runs_and_changes_no_pareto_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let rules = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/refined-rules.json");
+    let out = |name: &str| dir.path().join(name);
+    let quick = |name: &str, extra: &[&str]| {
+        let (r, o) = (rules.to_str().unwrap(), out(name));
+        let base = [
+            "refine",
+            "--quiet",
+            "--rules",
+            r,
+            "--passes",
+            "1",
+            "--population",
+            "4",
+            "--generations",
+            "4",
+            "--runs",
+            "1",
+            "--out",
+            o.to_str().unwrap(),
+        ];
+        ok(&[&base[..], extra].concat());
+        json(&out(name).join("refine.json"))
+    };
+    let pareto = ["--selection", "pareto"];
+    let on = quick("p-on", &pareto);
+    let off = quick("p-off", &[&pareto[..], &["--racing", "off"]].concat());
+    let bytes = |d: &str| std::fs::read(out(d).join("rules.json")).unwrap();
+    assert_eq!(bytes("p-on"), bytes("p-off"));
+    assert_eq!(at(&on, "front"), at(&off, "front"));
+    assert_eq!(at(&on, "generations"), at(&off, "generations"));
+    let whole = |r: &serde_json::Value| u64_at(r, "evaluations") * u64_at(r, "input.runs");
+    assert_eq!(u64_at(&off, "runs_driven"), whole(&off));
+    assert!(
+        u64_at(&on, "runs_driven") < whole(&on),
+        "racing stopped no child: {on}"
+    );
+    let on = quick("r-on", &[]);
+    let off = quick("r-off", &["--racing", "off"]);
+    assert_eq!(at(&on, "settings.racing"), "on");
+    assert_eq!(u64_at(&off, "runs_driven"), whole(&off));
+    assert!(u64_at(&on, "runs_driven") < whole(&on), "{on}");
 }
 
 /// What the front of `--selection pareto` compares (docs/method.md), from

@@ -4,13 +4,14 @@
 
 use super::*;
 
-/// Format tag of a refine checkpoint. Version 5: the settings say the
+/// Format tag of a refine checkpoint. Version 6: the settings say the
+/// racing, the state and the passes the runs driven. Version 5: the settings say the
 /// selection and the state the floor of completed runs. Version 4: the
 /// learner's config holds `[examples]`. Version 3: it says which pass of how
 /// many it is ([`PassProgress`]). Version 2: runs complete by going round
 /// their route (`sim::route`); a version-1 checkpoint holds objectives
 /// counted the old way. Older ones are refused rather than resumed.
-pub const REFINE_CHECKPOINT_FORMAT: &str = "fuzzy-irl/refine-checkpoint/5";
+pub const REFINE_CHECKPOINT_FORMAT: &str = "fuzzy-irl/refine-checkpoint/6";
 
 /// What one pass of a refinement came to (pass `k + 1` refines pass `k`'s
 /// rule base with the same settings and seed).
@@ -24,8 +25,10 @@ pub struct PassSummary {
     pub kept_input: bool,
     /// Indices (into the pass's input) of the rules it kept.
     pub kept: Vec<usize>,
-    /// Rule bases it drove.
+    /// Rule bases it drove (fully or, stopped by racing, in part).
     pub evaluations: u64,
+    /// Runs it drove (what the budget counts).
+    pub runs_driven: u64,
     /// Its wall time, s.
     pub wall_s: f64,
 }

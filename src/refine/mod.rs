@@ -22,10 +22,14 @@ pub mod decode;
 pub mod objectives;
 pub mod pareto;
 mod pool;
+pub mod racing;
 pub mod search;
+mod settings;
 
 pub use checkpoint::{PassProgress, PassSummary, REFINE_CHECKPOINT_FORMAT, RefineCheckpoint};
 pub use pool::{EvaluationPool, FallbackPool, InProcessPool};
+pub use racing::Candidate;
+pub use settings::{Racing, RefineSettings};
 
 use std::path::Path;
 
@@ -36,65 +40,9 @@ use crate::output::{RulesFile, write_atomic};
 use crate::problem::{Role, Variable};
 use crate::sim::batch::BatchSetup;
 use decode::{BaseRules, OffGrid, RefineGenome};
-use objectives::{CostScales, Objectives, SuiteMap, Trial, evaluate};
+use objectives::{Objectives, SuiteMap, Trial, evaluate, evaluate_raced};
 pub use search::Selection;
-use search::{Individual, Ranking, SearchParams, immigrate, initial_genomes, next_genomes};
-
-/// The stage's settings.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RefineSettings {
-    /// The GA of each island.
-    pub search: SearchParams,
-    /// Generations after the initial one.
-    pub generations: u32,
-    /// Islands K.
-    pub islands: u32,
-    /// Generations between migrations.
-    pub migration_interval: u32,
-    /// Individuals each island sends its neighbour.
-    pub migrants: usize,
-    /// Runs per training map (different noise seeds).
-    pub runs_per_map: usize,
-    /// A run ends when the robot stays within 0.25 m of a point this long, s.
-    pub stall_s: f64,
-    /// The cost's weights.
-    pub scales: CostScales,
-    /// A budget of rule bases driven over all passes (`--evaluations`): a
-    /// pass stops before a generation once its passes together have
-    /// driven this many (a generation is not cut short, so the last one
-    /// may pass the budget by its children), and no pass starts after;
-    /// `None`: the generations alone decide.
-    #[serde(default)]
-    pub max_evaluations: Option<u64>,
-    /// How the GA selects (`--selection`).
-    pub selection: Selection,
-}
-
-impl Default for RefineSettings {
-    fn default() -> Self {
-        Self {
-            search: SearchParams {
-                population: 20,
-                crossover_probability: 0.9,
-                mutated_genes: 4.0,
-                max_widen: 3,
-                max_rules: 100,
-                elitism: 1,
-                output_shift_steps: 2,
-            },
-            generations: 30,
-            islands: 2,
-            migration_interval: 5,
-            migrants: 2,
-            runs_per_map: 3,
-            stall_s: 15.0,
-            scales: CostScales::default(),
-            max_evaluations: None,
-            selection: Selection::Ranked,
-        }
-    }
-}
+use search::{Individual, Ranking, immigrate, initial_genomes, next_genomes};
 
 /// Why a refinement cannot run.
 #[derive(Debug, thiserror::Error)]
@@ -167,8 +115,10 @@ pub struct RefineState {
     pub islands: Vec<Vec<Individual>>,
     /// One record per generation done (the initial one included).
     pub history: Vec<GenerationRecord>,
-    /// Rule bases driven so far.
+    /// Rule bases driven so far (fully or in part).
     pub evaluations: u64,
+    /// Runs driven so far (what the budget counts).
+    pub runs_driven: u64,
     /// Runs the input completes on the suite: under [`Selection::Pareto`]
     /// the pick is made among rule bases that complete at least as many
     /// (0 under [`Selection::Ranked`], which does not use it).
@@ -228,7 +178,7 @@ impl<'a> Refiner<'a> {
         settings: RefineSettings,
         seed: u64,
     ) -> Result<Self, RefineError> {
-        check_settings(&settings)?;
+        settings::check_settings(&settings)?;
         if suite.is_empty() {
             return Err(RefineError::EmptySuite);
         }
@@ -297,23 +247,44 @@ impl<'a> Refiner<'a> {
         )
     }
 
+    /// Drives a candidate's rule base on the trial, stopping at its
+    /// racing bound.
+    pub fn evaluate_candidate(&self, c: &Candidate) -> Objectives {
+        let d = self.base.decode(&c.genome);
+        evaluate_raced(
+            &self.trial,
+            &self.inputs,
+            &self.outputs,
+            self.base.fuzzy_rules(&d),
+            c.max_failed,
+        )
+    }
+
+    /// Runs a rule base has on the trial (every map's runs).
+    pub fn runs_per_base(&self) -> u64 {
+        (self.trial.suite.len() * self.trial.runs_per_map) as u64
+    }
+
     fn evaluate_all(
         &self,
         pool: &mut dyn EvaluationPool,
-        genomes: Vec<RefineGenome>,
+        candidates: Vec<Candidate>,
     ) -> Result<Vec<Individual>, RefineError> {
-        let objectives = pool.evaluate(self, &genomes)?;
-        if objectives.len() != genomes.len() {
+        let objectives = pool.evaluate(self, &candidates)?;
+        if objectives.len() != candidates.len() {
             return Err(RefineError::Workers(format!(
                 "{} objectives for {} rule bases",
                 objectives.len(),
-                genomes.len()
+                candidates.len()
             )));
         }
-        Ok(genomes
+        Ok(candidates
             .into_iter()
             .zip(objectives)
-            .map(|(genome, objectives)| Individual { genome, objectives })
+            .map(|(c, objectives)| Individual {
+                genome: c.genome,
+                objectives,
+            })
             .collect())
     }
 
@@ -362,14 +333,14 @@ impl<'a> Refiner<'a> {
             })
             .collect();
         let sizes: Vec<usize> = genomes.iter().map(Vec::len).collect();
-        let mut flat = self
-            .evaluate_all(pool, genomes.into_iter().flatten().collect())?
-            .into_iter();
+        let candidates = genomes.into_iter().flatten().map(Candidate::full).collect();
+        let mut flat = self.evaluate_all(pool, candidates)?.into_iter();
         let islands: Vec<Vec<Individual>> = sizes
             .iter()
             .map(|&s| flat.by_ref().take(s).collect())
             .collect();
         let evaluations = sizes.iter().sum::<usize>() as u64;
+        let runs_driven = driven(islands.iter().flatten());
         let history = vec![self.record(0, &islands)];
         let floor_completed = match self.settings.selection {
             Selection::Ranked => 0,
@@ -380,6 +351,7 @@ impl<'a> Refiner<'a> {
             islands,
             history,
             evaluations,
+            runs_driven,
             floor_completed,
         })
     }
@@ -391,10 +363,12 @@ impl<'a> Refiner<'a> {
     }
 
     /// Whether every generation is done, or the budget spent by this pass
-    /// with `earlier` rule bases driven by the passes before it.
+    /// with `earlier` runs driven by the passes before it.
     pub fn done_after(&self, state: &RefineState, earlier: u64) -> bool {
         state.generation >= self.settings.generations
-            || self.settings.budget_spent(earlier + state.evaluations)
+            || self
+                .settings
+                .budget_spent(earlier + state.runs_driven, self.runs_per_base())
     }
 
     /// One generation on every island (its children evaluated on `pool`),
@@ -426,14 +400,24 @@ impl<'a> Refiner<'a> {
                 )
             })
             .collect();
-        let children: Vec<RefineGenome> = next
+        let bounds = racing::bounds(&self.settings, &state.islands);
+        let children: Vec<Candidate> = next
             .iter()
-            .flatten()
-            .filter_map(|x| x.as_ref().err().cloned())
+            .zip(&bounds)
+            .flat_map(|(pop, &max_failed)| {
+                pop.iter().filter_map(move |x| {
+                    x.as_ref().err().map(|genome| Candidate {
+                        genome: genome.clone(),
+                        max_failed,
+                    })
+                })
+            })
             .collect();
         let n_children = children.len() as u64;
-        let mut evaluated = self.evaluate_all(pool, children)?.into_iter();
+        let evaluated = self.evaluate_all(pool, children)?;
         state.evaluations += n_children;
+        state.runs_driven += driven(&evaluated);
+        let mut evaluated = evaluated.into_iter();
         let parents = std::mem::take(&mut state.islands);
         state.islands = next
             .into_iter()
@@ -567,6 +551,14 @@ impl<'a> Refiner<'a> {
     }
 }
 
+/// The runs the individuals' objectives were driven on.
+fn driven<'i>(individuals: impl IntoIterator<Item = &'i Individual>) -> u64 {
+    individuals
+        .into_iter()
+        .map(|i| u64::from(i.objectives.runs_driven))
+        .sum()
+}
+
 /// The best individual of the populations (the earlier one on ties).
 fn best_of(islands: &[Vec<Individual>]) -> Option<&Individual> {
     islands.iter().flatten().reduce(|a, b| {
@@ -576,52 +568,4 @@ fn best_of(islands: &[Vec<Individual>]) -> Option<&Individual> {
             a
         }
     })
-}
-
-impl RefineSettings {
-    /// Whether `driven` rule bases spend the budget (never without one).
-    pub fn budget_spent(&self, driven: u64) -> bool {
-        self.max_evaluations.is_some_and(|n| driven >= n)
-    }
-}
-
-fn check_settings(s: &RefineSettings) -> Result<(), RefineError> {
-    let bad = |field: &'static str, expected: String| Err(RefineError::Setting { field, expected });
-    if s.max_evaluations == Some(0) {
-        return bad("--evaluations", "at least 1 rule base, got 0".into());
-    }
-    if s.search.max_rules == 0 {
-        return bad("--max-rules", "at least 1 rule, got 0".into());
-    }
-    if s.search.population < 2 {
-        return bad(
-            "--population",
-            format!("at least 2 individuals, got {}", s.search.population),
-        );
-    }
-    if s.islands == 0 || s.islands > 64 {
-        return bad("--islands", format!("1 to 64 islands, got {}", s.islands));
-    }
-    if s.runs_per_map == 0 {
-        return bad("--runs", "at least 1 run per map, got 0".into());
-    }
-    if s.migrants >= s.search.population {
-        return bad(
-            "migrants",
-            format!(
-                "fewer migrants than the population {}, got {}",
-                s.search.population, s.migrants
-            ),
-        );
-    }
-    if s.search.output_shift_steps > 10 {
-        return bad(
-            "--tune-outputs",
-            format!("0 to 10 grid steps, got {}", s.search.output_shift_steps),
-        );
-    }
-    if !(s.stall_s.is_finite() && s.stall_s > 0.0) {
-        return bad("stall_s", format!("a time > 0, got {}", s.stall_s));
-    }
-    Ok(())
 }

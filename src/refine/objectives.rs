@@ -41,6 +41,9 @@ pub struct Objectives {
     pub completed: u32,
     /// Runs in all.
     pub runs: u32,
+    /// Runs driven: `runs`, or fewer when racing stopped the rule base
+    /// (the runs not driven count as failed, with none of the route done).
+    pub runs_driven: u32,
     /// Runs ended by a collision.
     pub collisions: u32,
     /// Mean over completed runs of the run's mean |RD_t − ref_t|, cm
@@ -156,6 +159,22 @@ pub fn evaluate(
     outputs: &[Variable],
     rules: Vec<FuzzyRule>,
 ) -> Objectives {
+    evaluate_raced(trial, inputs, outputs, rules, None)
+}
+
+/// Drives `rules` on the runs of the trial, run 0 of every map first,
+/// then run 1 of every map, and so on; with `max_failed`, stops once more
+/// runs than that have failed (racing: [`crate::refine`]). The runs
+/// driven are summed up in the trial's order (map by map), so a rule base
+/// driven on every run has the same objectives, bit for bit, whatever
+/// the bound.
+pub fn evaluate_raced(
+    trial: &Trial<'_>,
+    inputs: &[Variable],
+    outputs: &[Variable],
+    rules: Vec<FuzzyRule>,
+    max_failed: Option<u32>,
+) -> Objectives {
     let n_rules = rules.len() as u32;
     let rule_base = RuleBase {
         inputs: inputs.to_vec(),
@@ -167,9 +186,12 @@ pub fn evaluate(
         // Not wall-following variables: nothing completes.
         return summarise(trial, n_rules, &[]);
     };
-    let mut runs = Vec::with_capacity(trial.suite.len() * trial.runs_per_map);
-    for map in trial.suite {
-        for r in 0..trial.runs_per_map {
+    let per_map = trial.runs_per_map;
+    let mut slots: Vec<Option<RunOutcome>> = Vec::new();
+    slots.resize_with(trial.suite.len() * per_map, || None);
+    let mut failed = 0u32;
+    'race: for r in 0..per_map {
+        for (e, map) in trial.suite.iter().enumerate() {
             let mut c = controller.clone();
             let ep = run_episode(
                 trial.setup.run_setup(&map.env, Some(&map.route)),
@@ -178,7 +200,8 @@ pub fn evaluate(
                 run_seed(trial.noise_seed, &map.env.name, r),
             );
             let m = ep.metrics;
-            runs.push(RunOutcome {
+            failed += u32::from(!m.completed);
+            slots[e * per_map + r] = Some(RunOutcome {
                 completed: m.completed,
                 collided: m.collisions > 0,
                 rd_error_cm: m.rd_error_cm,
@@ -187,8 +210,12 @@ pub fn evaluate(
                 progress: m.route_share.unwrap_or(0.0),
                 no_rule_steps: m.no_rule_steps as u32,
             });
+            if max_failed.is_some_and(|bound| failed > bound) {
+                break 'race;
+            }
         }
     }
+    let runs: Vec<RunOutcome> = slots.into_iter().flatten().collect();
     summarise(trial, n_rules, &runs)
 }
 
@@ -231,6 +258,7 @@ fn summarise(trial: &Trial<'_>, rules: u32, runs: &[RunOutcome]) -> Objectives {
     Objectives {
         completed: done.len() as u32,
         runs: total,
+        runs_driven: runs.len() as u32,
         collisions: runs.iter().filter(|r| r.collided).count() as u32,
         rd_error_cm,
         velocity_cm_s,
@@ -250,6 +278,7 @@ mod tests {
         Objectives {
             completed,
             runs: 10,
+            runs_driven: 10,
             collisions,
             rd_error_cm: 0.0,
             velocity_cm_s: 0.0,

@@ -232,6 +232,7 @@ mod tests {
         Objectives {
             completed,
             runs: 10,
+            runs_driven: 10,
             collisions,
             rd_error_cm: rd,
             velocity_cm_s: v,

@@ -9,11 +9,12 @@ use super::*;
 /// pool). Every genome is evaluated alone, so the answer never depends on
 /// the pool.
 pub trait EvaluationPool {
-    /// The objectives of each genome, in order, on `refiner`'s trial.
+    /// The objectives of each candidate, in order, on `refiner`'s trial
+    /// ([`Refiner::evaluate_candidate`]).
     fn evaluate(
         &mut self,
         refiner: &Refiner<'_>,
-        genomes: &[RefineGenome],
+        candidates: &[Candidate],
     ) -> Result<Vec<Objectives>, RefineError>;
 }
 
@@ -25,9 +26,12 @@ impl EvaluationPool for InProcessPool {
     fn evaluate(
         &mut self,
         refiner: &Refiner<'_>,
-        genomes: &[RefineGenome],
+        candidates: &[Candidate],
     ) -> Result<Vec<Objectives>, RefineError> {
-        Ok(genomes.par_iter().map(|g| refiner.evaluate(g)).collect())
+        Ok(candidates
+            .par_iter()
+            .map(|c| refiner.evaluate_candidate(c))
+            .collect())
     }
 }
 
@@ -62,10 +66,10 @@ impl<A: EvaluationPool, B: EvaluationPool, F: FnMut(&str)> EvaluationPool
     fn evaluate(
         &mut self,
         refiner: &Refiner<'_>,
-        genomes: &[RefineGenome],
+        candidates: &[Candidate],
     ) -> Result<Vec<Objectives>, RefineError> {
         if let Some(first) = &mut self.first {
-            match first.evaluate(refiner, genomes) {
+            match first.evaluate(refiner, candidates) {
                 Err(RefineError::NoWorkers(why)) => {
                     (self.switched)(&why);
                     self.first = None;
@@ -76,6 +80,6 @@ impl<A: EvaluationPool, B: EvaluationPool, F: FnMut(&str)> EvaluationPool
         if crate::interrupt::requested() {
             return Err(RefineError::Workers(crate::interrupt::INTERRUPTED.into()));
         }
-        self.second.evaluate(refiner, genomes)
+        self.second.evaluate(refiner, candidates)
     }
 }

@@ -247,6 +247,7 @@ mod tests {
             objectives: Objectives {
                 completed,
                 runs: 4,
+                runs_driven: 4,
                 collisions: 0,
                 rd_error_cm: 0.0,
                 velocity_cm_s: 0.0,

@@ -11,8 +11,8 @@ use crate::coverage::CoverageMask;
 use crate::fitness::EvaluatorKind;
 use crate::ga::archipelago::IslandResult;
 use crate::problem::measured::MeasuredTable;
+use crate::refine::Candidate;
 use crate::refine::RefineJob;
-use crate::refine::decode::RefineGenome;
 use crate::refine::objectives::Objectives;
 
 /// What the workers of a run work on: the two GA stages share the
@@ -47,9 +47,9 @@ use crate::seed::fnv1a;
 /// The version of these messages, sent in every hello: a coordinator
 /// refuses a worker of another (a binary of another build) at once,
 /// rather than waiting on answers it cannot read. Raised whenever a
-/// message changes (3: the refine settings say the selection; 2: the
+/// message changes (4: a refine batch carries racing bounds; 3: the refine settings say the selection; 2: the
 /// learning workload carries a measured table).
-pub const PROTOCOL: u32 = 3;
+pub const PROTOCOL: u32 = 4;
 
 /// Rule bases for one worker to drive (refine stage).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -60,8 +60,8 @@ pub struct EvaluateMsg {
     pub batch: u64,
     /// [`Workload::digest`] of the prepared refinement.
     pub workload: u64,
-    /// `(index in the batch, genome)`.
-    pub genomes: Vec<(u32, RefineGenome)>,
+    /// `(index in the batch, rule base and its racing bound)`.
+    pub genomes: Vec<(u32, Candidate)>,
     /// The run's secret.
     pub secret: u64,
 }

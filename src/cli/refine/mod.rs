@@ -61,9 +61,10 @@ pub struct RefineArgs {
     /// many grid steps either way (0: the consequents stay as learned).
     #[arg(long, value_name = "STEPS", conflicts_with = "resume", default_value_t = RefineSettings::default().search.output_shift_steps)]
     pub tune_outputs: u8,
-    /// A budget of rule bases driven, over all passes: a pass stops before
-    /// the generation that would start past it, and no pass starts after
-    /// (a generation is not cut short) [default: no budget, the
+    /// A budget of rule bases driven, over all passes, counted in runs (a
+    /// child stopped by racing counts by the runs it drove): a pass stops
+    /// before the generation that would start past it, and no pass starts
+    /// after (a generation is not cut short) [default: no budget, the
     /// generations decide].
     #[arg(long, value_name = "N", conflicts_with = "resume")]
     pub evaluations: Option<u64>,
@@ -74,6 +75,12 @@ pub struct RefineArgs {
     /// the suite).
     #[arg(long, value_enum, value_name = "pareto|ranked", conflicts_with = "resume", default_value_t = RefineSettings::default().selection)]
     pub selection: fuzzy_irl::refine::Selection,
+    /// Racing: a child stops being driven once it has failed more runs
+    /// than its island's best (`ranked`) or than any parent by two
+    /// (`pareto`, where it changes nothing but the runs driven); its runs
+    /// not driven count as failed.
+    #[arg(long, value_enum, value_name = "on|off", conflicts_with = "resume", default_value_t = RefineSettings::default().racing)]
+    pub racing: fuzzy_irl::refine::Racing,
     /// Passes: each pass after the first refines the rule base the one
     /// before wrote, with the same settings and seed (earlier passes'
     /// outputs go to DIR/pass-K/).
@@ -188,6 +195,7 @@ impl Job {
             },
             max_evaluations: args.evaluations,
             selection: args.selection,
+            racing: args.racing,
             ..d
         };
         let passes = args.passes;
@@ -212,8 +220,11 @@ impl Job {
     /// repeat it).
     fn next(self, done: PassDone) -> Option<Self> {
         let p = &self.progress;
-        let driven = p.done.iter().map(|s| s.evaluations).sum::<u64>() + done.summary.evaluations;
-        if p.pass >= p.passes || done.summary.kept_input || self.settings.budget_spent(driven) {
+        let driven = p.done.iter().map(|s| s.runs_driven).sum::<u64>() + done.summary.runs_driven;
+        let spent = self
+            .settings
+            .budget_spent(driven, u64::from(done.summary.input.runs));
+        if p.pass >= p.passes || done.summary.kept_input || spent {
             return None;
         }
         let lineage = done.summary.kept.iter().map(|&i| p.lineage[i]).collect();
@@ -467,7 +478,7 @@ impl Run<'_> {
         };
         self.checkpoint(&state)?;
         bar.set_position(u64::from(state.generation));
-        let earlier = self.progress.done.iter().map(|s| s.evaluations).sum();
+        let earlier = self.progress.done.iter().map(|s| s.runs_driven).sum();
         while !refiner.done_after(&state, earlier) {
             if args
                 .stop_after
@@ -507,6 +518,7 @@ pub fn default_args(rules: PathBuf, out: PathBuf, threads: Option<usize>) -> Ref
         tune_outputs: d.search.output_shift_steps,
         evaluations: d.max_evaluations,
         selection: d.selection,
+        racing: d.racing,
         out,
         resume: None,
         threads,

@@ -85,8 +85,12 @@ pub(super) struct RefineReport {
     pub picked_on: Option<String>,
     /// The chosen rule base on `picked_on`.
     pub chosen_picked_on: Option<Objectives>,
-    /// Rule bases driven (all passes).
+    /// Rule bases driven (all passes), fully or, stopped by racing, in
+    /// part.
     pub evaluations: u64,
+    /// Runs driven (all passes): what `--evaluations` counts, in rule
+    /// bases of `input.runs` runs.
+    pub runs_driven: u64,
     /// Wall time, s (all invocations).
     pub wall_s: f64,
     /// Threads of this invocation (of each worker, with workers).
@@ -187,11 +191,15 @@ impl Run<'_> {
             kept_input,
             kept: kept.clone(),
             evaluations: state.evaluations,
+            runs_driven: state.runs_driven,
             wall_s: wall_s - p.began_wall_s,
         };
         // The budget spent, no pass follows (`Job::next`).
-        let earlier: u64 = p.done.iter().map(|s| s.evaluations).sum();
-        let spent = self.job.settings.budget_spent(earlier + state.evaluations);
+        let earlier: u64 = p.done.iter().map(|s| s.runs_driven).sum();
+        let spent = self
+            .job
+            .settings
+            .budget_spent(earlier + state.runs_driven, refiner.runs_per_base());
         let last = p.pass >= p.passes || kept_input || spent;
         let dir = if last {
             self.out.to_path_buf()
@@ -209,6 +217,7 @@ impl Run<'_> {
                 kept_input: passes.iter().all(|s| s.kept_input),
                 kept: kept.iter().map(|&i| p.lineage[i]).collect(),
                 evaluations: passes.iter().map(|s| s.evaluations).sum(),
+                runs_driven: passes.iter().map(|s| s.runs_driven).sum(),
                 wall_s,
                 passes,
                 ..self.report(state, chosen, pick)
@@ -219,6 +228,7 @@ impl Run<'_> {
                 kept_input,
                 kept,
                 evaluations: state.evaluations,
+                runs_driven: state.runs_driven,
                 wall_s: summary.wall_s,
                 passes: vec![summary.clone()],
                 ..self.report(state, chosen, pick)
@@ -258,6 +268,7 @@ impl Run<'_> {
             picked_on: self.pick_maps.map(|_| "validation".to_string()),
             chosen_picked_on: pick.on_pick_suite,
             evaluations: state.evaluations,
+            runs_driven: state.runs_driven,
             wall_s: self.wall_s(),
             threads: self.threads,
             coordinator_threads: self.coordinator_threads,
@@ -316,8 +327,9 @@ pub(super) fn print_summary(r: &RefineReport, out: &Path) {
         .collect();
     println!("front of the last generation: {}", points.join(" · "));
     println!(
-        "{} rule bases driven in {:.1} s; wrote {} and {}",
+        "{} rule bases driven ({:.0} in runs) in {:.1} s; wrote {} and {}",
         r.evaluations,
+        r.runs_driven as f64 / f64::from(r.input.runs.max(1)),
         r.wall_s,
         out.join("rules.json").display(),
         out.join("refine.json").display()

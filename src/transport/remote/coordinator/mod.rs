@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use super::{Channel, CoordinatorLink, RemoteError, WorkerId};
 use crate::ga::archipelago::IslandResult;
-use crate::refine::decode::RefineGenome;
+use crate::refine::Candidate;
 use crate::refine::objectives::Objectives;
 use crate::refine::{EvaluationPool, RefineError, Refiner};
 use crate::transport::messages::{

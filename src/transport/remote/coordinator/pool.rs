@@ -24,10 +24,7 @@ struct Batch {
 
 impl<L: CoordinatorLink> RemoteTransport<L> {
     /// Drives `genomes` on the workers; the objectives in order.
-    fn evaluate_remote(
-        &mut self,
-        genomes: &[RefineGenome],
-    ) -> Result<Vec<Objectives>, RemoteError> {
+    fn evaluate_remote(&mut self, genomes: &[Candidate]) -> Result<Vec<Objectives>, RemoteError> {
         if !matches!(self.workload, Workload::Refine(_)) {
             return Err(RemoteError::Setup("not a refining run".into()));
         }
@@ -102,7 +99,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     fn hand_out(
         &self,
         batch: &mut Batch,
-        genomes: &[RefineGenome],
+        genomes: &[Candidate],
         batch_id: u64,
         workload: u64,
     ) -> Result<(), RemoteError> {
@@ -202,7 +199,7 @@ impl<L: CoordinatorLink> EvaluationPool for RemoteTransport<L> {
     fn evaluate(
         &mut self,
         _refiner: &Refiner<'_>,
-        genomes: &[RefineGenome],
+        genomes: &[Candidate],
     ) -> Result<Vec<Objectives>, RefineError> {
         self.evaluate_remote(genomes).map_err(|e| match e {
             RemoteError::NoWorkers => RefineError::NoWorkers(e.to_string()),

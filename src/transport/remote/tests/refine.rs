@@ -207,7 +207,7 @@ fn a_worker_drops_forged_rule_bases() {
             worker: 0,
             batch: 1,
             workload,
-            genomes: vec![(0, genome)],
+            genomes: vec![(0, crate::refine::Candidate::full(genome))],
             secret,
         })
     };

@@ -424,7 +424,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
         let refiner = job
             .refiner("<coordinator's rules>")
             .map_err(|e| RemoteError::Setup(e.to_string()))?;
-        if let Some((i, _)) = m.genomes.iter().find(|(_, g)| !refiner.accepts(g)) {
+        if let Some((i, _)) = m.genomes.iter().find(|(_, c)| !refiner.accepts(&c.genome)) {
             return Err(RemoteError::Setup(format!(
                 "genome {i} does not fit the refinement"
             )));
@@ -432,7 +432,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
         let objectives = m
             .genomes
             .par_iter()
-            .map(|(i, g)| (*i, refiner.evaluate(g)))
+            .map(|(i, c)| (*i, refiner.evaluate_candidate(c)))
             .collect();
         Ok(EvaluatedMsg {
             worker: self.index,
