@@ -572,13 +572,10 @@ fn cases(dir: &Path) -> Vec<Case> {
             &["c.toml", "examples.exploration"],
         ),
         c(
-            "a study of a config with [examples]",
-            (
-                "c.toml",
-                Text(small_config() + "\n[examples]\nfrom = \"training\"\n"),
-            ),
-            &["study", "--config", "{F}", "--out", "{O}"],
-            &["c.toml", "examples", "--examples-from"],
+            "a study from examples of an unknown suite",
+            ("unused", None),
+            &["study", "--examples-from", "nosuch", "--out", "{O}"],
+            &["--examples-from", "nosuch"],
         ),
         c(
             "an unknown conjunction",

@@ -135,3 +135,56 @@ fn workers_learn_the_in_process_bytes_from_the_measured_table() {
     let two = learn_with(&dir.path().join("w2"), 2, "measured2", &extra);
     assert_eq!(two, in_process);
 }
+
+/// `study --examples-from`: every point learns from its own table (its
+/// δ and seed), cached, and has the bytes `learn` gives that point, which
+/// then reads the point's table from the cache; a second study reads them
+/// all back.
+#[test]
+fn a_study_learns_each_point_from_its_own_cached_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let (maps, cache) = setup(dir.path());
+    let study = |out: &str| {
+        let o = Command::new(BIN)
+            .args(["study", "--quiet", "--deltas", "0.6", "--seeds", "2"])
+            .args(["--runs", "1", "--config"])
+            .arg(small())
+            .args(["--examples-from", &maps, "--table-cache", &cache, "--out"])
+            .arg(dir.path().join(out))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        common::json(&dir.path().join(out).join("study.json"))
+    };
+    let first = study("s1");
+    assert_eq!(
+        common::at(&first, "config.examples.from").as_str(),
+        Some(maps.as_str())
+    );
+    assert_eq!(cached(&cache).len(), 2, "one table per point");
+    let points = first["points"].as_array().unwrap();
+    assert_eq!(points.len(), 2);
+    for p in points {
+        let seed = common::u64_at(p, "seed").to_string();
+        let name = format!("delta-0.6-seed-{seed}");
+        let alone = dir.path().join(format!("learn-{seed}"));
+        let o = learn(&maps, &cache, &alone, &["--delta", "0.6", "--seed", &seed]);
+        let said = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{said}");
+        assert!(said.contains("from the cache"), "{said}");
+        let in_study = std::fs::read(dir.path().join("s1/points").join(&name).join("rules.json"));
+        assert_eq!(
+            in_study.unwrap(),
+            std::fs::read(alone.join("rules.json")).unwrap(),
+            "{name}"
+        );
+    }
+    let second = study("s2");
+    assert_eq!(cached(&cache).len(), 2, "the tables were read back");
+    let rules = |p: &serde_json::Value| common::u64_at(p, "rules");
+    let again = second["points"].as_array().unwrap();
+    assert_eq!(
+        points.iter().map(rules).collect::<Vec<_>>(),
+        again.iter().map(rules).collect::<Vec<_>>()
+    );
+}

@@ -8,7 +8,6 @@ use std::time::Instant;
 use anyhow::Context;
 
 use fuzzy_irl::config::DEFAULT_CONFIG_NAME;
-use fuzzy_irl::config::ExamplesConfig;
 use fuzzy_irl::irl::checkpoint::{CHECKPOINT_FILE, CHECKPOINT_VERSION, Checkpoint};
 use fuzzy_irl::measured::MeasuredProblem;
 use fuzzy_irl::measured::MeasuredTable;
@@ -127,12 +126,7 @@ fn load_config(args: &LearnArgs) -> Result<Config, ConfigError> {
         config.validate("--islands")?;
     }
     if let Some(suite) = &args.examples_from {
-        let kept = config.examples.take();
-        config.examples = Some(ExamplesConfig {
-            from: suite.clone(),
-            ..kept.unwrap_or_else(|| ExamplesConfig::from_suite(suite))
-        });
-        config.validate("--examples-from")?;
+        config = super::measured::examples_from(config, suite)?;
     }
     Ok(config)
 }

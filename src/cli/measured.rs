@@ -7,9 +7,11 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use fuzzy_irl::Config;
+use fuzzy_irl::config::ExamplesConfig;
 use fuzzy_irl::maps::load_suite;
 use fuzzy_irl::measured::{MeasuredTable, build_table, cache, problem_of};
 use fuzzy_irl::problem::Problem;
+use fuzzy_irl::sim::Environment;
 
 use super::{Failure, usage, usage_msg};
 
@@ -35,13 +37,25 @@ pub(super) fn problem(
     Ok((problem, table))
 }
 
-/// The measured table of `config`: cached, or built and cached.
-pub(super) fn table(
-    config: &Config,
-    cache_dir: Option<&Path>,
-    from_flag: bool,
-    quiet: bool,
-) -> Result<MeasuredTable, Failure> {
+/// `config` learning from a table measured in `suite` (`--examples-from`):
+/// its `[examples]` with `from` set, or the defaults for the suite.
+pub(super) fn examples_from(
+    mut config: Config,
+    suite: &str,
+) -> Result<Config, fuzzy_irl::config::ConfigError> {
+    let kept = config.examples.take();
+    config.examples = Some(ExamplesConfig {
+        from: suite.to_string(),
+        ..kept.unwrap_or_else(|| ExamplesConfig::from_suite(suite))
+    });
+    config.validate("--examples-from")?;
+    Ok(config)
+}
+
+/// The maps of `config`'s `[examples]` suite: a usage error naming
+/// `--examples-from` (with `from_flag`) or `examples.from` if it cannot be
+/// read or has none.
+pub(super) fn suite_maps(config: &Config, from_flag: bool) -> Result<Vec<Environment>, Failure> {
     let Some(ex) = &config.examples else {
         return Err(usage_msg(
             "the configuration has no [examples] section".into(),
@@ -60,6 +74,22 @@ pub(super) fn table(
             ex.from
         )));
     }
+    Ok(maps)
+}
+
+/// The measured table of `config`: cached, or built and cached.
+pub(super) fn table(
+    config: &Config,
+    cache_dir: Option<&Path>,
+    from_flag: bool,
+    quiet: bool,
+) -> Result<MeasuredTable, Failure> {
+    let maps = suite_maps(config, from_flag)?;
+    let Some(ex) = &config.examples else {
+        return Err(usage_msg(
+            "the configuration has no [examples] section".into(),
+        ));
+    };
     let dir = cache_dir.map(Path::to_path_buf).or_else(cache::default_dir);
     let path = dir.as_ref().map(|d| cache::path_in(d, config, &maps));
     if let Some(p) = &path

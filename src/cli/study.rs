@@ -23,7 +23,7 @@ use fuzzy_irl::sim::{Environment, RunMetrics};
 use fuzzy_irl::study::{PointKey, StudyFile, StudyPoint, StudySpec, is_study_toml, run_means};
 use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, Problem, WallFollowing};
 
-use super::{Failure, progress_bar, thread_pool, usage, usage_msg, worker_bin};
+use super::{Failure, progress_bar, thread_pool, usage, worker_bin};
 
 /// Seed of the sonar-noise streams of every point's runs: the same for all
 /// points (common random numbers), so points differ only by their rules.
@@ -68,6 +68,17 @@ pub struct StudyArgs {
     /// Threads of the study [default: one per core].
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
+    /// Learn every point from a score table measured in this suite's maps
+    /// (as `learn --examples-from`): each point's own table, since its
+    /// later rounds drive the controller learned at the point's δ and
+    /// seed; each cached [default: the configuration's `[examples]`; none
+    /// in the embedded one].
+    #[arg(long, value_name = "SUITE")]
+    examples_from: Option<String>,
+    /// Where measured tables are cached [default: $FUZZY_IRL_CACHE, else
+    /// $XDG_CACHE_HOME/fuzzy-irl, else ~/.cache/fuzzy-irl].
+    #[arg(long, value_name = "DIR")]
+    table_cache: Option<PathBuf>,
     /// How rules are evaluated.
     #[arg(long, value_name = "grid|scan", default_value = "grid")]
     evaluator: EvaluatorKind,
@@ -130,6 +141,10 @@ struct StudyContext<'a> {
     runs: usize,
     out: &'a Path,
     evaluator: EvaluatorKind,
+    /// Where measured tables are cached (`--table-cache`).
+    table_cache: Option<&'a Path>,
+    /// Whether `[examples]` came from `--examples-from` (errors name it).
+    examples_flag: bool,
 }
 
 /// Runs the command, then writes its `report.html` (also when it failed
@@ -145,18 +160,19 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
     super::check_out_dir("--out", &args.out)?;
     let (spec, config_path) = spec(&args)?;
     let pool = thread_pool(args.threads)?;
-    let base = match &config_path {
+    let mut base = match &config_path {
         Some(p) => Config::load(p)?,
         None => Config::embedded_default()?,
     };
+    if let Some(suite) = &args.examples_from {
+        base = super::measured::examples_from(base, suite)?;
+    }
     // A measured table depends on each point's δ and seed (its later
-    // rounds drive the controller learned at them): not shared, so not
-    // built here yet, and never silently dropped.
-    if let (Some(p), Some(_)) = (&config_path, &base.examples) {
-        return Err(usage_msg(format!(
-            "{}: examples: `study` learns from the forward model only (a measured table depends on each point's δ and seed); remove [examples], or learn each point with `learn --examples-from`",
-            p.display()
-        )));
+    // rounds drive the controller learned at them): each point builds its
+    // own, or reads it from the cache. Its suite is checked before
+    // anything is written.
+    if base.examples.is_some() {
+        super::measured::suite_maps(&base, args.examples_from.is_some())?;
     }
     // Checked here; each point's `learn` then finds the same worker.
     if args.workers > 0 {
@@ -200,6 +216,8 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
         runs: spec.runs_per_env,
         out: &args.out,
         evaluator: args.evaluator,
+        table_cache: args.table_cache.as_deref(),
+        examples_flag: args.examples_from.is_some(),
     };
     let study = Mutex::new(study);
     // Save once at the start, so a new study's files exist from the first
@@ -331,8 +349,13 @@ fn point_config(base: &Config, k: PointKey) -> Result<Config, Failure> {
 /// Learns point `k` in this process and simulates it.
 fn point_in_process(sh: &StudyContext<'_>, k: PointKey) -> Result<StudyPoint, Failure> {
     let config = point_config(sh.base, k)?;
-    let eval =
-        Evaluator::build_shared(sh.problem.clone(), config.delta, sh.evaluator).map_err(usage)?;
+    // With `[examples]`, the point's own measured table (cached).
+    let problem: std::sync::Arc<dyn Problem + Send + Sync> = match &config.examples {
+        None => sh.problem.clone(),
+        Some(_) => super::measured::problem(&config, sh.table_cache, sh.examples_flag, true)?.0,
+    };
+    let kind = fuzzy_irl::measured::evaluator_kind(&config, sh.evaluator);
+    let eval = Evaluator::build_shared(problem.clone(), config.delta, kind).map_err(usage)?;
     let t = Instant::now();
     let mut learner = Learner::new(&eval, InProcess::new(&eval, &config));
     learner
@@ -341,11 +364,11 @@ fn point_in_process(sh: &StudyContext<'_>, k: PointKey) -> Result<StudyPoint, Fa
     let learn_wall_s = t.elapsed().as_secs_f64();
     let state = learner.into_state();
     let rules = RulesFile::new(
-        sh.problem.name(),
+        problem.name(),
         &config,
         &eval,
-        sh.problem.inputs(),
-        sh.problem.outputs(),
+        problem.inputs(),
+        problem.outputs(),
         &state.rules,
         state.covered.covered(),
     );
@@ -394,6 +417,12 @@ fn point_with_workers(
     .arg(&dir);
     if let Some(t) = args.threads {
         c.args(["--threads", &t.to_string()]);
+    }
+    if let Some(suite) = &args.examples_from {
+        c.args(["--examples-from", suite]);
+    }
+    if let Some(dir) = &args.table_cache {
+        c.arg("--table-cache").arg(dir);
     }
     let o = c.output().context("cannot start `fuzzy-irl learn`")?;
     if !o.status.success() {

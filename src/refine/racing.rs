@@ -115,7 +115,10 @@ mod tests {
         );
         // A copy among the parents: no bound keeps the survivors exact.
         let copies = vec![vec![ind(1, 6), ind(1, 6), ind(3, 4)]];
-        assert_eq!(bounds(&with(Selection::Pareto, Racing::On), &copies), [None]);
+        assert_eq!(
+            bounds(&with(Selection::Pareto, Racing::On), &copies),
+            [None]
+        );
     }
 
     /// Driven whole, a raced rule base has the objectives of an unraced
