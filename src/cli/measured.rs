@@ -55,7 +55,10 @@ pub(super) fn examples_from(
 /// The maps of `config`'s `[examples]` suite: a usage error naming
 /// `--examples-from` (with `from_flag`) or `examples.from` if it cannot be
 /// read or has none.
-pub(super) fn suite_maps(config: &Config, from_flag: bool) -> Result<Vec<Environment>, Failure> {
+pub(super) fn suite_maps(
+    config: &Config,
+    from_flag: bool,
+) -> Result<(&ExamplesConfig, Vec<Environment>), Failure> {
     let Some(ex) = &config.examples else {
         return Err(usage_msg(
             "the configuration has no [examples] section".into(),
@@ -74,7 +77,7 @@ pub(super) fn suite_maps(config: &Config, from_flag: bool) -> Result<Vec<Environ
             ex.from
         )));
     }
-    Ok(maps)
+    Ok((ex, maps))
 }
 
 /// The measured table of `config`: cached, or built and cached.
@@ -84,12 +87,7 @@ pub(super) fn table(
     from_flag: bool,
     quiet: bool,
 ) -> Result<MeasuredTable, Failure> {
-    let maps = suite_maps(config, from_flag)?;
-    let Some(ex) = &config.examples else {
-        return Err(usage_msg(
-            "the configuration has no [examples] section".into(),
-        ));
-    };
+    let (ex, maps) = suite_maps(config, from_flag)?;
     let dir = cache_dir.map(Path::to_path_buf).or_else(cache::default_dir);
     let path = dir.as_ref().map(|d| cache::path_in(d, config, &maps));
     if let Some(p) = &path
