@@ -572,6 +572,21 @@ fn cases(dir: &Path) -> Vec<Case> {
             &["c.toml", "examples.exploration"],
         ),
         c(
+            "a study in an environment that is not shipped",
+            ("unused", None),
+            &["study", "--envs", "b,d", "--out", "{O}"],
+            &["--envs", "`d`", "a, b or c"],
+        ),
+        c(
+            "a study file with no environment",
+            (
+                "s.toml",
+                Text("deltas = [0.5]\nseeds = 1\nenvs = []\n".into()),
+            ),
+            &["study", "--study", "{F}", "--out", "{O}"],
+            &["s.toml", "envs", "at least one"],
+        ),
+        c(
             "a study from examples of an unknown suite",
             ("unused", None),
             &["study", "--examples-from", "nosuch", "--out", "{O}"],
@@ -596,7 +611,7 @@ fn cases(dir: &Path) -> Vec<Case> {
 
 /// How many cases the table holds: docs/dev/testing.md says the same
 /// number (checked below).
-const CASES: usize = 63;
+const CASES: usize = 65;
 
 #[test]
 fn the_testing_docs_give_the_number_of_cases() {

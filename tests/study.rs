@@ -20,6 +20,16 @@ fn study(out: &Path, deltas: &str, extra: &[&str]) -> Output {
         .unwrap()
 }
 
+/// A study file in `dir` of one δ (0.6), one seed and one run, naming the
+/// small learner config (copied beside it), with `extra` keys.
+fn tiny_study_file(dir: &Path, extra: &str) -> std::path::PathBuf {
+    std::fs::copy(small(), dir.join("small.toml")).unwrap();
+    let file = dir.join("tiny_study.toml");
+    let text = "deltas = [0.6]\nseeds = 1\nruns_per_env = 1\nconfig = \"small.toml\"\n";
+    std::fs::write(&file, format!("{text}{extra}")).unwrap();
+    file
+}
+
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
@@ -184,13 +194,7 @@ fn a_study_with_worker_processes_gives_the_in_process_points() {
 #[test]
 fn a_study_file_names_its_learner_config_and_can_be_given_as_config() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::copy(small(), dir.path().join("small.toml")).unwrap();
-    let file = dir.path().join("tiny_study.toml");
-    std::fs::write(
-        &file,
-        "deltas = [0.6]\nseeds = 1\nruns_per_env = 1\nconfig = \"small.toml\"\n",
-    )
-    .unwrap();
+    let file = tiny_study_file(dir.path(), "");
     let (a, b, c) = (
         dir.path().join("a"),
         dir.path().join("b"),
@@ -221,4 +225,58 @@ fn a_study_file_names_its_learner_config_and_can_be_given_as_config() {
     };
     assert_eq!(strip(&a), strip(&c));
     assert_eq!(strip(&b), strip(&c));
+}
+
+/// `--envs b` drives every point in environment (b) alone (Fig. 3 as the
+/// paper measured it), as the study file's `envs = ["b"]` does, with the
+/// rules a study in a, b, c learns; an environment file given by path is
+/// driven under its own name.
+#[test]
+fn a_study_drives_its_points_in_the_environments_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = tiny_study_file(dir.path(), "envs = [\"b\"]\n");
+    let out = |name: &str| dir.path().join(name);
+    let flag = study(&out("flag"), "0.6", &["--envs", "b"]);
+    assert!(
+        flag.status.success(),
+        "{}",
+        String::from_utf8_lossy(&flag.stderr)
+    );
+    let o = Command::new(BIN)
+        .args(["study", "--study", file.to_str().unwrap(), "--out"])
+        .arg(out("file"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let all = study(&out("all"), "0.6", &[]);
+    assert!(all.status.success());
+    let strip = |d: &Path| {
+        let mut v = json(&d.join("study.json"));
+        v["points"][0]["learn_wall_s"] = 0.into();
+        v
+    };
+    let (flag, file, all) = (strip(&out("flag")), strip(&out("file")), strip(&out("all")));
+    assert_eq!(flag, file);
+    assert_eq!(flag["environments"], serde_json::json!(["b"]));
+    assert_eq!(all["environments"], serde_json::json!(["a", "b", "c"]));
+    assert_eq!(flag["points"][0]["total_runs"], 1);
+    assert_eq!(all["points"][0]["total_runs"], 3);
+    // The same rules, driven in b alone.
+    assert_eq!(flag["points"][0]["rules"], all["points"][0]["rules"]);
+    // An environment file by path, beside a shipped one.
+    let env_file = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/environments/c.toml");
+    let mixed = study(
+        &out("mixed"),
+        "0.6",
+        &["--envs", "b", "--env", env_file.to_str().unwrap()],
+    );
+    assert!(
+        mixed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&mixed.stderr)
+    );
+    assert_eq!(
+        json(&out("mixed").join("study.json"))["environments"],
+        serde_json::json!(["b", "c"])
+    );
 }

@@ -23,7 +23,7 @@ use fuzzy_irl::sim::{Environment, RunMetrics};
 use fuzzy_irl::study::{PointKey, StudyFile, StudyPoint, StudySpec, is_study_toml, run_means};
 use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, Problem, WallFollowing};
 
-use super::{Failure, progress_bar, thread_pool, usage, worker_bin};
+use super::{Failure, progress_bar, thread_pool, usage, usage_msg, worker_bin};
 
 /// Seed of the sonar-noise streams of every point's runs: the same for all
 /// points (common random numbers), so points differ only by their rules.
@@ -37,7 +37,7 @@ pub struct StudyArgs {
     /// else the embedded configs/wall_following.toml]
     #[arg(long, value_name = "PATH")]
     config: Option<PathBuf>,
-    /// Study file (TOML: deltas, seeds, runs_per_env, optional config)
+    /// Study file (TOML: deltas, seeds, runs_per_env, optional config and envs)
     /// [default: the embedded configs/delta_study.toml]
     #[arg(long, value_name = "PATH")]
     study: Option<PathBuf>,
@@ -57,6 +57,15 @@ pub struct StudyArgs {
     /// maps) instead of the shipped environments a, b, c.
     #[arg(long, value_name = "NAME|DIR")]
     suite: Option<String>,
+    /// Drive each point in these shipped environments only, comma-separated
+    /// (`--envs b`: Fig. 3 as the paper measured it, in environment (b))
+    /// [default: the study file's `envs`, else a, b, c].
+    #[arg(long, value_name = "a,b,c", value_delimiter = ',')]
+    envs: Option<Vec<String>>,
+    /// Drive each point in this environment file (TOML); repeat for several.
+    /// Combines with --envs and --suite.
+    #[arg(long = "env", value_name = "PATH")]
+    env_files: Vec<PathBuf>,
     /// Learn each point with N worker processes on this host (`fuzzy-irl
     /// worker`, over iceoryx2; 0: in this process).
     #[arg(long, value_name = "N", default_value_t = 0)]
@@ -128,7 +137,74 @@ fn spec(args: &StudyArgs) -> Result<(StudySpec, Option<PathBuf>), Failure> {
         spec.runs_per_env = r;
         spec.validate("--runs").map_err(usage)?;
     }
+    // The file's environment files are relative to it.
+    if let (Some(envs), Some(dir)) = (&mut spec.envs, study_path.and_then(|p| p.parent())) {
+        for e in envs.iter_mut() {
+            if shipped_index(e).is_none() {
+                *e = dir.join(&*e).display().to_string();
+            }
+        }
+    }
     Ok((spec, config))
+}
+
+/// The place of a shipped environment's name (`a`, `b`, `c`) among them.
+fn shipped_index(name: &str) -> Option<usize> {
+    ["a", "b", "c"].iter().position(|n| *n == name)
+}
+
+/// The environments the points are driven in: `--envs` (shipped names),
+/// `--env` files and `--suite`, in that order, if any is given; else the
+/// study file's `envs`; else the shipped a, b, c. Two of one name are a
+/// usage error (they name a point's figures).
+fn study_envs(
+    args: &StudyArgs,
+    spec: &StudySpec,
+    radius_m: f64,
+) -> Result<Vec<Environment>, Failure> {
+    let shipped = Environment::shipped(radius_m).map_err(usage)?;
+    let named = |flag: &str, name: &str| match shipped_index(name) {
+        Some(i) => Ok(shipped[i].clone()),
+        None => Err(usage_msg(format!(
+            "{flag}: expected a shipped environment (a, b or c), got `{name}`"
+        ))),
+    };
+    let from_flags = args.envs.is_some() || !args.env_files.is_empty() || args.suite.is_some();
+    let mut envs = Vec::new();
+    if from_flags {
+        for name in args.envs.iter().flatten() {
+            envs.push(named("--envs", name)?);
+        }
+        for p in &args.env_files {
+            envs.push(Environment::load(p, radius_m).map_err(usage)?);
+        }
+        if let Some(suite) = &args.suite {
+            envs.extend(fuzzy_irl::maps::load_suite(suite, radius_m).map_err(usage)?);
+        }
+    } else if let Some(list) = &spec.envs {
+        for e in list {
+            match shipped_index(e) {
+                Some(_) => envs.push(named("envs", e)?),
+                None => envs.push(Environment::load(Path::new(e), radius_m).map_err(usage)?),
+            }
+        }
+    } else {
+        envs = shipped;
+    }
+    if envs.is_empty() {
+        return Err(usage_msg(
+            "--envs/--env/--suite: no environment to drive the points in".into(),
+        ));
+    }
+    for (i, e) in envs.iter().enumerate() {
+        if envs[..i].iter().any(|f| f.name == e.name) {
+            return Err(usage_msg(format!(
+                "--envs/--env/--suite: two environments are named `{}`; names must differ",
+                e.name
+            )));
+        }
+    }
+    Ok(envs)
 }
 
 /// What every point of the study shares.
@@ -179,11 +255,7 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
         worker_bin(args.worker_bin.as_ref())?;
     }
     let worker = (args.workers > 0).then_some(args.worker_bin.as_deref());
-    let envs = match &args.suite {
-        Some(suite) => fuzzy_irl::maps::load_suite(suite, base.simulator.body_radius_m()),
-        None => Environment::shipped(base.simulator.body_radius_m()).map_err(Into::into),
-    }
-    .map_err(usage)?;
+    let envs = study_envs(&args, &spec, base.simulator.body_radius_m())?;
     let env_names: Vec<String> = envs.iter().map(|e| e.name.clone()).collect();
     let keys = spec.points(base.seed);
 

@@ -46,6 +46,12 @@ pub struct StudySpec {
     /// default: the embedded one. `--config` on the command line wins.
     #[serde(default)]
     pub config: Option<std::path::PathBuf>,
+    /// The environments every point is driven in: each a shipped one's
+    /// name (`a`, `b`, `c`) or an environment file, relative to the study
+    /// file; default: the three shipped ones. `--envs`, `--env` and
+    /// `--suite` on the command line win.
+    #[serde(default)]
+    pub envs: Option<Vec<String>>,
 }
 
 /// Whether TOML `text` is a study file (it has `deltas`) rather than a
@@ -100,6 +106,9 @@ impl StudySpec {
         }
         if self.runs_per_env == 0 {
             return Err(bad("runs_per_env", "at least 1 run, got 0".into()));
+        }
+        if self.envs.as_ref().is_some_and(Vec::is_empty) {
+            return Err(bad("envs", "at least one environment, got none".into()));
         }
         Ok(())
     }
@@ -379,6 +388,7 @@ mod tests {
             seeds: 2,
             runs_per_env: 1,
             config: None,
+            envs: None,
         };
         let p = s.points(5);
         assert_eq!(p.len(), 4);
