@@ -535,6 +535,12 @@ fn cases(dir: &Path) -> Vec<Case> {
             &["--selection", "nsga", "pareto"],
         ),
         c(
+            "refine with no restart",
+            ("unused", None),
+            &["refine", "--rules", "{R}", "--restarts", "0", "--out", "{O}"],
+            &["--restarts", "1 to 64", "got 0"],
+        ),
+        c(
             "refine racing neither on nor off",
             ("unused", None),
             &[
@@ -611,7 +617,7 @@ fn cases(dir: &Path) -> Vec<Case> {
 
 /// How many cases the table holds: docs/dev/testing.md says the same
 /// number (checked below).
-const CASES: usize = 65;
+const CASES: usize = 66;
 
 #[test]
 fn the_testing_docs_give_the_number_of_cases() {

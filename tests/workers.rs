@@ -468,7 +468,7 @@ fn refine(
 /// The refine stage on worker processes: the coordinator's islands, the
 /// rule bases driven by 1 or 2 workers, give the in-process bytes; so
 /// does the Pareto search, whose pick on the validation suite the
-/// coordinator drives.
+/// coordinator drives, and two restarts, driven in the same batches.
 #[test]
 fn refine_on_worker_processes_gives_the_in_process_bytes() {
     let dir = tempfile::tempdir().unwrap();
@@ -484,6 +484,9 @@ fn refine_on_worker_processes_gives_the_in_process_bytes() {
         refine(&rules, (&at("p2"), pareto), 2, "par2", 3),
         in_process
     );
+    let two: &[&str] = &["--restarts", "2"];
+    let in_process = refine(&rules, (&at("s0"), two), 0, "rst0", 3);
+    assert_eq!(refine(&rules, (&at("s2"), two), 2, "rst2", 3), in_process);
 }
 
 /// Workers of a refinement killed with SIGKILL after its first

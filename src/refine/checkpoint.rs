@@ -5,7 +5,7 @@
 use super::*;
 
 /// Format tag of a refine checkpoint. Version 6: the settings say the
-/// racing, the state and the passes the runs driven. Version 5: the settings say the
+/// racing and the restarts, the state and the passes the runs driven. Version 5: the settings say the
 /// selection and the state the floor of completed runs. Version 4: the
 /// learner's config holds `[examples]`. Version 3: it says which pass of how
 /// many it is ([`PassProgress`]). Version 2: runs complete by going round
@@ -29,6 +29,8 @@ pub struct PassSummary {
     pub evaluations: u64,
     /// Runs it drove (what the budget counts).
     pub runs_driven: u64,
+    /// Each restart's best on the suite at the pass's end, restart 0 first.
+    pub restarts: Vec<Objectives>,
     /// Its wall time, s.
     pub wall_s: f64,
 }

@@ -6,16 +6,21 @@
 //!   repair, the rule cap);
 //! - [`objectives`]: the closed-loop fitness and its order;
 //! - [`search`]: the GA of one island;
-//! - [`pareto`]: NSGA-II's ranking (constrained non-domination, crowding).
+//! - [`pareto`]: NSGA-II's ranking (constrained non-domination, crowding);
+//! - [`racing`]: the bound that stops a child that cannot win.
 //!
 //! Islands evolve in lockstep, one generation per step; every
 //! `migration_interval` generations island `k`'s best `migrants` replace
-//! the worst of island `(k + 1) mod K`. Island `k`'s draws in generation
-//! `g` come from `seed::stream(refine seed, g, k)` alone, and every
+//! the worst of island `(k + 1) mod K`. With `R` restarts there are `R`
+//! such rings of `K` islands, side by side and never migrating between
+//! them, restart `r`'s islands drawing from the seed `S + r`: independent
+//! searches, driven in the same batches (so over the same workers) and
+//! judged on the same runs. Island `k` of restart `r` draws in generation
+//! `g` from `seed::stream((S + r) ^ salt, g, k)` alone, and every
 //! individual is driven on the same noise seeds, so the result is a pure
-//! function of (rules, suite, settings, seed, K): the same bytes whatever
-//! the thread count, and after a resume from the checkpoint written after
-//! every generation.
+//! function of (rules, suite, settings, seed, K, R): the same bytes
+//! whatever the thread count or workers, and after a resume from the
+//! checkpoint written after every generation.
 
 mod checkpoint;
 pub mod decode;
@@ -161,7 +166,8 @@ pub struct Refiner<'a> {
     outputs: Vec<Variable>,
     trial: Trial<'a>,
     settings: RefineSettings,
-    seed: u64,
+    /// The seed as given (restart `r`'s GA streams come from `raw_seed + r`).
+    raw_seed: u64,
 }
 
 /// Mixed into the seed so the refine streams differ from the IRL stage's.
@@ -210,7 +216,7 @@ impl<'a> Refiner<'a> {
             outputs,
             trial,
             settings,
-            seed: seed ^ REFINE_SALT,
+            raw_seed: seed,
         })
     }
 
@@ -325,10 +331,11 @@ impl<'a> Refiner<'a> {
 
     /// The initial populations, evaluated on `pool`.
     pub fn init(&self, pool: &mut dyn EvaluationPool) -> Result<RefineState, RefineError> {
-        let k = self.settings.islands;
-        let genomes: Vec<Vec<RefineGenome>> = (0..k)
-            .map(|island| {
-                let mut rng = crate::seed::stream(self.seed, 0, island);
+        let all = self.settings.islands * self.settings.restarts;
+        let genomes: Vec<Vec<RefineGenome>> = (0..all as usize)
+            .map(|i| {
+                let mut rng = self.stream(i, 0);
+                let island = (i as u32) % self.settings.islands;
                 initial_genomes(&self.base, &self.settings.search, island, &mut rng)
             })
             .collect();
@@ -387,8 +394,8 @@ impl<'a> Refiner<'a> {
             .islands
             .iter()
             .enumerate()
-            .map(|(k, pop)| {
-                let mut rng = crate::seed::stream(self.seed, g, k as u32);
+            .map(|(i, pop)| {
+                let mut rng = self.stream(i, g);
                 let ranking = self.ranking(pop);
                 next_genomes(
                     &self.base,
@@ -447,7 +454,8 @@ impl<'a> Refiner<'a> {
                 }
             })
             .collect();
-        let k = state.islands.len();
+        // The ring of each restart's K islands.
+        let k = self.settings.islands as usize;
         let interval = self.settings.migration_interval;
         if k > 1 && interval > 0 && g.is_multiple_of(interval) && g < self.settings.generations {
             let emigrants: Vec<Vec<Individual>> = state
@@ -463,7 +471,7 @@ impl<'a> Refiner<'a> {
                 })
                 .collect();
             for (from, group) in emigrants.iter().enumerate() {
-                let to = &mut state.islands[(from + 1) % k];
+                let to = &mut state.islands[from / k * k + (from % k + 1) % k];
                 let order = self.ranking(to).order;
                 immigrate(to, &order, group);
             }
@@ -472,6 +480,25 @@ impl<'a> Refiner<'a> {
         let record = self.record(g, &state.islands);
         state.history.push(record);
         Ok(())
+    }
+
+    /// The draws of island `i` (restart `i / K`, its island `i mod K`) in
+    /// generation `g`: `seed::stream((seed + restart) ^ salt, g, island)`,
+    /// so restart 0 draws what a search without restarts draws.
+    fn stream(&self, i: usize, g: u32) -> rand_xoshiro::Xoshiro256PlusPlus {
+        let k = self.settings.islands as usize;
+        let restart = (i / k) as u64;
+        let seed = self.raw_seed.wrapping_add(restart) ^ REFINE_SALT;
+        crate::seed::stream(seed, g, (i % k) as u32)
+    }
+
+    /// Each restart's best individual's objectives, restart 0 first.
+    pub fn restart_bests(&self, state: &RefineState) -> Vec<Objectives> {
+        state
+            .islands
+            .chunks(self.settings.islands as usize)
+            .filter_map(|c| best_of(c).map(|i| i.objectives))
+            .collect()
     }
 
     /// The ranking of a population under the settings' selection.

@@ -15,8 +15,13 @@ pub struct RefineSettings {
     pub search: SearchParams,
     /// Generations after the initial one.
     pub generations: u32,
-    /// Islands K.
+    /// Islands K of each restart.
     pub islands: u32,
+    /// Independent searches R (`--restarts`): restart `r` evolves its own
+    /// K islands from the GA streams of seed `S + r` ([`crate::refine`]),
+    /// every restart judged on the same runs, and a pass writes the best
+    /// over them all.
+    pub restarts: u32,
     /// Generations between migrations.
     pub migration_interval: u32,
     /// Individuals each island sends its neighbour.
@@ -70,6 +75,7 @@ impl Default for RefineSettings {
             },
             generations: 30,
             islands: 2,
+            restarts: 1,
             migration_interval: 5,
             migrants: 2,
             runs_per_map: 3,
@@ -107,6 +113,12 @@ pub(super) fn check_settings(s: &RefineSettings) -> Result<(), RefineError> {
     }
     if s.islands == 0 || s.islands > 64 {
         return bad("--islands", format!("1 to 64 islands, got {}", s.islands));
+    }
+    if s.restarts == 0 || s.restarts > 64 {
+        return bad(
+            "--restarts",
+            format!("1 to 64 restarts, got {}", s.restarts),
+        );
     }
     if s.runs_per_map == 0 {
         return bad("--runs", "at least 1 run per map, got 0".into());

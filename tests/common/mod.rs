@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 pub mod netns;
 pub mod privileged;
+pub mod refine;
 #[cfg(feature = "iceoryx2")]
 pub mod workers;
 

@@ -42,6 +42,12 @@ pub struct RefineArgs {
     /// Islands K.
     #[arg(long, value_name = "K", conflicts_with = "resume", default_value_t = RefineSettings::default().islands)]
     pub islands: u32,
+    /// Independent searches R of K islands each, from seeds S, S+1, …,
+    /// driven together (over the same pool or workers) on the same runs;
+    /// each pass writes the best over them all, and refine.json's
+    /// `passes[i].restarts` holds each one's best.
+    #[arg(long, value_name = "R", conflicts_with = "resume", default_value_t = RefineSettings::default().restarts)]
+    pub restarts: u32,
     /// Seed of the search and of the sonar noise [default: the rules file's seed].
     #[arg(long, value_name = "S", conflicts_with = "resume")]
     pub seed: Option<u64>,
@@ -185,6 +191,7 @@ impl Job {
         let d = RefineSettings::default();
         let s = RefineSettings {
             islands: args.islands,
+            restarts: args.restarts,
             generations: args.generations,
             runs_per_map: args.runs,
             search: fuzzy_irl::refine::search::SearchParams {
@@ -510,6 +517,7 @@ pub fn default_args(rules: PathBuf, out: PathBuf, threads: Option<usize>) -> Ref
         rules: Some(rules),
         suite: "training".into(),
         islands: d.islands,
+        restarts: d.restarts,
         seed: None,
         max_rules: d.search.max_rules,
         generations: d.generations,

@@ -192,6 +192,7 @@ impl Run<'_> {
             kept: kept.clone(),
             evaluations: state.evaluations,
             runs_driven: state.runs_driven,
+            restarts: refiner.restart_bests(state),
             wall_s: wall_s - p.began_wall_s,
         };
         // The budget spent, no pass follows (`Job::next`).
