@@ -73,7 +73,7 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     let refine_dir = args.out.join("refine");
     if !quiet {
         fuzzy_irl::say!(
-            "refining on the training suite (two passes, about two minutes on 2 cores)..."
+            "refining on the training suite (two passes, about a minute on 2 cores)..."
         );
     }
     let mut refine_args = refine::default_args(
