@@ -537,7 +537,15 @@ fn cases(dir: &Path) -> Vec<Case> {
         c(
             "refine with no restart",
             ("unused", None),
-            &["refine", "--rules", "{R}", "--restarts", "0", "--out", "{O}"],
+            &[
+                "refine",
+                "--rules",
+                "{R}",
+                "--restarts",
+                "0",
+                "--out",
+                "{O}",
+            ],
             &["--restarts", "1 to 64", "got 0"],
         ),
         c(

@@ -308,6 +308,13 @@ pub(super) fn print_summary(r: &RefineReport, out: &Path) {
     if let (Some(suite), Some(o)) = (&r.picked_on, &r.chosen_picked_on) {
         line(suite, o);
     }
+    if let Some(last) = r.passes.last()
+        && last.restarts.len() > 1
+    {
+        for (i, o) in last.restarts.iter().enumerate() {
+            line(&format!("restart {i}"), o);
+        }
+    }
     let points: Vec<String> = r
         .front
         .iter()
