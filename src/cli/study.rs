@@ -10,7 +10,6 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use anyhow::Context;
@@ -363,38 +362,59 @@ fn open_study(
 }
 
 /// Runs the `pending` points in this process: as many at once as `pool`
-/// has threads, each on the pool, `finished` told of each; stops at the
-/// first error and returns it.
+/// has threads, each on the pool. The points wait in a queue (a
+/// crossbeam channel) that each driver thread takes the next from; their
+/// results come back on another, and this thread tells `finished` of
+/// each as it comes, so one thread writes the study's files. After the
+/// first error no point is started (the drivers see the stop channel
+/// closed), the points under way are still recorded, and the error is
+/// returned.
 fn points_in_process(
     pool: &rayon::ThreadPool,
     pending: &[PointKey],
     context: &StudyContext<'_>,
     finished: &(dyn Fn(StudyPoint) -> Result<(), Failure> + Sync),
 ) -> Result<(), Failure> {
-    let next = AtomicUsize::new(0);
-    let failed = AtomicBool::new(false);
-    let first_error: Mutex<Option<Failure>> = Mutex::new(None);
+    use crossbeam_channel::{TryRecvError, unbounded};
+    let (queue_tx, queue) = unbounded::<PointKey>();
+    for k in pending {
+        // The receiver is alive here: the send cannot fail.
+        let _ = queue_tx.send(*k);
+    }
+    drop(queue_tx);
+    let (done_tx, done) = unbounded::<Result<StudyPoint, Failure>>();
+    let (stop_tx, stop) = unbounded::<()>();
     let drivers = pool.current_num_threads().min(pending.len()).max(1);
+    let mut first_error = None;
     std::thread::scope(|s| {
         for _ in 0..drivers {
-            s.spawn(|| {
-                while !failed.load(Ordering::SeqCst) {
-                    let i = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(k) = pending.get(i) else { break };
-                    let r = pool
-                        .install(|| point_in_process(context, *k))
-                        .and_then(finished);
-                    if let Err(e) = r {
-                        failed.store(true, Ordering::SeqCst);
-                        if let Ok(mut slot) = first_error.lock() {
-                            slot.get_or_insert(e);
-                        }
+            let (queue, stop, done_tx) = (queue.clone(), stop.clone(), done_tx.clone());
+            s.spawn(move || {
+                // The queue is full and closed: taking from it never waits.
+                while matches!(stop.try_recv(), Err(TryRecvError::Empty)) {
+                    let Ok(k) = queue.try_recv() else { break };
+                    let r = pool.install(|| point_in_process(context, k));
+                    // A driver whose point failed stops at once; the others
+                    // when this thread closes the stop channel.
+                    let failed = r.is_err();
+                    if done_tx.send(r).is_err() || failed {
+                        break;
                     }
                 }
             });
         }
+        drop(done_tx);
+        let mut stop_tx = Some(stop_tx);
+        for r in done.iter() {
+            if let Err(e) = r.and_then(finished) {
+                first_error.get_or_insert(e);
+                // Closing the stop channel: no driver starts another point.
+                stop_tx = None;
+            }
+        }
+        drop(stop_tx);
     });
-    match first_error.into_inner().ok().flatten() {
+    match first_error {
         Some(e) => Err(e),
         None => Ok(()),
     }
