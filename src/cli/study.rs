@@ -183,7 +183,7 @@ fn study_envs(
     } else if let Some(list) = &spec.envs {
         for e in list {
             match shipped_index(e) {
-                Some(_) => envs.push(named("envs", e)?),
+                Some(i) => envs.push(shipped[i].clone()),
                 None => envs.push(Environment::load(Path::new(e), radius_m).map_err(usage)?),
             }
         }

@@ -256,13 +256,23 @@ impl<'a> Refiner<'a> {
     /// Drives a candidate's rule base on the trial, stopping at its
     /// racing bound.
     pub fn evaluate_candidate(&self, c: &Candidate) -> Objectives {
-        let d = self.base.decode(&c.genome);
+        self.drive(self.trial.suite, &c.genome, c.max_failed)
+    }
+
+    /// Drives the genome's rule base on `maps` with the trial's runs,
+    /// noise seed and weights, stopping at `max_failed` failed runs.
+    fn drive(&self, maps: &[SuiteMap], genome: &[u8], max_failed: Option<u32>) -> Objectives {
+        let d = self.base.decode(genome);
+        let trial = Trial {
+            suite: maps,
+            ..self.trial
+        };
         evaluate_raced(
-            &self.trial,
+            &trial,
             &self.inputs,
             &self.outputs,
             self.base.fuzzy_rules(&d),
-            c.max_failed,
+            max_failed,
         )
     }
 
@@ -525,17 +535,7 @@ impl<'a> Refiner<'a> {
     /// trial's runs, noise seed and weights: how a pick is made on the
     /// validation suite.
     pub fn evaluate_on(&self, maps: &[SuiteMap], genome: &[u8]) -> Objectives {
-        let d = self.base.decode(genome);
-        let trial = Trial {
-            suite: maps,
-            ..self.trial
-        };
-        evaluate(
-            &trial,
-            &self.inputs,
-            &self.outputs,
-            self.base.fuzzy_rules(&d),
-        )
+        self.drive(maps, genome, None)
     }
 
     /// The trade-off front of the populations: the distinct objectives no
