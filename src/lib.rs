@@ -28,10 +28,12 @@
 //! - [`ga`]: operators, islands, the lockstep island driver and the GA
 //!   parameters.
 //! - [`irl`]: the coordinator's IRL loop and checkpoints.
-//! - [`transport`]: how the coordinator reaches islands: the trait, the
-//!   in-process implementation, the fallback, the messages, local worker
-//!   processes, and the iceoryx2 backend (cargo feature `iceoryx2`; the
-//!   core does not use it).
+//! - [`islands`]: how the learner runs a round: the [`Transport`] trait
+//!   and the in-process implementation.
+//! - [`transport`]: the backends across processes and hosts: the
+//!   fallback, the messages, the farm of tasks, local worker processes,
+//!   and the iceoryx2 and Zenoh backends (cargo features; the core does
+//!   not use them).
 //! - [`sim`]: a Nomad 200-like robot with a sonar ring in polygon worlds.
 //! - [`controller`]: the learned fuzzy controller and a proportional baseline.
 //! - [`export`]: rule bases as FLL, FCL and readable text.
@@ -61,6 +63,7 @@ pub mod genome;
 pub mod input;
 pub mod interrupt;
 pub mod irl;
+pub mod islands;
 pub mod maps;
 pub mod measured;
 pub mod output;
@@ -79,4 +82,4 @@ pub use genome::{GenomeLayout, ScoredRule};
 pub use irl::{IrlError, LearnState, Learner, Stop};
 pub use problem::wall_following::WallFollowing;
 pub use problem::{Problem, Variable};
-pub use transport::{InProcess, Transport, TransportError};
+pub use islands::{InProcess, Transport, TransportError};

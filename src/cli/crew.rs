@@ -227,12 +227,12 @@ pub(super) enum Opened {
 macro_rules! on_transport {
     ($opened:expr, $t:ident => $body:expr) => {
         match $opened {
-            super::crew::Opened::Iceoryx($t) => {
+            crate::cli::crew::Opened::Iceoryx($t) => {
                 let $t = *$t;
                 $body
             }
             #[cfg(feature = "zenoh")]
-            super::crew::Opened::Zenoh($t) => {
+            crate::cli::crew::Opened::Zenoh($t) => {
                 let $t = *$t;
                 $body
             }

@@ -9,7 +9,8 @@ use std::time::Instant;
 use fuzzy_irl::Config;
 use fuzzy_irl::config::ExamplesConfig;
 use fuzzy_irl::maps::load_suite;
-use fuzzy_irl::measured::{MeasuredTable, build_table, cache, problem_of};
+use fuzzy_irl::measured::cache::{self, Found};
+use fuzzy_irl::measured::{MeasuredError, MeasuredTable, problem_of};
 use fuzzy_irl::problem::Problem;
 use fuzzy_irl::sim::Environment;
 
@@ -88,50 +89,32 @@ pub(super) fn table(
     quiet: bool,
 ) -> Result<MeasuredTable, Failure> {
     let (ex, maps) = suite_maps(config, from_flag)?;
-    let dir = cache_dir.map(Path::to_path_buf).or_else(cache::default_dir);
-    let path = dir.as_ref().map(|d| cache::path_in(d, config, &maps));
-    if let Some(p) = &path
-        && let Some(t) = cache::load(p, config, &maps).map_err(usage)?
-    {
-        if !quiet {
-            fuzzy_irl::say!(
-                "examples: the table measured in `{}` from the cache ({}: {} cells)",
-                ex.from,
-                p.display(),
-                t.cells.len()
-            );
-        }
-        return Ok(t);
-    }
     let t0 = Instant::now();
-    let table = build_table(config, &maps, |line| {
-        if !quiet {
+    let (table, found) = cache::load_or_build(config, &maps, cache_dir, |line| {
+        if !quiet || line.starts_with("warning") {
             fuzzy_irl::say!("{line}");
         }
     })
-    .map_err(|e| Failure::from(anyhow::anyhow!("building the measured table: {e}")))?;
+    .map_err(|e| match e {
+        MeasuredError::Cache(e) => usage(e),
+        e => Failure::from(anyhow::anyhow!("building the measured table: {e}")),
+    })?;
     if !quiet {
-        fuzzy_irl::say!(
-            "examples: measured in `{}` in {:.1} s: {} cells, {} look-aheads",
-            ex.from,
-            t0.elapsed().as_secs_f64(),
-            table.cells.len(),
-            table.lookaheads
-        );
-    }
-    match &path {
-        Some(p) => {
-            if let Err(e) = cache::save(p, config, &maps, &table) {
-                fuzzy_irl::say!(
-                    "warning: cannot cache the measured table in {}: {e}",
-                    p.display()
-                );
-            }
+        match found {
+            Found::Cached(p) => fuzzy_irl::say!(
+                "examples: the table measured in `{}` from the cache ({}: {} cells)",
+                ex.from,
+                p.display(),
+                table.cells.len()
+            ),
+            Found::Built(_) => fuzzy_irl::say!(
+                "examples: measured in `{}` in {:.1} s: {} cells, {} look-aheads",
+                ex.from,
+                t0.elapsed().as_secs_f64(),
+                table.cells.len(),
+                table.lookaheads
+            ),
         }
-        None => fuzzy_irl::say!(
-            "warning: no cache folder (set {} or HOME): the measured table is not kept",
-            cache::CACHE_ENV
-        ),
     }
     Ok(table)
 }

@@ -289,7 +289,7 @@ fn progress_bar(quiet: bool, len: u64, what: &str) -> Result<ProgressBar, Failur
     };
     bar.set_style(
         ProgressStyle::with_template(&format!(
-            "{{elapsed_precise}} [{{bar:30}}] {{pos}}/{{len}} {what} · {{msg}}"
+            "{{elapsed_precise}} [{{bar:30}}] {{pos}}/{{len}} {what}, ~{{eta}} left · {{msg}}"
         ))
         .map_err(|e| anyhow::anyhow!("progress template: {e}"))?
         .progress_chars("=> "),

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use crate::coverage::CoverageMask;
 use crate::fitness::Evaluator;
 use crate::genome::ScoredRule;
-use crate::transport::{RoundStart, Transport, TransportError};
+use crate::islands::{RoundStart, Transport, TransportError};
 
 /// Errors of the learning loop.
 #[derive(Debug, thiserror::Error)]

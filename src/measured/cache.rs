@@ -127,3 +127,53 @@ pub fn save(
         .map_err(std::io::Error::other)?;
     write_atomic(path, &bytes)
 }
+
+/// Where [`load_or_build`] found its table.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Found {
+    /// Read from this cached file.
+    Cached(PathBuf),
+    /// Built here; cached in this file (`None`: no cache folder, or it
+    /// could not be written, which `log` heard).
+    Built(Option<PathBuf>),
+}
+
+/// The measured table of `config` in `maps`: read from the cache in `dir`
+/// (or [`default_dir`]) if it is there, else built
+/// ([`crate::measured::build_table`], `log` hearing its lines) and cached.
+/// A cache that cannot be written costs the next run a build, not this
+/// one: `log` hears why.
+pub fn load_or_build(
+    config: &Config,
+    maps: &[Environment],
+    dir: Option<&Path>,
+    mut log: impl FnMut(String),
+) -> Result<(MeasuredTable, Found), crate::measured::MeasuredError> {
+    let dir = dir.map(Path::to_path_buf).or_else(default_dir);
+    let path = dir.as_ref().map(|d| path_in(d, config, maps));
+    if let Some(p) = &path
+        && let Some(t) = load(p, config, maps)?
+    {
+        return Ok((t, Found::Cached(p.clone())));
+    }
+    let table = crate::measured::build_table(config, maps, &mut log)?;
+    let kept = match path {
+        Some(p) => match save(&p, config, maps, &table) {
+            Ok(()) => Some(p),
+            Err(e) => {
+                log(format!(
+                    "warning: cannot cache the measured table in {}: {e}",
+                    p.display()
+                ));
+                None
+            }
+        },
+        None => {
+            log(format!(
+                "warning: no cache folder (set {CACHE_ENV} or HOME): the measured table is not kept"
+            ));
+            None
+        }
+    };
+    Ok((table, Found::Built(kept)))
+}

@@ -35,12 +35,12 @@ use crate::controller::FuzzyController;
 use crate::fitness::{Evaluator, EvaluatorKind, FitnessError};
 use crate::fuzzy::{Conjunction, RuleBase};
 use crate::irl::{IrlError, Learner};
+use crate::islands::InProcess;
 use crate::output::RulesFile;
 use crate::problem::Problem;
 pub use crate::problem::measured::{MeasuredProblem, MeasuredTable, Unvisited};
 use crate::sim::Environment;
 use crate::sim::geometry::Segment;
-use crate::transport::InProcess;
 
 use lookahead::{Lookahead, Scratch};
 use visit::Visit;
@@ -66,6 +66,9 @@ pub enum MeasuredError {
     /// The table does not fit the configuration's grids.
     #[error("the measured table: {0}")]
     Table(String),
+    /// A cached table could not be read (or is not this one).
+    #[error(transparent)]
+    Cache(#[from] crate::input::InputError),
 }
 
 /// The problem `config` describes, shared: the forward model's, or, with

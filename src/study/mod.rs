@@ -19,6 +19,9 @@ use crate::input::{InputError, read_input};
 use crate::output::write_atomic;
 
 pub mod plot;
+pub mod point;
+
+pub use point::{PointOutcome, StudyError, StudyJob};
 
 /// Format tag of `study.json`. Version 2: completed runs go round their
 /// route (`sim::route`); a version-1 study counted any return to the start,

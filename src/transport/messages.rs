@@ -1,6 +1,5 @@
 //! The messages of the island model, as plain values with a bincode
-//! encoding: [`RoundStart`] inside the coordinator, and the protocol
-//! between a coordinator and its worker processes ([`CoordMsg`],
+//! encoding: the protocol between a coordinator and its worker processes ([`CoordMsg`],
 //! [`WorkerMsg`], [`Migration`]), the same whatever carries the bytes.
 //! Every decoded message is checked before use.
 
@@ -10,10 +9,12 @@ use crate::config::Config;
 use crate::coverage::CoverageMask;
 use crate::fitness::EvaluatorKind;
 use crate::ga::archipelago::IslandResult;
+pub use crate::islands::RoundStart;
 use crate::problem::measured::MeasuredTable;
 use crate::refine::Candidate;
 use crate::refine::RefineJob;
 use crate::refine::objectives::Objectives;
+use crate::study::{PointKey, PointOutcome, StudyJob};
 
 /// What the workers of a run work on: the two GA stages share the
 /// workers, their admission, their supervision and the channels.
@@ -32,6 +33,9 @@ pub enum Workload {
     /// The refine stage: workers drive the rule bases the coordinator's
     /// islands bred, on the suite.
     Refine(Box<RefineJob>),
+    /// A δ study: each worker learns and drives whole points, one at a
+    /// time, its islands on its own threads.
+    Study(Box<StudyJob>),
 }
 
 impl Workload {
@@ -47,43 +51,65 @@ use crate::seed::fnv1a;
 /// The version of these messages, sent in every hello: a coordinator
 /// refuses a worker of another (a binary of another build) at once,
 /// rather than waiting on answers it cannot read. Raised whenever a
-/// message changes (4: a refine batch carries racing bounds; 3: the refine settings say the selection; 2: the
+/// message changes (5: work is handed out as typed tasks, and a study
+/// is a workload; 4: a refine batch carries racing bounds; 3: the refine settings say the selection; 2: the
 /// learning workload carries a measured table).
-pub const PROTOCOL: u32 = 4;
+pub const PROTOCOL: u32 = 5;
 
-/// Rule bases for one worker to drive (refine stage).
+/// One piece of work handed to a worker: of the kind its workload does.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EvaluateMsg {
-    /// The worker that is to drive them (the others ignore the message).
+pub enum Task {
+    /// Drive a rule base on the refinement's suite, within its racing
+    /// bound ([`Workload::Refine`]).
+    Drive(Candidate),
+    /// Learn and drive one point ([`Workload::Study`]).
+    Point(PointKey),
+}
+
+/// A worker's answer to one [`Task`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Answer {
+    /// A rule base's objectives.
+    Objectives(Objectives),
+    /// A point's rules and figures.
+    Point(Box<PointOutcome>),
+}
+
+impl Task {
+    /// Whether `answer` is of the kind this task asks for.
+    pub fn answered_by(&self, answer: &Answer) -> bool {
+        matches!(
+            (self, answer),
+            (Task::Drive(_), Answer::Objectives(_)) | (Task::Point(_), Answer::Point(_))
+        )
+    }
+}
+
+/// Tasks for one worker (a share of a batch).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TasksMsg {
+    /// The worker that is to do them (the others ignore the message).
     pub worker: u32,
-    /// The batch they belong to (one per generation, counting up).
+    /// The batch they belong to (refining: one per generation; a study:
+    /// one for all its points), counting up.
     pub batch: u64,
-    /// [`Workload::digest`] of the prepared refinement.
+    /// [`Workload::digest`] of the prepared workload.
     pub workload: u64,
-    /// `(index in the batch, rule base and its racing bound)`.
-    pub genomes: Vec<(u32, Candidate)>,
+    /// `(index in the batch, task)`.
+    pub tasks: Vec<(u32, Task)>,
     /// The run's secret.
     pub secret: u64,
 }
 
-/// A worker's objectives for an [`EvaluateMsg`].
+/// A worker's answers for a [`TasksMsg`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EvaluatedMsg {
+pub struct AnswersMsg {
     /// The worker.
     pub worker: u32,
     /// The batch.
     pub batch: u64,
-    /// `(index in the batch, objectives)`.
-    pub objectives: Vec<(u32, Objectives)>,
-}
-
-/// Starts a round: its number and the covered-example mask.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RoundStart {
-    /// Round number (the index of the rule being learned).
-    pub round: u32,
-    /// Examples covered by the rules committed so far.
-    pub covered: CoverageMask,
+    /// `(index in the batch, answer)`.
+    pub answers: Vec<(u32, Answer)>,
 }
 
 /// Migrants sent from one island to its neighbour.
@@ -130,8 +156,8 @@ pub enum CoordMsg {
     },
     /// Run a round (learning).
     Start(Box<StartMsg>),
-    /// Drive these rule bases (refining).
-    Evaluate(EvaluateMsg),
+    /// Do these tasks (refining, a study).
+    Tasks(TasksMsg),
     /// Exit.
     Stop,
     /// Admits a worker that said [`WorkerMsg::Hello`].
@@ -168,8 +194,8 @@ pub enum WorkerMsg {
     },
     /// A round's results.
     Result(ResultMsg),
-    /// Objectives of rule bases it was sent.
-    Evaluated(EvaluatedMsg),
+    /// Answers to tasks it was sent.
+    Answers(AnswersMsg),
     /// A worker started by hand asks to join.
     Hello {
         /// Its process id.

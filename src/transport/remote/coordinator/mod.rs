@@ -14,12 +14,11 @@ use crate::ga::archipelago::IslandResult;
 use crate::refine::Candidate;
 use crate::refine::objectives::Objectives;
 use crate::refine::{EvaluationPool, RefineError, Refiner};
-use crate::transport::messages::{
-    CoordMsg, EvaluateMsg, EvaluatedMsg, PROTOCOL, StartMsg, WorkerMsg, Workload,
-};
+use crate::transport::messages::{CoordMsg, PROTOCOL, StartMsg, WorkerMsg, Workload};
 use crate::transport::{RoundStart, Transport, TransportError};
 
 mod pool;
+pub use pool::{FarmProgress, POINT_STALL_FLOOR};
 
 /// The coordinator's side: runs rounds on worker processes reached
 /// through `L`.

@@ -1,16 +1,20 @@
-//! The coordinator's side of the refine workload: each generation's rule
-//! bases handed out to the workers in shares ([`Batch`]), answers taken as
-//! they come, a dead or silent worker's share handed out again.
+//! The coordinator's farm: a batch of tasks (a generation's rule bases,
+//! a study's points) handed out to the workers in shares ([`Batch`]),
+//! answers taken as they come, a dead or silent worker's share handed out
+//! again. Refining drives its rule bases through it (an
+//! [`EvaluationPool`]); a study its points ([`RemoteTransport::farm`]).
 
 use super::*;
+use crate::transport::messages::{Answer, AnswersMsg, Task, TasksMsg};
 
-/// One generation's rule bases handed out to the workers: each free
-/// worker gets as many as it has threads, the next as soon as it answers,
-/// so a fast worker is never left waiting for a slow one's share.
+/// One batch of tasks handed out to the workers: each free worker gets
+/// its share (as many rule bases as it has threads; one study point), the
+/// next as soon as it answers, so a fast worker is never left waiting for
+/// a slow one's share.
 struct Batch {
     /// Indices not yet handed out (or handed back by a dead worker).
     queue: VecDeque<u32>,
-    /// Per worker, the indices it is driving.
+    /// Per worker, the indices it is working on.
     busy: Vec<Vec<u32>>,
     /// Per worker, when its share was sent and how often it has been
     /// sent again for a stall ([`StallWatch`]).
@@ -19,26 +23,79 @@ struct Batch {
     /// answer counts only for those).
     given: Vec<Vec<u32>>,
     /// The answers so far.
-    out: Vec<Option<Objectives>>,
+    out: Vec<Option<Answer>>,
 }
 
+/// Where a batch stands, told with each answer ([`RemoteTransport::farm`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FarmProgress {
+    /// Tasks answered.
+    pub done: usize,
+    /// Tasks a worker holds now.
+    pub running: usize,
+    /// Tasks in the batch.
+    pub total: usize,
+}
+
+/// A study point is never taken for stalled sooner than this: a point
+/// takes minutes, and the stall watch's floor is sized for rule bases.
+pub const POINT_STALL_FLOOR: Duration = Duration::from_secs(1800);
+
 impl<L: CoordinatorLink> RemoteTransport<L> {
-    /// Drives `genomes` on the workers; the objectives in order.
-    fn evaluate_remote(&mut self, genomes: &[Candidate]) -> Result<Vec<Objectives>, RemoteError> {
-        if !matches!(self.workload, Workload::Refine(_)) {
-            return Err(RemoteError::Setup("not a refining run".into()));
+    /// Has the workers do `tasks` (of the kind the prepared workload
+    /// does); `on_answer` hears each answer as it comes, with the batch's
+    /// progress (an error from it ends the batch). The answers in order.
+    ///
+    /// A refinement's batch has the round timeout (600 s); a study's has
+    /// none (a point's time is not bounded), only its workers' deaths.
+    pub fn farm(
+        &mut self,
+        tasks: &[Task],
+        mut on_answer: impl FnMut(u32, &Answer, FarmProgress) -> Result<(), RemoteError>,
+    ) -> Result<Vec<Answer>, RemoteError> {
+        let study = matches!(self.workload, Workload::Study(_));
+        let fits = |t: &Task| {
+            matches!(
+                (&self.workload, t),
+                (Workload::Refine(_), Task::Drive(_)) | (Workload::Study(_), Task::Point(_))
+            )
+        };
+        if !tasks.iter().all(fits) {
+            return Err(RemoteError::Setup(
+                "tasks of another kind than the prepared workload".into(),
+            ));
         }
         let workload = self.workload_digest;
         self.batches += 1;
         let batch_id = self.batches;
         let began = Instant::now();
         let mut batch = Batch {
-            queue: (0..genomes.len() as u32).collect(),
+            queue: (0..tasks.len() as u32).collect(),
             busy: vec![Vec::new(); self.workers as usize],
             sent: vec![(began, 0); self.workers as usize],
             given: vec![Vec::new(); self.workers as usize],
-            out: vec![None; genomes.len()],
+            out: vec![None; tasks.len()],
         };
+        let saved = self.stall;
+        if study {
+            self.stall.floor = self.stall.floor.max(POINT_STALL_FLOOR);
+        }
+        let result = self.farm_batch(tasks, &mut batch, (batch_id, workload), &mut on_answer);
+        self.stall.floor = saved.floor;
+        result?;
+        Ok(batch.out.into_iter().flatten().collect())
+    }
+
+    /// The loop of [`Self::farm`].
+    fn farm_batch(
+        &mut self,
+        tasks: &[Task],
+        batch: &mut Batch,
+        (batch_id, workload): (u64, u64),
+        on_answer: &mut impl FnMut(u32, &Answer, FarmProgress) -> Result<(), RemoteError>,
+    ) -> Result<(), RemoteError> {
+        let study = matches!(self.workload, Workload::Study(_));
+        let began = Instant::now();
         let mut last_check = Instant::now();
         let mut losses = self.link.links_lost();
         loop {
@@ -50,20 +107,31 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 .link
                 .drain::<WorkerMsg>(Channel::Result, "coordinator")?
             {
-                if let WorkerMsg::Evaluated(m) = m
-                    && !self.refused(m.worker, "objectives")
+                if let WorkerMsg::Answers(m) = m
+                    && !self.refused(m.worker, "answers")
                 {
                     let w = m.worker as usize;
-                    if Self::take_answer(&mut batch, m, batch_id) {
+                    let (whole, took) = Self::take_answer(batch, tasks, m, batch_id);
+                    if whole {
                         self.stall.answered(batch.sent[w].0.elapsed());
                         batch.sent[w].1 = 0;
+                    }
+                    for i in took {
+                        let progress = FarmProgress {
+                            done: batch.out.iter().filter(|o| o.is_some()).count(),
+                            running: batch.busy.iter().map(Vec::len).sum(),
+                            total: tasks.len(),
+                        };
+                        if let Some(a) = &batch.out[i as usize] {
+                            on_answer(i, a, progress)?;
+                        }
                     }
                 }
             }
             if batch.out.iter().all(Option::is_some) {
-                break;
+                return Ok(());
             }
-            self.hand_out(&mut batch, genomes, batch_id, workload)?;
+            self.hand_out(batch, tasks, batch_id, workload)?;
             if last_check.elapsed() >= Duration::from_millis(200) {
                 last_check = Instant::now();
                 let died = self.notice_dead_workers();
@@ -83,23 +151,36 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     }
                 }
             }
-            self.requeue_stalled(&mut batch, batch_id);
-            if began.elapsed() > self.round_timeout {
+            self.requeue_stalled(batch, batch_id);
+            if !study && began.elapsed() > self.round_timeout {
                 return Err(RemoteError::Timeout {
-                    what: format!("the objectives of batch {batch_id}"),
+                    what: format!("the answers of batch {batch_id}"),
                     seconds: self.round_timeout.as_secs_f64(),
                 });
             }
             self.await_results()?;
         }
-        Ok(batch.out.into_iter().flatten().collect())
     }
 
-    /// Gives each live, idle worker its next share of the batch.
+    /// Drives `genomes` on the workers; the objectives in order.
+    fn evaluate_remote(&mut self, genomes: &[Candidate]) -> Result<Vec<Objectives>, RemoteError> {
+        let tasks: Vec<Task> = genomes.iter().cloned().map(Task::Drive).collect();
+        self.farm(&tasks, |_, _, _| Ok(()))?
+            .into_iter()
+            .map(|a| match a {
+                Answer::Objectives(o) => Ok(o),
+                Answer::Point(_) => Err(RemoteError::Setup("a point for a rule base".into())),
+            })
+            .collect()
+    }
+
+    /// Gives each live, idle worker its next share of the batch: as many
+    /// rule bases as it has threads, or one study point (a point's
+    /// islands take all the worker's threads).
     fn hand_out(
         &self,
         batch: &mut Batch,
-        genomes: &[Candidate],
+        tasks: &[Task],
         batch_id: u64,
         workload: u64,
     ) -> Result<(), RemoteError> {
@@ -108,19 +189,23 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             if !batch.busy[wi].is_empty() || batch.queue.is_empty() {
                 continue;
             }
-            let n = (self.threads[wi] as usize).min(batch.queue.len());
+            let share_size = match self.workload {
+                Workload::Study(_) => 1,
+                _ => self.threads[wi] as usize,
+            };
+            let n = share_size.min(batch.queue.len());
             let share: Vec<u32> = batch.queue.drain(..n).collect();
-            let msg = EvaluateMsg {
+            let msg = TasksMsg {
                 worker: w,
                 batch: batch_id,
                 workload,
-                genomes: share
+                tasks: share
                     .iter()
-                    .map(|&i| (i, genomes[i as usize].clone()))
+                    .map(|&i| (i, tasks[i as usize].clone()))
                     .collect(),
                 secret: self.secret,
             };
-            self.link.send(Channel::Coord, &CoordMsg::Evaluate(msg))?;
+            self.link.send(Channel::Coord, &CoordMsg::Tasks(msg))?;
             batch.given[wi].extend(&share);
             batch.busy[wi] = share;
             batch.sent[wi].0 = Instant::now();
@@ -131,6 +216,8 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// Hands out again each share that has gone past its [`StallWatch`]
     /// deadline with no link down and its worker alive (its request or its
     /// answer taken for lost); the next deadline of that worker doubles.
+    /// A worker given again what it already answered sends the answer
+    /// again rather than doing the work twice.
     fn requeue_stalled(&self, batch: &mut Batch, batch_id: u64) {
         for w in 0..self.workers as usize {
             let (since, resends) = batch.sent[w];
@@ -149,49 +236,66 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         }
     }
 
-    /// Records a worker's answer if it is the one awaited from it; true
-    /// if it was.
-    fn take_answer(batch: &mut Batch, m: EvaluatedMsg, batch_id: u64) -> bool {
+    /// Records a worker's answers if they are awaited from it: whether
+    /// they were its whole share, and the indices newly answered.
+    fn take_answer(
+        batch: &mut Batch,
+        tasks: &[Task],
+        m: AnswersMsg,
+        batch_id: u64,
+    ) -> (bool, Vec<u32>) {
         let Some(busy) = batch.busy.get_mut(m.worker as usize) else {
-            return false;
+            return (false, Vec::new());
         };
-        let mut ids: Vec<u32> = m.objectives.iter().map(|(i, _)| *i).collect();
+        let fits = |i: u32, a: &Answer| tasks.get(i as usize).is_some_and(|t| t.answered_by(a));
+        if m.batch != batch_id || !m.answers.iter().all(|(i, a)| fits(*i, a)) {
+            crate::say!(
+                "coordinator: dropped answers of worker {} that were not awaited (batch {})",
+                m.worker,
+                m.batch
+            );
+            return (false, Vec::new());
+        }
+        let mut ids: Vec<u32> = m.answers.iter().map(|(i, _)| *i).collect();
         ids.sort_unstable();
         let mut expected = busy.clone();
         expected.sort_unstable();
-        if m.batch == batch_id && ids == expected {
+        if ids == expected {
             busy.clear();
-            for (i, o) in m.objectives {
-                batch.out[i as usize] = Some(o);
-            }
-            return true;
-        }
-        // A share handed out again after a stall, answered late by the
-        // worker first given it: its objectives are as good as the copy's
-        // (each is a function of its rule base), so those it was given and
-        // still missing are taken and no longer handed out.
-        let mut took = false;
-        if m.batch == batch_id {
-            let given = &batch.given[m.worker as usize];
-            for (i, o) in m.objectives {
-                if given.contains(&i)
-                    && let Some(slot) = batch.out.get_mut(i as usize)
-                    && slot.is_none()
-                {
-                    *slot = Some(o);
-                    batch.queue.retain(|&q| q != i);
-                    took = true;
+            let mut took = Vec::new();
+            for (i, a) in m.answers {
+                let slot = &mut batch.out[i as usize];
+                if slot.is_none() {
+                    *slot = Some(a);
+                    took.push(i);
                 }
             }
+            return (true, took);
         }
-        if !took {
+        // A share handed out again after a stall, answered late by the
+        // worker first given it: its answers are as good as the copy's
+        // (each is a function of its task), so those it was given and
+        // still missing are taken and no longer handed out.
+        let mut took = Vec::new();
+        let given = &batch.given[m.worker as usize];
+        for (i, a) in m.answers {
+            if given.contains(&i)
+                && let Some(slot) = batch.out.get_mut(i as usize)
+                && slot.is_none()
+            {
+                *slot = Some(a);
+                batch.queue.retain(|&q| q != i);
+                took.push(i);
+            }
+        }
+        if took.is_empty() {
             crate::say!(
-                "coordinator: dropped objectives of worker {} that were not awaited (batch {})",
+                "coordinator: dropped answers of worker {} that were not awaited (batch {})",
                 m.worker,
                 m.batch
             );
         }
-        false
+        (false, took)
     }
 }
 

@@ -192,7 +192,7 @@ fn a_worker_gets_its_next_share_without_a_timed_out_wait() {
 /// refinement, genomes that do not fit; then still answers a good share.
 #[test]
 fn a_worker_drops_forged_rule_bases() {
-    use crate::transport::messages::{CoordMsg, EvaluateMsg, WorkerMsg};
+    use crate::transport::messages::{Answer, CoordMsg, Task, TasksMsg, WorkerMsg};
     let job = small_refine_job();
     let refiner = job.refiner("test").unwrap();
     let workload = Workload::Refine(Box::new(job.clone()));
@@ -203,11 +203,11 @@ fn a_worker_drops_forged_rule_bases() {
     let worker_link = endpoint(&bus, 1);
     let secret = 11;
     let msg = |secret, workload, genome: Vec<u8>| {
-        CoordMsg::Evaluate(EvaluateMsg {
+        CoordMsg::Tasks(TasksMsg {
             worker: 0,
             batch: 1,
             workload,
-            genomes: vec![(0, crate::refine::Candidate::full(genome))],
+            tasks: vec![(0, Task::Drive(crate::refine::Candidate::full(genome)))],
             secret,
         })
     };
@@ -235,12 +235,15 @@ fn a_worker_drops_forged_rule_bases() {
     let evaluated: Vec<_> = answers
         .iter()
         .filter_map(|m| match m {
-            WorkerMsg::Evaluated(e) => Some(e),
+            WorkerMsg::Answers(e) => Some(e),
             _ => None,
         })
         .collect();
     assert_eq!(evaluated.len(), 1, "{answers:?}");
-    assert_eq!(evaluated[0].objectives, vec![(0, refiner.evaluate(&good))]);
+    assert_eq!(
+        evaluated[0].answers,
+        vec![(0, Answer::Objectives(refiner.evaluate(&good)))]
+    );
 }
 
 #[test]

@@ -11,13 +11,14 @@ use super::{Channel, RemoteError, WorkerLink};
 use crate::config::Config;
 use crate::fitness::{Evaluator, EvaluatorKind};
 use crate::ga::archipelago::{Emigrants, IslandResult, RoundSpec, run_islands};
-use crate::refine::RefineJob;
 use crate::transport::messages::{
-    CoordMsg, EvaluateMsg, EvaluatedMsg, Migration, ResultMsg, StartMsg, WorkerMsg, Workload,
+    Answer, AnswersMsg, CoordMsg, Migration, ResultMsg, StartMsg, TasksMsg, WorkerMsg, Workload,
 };
 
 mod prepare;
+mod tasks;
 use prepare::{SharedTables, islands_of, prepare};
+use tasks::{Answered, Prepared};
 
 /// How often a worker looks whether its coordinator is alive.
 const WATCH_INTERVAL: Duration = Duration::from_millis(200);
@@ -194,8 +195,10 @@ struct Worker<'l, L> {
     index: u32,
     secret: u64,
     evaluator: CachedEvaluator,
-    /// The prepared refinement and its [`Workload::digest`].
-    refine: Option<(u64, Box<RefineJob>)>,
+    /// The prepared refinement or study and its [`Workload::digest`].
+    job: Option<(u64, Prepared)>,
+    /// What this worker answered in the batch it last worked on.
+    answered: Answered,
     pending: PendingMigrants,
     watch: CoordinatorWatch,
     inbox: VecDeque<CoordMsg>,
@@ -243,7 +246,8 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             index,
             secret,
             evaluator: None,
-            refine: None,
+            job: None,
+            answered: Answered::default(),
             pending: HashMap::new(),
             watch: CoordinatorWatch::new(orphan_timeout),
             inbox,
@@ -301,21 +305,13 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
                 }
                 return Ok(None);
             }
-            CoordMsg::Evaluate(m) if m.worker != self.index => return Ok(None),
-            CoordMsg::Evaluate(m) if m.secret != self.secret => {
+            CoordMsg::Tasks(m) if m.worker != self.index => return Ok(None),
+            CoordMsg::Tasks(m) if m.secret != self.secret => {
                 crate::fault::crash_if_worker_drops();
-                crate::say!("{who}: dropped rule bases without the run's secret");
+                crate::say!("{who}: dropped tasks without the run's secret");
                 return Ok(None);
             }
-            CoordMsg::Evaluate(m) => {
-                match self.evaluate(&m) {
-                    Ok(answer) => self
-                        .link
-                        .send(Channel::Result, &WorkerMsg::Evaluated(answer))?,
-                    Err(e) => crate::say!("{who}: dropped rule bases of batch {}: {e}", m.batch),
-                }
-                return Ok(None);
-            }
+            CoordMsg::Tasks(m) => return self.do_tasks(&m),
             CoordMsg::Start(start) if start.secret != self.secret => {
                 crate::fault::crash_if_worker_drops();
                 crate::say!(
@@ -396,49 +392,24 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
                 Some((tables, digest, measured.map(|t| std::sync::Arc::new(*t)))),
                 &self.who,
             ),
-            // A repeated prepare of the refinement held: ready as it is.
-            Workload::Refine(_) if self.refine.as_ref().is_some_and(|(d, _)| *d == digest) => {
+            // A repeated prepare of the job held: ready as it is.
+            Workload::Refine(_) | Workload::Study(_)
+                if self.job.as_ref().is_some_and(|(d, _)| *d == digest) =>
+            {
                 Ok(())
             }
             Workload::Refine(job) => {
                 job.refiner("<coordinator's rules>")
                     .map_err(|e| RemoteError::Setup(e.to_string()))?;
-                self.refine = Some((digest, job));
+                self.job = Some((digest, Prepared::Refine(job)));
+                Ok(())
+            }
+            Workload::Study(job) => {
+                let prepared = Prepared::study(job)?;
+                self.job = Some((digest, prepared));
                 Ok(())
             }
         }
-    }
-
-    /// Drives the rule bases of `m` on the prepared refinement, as many at
-    /// once as this process has threads.
-    fn evaluate(&self, m: &EvaluateMsg) -> Result<EvaluatedMsg, RemoteError> {
-        use rayon::prelude::*;
-        let Some((digest, job)) = &self.refine else {
-            return Err(RemoteError::Setup("no refinement was prepared".into()));
-        };
-        if m.workload != *digest {
-            return Err(RemoteError::Setup(
-                "they belong to another refinement".into(),
-            ));
-        }
-        let refiner = job
-            .refiner("<coordinator's rules>")
-            .map_err(|e| RemoteError::Setup(e.to_string()))?;
-        if let Some((i, _)) = m.genomes.iter().find(|(_, c)| !refiner.accepts(&c.genome)) {
-            return Err(RemoteError::Setup(format!(
-                "genome {i} does not fit the refinement"
-            )));
-        }
-        let objectives = m
-            .genomes
-            .par_iter()
-            .map(|(i, c)| (*i, refiner.evaluate_candidate(c)))
-            .collect();
-        Ok(EvaluatedMsg {
-            worker: self.index,
-            batch: m.batch,
-            objectives,
-        })
     }
 
     /// Runs this worker's islands of the round `start` (of digest `tag`)

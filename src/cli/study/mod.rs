@@ -4,26 +4,23 @@
 //! of `--threads` threads (default: one per core): as many points run at
 //! once as the pool has threads, and each point's islands and simulated
 //! runs share that same pool, so the study never starts more threads than
-//! the budget. With `--workers N`, the points run one after the other, each
-//! learned by `fuzzy-irl learn --workers N` (N worker processes sharing the
-//! cores), then simulated on the pool.
+//! the budget. With `--workers N`, whole points are farmed over N worker
+//! processes (`points::on_workers`): each learns and drives one point at a
+//! time, the coordinator records them as they come. A point has the same
+//! bytes either way.
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::time::Instant;
 
 use anyhow::Context;
 
-use fuzzy_irl::controller::FuzzyController;
-use fuzzy_irl::fuzzy::Conjunction;
-use fuzzy_irl::output::{RulesFile, write_atomic};
-use fuzzy_irl::sim::batch::run_batch;
-use fuzzy_irl::sim::{Environment, RunMetrics};
-use fuzzy_irl::study::{PointKey, StudyFile, StudyPoint, StudySpec, is_study_toml, run_means};
-use fuzzy_irl::{Config, Evaluator, EvaluatorKind, InProcess, Learner, Problem, WallFollowing};
+use fuzzy_irl::sim::Environment;
+use fuzzy_irl::study::{PointKey, StudyFile, StudyJob, StudyPoint, StudySpec, is_study_toml};
+use fuzzy_irl::{Config, EvaluatorKind, WallFollowing};
 
-use super::{Failure, progress_bar, thread_pool, usage, usage_msg, worker_bin};
+use super::{Failure, progress_bar, usage, usage_msg};
 
+mod points;
 /// Seed of the sonar-noise streams of every point's runs: the same for all
 /// points (common random numbers), so points differ only by their rules.
 const SIM_SEED: u64 = 1;
@@ -65,15 +62,14 @@ pub struct StudyArgs {
     /// Combines with --envs and --suite.
     #[arg(long = "env", value_name = "PATH")]
     env_files: Vec<PathBuf>,
-    /// Learn each point with N worker processes on this host (`fuzzy-irl
-    /// worker`, over iceoryx2; 0: in this process).
-    #[arg(long, value_name = "N", default_value_t = 0)]
-    workers: u32,
-    /// A standalone worker executable to start instead (`fuzzy-irl-worker`)
-    /// [default: this executable's `worker` subcommand]
-    #[arg(long, value_name = "PATH")]
-    worker_bin: Option<PathBuf>,
-    /// Threads of the study [default: one per core].
+    /// Worker processes: `--workers N` farms whole points over N
+    /// `fuzzy-irl worker`s (each learns and drives one point at a time,
+    /// its islands on its own threads), over `--transport`; the points'
+    /// bytes do not depend on it.
+    #[command(flatten)]
+    procs: super::procs::WorkerArgs,
+    /// Threads of the study; with --workers, each worker's [default: one
+    /// per core; with --workers, cores / N].
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
     /// Learn every point from a score table measured in this suite's maps
@@ -208,14 +204,11 @@ fn study_envs(
 
 /// What every point of the study shares.
 struct StudyContext<'a> {
-    base: &'a Config,
+    /// The job every point is learned and driven by.
+    job: &'a StudyJob,
+    /// The problem of a study without `[examples]` (one for all points).
     problem: &'a std::sync::Arc<WallFollowing>,
-    envs: &'a [Environment],
-    /// Each environment's route (see `super::routes`).
-    routes: &'a [Option<fuzzy_irl::sim::route::Route>],
-    runs: usize,
     out: &'a Path,
-    evaluator: EvaluatorKind,
     /// Where measured tables are cached (`--table-cache`).
     table_cache: Option<&'a Path>,
     /// Whether `[examples]` came from `--examples-from` (errors name it).
@@ -234,7 +227,10 @@ pub fn run(args: StudyArgs) -> Result<(), Failure> {
 fn run_inner(args: StudyArgs) -> Result<(), Failure> {
     super::check_out_dir("--out", &args.out)?;
     let (spec, config_path) = spec(&args)?;
-    let pool = thread_pool(args.threads)?;
+    let workers = super::procs::WorkerFlags::check(&args.procs)?;
+    // With workers, `--threads` is each worker's: this process only
+    // records the points (and drives them if every worker dies).
+    let pool = super::coordinator_pool(args.threads, workers.is_some())?;
     let mut base = match &config_path {
         Some(p) => Config::load(p)?,
         None => Config::embedded_default()?,
@@ -245,18 +241,27 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
     // A measured table depends on each point's δ and seed (its later
     // rounds drive the controller learned at them): each point builds its
     // own, or reads it from the cache. Its suite is checked before
-    // anything is written.
-    if base.examples.is_some() {
-        super::measured::suite_maps(&base, args.examples_from.is_some())?;
-    }
-    // Checked here; each point's `learn` then finds the same worker.
-    if args.workers > 0 {
-        worker_bin(args.worker_bin.as_ref())?;
-    }
-    let worker = (args.workers > 0).then_some(args.worker_bin.as_deref());
+    // anything is written, and its maps go to the workers.
+    let examples_maps = match base.examples {
+        Some(_) => super::measured::suite_maps(&base, args.examples_from.is_some())?.1,
+        None => Vec::new(),
+    };
     let envs = study_envs(&args, &spec, base.simulator.body_radius_m())?;
     let env_names: Vec<String> = envs.iter().map(|e| e.name.clone()).collect();
     let keys = spec.points(base.seed);
+    // Every point's configuration is checked before anything is written.
+    let job = StudyJob {
+        routes: super::routes(&envs, &base.simulator),
+        envs,
+        config: base.clone(),
+        evaluator: args.evaluator,
+        runs_per_env: spec.runs_per_env,
+        sim_seed: SIM_SEED,
+        examples_maps,
+    };
+    for k in &keys {
+        job.point_config(*k).map_err(usage)?;
+    }
 
     let json = args.out.join("study.json");
     let study = open_study(&json, &base, spec.runs_per_env, env_names)?;
@@ -275,18 +280,14 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
 
     let bar = progress_bar(args.quiet, keys.len() as u64, "points")?;
     bar.set_position((keys.len() - pending.len()) as u64);
+    bar.reset_eta();
     bar.set_message("starting");
 
     let problem = std::sync::Arc::new(base.problem());
-    let routes = super::routes(&envs, &base.simulator);
     let context = StudyContext {
-        base: &base,
+        job: &job,
         problem: &problem,
-        envs: &envs,
-        routes: &routes,
-        runs: spec.runs_per_env,
         out: &args.out,
-        evaluator: args.evaluator,
         table_cache: args.table_cache.as_deref(),
         examples_flag: args.examples_from.is_some(),
     };
@@ -294,9 +295,13 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
     // Save once at the start, so a new study's files exist from the first
     // moment (and an old one's are checked writable).
     save(&study, &args.out)?;
-    let finished = |p: StudyPoint| -> Result<(), Failure> {
+    let finished = |p: StudyPoint, running: usize| -> Result<(), Failure> {
+        let others = match running {
+            0 => String::new(),
+            n => format!(" · {n} running"),
+        };
         bar.set_message(format!(
-            "δ {} seed {}: {} rules, {}/{} runs completed",
+            "δ {} seed {}: {} rules, {}/{} runs completed{others}",
             p.delta, p.seed, p.rules, p.completed_runs, p.total_runs
         ));
         study
@@ -308,20 +313,13 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
         Ok(())
     };
 
-    match worker {
-        None => {
-            if let Err(e) = points_in_process(&pool, &pending, &context, &finished) {
-                bar.abandon();
-                return Err(e);
-            }
-        }
-        Some(bin) => {
-            for k in &pending {
-                let p =
-                    point_with_workers(&context, *k, &args, config_path.as_deref(), bin, &pool)?;
-                finished(p)?;
-            }
-        }
+    let ran = match &workers {
+        None => points::in_process(&pool, &pending, &context, &finished),
+        Some(flags) => points::on_workers(flags, &pending, &context, &finished, (&pool, &args)),
+    };
+    if let Err(e) = ran {
+        bar.abandon();
+        return Err(e);
     }
     bar.finish_and_clear();
     let study = study
@@ -361,65 +359,6 @@ fn open_study(
     Ok(f)
 }
 
-/// Runs the `pending` points in this process: as many at once as `pool`
-/// has threads, each on the pool. The points wait in a queue (a
-/// crossbeam channel) that each driver thread takes the next from; their
-/// results come back on another, and this thread tells `finished` of
-/// each as it comes, so one thread writes the study's files. After the
-/// first error no point is started (the drivers see the stop channel
-/// closed), the points under way are still recorded, and the error is
-/// returned.
-fn points_in_process(
-    pool: &rayon::ThreadPool,
-    pending: &[PointKey],
-    context: &StudyContext<'_>,
-    finished: &(dyn Fn(StudyPoint) -> Result<(), Failure> + Sync),
-) -> Result<(), Failure> {
-    use crossbeam_channel::{TryRecvError, unbounded};
-    let (queue_tx, queue) = unbounded::<PointKey>();
-    for k in pending {
-        // The receiver is alive here: the send cannot fail.
-        let _ = queue_tx.send(*k);
-    }
-    drop(queue_tx);
-    let (done_tx, done) = unbounded::<Result<StudyPoint, Failure>>();
-    let (stop_tx, stop) = unbounded::<()>();
-    let drivers = pool.current_num_threads().min(pending.len()).max(1);
-    let mut first_error = None;
-    std::thread::scope(|s| {
-        for _ in 0..drivers {
-            let (queue, stop, done_tx) = (queue.clone(), stop.clone(), done_tx.clone());
-            s.spawn(move || {
-                // The queue is full and closed: taking from it never waits.
-                while matches!(stop.try_recv(), Err(TryRecvError::Empty)) {
-                    let Ok(k) = queue.try_recv() else { break };
-                    let r = pool.install(|| point_in_process(context, k));
-                    // A driver whose point failed stops at once; the others
-                    // when this thread closes the stop channel.
-                    let failed = r.is_err();
-                    if done_tx.send(r).is_err() || failed {
-                        break;
-                    }
-                }
-            });
-        }
-        drop(done_tx);
-        let mut stop_tx = Some(stop_tx);
-        for r in done.iter() {
-            if let Err(e) = r.and_then(finished) {
-                first_error.get_or_insert(e);
-                // Closing the stop channel: no driver starts another point.
-                stop_tx = None;
-            }
-        }
-        drop(stop_tx);
-    });
-    match first_error {
-        Some(e) => Err(e),
-        None => Ok(()),
-    }
-}
-
 /// Rewrites the study's files.
 fn save(study: &Mutex<StudyFile>, out: &Path) -> Result<(), Failure> {
     let s = study
@@ -427,153 +366,6 @@ fn save(study: &Mutex<StudyFile>, out: &Path) -> Result<(), Failure> {
         .map_err(|_| anyhow::anyhow!("a study thread panicked"))?;
     s.save(out).map_err(|e| anyhow::anyhow!("{e}"))?;
     Ok(())
-}
-
-/// The learner config of point `k`.
-fn point_config(base: &Config, k: PointKey) -> Result<Config, Failure> {
-    let mut c = base.clone();
-    c.delta = k.delta;
-    c.seed = k.seed;
-    c.validate("the study's δ").map_err(usage)?;
-    Ok(c)
-}
-
-/// Learns point `k` in this process and simulates it.
-fn point_in_process(sh: &StudyContext<'_>, k: PointKey) -> Result<StudyPoint, Failure> {
-    let config = point_config(sh.base, k)?;
-    // With `[examples]`, the point's own measured table (cached).
-    let problem: std::sync::Arc<dyn Problem + Send + Sync> = match &config.examples {
-        None => sh.problem.clone(),
-        Some(_) => super::measured::problem(&config, sh.table_cache, sh.examples_flag, true)?.0,
-    };
-    let kind = fuzzy_irl::measured::evaluator_kind(&config, sh.evaluator);
-    let eval = Evaluator::build_shared(problem.clone(), config.delta, kind).map_err(usage)?;
-    let t = Instant::now();
-    let mut learner = Learner::new(&eval, InProcess::new(&eval, &config));
-    learner
-        .run(|_| Ok(()))
-        .with_context(|| format!("learning δ {} seed {} failed", k.delta, k.seed))?;
-    let learn_wall_s = t.elapsed().as_secs_f64();
-    let state = learner.into_state();
-    let rules = RulesFile::new(
-        problem.name(),
-        &config,
-        &eval,
-        problem.inputs(),
-        problem.outputs(),
-        &state.rules,
-        state.covered.covered(),
-    );
-    drop(eval);
-    let dir = sh.out.join("points").join(k.dir_name());
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    fuzzy_irl::output::remove_stale_temporaries(&dir);
-    let mut bytes = serde_json::to_vec_pretty(&rules).context("cannot encode JSON")?;
-    bytes.push(b'\n');
-    let path = dir.join("rules.json");
-    write_atomic(&path, &bytes).with_context(|| format!("cannot write {}", path.display()))?;
-    simulate_point(sh, k, &rules, learn_wall_s)
-}
-
-/// Learns point `k` with `fuzzy-irl learn --workers N` and simulates it.
-fn point_with_workers(
-    sh: &StudyContext<'_>,
-    k: PointKey,
-    args: &StudyArgs,
-    config_path: Option<&Path>,
-    bin: Option<&Path>,
-    pool: &rayon::ThreadPool,
-) -> Result<StudyPoint, Failure> {
-    point_config(sh.base, k)?;
-    let dir = sh.out.join("points").join(k.dir_name());
-    let exe = std::env::current_exe().context("cannot locate this executable")?;
-    let mut c = std::process::Command::new(exe);
-    c.arg("learn").arg("--quiet");
-    if let Some(p) = config_path {
-        c.arg("--config").arg(p);
-    }
-    c.args([
-        "--delta",
-        &k.delta.to_string(),
-        "--seed",
-        &k.seed.to_string(),
-    ])
-    .args(["--workers", &args.workers.to_string()])
-    .args(
-        bin.map(|b| [std::ffi::OsStr::new("--worker-bin"), b.as_os_str()])
-            .into_iter()
-            .flatten(),
-    )
-    .args(["--evaluator", &sh.evaluator.to_string()])
-    .arg("--out")
-    .arg(&dir);
-    if let Some(t) = args.threads {
-        c.args(["--threads", &t.to_string()]);
-    }
-    if let Some(suite) = &args.examples_from {
-        c.args(["--examples-from", suite]);
-    }
-    if let Some(dir) = &args.table_cache {
-        c.arg("--table-cache").arg(dir);
-    }
-    let o = c.output().context("cannot start `fuzzy-irl learn`")?;
-    if !o.status.success() {
-        return Err(anyhow::anyhow!(
-            "learning δ {} seed {} with {} worker(s) failed: {}",
-            k.delta,
-            k.seed,
-            args.workers,
-            String::from_utf8_lossy(&o.stderr).trim()
-        )
-        .into());
-    }
-    let rules = RulesFile::load(&dir.join("rules.json")).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let report: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(dir.join("learn.json")).context("cannot read the point's learn.json")?,
-    )
-    .context("the point's learn.json is not JSON")?;
-    let learn_wall_s = report["wall_s"].as_f64().unwrap_or(f64::NAN);
-    pool.install(|| simulate_point(sh, k, &rules, learn_wall_s))
-}
-
-/// Drives point `k`'s rules in the shipped environments.
-fn simulate_point(
-    sh: &StudyContext<'_>,
-    k: PointKey,
-    rules: &RulesFile,
-    learn_wall_s: f64,
-) -> Result<StudyPoint, Failure> {
-    let controller = FuzzyController::new(rules.rule_base(Conjunction::Product)).ok_or_else(|| {
-        usage(anyhow::anyhow!(
-            "the learner config does not use the wall-following variables RD, DQ, orientation, LV, linear_acceleration, angular_velocity"
-        ))
-    })?;
-    let episodes = run_batch(
-        sh.envs,
-        sh.routes,
-        rules.config.batch_setup(),
-        sh.runs,
-        SIM_SEED,
-        || controller.clone(),
-    );
-    let runs: Vec<RunMetrics> = episodes
-        .iter()
-        .flatten()
-        .map(|e| e.metrics.clone())
-        .collect();
-    let (dv, rd, v, completed_runs, collisions) = run_means(&runs);
-    Ok(StudyPoint {
-        delta: k.delta,
-        seed: k.seed,
-        rules: rules.rules.len(),
-        avg_velocity_change_cm_s: dv,
-        avg_rd_cm: rd,
-        avg_velocity_cm_s: v,
-        completed_runs,
-        total_runs: runs.len(),
-        collisions,
-        learn_wall_s,
-    })
 }
 
 /// Means over seeds per δ, on stdout.

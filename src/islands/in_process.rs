@@ -1,9 +1,9 @@
 //! All islands in this process, on the current rayon pool.
 
+use super::{RoundStart, Transport, TransportError};
 use crate::config::Config;
 use crate::fitness::Evaluator;
 use crate::ga::archipelago::{IslandResult, RoundSpec, ring_exchange, run_islands};
-use crate::transport::{RoundStart, Transport, TransportError};
 
 /// All islands in this process, on the current rayon pool.
 #[derive(Debug)]
