@@ -11,6 +11,8 @@
 //! first hello), `worker-prepare` (a worker that received the prepare,
 //! before it answers ready), `worker-between-rounds` (a worker that sent
 //! its results of a round, before it reads the next start),
+//! `worker-mid-point` (a study's worker that learned the first rule of a
+//! point, before the point is done),
 //! `coordinator-hello` (a coordinator that started its workers, before any
 //! says hello), `coordinator-prepare` (a coordinator that sent the
 //! prepare, before the workers' ready), `coordinator-mid-round` (a

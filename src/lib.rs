@@ -80,6 +80,6 @@ pub use coverage::CoverageMask;
 pub use fitness::{Evaluator, EvaluatorKind, Fitness, FitnessError};
 pub use genome::{GenomeLayout, ScoredRule};
 pub use irl::{IrlError, LearnState, Learner, Stop};
+pub use islands::{InProcess, Transport, TransportError};
 pub use problem::wall_following::WallFollowing;
 pub use problem::{Problem, Variable};
-pub use islands::{InProcess, Transport, TransportError};

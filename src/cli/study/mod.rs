@@ -94,6 +94,32 @@ pub struct StudyArgs {
     quiet: bool,
 }
 
+impl StudyArgs {
+    /// The study `coordinator --study FILE` runs: the file's points, the
+    /// learning flags that apply to every point (`--config`,
+    /// `--evaluator`, `--threads`, `--examples-from`, `--table-cache`,
+    /// `--quiet` and the worker flags), into `out`.
+    pub fn coordinated(study: PathBuf, out: PathBuf, learn: super::learn::LearnArgs) -> Self {
+        Self {
+            config: learn.config,
+            study: Some(study),
+            deltas: None,
+            seeds: None,
+            runs: None,
+            suite: None,
+            envs: None,
+            env_files: Vec::new(),
+            procs: learn.procs,
+            threads: learn.threads,
+            examples_from: learn.examples_from,
+            table_cache: learn.table_cache,
+            evaluator: learn.evaluator,
+            out,
+            quiet: learn.quiet,
+        }
+    }
+}
+
 /// The study's spec (the file's, with the flags on top) and the learner
 /// config's path (`None`: the embedded one).
 fn spec(args: &StudyArgs) -> Result<(StudySpec, Option<PathBuf>), Failure> {

@@ -170,6 +170,7 @@ impl<L: WorkerLink> Worker<'_, L> {
         };
         let mut ended: Option<RemoteError> = None;
         let outcome = job.run_point(k, problem, || {
+            crate::fault::stall_if_named("worker-mid-point", Some(self.index));
             if self.watch.gone(self.link) {
                 ended = Some(RemoteError::CoordinatorGone);
             } else if crate::interrupt::requested() {
