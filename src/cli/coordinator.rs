@@ -124,9 +124,10 @@ pub fn run(coordinator: CoordinatorArgs) -> Result<(), Failure> {
             "{flag}: not with --study (the study file says each point's δ and seed)"
         )));
     }
-    let out = coordinator
-        .out_given
-        .then(|| args.out.clone())
-        .unwrap_or_else(|| PathBuf::from("out/study"));
+    let out = if coordinator.out_given {
+        args.out.clone()
+    } else {
+        PathBuf::from("out/study")
+    };
     super::study::run(super::study::StudyArgs::coordinated(study, out, args))
 }
