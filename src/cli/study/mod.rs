@@ -291,7 +291,12 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
 
     let json = args.out.join("study.json");
     let study = open_study(&json, &base, spec.runs_per_env, env_names)?;
-    let pending: Vec<PointKey> = keys.iter().filter(|k| !study.has(k)).copied().collect();
+    let mut pending: Vec<PointKey> = keys.iter().filter(|k| !study.has(k)).copied().collect();
+    // The longest points first (a point's rules, and its time, grow with
+    // δ), so the last to finish is a short one and no worker or thread
+    // idles long at the end. The files are in δ order whatever the order
+    // the points finish in.
+    pending.sort_by(|a, b| b.delta.total_cmp(&a.delta).then(a.seed.cmp(&b.seed)));
     std::fs::create_dir_all(args.out.join("points"))
         .with_context(|| format!("cannot create {}", args.out.join("points").display()))?;
     fuzzy_irl::output::remove_stale_temporaries(&args.out);
