@@ -282,19 +282,20 @@ fn a_study_drives_its_points_in_the_environments_named() {
 }
 
 /// A point that fails ends the study with its error (exit 1) and no
-/// point is started after it: on one thread, with the first point's
-/// folder taken by a file, the second point is never learned.
+/// point is started after it: on one thread, with the folder of the
+/// first point handed out (the largest δ) taken by a file, the other
+/// point is never learned.
 #[test]
 fn a_failed_point_ends_the_study_and_no_point_starts_after_it() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("s");
     std::fs::create_dir_all(out.join("points")).unwrap();
-    std::fs::write(out.join("points/delta-0.5-seed-1"), "not a folder").unwrap();
+    std::fs::write(out.join("points/delta-0.6-seed-1"), "not a folder").unwrap();
     let o = study(&out, "0.5,0.6", &["--threads", "1"]);
     let said = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{said}");
-    assert!(said.contains("delta-0.5-seed-1"), "{said}");
+    assert!(said.contains("delta-0.6-seed-1"), "{said}");
     let s = json(&out.join("study.json"));
     assert_eq!(s["points"], serde_json::json!([]), "{s}");
-    assert!(!out.join("points/delta-0.6-seed-1").exists());
+    assert!(!out.join("points/delta-0.5-seed-1").exists());
 }
