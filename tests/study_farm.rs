@@ -1,7 +1,8 @@
 //! End-to-end tests of a study farmed over worker processes (`study
 //! --workers N`, `coordinator --study FILE`): whole points handed out, the
 //! in-process study's bytes whatever the workers do (16 on a 2-core host,
-//! one killed mid-point, workers started by hand), and the flags a study
+//! one killed mid-point, workers started by hand, a coordinator killed
+//! and the study run again), and the flags a study
 //! coordinator refuses.
 #![cfg(feature = "iceoryx2")]
 
@@ -192,4 +193,53 @@ fn a_study_coordinator_refuses_the_flags_of_one_run() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("missing.toml"), "{err}");
     assert!(!out.exists(), "nothing is written");
+}
+
+/// A study coordinator SIGKILLed while it rewrites `study.json` after its
+/// second point (fault point `write:study.json:3`: the first write is the
+/// empty study's): the file on disk is the one after the first point,
+/// whole; the workers exit by themselves; the same command again skips
+/// that point and ends with the in-process bytes.
+#[test]
+fn a_study_coordinator_killed_mid_write_resumes_to_the_same_study() {
+    let dir = tempfile::tempdir().unwrap();
+    let clean = in_process(dir.path());
+    let out = dir.path().join("resumed");
+    let id = run_id("studyresume");
+    let workers = ["--workers", "2", "--run-id", id.as_str()];
+    let mut c = study(&out, &workers);
+    c.env("FUZZY_IRL_FAULT", "write:study.json:3")
+        .arg("--worker-bin")
+        .arg(worker_bin());
+    let (mut guard, lines, log) = spawn_logged(c);
+    let pids = wait_for_pids(&lines, "is pid ", 2)
+        .unwrap_or_else(|e| panic!("the coordinator names its workers: {e}"));
+    let at_fault = wait_for_pids(&lines, "fault: pid ", 1)
+        .unwrap_or_else(|e| panic!("the coordinator reaches its fault: {e}"))[0];
+    let mut child = guard.0.take().unwrap();
+    assert_eq!(at_fault, child.id());
+    child.kill().unwrap();
+    child.wait().unwrap();
+    drop(log);
+    let alive = |pid: u32| {
+        std::fs::read_to_string(format!("/proc/{pid}/stat"))
+            .map(|s| !s.split(") ").nth(1).unwrap_or("").starts_with('Z'))
+            .unwrap_or(false)
+    };
+    let began = std::time::Instant::now();
+    while pids.iter().any(|&p| alive(p)) {
+        assert!(
+            began.elapsed() < Duration::from_secs(30),
+            "workers {pids:?} outlived their coordinator"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let on_disk: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("study.json")).unwrap()).unwrap();
+    assert_eq!(on_disk["points"].as_array().unwrap().len(), 1, "{on_disk}");
+    let o = output(&mut study(&out, &["--workers", "2"]));
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert!(said.contains("1 of 3 point(s) already in"), "{said}");
+    assert_eq!(study_bytes(&out), clean);
+    assert_nothing_left(&id);
 }
