@@ -45,6 +45,9 @@ pub struct RemoteTransport<L> {
     tables: Option<Vec<u8>>,
     /// When a round (or a worker's share of a batch) is taken for stalled.
     stall: StallWatch,
+    /// The stall floor of a study's points ([`POINT_STALL_FLOOR`] unless
+    /// set).
+    point_stall_floor: Duration,
     /// Stop signals are left to this transport's loops while it lives.
     _graceful: crate::interrupt::Graceful,
 }
@@ -127,6 +130,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 factor: STALL_FACTOR,
                 slowest: Duration::ZERO,
             },
+            point_stall_floor: POINT_STALL_FLOOR,
             _graceful: crate::interrupt::Graceful::enter(),
         }
     }
@@ -141,10 +145,12 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         self.link.wait(Channel::Result, Duration::from_millis(100))
     }
 
-    /// Sets the least time a round goes without its answer before it is
-    /// sent again ([`STALL_FLOOR`] unless set; see [`StallWatch`]).
+    /// Sets the least time a round, a share or a study's point goes
+    /// without its answer before it is sent again ([`STALL_FLOOR`], for
+    /// points [`POINT_STALL_FLOOR`], unless set; see [`StallWatch`]).
     pub fn set_stall_floor(&mut self, floor: Duration) {
         self.stall.floor = floor;
+        self.point_stall_floor = floor;
     }
 
     /// Takes a round or share for stalled after the floor alone, however

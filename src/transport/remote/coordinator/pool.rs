@@ -37,9 +37,13 @@ pub struct FarmProgress {
     pub total: usize,
 }
 
-/// A study point is never taken for stalled sooner than this: a point
-/// takes minutes, and the stall watch's floor is sized for rule bases.
-pub const POINT_STALL_FLOOR: Duration = Duration::from_secs(1800);
+/// A study point is never taken for stalled sooner than this (unless
+/// [`RemoteTransport::set_stall_floor`] says otherwise): a point takes
+/// seconds to minutes, and the stall watch's floor is sized for rule
+/// bases. A stalled point is sent again to the same worker, which answers
+/// it from what it did (or once it is done), so a point merely slow costs
+/// a message, never a second learning.
+pub const POINT_STALL_FLOOR: Duration = Duration::from_secs(60);
 
 impl<L: CoordinatorLink> RemoteTransport<L> {
     /// Has the workers do `tasks` (of the kind the prepared workload
@@ -78,7 +82,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         };
         let saved = self.stall;
         if study {
-            self.stall.floor = self.stall.floor.max(POINT_STALL_FLOOR);
+            self.stall.floor = self.point_stall_floor;
         }
         let result = self.farm_batch(tasks, &mut batch, (batch_id, workload), &mut on_answer);
         self.stall.floor = saved.floor;
@@ -151,7 +155,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     }
                 }
             }
-            self.requeue_stalled(batch, batch_id);
+            self.requeue_stalled(batch, tasks, (batch_id, workload))?;
             if !study && began.elapsed() > self.round_timeout {
                 return Err(RemoteError::Timeout {
                     what: format!("the answers of batch {batch_id}"),
@@ -216,12 +220,41 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// Hands out again each share that has gone past its [`StallWatch`]
     /// deadline with no link down and its worker alive (its request or its
     /// answer taken for lost); the next deadline of that worker doubles.
-    /// A worker given again what it already answered sends the answer
-    /// again rather than doing the work twice.
-    fn requeue_stalled(&self, batch: &mut Batch, batch_id: u64) {
+    /// A refinement's share goes back to the queue, for whoever is free
+    /// (shares are small); a study's point goes to the same worker again,
+    /// which sends the answer it has, or answers once the point is done,
+    /// so a point is never learned twice for a stall.
+    fn requeue_stalled(
+        &self,
+        batch: &mut Batch,
+        tasks: &[Task],
+        (batch_id, workload): (u64, u64),
+    ) -> Result<(), RemoteError> {
+        let study = matches!(self.workload, Workload::Study(_));
         for w in 0..self.workers as usize {
             let (since, resends) = batch.sent[w];
             if batch.busy[w].is_empty() || since.elapsed() < self.stall.deadline(resends) {
+                continue;
+            }
+            batch.sent[w] = (Instant::now(), resends + 1);
+            if study {
+                crate::say!(
+                    "coordinator: worker {w} has gone {:.1} s without the answer to its point \
+                     of batch {batch_id}, with no link down and the worker alive; the point is \
+                     sent to it again (one still under way is answered once done)",
+                    since.elapsed().as_secs_f64()
+                );
+                let msg = TasksMsg {
+                    worker: w as u32,
+                    batch: batch_id,
+                    workload,
+                    tasks: batch.busy[w]
+                        .iter()
+                        .map(|&i| (i, tasks[i as usize].clone()))
+                        .collect(),
+                    secret: self.secret,
+                };
+                self.link.send(Channel::Coord, &CoordMsg::Tasks(msg))?;
                 continue;
             }
             crate::say!(
@@ -232,8 +265,8 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             );
             let share = std::mem::take(&mut batch.busy[w]);
             batch.queue.extend(share);
-            batch.sent[w].1 = resends + 1;
         }
+        Ok(())
     }
 
     /// Records a worker's answers if they are awaited from it: whether

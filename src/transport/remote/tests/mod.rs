@@ -475,6 +475,7 @@ fn workers_that_join_by_hello_get_distinct_indices_and_the_same_answer() {
 }
 
 mod refine;
+mod study;
 
 /// A worker of another build (another protocol) is refused at its hello,
 /// naming both protocols, instead of being waited for.

@@ -5,7 +5,7 @@ use super::*;
 
 /// Sends the workers a stop when dropped, so a failed assertion inside a
 /// thread scope ends the worker threads instead of hanging the scope.
-struct StopOnDrop(MemoryLink);
+pub(super) struct StopOnDrop(pub(super) MemoryLink);
 
 impl Drop for StopOnDrop {
     fn drop(&mut self) {

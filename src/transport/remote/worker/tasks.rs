@@ -95,6 +95,11 @@ impl<L: WorkerLink> Worker<'_, L> {
                         answers,
                     }),
                 )?;
+                // The same tasks sent again while these were done (the
+                // coordinator took a message for lost) are answered by
+                // what was just sent.
+                self.inbox
+                    .retain(|x| !matches!(x, CoordMsg::Tasks(t) if t == m));
                 Ok(None)
             }
             Err(RemoteError::CoordinatorGone) => Ok(Some(WorkerExit::CoordinatorGone)),
