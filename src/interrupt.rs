@@ -8,11 +8,16 @@
 //! [`Graceful`] guard (a
 //! [`RemoteTransport`](crate::transport::remote::RemoteTransport) holds one), and its loops look at [`requested`] at every turn (at most
 //! every 100 ms), return an error saying [`INTERRUPTED`] and let every
-//! guard on the way out clean up. With no such guard alive
+//! guard on the way out clean up. A wait that can select on a
+//! crossbeam channel (the Zenoh link's) selects on [`stopped`] too, and
+//! so ends at the signal rather than at its timeout. With no such guard alive
 //! (in-process learning, exports, simulation) there is nothing to clean
 //! and the handler ends the process at once; a second signal always does.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Mutex, OnceLock};
+
+use crossbeam_channel::{Receiver, Sender};
 
 /// What an error says when a stop request ended the work.
 pub const INTERRUPTED: &str = "interrupted (a stop signal)";
@@ -25,12 +30,54 @@ static GRACEFUL: AtomicUsize = AtomicUsize::new(0);
 /// (no such section, or the stop was already asked for once).
 pub fn request() -> bool {
     let again = REQUESTED.swap(true, Ordering::SeqCst);
+    stop_signal().fire();
     !again && GRACEFUL.load(Ordering::SeqCst) > 0
 }
 
 /// Whether a stop has been asked for.
 pub fn requested() -> bool {
     REQUESTED.load(Ordering::SeqCst)
+}
+
+/// A channel whose receivers become ready (disconnected) when it fires,
+/// and never before: its one sender lives until then.
+#[derive(Debug)]
+struct StopSignal {
+    sender: Mutex<Option<Sender<()>>>,
+    receiver: Receiver<()>,
+}
+
+impl StopSignal {
+    fn new() -> Self {
+        let (tx, rx) = crossbeam_channel::bounded(0);
+        Self {
+            sender: Mutex::new(Some(tx)),
+            receiver: rx,
+        }
+    }
+
+    /// Drops the sender: every receiver, now and later, is ready.
+    fn fire(&self) {
+        if let Ok(mut sender) = self.sender.lock() {
+            sender.take();
+        }
+    }
+
+    fn receiver(&self) -> Receiver<()> {
+        self.receiver.clone()
+    }
+}
+
+fn stop_signal() -> &'static StopSignal {
+    static STOP: OnceLock<StopSignal> = OnceLock::new();
+    STOP.get_or_init(StopSignal::new)
+}
+
+/// A receiver that is ready (disconnected) once a stop has been asked
+/// for, and never before: for `crossbeam_channel::select!` beside what a
+/// wait waits for.
+pub fn stopped() -> Receiver<()> {
+    stop_signal().receiver()
 }
 
 /// While alive, a stop request is left to the loops that look at
@@ -55,6 +102,28 @@ impl Drop for Graceful {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// (On its own instance: the process's is global, and firing it would
+    /// stop every other test's coordinator.)
+    #[test]
+    fn a_stop_signal_is_ready_only_once_fired_for_every_receiver() {
+        use crossbeam_channel::{TryRecvError, select};
+        use std::time::Duration;
+        let signal = StopSignal::new();
+        let early = signal.receiver();
+        assert!(matches!(early.try_recv(), Err(TryRecvError::Empty)));
+        let waited = select! {
+            recv(early) -> _ => false,
+            default(Duration::from_millis(20)) => true,
+        };
+        assert!(waited, "not ready before it fires");
+        signal.fire();
+        assert!(matches!(early.try_recv(), Err(TryRecvError::Disconnected)));
+        assert!(
+            signal.receiver().recv().is_err(),
+            "a receiver taken later is ready too"
+        );
+    }
 
     #[test]
     fn a_guard_counts_while_alive() {

@@ -32,7 +32,7 @@ use std::path::Path;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use zenoh::handlers::FifoChannelHandler;
+use crossbeam_channel::Receiver;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
@@ -81,7 +81,11 @@ pub fn prefix(run_id: &str) -> String {
 /// One channel's ends in this process.
 struct Port {
     publisher: Option<Publisher<'static>>,
-    subscriber: Option<Subscriber<FifoChannelHandler<Sample>>>,
+    /// The subscriber, whose callback puts each sample's payload on the
+    /// crossbeam channel whose receiver is kept beside it (bounded: when
+    /// it is full, Zenoh waits: back-pressure, not loss), so a wait can
+    /// select on it, a stop signal and a timeout at once.
+    subscriber: Option<(Subscriber<()>, Receiver<Vec<u8>>)>,
     /// Samples taken off the subscriber while waiting, not yet received.
     pending: Mutex<VecDeque<Vec<u8>>>,
 }
@@ -106,13 +110,16 @@ impl Port {
             None
         };
         let subscriber = if listen {
-            Some(
-                session
-                    .declare_subscriber(key)
-                    .with(zenoh::handlers::FifoChannel::new(QUEUE))
-                    .wait()
-                    .map_err(zerr)?,
-            )
+            let (tx, rx) = crossbeam_channel::bounded(QUEUE);
+            let sub = session
+                .declare_subscriber(key)
+                .callback(move |s: Sample| {
+                    // The receiver lives as long as the subscriber.
+                    let _ = tx.send(s.payload().to_bytes().into_owned());
+                })
+                .wait()
+                .map_err(zerr)?;
+            Some((sub, rx))
         } else {
             None
         };
@@ -243,9 +250,8 @@ impl ZenohLink {
 
     /// The payload of a received sample if it is sealed under the run's key
     /// and not replayed; otherwise says why it is dropped.
-    fn unseal(&self, channel: Channel, sample: &Sample) -> Option<Vec<u8>> {
-        let bytes = sample.payload().to_bytes();
-        match self.seal.open(channel.name(), &bytes) {
+    fn unseal(&self, channel: Channel, bytes: &[u8]) -> Option<Vec<u8>> {
+        match self.seal.open(channel.name(), bytes) {
             Ok(payload) => Some(payload.to_vec()),
             Err(e) => {
                 match crate::transport::remote::count_drop(&self.dropped) {
@@ -293,27 +299,43 @@ impl Link for ZenohLink {
             .lock()
             .map(|mut q| q.drain(..).collect())
             .unwrap_or_default();
-        if let Some(sub) = &port.subscriber {
-            while let Some(s) = sub.try_recv().map_err(zerr)? {
-                out.extend(self.unseal(channel, &s));
+        if let Some((_, rx)) = &port.subscriber {
+            for bytes in rx.try_iter() {
+                out.extend(self.unseal(channel, &bytes));
             }
         }
         Ok(out)
     }
 
+    /// Waits on the channel's samples, a stop signal
+    /// ([`crate::interrupt::stopped`]: the caller looks at
+    /// [`crate::interrupt::requested`] next) and the timeout at once. Once a
+    /// stop was asked for, only the samples and the timeout (a caller that
+    /// does not look would otherwise spin).
     fn wait(&self, channel: Channel, timeout: Duration) -> Result<(), RemoteError> {
         let port = &self.ports[index(channel)];
-        let Some(sub) = &port.subscriber else {
+        let Some((_, rx)) = &port.subscriber else {
             return Ok(());
         };
         if port.pending.lock().is_ok_and(|q| !q.is_empty()) {
             return Ok(());
         }
-        if let Some(s) = sub.recv_timeout(timeout).map_err(zerr)?
-            && let Some(payload) = self.unseal(channel, &s)
-            && let Ok(mut q) = port.pending.lock()
-        {
-            q.push_back(payload);
+        let stop = if crate::interrupt::requested() {
+            crossbeam_channel::never()
+        } else {
+            crate::interrupt::stopped()
+        };
+        crossbeam_channel::select! {
+            recv(rx) -> bytes => {
+                if let Ok(bytes) = bytes
+                    && let Some(payload) = self.unseal(channel, &bytes)
+                    && let Ok(mut q) = port.pending.lock()
+                {
+                    q.push_back(payload);
+                }
+            }
+            recv(stop) -> _ => {}
+            default(timeout) => {}
         }
         Ok(())
     }

@@ -137,12 +137,20 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
 
     /// Waits up to 100 ms for a message on the result channel, unless a
     /// stop was asked for (then [`RemoteError::Interrupted`]): every wait
-    /// of the coordinator's loops, so each notices a stop within 100 ms.
+    /// of the coordinator's loops, so each notices a stop within 100 ms
+    /// (over Zenoh at once: its wait selects on the stop signal).
     fn await_results(&self) -> Result<(), RemoteError> {
         if crate::interrupt::requested() {
             return Err(RemoteError::Interrupted);
         }
-        self.link.wait(Channel::Result, Duration::from_millis(100))
+        // A backend whose wait selects on the stop signal too (Zenoh's)
+        // returns at the signal: seen here at once.
+        self.link
+            .wait(Channel::Result, Duration::from_millis(100))?;
+        if crate::interrupt::requested() {
+            return Err(RemoteError::Interrupted);
+        }
+        Ok(())
     }
 
     /// Sets the least time a round, a share or a study's point goes
