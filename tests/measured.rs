@@ -139,24 +139,25 @@ fn workers_learn_the_in_process_bytes_from_the_measured_table() {
 /// `study --examples-from`: every point learns from its own table (its
 /// δ and seed), cached, and has the bytes `learn` gives that point, which
 /// then reads the point's table from the cache; a second study reads them
-/// all back.
+/// all back, and so do a study's workers.
 #[test]
 fn a_study_learns_each_point_from_its_own_cached_table() {
     let dir = tempfile::tempdir().unwrap();
     let (maps, cache) = setup(dir.path());
-    let study = |out: &str| {
+    let study = |out: &str, extra: &[&str]| {
         let o = Command::new(BIN)
             .args(["study", "--quiet", "--deltas", "0.6", "--seeds", "2"])
             .args(["--runs", "1", "--config"])
             .arg(small())
             .args(["--examples-from", &maps, "--table-cache", &cache, "--out"])
             .arg(dir.path().join(out))
+            .args(extra)
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         common::json(&dir.path().join(out).join("study.json"))
     };
-    let first = study("s1");
+    let first = study("s1", &[]);
     assert_eq!(
         common::at(&first, "config.examples.from").as_str(),
         Some(maps.as_str())
@@ -179,8 +180,19 @@ fn a_study_learns_each_point_from_its_own_cached_table() {
             "{name}"
         );
     }
-    let second = study("s2");
+    let second = study("s2", &[]);
     assert_eq!(cached(&cache).len(), 2, "the tables were read back");
+    // Farmed over workers, each point's worker reads its table from the
+    // cache the study names, and the points are the same.
+    study("s3", &["--workers", "2"]);
+    assert_eq!(cached(&cache).len(), 2, "the workers read the tables back");
+    for seed in ["1", "2"] {
+        let rules = |s: &str| {
+            let point = format!("{s}/points/delta-0.6-seed-{seed}/rules.json");
+            std::fs::read(dir.path().join(point)).unwrap()
+        };
+        assert_eq!(rules("s3"), rules("s1"), "seed {seed}");
+    }
     let rules = |p: &serde_json::Value| common::u64_at(p, "rules");
     let again = second["points"].as_array().unwrap();
     assert_eq!(

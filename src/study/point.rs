@@ -48,6 +48,10 @@ pub struct StudyJob {
     /// measured in (loaded once, by the coordinator, so a worker on
     /// another host needs no copy of a suite folder).
     pub examples_maps: Vec<Environment>,
+    /// With `[examples]`: where a point's table is cached (`--table-cache`;
+    /// on a worker's host, the same path there), `None` for the default
+    /// folder ([`crate::measured::cache::default_dir`]).
+    pub table_cache: Option<std::path::PathBuf>,
 }
 
 /// A point learned and driven.

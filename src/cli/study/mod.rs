@@ -284,6 +284,7 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
         runs_per_env: spec.runs_per_env,
         sim_seed: SIM_SEED,
         examples_maps,
+        table_cache: args.table_cache.clone(),
     };
     for k in &keys {
         job.point_config(*k).map_err(usage)?;

@@ -19,6 +19,7 @@ fn small_study_job() -> StudyJob {
         runs_per_env: 1,
         sim_seed: 1,
         examples_maps: Vec::new(),
+        table_cache: None,
         config,
     }
 }

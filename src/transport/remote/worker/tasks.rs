@@ -160,12 +160,18 @@ impl<L: WorkerLink> Worker<'_, L> {
             Some(p) => p.clone(),
             None => {
                 let config = job.point_config(k).map_err(|e| setup(e.to_string()))?;
+                // Only warnings, as a point's table in the study's own
+                // process.
                 let who = self.who.clone();
                 let (table, _) = crate::measured::cache::load_or_build(
                     &config,
                     &job.examples_maps,
-                    None,
-                    |line| crate::say!("{who}: {line}"),
+                    job.table_cache.as_deref(),
+                    |line| {
+                        if line.starts_with("warning") {
+                            crate::say!("{who}: {line}");
+                        }
+                    },
                 )
                 .map_err(|e| setup(format!("the point's measured table: {e}")))?;
                 config
