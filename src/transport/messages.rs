@@ -73,6 +73,10 @@ pub enum Answer {
     Objectives(Objectives),
     /// A point's rules and figures.
     Point(Box<PointOutcome>),
+    /// The task could not be done, and doing it again would fail the
+    /// same way (a point whose learning or table failed): why. The batch
+    /// ends with this error, as it would in one process.
+    Failed(String),
 }
 
 impl Task {
@@ -80,7 +84,9 @@ impl Task {
     pub fn answered_by(&self, answer: &Answer) -> bool {
         matches!(
             (self, answer),
-            (Task::Drive(_), Answer::Objectives(_)) | (Task::Point(_), Answer::Point(_))
+            (Task::Drive(_), Answer::Objectives(_))
+                | (Task::Point(_), Answer::Point(_))
+                | (_, Answer::Failed(_))
         )
     }
 }

@@ -93,6 +93,10 @@ pub enum RemoteError {
     /// A newer message from the coordinator ends the round in progress.
     #[error("superseded by a newer start")]
     Superseded,
+    /// A worker could not do a task, and no other would do better (see
+    /// [`crate::transport::messages::Answer::Failed`]).
+    #[error("a worker could not do its task: {0}")]
+    TaskFailed(String),
     /// Every worker of the run is gone.
     #[error("every worker has died")]
     NoWorkers,

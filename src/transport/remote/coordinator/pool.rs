@@ -126,8 +126,12 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                             running: batch.busy.iter().map(Vec::len).sum(),
                             total: tasks.len(),
                         };
-                        if let Some(a) = &batch.out[i as usize] {
-                            on_answer(i, a, progress)?;
+                        match &batch.out[i as usize] {
+                            Some(Answer::Failed(why)) => {
+                                return Err(RemoteError::TaskFailed(why.clone()));
+                            }
+                            Some(a) => on_answer(i, a, progress)?,
+                            None => {}
                         }
                     }
                 }
@@ -174,6 +178,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             .map(|a| match a {
                 Answer::Objectives(o) => Ok(o),
                 Answer::Point(_) => Err(RemoteError::Setup("a point for a rule base".into())),
+                Answer::Failed(why) => Err(RemoteError::TaskFailed(why)),
             })
             .collect()
     }

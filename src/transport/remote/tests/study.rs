@@ -65,7 +65,7 @@ fn farmed(job: &StudyJob, keys: &[PointKey], lose_result_at: usize) -> Vec<Point
             .into_iter()
             .map(|a| match a {
                 Answer::Point(o) => *o,
-                Answer::Objectives(_) => panic!("objectives for a point"),
+                other => panic!("{other:?} for a point"),
             })
             .collect()
     })

@@ -133,8 +133,23 @@ impl<L: WorkerLink> Worker<'_, L> {
                     let Task::Point(k) = t else {
                         return Err(RemoteError::Setup("a rule base for a study".into()));
                     };
-                    let outcome = self.point(job, problem.as_ref(), *k)?;
-                    out.push((*i, Answer::Point(Box::new(outcome))));
+                    let answer = match self.point(job, problem.as_ref(), *k) {
+                        Ok(outcome) => Answer::Point(Box::new(outcome)),
+                        // The point's own failure: said to the coordinator,
+                        // which ends the study with it (sent again, it
+                        // would fail the same way).
+                        Err(RemoteError::Setup(why)) => {
+                            crate::say!(
+                                "{}: point δ {} seed {} failed: {why}",
+                                self.who,
+                                k.delta,
+                                k.seed
+                            );
+                            Answer::Failed(format!("δ {} seed {}: {why}", k.delta, k.seed))
+                        }
+                        Err(e) => return Err(e),
+                    };
+                    out.push((*i, answer));
                 }
                 out
             }
