@@ -243,3 +243,25 @@ fn a_study_coordinator_killed_mid_write_resumes_to_the_same_study() {
     assert_eq!(study_bytes(&out), clean);
     assert_nothing_left(&id);
 }
+
+/// A point that cannot be recorded (its folder taken by a file) ends a
+/// farmed study with its error (exit 1), the workers stopped, as it ends
+/// one in this process.
+#[test]
+fn a_point_that_cannot_be_recorded_ends_the_farmed_study() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("failed");
+    std::fs::create_dir_all(out.join("points")).unwrap();
+    std::fs::write(out.join("points/delta-0.9-seed-1"), "not a folder").unwrap();
+    let id = run_id("studyfail");
+    let o = Guard(Some(
+        study(&out, &["--quiet", "--workers", "2", "--run-id", &id])
+            .spawn()
+            .unwrap(),
+    ))
+    .wait(Duration::from_secs(300));
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{said}");
+    assert!(said.contains("delta-0.9-seed-1"), "{said}");
+    assert_nothing_left(&id);
+}
