@@ -19,8 +19,9 @@ const MANUAL_CONNECT_TIMEOUT_S: f64 = 600.0;
 pub struct WorkerArgs {
     /// Worker processes on this host (`fuzzy-irl worker`, over the
     /// `--transport`): they run the islands of `learn` (island k on
-    /// worker k mod N: give at least N islands) or drive the rule bases of
-    /// `refine`; 0 does everything in this process. The result does not
+    /// worker k mod N: give at least N islands), drive the rule bases of
+    /// `refine`, or learn and drive whole points of `study`, one each at
+    /// a time; 0 does everything in this process. The result does not
     /// depend on it.
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub workers: u32,
