@@ -246,21 +246,7 @@ fn run_across(
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
     let worker_bin = Path::new(BIN).with_file_name("fuzzy-irl-worker");
-    let worker_args: Vec<String> = [
-        "--run-id",
-        &run_id,
-        "--transport",
-        "zenoh",
-        "--connect",
-        &endpoint,
-        "--key-file",
-        &key.display().to_string(),
-        "--threads",
-        "1",
-        "--quiet",
-    ]
-    .map(String::from)
-    .to_vec();
+    let worker_args = netns::zenoh_worker_args(&run_id, &endpoint, &key);
     let mut remote: Vec<std::process::Child> = (0..workers)
         .map(|_| {
             netns::Hosts::command(&hosts.b, &worker_bin, &worker_args)

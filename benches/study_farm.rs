@@ -52,15 +52,17 @@ fn cpu_s(pid: u32) -> Option<f64> {
     Some(ticks / 100.0)
 }
 
-/// Runs `c` to success; its wall time and its own CPU time (the last
-/// sample before it ended).
-fn timed(mut c: Command, workers: Vec<std::process::Child>) -> Run {
-    let t0 = Instant::now();
-    let mut child = c
-        .stdout(Stdio::null())
+/// Starts `c`, its output kept from the terminal (stderr read at the end).
+fn spawn(mut c: Command) -> std::process::Child {
+    c.stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
-        .expect("the study runs");
+        .expect("the study runs")
+}
+
+/// Waits for `child`, started at `t0`, to succeed; its wall time since
+/// `t0` and its own CPU time (the last sample before it ended).
+fn timed(mut child: std::process::Child, t0: Instant) -> Run {
     let pid = child.id();
     let mut cpu = 0.0;
     let status = loop {
@@ -79,9 +81,6 @@ fn timed(mut c: Command, workers: Vec<std::process::Child>) -> Run {
         let _ = e.read_to_string(&mut err);
     }
     assert!(status.success(), "{err}");
-    for mut w in workers {
-        let _ = w.wait();
-    }
     (wall, cpu)
 }
 
@@ -106,7 +105,7 @@ fn study_run(row: &str, n: u32, dir: &Path, hosts: Option<&netns::Hosts>) -> Run
             c.arg("study");
             base(&mut c);
             c.args(["--threads", &n.to_string()]);
-            timed(c, Vec::new())
+            timed(spawn(c), Instant::now())
         }
         ("veth", Some(hosts)) => veth_run(hosts, n, &study, &out, k),
         (transport, _) => {
@@ -115,7 +114,7 @@ fn study_run(row: &str, n: u32, dir: &Path, hosts: Option<&netns::Hosts>) -> Run
             base(&mut c);
             c.args(["--workers", &n.to_string(), "--threads", "1"])
                 .args(["--transport", transport]);
-            timed(c, Vec::new())
+            timed(spawn(c), Instant::now())
         }
     }
 }
@@ -145,58 +144,33 @@ fn veth_run(hosts: &netns::Hosts, n: u32, study: &Path, out: &Path, k: u32) -> R
         "--out".into(),
         out.display().to_string(),
     ];
-    let coordinator = netns::Hosts::command(&hosts.a, Path::new(BIN), &args);
-    // The coordinator writes the key; the workers start once it is there
-    // (a worker that starts first waits for the coordinator anyway).
+    let t0 = Instant::now();
+    let coordinator = spawn(netns::Hosts::command(&hosts.a, Path::new(BIN), &args));
+    // The coordinator writes the key; the workers start once it is there.
+    while !key.exists() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "the coordinator wrote no key"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
     let worker_bin = Path::new(BIN).with_file_name("fuzzy-irl-worker");
-    let worker_args: Vec<String> = [
-        "--run-id",
-        &run_id,
-        "--transport",
-        "zenoh",
-        "--connect",
-        &endpoint,
-        "--key-file",
-        &key.display().to_string(),
-        "--threads",
-        "1",
-        "--quiet",
-    ]
-    .map(String::from)
-    .to_vec();
-    let started = Instant::now();
-    let (tx, rx) = std::sync::mpsc::channel();
-    let key_for = key.clone();
-    let b = hosts.b.clone();
-    let starter = std::thread::spawn(move || {
-        while !key_for.exists() && started.elapsed() < Duration::from_secs(30) {
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        let workers: Vec<std::process::Child> = (0..n)
-            .map(|_| {
-                netns::Hosts::command(&b, &worker_bin, &worker_args)
-                    .stdout(Stdio::null())
-                    .stderr(Stdio::null())
-                    .spawn()
-                    .expect("a worker runs")
-            })
-            .collect();
-        let _ = tx.send(workers);
-    });
-    let (wall, cpu) = {
-        let c = coordinator;
-        // The workers are waited for after the coordinator.
-        let handle = std::thread::spawn(move || rx.recv().unwrap_or_default());
-        let r = timed(c, Vec::new());
-        let workers = handle.join().unwrap_or_default();
-        for mut w in workers {
-            let _ = w.wait();
-        }
-        r
-    };
-    let _ = starter.join();
+    let worker_args = netns::zenoh_worker_args(&run_id, &endpoint, &key);
+    let workers: Vec<std::process::Child> = (0..n)
+        .map(|_| {
+            netns::Hosts::command(&hosts.b, &worker_bin, &worker_args)
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .expect("a worker runs")
+        })
+        .collect();
+    let run = timed(coordinator, t0);
+    for mut w in workers {
+        let _ = w.wait();
+    }
     let _ = std::fs::remove_file(&key);
-    (wall, cpu)
+    run
 }
 
 fn median(mut v: Vec<f64>) -> f64 {

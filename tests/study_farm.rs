@@ -12,7 +12,7 @@ use std::time::Duration;
 
 mod common;
 
-use common::workers::{assert_nothing_left, run_id, spawn_logged, wait_for_pids};
+use common::workers::{assert_nothing_left, run_id, spawn_logged, wait_for_pids, wait_until_gone};
 use common::{BIN, Guard, exit_within, signal, small, worker_bin};
 
 /// The three points every test here studies.
@@ -221,19 +221,11 @@ fn a_study_coordinator_killed_mid_write_resumes_to_the_same_study() {
     child.kill().unwrap();
     child.wait().unwrap();
     drop(log);
-    let alive = |pid: u32| {
-        std::fs::read_to_string(format!("/proc/{pid}/stat"))
-            .map(|s| !s.split(") ").nth(1).unwrap_or("").starts_with('Z'))
-            .unwrap_or(false)
-    };
-    let began = std::time::Instant::now();
-    while pids.iter().any(|&p| alive(p)) {
-        assert!(
-            began.elapsed() < Duration::from_secs(30),
-            "workers {pids:?} outlived their coordinator"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_until_gone(
+        &pids,
+        Duration::from_secs(30),
+        "workers that outlived their coordinator",
+    );
     let on_disk: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("study.json")).unwrap()).unwrap();
     assert_eq!(on_disk["points"].as_array().unwrap().len(), 1, "{on_disk}");

@@ -49,19 +49,11 @@ fn resume_after_killing_the_coordinator(
     let mut c = guard.0.take().unwrap();
     c.kill().unwrap();
     c.wait().unwrap();
-    let alive = |pid: u32| {
-        std::fs::read_to_string(format!("/proc/{pid}/stat"))
-            .map(|s| !s.split(") ").nth(1).unwrap_or("").starts_with('Z'))
-            .unwrap_or(false)
-    };
-    let start = Instant::now();
-    while pids.iter().any(|&p| alive(p)) {
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "workers {pids:?} outlived the coordinator"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_until_gone(
+        pids,
+        Duration::from_secs(20),
+        "workers that outlived the coordinator",
+    );
     let o = Command::new(BIN)
         .args(["learn", "--quiet", "--workers", "2", "--resume"])
         .arg(out)

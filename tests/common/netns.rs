@@ -220,3 +220,25 @@ impl Drop for Hosts {
         }
     }
 }
+
+/// The flags of a one-thread `fuzzy-irl-worker` started by hand that
+/// joins run `run_id` over Zenoh at `endpoint` with the key in `key`,
+/// quietly (the benches' workers on the other "host").
+pub fn zenoh_worker_args(run_id: &str, endpoint: &str, key: &Path) -> Vec<String> {
+    let key = key.display().to_string();
+    [
+        "--run-id",
+        run_id,
+        "--transport",
+        "zenoh",
+        "--connect",
+        endpoint,
+        "--key-file",
+        &key,
+        "--threads",
+        "1",
+        "--quiet",
+    ]
+    .map(String::from)
+    .to_vec()
+}

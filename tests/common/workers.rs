@@ -248,3 +248,18 @@ pub fn finish_after_killing_pids(
     assert_nothing_left(id);
     log
 }
+
+/// Waits until every process of `pids` has exited (gone, or a zombie
+/// its parent has not reaped), failing after `limit`: `what` names them.
+pub fn wait_until_gone(pids: &[u32], limit: Duration, what: &str) {
+    let alive = |pid: u32| {
+        std::fs::read_to_string(format!("/proc/{pid}/stat"))
+            .map(|s| !s.split(") ").nth(1).unwrap_or("").starts_with('Z'))
+            .unwrap_or(false)
+    };
+    let start = Instant::now();
+    while pids.iter().any(|&p| alive(p)) {
+        assert!(start.elapsed() < limit, "{what} {pids:?} are still running");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}

@@ -57,7 +57,6 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         tasks: &[Task],
         mut on_answer: impl FnMut(u32, &Answer, FarmProgress) -> Result<(), RemoteError>,
     ) -> Result<Vec<Answer>, RemoteError> {
-        let study = matches!(self.workload, Workload::Study(_));
         let fits = |t: &Task| {
             matches!(
                 (&self.workload, t),
@@ -80,13 +79,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             given: vec![Vec::new(); self.workers as usize],
             out: vec![None; tasks.len()],
         };
-        let saved = self.stall;
-        if study {
-            self.stall.floor = self.point_stall_floor;
-        }
-        let result = self.farm_batch(tasks, &mut batch, (batch_id, workload), &mut on_answer);
-        self.stall.floor = saved.floor;
-        result?;
+        self.farm_batch(tasks, &mut batch, (batch_id, workload), &mut on_answer)?;
         Ok(batch.out.into_iter().flatten().collect())
     }
 
@@ -236,9 +229,17 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         (batch_id, workload): (u64, u64),
     ) -> Result<(), RemoteError> {
         let study = matches!(self.workload, Workload::Study(_));
+        let watch = StallWatch {
+            floor: if study {
+                self.point_stall_floor
+            } else {
+                self.stall.floor
+            },
+            ..self.stall
+        };
         for w in 0..self.workers as usize {
             let (since, resends) = batch.sent[w];
-            if batch.busy[w].is_empty() || since.elapsed() < self.stall.deadline(resends) {
+            if batch.busy[w].is_empty() || since.elapsed() < watch.deadline(resends) {
                 continue;
             }
             batch.sent[w] = (Instant::now(), resends + 1);

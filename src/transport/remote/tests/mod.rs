@@ -204,6 +204,29 @@ fn bus(workers: usize) -> Arc<Bus> {
 }
 
 /// Endpoint `me` of `bus`.
+/// Workers `0..n` serving endpoints `1..=n` of `bus` with `secret`, on
+/// threads of scope `s`.
+fn spawn_workers<'s>(
+    s: &'s std::thread::Scope<'s, '_>,
+    bus: &Arc<Bus>,
+    n: usize,
+    secret: u64,
+) -> Vec<std::thread::ScopedJoinHandle<'s, Result<WorkerExit, RemoteError>>> {
+    (1..=n)
+        .map(|me| {
+            let l = endpoint(bus, me);
+            s.spawn(move || worker::serve(&l, me as u32 - 1, secret, Duration::from_secs(30)))
+        })
+        .collect()
+}
+
+/// Joins `workers`, each of which must have been told to stop.
+fn join_stopped(workers: Vec<std::thread::ScopedJoinHandle<'_, Result<WorkerExit, RemoteError>>>) {
+    for w in workers {
+        assert_eq!(w.join().unwrap().unwrap(), WorkerExit::Stopped);
+    }
+}
+
 fn endpoint(bus: &Arc<Bus>, me: usize) -> MemoryLink {
     MemoryLink {
         bus: Arc::clone(bus),
@@ -354,12 +377,7 @@ fn learn_on_two_workers(
     let reference = in_process(&eval, &config, 6);
     before(&link(0), &config, &eval);
     let exits = std::thread::scope(|s| {
-        let workers: Vec<_> = (1..=2)
-            .map(|me| {
-                let l = link(me);
-                s.spawn(move || worker::serve(&l, me as u32 - 1, secret, Duration::from_secs(30)))
-            })
-            .collect();
+        let workers = spawn_workers(s, &bus, 2, secret);
         let mut transport =
             RemoteTransport::new(link(0), 2, learn(&config, EvaluatorKind::Grid), secret);
         if !bus.stall_floor.is_zero() {

@@ -59,12 +59,7 @@ fn refine_workers_over_bytes_alone_give_the_in_process_state() {
     let link = |me| endpoint(&bus, me);
     std::thread::scope(|s| {
         let _stop = StopOnDrop(link(0));
-        let workers: Vec<_> = (1..=2)
-            .map(|me| {
-                let l = link(me);
-                s.spawn(move || worker::serve(&l, me as u32 - 1, secret, Duration::from_secs(30)))
-            })
-            .collect();
+        let workers = spawn_workers(s, &bus, 2, secret);
         let workload = Workload::Refine(Box::new(job.clone()));
         let mut transport = RemoteTransport::new(link(0), 2, workload, secret);
         transport.prepare_workers(Duration::from_secs(60)).unwrap();
@@ -77,9 +72,7 @@ fn refine_workers_over_bytes_alone_give_the_in_process_state() {
         };
         assert!(crate::transport::Transport::run_round(&mut transport, &start).is_err());
         transport.stop().unwrap();
-        for w in workers {
-            assert_eq!(w.join().unwrap().unwrap(), WorkerExit::Stopped);
-        }
+        join_stopped(workers);
     });
 }
 
@@ -126,12 +119,7 @@ fn refine_on_two_workers(lose_coord_at: usize, floor: Duration) -> Arc<Bus> {
     let secret = 0xfeed;
     std::thread::scope(|s| {
         let _stop = StopOnDrop(endpoint(&bus, 0));
-        let workers: Vec<_> = (1..=2)
-            .map(|me| {
-                let l = endpoint(&bus, me);
-                s.spawn(move || worker::serve(&l, me as u32 - 1, secret, Duration::from_secs(30)))
-            })
-            .collect();
+        let workers = spawn_workers(s, &bus, 2, secret);
         let workload = Workload::Refine(Box::new(job.clone()));
         let mut transport = RemoteTransport::new(endpoint(&bus, 0), 2, workload, secret);
         transport.set_stall_floor(floor);
@@ -141,9 +129,7 @@ fn refine_on_two_workers(lose_coord_at: usize, floor: Duration) -> Arc<Bus> {
         transport.prepare_workers(Duration::from_secs(60)).unwrap();
         assert_eq!(run(&mut transport), reference);
         transport.stop().unwrap();
-        for w in workers {
-            assert_eq!(w.join().unwrap().unwrap(), WorkerExit::Stopped);
-        }
+        join_stopped(workers);
     });
     bus
 }

@@ -36,12 +36,7 @@ fn farmed(job: &StudyJob, keys: &[PointKey], lose_result_at: usize) -> Vec<Point
     let secret = 0x57d;
     std::thread::scope(|s| {
         let _stop = StopOnDrop(endpoint(&bus, 0));
-        let workers: Vec<_> = (1..=2)
-            .map(|me| {
-                let l = endpoint(&bus, me);
-                s.spawn(move || worker::serve(&l, me as u32 - 1, secret, Duration::from_secs(30)))
-            })
-            .collect();
+        let workers = spawn_workers(s, &bus, 2, secret);
         let workload = Workload::Study(Box::new(job.clone()));
         let mut transport = RemoteTransport::new(endpoint(&bus, 0), 2, workload, secret);
         transport.set_stall_floor(Duration::from_millis(300));
@@ -58,9 +53,7 @@ fn farmed(job: &StudyJob, keys: &[PointKey], lose_result_at: usize) -> Vec<Point
             .unwrap();
         assert_eq!(heard, keys.len(), "each answer heard once");
         transport.stop().unwrap();
-        for w in workers {
-            assert_eq!(w.join().unwrap().unwrap(), WorkerExit::Stopped);
-        }
+        join_stopped(workers);
         answers
             .into_iter()
             .map(|a| match a {
