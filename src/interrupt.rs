@@ -6,11 +6,11 @@
 //! `/dev/shm` (52 MB with `grid`), its iceoryx2 node and services, its
 //! Zenoh router. While such a process waits or coordinates it holds a
 //! [`Graceful`] guard (a
-//! [`RemoteTransport`](crate::transport::remote::RemoteTransport) holds one), and its loops look at [`requested`] at every turn (at most
-//! every 100 ms), return an error saying [`INTERRUPTED`] and let every
-//! guard on the way out clean up. A wait that can select on a
-//! crossbeam channel (the Zenoh link's) selects on [`stopped`] too, and
-//! so ends at the signal rather than at its timeout. With no such guard alive
+//! [`RemoteTransport`](crate::transport::remote::RemoteTransport) holds one), and its loops look at [`requested`] at every turn,
+//! return an error saying [`INTERRUPTED`] and let every guard on the way
+//! out clean up. Their waits (over iceoryx2 and Zenoh alike) select on
+//! [`stopped`] beside the messages and the timeout, and so end at the
+//! signal rather than at their timeout. With no such guard alive
 //! (in-process learning, exports, simulation) there is nothing to clean
 //! and the handler ends the process at once; a second signal always does.
 

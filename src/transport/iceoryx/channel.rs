@@ -5,10 +5,13 @@
 use std::time::Duration;
 
 use iceoryx2::prelude::*;
+
+use super::Svc;
 use iceoryx2::service::builder::event::EventOpenError;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 
 use super::ice;
+use super::wakeups::Wakeups;
 use crate::transport::remote::{Channel, MAX_WORKERS, RemoteError};
 
 /// Samples a subscriber of a service for `peers` processes can hold
@@ -26,17 +29,18 @@ fn buffer(peers: usize) -> usize {
     (8 * peers).clamp(32, 256)
 }
 
-type Pub = iceoryx2::port::publisher::Publisher<ipc::Service, [u8], ()>;
-type Sub = iceoryx2::port::subscriber::Subscriber<ipc::Service, [u8], ()>;
-type PubSubFactory =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [u8], ()>;
-type EventFactory = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
-type Notifier = iceoryx2::port::notifier::Notifier<ipc::Service>;
-type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
+type Pub = iceoryx2::port::publisher::Publisher<Svc, [u8], ()>;
+type Sub = iceoryx2::port::subscriber::Subscriber<Svc, [u8], ()>;
+type PubSubFactory = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [u8], ()>;
+type EventFactory = iceoryx2::service::port_factory::event::PortFactory<Svc>;
+type Notifier = iceoryx2::port::notifier::Notifier<Svc>;
 
 /// One pub-sub channel with its wake-up event.
 #[derive(Debug)]
 pub(super) struct PubSub {
+    /// The wake-ups of this process's listener, on a thread of its own
+    /// (first: dropped, and its thread ended, before the ports).
+    wakeups: Option<Wakeups>,
     pub(super) service: PubSubFactory,
     /// Kept so that the event service lives as long as the channel, even
     /// in a process with no port on it (the coordinator on `migrate`).
@@ -44,7 +48,6 @@ pub(super) struct PubSub {
     pub(super) publisher: Option<Pub>,
     pub(super) subscriber: Option<Sub>,
     pub(super) notifier: Option<Notifier>,
-    pub(super) listener: Option<Listener>,
 }
 
 /// How a process opens a run's services.
@@ -87,7 +90,7 @@ fn event_not_yet(e: &EventOpenError) -> bool {
 
 impl PubSub {
     pub(super) fn open(
-        node: &Node<ipc::Service>,
+        node: &Node<Svc>,
         name: &str,
         access: Access,
         publish: bool,
@@ -137,8 +140,10 @@ impl PubSub {
         let ev_name = ServiceName::new(&format!("{name}-ev")).map_err(ice)?;
         let builder = node.service_builder(&ev_name).event();
         let event = match access {
+            // A sender's notifier, and each listener's own (which ends its
+            // thread: see `Wakeups`).
             Access::Create { peers } => builder
-                .max_notifiers(peers)
+                .max_notifiers(2 * peers)
                 .max_listeners(peers)
                 .max_nodes(peers)
                 .open_or_create()
@@ -154,8 +159,10 @@ impl PubSub {
         } else {
             None
         };
-        let listener = if listen {
-            Some(event.listener_builder().create().map_err(ice)?)
+        let wakeups = if listen {
+            let listener = event.listener_builder().create().map_err(ice)?;
+            let waker = event.notifier_builder().create().map_err(ice)?;
+            Some(Wakeups::start(listener, waker)?)
         } else {
             None
         };
@@ -165,7 +172,7 @@ impl PubSub {
             publisher,
             subscriber,
             notifier,
-            listener,
+            wakeups,
         }))
     }
 
@@ -194,17 +201,15 @@ impl PubSub {
         Ok(out)
     }
 
-    /// Blocks until notified or `timeout` passes. A signal that
-    /// interrupts the wait (a stopped process woken by SIGCONT) ends it
-    /// early, like a notification: the callers poll again.
-    pub(super) fn wait(&self, timeout: Duration) -> Result<(), RemoteError> {
-        if let Some(l) = &self.listener {
-            match l.timed_wait(|_| {}, timeout) {
-                Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
-                Err(e) => return Err(ice(e)),
-            }
+    /// Blocks until notified, `timeout` passes or (the coordinator's wait)
+    /// a stop is asked for ([`Wakeups::wait`]). A signal that interrupts the listener's wait
+    /// (a stopped process woken by SIGCONT) ends it early, like a
+    /// notification: the callers poll again.
+    pub(super) fn wait(&self, channel: Channel, timeout: Duration) -> Result<(), RemoteError> {
+        match &self.wakeups {
+            Some(w) => w.wait(channel, timeout),
+            None => Ok(()),
         }
-        Ok(())
     }
 }
 
@@ -234,7 +239,7 @@ impl Services {
     /// Opens the run's three services as the coordinator (`coordinator`)
     /// or a worker, with `access`.
     pub(super) fn open(
-        node: &Node<ipc::Service>,
+        node: &Node<Svc>,
         run_id: &str,
         access: Access,
         coordinator: bool,
@@ -259,12 +264,12 @@ impl Services {
     }
 }
 
-pub(super) fn node(name: &str) -> Result<Node<ipc::Service>, RemoteError> {
+pub(super) fn node(name: &str) -> Result<Node<Svc>, RemoteError> {
     super::quiet_logs();
     let node_name = NodeName::new(name).map_err(ice)?;
     NodeBuilder::new()
         .name(&node_name)
-        .create::<ipc::Service>()
+        .create::<Svc>()
         .map_err(ice)
 }
 

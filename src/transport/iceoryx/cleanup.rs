@@ -4,6 +4,8 @@
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 
+use super::Svc;
+
 use super::channel::prefix;
 use super::ice;
 use crate::transport::remote::RemoteError;
@@ -26,7 +28,7 @@ pub struct Cleanup {
 /// runs leave nothing behind for long.
 pub fn clean_dead_nodes() -> Cleanup {
     let mut c = Cleanup::default();
-    let _ = Node::<ipc::Service>::list(super::config(), |state| {
+    let _ = Node::<Svc>::list(super::config(), |state| {
         if let NodeState::Dead(view) = state {
             match view.try_remove_stale_resources() {
                 Ok(()) => c.removed += 1,
@@ -44,7 +46,7 @@ pub fn clean_dead_nodes() -> Cleanup {
 pub fn leftovers(run_id: &str) -> Result<Vec<String>, RemoteError> {
     let mut found = Vec::new();
     let config = super::config();
-    Node::<ipc::Service>::list(config, |state| {
+    Node::<Svc>::list(config, |state| {
         let (what, details) = match &state {
             NodeState::Alive(v) => ("alive node", v.details().clone()),
             NodeState::Dead(v) => ("dead node", v.details().clone()),
@@ -61,7 +63,7 @@ pub fn leftovers(run_id: &str) -> Result<Vec<String>, RemoteError> {
     })
     .map_err(ice)?;
     let services = format!("{}/", prefix(run_id));
-    ipc::Service::list(config, |s| {
+    Svc::list(config, |s| {
         let name = s.static_details.name().as_str();
         if name.starts_with(&services) {
             found.push(format!("service {name}"));
@@ -75,7 +77,7 @@ pub fn leftovers(run_id: &str) -> Result<Vec<String>, RemoteError> {
 /// Names of the iceoryx2 nodes whose processes are alive.
 pub(super) fn alive_node_names() -> Vec<String> {
     let mut names = Vec::new();
-    let _ = Node::<ipc::Service>::list(super::config(), |state| {
+    let _ = Node::<Svc>::list(super::config(), |state| {
         if let NodeState::Alive(view) = &state
             && let Some(d) = view.details().as_ref()
         {

@@ -6,6 +6,8 @@ use std::time::Duration;
 
 use iceoryx2::prelude::*;
 
+use super::Svc;
+
 use super::channel::Services;
 use super::cleanup::Cleanup;
 use crate::transport::remote::{Channel, Link, RemoteError};
@@ -13,19 +15,14 @@ use crate::transport::remote::{Channel, Link, RemoteError};
 /// One process's node and its ends of the run's services.
 #[derive(Debug)]
 pub struct IceoryxLink {
-    _node: Node<ipc::Service>,
+    _node: Node<Svc>,
     pub(super) services: Services,
     pub(super) run_id: String,
     pub(super) stale: Cleanup,
 }
 
 impl IceoryxLink {
-    pub(super) fn new(
-        node: Node<ipc::Service>,
-        services: Services,
-        run_id: &str,
-        stale: Cleanup,
-    ) -> Self {
+    pub(super) fn new(node: Node<Svc>, services: Services, run_id: &str, stale: Cleanup) -> Self {
         Self {
             _node: node,
             services,
@@ -45,6 +42,6 @@ impl Link for IceoryxLink {
     }
 
     fn wait(&self, channel: Channel, timeout: Duration) -> Result<(), RemoteError> {
-        self.services.get(channel).wait(timeout)
+        self.services.get(channel).wait(channel, timeout)
     }
 }

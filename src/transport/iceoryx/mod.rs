@@ -26,8 +26,11 @@
 //!   share of rule bases a `WorkerMsg::Evaluated` with their objectives.
 //!
 //! Each pub-sub service has an event service beside it (`…-ev`); a sender
-//! notifies after sending and a receiver blocks in `Listener::timed_wait`
-//! (no busy loop), draining the subscriber after each wake-up or timeout.
+//! notifies after sending. A receiver's listener blocks on a thread of its
+//! own ([`wakeups`]), which turns each wake-up into a token on a crossbeam
+//! channel; the receiver's wait is a `select!` over those tokens, the stop
+//! signal and a timeout (no busy loop), and it drains the subscriber after
+//! each wake-up or timeout.
 //! Every decoded message is checked (round, generation, island numbers,
 //! genomes inside the grid); a bad one is dropped and logged, never applied.
 //!
@@ -38,6 +41,7 @@
 //! - [`channel`]: a pub-sub service with its wake-up event, the run's three
 //!   services, node creation and the services' limits (sized per run).
 //! - [`link`]: [`IceoryxLink`], the generic protocol's `Link`.
+//! - `wakeups`: a listener's wake-ups as a crossbeam channel.
 //! - [`coordinator`]: [`IceoryxTransport`], the coordinator's side, and how
 //!   it sees workers (node monitoring).
 //! - [`worker`]: the worker's side, and how it sees the coordinator.
@@ -47,9 +51,15 @@ pub mod channel;
 pub mod cleanup;
 pub mod coordinator;
 pub mod link;
+mod wakeups;
 pub mod worker;
 
 use crate::transport::remote::RemoteError;
+
+/// The iceoryx2 service variant of every port here: the thread-safe one,
+/// so that a listener can block on its own thread ([`wakeups`]); its
+/// shared memory is the same as `ipc`'s.
+type Svc = iceoryx2::prelude::ipc_threadsafe::Service;
 
 pub use crate::transport::remote::{MAX_WORKERS, WorkerExit};
 pub use channel::{prefix, publish_raw};

@@ -7,6 +7,8 @@ use std::time::{Duration, Instant};
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 
+use super::Svc;
+
 use super::channel::{Access, Opened, Services, node};
 use super::cleanup::{Cleanup, worker_node_name};
 use super::coordinator::coordinator_node_name;
@@ -18,7 +20,7 @@ impl WorkerLink for IceoryxLink {
     fn coordinator_alive(&self) -> bool {
         let name = coordinator_node_name(&self.run_id);
         let mut alive = false;
-        let _ = Node::<ipc::Service>::list(super::config(), |state| {
+        let _ = Node::<Svc>::list(super::config(), |state| {
             if let NodeState::Alive(view) = &state
                 && view
                     .details()

@@ -20,7 +20,7 @@
 pub mod coordinator;
 pub mod worker;
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
@@ -178,6 +178,70 @@ pub trait Link {
             }
         }
         Ok(out)
+    }
+}
+
+/// A loop's periodic check (the coordinator's look at its workers, a
+/// worker's at its coordinator): [`Every::due`] once per period, and
+/// [`Every::next`] the latest its loop's wait may end.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Every {
+    period: Duration,
+    next: Instant,
+}
+
+impl Every {
+    /// A check due `period` from now, then every `period`.
+    pub(crate) fn new(period: Duration) -> Self {
+        Self {
+            period,
+            next: Instant::now() + period,
+        }
+    }
+
+    /// Whether the check is due; if so, the next is a period from now.
+    pub(crate) fn due(&mut self) -> bool {
+        let now = Instant::now();
+        if now < self.next {
+            return false;
+        }
+        self.next = now + self.period;
+        true
+    }
+
+    /// When the check is due next.
+    pub(crate) fn next(&self) -> Instant {
+        self.next
+    }
+}
+
+/// The wait of every backend whose arrivals come on a crossbeam channel
+/// (Zenoh's samples, iceoryx2's wake-ups): blocks until `arrivals` yields
+/// one, `timeout` passes or, on `channel`'s wait by the coordinator, a stop
+/// is asked for ([`crate::interrupt::stopped`]), and gives what arrived,
+/// if anything. `Err` if `arrivals` is disconnected.
+///
+/// Only the coordinator's wait (on [`Channel::Result`]) selects on the
+/// stop, with no exception for a stop asked for before the wait began: it
+/// looks at [`crate::interrupt::requested`] right after, so a signal that
+/// comes between that look and this wait ends the wait at once, not at
+/// its timeout. A worker's loops do not look at the stop (a worker process
+/// ends at its signal; in a coordinator's process, its workers end at the
+/// coordinator's stop message), and would spin on a stop already asked for.
+pub(crate) fn select_arrival<T>(
+    channel: Channel,
+    arrivals: &crossbeam_channel::Receiver<T>,
+    timeout: Duration,
+) -> Result<Option<T>, crossbeam_channel::RecvError> {
+    let stop = if channel == Channel::Result {
+        crate::interrupt::stopped()
+    } else {
+        crossbeam_channel::never()
+    };
+    crossbeam_channel::select! {
+        recv(arrivals) -> got => got.map(Some),
+        recv(stop) -> _ => Ok(None),
+        recv(crossbeam_channel::after(timeout)) -> _ => Ok(None),
     }
 }
 

@@ -41,11 +41,11 @@ use zenoh::{Config, Session, Wait};
 
 use crate::transport::auth::{RunKey, Seal};
 use crate::transport::messages::Workload;
-use crate::transport::remote::DropLine;
 use crate::transport::remote::worker::{WorkerExit, open_and_join, serve};
 use crate::transport::remote::{
     Channel, CoordinatorLink, Link, RemoteError, RemoteTransport, WorkerId, WorkerLink,
 };
+use crate::transport::remote::{DropLine, select_arrival};
 
 mod endpoints;
 use endpoints::session_config;
@@ -307,11 +307,9 @@ impl Link for ZenohLink {
         Ok(out)
     }
 
-    /// Waits on the channel's samples, a stop signal
-    /// ([`crate::interrupt::stopped`]: the caller looks at
-    /// [`crate::interrupt::requested`] next) and the timeout at once. Once a
-    /// stop was asked for, only the samples and the timeout (a caller that
-    /// does not look would otherwise spin).
+    /// Waits on the channel's samples, the timeout and (the coordinator's
+    /// wait) a stop signal at once ([`select_arrival`]); a sample taken is
+    /// kept for the next receive.
     fn wait(&self, channel: Channel, timeout: Duration) -> Result<(), RemoteError> {
         let port = &self.ports[index(channel)];
         let Some((_, rx)) = &port.subscriber else {
@@ -320,22 +318,11 @@ impl Link for ZenohLink {
         if port.pending.lock().is_ok_and(|q| !q.is_empty()) {
             return Ok(());
         }
-        let stop = if crate::interrupt::requested() {
-            crossbeam_channel::never()
-        } else {
-            crate::interrupt::stopped()
-        };
-        crossbeam_channel::select! {
-            recv(rx) -> bytes => {
-                if let Ok(bytes) = bytes
-                    && let Some(payload) = self.unseal(channel, &bytes)
-                    && let Ok(mut q) = port.pending.lock()
-                {
-                    q.push_back(payload);
-                }
-            }
-            recv(stop) -> _ => {}
-            default(timeout) => {}
+        if let Ok(Some(bytes)) = select_arrival(channel, rx, timeout)
+            && let Some(payload) = self.unseal(channel, &bytes)
+            && let Ok(mut q) = port.pending.lock()
+        {
+            q.push_back(payload);
         }
         Ok(())
     }

@@ -9,7 +9,7 @@
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
-use super::{Channel, CoordinatorLink, RemoteError, WorkerId};
+use super::{Channel, CoordinatorLink, Every, RemoteError, WorkerId};
 use crate::ga::archipelago::IslandResult;
 use crate::refine::Candidate;
 use crate::refine::objectives::Objectives;
@@ -105,6 +105,11 @@ pub const PREPARE_RESEND: Duration = Duration::from_secs(2);
 /// refused.
 pub const STOPPED_LIMIT: Duration = Duration::from_secs(2);
 
+/// How often the coordinator's loops look at the workers' processes and
+/// links: a death sends no message (and a link that went down and came
+/// back may have lost some), so these are looked at, not waited for.
+pub const LIVENESS_CHECK: Duration = Duration::from_millis(200);
+
 impl<L: CoordinatorLink> RemoteTransport<L> {
     /// The coordinator of a run of `workers` workers over `link` working
     /// on `workload`; its messages carry `secret`.
@@ -135,18 +140,19 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         }
     }
 
-    /// Waits up to 100 ms for a message on the result channel, unless a
-    /// stop was asked for (then [`RemoteError::Interrupted`]): every wait
-    /// of the coordinator's loops, so each notices a stop within 100 ms
-    /// (over Zenoh at once: its wait selects on the stop signal).
-    fn await_results(&self) -> Result<(), RemoteError> {
+    /// Waits for a message on the result channel until `until` at the
+    /// latest (a loop's next check or deadline), unless a stop was asked
+    /// for (then [`RemoteError::Interrupted`]): every wait of the
+    /// coordinator's loops. The backends' waits are a crossbeam `select!`
+    /// over the arrivals, the stop signal and `after` the time left
+    /// ([`super::select_arrival`]), so a loop wakes when a message comes,
+    /// at a stop, or when something of its own is due, never to poll.
+    fn await_results(&self, until: Instant) -> Result<(), RemoteError> {
         if crate::interrupt::requested() {
             return Err(RemoteError::Interrupted);
         }
-        // A backend whose wait selects on the stop signal too (Zenoh's)
-        // returns at the signal: seen here at once.
-        self.link
-            .wait(Channel::Result, Duration::from_millis(100))?;
+        let left = until.saturating_duration_since(Instant::now());
+        self.link.wait(Channel::Result, left)?;
         if crate::interrupt::requested() {
             return Err(RemoteError::Interrupted);
         }
@@ -251,7 +257,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     seconds: timeout.as_secs_f64(),
                 });
             }
-            self.await_results()?;
+            self.await_results(began + timeout)?;
         }
         self.ids = pids
             .into_iter()
@@ -299,7 +305,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         crate::fault::stall_if_named("coordinator-prepare", None);
         let began = Instant::now();
         let mut ready = vec![false; self.workers as usize];
-        let mut last_check = Instant::now();
+        let mut check = Every::new(LIVENESS_CHECK);
         let mut last_sent = Instant::now();
         loop {
             if last_sent.elapsed() >= PREPARE_RESEND {
@@ -319,8 +325,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             }
             // A worker that died while getting ready is not waited for: its
             // islands go to the others from the first round on.
-            if last_check.elapsed() >= Duration::from_millis(200) {
-                last_check = Instant::now();
+            if check.due() {
                 self.notice_dead_workers();
                 if self.alive().is_empty() {
                     return Err(RemoteError::NoWorkers);
@@ -339,7 +344,11 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     seconds: timeout.as_secs_f64(),
                 });
             }
-            self.await_results()?;
+            let until = check
+                .next()
+                .min(last_sent + PREPARE_RESEND)
+                .min(began + timeout);
+            self.await_results(until)?;
         }
         Ok(())
     }
@@ -367,7 +376,7 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
         let mut losses = self.link.links_lost();
         crate::fault::stall_if_named("coordinator-mid-round", Some(start.round));
         let mut results: Vec<Option<IslandResult>> = vec![None; k as usize];
-        let mut last_check = Instant::now();
+        let mut check = Every::new(LIVENESS_CHECK);
         let mut attempt = Instant::now();
         let mut resends = 0u32;
         while results.iter().any(Option::is_none) {
@@ -412,8 +421,8 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
             if results.iter().all(Option::is_some) {
                 break;
             }
-            if last_check.elapsed() >= Duration::from_millis(200) {
-                last_check = Instant::now();
+            // The stall deadline (seconds) is looked at with the workers.
+            if check.due() {
                 let died = self.notice_dead_workers();
                 let lost = self.link.links_lost() != losses;
                 if lost && !died {
@@ -455,7 +464,7 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
                 }
                 .into());
             }
-            self.await_results()?;
+            self.await_results(check.next().min(began + self.round_timeout))?;
         }
         self.rounds += 1;
         self.stall.answered(attempt.elapsed());

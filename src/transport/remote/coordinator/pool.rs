@@ -93,12 +93,12 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     ) -> Result<(), RemoteError> {
         let study = matches!(self.workload, Workload::Study(_));
         let began = Instant::now();
-        let mut last_check = Instant::now();
+        let mut check = Every::new(LIVENESS_CHECK);
         let mut losses = self.link.links_lost();
         loop {
             // Answers first, then the next shares: a worker that just
             // answered gets its next share now, not after the next wait
-            // (which, with no other message coming, ran out its 100 ms:
+            // (which, with no other message coming, ran to the next check:
             // a worker of one thread idled about as long as it drove).
             for m in self
                 .link
@@ -133,8 +133,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 return Ok(());
             }
             self.hand_out(batch, tasks, batch_id, workload)?;
-            if last_check.elapsed() >= Duration::from_millis(200) {
-                last_check = Instant::now();
+            if check.due() {
                 let died = self.notice_dead_workers();
                 // After a link went down, any share under way may have lost
                 // its request or its answer: every one is handed out again.
@@ -152,14 +151,20 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     }
                 }
             }
+            // Stall deadlines (seconds) are looked at on every wake-up, at
+            // least at every check.
             self.requeue_stalled(batch, tasks, (batch_id, workload))?;
-            if !study && began.elapsed() > self.round_timeout {
-                return Err(RemoteError::Timeout {
-                    what: format!("the answers of batch {batch_id}"),
-                    seconds: self.round_timeout.as_secs_f64(),
-                });
+            let mut until = check.next();
+            if !study {
+                if began.elapsed() > self.round_timeout {
+                    return Err(RemoteError::Timeout {
+                        what: format!("the answers of batch {batch_id}"),
+                        seconds: self.round_timeout.as_secs_f64(),
+                    });
+                }
+                until = until.min(began + self.round_timeout);
             }
-            self.await_results()?;
+            self.await_results(until)?;
         }
     }
 

@@ -7,7 +7,7 @@
 use std::collections::{HashMap, VecDeque};
 use std::time::{Duration, Instant};
 
-use super::{Channel, RemoteError, WorkerLink};
+use super::{Channel, Every, RemoteError, WorkerLink};
 use crate::config::Config;
 use crate::fitness::{Evaluator, EvaluatorKind};
 use crate::ga::archipelago::{Emigrants, IslandResult, RoundSpec, run_islands};
@@ -150,7 +150,7 @@ pub fn serve<L: WorkerLink>(
 #[derive(Debug)]
 struct CoordinatorWatch {
     last_alive: Instant,
-    last_check: Instant,
+    check: Every,
     orphan_timeout: Duration,
 }
 
@@ -158,18 +158,15 @@ impl CoordinatorWatch {
     fn new(orphan_timeout: Duration) -> Self {
         Self {
             last_alive: Instant::now(),
-            last_check: Instant::now(),
+            check: Every::new(WATCH_INTERVAL),
             orphan_timeout,
         }
     }
 
     /// True once the coordinator has not been seen alive for the timeout.
     fn gone(&mut self, link: &impl WorkerLink) -> bool {
-        if self.last_check.elapsed() >= WATCH_INTERVAL {
-            self.last_check = Instant::now();
-            if link.coordinator_alive() {
-                self.last_alive = Instant::now();
-            }
+        if self.check.due() && link.coordinator_alive() {
+            self.last_alive = Instant::now();
         }
         self.last_alive.elapsed() > self.orphan_timeout
     }
@@ -268,7 +265,13 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             if self.watch.gone(self.link) {
                 return Ok(WorkerExit::CoordinatorGone);
             }
-            self.link.wait(Channel::Coord, POLL)?;
+            // Until a message, a stop, or the next look at the coordinator.
+            let left = self
+                .watch
+                .check
+                .next()
+                .saturating_duration_since(Instant::now());
+            self.link.wait(Channel::Coord, left)?;
         }
     }
 
