@@ -671,7 +671,7 @@ fn a_zenoh_worker_with_another_key_or_run_id_is_refused_with_a_clear_message() {
         ("another-run", key.as_path()),
     ] {
         let (code, said) = worker(run, key, &listen);
-        assert_eq!(code, Some(1), "{said}");
+        assert_eq!(code, Some(2), "refused: {said}");
         assert!(said.contains("to admit this worker"), "{said}");
         assert!(
             said.contains("--run-id") && said.contains("--key-file"),

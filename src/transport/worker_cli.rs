@@ -17,7 +17,7 @@ use crate::transport::supervise::SECRET_ENV;
 use crate::transport::zenoh::{ZenohEndpoint, check_config_file, check_endpoint};
 
 /// The exit codes a worker process ends with, for its `--help`.
-pub const EXIT_CODES_HELP: &str = "Exit codes: 0 stopped by the coordinator (or the coordinator is gone), 1 a failure (e.g. not admitted within --join-timeout-s), 2 a usage error.";
+pub const EXIT_CODES_HELP: &str = "Exit codes: 0 stopped by the coordinator (or the coordinator is gone), 1 a failure (e.g. no coordinator reachable within --join-timeout-s), 2 a usage error, or refused: reached the run's link but not admitted within --join-timeout-s (another --run-id or --key-file, or the run has its workers).";
 
 /// The flags of a worker process (`fuzzy-irl worker`, `fuzzy-irl-worker`).
 #[derive(Debug, Clone, clap::Args)]
@@ -214,14 +214,15 @@ pub fn run(args: WorkerCli) -> u8 {
         }
         Err(e) => {
             crate::say!("fuzzy-irl-worker {who}: error: {e}");
-            if args.transport == Transport::Zenoh
-                && matches!(e, crate::transport::remote::RemoteError::NotAdmitted { .. })
-            {
+            let refused = matches!(e, crate::transport::remote::RemoteError::NotAdmitted { .. });
+            if refused && args.transport == Transport::Zenoh {
                 crate::say!(
                     "fuzzy-irl-worker {who}: the coordinator's endpoint answered, but no coordinator of this run admitted the worker: is --run-id the coordinator's, and --key-file its key (a coordinator drops every message sealed under another key)?"
                 );
             }
-            1
+            // Refused is the worker's configuration (another run or key):
+            // a usage error, as the other commands' bad input.
+            if refused { 2 } else { 1 }
         }
     }
 }
