@@ -23,12 +23,11 @@
 
 pub mod cache;
 pub mod lookahead;
+pub mod pool;
 pub mod visit;
 
 use std::collections::HashMap;
 use std::sync::Arc;
-
-use rayon::prelude::*;
 
 use crate::config::{Config, Continuation, ScoreAt};
 use crate::controller::FuzzyController;
@@ -40,9 +39,8 @@ use crate::output::RulesFile;
 use crate::problem::Problem;
 pub use crate::problem::measured::{MeasuredProblem, MeasuredTable, Unvisited};
 use crate::sim::Environment;
-use crate::sim::geometry::Segment;
 
-use lookahead::{Lookahead, Scratch};
+pub use pool::{LookaheadPool, LookaheadStart, MeasureJob, OnThreads, score_starts};
 use visit::Visit;
 
 /// Why a measured table could not be built.
@@ -69,6 +67,10 @@ pub enum MeasuredError {
     /// A cached table could not be read (or is not this one).
     #[error(transparent)]
     Cache(#[from] crate::input::InputError),
+    /// The workers driving the look-aheads failed (their transport's
+    /// message).
+    #[error("the look-aheads on workers: {0}")]
+    Workers(String),
 }
 
 /// The problem `config` describes, shared: the forward model's, or, with
@@ -96,6 +98,14 @@ pub fn learn_rule_base(
     problem: Arc<dyn Problem + Send + Sync>,
     config: &Config,
 ) -> Result<RuleBase, MeasuredError> {
+    Ok(learn_rules_file(problem, config)?.rule_base(Conjunction::default()))
+}
+
+/// [`learn_rule_base`], as the rules file it writes.
+pub fn learn_rules_file(
+    problem: Arc<dyn Problem + Send + Sync>,
+    config: &Config,
+) -> Result<RulesFile, MeasuredError> {
     let kind = if problem.examples().is_full_grid() {
         EvaluatorKind::Grid
     } else {
@@ -114,7 +124,7 @@ pub fn learn_rule_base(
         &state.rules,
         state.covered.covered(),
     );
-    Ok(file.rule_base(Conjunction::default()))
+    Ok(file)
 }
 
 /// A visit's place: round, map, step of the map's visits.
@@ -127,6 +137,18 @@ type VisitId = (u32, u32, u32);
 pub fn build_table(
     config: &Config,
     envs: &[Environment],
+    log: impl FnMut(String),
+) -> Result<MeasuredTable, MeasuredError> {
+    let mut pool = OnThreads { config, maps: envs };
+    build_table_with(config, envs, &mut pool, log)
+}
+
+/// [`build_table`] with the look-aheads driven by `pool` (a run's workers:
+/// the same bytes). The visits and each round's learning stay here.
+pub fn build_table_with(
+    config: &Config,
+    envs: &[Environment],
+    pool: &mut impl LookaheadPool,
     mut log: impl FnMut(String),
 ) -> Result<MeasuredTable, MeasuredError> {
     let ex = config.examples.as_ref().ok_or(MeasuredError::NotMeasured)?;
@@ -134,25 +156,14 @@ pub fn build_table(
         return Err(MeasuredError::NoMaps(ex.from.clone()));
     }
     let base = config.problem();
-    let radius = config.simulator.body_radius_m();
-    let rd_cap = config.batch_setup().rd_cap_m;
-    let walls: Vec<Vec<Segment>> = envs.iter().map(Environment::segments).collect();
-    let lookaheads: Vec<Lookahead<'_>> = walls
-        .iter()
-        .map(|w| {
-            let mut l = Lookahead::new(&base, w, radius, rd_cap, ex.horizon_s, ex.score);
-            l.brake = ex.then == Continuation::Brake;
-            l
-        })
-        .collect();
-    let n_actions = lookaheads[0].actions();
-    let mut rule_base = learn_rule_base(Arc::new(base.clone()), config)?;
+    let n_actions = crate::problem::ActionGrid::new(base.outputs()).len();
+    let mut rules = learn_rules_file(Arc::new(base.clone()), config)?;
     let mut visits: Vec<Vec<Vec<Visit>>> = Vec::new();
     let mut scored: HashMap<VisitId, Vec<f32>> = HashMap::new();
     let mut table = None;
     for round in 0..ex.rounds {
-        let controller =
-            FuzzyController::new(rule_base.clone()).ok_or(MeasuredError::NoController)?;
+        let controller = FuzzyController::new(rules.rule_base(Conjunction::default()))
+            .ok_or(MeasuredError::NoController)?;
         visits.push(visit::visit_maps(config, envs, &controller, round));
         // Each cell keeps its visits of lowest priority.
         let mut all: Vec<(u32, u64, VisitId)> = visits
@@ -181,8 +192,7 @@ pub fn build_table(
         }
         // Followed by the controller, a look-ahead's value is the round's
         // controller's: every kept visit is scored again.
-        let follow = ex.then == Continuation::Controller;
-        if follow {
+        if ex.then == Continuation::Controller {
             scored.clear();
         }
         let fresh: Vec<VisitId> = kept
@@ -190,18 +200,20 @@ pub fn build_table(
             .map(|&(_, id)| id)
             .filter(|id| !scored.contains_key(id))
             .collect();
-        let new_scores: Vec<Vec<f32>> = fresh
-            .par_iter()
-            .map_init(
-                || (Scratch::default(), vec![0.0; n_actions], controller.clone()),
-                |(scratch, out, c), &(r, m, i)| {
-                    let v = &visits[r as usize][m as usize][i as usize];
-                    let then = if follow { Some(&mut *c) } else { None };
-                    lookaheads[m as usize].score_all(&v.robot, scratch, then, out);
-                    out.iter().map(|&s| s as f32).collect()
-                },
-            )
+        let starts: Vec<LookaheadStart> = fresh
+            .iter()
+            .map(|&(r, m, i)| {
+                LookaheadStart::new(m, &visits[r as usize][m as usize][i as usize].robot)
+            })
             .collect();
+        let new_scores = pool.score(&rules, &starts)?;
+        if new_scores.len() != fresh.len() || new_scores.iter().any(|s| s.len() != n_actions) {
+            return Err(MeasuredError::Table(format!(
+                "{} look-aheads driven for {} asked, or of another length than {n_actions} actions",
+                new_scores.len(),
+                fresh.len()
+            )));
+        }
         scored.extend(fresh.iter().copied().zip(new_scores));
         let mut t = aggregate(&kept, &scored, n_actions, recorded);
         if ex.score == ScoreAt::ForwardModel {
@@ -229,7 +241,7 @@ pub fn build_table(
         let t = Arc::new(t);
         if round + 1 < ex.rounds {
             let problem = problem_of(config, Some(t.clone())).map_err(MeasuredError::Table)?;
-            rule_base = learn_rule_base(problem, config)?;
+            rules = learn_rules_file(problem, config)?;
         }
         table = Some(t);
     }

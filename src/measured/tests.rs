@@ -1,5 +1,6 @@
 use super::*;
 use crate::config::{Continuation, ExamplesConfig, ScoreAt};
+use crate::measured::lookahead::Lookahead;
 use crate::problem::ActionGrid;
 
 /// A corridor round a 4 m × 1 m block, the robot on its north side
@@ -107,6 +108,84 @@ fn the_table_is_the_same_on_one_thread_and_on_two() {
     // The second round added visits of its own.
     let first = build_table(&config(1), &envs, |_| {}).unwrap();
     assert!(one.visits_recorded > first.visits_recorded);
+}
+
+/// A worker's share: look-aheads driven from a [`MeasureJob`] (as a
+/// worker holds it, the round's rules travelling with it when they are
+/// followed), given in shares of 7, the last first.
+struct Shares(MeasureJob);
+
+impl LookaheadPool for Shares {
+    fn score(
+        &mut self,
+        controller: &RulesFile,
+        starts: &[LookaheadStart],
+    ) -> Result<Vec<Vec<f32>>, MeasuredError> {
+        let ex = self.0.config.examples.as_ref().unwrap();
+        self.0.controller = (ex.then == Continuation::Controller).then(|| controller.clone());
+        self.0.check()?;
+        let mut out = vec![Vec::new(); starts.len()];
+        let order: Vec<usize> = (0..starts.len()).rev().collect();
+        for share in order.chunks(7) {
+            let given: Vec<LookaheadStart> = share.iter().map(|&i| starts[i]).collect();
+            for (&i, scores) in share.iter().zip(self.0.score(&given)?) {
+                out[i] = scores;
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Look-aheads driven elsewhere, in shares and out of order, give the
+/// table built on this process's threads, byte for byte: also when they
+/// follow each round's controller, which then travels with the job.
+#[test]
+fn look_aheads_driven_in_shares_elsewhere_give_the_same_table() {
+    for then in [Continuation::Action, Continuation::Controller] {
+        let mut c = config(2);
+        if let Some(ex) = &mut c.examples {
+            ex.then = then;
+        }
+        let envs = [tiny_map()];
+        let mut shares = Shares(MeasureJob {
+            config: c.clone(),
+            maps: envs.to_vec(),
+            controller: None,
+        });
+        let elsewhere = build_table_with(&c, &envs, &mut shares, |_| {}).unwrap();
+        assert_eq!(
+            elsewhere,
+            build_table(&c, &envs, |_| {}).unwrap(),
+            "{then:?}"
+        );
+    }
+}
+
+/// A job is checked as a worker gets it: no maps, or a controller that
+/// does not go with the configuration's continuation, is refused.
+#[test]
+fn a_measure_job_that_cannot_be_driven_is_refused() {
+    let c = config(1);
+    let job = |maps: Vec<Environment>, controller| MeasureJob {
+        config: c.clone(),
+        maps,
+        controller,
+    };
+    assert!(job(vec![tiny_map()], None).check().is_ok());
+    assert!(matches!(
+        job(Vec::new(), None).check(),
+        Err(MeasuredError::NoMaps(_))
+    ));
+    let rules = learn_rules_file(Arc::new(c.problem()), &c).unwrap();
+    assert!(job(vec![tiny_map()], Some(rules)).check().is_err());
+    let far = LookaheadStart {
+        map: 1,
+        x_m: 2.0,
+        y_m: 1.6,
+        heading_rad: 0.0,
+        velocity_m_s: 0.0,
+    };
+    assert!(job(vec![tiny_map()], None).score(&[far]).is_err());
 }
 
 /// Leaving unvisited cells out makes the visited cells the examples, in
