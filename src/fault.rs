@@ -12,7 +12,9 @@
 //! before it answers ready), `worker-between-rounds` (a worker that sent
 //! its results of a round, before it reads the next start),
 //! `worker-mid-point` (a study's worker that learned the first rule of a
-//! point, before the point is done),
+//! point, before the point is done), `worker-mid-lookahead` (a worker
+//! given a share of a measured table's look-aheads, before it drives
+//! them),
 //! `coordinator-hello` (a coordinator that started its workers, before any
 //! says hello), `coordinator-prepare` (a coordinator that sent the
 //! prepare, before the workers' ready), `coordinator-mid-round` (a

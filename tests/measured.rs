@@ -1,7 +1,8 @@
 //! `learn --examples-from` (issue 30): the score table measured in a
-//! suite's maps is built once, cached and read back with the same bytes,
-//! gives the same rule base through worker processes as in this process,
-//! and a cached table of another configuration is refused.
+//! suite's maps is built once, cached and read back with the same bytes;
+//! built with worker processes' help (also when one is killed with its
+//! share of look-aheads) it is the in-process table, and gives the same
+//! rule base; a cached table of another configuration is refused.
 
 use std::path::Path;
 use std::process::Command;
@@ -119,21 +120,70 @@ fn a_cached_table_of_another_configuration_is_refused_naming_the_file() {
     assert_eq!(refused, 1, "exactly the seed whose file was replaced");
 }
 
+/// With workers and no table in the cache, the table is built with their
+/// help (its look-aheads farmed to them), and both the table and the rule
+/// base are the in-process ones; a second run reads the table back and
+/// learns the same bytes through the workers.
 #[cfg(feature = "iceoryx2")]
 #[test]
-fn workers_learn_the_in_process_bytes_from_the_measured_table() {
+fn workers_build_and_learn_from_the_in_process_measured_table() {
     use common::workers::learn_with;
     let dir = tempfile::tempdir().unwrap();
     let (maps, cache) = setup(dir.path());
-    let extra = [
-        "--examples-from",
-        maps.as_str(),
-        "--table-cache",
-        cache.as_str(),
-    ];
-    let in_process = learn_with(&dir.path().join("w0"), 0, "measured0", &extra);
-    let two = learn_with(&dir.path().join("w2"), 2, "measured2", &extra);
+    let farmed_cache = dir.path().join("farmed-cache");
+    let farmed_cache = farmed_cache.to_str().unwrap();
+    let extra = |cache| ["--examples-from", maps.as_str(), "--table-cache", cache];
+    let in_process = learn_with(&dir.path().join("w0"), 0, "measured0", &extra(&cache));
+    let two = learn_with(&dir.path().join("w2"), 2, "measured2", &extra(farmed_cache));
     assert_eq!(two, in_process);
+    let table = std::fs::read(&cached(&cache)[0]).unwrap();
+    assert_eq!(std::fs::read(&cached(farmed_cache)[0]).unwrap(), table);
+    let again = learn_with(
+        &dir.path().join("w2b"),
+        2,
+        "measured2b",
+        &extra(farmed_cache),
+    );
+    assert_eq!(again, in_process);
+}
+
+/// A worker SIGKILLed with a share of the table's look-aheads (fault
+/// point `worker-mid-lookahead`): its share is driven by the other, and
+/// the table and the rule base are the in-process ones.
+#[cfg(feature = "iceoryx2")]
+#[test]
+fn a_worker_killed_mid_lookahead_does_not_change_the_table() {
+    use common::workers::{
+        coordinator, finish_after_killing_pids, learn_with, run_id, spawn_logged, wait_for_pids,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (maps, cache) = setup(dir.path());
+    let in_process = learn_with(
+        &dir.path().join("w0"),
+        0,
+        "measuredk0",
+        &["--examples-from", &maps, "--table-cache", &cache],
+    );
+    let killed_cache = dir.path().join("killed-cache");
+    let killed_cache = killed_cache.to_str().unwrap();
+    let out = dir.path().join("killed");
+    let id = run_id("measuredkill");
+    let mut c = coordinator(
+        &out,
+        2,
+        &id,
+        &["--examples-from", &maps, "--table-cache", killed_cache],
+    );
+    c.env("FUZZY_IRL_FAULT", "worker-mid-lookahead:1");
+    let (guard, lines, log) = spawn_logged(c);
+    let pid = wait_for_pids(&lines, "fault: pid ", 1)
+        .unwrap_or_else(|e| panic!("worker 1 reaches the fault: {e}"))[0];
+    let log = finish_after_killing_pids((guard, log), &[pid], &out, &id, &in_process);
+    assert!(log.contains("worker 1 is gone"), "{log}");
+    assert_eq!(
+        std::fs::read(&cached(killed_cache)[0]).unwrap(),
+        std::fs::read(&cached(&cache)[0]).unwrap()
+    );
 }
 
 /// `study --examples-from`: every point learns from its own table (its

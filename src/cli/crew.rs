@@ -34,6 +34,26 @@ pub(super) fn build_shared_tables(
 #[cfg(not(feature = "iceoryx2"))]
 pub(super) struct Launched;
 
+#[cfg(not(feature = "iceoryx2"))]
+impl Launched {
+    /// Never called: no worker starts ([`launch`] refuses).
+    pub(super) fn measure(
+        &mut self,
+        _flags: &WorkerFlags,
+        _config: &fuzzy_irl::Config,
+        _maps: &[fuzzy_irl::sim::Environment],
+        _cache_dir: Option<&std::path::Path>,
+        _quiet: bool,
+    ) -> Result<fuzzy_irl::measured::MeasuredTable, Failure> {
+        Err(usage_msg(
+            "--workers: this fuzzy-irl was built without a worker transport".into(),
+        ))
+    }
+
+    /// Never called: no worker starts.
+    pub(super) fn set_workload(&mut self, _workload: fuzzy_irl::transport::messages::Workload) {}
+}
+
 /// Starts the workers of a learning run: not without a worker transport.
 #[cfg(not(feature = "iceoryx2"))]
 pub(super) fn launch(
@@ -299,10 +319,7 @@ impl Crew {
                 let mut transport = transport;
                 let workers =
                     Self::spawn(flags, &mut transport, secret, threads, quiet, (&[], &[]))?;
-                Ok(Launched {
-                    opened: Opened::Iceoryx(Box::new(transport)),
-                    workers,
-                })
+                Ok(Launched::new(Opened::Iceoryx(Box::new(transport)), workers))
             }
             #[cfg(feature = "zenoh")]
             TransportKind::Zenoh => {
@@ -388,10 +405,7 @@ impl Crew {
                     quiet,
                     (&extra, &envs),
                 )?;
-                Ok(Launched {
-                    opened: Opened::Zenoh(Box::new(transport)),
-                    workers,
-                })
+                Ok(Launched::new(Opened::Zenoh(Box::new(transport)), workers))
             }
             #[cfg(not(feature = "zenoh"))]
             TransportKind::Zenoh => Err(usage_msg(
@@ -438,12 +452,11 @@ impl Crew {
     }
 
     /// Admits the workers of `transport` (by hand: their hellos; started
-    /// here: their connections) and has them get ready, with `tables`.
-    fn admit_and_prepare<L: fuzzy_irl::transport::remote::CoordinatorLink>(
+    /// here: their connections).
+    fn admit<L: fuzzy_irl::transport::remote::CoordinatorLink>(
         flags: &WorkerFlags,
         transport: &mut fuzzy_irl::transport::remote::RemoteTransport<L>,
         workers: &mut fuzzy_irl::transport::supervise::WorkerProcesses,
-        (tables_file, tables): (Option<String>, Option<Vec<u8>>),
     ) -> Result<(), Failure> {
         use std::time::Duration;
 
@@ -460,50 +473,110 @@ impl Crew {
                 .wait_connected(|| transport.connected_workers(), args.connect_timeout_s())
                 .map_err(|e| anyhow::anyhow!(e))?;
         }
+        Ok(())
+    }
+
+    /// Has the admitted workers of `transport` get ready, with `tables`.
+    fn prepare<L: fuzzy_irl::transport::remote::CoordinatorLink>(
+        transport: &mut fuzzy_irl::transport::remote::RemoteTransport<L>,
+        (tables_file, tables): (Option<String>, Option<Vec<u8>>),
+    ) -> Result<(), Failure> {
+        use anyhow::Context;
+
         transport.set_tables_file(tables_file);
         transport.set_tables_bytes(tables);
         transport
-            .prepare_workers(Duration::from_secs(600))
+            .prepare_workers(std::time::Duration::from_secs(600))
             .context("the workers could not get ready")?;
         Ok(())
     }
 }
 
 /// A run's worker transport, opened, its workers started (or awaited) but
-/// not yet admitted nor ready ([`Crew::launch`]).
+/// not yet ready ([`Crew::launch`]).
 #[cfg(feature = "iceoryx2")]
 pub(super) struct Launched {
     opened: Opened,
     workers: fuzzy_irl::transport::supervise::WorkerProcesses,
+    /// Whether the workers were admitted (for a measured table's build).
+    admitted: bool,
 }
 
 #[cfg(feature = "iceoryx2")]
 impl Launched {
-    /// Admits the workers and has them get ready, offered `tables` (their
-    /// bytes computed only for a transport that may reach other hosts).
+    fn new(opened: Opened, workers: fuzzy_irl::transport::supervise::WorkerProcesses) -> Self {
+        Self {
+            opened,
+            workers,
+            admitted: false,
+        }
+    }
+
+    /// Admits the workers, unless they were.
+    fn admit(&mut self, flags: &WorkerFlags) -> Result<(), Failure> {
+        if !self.admitted {
+            match &mut self.opened {
+                Opened::Iceoryx(t) => Crew::admit(flags, t, &mut self.workers)?,
+                #[cfg(feature = "zenoh")]
+                Opened::Zenoh(t) => Crew::admit(flags, t, &mut self.workers)?,
+            }
+            self.admitted = true;
+        }
+        Ok(())
+    }
+
+    /// Admits the workers (unless they were) and has them get ready,
+    /// offered `tables` (their bytes computed only for a transport that
+    /// may reach other hosts).
     pub(super) fn ready(
         mut self,
         flags: &WorkerFlags,
         tables: OfferedTables<'_>,
     ) -> Result<(Opened, fuzzy_irl::transport::supervise::WorkerProcesses), Failure> {
+        self.admit(flags)?;
         match &mut self.opened {
-            Opened::Iceoryx(t) => {
-                Crew::admit_and_prepare(flags, t, &mut self.workers, (tables.file, None))?
-            }
+            Opened::Iceoryx(t) => Crew::prepare(t, (tables.file, None))?,
             #[cfg(feature = "zenoh")]
-            Opened::Zenoh(t) => Crew::admit_and_prepare(
-                flags,
-                t,
-                &mut self.workers,
-                (tables.file, (tables.bytes)()),
-            )?,
+            Opened::Zenoh(t) => Crew::prepare(t, (tables.file, (tables.bytes)()))?,
         }
         Ok((self.opened, self.workers))
+    }
+
+    /// Builds the measured table of `config` in `maps` with its
+    /// look-aheads on the workers, admitted first, and caches it
+    /// ([`super::measured::table_on_workers`]).
+    pub(super) fn measure(
+        &mut self,
+        flags: &WorkerFlags,
+        config: &fuzzy_irl::Config,
+        maps: &[fuzzy_irl::sim::Environment],
+        cache_dir: Option<&std::path::Path>,
+        quiet: bool,
+    ) -> Result<fuzzy_irl::measured::MeasuredTable, Failure> {
+        self.admit(flags)?;
+        match &mut self.opened {
+            Opened::Iceoryx(t) => {
+                super::measured::table_on_workers(t, config, maps, cache_dir, quiet)
+            }
+            #[cfg(feature = "zenoh")]
+            Opened::Zenoh(t) => {
+                super::measured::table_on_workers(t, config, maps, cache_dir, quiet)
+            }
+        }
+    }
+
+    /// Gives the workers `workload` to get ready for ([`Self::ready`]).
+    pub(super) fn set_workload(&mut self, workload: fuzzy_irl::transport::messages::Workload) {
+        match &mut self.opened {
+            Opened::Iceoryx(t) => t.set_workload(workload),
+            #[cfg(feature = "zenoh")]
+            Opened::Zenoh(t) => t.set_workload(workload),
+        }
     }
 }
 
 /// Starts the `--workers` worker processes of the run (without waiting
-/// for them: [`Crew::admit_and_prepare`] does).
+/// for them: [`Launched::ready`] admits them).
 #[cfg(feature = "iceoryx2")]
 fn start_workers<L: fuzzy_irl::transport::remote::CoordinatorLink>(
     flags: &WorkerFlags,

@@ -178,16 +178,36 @@ pub fn run(mut args: LearnArgs) -> Result<(), Failure> {
     let pool = coordinator_pool(args.threads, workers.is_some())?;
     pool.install(|| {
         // The problem first: a bad suite or cached table writes nothing.
-        let (problem, measured) = super::measured::problem(
-            &config,
-            args.table_cache.as_deref(),
-            args.examples_from.is_some(),
-            args.quiet,
-        )?;
+        // With workers, a measured table not in the cache is built with
+        // their help (its look-aheads farmed): they start first.
+        let (from_flag, cache_dir) = (args.examples_from.is_some(), args.table_cache.as_deref());
+        let (problem, measured, measured_with) = match &workers {
+            None => {
+                let (p, m) = super::measured::problem(&config, cache_dir, from_flag, args.quiet)?;
+                (p, m, None)
+            }
+            Some(flags) => {
+                match super::measured::problem_or_maps(&config, cache_dir, from_flag, args.quiet)? {
+                    Ok((p, m)) => (p, m, None),
+                    Err(maps) => {
+                        let placeholder = learn_workload(&config, args.evaluator, None);
+                        let mut launched =
+                            super::crew::launch(flags, placeholder, args.threads, args.quiet)?;
+                        let table = std::sync::Arc::new(
+                            launched.measure(flags, &config, &maps, cache_dir, args.quiet)?,
+                        );
+                        let p = fuzzy_irl::measured::problem_of(&config, Some(table.clone()))
+                            .map_err(|e| usage_msg(format!("the measured table: {e}")))?;
+                        (p, Some(table), Some(launched))
+                    }
+                }
+            }
+        };
         std::fs::create_dir_all(&out)
             .with_context(|| format!("cannot create output directory {}", out.display()))?;
         fuzzy_irl::output::remove_stale_temporaries(&out);
-        // A fresh run checkpoints its empty state before any worker starts:
+        // A fresh run checkpoints its empty state before any worker starts
+        // (after its measured table, when the workers helped build it):
         // `--resume` then works from the first moment, wherever a kill lands.
         if state.is_none() {
             Checkpoint {
@@ -202,14 +222,18 @@ pub fn run(mut args: LearnArgs) -> Result<(), Failure> {
         // The workers start (and join) while the tables are built.
         let workload = learn_workload(&config, args.evaluator, measured.as_deref());
         let digest = workload.digest();
-        let launched = match &workers {
-            Some(flags) => Some(super::crew::launch(
+        let launched = match (&workers, measured_with) {
+            (Some(_), Some(mut launched)) => {
+                launched.set_workload(workload);
+                Some(launched)
+            }
+            (Some(flags), None) => Some(super::crew::launch(
                 flags,
                 workload,
                 args.threads,
                 args.quiet,
             )?),
-            None => None,
+            (None, _) => None,
         };
         // With workers, the tables are built in a file they map, and this
         // process maps it too.

@@ -10,9 +10,15 @@ use fuzzy_irl::Config;
 use fuzzy_irl::config::ExamplesConfig;
 use fuzzy_irl::maps::load_suite;
 use fuzzy_irl::measured::cache::{self, Found};
-use fuzzy_irl::measured::{MeasuredError, MeasuredTable, problem_of};
+use fuzzy_irl::measured::{LookaheadPool, MeasuredError, MeasuredTable, OnThreads, problem_of};
 use fuzzy_irl::problem::Problem;
 use fuzzy_irl::sim::Environment;
+#[cfg(feature = "iceoryx2")]
+use fuzzy_irl::{
+    measured::{LookaheadStart, MeasureJob},
+    output::RulesFile,
+    transport::remote::{CoordinatorLink, RemoteError, RemoteTransport},
+};
 
 use super::{Failure, usage, usage_msg};
 
@@ -88,9 +94,26 @@ pub(super) fn table(
     from_flag: bool,
     quiet: bool,
 ) -> Result<MeasuredTable, Failure> {
-    let (ex, maps) = suite_maps(config, from_flag)?;
+    let (_, maps) = suite_maps(config, from_flag)?;
+    let mut pool = OnThreads {
+        config,
+        maps: &maps,
+    };
+    table_with(config, &maps, cache_dir, &mut pool, quiet)
+}
+
+/// The measured table of `config` in `maps`: cached, or built (its
+/// look-aheads driven by `pool`) and cached; says which.
+fn table_with(
+    config: &Config,
+    maps: &[Environment],
+    cache_dir: Option<&Path>,
+    pool: &mut impl LookaheadPool,
+    quiet: bool,
+) -> Result<MeasuredTable, Failure> {
+    let from = config.examples.as_ref().map_or("", |e| e.from.as_str());
     let t0 = Instant::now();
-    let (table, found) = cache::load_or_build(config, &maps, cache_dir, |line| {
+    let (table, found) = cache::load_or_build_with(config, maps, cache_dir, pool, |line| {
         if !quiet || line.starts_with("warning") {
             fuzzy_irl::say!("{line}");
         }
@@ -102,14 +125,12 @@ pub(super) fn table(
     if !quiet {
         match found {
             Found::Cached(p) => fuzzy_irl::say!(
-                "examples: the table measured in `{}` from the cache ({}: {} cells)",
-                ex.from,
+                "examples: the table measured in `{from}` from the cache ({}: {} cells)",
                 p.display(),
                 table.cells.len()
             ),
             Found::Built(_) => fuzzy_irl::say!(
-                "examples: measured in `{}` in {:.1} s: {} cells, {} look-aheads",
-                ex.from,
+                "examples: measured in `{from}` in {:.1} s: {} cells, {} look-aheads",
                 t0.elapsed().as_secs_f64(),
                 table.cells.len(),
                 table.lookaheads
@@ -117,4 +138,88 @@ pub(super) fn table(
         }
     }
     Ok(table)
+}
+
+/// The problem of a run with workers ([`problem`]), or, when its measured
+/// table is not in the cache, the suite's maps to build it in with the
+/// workers' help (`Err`): the cache and the suite are checked before any
+/// worker starts.
+pub(super) fn problem_or_maps(
+    config: &Config,
+    cache_dir: Option<&Path>,
+    from_flag: bool,
+    quiet: bool,
+) -> Result<Result<MeasuredOrNot, Vec<Environment>>, Failure> {
+    if config.examples.is_none() {
+        return problem(config, cache_dir, from_flag, quiet).map(Ok);
+    }
+    let (_, maps) = suite_maps(config, from_flag)?;
+    let cached = match cache::cached_path(cache_dir, config, &maps) {
+        Some(p) => cache::load(&p, config, &maps).map_err(usage)?.is_some(),
+        None => false,
+    };
+    if cached {
+        problem(config, cache_dir, from_flag, quiet).map(Ok)
+    } else {
+        Ok(Err(maps))
+    }
+}
+
+/// Builds the measured table of `config` in `maps` with its look-aheads
+/// on the admitted workers of `transport` (which get ready for them at
+/// the first), and caches it. Should every worker die, the look-aheads
+/// left run in this process: the same table.
+#[cfg(feature = "iceoryx2")]
+pub(super) fn table_on_workers<L: CoordinatorLink>(
+    transport: &mut RemoteTransport<L>,
+    config: &Config,
+    maps: &[Environment],
+    cache_dir: Option<&Path>,
+    quiet: bool,
+) -> Result<MeasuredTable, Failure> {
+    use fuzzy_irl::transport::messages::Workload;
+    transport.set_workload(Workload::Measure(Box::new(MeasureJob {
+        config: config.clone(),
+        maps: maps.to_vec(),
+        controller: None,
+    })));
+    transport.set_tables_file(None);
+    transport.set_tables_bytes(None);
+    let mut pool = Farmed {
+        transport,
+        here: OnThreads { config, maps },
+        here_only: false,
+    };
+    table_with(config, maps, cache_dir, &mut pool, quiet)
+}
+
+/// A table's look-aheads on a run's workers, or here once none is left.
+#[cfg(feature = "iceoryx2")]
+struct Farmed<'a, L> {
+    transport: &'a mut RemoteTransport<L>,
+    here: OnThreads<'a>,
+    here_only: bool,
+}
+
+#[cfg(feature = "iceoryx2")]
+impl<L: CoordinatorLink> LookaheadPool for Farmed<'_, L> {
+    fn score(
+        &mut self,
+        controller: &RulesFile,
+        starts: &[LookaheadStart],
+    ) -> Result<Vec<Vec<f32>>, MeasuredError> {
+        if !self.here_only {
+            match self.transport.score_lookaheads(controller, starts) {
+                Ok(scores) => return Ok(scores),
+                Err(RemoteError::NoWorkers) => {
+                    fuzzy_irl::say!(
+                        "coordinator: every worker has died; the look-aheads left run in this process"
+                    );
+                    self.here_only = true;
+                }
+                Err(e) => return Err(MeasuredError::Workers(e.to_string())),
+            }
+        }
+        self.here.score(controller, starts)
+    }
 }

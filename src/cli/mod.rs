@@ -307,6 +307,7 @@ fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), Failure
 
 /// The worker executable: `--worker-bin` (a standalone `fuzzy-irl-worker`,
 /// checked to exist), or this executable's `worker` subcommand.
+#[cfg_attr(not(feature = "iceoryx2"), allow(dead_code))]
 fn worker_bin(given: Option<&PathBuf>) -> Result<WorkerExe, Failure> {
     match given {
         Some(bin) if bin.is_file() => Ok(WorkerExe::standalone(bin.clone())),

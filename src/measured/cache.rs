@@ -147,16 +147,36 @@ pub fn load_or_build(
     config: &Config,
     maps: &[Environment],
     dir: Option<&Path>,
+    log: impl FnMut(String),
+) -> Result<(MeasuredTable, Found), crate::measured::MeasuredError> {
+    let mut pool = crate::measured::OnThreads { config, maps };
+    load_or_build_with(config, maps, dir, &mut pool, log)
+}
+
+/// The file in `dir` (or [`default_dir`]) that caches the table of
+/// `config` in `maps`; `None` when there is no cache folder.
+pub fn cached_path(dir: Option<&Path>, config: &Config, maps: &[Environment]) -> Option<PathBuf> {
+    dir.map(Path::to_path_buf)
+        .or_else(default_dir)
+        .map(|d| path_in(&d, config, maps))
+}
+
+/// [`load_or_build`] with a build's look-aheads driven by `pool` (a run's
+/// workers).
+pub fn load_or_build_with(
+    config: &Config,
+    maps: &[Environment],
+    dir: Option<&Path>,
+    pool: &mut impl crate::measured::LookaheadPool,
     mut log: impl FnMut(String),
 ) -> Result<(MeasuredTable, Found), crate::measured::MeasuredError> {
-    let dir = dir.map(Path::to_path_buf).or_else(default_dir);
-    let path = dir.as_ref().map(|d| path_in(d, config, maps));
+    let path = cached_path(dir, config, maps);
     if let Some(p) = &path
         && let Some(t) = load(p, config, maps)?
     {
         return Ok((t, Found::Cached(p.clone())));
     }
-    let table = crate::measured::build_table(config, maps, &mut log)?;
+    let table = crate::measured::build_table_with(config, maps, pool, &mut log)?;
     let kept = match path {
         Some(p) => match save(&p, config, maps, &table) {
             Ok(()) => Some(p),

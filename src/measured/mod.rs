@@ -164,7 +164,9 @@ pub fn build_table_with(
     for round in 0..ex.rounds {
         let controller = FuzzyController::new(rules.rule_base(Conjunction::default()))
             .ok_or(MeasuredError::NoController)?;
+        let visiting = std::time::Instant::now();
         visits.push(visit::visit_maps(config, envs, &controller, round));
+        let visited_s = visiting.elapsed().as_secs_f64();
         // Each cell keeps its visits of lowest priority.
         let mut all: Vec<(u32, u64, VisitId)> = visits
             .iter()
@@ -206,7 +208,9 @@ pub fn build_table_with(
                 LookaheadStart::new(m, &visits[r as usize][m as usize][i as usize].robot)
             })
             .collect();
+        let driven = std::time::Instant::now();
         let new_scores = pool.score(&rules, &starts)?;
+        let driven_s = driven.elapsed().as_secs_f64();
         if new_scores.len() != fresh.len() || new_scores.iter().any(|s| s.len() != n_actions) {
             return Err(MeasuredError::Table(format!(
                 "{} look-aheads driven for {} asked, or of another length than {n_actions} actions",
@@ -232,11 +236,12 @@ pub fn build_table_with(
             }
         }
         log(format!(
-            "examples: round {} of {}: {recorded} visits in all, {} cells visited, {} look-aheads",
+            "examples: round {} of {}: {recorded} visits in all ({visited_s:.1} s), {} cells visited, {} look-aheads ({} new: {driven_s:.1} s)",
             round + 1,
             ex.rounds,
             t.cells.len(),
-            kept.len()
+            kept.len(),
+            starts.len()
         ));
         let t = Arc::new(t);
         if round + 1 < ex.rounds {

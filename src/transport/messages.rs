@@ -10,6 +10,7 @@ use crate::coverage::CoverageMask;
 use crate::fitness::EvaluatorKind;
 use crate::ga::archipelago::IslandResult;
 pub use crate::islands::RoundStart;
+use crate::measured::{LookaheadStart, MeasureJob};
 use crate::problem::measured::MeasuredTable;
 use crate::refine::Candidate;
 use crate::refine::RefineJob;
@@ -36,6 +37,9 @@ pub enum Workload {
     /// A δ study: each worker learns and drives whole points, one at a
     /// time, its islands on its own threads.
     Study(Box<StudyJob>),
+    /// A measured table's build: workers drive the look-aheads from the
+    /// visits the coordinator recorded.
+    Measure(Box<MeasureJob>),
 }
 
 impl Workload {
@@ -51,10 +55,10 @@ use crate::seed::fnv1a;
 /// The version of these messages, sent in every hello: a coordinator
 /// refuses a worker of another (a binary of another build) at once,
 /// rather than waiting on answers it cannot read. Raised whenever a
-/// message changes (5: work is handed out as typed tasks, and a study
-/// is a workload; 4: a refine batch carries racing bounds; 3: the refine settings say the selection; 2: the
+/// message changes (6: a measured table's look-aheads are tasks; 5: work
+/// is handed out as typed tasks, and a study is a workload; 4: a refine batch carries racing bounds; 3: the refine settings say the selection; 2: the
 /// learning workload carries a measured table).
-pub const PROTOCOL: u32 = 5;
+pub const PROTOCOL: u32 = 6;
 
 /// One piece of work handed to a worker: of the kind its workload does.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -64,6 +68,8 @@ pub enum Task {
     Drive(Candidate),
     /// Learn and drive one point ([`Workload::Study`]).
     Point(PointKey),
+    /// Drive every action's look-ahead from one visit ([`Workload::Measure`]).
+    Lookahead(LookaheadStart),
 }
 
 /// A worker's answer to one [`Task`].
@@ -73,6 +79,8 @@ pub enum Answer {
     Objectives(Objectives),
     /// A point's rules and figures.
     Point(Box<PointOutcome>),
+    /// A look-ahead's score of every action of the output grid.
+    Scores(Vec<f32>),
     /// The task could not be done, and doing it again would fail the
     /// same way (a point whose learning or table failed): why. The batch
     /// ends with this error, as it would in one process.
@@ -86,6 +94,7 @@ impl Task {
             (self, answer),
             (Task::Drive(_), Answer::Objectives(_))
                 | (Task::Point(_), Answer::Point(_))
+                | (Task::Lookahead(_), Answer::Scores(_))
                 | (_, Answer::Failed(_))
         )
     }

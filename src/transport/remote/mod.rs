@@ -228,6 +228,7 @@ impl Every {
 /// its timeout. A worker's loops do not look at the stop (a worker process
 /// ends at its signal; in a coordinator's process, its workers end at the
 /// coordinator's stop message), and would spin on a stop already asked for.
+#[cfg_attr(not(feature = "iceoryx2"), allow(dead_code))]
 pub(crate) fn select_arrival<T>(
     channel: Channel,
     arrivals: &crossbeam_channel::Receiver<T>,

@@ -28,6 +28,8 @@ pub struct RemoteTransport<L> {
     workload: Workload,
     /// [`Workload::digest`], computed once (the job can be large).
     workload_digest: u64,
+    /// The digest of the workload every live worker said it is ready for.
+    ready_for: Option<u64>,
     workers: u32,
     /// Threads of each worker, from its ready.
     threads: Vec<u32>,
@@ -117,6 +119,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         Self {
             link,
             workload_digest: workload.digest(),
+            ready_for: None,
             workload,
             workers,
             threads: vec![1; workers as usize],
@@ -185,6 +188,14 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// [`CoordMsg::Prepare`]).
     pub fn set_tables_bytes(&mut self, bytes: Option<Vec<u8>>) {
         self.tables = bytes;
+    }
+
+    /// Gives the workers other work: the next [`Self::prepare_workers`]
+    /// has them get ready for `workload` (a learning run after its
+    /// measured table's build).
+    pub fn set_workload(&mut self, workload: Workload) {
+        self.workload_digest = workload.digest();
+        self.workload = workload;
     }
 
     /// The backend's end of the channels.
@@ -350,7 +361,13 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 .min(began + timeout);
             self.await_results(until)?;
         }
+        self.ready_for = Some(self.workload_digest);
         Ok(())
+    }
+
+    /// Whether the workers said they are ready for the workload set now.
+    pub fn prepared(&self) -> bool {
+        self.ready_for == Some(self.workload_digest)
     }
 
     /// Tells every worker to exit.

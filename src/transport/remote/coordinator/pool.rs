@@ -5,7 +5,17 @@
 //! [`EvaluationPool`]); a study its points ([`RemoteTransport::farm`]).
 
 use super::*;
+use crate::config::Continuation;
+use crate::measured::{LookaheadStart, MeasureJob};
+use crate::output::RulesFile;
 use crate::transport::messages::{Answer, AnswersMsg, Task, TasksMsg};
+
+/// Look-aheads in a worker's share per thread it has: a look-ahead
+/// drives every action of the output grid for a few seconds of simulated
+/// time, milliseconds of work, so a share of one per thread would cost
+/// a message round trip per few milliseconds; 32 per thread keep an
+/// answer under 0.2 MB (697 scores of 4 bytes each) at two threads.
+pub const LOOKAHEADS_PER_THREAD: usize = 32;
 
 /// One batch of tasks handed out to the workers: each free worker gets
 /// its share (as many rule bases as it has threads; one study point), the
@@ -60,7 +70,9 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         let fits = |t: &Task| {
             matches!(
                 (&self.workload, t),
-                (Workload::Refine(_), Task::Drive(_)) | (Workload::Study(_), Task::Point(_))
+                (Workload::Refine(_), Task::Drive(_))
+                    | (Workload::Study(_), Task::Point(_))
+                    | (Workload::Measure(_), Task::Lookahead(_))
             )
         };
         if !tasks.iter().all(fits) {
@@ -175,15 +187,57 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             .into_iter()
             .map(|a| match a {
                 Answer::Objectives(o) => Ok(o),
-                Answer::Point(_) => Err(RemoteError::Setup("a point for a rule base".into())),
                 Answer::Failed(why) => Err(RemoteError::TaskFailed(why)),
+                _ => Err(RemoteError::Setup("another answer for a rule base".into())),
+            })
+            .collect()
+    }
+
+    /// Drives the look-aheads from `starts` on the workers of a table's
+    /// build ([`Workload::Measure`]): the scores of every action, in
+    /// order. The workers get ready for the job first if they are not (at
+    /// the first round, and at each round whose `controller` the
+    /// look-aheads follow: the job then carries it).
+    pub fn score_lookaheads(
+        &mut self,
+        controller: &RulesFile,
+        starts: &[LookaheadStart],
+    ) -> Result<Vec<Vec<f32>>, RemoteError> {
+        let Workload::Measure(job) = &self.workload else {
+            return Err(RemoteError::Setup(
+                "look-aheads on a run prepared for other work".into(),
+            ));
+        };
+        let follow = job
+            .config
+            .examples
+            .as_ref()
+            .is_some_and(|ex| ex.then == Continuation::Controller);
+        if follow && job.controller.as_ref() != Some(controller) {
+            let job = MeasureJob {
+                controller: Some(controller.clone()),
+                ..(**job).clone()
+            };
+            self.set_workload(Workload::Measure(Box::new(job)));
+        }
+        if !self.prepared() {
+            self.prepare_workers(Duration::from_secs(600))?;
+        }
+        let tasks: Vec<Task> = starts.iter().copied().map(Task::Lookahead).collect();
+        self.farm(&tasks, |_, _, _| Ok(()))?
+            .into_iter()
+            .map(|a| match a {
+                Answer::Scores(s) => Ok(s),
+                Answer::Failed(why) => Err(RemoteError::TaskFailed(why)),
+                _ => Err(RemoteError::Setup("another answer for a look-ahead".into())),
             })
             .collect()
     }
 
     /// Gives each live, idle worker its next share of the batch: as many
-    /// rule bases as it has threads, or one study point (a point's
-    /// islands take all the worker's threads).
+    /// rule bases as it has threads, [`LOOKAHEADS_PER_THREAD`] times as
+    /// many look-aheads, or one study point (a point's islands take all
+    /// the worker's threads).
     fn hand_out(
         &self,
         batch: &mut Batch,
@@ -198,6 +252,9 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             }
             let share_size = match self.workload {
                 Workload::Study(_) => 1,
+                // A look-ahead takes milliseconds: shares of many, so that
+                // a worker is not mostly waiting for its next message.
+                Workload::Measure(_) => self.threads[wi] as usize * LOOKAHEADS_PER_THREAD,
                 _ => self.threads[wi] as usize,
             };
             let n = share_size.min(batch.queue.len());

@@ -396,7 +396,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
                 &self.who,
             ),
             // A repeated prepare of the job held: ready as it is.
-            Workload::Refine(_) | Workload::Study(_)
+            Workload::Refine(_) | Workload::Study(_) | Workload::Measure(_)
                 if self.job.as_ref().is_some_and(|(d, _)| *d == digest) =>
             {
                 Ok(())
@@ -410,6 +410,11 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             Workload::Study(job) => {
                 let prepared = Prepared::study(job)?;
                 self.job = Some((digest, prepared));
+                Ok(())
+            }
+            Workload::Measure(job) => {
+                job.check().map_err(|e| RemoteError::Setup(e.to_string()))?;
+                self.job = Some((digest, Prepared::Measure(job)));
                 Ok(())
             }
         }

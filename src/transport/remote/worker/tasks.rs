@@ -8,6 +8,7 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 use super::*;
+use crate::measured::MeasureJob;
 use crate::problem::Problem;
 use crate::refine::RefineJob;
 use crate::study::{PointKey, StudyJob};
@@ -20,6 +21,9 @@ pub(super) enum Prepared {
     /// A study, with the problem its points share (`None` with
     /// `[examples]`: each point measures its own table).
     Study(Box<StudyJob>, Option<Arc<dyn Problem + Send + Sync>>),
+    /// A measured table's look-aheads: the configuration, the suite's
+    /// maps (and the round's rules when they are followed), checked.
+    Measure(Box<MeasureJob>),
 }
 
 impl std::fmt::Debug for Prepared {
@@ -27,6 +31,7 @@ impl std::fmt::Debug for Prepared {
         match self {
             Self::Refine(_) => f.write_str("Prepared::Refine"),
             Self::Study(..) => f.write_str("Prepared::Study"),
+            Self::Measure(_) => f.write_str("Prepared::Measure"),
         }
     }
 }
@@ -127,6 +132,10 @@ impl<L: WorkerLink> Worker<'_, L> {
             .collect();
         let fresh: Vec<(u32, Answer)> = match prepared {
             Prepared::Refine(job) => drive(job, &todo)?,
+            Prepared::Measure(job) => {
+                crate::fault::stall_if_named("worker-mid-lookahead", Some(self.index));
+                look_ahead(job, &todo)?
+            }
             Prepared::Study(job, problem) => {
                 let mut out = Vec::new();
                 for (i, t) in &todo {
@@ -254,11 +263,31 @@ fn drive(job: &RefineJob, todo: &[&(u32, Task)]) -> Result<Vec<(u32, Answer)>, R
                     "genome {i} does not fit the refinement"
                 )));
             }
-            Task::Point(_) => return Err(RemoteError::Setup("a point for a refinement".into())),
+            _ => return Err(RemoteError::Setup("another task for a refinement".into())),
         }
     }
     Ok(genomes
         .par_iter()
         .map(|(i, c)| (*i, Answer::Objectives(refiner.evaluate_candidate(c))))
+        .collect())
+}
+
+/// Drives the look-aheads among `todo` on the prepared table's build, on
+/// this process's threads.
+fn look_ahead(job: &MeasureJob, todo: &[&(u32, Task)]) -> Result<Vec<(u32, Answer)>, RemoteError> {
+    let mut starts = Vec::with_capacity(todo.len());
+    for (_, t) in todo {
+        let Task::Lookahead(s) = t else {
+            return Err(RemoteError::Setup("another task for a look-ahead".into()));
+        };
+        starts.push(*s);
+    }
+    let scores = job
+        .score(&starts)
+        .map_err(|e| RemoteError::Setup(e.to_string()))?;
+    Ok(todo
+        .iter()
+        .zip(scores)
+        .map(|((i, _), s)| (*i, Answer::Scores(s)))
         .collect())
 }
