@@ -137,28 +137,25 @@ impl LookaheadPool for Shares {
 }
 
 /// Look-aheads driven elsewhere, in shares and out of order, give the
-/// table built on this process's threads, byte for byte: also when they
-/// follow each round's controller, which then travels with the job.
+/// table built on this process's threads, byte for byte, also when they
+/// follow each round's controller, which then travels with the job (the
+/// case with most to get wrong: the second round's controller is another;
+/// the default continuation is pinned through workers in
+/// `tests/measured.rs`).
 #[test]
 fn look_aheads_driven_in_shares_elsewhere_give_the_same_table() {
-    for then in [Continuation::Action, Continuation::Controller] {
-        let mut c = config(2);
-        if let Some(ex) = &mut c.examples {
-            ex.then = then;
-        }
-        let envs = [tiny_map()];
-        let mut shares = Shares(MeasureJob {
-            config: c.clone(),
-            maps: envs.to_vec(),
-            controller: None,
-        });
-        let elsewhere = build_table_with(&c, &envs, &mut shares, |_| {}).unwrap();
-        assert_eq!(
-            elsewhere,
-            build_table(&c, &envs, |_| {}).unwrap(),
-            "{then:?}"
-        );
+    let mut c = config(2);
+    if let Some(ex) = &mut c.examples {
+        ex.then = Continuation::Controller;
     }
+    let envs = [tiny_map()];
+    let mut shares = Shares(MeasureJob {
+        config: c.clone(),
+        maps: envs.to_vec(),
+        controller: None,
+    });
+    let elsewhere = build_table_with(&c, &envs, &mut shares, |_| {}).unwrap();
+    assert_eq!(elsewhere, build_table(&c, &envs, |_| {}).unwrap());
 }
 
 /// A job is checked as a worker gets it: no maps, or a controller that
