@@ -16,14 +16,15 @@
 //!   before the first round; refining: check the rules, suite and
 //!   settings); `CoordMsg::Start` carries a learning round, the covered
 //!   mask, the configuration and evaluator, and which worker runs which
-//!   island (island `k` on worker `k mod N`); `CoordMsg::Evaluate` carries
-//!   a share of a refine generation's rule bases to one worker;
+//!   island (island `k` on worker `k mod N`); `CoordMsg::Tasks` carries
+//!   a share of other work to one worker (a refine generation's rule
+//!   bases, a study's points, a measured table's look-aheads);
 //!   `CoordMsg::Stop` ends the workers.
 //! - `migrate` (worker ↔ worker): `Migration`s tagged with round and
 //!   generation; each worker keeps those addressed to its islands.
 //! - `result` (workers → coordinator): `WorkerMsg::Ready`, then per round
 //!   a `ResultMsg`, the best rule of each of a worker's islands, or per
-//!   share of rule bases a `WorkerMsg::Evaluated` with their objectives.
+//!   share of tasks a `WorkerMsg::Answers` with their answers.
 //!
 //! Each pub-sub service has an event service beside it (`…-ev`); a sender
 //! notifies after sending. A receiver's listener blocks on a thread of its
