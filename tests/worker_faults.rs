@@ -279,6 +279,11 @@ fn faulty_run(test: &str, fault: Option<&str>) -> FaultyRun {
 /// pid: a worker stalled at that point, killed there; the run must end
 /// within a minute with the fault-free bytes and leave nothing behind.
 fn worker_killed_at(fault: &str, test: &str) {
+    workers_killed_at(fault, test, 1);
+}
+
+/// [`worker_killed_at`] with the `n` workers that reach the fault.
+fn workers_killed_at(fault: &str, test: &str, n: usize) -> String {
     let FaultyRun {
         dir: _dir,
         clean,
@@ -289,19 +294,22 @@ fn worker_killed_at(fault: &str, test: &str) {
         log,
         ..
     } = faulty_run(test, Some(fault));
-    let pid = wait_for_pids(&lines, "fault: pid ", 1)
-        .unwrap_or_else(|e| panic!("the worker reaches the fault: {e}"))[0];
+    let pids = wait_for_pids(&lines, "fault: pid ", n)
+        .unwrap_or_else(|e| panic!("the worker reaches the fault: {e}"));
     let killed = Instant::now();
-    finish_after_killing_pids((guard, log), &[pid], &out, &id, &clean);
+    let log = finish_after_killing_pids((guard, log), &pids, &out, &id, &clean);
     assert!(
         killed.elapsed() < Duration::from_secs(60),
         "{fault}: the run took {:?} after the kill",
         killed.elapsed()
     );
-    assert!(
-        !Path::new(&format!("/proc/{pid}")).exists(),
-        "{fault}: the killed worker {pid} is still there (a zombie?)"
-    );
+    for pid in pids {
+        assert!(
+            !Path::new(&format!("/proc/{pid}")).exists(),
+            "{fault}: the killed worker {pid} is still there (a zombie?)"
+        );
+    }
+    log
 }
 
 /// A worker SIGKILLed before it connects (fault point `worker-start`):
@@ -325,6 +333,22 @@ fn a_worker_killed_between_rounds_does_not_stop_the_run() {
 #[test]
 fn a_worker_killed_while_preparing_does_not_hang_the_run() {
     worker_killed_at("worker-prepare:1", "prepkill");
+}
+
+/// Both workers SIGKILLed while they prepare: the coordinator says so and
+/// learns in this process (as when every worker dies in a round), with
+/// the fault-free bytes.
+#[test]
+fn every_worker_killed_while_preparing_leaves_the_run_to_the_coordinator() {
+    let log = workers_killed_at("worker-prepare", "prepkillall", 2);
+    assert!(
+        log.contains("every worker died while getting ready"),
+        "{log}"
+    );
+    assert!(
+        log.contains("the islands now run in the coordinator"),
+        "{log}"
+    );
 }
 
 /// A coordinator SIGKILLed while its workers prepare (both stalled at

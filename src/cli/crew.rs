@@ -485,10 +485,16 @@ impl Crew {
 
         transport.set_tables_file(tables_file);
         transport.set_tables_bytes(tables);
-        transport
-            .prepare_workers(std::time::Duration::from_secs(600))
-            .context("the workers could not get ready")?;
-        Ok(())
+        match transport.prepare_workers(std::time::Duration::from_secs(600)) {
+            // Every worker died getting ready: the work moves to this
+            // process at its first step (a round, a batch), as when they
+            // die later; the same bytes.
+            Err(fuzzy_irl::transport::remote::RemoteError::NoWorkers) => {
+                fuzzy_irl::say!("coordinator: every worker died while getting ready");
+                Ok(())
+            }
+            r => Ok(r.context("the workers could not get ready")?),
+        }
     }
 }
 

@@ -103,6 +103,11 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         (batch_id, workload): (u64, u64),
         on_answer: &mut impl FnMut(u32, &Answer, FarmProgress) -> Result<(), RemoteError>,
     ) -> Result<(), RemoteError> {
+        // Every worker died before (getting ready, or in an earlier
+        // batch): whoever called falls back at once.
+        if self.alive().is_empty() {
+            return Err(RemoteError::NoWorkers);
+        }
         let study = matches!(self.workload, Workload::Study(_));
         let began = Instant::now();
         let mut check = Every::new(LIVENESS_CHECK);
