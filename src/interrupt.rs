@@ -30,8 +30,12 @@ static GRACEFUL: AtomicUsize = AtomicUsize::new(0);
 /// (no such section, or the stop was already asked for once).
 pub fn request() -> bool {
     let again = REQUESTED.swap(true, Ordering::SeqCst);
+    // Looked at before the signal fires: a section woken by it may end
+    // (and leave) at once, and must still be the one that ends the
+    // process, with its own words, not this handler with none.
+    let graceful = GRACEFUL.load(Ordering::SeqCst) > 0;
     stop_signal().fire();
-    !again && GRACEFUL.load(Ordering::SeqCst) > 0
+    !again && graceful
 }
 
 /// Whether a stop has been asked for.
