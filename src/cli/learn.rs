@@ -193,12 +193,13 @@ pub fn run(mut args: LearnArgs) -> Result<(), Failure> {
                         let placeholder = learn_workload(&config, args.evaluator, None);
                         let mut launched =
                             super::crew::launch(flags, placeholder, args.threads, args.quiet)?;
-                        let table = std::sync::Arc::new(
-                            launched.measure(flags, &config, &maps, cache_dir, args.quiet)?,
-                        );
-                        let p = fuzzy_irl::measured::problem_of(&config, Some(table.clone()))
-                            .map_err(|e| usage_msg(format!("the measured table: {e}")))?;
-                        (p, Some(table), Some(launched))
+                        let table =
+                            launched.measure(flags, &config, &maps, cache_dir, args.quiet)?;
+                        let (p, m) = super::measured::problem_with(
+                            &config,
+                            Some(std::sync::Arc::new(table)),
+                        )?;
+                        (p, m, Some(launched))
                     }
                 }
             }

@@ -39,9 +39,27 @@ pub(super) fn problem(
         None => None,
         Some(_) => Some(Arc::new(table(config, cache_dir, from_flag, quiet)?)),
     };
+    problem_with(config, table)
+}
+
+/// The problem of `config` scoring by `table` (none: the forward model).
+pub(super) fn problem_with(
+    config: &Config,
+    table: Option<Arc<MeasuredTable>>,
+) -> Result<MeasuredOrNot, Failure> {
     let problem = problem_of(config, table.clone())
         .map_err(|e| usage_msg(format!("the measured table: {e}")))?;
     Ok((problem, table))
+}
+
+/// Says where a table read from the cache came from.
+fn say_cached(config: &Config, path: &Path, table: &MeasuredTable) {
+    fuzzy_irl::say!(
+        "examples: the table measured in `{}` from the cache ({}: {} cells)",
+        config.examples.as_ref().map_or("", |e| e.from.as_str()),
+        path.display(),
+        table.cells.len()
+    );
 }
 
 /// `config` learning from a table measured in `suite` (`--examples-from`):
@@ -124,11 +142,7 @@ fn table_with(
     })?;
     if !quiet {
         match found {
-            Found::Cached(p) => fuzzy_irl::say!(
-                "examples: the table measured in `{from}` from the cache ({}: {} cells)",
-                p.display(),
-                table.cells.len()
-            ),
+            Found::Cached(p) => say_cached(config, &p, &table),
             Found::Built(_) => fuzzy_irl::say!(
                 "examples: measured in `{from}` in {:.1} s: {} cells, {} look-aheads",
                 t0.elapsed().as_secs_f64(),
@@ -154,15 +168,15 @@ pub(super) fn problem_or_maps(
         return problem(config, cache_dir, from_flag, quiet).map(Ok);
     }
     let (_, maps) = suite_maps(config, from_flag)?;
-    let cached = match cache::cached_path(cache_dir, config, &maps) {
-        Some(p) => cache::load(&p, config, &maps).map_err(usage)?.is_some(),
-        None => false,
-    };
-    if cached {
-        problem(config, cache_dir, from_flag, quiet).map(Ok)
-    } else {
-        Ok(Err(maps))
+    if let Some(p) = cache::cached_path(cache_dir, config, &maps)
+        && let Some(table) = cache::load(&p, config, &maps).map_err(usage)?
+    {
+        if !quiet {
+            say_cached(config, &p, &table);
+        }
+        return problem_with(config, Some(Arc::new(table))).map(Ok);
     }
+    Ok(Err(maps))
 }
 
 /// Builds the measured table of `config` in `maps` with its look-aheads

@@ -29,8 +29,7 @@ pub mod visit;
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use crate::config::{Config, Continuation, ScoreAt};
-use crate::controller::FuzzyController;
+use crate::config::{Config, ScoreAt};
 use crate::fitness::{Evaluator, EvaluatorKind, FitnessError};
 use crate::fuzzy::{Conjunction, RuleBase};
 use crate::irl::{IrlError, Learner};
@@ -40,7 +39,10 @@ use crate::problem::Problem;
 pub use crate::problem::measured::{MeasuredProblem, MeasuredTable, Unvisited};
 use crate::sim::Environment;
 
-pub use pool::{LookaheadPool, LookaheadStart, MeasureJob, OnThreads, score_starts};
+pub use pool::{
+    LookaheadPool, LookaheadStart, MeasureJob, OnThreads, controller_of, follows_controller,
+    score_starts,
+};
 use visit::Visit;
 
 /// Why a measured table could not be built.
@@ -162,8 +164,7 @@ pub fn build_table_with(
     let mut scored: HashMap<VisitId, Vec<f32>> = HashMap::new();
     let mut table = None;
     for round in 0..ex.rounds {
-        let controller = FuzzyController::new(rules.rule_base(Conjunction::default()))
-            .ok_or(MeasuredError::NoController)?;
+        let controller = controller_of(&rules)?;
         let visiting = std::time::Instant::now();
         visits.push(visit::visit_maps(config, envs, &controller, round));
         let visited_s = visiting.elapsed().as_secs_f64();
@@ -194,7 +195,7 @@ pub fn build_table_with(
         }
         // Followed by the controller, a look-ahead's value is the round's
         // controller's: every kept visit is scored again.
-        if ex.then == Continuation::Controller {
+        if follows_controller(config) {
             scored.clear();
         }
         let fresh: Vec<VisitId> = kept

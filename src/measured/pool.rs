@@ -86,7 +86,7 @@ impl MeasureJob {
         if self.maps.is_empty() {
             return Err(MeasuredError::NoMaps(ex.from.clone()));
         }
-        if (ex.then == Continuation::Controller) != self.controller.is_some() {
+        if follows_controller(&self.config) != self.controller.is_some() {
             return Err(MeasuredError::Table(
                 "a controller goes with the look-aheads exactly when they follow it".into(),
             ));
@@ -97,15 +97,24 @@ impl MeasureJob {
     /// The scores of every action from each of `starts`, on this
     /// process's threads ([`score_starts`]).
     pub fn score(&self, starts: &[LookaheadStart]) -> Result<Vec<Vec<f32>>, MeasuredError> {
-        let controller = match &self.controller {
-            Some(file) => Some(
-                FuzzyController::new(file.rule_base(Conjunction::default()))
-                    .ok_or(MeasuredError::NoController)?,
-            ),
-            None => None,
-        };
+        let controller = self.controller.as_ref().map(controller_of).transpose()?;
         score_starts(&self.config, &self.maps, controller.as_ref(), starts)
     }
+}
+
+/// Whether `config`'s look-aheads follow the round's controller after the
+/// action's turn (`then = "controller"`).
+pub fn follows_controller(config: &Config) -> bool {
+    config
+        .examples
+        .as_ref()
+        .is_some_and(|ex| ex.then == Continuation::Controller)
+}
+
+/// The controller a round's rules drive (the default conjunction, as
+/// they were learned).
+pub fn controller_of(rules: &RulesFile) -> Result<FuzzyController, MeasuredError> {
+    FuzzyController::new(rules.rule_base(Conjunction::default())).ok_or(MeasuredError::NoController)
 }
 
 /// Who drives a round's look-aheads.
@@ -135,16 +144,8 @@ impl LookaheadPool for OnThreads<'_> {
         controller: &RulesFile,
         starts: &[LookaheadStart],
     ) -> Result<Vec<Vec<f32>>, MeasuredError> {
-        let follow = self
-            .config
-            .examples
-            .as_ref()
-            .is_some_and(|ex| ex.then == Continuation::Controller);
-        let c = if follow {
-            Some(
-                FuzzyController::new(controller.rule_base(Conjunction::default()))
-                    .ok_or(MeasuredError::NoController)?,
-            )
+        let c = if follows_controller(self.config) {
+            Some(controller_of(controller)?)
         } else {
             None
         };

@@ -1,5 +1,6 @@
 use super::*;
 use crate::config::{Continuation, ExamplesConfig, ScoreAt};
+use crate::controller::FuzzyController;
 use crate::measured::lookahead::Lookahead;
 use crate::problem::ActionGrid;
 

@@ -5,8 +5,7 @@
 //! [`EvaluationPool`]); a study its points ([`RemoteTransport::farm`]).
 
 use super::*;
-use crate::config::Continuation;
-use crate::measured::{LookaheadStart, MeasureJob};
+use crate::measured::{LookaheadStart, MeasureJob, follows_controller};
 use crate::output::RulesFile;
 use crate::transport::messages::{Answer, AnswersMsg, Task, TasksMsg};
 
@@ -188,12 +187,28 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// Drives `genomes` on the workers; the objectives in order.
     fn evaluate_remote(&mut self, genomes: &[Candidate]) -> Result<Vec<Objectives>, RemoteError> {
         let tasks: Vec<Task> = genomes.iter().cloned().map(Task::Drive).collect();
-        self.farm(&tasks, |_, _, _| Ok(()))?
+        self.farm_each(&tasks, "a rule base", |a| match a {
+            Answer::Objectives(o) => Some(o),
+            _ => None,
+        })
+    }
+
+    /// Farms `tasks` with nothing to do as each is answered, and takes
+    /// each answer's value with `take` (`None`: an answer of another kind
+    /// than a task `what` asks for; a failed task ends the batch).
+    fn farm_each<T>(
+        &mut self,
+        tasks: &[Task],
+        what: &str,
+        take: impl Fn(Answer) -> Option<T>,
+    ) -> Result<Vec<T>, RemoteError> {
+        self.farm(tasks, |_, _, _| Ok(()))?
             .into_iter()
             .map(|a| match a {
-                Answer::Objectives(o) => Ok(o),
                 Answer::Failed(why) => Err(RemoteError::TaskFailed(why)),
-                _ => Err(RemoteError::Setup("another answer for a rule base".into())),
+                a => {
+                    take(a).ok_or_else(|| RemoteError::Setup(format!("another answer for {what}")))
+                }
             })
             .collect()
     }
@@ -213,12 +228,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 "look-aheads on a run prepared for other work".into(),
             ));
         };
-        let follow = job
-            .config
-            .examples
-            .as_ref()
-            .is_some_and(|ex| ex.then == Continuation::Controller);
-        if follow && job.controller.as_ref() != Some(controller) {
+        if follows_controller(&job.config) && job.controller.as_ref() != Some(controller) {
             let job = MeasureJob {
                 controller: Some(controller.clone()),
                 ..(**job).clone()
@@ -229,14 +239,10 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             self.prepare_workers(Duration::from_secs(600))?;
         }
         let tasks: Vec<Task> = starts.iter().copied().map(Task::Lookahead).collect();
-        self.farm(&tasks, |_, _, _| Ok(()))?
-            .into_iter()
-            .map(|a| match a {
-                Answer::Scores(s) => Ok(s),
-                Answer::Failed(why) => Err(RemoteError::TaskFailed(why)),
-                _ => Err(RemoteError::Setup("another answer for a look-ahead".into())),
-            })
-            .collect()
+        self.farm_each(&tasks, "a look-ahead", |a| match a {
+            Answer::Scores(s) => Some(s),
+            _ => None,
+        })
     }
 
     /// Gives each live, idle worker its next share of the batch: as many
