@@ -8,7 +8,7 @@ use crate::sim::geometry::{Segment, Vec2, WallArrays};
 use crate::sim::perception::{Perceiver, Perception};
 use crate::sim::robot::RobotState;
 use crate::sim::route::{Route, RouteProgress};
-use crate::sim::sonar::SonarRing;
+use crate::sim::sonar::{SonarRing, SonarScratch};
 use crate::sim::{Controller, Environment, SimulatorConfig};
 
 /// The metrics of one run (Table 2's quantities and more).
@@ -121,21 +121,36 @@ pub struct SideGeometry {
 /// [`side_distances`] with the orientation to the right wall (see
 /// [`SideGeometry`]); the same distances, bit for bit.
 pub fn side_geometry(walls: &[Segment], robot: &RobotState, radius: f64, cap: f64) -> SideGeometry {
+    side_geometry_nearest(walls, robot, radius, cap).0
+}
+
+/// [`side_geometry`] and the distance from the robot's centre to the
+/// nearest wall on any side, in one pass over the walls: the robot
+/// [collides](RobotState::collides) when it is below the body radius
+/// (the same distances, bit for bit).
+pub fn side_geometry_nearest(
+    walls: &[Segment],
+    robot: &RobotState,
+    radius: f64,
+    cap: f64,
+) -> (SideGeometry, f64) {
     let (sin, cos) = robot.heading_rad.sin_cos();
     let right = Vec2::new(sin, -cos);
     let (mut rd, mut ld) = (cap, cap);
     let (mut nearest_right, mut nearest_right_m) = (None, f64::INFINITY);
+    let mut nearest_m = f64::INFINITY;
     for w in walls {
         let d = w.closest_point(&robot.position) - robot.position;
+        let n = d.norm();
+        nearest_m = nearest_m.min(n);
         let side = d.dot(&right);
         if side > 0.0 {
-            let n = d.norm();
             rd = rd.min(n - radius);
             if n < nearest_right_m {
                 (nearest_right, nearest_right_m) = (Some(d), n);
             }
         } else if side < 0.0 {
-            ld = ld.min(d.norm() - radius);
+            ld = ld.min(n - radius);
         }
     }
     let orientation_rad = nearest_right
@@ -145,11 +160,12 @@ pub fn side_geometry(walls: &[Segment], robot: &RobotState, radius: f64, cap: f6
                 .clamp(-1.0, 1.0)
                 .asin()
         });
-    SideGeometry {
+    let sides = SideGeometry {
         rd_m: rd.max(0.0),
         ld_m: ld.max(0.0),
         orientation_rad,
-    }
+    };
+    (sides, nearest_m)
 }
 
 /// The paper's reference at a step (Section 3): `reference_m`, or half
@@ -197,7 +213,7 @@ pub fn run_episode_observed(
     let dt = setup.control_period_s;
     let max_steps = (setup.env.max_time_s / dt).ceil() as usize;
     let mut readings = Vec::with_capacity(sim.sonar.count);
-    let mut near = Vec::with_capacity(walls.len());
+    let mut sonar_scratch = SonarScratch::default();
     let mut path = vec![start];
     let (mut sum_rd, mut sum_rd_error, mut sum_v, mut sum_dv) = (0.0, 0.0, 0.0, 0.0);
     let (mut steps, mut no_rule, mut left_start) = (0usize, 0usize, false);
@@ -206,7 +222,7 @@ pub fn run_episode_observed(
     let (mut anchor, mut anchor_step) = (start, 0usize);
     let mut route = setup.route.map(Route::progress);
     while steps < max_steps {
-        ring.read_arrays(&arrays, &robot, &mut rng, &mut readings, &mut near);
+        ring.read_arrays(&arrays, &robot, &mut rng, &mut readings, &mut sonar_scratch);
         let p = perceiver.perceive(&readings, robot.velocity_m_s);
         observe(&robot, &p);
         let cmd = controller.command(&p);
@@ -217,10 +233,12 @@ pub fn run_episode_observed(
         path.push(robot.position);
         sum_v += robot.velocity_m_s;
         sum_dv += (robot.velocity_m_s - v_before).abs();
-        let (rd, ld) = side_distances(&walls, &robot, radius, setup.rd_cap_m);
+        let (sides, nearest_m) = side_geometry_nearest(&walls, &robot, radius, setup.rd_cap_m);
+        let (rd, ld) = (sides.rd_m, sides.ld_m);
         sum_rd += rd;
         sum_rd_error += (rd - step_reference_m(rd, ld, setup.reference_m)).abs();
-        if robot.collides(&walls, radius) {
+        // `robot.collides(&walls, radius)`, from the same pass.
+        if nearest_m < radius {
             collided = true;
             break;
         }

@@ -84,6 +84,30 @@ pub struct WallArrays {
 /// segment is one that every ray's own computation misses too.
 const WEDGE_MARGIN: f64 = 1e-9;
 
+/// The cosine and sine of a sonar cone's half width plus a margin of
+/// `1e-7` rad, for [`WallArrays::within_cones`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConeBound {
+    /// Cosine of the widened half beam.
+    pub cos: f64,
+    /// Its sine.
+    pub sin: f64,
+}
+
+impl ConeBound {
+    /// The bound of a cone `half_beam_rad` wide on each side of its axis.
+    pub fn new(half_beam_rad: f64) -> Self {
+        let (sin, cos) = (half_beam_rad + 1e-7).sin_cos();
+        Self { cos, sin }
+    }
+}
+
+/// How far from a body's centre a wall may be for a ray of `reach` from
+/// the body's edge to meet it, with a margin for rounding.
+fn reach_limit(radius: f64, reach: f64) -> f64 {
+    reach + radius + 1e-6 * (1.0 + reach + radius)
+}
+
 /// `a × b`, the z of the cross product.
 fn cross(a: &Vec2, b: &Vec2) -> f64 {
     a.x * b.y - a.y * b.x
@@ -121,7 +145,7 @@ impl WallArrays {
     /// cannot be hit by any of its rays and is skipped: most of a room's
     /// walls, for a 25° cone.
     pub fn cast_fan(&self, origin: &Vec2, dirs: &[Vec2], max_range: f64) -> Option<f64> {
-        self.cast_fan_over(0..self.ax.len(), origin, dirs, max_range)
+        self.cast_fan_over(true, 0..self.ax.len(), origin, dirs, max_range)
     }
 
     /// The segments that a ray of at most `reach` m from any origin within
@@ -132,23 +156,136 @@ impl WallArrays {
     /// left out is one no such ray reaches.
     pub fn within(&self, centre: &Vec2, radius: f64, reach: f64, out: &mut Vec<u32>) {
         out.clear();
-        let limit = reach + radius + 1e-6 * (1.0 + reach + radius);
+        let limit = reach_limit(radius, reach);
         for i in 0..self.ax.len() {
-            let (ex, ey) = (self.ex[i], self.ey[i]);
-            let (wx, wy) = (centre.x - self.ax[i], centre.y - self.ay[i]);
-            let len2 = ex * ex + ey * ey;
-            let u = if len2 > 0.0 {
-                ((wx * ex + wy * ey) / len2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let (dx, dy) = (wx - u * ex, wy - u * ey);
             // A NaN distance keeps the segment.
-            let d2 = dx * dx + dy * dy;
+            let d2 = self.nearest_squared(i, centre);
             if d2.is_nan() || d2 <= limit * limit {
                 out.push(i as u32);
             }
         }
+    }
+
+    /// The squared distance from `centre` to segment `i`'s nearest point.
+    fn nearest_squared(&self, i: usize, centre: &Vec2) -> f64 {
+        let (ex, ey) = (self.ex[i], self.ey[i]);
+        let (wx, wy) = (centre.x - self.ax[i], centre.y - self.ay[i]);
+        let len2 = ex * ex + ey * ey;
+        let u = if len2 > 0.0 {
+            ((wx * ex + wy * ey) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (dx, dy) = (wx - u * ex, wy - u * ey);
+        dx * dx + dy * dy
+    }
+
+    /// [`WallArrays::within`], and for each segment kept the bitmask of
+    /// the cones of a sonar ring it can lie in (bit `k` for `axes[k]`):
+    /// every ray of cone `k` starts on the circle of `radius` round
+    /// `centre` at the polar angle of `axes[k]` (world-frame unit vectors)
+    /// and points at most a half beam from it, so each of its points is
+    /// seen from `centre` within that half beam of the axis; a segment
+    /// whose arc (seen from `centre`) lies beyond it, by the margin of
+    /// [`ConeBound`], meets none of the cone's rays. A segment that comes within `radius` of `centre`, or
+    /// a scene too wide for the margin, gets every bit. At most 64 axes.
+    ///
+    /// [`WallArrays::cast_fan_masked`] over the segments with bit `k` set
+    /// gives [`WallArrays::cast_fan`]'s bits for cone `k`'s fan: a segment
+    /// left out is one that no ray of the fan meets, nor comes within
+    /// rounding of meeting.
+    #[allow(clippy::too_many_arguments)]
+    pub fn within_cones(
+        &self,
+        centre: &Vec2,
+        radius: f64,
+        reach: f64,
+        axes: &[Vec2],
+        bound: ConeBound,
+        out: &mut Vec<u32>,
+        masks: &mut Vec<u64>,
+    ) {
+        out.clear();
+        masks.clear();
+        let count = axes.len().min(64);
+        let every = if count == 64 {
+            u64::MAX
+        } else {
+            (1u64 << count) - 1
+        };
+        let (mut axis_x, mut axis_y) = ([0.0; 64], [0.0; 64]);
+        for (k, a) in axes.iter().take(count).enumerate() {
+            (axis_x[k], axis_y[k]) = (a.x, a.y);
+        }
+        let ConeBound {
+            cos: cos_h,
+            sin: sin_h,
+        } = bound;
+        // Rounding in the angles below is about 1e-16 of the scene's
+        // extent over `radius`: far below the margin up to 1 km.
+        let sharp = self.extent_m.max(centre.x.abs()).max(centre.y.abs()) <= 1e3
+            && radius > 0.0
+            && cos_h.is_finite()
+            && sin_h.is_finite();
+        let inside = radius * (1.0 + 1e-6);
+        let limit = reach_limit(radius, reach);
+        for i in 0..self.ax.len() {
+            // As `within`.
+            let d2 = self.nearest_squared(i, centre);
+            if !(d2.is_nan() || d2 <= limit * limit) {
+                continue;
+            }
+            let (ex, ey) = (self.ex[i], self.ey[i]);
+            let (wx, wy) = (centre.x - self.ax[i], centre.y - self.ay[i]);
+            out.push(i as u32);
+            if !(sharp && d2 > inside * inside) {
+                masks.push(every);
+                continue;
+            }
+            // The ends' directions from `centre`, and their sum `s`: the
+            // arc between them (less than a half turn, the segment being
+            // off `centre`) is centred on `s`, its half width `h` has
+            // cos h = |s| / 2, and cone `k` can meet it when the angle from
+            // `s` to its axis is at most h plus the widened half beam:
+            // axis · s ≥ |s| cos(h + b) = q/2 · cos b − √(q − q²/4) · sin b
+            // for q = |s|², less a margin.
+            let (pax, pay) = (-wx, -wy);
+            let (pbx, pby) = (pax + ex, pay + ey);
+            let ia = 1.0 / (pax * pax + pay * pay).sqrt();
+            let ib = 1.0 / (pbx * pbx + pby * pby).sqrt();
+            let (sx, sy) = (pax * ia + pbx * ib, pay * ia + pby * ib);
+            let q = sx * sx + sy * sy;
+            if q.is_nan() || q <= 1e-6 {
+                masks.push(every);
+                continue;
+            }
+            let threshold = 0.5 * q * cos_h - (q - 0.25 * q * q).max(0.0).sqrt() * sin_h - 2e-9;
+            let mut mask = 0u64;
+            for k in 0..count {
+                mask |= u64::from(axis_x[k] * sx + axis_y[k] * sy >= threshold) << k;
+            }
+            masks.push(mask);
+        }
+    }
+
+    /// [`WallArrays::cast_fan_among`] over the segments of `among` whose
+    /// mask in `masks` (as [`WallArrays::within_cones`] gives them) has
+    /// `bit` set.
+    pub fn cast_fan_masked(
+        &self,
+        among: &[u32],
+        masks: &[u64],
+        bit: u64,
+        origin: &Vec2,
+        dirs: &[Vec2],
+        max_range: f64,
+    ) -> Option<f64> {
+        let indices = among
+            .iter()
+            .zip(masks)
+            .filter(|&(_, m)| m & bit != 0)
+            .map(|(&i, _)| i as usize);
+        self.cast_fan_over(false, indices, origin, dirs, max_range)
     }
 
     /// [`WallArrays::cast_fan`] over the segments `among` only (indices
@@ -160,11 +297,18 @@ impl WallArrays {
         dirs: &[Vec2],
         max_range: f64,
     ) -> Option<f64> {
-        self.cast_fan_over(among.iter().map(|&i| i as usize), origin, dirs, max_range)
+        self.cast_fan_over(
+            true,
+            among.iter().map(|&i| i as usize),
+            origin,
+            dirs,
+            max_range,
+        )
     }
 
     fn cast_fan_over(
         &self,
+        try_wedge: bool,
         indices: impl Iterator<Item = usize>,
         origin: &Vec2,
         dirs: &[Vec2],
@@ -188,8 +332,13 @@ impl WallArrays {
             .max(origin.y.abs());
         let margin = WEDGE_MARGIN * extent * extent;
         // Not finite (a scene beyond 1e154 m): no skipping.
-        let wedge = wedge && margin.is_finite();
-        let mut best: Option<f64> = None;
+        let wedge = wedge && margin.is_finite() && try_wedge;
+        // The least hit so far as the bits of `t` read as an `i64`: valid
+        // hits are `-0.0` (`i64::MIN`) or `≥ +0.0` (bits increasing with
+        // the value), so the least key is the least hit in
+        // `f64::total_cmp`'s order; no hit is `i64::MAX`. Taken without a
+        // branch per ray.
+        let mut best = i64::MAX;
         for i in indices {
             let (ex, ey) = (self.ex[i], self.ey[i]);
             let wx = self.ax[i] - origin.x;
@@ -208,21 +357,17 @@ impl WallArrays {
             let t_num = wx * ey - wy * ex;
             for d in dirs {
                 let denom = d.x * ey - d.y * ex;
-                if denom.abs() < 1e-12 {
-                    continue;
-                }
                 let t = t_num / denom;
                 let u = (wx * d.y - wy * d.x) / denom;
-                if t >= 0.0
-                    && (0.0..=1.0).contains(&u)
-                    && t <= max_range
-                    && best.is_none_or(|b| t.total_cmp(&b).is_lt())
-                {
-                    best = Some(t);
-                }
+                let hit = (denom.abs() >= 1e-12)
+                    & (t >= 0.0)
+                    & (0.0..=1.0).contains(&u)
+                    & (t <= max_range);
+                let key = if hit { t.to_bits() as i64 } else { i64::MAX };
+                best = best.min(key);
             }
         }
-        best
+        (best != i64::MAX).then(|| f64::from_bits(best as u64))
     }
 }
 
@@ -356,6 +501,98 @@ mod tests {
         }
         assert!(hits > 500 && misses > 100, "{hits} hits, {misses} misses");
         assert!(culled > 10_000, "only {culled} walls were out of reach");
+    }
+
+    /// Over the walls within a ring's reach, each cone's fan cast over the
+    /// walls of its mask is the fan cast over every wall, bit for bit: on
+    /// random walls (some through the body, some ending on a cone's edge
+    /// seen from the centre), rings and headings.
+    #[test]
+    fn a_cone_s_cast_over_its_masked_walls_is_its_cast_over_every_wall() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(11);
+        let (mut hits, mut left_out) = (0, 0usize);
+        for case in 0..3000 {
+            let centre = Vec2::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0));
+            let radius: f64 = rng.random_range(0.05..0.5);
+            let count = rng.random_range(4..=16);
+            let spacing: f64 = rng.random_range(0.2..(std::f64::consts::TAU / count as f64));
+            let half: f64 = rng.random_range(0.0..1.4);
+            let rays = rng.random_range(1..=7);
+            let heading: f64 = rng.random_range(-4.0..4.0);
+            let mut walls: Vec<Segment> = (0..rng.random_range(0..30))
+                .map(|_| {
+                    seg(
+                        rng.random_range(-6.0..6.0),
+                        rng.random_range(-6.0..6.0),
+                        rng.random_range(-6.0..6.0),
+                        rng.random_range(-6.0..6.0),
+                    )
+                })
+                .collect();
+            if case % 4 == 0 {
+                // A wall through the body.
+                let d = unit(rng.random_range(-4.0..4.0));
+                walls.push(Segment {
+                    a: centre - d,
+                    b: centre + d * radius * 0.5,
+                });
+            }
+            let axes: Vec<Vec2> = (0..count)
+                .map(|k| unit(heading + k as f64 * spacing))
+                .collect();
+            if case % 3 == 0 {
+                // Walls that end on a cone's edge seen from the centre.
+                let k = rng.random_range(0..count);
+                for sign in [-1.0, 1.0] {
+                    let edge = unit(heading + k as f64 * spacing + sign * half);
+                    let tip = centre + edge * rng.random_range(0.6..5.0);
+                    let out = tip + unit(rng.random_range(-4.0..4.0)) * rng.random_range(0.1..2.0);
+                    walls.push(Segment { a: tip, b: out });
+                }
+            }
+            let arrays = WallArrays::new(&walls);
+            let (mut near, mut masks) = (Vec::new(), Vec::new());
+            let reach = 6.5;
+            arrays.within_cones(
+                &centre,
+                radius,
+                reach,
+                &axes,
+                ConeBound::new(half),
+                &mut near,
+                &mut masks,
+            );
+            assert_eq!(near.len(), masks.len());
+            for (k, axis) in axes.iter().enumerate() {
+                let origin = centre + axis * radius;
+                let base = heading + k as f64 * spacing;
+                let dirs: Vec<Vec2> = (0..rays)
+                    .map(|i| {
+                        let off = if rays == 1 {
+                            0.0
+                        } else {
+                            -half + 2.0 * half * i as f64 / (rays - 1) as f64
+                        };
+                        unit(base + off)
+                    })
+                    .collect();
+                let all = arrays.cast_fan(&origin, &dirs, reach);
+                let masked = arrays.cast_fan_masked(&near, &masks, 1 << k, &origin, &dirs, reach);
+                assert_eq!(
+                    all.map(f64::to_bits),
+                    masked.map(f64::to_bits),
+                    "case {case}, cone {k}"
+                );
+                hits += usize::from(all.is_some());
+                left_out += masks.iter().filter(|m| *m & (1 << k) == 0).count();
+            }
+        }
+        assert!(hits > 5000, "{hits} hits");
+        assert!(
+            left_out > 100_000,
+            "only {left_out} walls left out of a cone"
+        );
     }
 
     #[test]

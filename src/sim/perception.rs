@@ -9,6 +9,7 @@
 
 use nalgebra::{Matrix2, SymmetricEigen};
 use serde::{Deserialize, Serialize};
+use smallvec::SmallVec;
 
 use crate::sim::geometry::Vec2;
 use crate::sim::sonar::SonarConfig;
@@ -146,12 +147,26 @@ pub struct Perceiver {
     axes: Vec<Vec2>,
     body_radius_m: f64,
     half_beam_rad: f64,
+    /// Per sensor, the unit vectors of its cone's edges (axis minus and
+    /// plus the half beam).
+    edges: Vec<(Vec2, Vec2)>,
 }
 
 impl Perceiver {
     /// A perceiver for a ring of `sonar` on a body of `body_radius_m`.
     pub fn new(config: &PerceptionConfig, sonar: &SonarConfig, body_radius_m: f64) -> Self {
+        let half_beam_rad = sonar.beam_width_deg.to_radians() / 2.0;
+        let edge = |axis: f64, turn: f64| {
+            let ray = axis + turn;
+            Vec2::new(ray.cos(), ray.sin())
+        };
         Self {
+            edges: (0..sonar.count)
+                .map(|k| {
+                    let a = sonar.sensor_angle_rad(k);
+                    (edge(a, -half_beam_rad), edge(a, half_beam_rad))
+                })
+                .collect(),
             config: config.clone(),
             angles_rad: (0..sonar.count)
                 .map(|k| sonar.sensor_angle_rad(k))
@@ -163,7 +178,7 @@ impl Perceiver {
                 })
                 .collect(),
             body_radius_m,
-            half_beam_rad: sonar.beam_width_deg.to_radians() / 2.0,
+            half_beam_rad,
         }
     }
 
@@ -176,7 +191,7 @@ impl Perceiver {
         } else {
             (&c.left_sensors, &c.left_line_sensors)
         };
-        let echoes_of = |set: &[usize]| -> Vec<(usize, f64)> {
+        let echoes_of = |set: &[usize]| -> SmallVec<[(usize, f64); 16]> {
             set.iter()
                 .filter_map(|&k| readings.get(k).copied().flatten().map(|r| (k, r)))
                 .collect()
@@ -187,7 +202,7 @@ impl Perceiver {
             let checks = if right {
                 echoes_of(&c.right_check_sensors)
             } else {
-                Vec::new()
+                SmallVec::new()
             };
             if let Some(fit) = self
                 .fit_side(&line_echoes)
@@ -230,18 +245,33 @@ impl Perceiver {
 
     /// Whether sensor `k`'s echo `r` is clearly nearer than the fitted line
     /// along its cone (something stands between the robot and that wall).
-    fn nearer_than_line(&self, fit: &LineFit, k: usize, r: f64) -> bool {
+    /// The unit vector of sensor `k`'s cone nearest the angle `beta_rad`:
+    /// its axis turned towards `beta_rad` by at most the half beam. A
+    /// turn cut at the cone's edge takes the edge's vector computed once
+    /// in [`Perceiver::new`], the same bits as its own sine and cosine.
+    fn ray_towards(&self, k: usize, beta_rad: f64) -> Vec2 {
         let axis = self.angles_rad[k];
+        let off = crate::sim::robot::wrap_angle(beta_rad - axis);
+        let turn = off.clamp(-self.half_beam_rad, self.half_beam_rad);
+        let (below, above) = self.edges[k];
+        if turn == -self.half_beam_rad {
+            below
+        } else if turn == self.half_beam_rad {
+            above
+        } else {
+            let ray = axis + turn;
+            Vec2::new(ray.cos(), ray.sin())
+        }
+    }
+
+    fn nearer_than_line(&self, fit: &LineFit, k: usize, r: f64) -> bool {
         let from = self.axes[k] * self.body_radius_m;
         // Normal from the robot's centre towards the line.
         let mut n = Vec2::new(-fit.direction.y, fit.direction.x);
         if n.dot(&fit.point) < 0.0 {
             n = -n;
         }
-        let beta = n.y.atan2(n.x);
-        let off = crate::sim::robot::wrap_angle(beta - axis);
-        let ray = axis + off.clamp(-self.half_beam_rad, self.half_beam_rad);
-        let u = Vec2::new(ray.cos(), ray.sin());
+        let u = self.ray_towards(k, n.y.atan2(n.x));
         // The echo, placed along that ray, is on the robot's side of the
         // line by more than the tolerance (measured across the line, so a
         // grazing beam's long range does not magnify small angle errors).
@@ -256,17 +286,12 @@ impl Perceiver {
     /// re-placed along the ray of its cone closest to that line's normal and
     /// the line refitted (three times). The tolerance applies to the last fit.
     fn fit_side(&self, echoes: &[(usize, f64)]) -> Option<LineFit> {
-        let place = |normal_angle: Option<f64>| -> Vec<Vec2> {
+        let place = |normal_angle: Option<f64>| -> SmallVec<[Vec2; 16]> {
             echoes
                 .iter()
                 .map(|&(k, r)| {
-                    let axis = self.angles_rad[k];
                     let dir = match normal_angle {
-                        Some(beta) => {
-                            let off = crate::sim::robot::wrap_angle(beta - axis);
-                            let ray = axis + off.clamp(-self.half_beam_rad, self.half_beam_rad);
-                            Vec2::new(ray.cos(), ray.sin())
-                        }
+                        Some(beta) => self.ray_towards(k, beta),
                         None => self.axes[k],
                     };
                     self.axes[k] * self.body_radius_m + dir * r

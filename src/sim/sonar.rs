@@ -6,11 +6,23 @@ use rand::Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
-use crate::sim::geometry::{Segment, Vec2, WallArrays, unit};
+use crate::sim::geometry::{ConeBound, Segment, Vec2, WallArrays, unit};
 use crate::sim::robot::RobotState;
 
 /// Most rays per beam (`rays_per_beam`).
 pub const MAX_RAYS: usize = 64;
+
+/// The most sensors of a ring (`count`), one bit each in a cone mask.
+pub const MAX_SENSORS: usize = 64;
+
+/// Scratch of [`SonarRing::read_arrays`]: the walls within the sonar's
+/// reach this step and the cones each can lie in, kept by the caller so
+/// that a run's steps allocate nothing.
+#[derive(Debug, Clone, Default)]
+pub struct SonarScratch {
+    near: Vec<u32>,
+    masks: Vec<u64>,
+}
 
 /// Sonar ring parameters (defaults: a Nomad 200's 16 Polaroid sensors).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -106,6 +118,8 @@ pub struct SonarRing {
     /// Per sensor: its axis in the robot's frame (a unit vector, x ahead,
     /// y left) and the directions of its rays in that frame.
     beams: Vec<(Vec2, Vec<Vec2>)>,
+    /// Every ray's angle from its beam's axis is within this bound.
+    bound: ConeBound,
     noise: Option<Normal<f64>>,
 }
 
@@ -141,6 +155,7 @@ impl SonarRing {
             config: config.clone(),
             body_radius_m,
             beams,
+            bound: ConeBound::new(half),
             noise,
         }
     }
@@ -159,7 +174,13 @@ impl SonarRing {
         rng: &mut R,
         out: &mut Vec<Option<f64>>,
     ) {
-        self.read_arrays(&WallArrays::new(walls), robot, rng, out, &mut Vec::new());
+        self.read_arrays(
+            &WallArrays::new(walls),
+            robot,
+            rng,
+            out,
+            &mut SonarScratch::default(),
+        );
     }
 
     /// [`SonarRing::read`] on walls already laid out for casting (a run
@@ -172,23 +193,45 @@ impl SonarRing {
         robot: &RobotState,
         rng: &mut R,
         out: &mut Vec<Option<f64>>,
-        near: &mut Vec<u32>,
+        scratch: &mut SonarScratch,
     ) {
+        let SonarScratch { near, masks } = scratch;
         out.clear();
         let c = &self.config;
         // The robot-frame directions turned by the heading: one sine and
         // cosine per reading instead of one per ray.
         let (sin, cos) = robot.heading_rad.sin_cos();
         let mut dirs = [Vec2::zeros(); MAX_RAYS];
-        // The walls any beam can reach this step.
-        walls.within(&robot.position, self.body_radius_m, c.max_range_m, near);
-        for (axis, rays) in &self.beams {
-            let origin = robot.position + turned(axis, cos, sin) * self.body_radius_m;
+        let mut axes = [Vec2::zeros(); MAX_SENSORS];
+        let count = self.beams.len().min(MAX_SENSORS);
+        for (slot, (axis, _)) in axes.iter_mut().zip(&self.beams) {
+            *slot = turned(axis, cos, sin);
+        }
+        // The walls any beam can reach this step, and the cones each can
+        // lie in.
+        walls.within_cones(
+            &robot.position,
+            self.body_radius_m,
+            c.max_range_m,
+            &axes[..count],
+            self.bound,
+            near,
+            masks,
+        );
+        for (k, (_, rays)) in self.beams.iter().enumerate().take(count) {
+            let origin = robot.position + axes[k] * self.body_radius_m;
             let n = rays.len().min(MAX_RAYS);
             for (slot, d) in dirs.iter_mut().zip(rays) {
                 *slot = turned(d, cos, sin);
             }
-            let nearest = walls.cast_fan_among(near.as_slice(), &origin, &dirs[..n], c.max_range_m);
+            let nearest = walls.cast_fan_masked(
+                near.as_slice(),
+                masks.as_slice(),
+                1u64 << k,
+                &origin,
+                &dirs[..n],
+                c.max_range_m,
+            );
             let reading = nearest.and_then(|r| {
                 let noisy = r + self.noise.map_or(0.0, |n| n.sample(rng));
                 (noisy <= c.max_range_m).then(|| noisy.max(c.min_range_m))
