@@ -14,6 +14,13 @@ use smallvec::SmallVec;
 use crate::sim::geometry::Vec2;
 use crate::sim::sonar::SonarConfig;
 
+/// A side's echoes, `(sensor, range_m)`, on the stack for a ring's usual
+/// sizes.
+type Echoes = SmallVec<[(usize, f64); 8]>;
+
+/// Echoes placed in the robot's frame, m.
+type Points = SmallVec<[Vec2; 8]>;
+
 /// Which sensors serve each side, and the line-fit tolerance.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -191,7 +198,7 @@ impl Perceiver {
         } else {
             (&c.left_sensors, &c.left_line_sensors)
         };
-        let echoes_of = |set: &[usize]| -> SmallVec<[(usize, f64); 16]> {
+        let echoes_of = |set: &[usize]| -> Echoes {
             set.iter()
                 .filter_map(|&k| readings.get(k).copied().flatten().map(|r| (k, r)))
                 .collect()
@@ -286,29 +293,29 @@ impl Perceiver {
     /// re-placed along the ray of its cone closest to that line's normal and
     /// the line refitted (three times). The tolerance applies to the last fit.
     fn fit_side(&self, echoes: &[(usize, f64)]) -> Option<LineFit> {
-        let place = |normal_angle: Option<f64>| -> SmallVec<[Vec2; 16]> {
-            echoes
-                .iter()
-                .map(|&(k, r)| {
-                    let dir = match normal_angle {
-                        Some(beta) => self.ray_towards(k, beta),
-                        None => self.axes[k],
-                    };
-                    self.axes[k] * self.body_radius_m + dir * r
-                })
-                .collect()
+        let place = |normal_angle: Option<f64>, points: &mut Points| {
+            points.clear();
+            points.extend(echoes.iter().map(|&(k, r)| {
+                let dir = match normal_angle {
+                    Some(beta) => self.ray_towards(k, beta),
+                    None => self.axes[k],
+                };
+                self.axes[k] * self.body_radius_m + dir * r
+            }));
         };
-        let on_axes = place(None);
-        let mut fit = fit_line(&on_axes, f64::INFINITY)?;
+        let mut points = Points::new();
+        place(None, &mut points);
+        let mut fit = fit_line(&points, f64::INFINITY)?;
         // Which side of the robot the echoes are on.
-        let centroid_side = on_axes.iter().fold(Vec2::zeros(), |a, p| a + p);
+        let centroid_side = points.iter().fold(Vec2::zeros(), |a, p| a + p);
         for _ in 0..3 {
             // The normal from the robot's centre towards the line.
             let mut n = Vec2::new(-fit.direction.y, fit.direction.x);
             if n.dot(&centroid_side) < 0.0 {
                 n = -n;
             }
-            fit = fit_line(&place(Some(n.y.atan2(n.x))), f64::INFINITY)?;
+            place(Some(n.y.atan2(n.x)), &mut points);
+            fit = fit_line(&points, f64::INFINITY)?;
         }
         (fit.max_residual <= self.config.line_tolerance_m).then_some(fit)
     }
