@@ -4,8 +4,10 @@
 //! Then the sonar's ray casting alone, along the fuzzy controller's path in
 //! (b): every beam's 5 rays cast one by one against every wall
 //! (`geometry::cast`, the simulator's way before the fan cast) against
-//! `WallArrays::cast_fan` (the same bits, tested in `sim::geometry`), and
-//! their ratio from the medians of 7 alternating timings in this run.
+//! `WallArrays::cast_fan` and against the sonar's way, per step the cone
+//! masks of the near walls (`within_cones`) and each fan over its masked
+//! walls (the same bits, tested in `sim::geometry` and asserted here),
+//! and their ratios from the medians of 7 alternating timings in this run.
 //!
 //! Also the fuzzy controller with its firing index against the same
 //! controller trying every rule (`FuzzyController::unindexed`): the same
@@ -21,7 +23,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use fuzzy_irl::Config;
 use fuzzy_irl::controller::FuzzyController;
 use fuzzy_irl::sim::episode::run_episode;
-use fuzzy_irl::sim::geometry::{Vec2, WallArrays, cast, unit};
+use fuzzy_irl::sim::geometry::{ConeBound, Vec2, WallArrays, cast, unit};
 use fuzzy_irl::sim::{Controller, Environment};
 
 fn learned(config: &Config) -> FuzzyController {
@@ -94,8 +96,16 @@ fn casts(
     let half = sonar.beam_width_deg.to_radians() / 2.0;
     let n = sonar.rays_per_beam;
     let mut fans: Vec<(Vec2, Vec<Vec2>)> = Vec::new();
+    // Per step, the body's centre and its sensors' axes.
+    let mut steps: Vec<(Vec2, Vec<Vec2>)> = Vec::new();
     for w in path.windows(2) {
         let heading = (w[1].y - w[0].y).atan2(w[1].x - w[0].x);
+        steps.push((
+            w[0],
+            (0..sonar.count)
+                .map(|k| unit(heading + sonar.sensor_angle_rad(k)))
+                .collect(),
+        ));
         for k in 0..sonar.count {
             let axis = heading + sonar.sensor_angle_rad(k);
             let rays = (0..n)
@@ -128,20 +138,39 @@ fn casts(
             .filter_map(|(o, rays)| arrays.cast_fan(o, rays, range))
             .sum::<f64>()
     };
+    // The sonar's way: per step the near walls and their cone masks, then
+    // each fan over its masked walls.
+    let bound = ConeBound::new(half);
+    let masked = || {
+        let (mut near, mut masks) = (Vec::new(), Vec::new());
+        let mut readings = Vec::with_capacity(fans.len());
+        for (step, (centre, axes)) in fans.chunks(sonar.count).zip(&steps) {
+            arrays.within_cones(centre, radius, range, axes, bound, &mut near, &mut masks);
+            readings.extend(step.iter().enumerate().filter_map(|(k, (o, rays))| {
+                arrays.cast_fan_masked(&near, &masks, 1 << k, o, rays, range)
+            }));
+        }
+        readings.iter().sum::<f64>()
+    };
     assert_eq!(per_ray().to_bits(), fan().to_bits(), "the same readings");
+    assert_eq!(per_ray().to_bits(), masked().to_bits(), "the same readings");
     let mut group = c.benchmark_group(format!("sonar_casts_{name}"));
     group.throughput(Throughput::Elements(fans.len() as u64));
     group.bench_function("per_ray_every_wall", |b| b.iter(|| black_box(per_ray())));
     group.bench_function("fan_cast", |b| b.iter(|| black_box(fan())));
+    group.bench_function("masked_fan_cast", |b| b.iter(|| black_box(masked())));
     group.finish();
     let (slow, fast) = alternating_medians(&per_ray, &fan);
+    let (_, fastest) = alternating_medians(&per_ray, &masked);
     println!(
-        "sonar casts on {name}, {} beams of {n} rays against {} walls: per ray {:.2} ms, fan {:.2} ms: the fan cast is {:.2}x faster",
+        "sonar casts on {name}, {} beams of {n} rays against {} walls: per ray {:.2} ms, fan {:.2} ms, masked fans {:.2} ms: the fan cast is {:.2}x faster, the masked fans {:.2}x",
         fans.len(),
         walls.len(),
         slow * 1e3,
         fast * 1e3,
-        slow / fast
+        fastest * 1e3,
+        slow / fast,
+        slow / fastest
     );
 }
 
