@@ -62,8 +62,11 @@ impl Default for SonarConfig {
 impl SonarConfig {
     /// Checks the values; returns the offending field and what was expected.
     pub fn check(&self) -> Result<(), (&'static str, String)> {
-        if self.count < 4 || self.count > 64 {
-            return Err(("count", format!("4 to 64 sensors, got {}", self.count)));
+        if self.count < 4 || self.count > MAX_SENSORS {
+            return Err((
+                "count",
+                format!("4 to {MAX_SENSORS} sensors, got {}", self.count),
+            ));
         }
         if !(self.spacing_deg.is_finite() && self.spacing_deg > 0.0) {
             return Err((
