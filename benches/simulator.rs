@@ -23,7 +23,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use fuzzy_irl::Config;
 use fuzzy_irl::controller::FuzzyController;
 use fuzzy_irl::sim::episode::run_episode;
-use fuzzy_irl::sim::geometry::{ConeBound, Vec2, WallArrays, cast, unit};
+use fuzzy_irl::sim::geometry::{ConeBound, Vec2, WallArrays, cast, ray_offsets_rad, unit};
 use fuzzy_irl::sim::{Controller, Environment};
 
 fn learned(config: &Config) -> FuzzyController {
@@ -100,26 +100,15 @@ fn casts(
     let mut steps: Vec<(Vec2, Vec<Vec2>)> = Vec::new();
     for w in path.windows(2) {
         let heading = (w[1].y - w[0].y).atan2(w[1].x - w[0].x);
-        steps.push((
-            w[0],
-            (0..sonar.count)
-                .map(|k| unit(heading + sonar.sensor_angle_rad(k)))
-                .collect(),
-        ));
-        for k in 0..sonar.count {
-            let axis = heading + sonar.sensor_angle_rad(k);
-            let rays = (0..n)
-                .map(|i| {
-                    let o = if n == 1 {
-                        0.0
-                    } else {
-                        -half + 2.0 * half * i as f64 / (n - 1) as f64
-                    };
-                    unit(axis + o)
-                })
-                .collect();
-            fans.push((w[0] + unit(axis) * radius, rays));
+        let axes: Vec<Vec2> = (0..sonar.count)
+            .map(|k| unit(heading + sonar.sensor_angle_rad(k)))
+            .collect();
+        for (k, axis) in axes.iter().enumerate() {
+            let angle = heading + sonar.sensor_angle_rad(k);
+            let rays = ray_offsets_rad(n, half).map(|o| unit(angle + o)).collect();
+            fans.push((w[0] + axis * radius, rays));
         }
+        steps.push((w[0], axes));
     }
     let walls = env.segments();
     let arrays = WallArrays::new(&walls);

@@ -371,6 +371,18 @@ impl WallArrays {
     }
 }
 
+/// The angles (rad) of a beam's `rays` from its axis, evenly spread from
+/// `-half_beam_rad` to `half_beam_rad` (one ray: on the axis).
+pub fn ray_offsets_rad(rays: usize, half_beam_rad: f64) -> impl Iterator<Item = f64> {
+    (0..rays).map(move |i| {
+        if rays == 1 {
+            0.0
+        } else {
+            -half_beam_rad + 2.0 * half_beam_rad * i as f64 / (rays - 1) as f64
+        }
+    })
+}
+
 /// The unit vector at `angle_rad` from +x.
 pub fn unit(angle_rad: f64) -> Vec2 {
     Vec2::new(angle_rad.cos(), angle_rad.sin())
@@ -567,15 +579,8 @@ mod tests {
             for (k, axis) in axes.iter().enumerate() {
                 let origin = centre + axis * radius;
                 let base = heading + k as f64 * spacing;
-                let dirs: Vec<Vec2> = (0..rays)
-                    .map(|i| {
-                        let off = if rays == 1 {
-                            0.0
-                        } else {
-                            -half + 2.0 * half * i as f64 / (rays - 1) as f64
-                        };
-                        unit(base + off)
-                    })
+                let dirs: Vec<Vec2> = ray_offsets_rad(rays, half)
+                    .map(|off| unit(base + off))
                     .collect();
                 let all = arrays.cast_fan(&origin, &dirs, reach);
                 let masked = arrays.cast_fan_masked(&near, &masks, 1 << k, &origin, &dirs, reach);

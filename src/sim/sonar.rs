@@ -6,7 +6,7 @@ use rand::Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
-use crate::sim::geometry::{ConeBound, Segment, Vec2, WallArrays, unit};
+use crate::sim::geometry::{ConeBound, Segment, Vec2, WallArrays, ray_offsets_rad, unit};
 use crate::sim::robot::RobotState;
 
 /// Most rays per beam (`rays_per_beam`).
@@ -134,17 +134,8 @@ fn turned(v: &Vec2, cos: f64, sin: f64) -> Vec2 {
 impl SonarRing {
     /// A ring on a body of `body_radius_m`, from a checked configuration.
     pub fn new(config: &SonarConfig, body_radius_m: f64) -> Self {
-        let n = config.rays_per_beam;
         let half = config.beam_width_deg.to_radians() / 2.0;
-        let offsets: Vec<f64> = (0..n)
-            .map(|i| {
-                if n == 1 {
-                    0.0
-                } else {
-                    -half + 2.0 * half * i as f64 / (n - 1) as f64
-                }
-            })
-            .collect();
+        let offsets: Vec<f64> = ray_offsets_rad(config.rays_per_beam, half).collect();
         let beams = (0..config.count)
             .map(|k| {
                 let axis = config.sensor_angle_rad(k);
