@@ -337,7 +337,7 @@ fn cases(dir: &Path) -> Vec<Case> {
             ],
             &[
                 "holdout",
-                "expected a suite name (training, evaluation, validation)",
+                "expected a suite name (training, evaluation, validation;",
             ],
         ),
         // Rule files.

@@ -158,6 +158,8 @@ fn short(args: &[String]) -> Option<Vec<&'static str>> {
             "4",
             "--runs",
             "1",
+            "--suite",
+            "training",
             "--passes",
             "1",
             "--quiet",

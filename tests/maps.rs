@@ -202,6 +202,31 @@ fn bad_input_exits_2_and_writes_nothing() {
             vec!["maps", "generate", "--seed", "1", "--out", o_str],
             "--count",
         ),
+        (
+            vec!["maps", "generate", "--suite", "training:0", "--out", o_str],
+            "expected NAME:N with N a count of maps from 1 to 1000, got `0`",
+        ),
+        (
+            vec![
+                "simulate",
+                "--baseline",
+                "--suite",
+                "training:x",
+                "--out",
+                o_str,
+            ],
+            "training:x: expected NAME:N",
+        ),
+        (
+            vec![
+                "learn",
+                "--examples-from",
+                "validation:1001",
+                "--out",
+                o_str,
+            ],
+            "got `1001`",
+        ),
     ] {
         let o = run(&args);
         let err = String::from_utf8_lossy(&o.stderr);
@@ -242,4 +267,22 @@ fn simulate_runs_a_suite_by_name() {
         .collect();
     assert_eq!(names.len(), 12);
     assert_eq!(names[0], "train-00");
+    // `training:14`: the same 12 maps, driven the same, and two more.
+    let more = dir.path().join("sim14");
+    ok(&[
+        "simulate",
+        "--baseline",
+        "--suite",
+        "training:14",
+        "--runs",
+        "1",
+        "--quiet",
+        "--out",
+        more.to_str().unwrap(),
+    ]);
+    let m14 = json(&more.join("metrics.json"));
+    let envs = m14["environments"].as_array().unwrap();
+    assert_eq!(envs.len(), 14);
+    assert_eq!(envs[13]["env"], "train-13");
+    assert_eq!(envs[..12], m["environments"].as_array().unwrap()[..]);
 }

@@ -326,6 +326,8 @@ fn study_and_refine_reports_show_their_files_numbers() {
         "4",
         "--runs",
         "1",
+        "--suite",
+        "training",
         "--max-rules",
         "20",
         "--passes",

@@ -93,6 +93,8 @@ fn refine_without_workers_exits_130_on_each_stop_signal() {
             "4",
             "--runs",
             "1",
+            "--suite",
+            "training",
         ];
         stopped_mid_run(&args, &out, sig);
         fuzzy_irl::refine::RefineCheckpoint::load(&out.join("checkpoint.bin"))

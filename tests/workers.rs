@@ -409,7 +409,8 @@ fn garbage_run(test: &str, fault: Option<&str>) -> (Vec<u8>, Vec<u8>, String) {
 }
 
 /// `refine` of `rules` into `out` with `workers` worker processes (0: in
-/// this process): 2 islands of 4, 1 run per map, `generations` generations.
+/// this process): 2 islands of 4, 1 run on each of the 12 training maps,
+/// `generations` generations.
 fn refine_command(rules: &Path, out: &Path, workers: u32, id: &str, generations: u32) -> Command {
     let mut c = Command::new(BIN);
     c.args(["refine", "--rules"])
@@ -418,6 +419,7 @@ fn refine_command(rules: &Path, out: &Path, workers: u32, id: &str, generations:
         .arg(out)
         .args(["--generations", &generations.to_string()])
         .args(["--population", "4", "--runs", "1", "--max-rules", "20"])
+        .args(["--suite", "training"])
         .args(["--workers", &workers.to_string(), "--run-id", id])
         .args(["--threads", "1"])
         .arg("--worker-bin")

@@ -71,7 +71,8 @@ pub struct LearnArgs {
     #[arg(long, value_name = "S", default_value_t = DEFAULT_CHECKPOINT_INTERVAL_S)]
     pub checkpoint_interval_s: f64,
     /// Learn from a score table measured in this suite's maps (`training`,
-    /// `validation`, `evaluation`, a folder of maps or one map file)
+    /// `validation`, `evaluation`, `NAME:N` for the first N maps of one's
+    /// seed, a folder of maps or one map file)
     /// instead of the forward model's: sets `[examples] from` (docs/method.md,
     /// "Examples measured in the world") [default: the configuration's
     /// `[examples]`; none in the embedded one].

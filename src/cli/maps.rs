@@ -41,7 +41,7 @@ pub struct GenerateArgs {
     /// Map names (and files) are PREFIX-00, PREFIX-01, ...
     #[arg(long, value_name = "PREFIX", default_value = "map")]
     prefix: String,
-    /// Write a suite of configs/suites.toml (training, evaluation or validation): its seed, count, style and prefix.
+    /// Write a suite of configs/suites.toml (training, evaluation or validation): its seed, count, style and prefix; NAME:N writes the first N maps of its seed.
     #[arg(long, value_name = "NAME", conflicts_with_all = ["count", "seed"])]
     suite: Option<String>,
     /// Also write DIR/<name>.svg for every map.
@@ -55,7 +55,7 @@ pub struct GenerateArgs {
 /// The flags of `maps show`.
 #[derive(Debug, clap::Args)]
 pub struct ShowArgs {
-    /// A map file, a folder of maps, or a suite name (training, evaluation, validation).
+    /// A map file, a folder of maps, or a suite name (training, evaluation, validation; NAME:N for the first N maps of its seed).
     #[arg(value_name = "DIR")]
     path: String,
     /// Write <name>.svg for every map (into --out) instead of sketching on stdout.
@@ -83,11 +83,14 @@ fn generate(args: GenerateArgs) -> Result<(), Failure> {
     let (seed, count, style, prefix) = match &args.suite {
         Some(name) => {
             let suites = Suites::embedded().map_err(usage)?;
-            let spec = suites.get(name).ok_or_else(|| {
-                usage_msg(format!(
-                    "--suite: expected training, evaluation or validation, got `{name}`"
-                ))
-            })?;
+            let spec = suites
+                .resolve(name)
+                .map_err(|e| usage_msg(format!("--suite {e}")))?
+                .ok_or_else(|| {
+                    usage_msg(format!(
+                        "--suite: expected training, evaluation or validation (or NAME:N, its first N maps), got `{name}`"
+                    ))
+                })?;
             (spec.seed, spec.count, spec.style, spec.prefix.clone())
         }
         None => (

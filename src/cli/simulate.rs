@@ -27,7 +27,8 @@ pub struct SimulateArgs {
     /// --suite either: the shipped a, b, c].
     #[arg(long = "env", value_name = "PATH")]
     pub envs: Vec<PathBuf>,
-    /// A suite of maps: training, evaluation or validation (configs/suites.toml), or a
+    /// A suite of maps: training, evaluation or validation (configs/suites.toml),
+    /// NAME:N for the first N maps of one's seed (the suite's own first), or a
     /// folder of .toml maps; repeat for several. Combines with --env.
     #[arg(long = "suite", value_name = "NAME|DIR")]
     pub suites: Vec<String>,

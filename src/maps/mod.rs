@@ -161,7 +161,7 @@ pub enum MapError {
     Input(#[from] InputError),
     /// A suite folder holds no map.
     #[error(
-        "{dir}: expected a suite name (training, evaluation, validation) or a folder of .toml maps, found no .toml file"
+        "{dir}: expected a suite name (training, evaluation, validation; NAME:N for the first N maps of one) or a folder of .toml maps, found no .toml file"
     )]
     Empty {
         /// The folder.
@@ -169,11 +169,19 @@ pub enum MapError {
     },
     /// Neither a suite's name nor a file or folder that exists.
     #[error(
-        "{name}: expected a suite name (training, evaluation, validation) or a folder of .toml maps, found neither"
+        "{name}: expected a suite name (training, evaluation, validation; NAME:N for the first N maps of one) or a folder of .toml maps, found neither"
     )]
     Unknown {
         /// What was given.
         name: String,
+    },
+    /// `NAME:N` with a count that is not 1 to [`MAX_SUITE_MAPS`].
+    #[error("{name}: expected NAME:N with N a count of maps from 1 to {max}, got `{count}`", max = MAX_SUITE_MAPS)]
+    Count {
+        /// What was given.
+        name: String,
+        /// The count part.
+        count: String,
     },
     /// Every attempt failed a check.
     #[error(
@@ -536,6 +544,38 @@ impl Suites {
     }
 }
 
+/// The most maps `NAME:N` may ask for.
+pub const MAX_SUITE_MAPS: u32 = 1000;
+
+impl Suites {
+    /// What `name` names: a suite (`training`, …), or `NAME:N`, the first
+    /// `N` maps of that suite's stream. A map depends only on the seed and
+    /// its index, so `training:36` is the 12 maps of `training` and the
+    /// next 24 of the same seed, disjoint from the other suites (their
+    /// seeds differ). `Ok(None)`: not a suite's name (a path, perhaps).
+    pub fn resolve(&self, name: &str) -> Result<Option<SuiteSpec>, MapError> {
+        if let Some(spec) = self.get(name) {
+            return Ok(Some(spec.clone()));
+        }
+        let Some((base, count)) = name.rsplit_once(':') else {
+            return Ok(None);
+        };
+        let Some(spec) = self.get(base) else {
+            return Ok(None);
+        };
+        match count.parse::<u32>() {
+            Ok(n) if (1..=MAX_SUITE_MAPS).contains(&n) => Ok(Some(SuiteSpec {
+                count: n,
+                ..spec.clone()
+            })),
+            _ => Err(MapError::Count {
+                name: name.to_string(),
+                count: count.to_string(),
+            }),
+        }
+    }
+}
+
 impl SuiteSpec {
     /// Generates the suite's maps.
     pub fn generate(&self, settings: &GeneratorSettings) -> Result<Vec<GeneratedMap>, MapError> {
@@ -543,15 +583,15 @@ impl SuiteSpec {
     }
 }
 
-/// The maps of a suite: `training` or `evaluation` (generated from the
-/// embedded seeds), a folder (its `.toml` files in name order) or one
+/// The maps of a suite: `training`, `validation` or `evaluation`
+/// (generated from the embedded seeds), `NAME:N` ([`Suites::resolve`]), a folder (its `.toml` files in name order) or one
 /// map file, each checked for a body of `body_radius_m`. A named suite is
 /// always generated with the default [`GeneratorSettings`], so it is the
 /// same maps whatever robot a rules file configures. Names must differ
 /// (they name output files).
 pub fn load_suite(name_or_path: &str, body_radius_m: f64) -> Result<Vec<Environment>, MapError> {
     let radius = body_radius_m;
-    if let Some(spec) = Suites::embedded()?.get(name_or_path) {
+    if let Some(spec) = Suites::embedded()?.resolve(name_or_path)? {
         let maps = spec.generate(&GeneratorSettings::default())?;
         for m in &maps {
             m.env

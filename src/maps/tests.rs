@@ -86,6 +86,33 @@ fn the_embedded_split_has_disjoint_seeds() {
     assert!(s.get("training").is_some() && s.get("evaluation").is_some() && s.get("x").is_none());
 }
 
+#[test]
+fn a_count_after_a_suite_name_extends_its_stream_with_the_same_maps_first() {
+    let radius = crate::sim::SimulatorConfig::default().body_radius_m();
+    let twelve = load_suite("validation", radius).unwrap();
+    let fourteen = load_suite("validation:14", radius).unwrap();
+    assert_eq!(fourteen.len(), 14);
+    assert_eq!(&fourteen[..12], &twelve[..]);
+    assert_eq!(fourteen[13].name, "val-13");
+    assert_eq!(load_suite("validation:3", radius).unwrap()[..], twelve[..3]);
+    let s = Suites::embedded().unwrap();
+    for bad in [
+        "training:0",
+        "training:x",
+        "training:",
+        "training:1001",
+        "training:-1",
+    ] {
+        assert!(
+            matches!(s.resolve(bad), Err(MapError::Count { .. })),
+            "{bad}"
+        );
+    }
+    // Not a suite's name: left to be read as a path.
+    assert!(s.resolve("nosuch:3").unwrap().is_none());
+    assert!(s.resolve("configs/suites").unwrap().is_none());
+}
+
 mod properties {
     use super::*;
     use proptest::prelude::*;

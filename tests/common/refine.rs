@@ -4,7 +4,7 @@
 use std::path::Path;
 
 /// The arguments of a quick refinement: 2 islands of 4, `generations`
-/// generations, 1 run per map, at most 20 rules.
+/// generations, 1 run on each of the 12 training maps, at most 20 rules.
 pub fn refine_args(rules: &Path, out: &Path, generations: u32, extra: &[&str]) -> Vec<String> {
     let mut args: Vec<String> = [
         "refine",
@@ -19,6 +19,8 @@ pub fn refine_args(rules: &Path, out: &Path, generations: u32, extra: &[&str]) -
         "4",
         "--runs",
         "1",
+        "--suite",
+        "training",
         "--max-rules",
         "20",
     ]

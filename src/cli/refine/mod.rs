@@ -30,12 +30,14 @@ pub struct RefineArgs {
     /// The rule base to refine (rules.json from `learn`).
     #[arg(long, value_name = "PATH", required_unless_present = "resume")]
     pub rules: Option<PathBuf>,
-    /// The suite whose runs judge a rule base: training, or a folder of
-    /// maps. Never the evaluation suite for a result you report.
+    /// The suite whose runs judge a rule base: training, NAME:N (the first
+    /// N maps of a named suite's seed: training:36 is training's 12 maps
+    /// and the next 24), or a folder of maps. Never the evaluation suite
+    /// for a result you report.
     #[arg(
         long,
         value_name = "NAME|DIR",
-        default_value = "training",
+        default_value = DEFAULT_SUITE,
         conflicts_with = "resume"
     )]
     pub suite: String,
@@ -120,6 +122,9 @@ pub struct RefineArgs {
     #[arg(long)]
     pub quiet: bool,
 }
+
+/// The suite a refinement is judged on when `--suite` is not given.
+pub const DEFAULT_SUITE: &str = "training";
 
 /// Passes of a refinement when `--passes` is not given.
 pub const DEFAULT_PASSES: u32 = 2;
@@ -313,7 +318,9 @@ fn run_pass(
         progress,
     } = job.clone();
     let sim = input.config.simulator.clone();
-    if suite == "evaluation" && !args.quiet {
+    // `NAME:N` is NAME's maps and more of its seed.
+    let named = suite.split(':').next().unwrap_or_default();
+    if named == "evaluation" && !args.quiet {
         fuzzy_irl::say!(
             "warning: refining on the evaluation suite: what it then reports there measures the set the rules were chosen on"
         );
@@ -322,7 +329,7 @@ fn run_pass(
     // The suite the Pareto front's pick is made on.
     let pick_maps = match settings.selection {
         fuzzy_irl::refine::Selection::Pareto => {
-            if suite == "validation" && !args.quiet {
+            if named == "validation" && !args.quiet {
                 fuzzy_irl::say!(
                     "warning: refining on the validation suite, where --selection pareto also makes its pick"
                 );
@@ -515,7 +522,7 @@ pub fn default_args(rules: PathBuf, out: PathBuf, threads: Option<usize>) -> Ref
     let d = RefineSettings::default();
     RefineArgs {
         rules: Some(rules),
-        suite: "training".into(),
+        suite: DEFAULT_SUITE.into(),
         islands: d.islands,
         restarts: d.restarts,
         seed: None,

@@ -49,8 +49,9 @@ pub struct StudyArgs {
     /// embedded: 10]
     #[arg(long, value_name = "N")]
     runs: Option<usize>,
-    /// Drive each point on a suite (training, evaluation, or a folder of
-    /// maps) instead of the shipped environments a, b, c.
+    /// Drive each point on a suite (training, evaluation, validation,
+    /// NAME:N for the first N maps of one's seed, or a folder of maps)
+    /// instead of the shipped environments a, b, c.
     #[arg(long, value_name = "NAME|DIR")]
     suite: Option<String>,
     /// Drive each point in these shipped environments only, comma-separated
