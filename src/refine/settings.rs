@@ -78,7 +78,7 @@ impl Default for RefineSettings {
             restarts: 1,
             migration_interval: 5,
             migrants: 2,
-            runs_per_map: 3,
+            runs_per_map: 1,
             stall_s: 15.0,
             scales: CostScales::default(),
             max_evaluations: None,

@@ -123,8 +123,12 @@ pub struct RefineArgs {
     pub quiet: bool,
 }
 
-/// The suite a refinement is judged on when `--suite` is not given.
-pub const DEFAULT_SUITE: &str = "training";
+/// The suite a refinement is judged on when `--suite` is not given: the
+/// 12 training maps and the next 24 of the training seed, one run each
+/// (`RefineSettings::runs_per_map`): the same 36 runs a rule base as 3
+/// runs on each of the 12, and more validation laps over 8 seeds
+/// (docs/experiments/refine.md, "More maps, one run each").
+pub const DEFAULT_SUITE: &str = "training:36";
 
 /// Passes of a refinement when `--passes` is not given.
 pub const DEFAULT_PASSES: u32 = 2;
