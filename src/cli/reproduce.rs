@@ -73,7 +73,8 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     let refine_dir = args.out.join("refine");
     if !quiet {
         fuzzy_irl::say!(
-            "refining on the training suite (two passes, about a minute on 2 cores)..."
+            "refining on {} (two passes, about a minute on 2 cores)...",
+            refine::DEFAULT_SUITE
         );
     }
     let mut refine_args = refine::default_args(
@@ -103,7 +104,7 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     let baseline = simulate::run(sim(&irl_rules, true, None, baseline_dirs.1))?;
     show!("");
     show!(
-        "Table 2 beside the paper (δ = 0.06, 100 rules): IRL here ({} rules), IRL on the table measured in the training maps ({} rules), the first refined on the training suite ({} rules), proportional baseline; {} runs each",
+        "Table 2 beside the paper (δ = 0.06, 100 rules): IRL here ({} rules), IRL on the table measured in the training maps ({} rules), the first refined on training-side maps ({} rules), proportional baseline; {} runs each",
         irl.rule_count,
         measured.rule_count,
         refined.rule_count,

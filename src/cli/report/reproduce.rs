@@ -169,7 +169,7 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
         );
     }
     if let Some(r) = of("refined").and_then(|i| table2[i].rules()) {
-        let _ = write!(intro, "Refined on the training suite: {r} rules. ");
+        let _ = write!(intro, "Refined on training-side maps: {r} rules. ");
     }
     intro.push_str(
         "A run is completed when the robot has gone round the wall it follows and is back at its start, without touching a wall. The evaluation suite and (a), (b), (c) never chose anything.</p>",
