@@ -508,6 +508,9 @@ pub struct Suites {
 /// The embedded `configs/suites.toml`.
 pub const SUITES_TOML: &str = include_str!("../../configs/suites.toml");
 
+/// The most maps `NAME:N` may ask for.
+pub const MAX_SUITE_MAPS: u32 = 1000;
+
 impl Suites {
     /// The embedded split.
     pub fn embedded() -> Result<Self, InputError> {
@@ -542,12 +545,7 @@ impl Suites {
             _ => None,
         }
     }
-}
 
-/// The most maps `NAME:N` may ask for.
-pub const MAX_SUITE_MAPS: u32 = 1000;
-
-impl Suites {
     /// What `name` names: a suite (`training`, …), or `NAME:N`, the first
     /// `N` maps of that suite's stream. A map depends only on the seed and
     /// its index, so `training:36` is the 12 maps of `training` and the
