@@ -73,7 +73,7 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     let refine_dir = args.out.join("refine");
     if !quiet {
         fuzzy_irl::say!(
-            "refining on {} (two passes, about a minute on 2 cores)...",
+            "refining on {} (two passes, one or two minutes on 2 cores)...",
             refine::DEFAULT_SUITE
         );
     }
