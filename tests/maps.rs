@@ -246,19 +246,24 @@ fn bad_input_exits_2_and_writes_nothing() {
 #[test]
 fn simulate_runs_a_suite_by_name() {
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("sim");
-    ok(&[
-        "simulate",
-        "--baseline",
-        "--suite",
-        "training",
-        "--runs",
-        "1",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let m = json(&out.join("metrics.json"));
+    // The baseline driven once on each map of `suite`: its metrics.json.
+    let drive = |suite: &str| {
+        let out = dir.path().join(suite.replace(':', "-"));
+        let out = out.to_str().unwrap();
+        ok(&[
+            "simulate",
+            "--baseline",
+            "--suite",
+            suite,
+            "--runs",
+            "1",
+            "--quiet",
+            "--out",
+            out,
+        ]);
+        json(&Path::new(out).join("metrics.json"))
+    };
+    let m = drive("training");
     let names: Vec<&str> = m["environments"]
         .as_array()
         .unwrap()
@@ -268,19 +273,7 @@ fn simulate_runs_a_suite_by_name() {
     assert_eq!(names.len(), 12);
     assert_eq!(names[0], "train-00");
     // `training:14`: the same 12 maps, driven the same, and two more.
-    let more = dir.path().join("sim14");
-    ok(&[
-        "simulate",
-        "--baseline",
-        "--suite",
-        "training:14",
-        "--runs",
-        "1",
-        "--quiet",
-        "--out",
-        more.to_str().unwrap(),
-    ]);
-    let m14 = json(&more.join("metrics.json"));
+    let m14 = drive("training:14");
     let envs = m14["environments"].as_array().unwrap();
     assert_eq!(envs.len(), 14);
     assert_eq!(envs[13]["env"], "train-13");

@@ -151,9 +151,9 @@ impl WallArrays {
     /// The segments that a ray of at most `reach` m from any origin within
     /// `radius` m of `centre` can meet (their nearest point within
     /// `reach + radius`, with a margin for rounding), in order, into
-    /// `out`: [`WallArrays::cast_fan_among`] over them gives
-    /// [`WallArrays::cast_fan`]'s bits for every such fan, since a segment
-    /// left out is one no such ray reaches.
+    /// `out`: a fan cast over them ([`WallArrays::cast_fan_masked`] with
+    /// every mask bit set) gives [`WallArrays::cast_fan`]'s bits for every
+    /// such fan, since a segment left out is one no such ray reaches.
     pub fn within(&self, centre: &Vec2, radius: f64, reach: f64, out: &mut Vec<u32>) {
         out.clear();
         let limit = reach_limit(radius, reach);
@@ -268,9 +268,10 @@ impl WallArrays {
         }
     }
 
-    /// [`WallArrays::cast_fan_among`] over the segments of `among` whose
-    /// mask in `masks` (as [`WallArrays::within_cones`] gives them) has
-    /// `bit` set.
+    /// [`WallArrays::cast_fan`] over the segments of `among` (indices into
+    /// the layout, ascending, as [`WallArrays::within`] and
+    /// [`WallArrays::within_cones`] give them) whose mask in `masks` has
+    /// `bit` set, without the wedge test (the masks have culled).
     pub fn cast_fan_masked(
         &self,
         among: &[u32],
@@ -286,24 +287,6 @@ impl WallArrays {
             .filter(|&(_, m)| m & bit != 0)
             .map(|(&i, _)| i as usize);
         self.cast_fan_over(false, indices, origin, dirs, max_range)
-    }
-
-    /// [`WallArrays::cast_fan`] over the segments `among` only (indices
-    /// into the layout, ascending: [`WallArrays::within`]).
-    pub fn cast_fan_among(
-        &self,
-        among: &[u32],
-        origin: &Vec2,
-        dirs: &[Vec2],
-        max_range: f64,
-    ) -> Option<f64> {
-        self.cast_fan_over(
-            true,
-            among.iter().map(|&i| i as usize),
-            origin,
-            dirs,
-            max_range,
-        )
     }
 
     fn cast_fan_over(
@@ -422,6 +405,21 @@ mod tests {
         assert_eq!(cast(&walls, &o, &unit(0.0), 1.0), None);
     }
 
+    /// `n` segments with both ends uniform in the square of half side
+    /// `half_m` round the origin.
+    fn random_walls(rng: &mut impl rand::RngExt, n: usize, half_m: f64) -> Vec<Segment> {
+        (0..n)
+            .map(|_| {
+                seg(
+                    rng.random_range(-half_m..half_m),
+                    rng.random_range(-half_m..half_m),
+                    rng.random_range(-half_m..half_m),
+                    rng.random_range(-half_m..half_m),
+                )
+            })
+            .collect()
+    }
+
     /// The fan cast is the per-ray cast, bit for bit, on random walls and
     /// rays (hits, misses, rays from the segments' own lines, and ranges
     /// that cut hits off), and so is the fan cast over the walls within
@@ -433,16 +431,7 @@ mod tests {
         let (mut hits, mut misses, mut culled) = (0, 0, 0);
         for case in 0..5000 {
             let n = rng.random_range(0..40);
-            let mut walls: Vec<Segment> = (0..n)
-                .map(|_| {
-                    seg(
-                        rng.random_range(-5.0..5.0),
-                        rng.random_range(-5.0..5.0),
-                        rng.random_range(-5.0..5.0),
-                        rng.random_range(-5.0..5.0),
-                    )
-                })
-                .collect();
+            let mut walls = random_walls(&mut rng, n, 5.0);
             let origin = Vec2::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0));
             if case % 10 == 0 && n > 0 {
                 // The origin on a wall's line, and a wall through it.
@@ -499,7 +488,8 @@ mod tests {
             let mut near = Vec::new();
             arrays.within(&centre, radius, range, &mut near);
             culled += walls.len() - near.len();
-            let among = arrays.cast_fan_among(&near, &origin, &dirs, range);
+            let every = vec![1u64; near.len()];
+            let among = arrays.cast_fan_masked(&near, &every, 1, &origin, &dirs, range);
             assert_eq!(
                 fan.map(f64::to_bits),
                 among.map(f64::to_bits),
@@ -532,16 +522,8 @@ mod tests {
             let half: f64 = rng.random_range(0.0..1.4);
             let rays = rng.random_range(1..=7);
             let heading: f64 = rng.random_range(-4.0..4.0);
-            let mut walls: Vec<Segment> = (0..rng.random_range(0..30))
-                .map(|_| {
-                    seg(
-                        rng.random_range(-6.0..6.0),
-                        rng.random_range(-6.0..6.0),
-                        rng.random_range(-6.0..6.0),
-                        rng.random_range(-6.0..6.0),
-                    )
-                })
-                .collect();
+            let n = rng.random_range(0..30);
+            let mut walls = random_walls(&mut rng, n, 6.0);
             if case % 4 == 0 {
                 // A wall through the body.
                 let d = unit(rng.random_range(-4.0..4.0));
