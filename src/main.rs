@@ -14,7 +14,7 @@ use std::process::ExitCode;
 const INTERRUPTED: u8 = 130;
 
 fn main() -> ExitCode {
-    let cli = cli::Cli::parse_args();
+    let (cli, hint) = cli::Cli::parse_args();
     // A worker ends on a stop signal as the standalone one does; the
     // coordinator that started it cleans up after it.
     if cli.is_worker() {
@@ -23,10 +23,12 @@ fn main() -> ExitCode {
             Err(f) => ExitCode::from(f.code),
         };
     }
-    let handler = ctrlc::set_handler(|| {
+    let on_signal = hint.clone();
+    let handler = ctrlc::set_handler(move || {
         if !fuzzy_irl::interrupt::request() {
             // Nothing to clean up: the run's report.html says it stopped.
             cli::report_on_signal();
+            fuzzy_irl::say!("{}", on_signal.line());
             std::process::exit(i32::from(INTERRUPTED));
         }
         fuzzy_irl::say!("stopping: the workers are told to stop and this run's files removed");
@@ -38,8 +40,10 @@ fn main() -> ExitCode {
     }
     match cli.run() {
         Ok(()) => ExitCode::SUCCESS,
-        Err(f) if fuzzy_irl::interrupt::requested() => {
-            fuzzy_irl::say!("interrupted: {:#}", f.error);
+        // The error is the stop itself, said on the way out by every
+        // layer: the one line says what a user needs, how to go on.
+        Err(_) if fuzzy_irl::interrupt::requested() => {
+            fuzzy_irl::say!("{}", hint.line());
             ExitCode::from(INTERRUPTED)
         }
         Err(f) => {

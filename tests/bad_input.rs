@@ -431,7 +431,7 @@ fn cases(dir: &Path) -> Vec<Case> {
         c(
             "refine checkpoint of garbage",
             ("rk/checkpoint.bin", Bytes(b"garbage".to_vec())),
-            &["refine", "--rules", "{R}", "--resume", "{D}/rk"],
+            &["refine", "--resume", "{D}/rk"],
             &["checkpoint.bin"],
         ),
         // eval's CSV rows.

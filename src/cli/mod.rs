@@ -10,24 +10,26 @@ mod learn;
 mod maps;
 mod measured;
 mod procs;
+mod progress;
 #[cfg(test)]
 mod reference;
 mod refine;
 mod report;
 mod reproduce;
 mod simulate;
+mod stop;
 mod study;
 
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use fuzzy_irl::ConfigError;
 use fuzzy_irl::fuzzy::Conjunction;
 use fuzzy_irl::output::write_atomic;
 use fuzzy_irl::transport::supervise::WorkerExe;
+pub use stop::ResumeHint;
 
 /// Learns fuzzy controllers with the Iterative Rule Learning genetic
 /// algorithm of Mucientes et al.
@@ -113,10 +115,17 @@ fn fuzzy_irl_worker_exit_codes() -> &'static str {
 
 impl Cli {
     /// Parses the process's arguments with [`command`] (clap's usage
-    /// errors exit 2, `--help` and `--version` 0).
-    pub fn parse_args() -> Self {
-        let matches = command().get_matches();
-        Self::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
+    /// errors exit 2, `--help` and `--version` 0), with what a stop
+    /// signal will say of how to go on.
+    pub fn parse_args() -> (Self, ResumeHint) {
+        let cmd = command();
+        let argv: Vec<std::ffi::OsString> = std::env::args_os().collect();
+        let matches = cmd.clone().get_matches_from(&argv);
+        let hint = ResumeHint::of(&cmd, &matches, &argv);
+        (
+            Self::from_arg_matches(&matches).unwrap_or_else(|e| e.exit()),
+            hint,
+        )
     }
 
     /// Whether this is `fuzzy-irl worker`, a process that ends on the first
@@ -279,22 +288,20 @@ fn check_threads(threads: Option<usize>) -> Result<(), Failure> {
     }
 }
 
-/// A progress bar on stderr over `len` steps, hidden when `quiet`;
-/// `what` names the unit ("examples covered", "points").
-fn progress_bar(quiet: bool, len: u64, what: &str) -> Result<ProgressBar, Failure> {
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr())
-    };
-    bar.set_style(
-        ProgressStyle::with_template(&format!(
-            "{{elapsed_precise}} [{{bar:30}}] {{pos}}/{{len}} {what}, ~{{eta}} left · {{msg}}"
-        ))
-        .map_err(|e| anyhow::anyhow!("progress template: {e}"))?
-        .progress_chars("=> "),
-    );
-    Ok(bar)
+/// A run's progress over `len` steps of `what` ("examples covered",
+/// "points"): a bar on a terminal, a line every few seconds on any other
+/// stderr, nothing when `quiet`.
+fn progress_bar(quiet: bool, len: u64, what: &str) -> Result<progress::Progress, Failure> {
+    progress::Progress::new(quiet, len, what)
+}
+
+/// `n` and the noun `one` agreeing with it: `1 run`, `3 runs`, `2 passes`.
+fn count(n: impl Into<u64>, one: &str) -> String {
+    match n.into() {
+        1 => format!("1 {one}"),
+        n if one.ends_with('s') => format!("{n} {one}es"),
+        n => format!("{n} {one}s"),
+    }
 }
 
 /// Writes `value` as pretty JSON (with a final newline) to `path`, atomically.
@@ -348,5 +355,17 @@ fn conjunction(s: &str) -> Result<Conjunction, Failure> {
         other => Err(usage_msg(format!(
             "--conjunction: expected product or min, got `{other}`"
         ))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_count_agrees_with_its_noun() {
+        assert_eq!(super::count(1u64, "run"), "1 run");
+        assert_eq!(super::count(0u64, "run"), "0 runs");
+        assert_eq!(super::count(3u64, "wall ring"), "3 wall rings");
+        assert_eq!(super::count(2u64, "pass"), "2 passes");
+        assert_eq!(super::count(1u64, "pass"), "1 pass");
     }
 }

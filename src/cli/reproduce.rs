@@ -68,21 +68,32 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
         fuzzy_irl::say!("learning again from the score table measured in the training maps...");
     }
     learn::run(measured_args)?;
-    // `refine`'s defaults: two passes, the second refining the first's
-    // rule base (docs/method.md, "Refine").
+    // `refine`'s defaults: up to two passes, the second refining the
+    // first's rule base (docs/method.md, "Refine"); its own summary says
+    // how many ran, and why no more.
     let refine_dir = args.out.join("refine");
-    if !quiet {
-        fuzzy_irl::say!(
-            "refining on {} (two passes, one or two minutes on 2 cores)...",
-            refine::DEFAULT_SUITE
-        );
-    }
     let mut refine_args = refine::default_args(
         learn_dir.join("rules.json"),
         refine_dir.clone(),
         args.threads,
     );
     refine_args.generations = args.refine_generations;
+    refine_args.quiet = quiet;
+    if !quiet {
+        let default_budget =
+            args.refine_generations == fuzzy_irl::refine::RefineSettings::default().generations;
+        fuzzy_irl::say!(
+            "refining on {} (up to {} of {} each{})...",
+            refine_args.suite,
+            super::count(refine_args.passes, "pass"),
+            super::count(refine_args.generations, "generation"),
+            if default_budget {
+                ", one or two minutes on 2 cores"
+            } else {
+                ""
+            }
+        );
+    }
     refine::run(refine_args)?;
     let sim = |rules: &PathBuf, baseline: bool, suite: Option<&str>, out: &str| SimulateArgs {
         rules: Some(rules.clone()),
@@ -104,11 +115,11 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     let baseline = simulate::run(sim(&irl_rules, true, None, baseline_dirs.1))?;
     show!("");
     show!(
-        "Table 2 beside the paper (δ = 0.06, 100 rules): IRL here ({} rules), IRL on the table measured in the training maps ({} rules), the first refined on training-side maps ({} rules), proportional baseline; {} runs each",
+        "Table 2 beside the paper (δ = 0.06, 100 rules): IRL here ({} rules), IRL on the table measured in the training maps ({} rules), the first refined on training-side maps ({} rules), proportional baseline; {} each",
         irl.rule_count,
         measured.rule_count,
         refined.rule_count,
-        args.runs
+        super::count(irl.runs_per_env as u64, "run")
     );
     show!(
         "{:<4} {:<10} {:>7} {:>14} {:>15} {:>22} {:>8} {:>10}",
@@ -161,8 +172,9 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     let eval_base = simulate::run(sim(&irl_rules, true, evaluation, baseline_dirs.2))?;
     show!("");
     show!(
-        "Robustness on the evaluation suite (12 maps never used to choose anything, {} runs each; |RD - ref| per step, ref = min(51 cm, half the passage), averaged over every map):",
-        args.runs,
+        "Robustness on the evaluation suite ({} never used to choose anything, {} each; |RD - ref| per step, ref = min(51 cm, half the passage), averaged over every map):",
+        super::count(eval_irl.environments.len() as u64, "map"),
+        super::count(eval_irl.runs_per_env as u64, "run"),
     );
     show!(
         "{:<10} {:>6} {:>10} {:>11} {:>16} {:>22} {:>28}",

@@ -28,7 +28,12 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 #[derive(Debug, Clone, clap::Args)]
 pub struct RefineArgs {
     /// The rule base to refine (rules.json from `learn`).
-    #[arg(long, value_name = "PATH", required_unless_present = "resume")]
+    #[arg(
+        long,
+        value_name = "PATH",
+        required_unless_present = "resume",
+        conflicts_with = "resume"
+    )]
     pub rules: Option<PathBuf>,
     /// The suite whose runs judge a rule base: training, NAME:N (the first
     /// N maps of a named suite's seed: training:36 is training's 12 maps

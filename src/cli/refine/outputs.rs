@@ -8,7 +8,9 @@ use anyhow::Context;
 use rayon::prelude::*;
 
 use fuzzy_irl::refine::objectives::Objectives;
-use fuzzy_irl::refine::{GenerationRecord, PassSummary, RefineSettings, RefineState, Selection};
+use fuzzy_irl::refine::{
+    GenerationRecord, PassProgress, PassSummary, RefineSettings, RefineState, Selection,
+};
 
 use super::{PassDone, Run};
 use crate::cli::{Failure, write_json};
@@ -62,8 +64,9 @@ pub(super) struct RefineReport {
     pub input: Objectives,
     /// The rule base written to rules.json, on the suite.
     pub chosen: Objectives,
-    /// True when rules.json is the input, unchanged (no refined rule base
-    /// completed as many runs as its pass's input, in every pass).
+    /// True when rules.json is the input, unchanged, in every pass (no
+    /// refined rule base completed as many runs as its pass's input, or
+    /// the best was that input itself).
     pub kept_input: bool,
     /// Indices (into the input's rules) of the rules kept.
     pub kept: Vec<usize>,
@@ -171,7 +174,6 @@ impl Run<'_> {
         let (refiner, input, p) = (self.refiner, &self.job.rules, self.progress);
         let input_objectives = refiner.input_objectives();
         let pick = self.pick(state, &input_objectives)?;
-        let kept_input = pick.genome.is_none();
         let (rules_out, chosen, kept) = match &pick.genome {
             None => (
                 input.clone(),
@@ -184,6 +186,17 @@ impl Run<'_> {
                 refiner.base().decode(genome).kept,
             ),
         };
+        // The best may be the input itself (every rule kept, nothing
+        // widened or shifted): the pass wrote its input unchanged, and a
+        // next pass would repeat it.
+        let unchanged = if pick.genome.is_none() {
+            Some(Unchanged::NoneAsGood)
+        } else if rules_out == *input {
+            Some(Unchanged::BestIsInput)
+        } else {
+            None
+        };
+        let kept_input = unchanged.is_some();
         let wall_s = self.wall_s();
         let summary = PassSummary {
             input: input_objectives,
@@ -237,10 +250,12 @@ impl Run<'_> {
         };
         write_json(&dir.join("refine.json"), &report)?;
         if !self.args.quiet {
-            if p.passes > 1 {
-                println!("pass {} of {}:", p.pass, p.passes);
-            }
-            print_summary(&report, &dir);
+            let ended_early = (last && p.pass < p.passes).then_some(if kept_input {
+                "it kept its input, so another pass would repeat it"
+            } else {
+                "the --evaluations budget is spent"
+            });
+            print_summary(&report, &summary, p, (unchanged, ended_early), &dir);
         }
         Ok(PassDone {
             rules: rules_out,
@@ -278,40 +293,75 @@ impl Run<'_> {
     }
 }
 
-pub(super) fn print_summary(r: &RefineReport, out: &Path) {
+/// Why a pass wrote its input unchanged.
+#[derive(Debug, Clone, Copy)]
+enum Unchanged {
+    /// No refined rule base completed as many runs.
+    NoneAsGood,
+    /// The best was the input itself (every rule kept, none changed).
+    BestIsInput,
+}
+
+/// The terminal's account of a pass: its input and result on the suite,
+/// the front, the rule bases it drove, and (`ended_early`) why no pass
+/// follows it although more were asked for.
+fn print_summary(
+    r: &RefineReport,
+    pass: &PassSummary,
+    p: &PassProgress,
+    (unchanged, ended_early): (Option<Unchanged>, Option<&str>),
+    out: &Path,
+) {
     let line = |name: &str, o: &Objectives| {
+        // Distance and speed are means over the completed runs: none
+        // completed, there is nothing to show.
+        let (rd, v, dv) = if o.completed == 0 {
+            ("-".to_string(), "-".to_string(), "-".to_string())
+        } else {
+            (
+                format!("{:.1}", o.rd_error_cm),
+                format!("{:.1}", o.velocity_cm_s),
+                format!("{:.2}", o.velocity_change_cm_s),
+            )
+        };
         println!(
-            "{name:<10} {:>4} rules  {:>3}/{} runs completed  {:>2} collisions  |RD - ref| {:>5.1} cm  velocity {:>5.1} cm/s  change {:>4.2} cm/s  cost {:.3}",
-            o.rules,
-            o.completed,
-            o.runs,
-            o.collisions,
-            o.rd_error_cm,
-            o.velocity_cm_s,
-            o.velocity_change_cm_s,
-            o.cost
+            "{name:<10} {:>4} rules  {:>3}/{} runs completed  {:>2} collisions  |RD - ref| {rd:>5} cm  velocity {v:>5} cm/s  change {dv:>4} cm/s  cost {:.3}",
+            o.rules, o.completed, o.runs, o.collisions, o.cost
         );
     };
+    let what = if p.pass == 1 {
+        "the input".to_string()
+    } else {
+        format!("pass {}'s rule base", p.pass - 1)
+    };
+    let maps = crate::cli::count(r.maps.len() as u64, "map");
+    let runs = crate::cli::count(r.settings.runs_per_map as u64, "run");
+    if p.passes > 1 {
+        print!("pass {} of {}: ", p.pass, p.passes);
+    }
     println!(
-        "refined on suite `{}` ({} maps, {} runs each):",
-        r.suite,
-        r.maps.len(),
-        r.settings.runs_per_map
+        "refined {what} on suite `{}` ({maps}, {runs} each):",
+        r.suite
     );
-    line("input", &r.input);
-    line("refined", &r.chosen);
-    if r.kept_input {
+    line("input", &pass.input);
+    line("refined", &pass.chosen);
+    if let Some(u) = unchanged {
+        let why = match u {
+            Unchanged::NoneAsGood => {
+                format!("no refined rule base completed as many runs as {what}")
+            }
+            Unchanged::BestIsInput => format!("the best refined rule base is {what} itself"),
+        };
         println!(
-            "no refined rule base completed as many runs as the input: rules.json is the input, unchanged"
+            "{why}: {} is {what}, unchanged",
+            out.join("rules.json").display()
         );
     }
     if let (Some(suite), Some(o)) = (&r.picked_on, &r.chosen_picked_on) {
         line(suite, o);
     }
-    if let Some(last) = r.passes.last()
-        && last.restarts.len() > 1
-    {
-        for (i, o) in last.restarts.iter().enumerate() {
+    if pass.restarts.len() > 1 {
+        for (i, o) in pass.restarts.iter().enumerate() {
             line(&format!("restart {i}"), o);
         }
     }
@@ -334,12 +384,26 @@ pub(super) fn print_summary(r: &RefineReport, out: &Path) {
         })
         .collect();
     println!("front of the last generation: {}", points.join(" · "));
+    let in_full = pass.evaluations * u64::from(pass.input.runs);
+    let racing = if pass.runs_driven < in_full {
+        format!(
+            " (of the {in_full} they would take in full: racing stops a rule base once it cannot catch up)"
+        )
+    } else {
+        String::new()
+    };
     println!(
-        "{} rule bases driven ({:.0} in runs) in {:.1} s; wrote {} and {}",
-        r.evaluations,
-        r.runs_driven as f64 / f64::from(r.input.runs.max(1)),
-        r.wall_s,
+        "{} driven in {}{racing}, {:.1} s; wrote {} and {}",
+        crate::cli::count(pass.evaluations, "rule base"),
+        crate::cli::count(pass.runs_driven, "run"),
+        pass.wall_s,
         out.join("rules.json").display(),
         out.join("refine.json").display()
     );
+    if let Some(why) = ended_early {
+        println!(
+            "the passes end after pass {} of {}: {why}",
+            p.pass, p.passes
+        );
+    }
 }

@@ -23,9 +23,14 @@ const OBJECTIVES: [(&str, &str, usize); 7] = [
 /// The cells of one objectives record `o`, keyed `refine/WHAT/FIELD`.
 fn objective_cells(o: Option<&Value>, what: &str) -> Vec<Cell> {
     let mut cells = vec![Cell::text(what)];
+    // Distance and speed are means over the completed runs: "-" when
+    // none completed.
+    let none_completed = o.and_then(|o| num(o, "completed")) == Some(0.0);
     for (f, _, d) in OBJECTIVES {
+        let over_completed = f.starts_with("rd_") || f.starts_with("velocity");
         cells.push(Cell::num(
-            o.and_then(|o| num(o, f)),
+            o.and_then(|o| num(o, f))
+                .filter(|_| !(over_completed && none_completed)),
             d,
             format!("refine/{what}/{f}"),
         ));
@@ -55,7 +60,7 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
         num(&r, "evaluations").unwrap_or(f64::NAN),
         num(&r, "wall_s").unwrap_or(f64::NAN),
         if r.get("kept_input").and_then(Value::as_bool) == Some(true) {
-            "; no refined rule base completed as many runs as the input, so the result is the input"
+            "; the result is the input, unchanged (no refined rule base completed as many runs, or the best was the input itself)"
         } else {
             ""
         }

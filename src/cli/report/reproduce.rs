@@ -66,6 +66,10 @@ impl Sim {
         num(self.metrics.as_ref()?, "rule_count")
     }
 
+    fn runs_per_env(&self) -> Option<u64> {
+        self.metrics.as_ref()?.get("runs_per_env")?.as_u64()
+    }
+
     /// The figure cells of `env`: RD, |RD − ref|, velocity, Δv, time, laps,
     /// collisions.
     fn cells(&self, env: &str, with_time: bool) -> Vec<Cell> {
@@ -138,6 +142,26 @@ impl Sim {
     }
 }
 
+/// What a heading says of the runs behind `sims`, from their files: `N
+/// runs per environment`, or each controller's count where they differ.
+fn runs_of(sims: &[Sim]) -> String {
+    let each: Vec<(&str, u64)> = CONTROLLERS
+        .iter()
+        .zip(sims)
+        .filter_map(|((label, _, _), s)| Some((*label, s.runs_per_env()?)))
+        .collect();
+    match each.first() {
+        None => "no runs yet".into(),
+        Some((_, n)) if each.iter().all(|(_, m)| m == n) => {
+            format!("{} per environment", crate::cli::count(*n, "run"))
+        }
+        Some(_) => {
+            let list: Vec<String> = each.iter().map(|(l, n)| format!("{l} {n}")).collect();
+            format!("runs per environment: {}", list.join(", "))
+        }
+    }
+}
+
 /// Builds the page of the `reproduce` folder `dir`.
 pub(super) fn page(dir: &Path, page: &mut Page) {
     page.title = "fuzzy-irl reproduce: Table 2 and the evaluation suite".into();
@@ -169,7 +193,29 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
         );
     }
     if let Some(r) = of("refined").and_then(|i| table2[i].rules()) {
-        let _ = write!(intro, "Refined on training-side maps: {r} rules. ");
+        let _ = write!(intro, "Refined: {r} rules");
+        let refined = std::fs::read(dir.join("refine/refine.json"))
+            .ok()
+            .and_then(|b| serde_json::from_slice::<Value>(&b).ok());
+        if let Some(f) = &refined {
+            let maps = f.get("maps").and_then(Value::as_array).map_or(0, Vec::len);
+            let passes = f
+                .get("passes")
+                .and_then(Value::as_array)
+                .map_or(0, Vec::len);
+            let generations = f
+                .get("settings")
+                .and_then(|s| num(s, "generations"))
+                .unwrap_or(f64::NAN);
+            let _ = write!(
+                intro,
+                ", judged on {} ({}, {} of {generations} generations)",
+                esc(f.get("suite").and_then(Value::as_str).unwrap_or("?")),
+                crate::cli::count(maps as u64, "map"),
+                crate::cli::count(passes as u64, "pass"),
+            );
+        }
+        intro.push_str(". ");
     }
     intro.push_str(
         "A run is completed when the robot has gone round the wall it follows and is back at its start, without touching a wall. The evaluation suite and (a), (b), (c) never chose anything.</p>",
@@ -196,7 +242,7 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
         }
     }
     page.section(
-        "Table 2 beside the paper (10 runs per environment)",
+        &format!("Table 2 beside the paper ({})", runs_of(&table2)),
         &table(
             &[
                 "env",
@@ -241,7 +287,11 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
             .collect();
         let head: Vec<&str> = head.iter().map(String::as_str).collect();
         page.section(
-            "The evaluation suite, per map and controller (10 runs each)",
+            &format!(
+                "The evaluation suite ({}), per map and controller ({})",
+                crate::cli::count(maps.len() as u64, "map"),
+                runs_of(&eval)
+            ),
             &table(&head, &rows),
         );
     }

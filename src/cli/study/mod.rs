@@ -314,7 +314,7 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
     let bar = progress_bar(args.quiet, keys.len() as u64, "points")?;
     bar.set_position((keys.len() - pending.len()) as u64);
     bar.reset_eta();
-    bar.set_message("starting");
+    bar.set_message("starting".into());
 
     let problem = std::sync::Arc::new(base.problem());
     let context = StudyContext {
