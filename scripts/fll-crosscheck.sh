@@ -27,7 +27,7 @@ bin="$target_dir/release/fuzzy-irl"
 rule_bases=${RULES:-}
 if [ -z "$rule_bases" ]; then
   # A complete rule base, and the first 30 rules of one (inputs where no
-  # rule fires must give nan in fuzzylite too).
+  # rule fires must give 0 in fuzzylite too).
   echo "fll-crosscheck: learning rule bases with the default config"
   "$bin" learn --quiet --out "$work/full"
   "$bin" learn --quiet --delta 0.5 --max-rules 30 --out "$work/partial"

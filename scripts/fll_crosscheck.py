@@ -7,7 +7,8 @@ widened by 10 % on both sides (to exercise the clamping of inputs), 20 %
 on the grid points of Table 1 (which are the terms' vertices). Runs
 `fuzzy-irl eval` on them and fuzzylite (pyfuzzylite) on the FLL file, and
 checks: where a rule fires, both outputs agree to within 1e-9; where no
-rule fires, fuzzylite gives nan. Exits 1 on any disagreement.
+rule fires, both give 0 (the FLL's `default: 0`, eval's zero command, with
+`fired` 0). Exits 1 on any disagreement.
 """
 
 import json
@@ -61,14 +62,14 @@ def main() -> int:
         diff = np.abs(theirs[fired] - mine[fired])
         worst = float(np.nanmax(diff)) if diff.size else 0.0
         mismatched = int(np.sum(~(diff <= TOLERANCE)))
-        not_nan = int(np.sum(~np.isnan(theirs[~fired])))
+        not_zero = int(np.sum(theirs[~fired] != 0.0)) + int(np.sum(mine[~fired] != 0.0))
         print(
             f"{conjunction:>7} {v['name']}: {int(fired.sum())} of {n} rows fire, "
             f"max |fuzzylite - fuzzy-irl| = {worst:.3g}, "
             f"{mismatched} beyond {TOLERANCE:g}; "
-            f"{not_nan} of {int((~fired).sum())} rows without a rule are not nan in fuzzylite"
+            f"{not_zero} outputs of the {int((~fired).sum())} rows without a rule are not 0"
         )
-        bad += mismatched + not_nan
+        bad += mismatched + not_zero
     return 1 if bad else 0
 
 

@@ -100,7 +100,7 @@ fn eval_reads_csv_from_stdin_or_a_file() {
                 assert!((-1.0..=1.0).contains(&y), "{l}");
             }
         } else {
-            assert_eq!(&f[..2], ["nan", "nan"], "{l}");
+            assert_eq!(&f[..2], ["0.0", "0.0"], "{l}");
         }
     }
     let input = dir.path().join("in.csv");

@@ -309,8 +309,8 @@ pub(super) fn drive<T: Transport>(mut run: LearnSetup<'_>, transport: T) -> Resu
     let t1 = Instant::now();
     let stop = learner
         .run(|s| {
-            bar.set_position(s.covered.covered() as u64);
             bar.set_message(format!("round {} · {} rules", s.round, s.rules.len()));
+            bar.set_position(s.covered.covered() as u64);
             unsaved = saved_at.elapsed() < interval;
             if !unsaved {
                 save(s, run.prior_wall_s + t1.elapsed().as_secs_f64())

@@ -25,11 +25,14 @@ pub enum MapsCommand {
 
 /// The flags of `maps generate`.
 #[derive(Debug, clap::Args)]
+#[command(
+    override_usage = "fuzzy-irl maps generate --count <N> --seed <S> --out <DIR> [OPTIONS]\n       fuzzy-irl maps generate --suite <NAME> --out <DIR> [OPTIONS]"
+)]
 pub struct GenerateArgs {
-    /// Number of maps.
+    /// Number of maps (required unless --suite).
     #[arg(long, value_name = "N", required_unless_present = "suite")]
     count: Option<u32>,
-    /// Seed of the maps (map i draws from (seed, i) alone).
+    /// Seed of the maps (map i draws from (seed, i) alone; required unless --suite).
     #[arg(long, value_name = "S", required_unless_present = "suite")]
     seed: Option<u64>,
     /// Output folder (created).
@@ -192,13 +195,13 @@ fn show(args: ShowArgs) -> Result<(), Failure> {
         match &check {
             Ok(_) if args.quiet => {}
             Ok(c) => println!(
-                "{}: solvable; path round the followed wall {:.1} m, time limit {:.0} s, corners {:.0}-{:.0} deg, {} wall rings, narrowest passage {}",
+                "{}: solvable; path round the followed wall {:.1} m, time limit {:.0} s, corners {:.0}-{:.0} deg, {}, narrowest passage {}",
                 env.name,
                 c.path_length_m,
                 env.max_time_s,
                 c.min_corner_deg,
                 c.max_corner_deg,
-                c.rings,
+                super::count(c.rings as u64, "wall ring"),
                 passage(env)
             ),
             Err(e) => {
@@ -214,6 +217,7 @@ fn show(args: ShowArgs) -> Result<(), Failure> {
             write_svg(&out, env, guide, settings.sim.body_radius_m())?;
         } else if !args.quiet {
             print!("{}", sketch(env, guide, 72));
+            println!("{SKETCH_LEGEND}");
         }
     }
     if args.svg && !args.quiet {
@@ -228,6 +232,9 @@ fn show(args: ShowArgs) -> Result<(), Failure> {
     }
     Ok(())
 }
+
+/// What the characters of a sketch stand for, printed under each.
+const SKETCH_LEGEND: &str = "(# wall, . the path the solvability check follows round the wall, > ^ < v the start and its heading; +y up)";
 
 /// A character sketch of a map `cols` wide: `#` walls, `.` the path of
 /// the solvability check, `>` `^` `<` `v` the start and its heading.

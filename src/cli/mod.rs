@@ -44,7 +44,7 @@ pub struct Cli {
 enum Command {
     /// Learn a rule base (writes DIR/rules.json, DIR/learn.json, DIR/checkpoint.bin).
     Learn(learn::LearnArgs),
-    /// Drive a learned controller in simulated environments (writes DIR/metrics.json, DIR/<env>.svg).
+    /// Drive a learned controller in simulated environments (writes DIR/metrics.json, DIR/paths.json, DIR/<env>.svg).
     Simulate(simulate::SimulateArgs),
     /// Learn with workers started by hand: like `learn --workers N --run-id ID`,
     /// but waits for N `fuzzy-irl worker --run-id ID` (on this host or, with

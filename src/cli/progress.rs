@@ -114,9 +114,12 @@ impl Progress {
         self.update(|l| l.pos += n);
     }
 
-    /// Sets the message after the count.
+    /// Sets the message after the count (a line shows it with the next
+    /// step: set it first).
     pub fn set_message(&self, message: String) {
-        self.update(|l| l.message.clone_from(&message));
+        if let Some(Ok(mut l)) = self.lines.as_ref().map(Mutex::lock) {
+            l.message.clone_from(&message);
+        }
         self.bar.set_message(message);
     }
 

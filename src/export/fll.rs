@@ -8,8 +8,9 @@
 //! `Σ w_i·y_i / Σ w_i` over the rules' activation degrees `w_i` (fuzzylite
 //! does not merge activations of rules sharing a term in weighted
 //! defuzzifiers). The rule block's conjunction is `AlgebraicProduct` or
-//! `Minimum`, as the rule base's. `default: nan` marks an input where no
-//! rule fires, as `fuzzy-irl eval` does.
+//! `Minimum`, as the rule base's. `default: 0` where no rule fires: the
+//! command the simulator's controller sends there, as the FCL export's
+//! `DEFAULT := 0` and `fuzzy-irl eval` (whose `fired` column tells it).
 
 use std::fmt::Write;
 
@@ -59,7 +60,7 @@ pub fn write(db: &Database, header: &Header) -> String {
         let _ = writeln!(s, "  lock-range: false");
         let _ = writeln!(s, "  aggregation: none");
         let _ = writeln!(s, "  defuzzifier: WeightedAverage TakagiSugeno");
-        let _ = writeln!(s, "  default: nan");
+        let _ = writeln!(s, "  default: 0");
         let _ = writeln!(s, "  lock-previous: false");
         for (i, y) in o.values.iter().enumerate() {
             let _ = writeln!(

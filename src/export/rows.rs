@@ -6,8 +6,9 @@
 //! order); without one, the columns are in input order. Blank lines and
 //! lines starting with `#` are skipped. Output: a header with the output
 //! names and `fired`, then per row the outputs of eq. (13) (shortest text
-//! that reads back to the same `f64`) and `1`, or `nan` for every output
-//! and `0` when no rule fires.
+//! that reads back to the same `f64`) and `1`; where no rule fires, `0.0`
+//! for every output (the command the simulator's controller sends there,
+//! and the `default` of the FLL and FCL exports) and `0`.
 
 use std::fmt::Write;
 
@@ -94,7 +95,9 @@ pub fn read_rows(
         }
         if first {
             first = false;
-            if fields.iter().any(|f| f.parse::<f64>().is_err()) {
+            // A header names every column; a first line with numbers in
+            // it is a row (and a field that is not one, a typo in it).
+            if fields.iter().all(|f| f.parse::<f64>().is_err()) {
                 order =
                     Some(
                         header_order(&fields, inputs).map_err(|reason| RowsError::Header {
@@ -155,11 +158,8 @@ pub fn write_outputs(rb: &RuleBase, rows: &[Vec<f64>]) -> String {
     for x in rows {
         let fired = rb.infer(x, &mut out);
         for y in &out {
-            if fired {
-                let _ = write!(s, "{y:?},");
-            } else {
-                s.push_str("nan,");
-            }
+            let y = if fired { *y } else { 0.0 };
+            let _ = write!(s, "{y:?},");
         }
         s.push_str(if fired { "1\n" } else { "0\n" });
     }
@@ -189,8 +189,9 @@ mod tests {
             lines.next(),
             Some(format!("{:?},{:?},1", y[0], y[1]).as_str())
         );
-        // RD 2.9 is far from every RD term: no rule fires.
-        assert_eq!(lines.next(), Some("nan,nan,0"));
+        // RD 2.9 is far from every RD term: no rule fires, and the
+        // outputs are the simulator's zero command.
+        assert_eq!(lines.next(), Some("0.0,0.0,0"));
     }
 
     #[test]
@@ -218,5 +219,13 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("appears twice"), "{e}");
+        // A typo in the first data row is a bad number, not a header.
+        let e = read_rows("0.5,abc\n", &rb.inputs, "in.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("in.csv: line 1, column 2 (`LV`)") && e.contains("\"abc\""),
+            "{e}"
+        );
     }
 }

@@ -209,6 +209,11 @@ pub struct StudyFile {
     pub environments: Vec<String>,
     /// Finished points, ordered by δ then seed.
     pub points: Vec<StudyPoint>,
+    /// The points the last invocation was asked for and has not finished
+    /// (a stopped study's page names them), ordered by δ then seed; left
+    /// out of the file when there is none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub pending: Vec<PointKey>,
 }
 
 impl StudyFile {
@@ -220,6 +225,7 @@ impl StudyFile {
             runs_per_env,
             environments,
             points: Vec::new(),
+            pending: Vec::new(),
         }
     }
 
@@ -282,8 +288,17 @@ impl StudyFile {
         self.points.iter().any(|p| k.same(p.delta, p.seed))
     }
 
-    /// Adds a finished point, keeping the order.
+    /// Sets the points asked for and not yet finished: of `keys`, those
+    /// not in the file, by δ then seed.
+    pub fn set_pending(&mut self, keys: &[PointKey]) {
+        let mut pending: Vec<PointKey> = keys.iter().filter(|k| !self.has(k)).copied().collect();
+        pending.sort_by(|a, b| a.delta.total_cmp(&b.delta).then(a.seed.cmp(&b.seed)));
+        self.pending = pending;
+    }
+
+    /// Adds a finished point, keeping the order (and no longer pending).
     pub fn insert(&mut self, p: StudyPoint) {
+        self.pending.retain(|k| !k.same(p.delta, p.seed));
         self.points
             .retain(|q| !(q.seed == p.seed && (q.delta - p.delta).abs() < 1e-12));
         self.points.push(p);

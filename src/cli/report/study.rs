@@ -61,6 +61,30 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
         study.get("runs_per_env").and_then(Value::as_u64).unwrap_or(0),
         esc(&envs)
     ));
+    // The points asked for and not finished (a stopped study).
+    let pending: Vec<String> = study
+        .get("pending")
+        .and_then(Value::as_array)
+        .map(|a| {
+            a.iter()
+                .filter_map(|k| {
+                    Some(format!(
+                        "δ = {}, seed {}",
+                        num(k, "delta")?,
+                        num(k, "seed")?
+                    ))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    if !pending.is_empty() {
+        page.notes.push(format!(
+            "Not finished: {} ({}); the same study command again learns {} and keeps the finished ones.",
+            crate::cli::count(pending.len() as u64, "point"),
+            pending.join("; "),
+            if pending.len() == 1 { "it" } else { "them" }
+        ));
+    }
     // Means per δ, in order.
     let mut by_delta: BTreeMap<u64, Vec<&Value>> = BTreeMap::new();
     for p in &points {

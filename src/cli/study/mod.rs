@@ -292,7 +292,8 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
     }
 
     let json = args.out.join("study.json");
-    let study = open_study(&json, &base, spec.runs_per_env, env_names)?;
+    let mut study = open_study(&json, &base, spec.runs_per_env, env_names)?;
+    study.set_pending(&keys);
     let mut pending: Vec<PointKey> = keys.iter().filter(|k| !study.has(k)).copied().collect();
     // The longest points first (a point's rules, and its time, grow with
     // δ), so the last to finish is a short one and no worker or thread
