@@ -97,6 +97,49 @@ fn zenoh_workers_on_loopback_give_the_in_process_bytes() {
     }
 }
 
+/// A Zenoh worker started by hand with no coordinator at its endpoint
+/// says so in this program's words alone, once its join timeout is up:
+/// its first line and one error naming the endpoint and the wait, exit 1;
+/// nothing of Zenoh's own (its "Unable to connect" line, a path into the
+/// build machine's crate registry).
+#[cfg(feature = "zenoh")]
+#[test]
+fn a_zenoh_worker_with_no_coordinator_says_so_in_its_own_words() {
+    let dir = tempfile::tempdir().unwrap();
+    let key = dir.path().join("run.key");
+    std::fs::write(&key, format!("{}\n", "ab".repeat(32))).unwrap();
+    // A port nothing listens on: bound, then freed.
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let o = Command::new(BIN)
+        .args(["worker", "--run-id", "nocoord", "--transport", "zenoh"])
+        .args(["--connect", &endpoint, "--key-file"])
+        .arg(&key)
+        .args(["--join-timeout-s", "1", "--threads", "1"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 2, "{err}");
+    assert!(
+        lines[0].starts_with("fuzzy-irl-worker asking to join run nocoord (pid "),
+        "{err}"
+    );
+    assert!(
+        lines[1].contains("error: timed out after 1.0 s waiting for the coordinator's endpoint")
+            && lines[1].contains(&endpoint),
+        "{err}"
+    );
+    for leak in [".rs:", ".cargo", "registry", "Unable to connect"] {
+        assert!(!err.contains(leak), "`{leak}` reached stderr: {err}");
+    }
+}
+
 /// A Zenoh configuration file alone (no `--listen`) that says where to
 /// listen, in either of Zenoh's forms (a list, or per mode): the
 /// coordinator listens there and the workers it starts connect there

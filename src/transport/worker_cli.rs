@@ -156,14 +156,25 @@ pub fn run(args: WorkerCli) -> u8 {
         |i| i.to_string(),
     );
     if !args.quiet {
+        let threads_said = match threads {
+            1 => "1 thread".to_string(),
+            n => format!("{n} threads"),
+        };
         match (args.index, args.workers) {
             (Some(i), Some(n)) => crate::say!(
-                "fuzzy-irl-worker {i} of {n} joining run {} (pid {}, {threads} thread(s))",
+                "fuzzy-irl-worker {i} of {n} joining run {} (pid {}, {threads_said})",
+                args.run_id,
+                std::process::id()
+            ),
+            // Started by hand, a worker cannot know how many others share
+            // its host: it takes every core unless told.
+            _ if args.threads.is_none() && threads > 1 => crate::say!(
+                "fuzzy-irl-worker asking to join run {} (pid {}, {threads_said}: every core of this host; give each worker --threads N, cores / workers, when several share it)",
                 args.run_id,
                 std::process::id()
             ),
             _ => crate::say!(
-                "fuzzy-irl-worker asking to join run {} (pid {}, {threads} thread(s))",
+                "fuzzy-irl-worker asking to join run {} (pid {}, {threads_said})",
                 args.run_id,
                 std::process::id()
             ),

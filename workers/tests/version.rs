@@ -65,7 +65,7 @@ fn worker_without_a_coordinator_exits_on_its_own() {
     assert!(err.contains("coordinator is gone"), "{err}");
     // Its thread pool has the size it was given.
     assert!(
-        err.contains("(pid ") && err.contains(", 3 thread(s))"),
+        err.contains("(pid ") && err.contains(", 3 threads)"),
         "{err}"
     );
 }

@@ -73,11 +73,10 @@ fn load_config_file(path: &Path) -> Result<Config, String> {
     Config::from_file(path).map_err(|e| tidy_config_error(&e.to_string()))
 }
 
-/// Zenoh's error about a configuration file, without the source location
-/// in Zenoh's crate that it appends (` at /…/zenoh-config-…/src/lib.rs:N.`)
-/// and with a JSON5 error's `Message { msg: "…", location: Some(Location
-/// { line: L, column: C }) }` written as `line L, column C: …`.
-pub fn tidy_config_error(raw: &str) -> String {
+/// A Zenoh error's text without the place in Zenoh's sources it names
+/// (`… at /root/.cargo/registry/…/orchestrator.rs:447.`): a path of the
+/// machine the binary was built on, which tells a user nothing.
+pub fn without_location(raw: &str) -> String {
     let mut text = raw.trim_end().trim_end_matches('.').to_string();
     if let Some(at) = text.rfind(" at ")
         && text[at + 4..].contains(".rs:")
@@ -85,6 +84,15 @@ pub fn tidy_config_error(raw: &str) -> String {
     {
         text.truncate(at);
     }
+    text.trim_end().to_string()
+}
+
+/// Zenoh's error about a configuration file, without the source location
+/// in Zenoh's crate that it appends (` at /…/zenoh-config-…/src/lib.rs:N.`)
+/// and with a JSON5 error's `Message { msg: "…", location: Some(Location
+/// { line: L, column: C }) }` written as `line L, column C: …`.
+pub fn tidy_config_error(raw: &str) -> String {
+    let text = without_location(raw);
     let Some(start) = text.find("Message { msg: \"") else {
         return text.trim().to_string();
     };

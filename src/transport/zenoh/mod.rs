@@ -70,7 +70,10 @@ pub const LOOPBACK: &str = "tcp/127.0.0.1:0";
 const CONNECT_RETRY: Duration = Duration::from_millis(200);
 
 fn zerr(e: impl std::fmt::Display) -> RemoteError {
-    RemoteError::Link(format!("zenoh: {e}"))
+    RemoteError::Link(format!(
+        "zenoh: {}",
+        endpoints::without_location(&e.to_string())
+    ))
 }
 
 /// Key prefix of run `run_id`.
@@ -379,9 +382,12 @@ impl RemoteTransport<ZenohLink> {
         workload: Workload,
         secret: u64,
     ) -> Result<Self, RemoteError> {
-        let session = zenoh::open(session_config(true, at)?)
-            .wait()
-            .map_err(|e| RemoteError::Setup(format!("cannot open the Zenoh session: {e}")))?;
+        let session = zenoh::open(session_config(true, at)?).wait().map_err(|e| {
+            RemoteError::Setup(format!(
+                "cannot open the Zenoh session: {}",
+                endpoints::without_location(&e.to_string())
+            ))
+        })?;
         let link = ZenohLink::new(session, run_id, key, true)?;
         Ok(RemoteTransport::new(link, workers, workload, secret))
     }
@@ -401,10 +407,9 @@ fn open_worker(
     loop {
         match zenoh::open(config.clone()).wait() {
             Ok(session) => return ZenohLink::new(session, run_id, key.clone(), false).map(Some),
-            Err(e) if began.elapsed() > timeout => {
-                crate::say!("fuzzy-irl-worker: cannot reach the coordinator: {e}");
-                return Ok(None);
-            }
+            // Zenoh's own words ("Unable to connect to any of […]") add
+            // nothing to the caller's, which names the endpoint and the wait.
+            Err(_) if began.elapsed() > timeout => return Ok(None),
             Err(_) => std::thread::sleep(CONNECT_RETRY),
         }
     }
