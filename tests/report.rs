@@ -379,6 +379,13 @@ fn report_of_a_folder_that_is_none_of_these_is_a_usage_error() {
         "{err}"
     );
     assert!(!dir.path().join("report.html").exists());
+    // A folder that is not there is said to be missing, and not made.
+    let missing = dir.path().join("nonexistent");
+    let o = run(&["report", missing.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("nonexistent: no such folder"), "{err}");
+    assert!(!missing.exists());
 }
 
 /// A study stopped by SIGTERM after its first point (in this process, so
@@ -433,4 +440,106 @@ fn a_study_stopped_by_a_signal_leaves_a_report_that_says_so() {
     let points = study["points"].as_array().unwrap().len();
     assert_eq!(points, 1, "the stop came after the second point: {study}");
     assert_eq!(keyed_cells(&html).len(), 7 * points);
+    // The point under way is named, in the file and on the page, and the
+    // stop says how to go on: the same command.
+    assert_eq!(study["pending"][0]["delta"], 0.9, "{study}");
+    assert!(
+        html.contains("Not finished: 1 point (δ = 0.9, seed 1)"),
+        "{html}"
+    );
+    let mut err = String::new();
+    use std::io::Read;
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    let want = format!(
+        "interrupted; resume with: fuzzy-irl study --quiet --deltas 0.06,0.9 --seeds 1 --runs 1 --out {}",
+        out.display()
+    );
+    assert!(err.contains(&want), "{err}");
+}
+
+/// The headings of `html`'s sections.
+fn headings(html: &str) -> Vec<&str> {
+    html.split("<h2>")
+        .skip(1)
+        .filter_map(|s| s.split("</h2>").next())
+        .collect()
+}
+
+/// `reproduce` on a tiny budget (1 run per map, no refine generation):
+/// every count its page and its terminal print is its own run's, read
+/// from its files, never the defaults' (10 runs, 2 passes).
+#[test]
+fn a_tiny_reproduce_says_the_counts_of_what_ran() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let o = Command::new(common::BIN)
+        .args([
+            "reproduce",
+            "--runs",
+            "1",
+            "--refine-generations",
+            "0",
+            "--out",
+        ])
+        .arg(&out)
+        .env("FUZZY_IRL_CACHE", dir.path().join("cache"))
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert!(o.status.success(), "{stderr}");
+    let table2 = json(&out.join("simulate/metrics.json"));
+    let evaluation = json(&out.join("evaluation/metrics.json"));
+    let refine = json(&out.join("refine/refine.json"));
+    let runs = common::u64_at(&table2, "runs_per_env");
+    assert_eq!(runs, 1);
+    assert_eq!(common::u64_at(&evaluation, "runs_per_env"), runs);
+    let maps = common::array_at(&evaluation, "environments").len();
+    let passes = common::array_at(&refine, "passes").len();
+    let refine_maps = common::array_at(&refine, "maps").len();
+    let generations = common::u64_at(&refine, "settings.generations");
+    // With no generation the refinement keeps its input, and the passes end.
+    assert_eq!((passes, generations), (1, 0));
+
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let h = headings(&html);
+    assert!(
+        h.contains(&"Table 2 beside the paper (1 run per environment)"),
+        "{h:?}"
+    );
+    let eval_heading = format!(
+        "The evaluation suite ({maps} maps), per map and controller (1 run per environment)"
+    );
+    assert!(h.contains(&eval_heading.as_str()), "{h:?}");
+    let refined = format!(
+        "judged on {} ({refine_maps} maps, 1 pass of {generations} generations)",
+        common::at(&refine, "suite").as_str().unwrap()
+    );
+    assert!(html.contains(&refined), "no `{refined}` in the page");
+    assert!(!html.contains("10 runs"), "a default's count on the page");
+
+    // The terminal says the same.
+    assert!(
+        stdout.contains("proportional baseline; 1 run each"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains(&format!("Robustness on the evaluation suite ({maps} maps never used to choose anything, 1 run each;")),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("the passes end after pass 1 of 2: it kept its input"),
+        "{stdout}"
+    );
+    assert!(
+        !stdout.contains("runs each") && !stderr.contains("two passes"),
+        "{stdout}{stderr}"
+    );
 }

@@ -2,7 +2,8 @@
 //! SIGHUP) in a process that hosts no workers: `learn` and `refine`
 //! stopped mid-write of their checkpoint (a fault point stalls them
 //! there, so the signal lands mid-run without any timing guess) end at
-//! once with 130 and leave no rule base. The same three signals to a
+//! once with 130, leave no rule base, and say in one line how to resume,
+//! a command that then runs to the end. The same three signals to a
 //! coordinator with workers are in `tests/worker_faults.rs`
 //! (`a_stop_signal_mid_run_ends_the_run_and_its_workers_cleanly`).
 
@@ -20,7 +21,8 @@ const SIGNALS: [&str; 3] = ["-INT", "-TERM", "-HUP"];
 
 /// Runs `args` (writing into `out`) with a stall at the second write of
 /// checkpoint.bin, sends `sig` once it stalls, and checks the exit: 130,
-/// no rules.json, no checkpoint that does not load.
+/// no rules.json, no checkpoint that does not load, and one line that says
+/// how to resume, which is then run to its end.
 fn stopped_mid_run(args: &[&str], out: &Path, sig: &str) {
     let mut child = Command::new(BIN)
         .args(args)
@@ -34,7 +36,8 @@ fn stopped_mid_run(args: &[&str], out: &Path, sig: &str) {
     let stderr = child.stderr.take().unwrap();
     let mut guard = Guard(Some(child));
     let mut said = String::new();
-    for line in std::io::BufReader::new(stderr).lines() {
+    let mut lines = std::io::BufReader::new(stderr).lines();
+    for line in lines.by_ref() {
         let line = line.unwrap();
         said.push_str(&line);
         said.push('\n');
@@ -51,6 +54,29 @@ fn stopped_mid_run(args: &[&str], out: &Path, sig: &str) {
     let status = exit_within(&mut c, Duration::from_secs(30), "no exit after the signal");
     assert_eq!(status.code(), Some(130), "{args:?} {sig}: {said}");
     assert!(!out.join("rules.json").exists(), "{args:?} {sig}");
+    let rest: Vec<String> = lines.map_while(Result::ok).collect();
+    let prefix = format!(
+        "interrupted; resume with: fuzzy-irl {} --resume {}",
+        args[0],
+        out.display()
+    );
+    let hint: Vec<&String> = rest
+        .iter()
+        .filter(|l| l.starts_with("interrupted"))
+        .collect();
+    assert_eq!(hint.len(), 1, "{args:?} {sig}: {rest:?}");
+    assert!(hint[0].starts_with(&prefix), "{args:?} {sig}: {rest:?}");
+    // The line is a command that goes on to the end.
+    let words: Vec<&str> = hint[0]["interrupted; resume with: fuzzy-irl ".len()..]
+        .split(' ')
+        .collect();
+    let o = Command::new(BIN).args(&words).output().unwrap();
+    assert!(
+        o.status.success(),
+        "{words:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(out.join("rules.json").is_file(), "{words:?}");
 }
 
 #[test]

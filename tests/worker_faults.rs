@@ -457,7 +457,15 @@ fn a_stop_signal_mid_run_ends_the_run_and_its_workers_cleanly() {
         );
         let log = log.join().unwrap();
         assert_eq!(status.code(), Some(130), "{sig}: {log}");
-        assert!(log.contains("interrupted"), "{sig}: {log}");
+        // One line says how to go on, with the worker flags given and
+        // without those the checkpoint holds (--config, --islands, --delta).
+        let resume = format!(
+            "interrupted; resume with: fuzzy-irl learn --resume {} --workers 2 --worker-bin {} --run-id {id} --checkpoint-interval-s 0",
+            out.display(),
+            worker_bin().display()
+        );
+        assert!(log.contains(&resume), "{sig}: {log}");
+        assert!(!log.contains("transport failure"), "{sig}: {log}");
         assert!(!out.join("rules.json").exists(), "{sig}: {log}");
         for pid in workers.iter().chain([&stalled]) {
             assert!(

@@ -738,3 +738,80 @@ fn a_zenoh_worker_with_another_key_or_run_id_is_refused_with_a_clear_message() {
     assert!(said.contains("interrupted"), "{said}");
     assert_nothing_left(&id);
 }
+
+/// A run that ends with exit 1 before any work leaves nothing it made: a
+/// coordinator whose workers never join (over iceoryx2 and Zenoh) removes
+/// its empty checkpoint and the folder it made (an existing folder stays,
+/// empty), and `refine` and `study` whose workers cannot start make no
+/// folder (docs/dev/testing.md, "What a failed run leaves").
+#[test]
+fn a_run_whose_workers_never_come_leaves_nothing_it_made() {
+    let dir = tempfile::tempdir().unwrap();
+    let key = dir.path().join("run.key");
+    let mut transports = vec![vec!["--transport", "iceoryx2"]];
+    if cfg!(feature = "zenoh") {
+        transports.push(vec![
+            "--transport",
+            "zenoh",
+            "--key-file",
+            key.to_str().unwrap(),
+        ]);
+    }
+    for (t, flags) in transports.iter().enumerate() {
+        for existing in [false, true] {
+            let out = dir.path().join(format!("c{t}{existing}"));
+            if existing {
+                std::fs::create_dir(&out).unwrap();
+            }
+            let id = run_id(&format!("never{t}{existing}"));
+            let o = Command::new(BIN)
+                .args(["coordinator", "--quiet", "--workers", "1", "--run-id", &id])
+                .args(["--connect-timeout-s", "1", "--out"])
+                .arg(&out)
+                .args(flags)
+                .output()
+                .unwrap();
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(1), "{flags:?}: {err}");
+            assert!(err.contains("did not join"), "{flags:?}: {err}");
+            assert_eq!(out.exists(), existing, "{flags:?}: {err}");
+            if existing {
+                assert_eq!(std::fs::read_dir(&out).unwrap().count(), 0, "{flags:?}");
+            }
+        }
+    }
+    let rules = common::small_rules(dir.path());
+    let no_worker = ["--workers", "1", "--worker-bin", "/bin/false"];
+    for (name, args) in [
+        (
+            "refine",
+            vec![
+                "refine",
+                "--quiet",
+                "--rules",
+                rules.to_str().unwrap(),
+                "--suite",
+                "training:2",
+            ],
+        ),
+        (
+            "study",
+            vec![
+                "study", "--quiet", "--deltas", "0.5", "--seeds", "1", "--runs", "1",
+            ],
+        ),
+    ] {
+        let out = dir.path().join(name);
+        let o = Command::new(BIN)
+            .args(&args)
+            .args(no_worker)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{name}: {err}");
+        assert!(err.contains("before connecting"), "{name}: {err}");
+        assert!(!out.exists(), "{name} left its folder: {err}");
+    }
+}

@@ -135,8 +135,29 @@ fn load_config(args: &LearnArgs) -> Result<Config, ConfigError> {
 /// The longest `--checkpoint-interval-s`, s (a day).
 const MAX_CHECKPOINT_INTERVAL_S: f64 = 86_400.0;
 
-/// Runs `fuzzy-irl learn`.
-pub fn run(mut args: LearnArgs) -> Result<(), Failure> {
+/// Runs `fuzzy-irl learn`. A fresh run that fails before its first
+/// committed rule (workers that never join, say) removes its empty
+/// checkpoint, and its folder if it made it.
+pub fn run(args: LearnArgs) -> Result<(), Failure> {
+    let fresh = args.resume.is_none();
+    let made_dir = fresh && !args.out.exists();
+    let made_checkpoint = std::sync::atomic::AtomicBool::new(false);
+    let out = args.out.clone();
+    let result = run_inner(args, &made_checkpoint);
+    if result.is_err() && made_checkpoint.load(std::sync::atomic::Ordering::Relaxed) {
+        let path = out.join(CHECKPOINT_FILE);
+        let empty = Checkpoint::load(&path).is_ok_and(|c| c.state.rules.is_empty());
+        if empty {
+            super::undo_unstarted(&out, made_dir, &[path]);
+        }
+    }
+    result
+}
+
+fn run_inner(
+    mut args: LearnArgs,
+    made_checkpoint: &std::sync::atomic::AtomicBool,
+) -> Result<(), Failure> {
     super::check_resume_or_out(args.resume.as_ref(), &args.out)?;
     let every = args.checkpoint_interval_s;
     if !(0.0..=MAX_CHECKPOINT_INTERVAL_S).contains(&every) {
@@ -220,6 +241,7 @@ pub fn run(mut args: LearnArgs) -> Result<(), Failure> {
             }
             .save(&out.join(CHECKPOINT_FILE))
             .context("cannot write the first checkpoint")?;
+            made_checkpoint.store(true, std::sync::atomic::Ordering::Relaxed);
         }
         // The workers start (and join) while the tables are built.
         let workload = learn_workload(&config, args.evaluator, measured.as_deref());

@@ -295,6 +295,32 @@ fn progress_bar(quiet: bool, len: u64, what: &str) -> Result<progress::Progress,
     progress::Progress::new(quiet, len, what)
 }
 
+/// After a failed run (exit 1 or 2; not a stop signal, whose files
+/// resume the run), removes what it made before it did any work: the
+/// files `made` that exist, then `dir` if the run made it (`made_dir`)
+/// and it is left empty. A run that fails after doing work keeps what
+/// resumes it (docs/dev/testing.md, "What a failed run leaves").
+fn undo_unstarted(dir: &Path, made_dir: bool, made: &[PathBuf]) {
+    if fuzzy_irl::interrupt::requested() {
+        return;
+    }
+    for f in made {
+        let gone = if f.is_dir() {
+            std::fs::remove_dir(f)
+        } else {
+            std::fs::remove_file(f)
+        };
+        if let Err(e) = gone
+            && e.kind() != std::io::ErrorKind::NotFound
+        {
+            fuzzy_irl::say!("warning: cannot remove {}: {e}", f.display());
+        }
+    }
+    if made_dir && std::fs::read_dir(dir).is_ok_and(|mut d| d.next().is_none()) {
+        let _ = std::fs::remove_dir(dir);
+    }
+}
+
 /// `n` and the noun `one` agreeing with it: `1 run`, `3 runs`, `2 passes`.
 fn count(n: impl Into<u64>, one: &str) -> String {
     match n.into() {

@@ -94,6 +94,15 @@ impl Ending {
 
 /// Runs `fuzzy-irl report DIR`.
 pub fn run(args: ReportArgs) -> Result<(), Failure> {
+    if !args.dir.exists() {
+        return Err(usage_msg(format!("{}: no such folder", args.dir.display())));
+    }
+    if !args.dir.is_dir() {
+        return Err(usage_msg(format!(
+            "{}: is a file, expected a folder written by reproduce, study or refine",
+            args.dir.display()
+        )));
+    }
     let kind = Kind::of(&args.dir).ok_or_else(|| {
         usage_msg(format!(
             "{}: expected a folder written by reproduce, study or refine (with learn/, study.json or refine.json in it)",
@@ -159,9 +168,14 @@ pub fn after<T>(
     if let Ok(mut v) = ON_SIGNAL.lock() {
         v.push((dir.to_path_buf(), kind));
     }
+    let made_dir = !dir.exists();
     let result = command();
     if let Ok(mut v) = ON_SIGNAL.lock() {
         v.pop();
+    }
+    if result.is_err() {
+        // A run that failed before writing anything leaves no folder.
+        crate::cli::undo_unstarted(dir, made_dir, &[]);
     }
     let usage_error = matches!(&result, Err(f) if f.code == 2);
     if !usage_error && dir.is_dir() {

@@ -247,7 +247,22 @@ struct StudyContext<'a> {
 pub fn run(args: StudyArgs) -> Result<(), Failure> {
     let dir = args.out.clone();
     let quiet = args.quiet;
-    super::report::after(&dir, super::report::Kind::Study, quiet, || run_inner(args))
+    super::report::after(&dir, super::report::Kind::Study, quiet, || {
+        let json = args.out.join("study.json");
+        let fresh = !json.exists();
+        let out = args.out.clone();
+        let result = run_inner(args);
+        // A new study that failed before its first point (workers that
+        // never start, say) removes the files it began with.
+        if result.is_err() && fresh && StudyFile::load(&json).is_ok_and(|s| s.points.is_empty()) {
+            let made: Vec<PathBuf> = ["study.json", "study.csv", "fig3.svg", "points"]
+                .iter()
+                .map(|f| out.join(f))
+                .collect();
+            super::undo_unstarted(&out, false, &made);
+        }
+        result
+    })
 }
 
 /// Runs `fuzzy-irl study`.
