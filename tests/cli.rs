@@ -535,3 +535,37 @@ fn export_and_eval_take_out_and_the_older_output() {
     let help = String::from_utf8_lossy(&run(&["export", "--help"]).stdout).to_string();
     assert!(help.contains("--out <PATH>"), "{help}");
 }
+
+/// On a stderr that is not a terminal (a pipe, here) a run says how far it
+/// is in lines, not a bar: the first at once, `[T s] DONE/ALL examples
+/// covered`; `--quiet` says none. (How often they come, at most every 2 s,
+/// is `cli::progress`'s unit test, on a clock of its own.)
+#[test]
+fn a_run_piped_to_a_log_says_its_progress_in_lines_unless_quiet() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = small();
+    let go = |quiet: bool, out: &str| {
+        let out = dir.path().join(out);
+        let mut args = vec!["learn", "--config", cfg.to_str().unwrap()];
+        args.extend(["--out", out.to_str().unwrap()]);
+        if quiet {
+            args.push("--quiet");
+        }
+        let o = run(&args);
+        assert!(o.status.success());
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let said = go(false, "a");
+    let progress: Vec<&str> = said
+        .lines()
+        .filter(|l| l.starts_with('[') && l.contains("examples covered"))
+        .collect();
+    assert!(!progress.is_empty(), "{said}");
+    assert!(progress[0].starts_with("[0 s] 0/"), "{said}");
+    assert!(
+        !said.contains('\r') && !said.contains('\u{1b}'),
+        "a bar: {said:?}"
+    );
+    let quiet = go(true, "b");
+    assert!(!quiet.contains("examples covered"), "{quiet}");
+}

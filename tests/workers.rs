@@ -108,12 +108,7 @@ fn a_zenoh_worker_with_no_coordinator_says_so_in_its_own_words() {
     let dir = tempfile::tempdir().unwrap();
     let key = dir.path().join("run.key");
     std::fs::write(&key, format!("{}\n", "ab".repeat(32))).unwrap();
-    // A port nothing listens on: bound, then freed.
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
+    let port = free_port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let o = Command::new(BIN)
         .args(["worker", "--run-id", "nocoord", "--transport", "zenoh"])
@@ -157,11 +152,7 @@ fn a_zenoh_config_file_alone_says_where_to_listen() {
     .iter()
     .enumerate()
     {
-        let port = std::net::TcpListener::bind("127.0.0.1:0")
-            .unwrap()
-            .local_addr()
-            .unwrap()
-            .port();
+        let port = free_port();
         let file = dir.path().join(format!("z{i}.json5"));
         std::fs::write(
             &file,
@@ -197,11 +188,7 @@ fn replayed_and_forged_zenoh_messages_are_dropped() {
     use std::sync::atomic::{AtomicBool, Ordering};
     let dir = tempfile::tempdir().unwrap();
     let clean = learn_with(&dir.path().join("clean"), 0, "zrclean", &["--delta", "0.9"]);
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
+    let port = free_port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let id = run_id("zreplay");
     let out = dir.path().join("attacked");
@@ -661,13 +648,7 @@ fn eight_runs_of_two_workers_at_once_give_the_in_process_bytes() {
 #[test]
 fn a_zenoh_worker_with_another_key_or_run_id_is_refused_with_a_clear_message() {
     let dir = tempfile::tempdir().unwrap();
-    let port = || {
-        std::net::TcpListener::bind("127.0.0.1:0")
-            .unwrap()
-            .local_addr()
-            .unwrap()
-            .port()
-    };
+    let port = free_port;
     let listen = format!("tcp/127.0.0.1:{}", port());
     let key = dir.path().join("run.key");
     let other_key = dir.path().join("other.key");

@@ -263,3 +263,12 @@ pub fn wait_until_gone(pids: &[u32], limit: Duration, what: &str) {
         std::thread::sleep(Duration::from_millis(50));
     }
 }
+
+/// A loopback port nothing listens on (bound by the system, then freed).
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
