@@ -295,7 +295,11 @@ fn a_failed_point_ends_the_study_and_no_point_starts_after_it() {
     let said = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{said}");
     assert!(said.contains("delta-0.6-seed-1"), "{said}");
-    let s = json(&out.join("study.json"));
-    assert_eq!(s["points"], serde_json::json!([]), "{s}");
+    // No point was recorded, so the study leaves none of the files it
+    // began with (docs/dev/testing.md, "What a failed run leaves"), and
+    // what it found there stays.
+    assert!(!out.join("study.json").exists(), "{said}");
     assert!(!out.join("points/delta-0.5-seed-1").exists());
+    assert!(out.join("points/delta-0.6-seed-1").is_file());
+    assert!(!said.contains("warning"), "{said}");
 }

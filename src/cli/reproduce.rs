@@ -62,7 +62,7 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     // (built once, then read from the cache).
     let measured_dir = args.out.join("learn-measured");
     let mut measured_args = learn::default_args(measured_dir.clone(), args.threads);
-    measured_args.quiet = true;
+    measured_args.quiet = quiet;
     measured_args.examples_from = Some("training".into());
     if !quiet {
         fuzzy_irl::say!("learning again from the score table measured in the training maps...");
@@ -109,6 +109,12 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     let (irl_rules, refined_rules) = (learn_dir.join("rules.json"), refine_dir.join("rules.json"));
     let measured_rules = measured_dir.join("rules.json");
     let [irl_dirs, measured_dirs, refined_dirs, baseline_dirs] = REPRODUCE_SIMULATIONS;
+    if !quiet {
+        fuzzy_irl::say!(
+            "driving the four controllers {} in (a), (b), (c) and on the evaluation suite...",
+            super::count(args.runs as u64, "time")
+        );
+    }
     let irl = simulate::run(sim(&irl_rules, false, None, irl_dirs.1))?;
     let measured = simulate::run(sim(&measured_rules, false, None, measured_dirs.1))?;
     let refined = simulate::run(sim(&refined_rules, false, None, refined_dirs.1))?;

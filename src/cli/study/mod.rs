@@ -248,17 +248,19 @@ pub fn run(args: StudyArgs) -> Result<(), Failure> {
     let dir = args.out.clone();
     let quiet = args.quiet;
     super::report::after(&dir, super::report::Kind::Study, quiet, || {
-        let json = args.out.join("study.json");
-        let fresh = !json.exists();
         let out = args.out.clone();
+        let json = out.join("study.json");
+        // What a new study begins with, unless it was there before.
+        let made: Vec<PathBuf> = ["study.json", "study.csv", "fig3.svg", "points"]
+            .iter()
+            .map(|f| out.join(f))
+            .filter(|p| !p.exists())
+            .collect();
+        let fresh = !json.exists();
         let result = run_inner(args);
         // A new study that failed before its first point (workers that
         // never start, say) removes the files it began with.
         if result.is_err() && fresh && StudyFile::load(&json).is_ok_and(|s| s.points.is_empty()) {
-            let made: Vec<PathBuf> = ["study.json", "study.csv", "fig3.svg", "points"]
-                .iter()
-                .map(|f| out.join(f))
-                .collect();
             super::undo_unstarted(&out, false, &made);
         }
         result
