@@ -28,7 +28,7 @@ use fuzzy_irl::sim::{Controller, Environment};
 
 fn learned(config: &Config) -> FuzzyController {
     let problem = std::sync::Arc::new(config.problem());
-    let rules = fuzzy_irl::measured::learn_rule_base(problem, config).expect("learning");
+    let rules = fuzzy_irl::survey::learn_rule_base(problem, config).expect("learning");
     FuzzyController::new(rules).expect("wall-following rules")
 }
 

@@ -202,7 +202,7 @@ fn point_sizes(out: &Path) -> (u64, u64, f64) {
     let answer_bytes = largest.as_ref().map_or(0, |(_, path)| {
         use fuzzy_irl::study::{PointOutcome, StudyPoint};
         use fuzzy_irl::transport::messages::{Answer, encode};
-        let rules = fuzzy_irl::output::RulesFile::load(path).expect("rules.json");
+        let rules = fuzzy_irl::rules_file::RulesFile::load(path).expect("rules.json");
         let point: StudyPoint = serde_json::from_value(points[0].clone()).expect("a point");
         let answer = Answer::Point(Box::new(PointOutcome { rules, point }));
         encode(&answer).expect("encodes").len() as u64

@@ -14,11 +14,11 @@ pub use crate::input::{InputError, Limit, read_input};
 use crate::controller::ProportionalController;
 use crate::ga::{GaConfig, IslandConfig};
 use crate::problem::Problem;
-pub use crate::problem::measured::Unvisited;
-use crate::problem::measured::{MeasuredProblem, MeasuredTable};
 use crate::problem::wall_following::{
     ForwardModelConfig, WALL_FOLLOWING_VARIABLES, WallFollowing, WallFollowingConfig,
 };
+pub use crate::problem::world_table::Unvisited;
+use crate::problem::world_table::{MeasuredProblem, MeasuredTable};
 use crate::problem::{Role, Variable};
 use crate::sim::SimulatorConfig;
 use crate::sim::batch::BatchSetup;
@@ -60,7 +60,7 @@ pub struct Config {
     pub simulator: SimulatorConfig,
     /// Where the examples' scores come from: absent, the forward model's
     /// grid (the paper); `[examples] from = SUITE`, a score table measured
-    /// in that suite's maps ([`crate::measured`]).
+    /// in that suite's maps ([`crate::survey`]).
     #[serde(default)]
     pub examples: Option<ExamplesConfig>,
 }

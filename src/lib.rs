@@ -19,30 +19,39 @@
 //! ```
 //!
 //! ## Crate layout
-//! - [`problem`]: variables, example grids, the [`Problem`] trait, and the
-//!   wall-following problem with its forward model.
+//!
+//! - [`problem`]: variables, example grids, the [`Problem`] trait, the
+//!   wall-following problem with its forward model, and the world table
+//!   (a score table measured in maps).
 //! - [`fuzzy`]: trapezoidal membership functions and inference.
 //! - [`genome`]: the chromosome of eq. (6) and [`ScoredRule`].
 //! - [`fitness`]: rule fitness (FF, validity, ASF): the score table and
 //!   the `grid` and `scan` evaluators.
 //! - [`ga`]: operators, islands, the lockstep island driver and the GA
 //!   parameters.
-//! - [`irl`]: the coordinator's IRL loop and checkpoints.
-//! - [`islands`]: how the learner runs a round: the [`Transport`] trait
-//!   and the in-process implementation.
+//! - [`irl`]: the coordinator's IRL loop, checkpoints, `learn.json`, and
+//!   how it runs a round: the [`Transport`] trait and the in-process
+//!   implementation.
 //! - [`transport`]: the backends across processes and hosts: the
 //!   fallback, the messages, the farm of tasks, local worker processes,
 //!   and the iceoryx2 and Zenoh backends (cargo features; the core does
 //!   not use them).
 //! - [`sim`]: a Nomad 200-like robot with a sonar ring in polygon worlds.
+//! - [`maps`]: procedural maps, their solvability check, and the fixed
+//!   training, validation and evaluation suites.
 //! - [`controller`]: the learned fuzzy controller and a proportional baseline.
 //! - [`export`]: rule bases as FLL, FCL and readable text.
+//! - [`refine`]: the closed-loop rule selection and tuning after IRL.
+//! - [`survey`]: a world table built by driving the training maps
+//!   (visits and look-aheads), and its cache.
 //! - [`study`]: δ studies and `fig3.svg`.
+//! - [`rules_file`]: `rules.json`.
 //! - [`say`]: stderr lines written whole (processes share a pipe).
 //! - [`interrupt`]: stop signals, and the sections that end cleanly on one.
-//! - [`config`], [`coverage`], [`input`], [`output`], [`seed`]:
-//!   configuration, the covered mask, bad-input errors, output files,
-//!   derived random streams.
+//! - [`fault`]: the named fault points of the end-to-end tests.
+//! - [`config`], [`coverage`], [`input`], [`files`], [`seed`]:
+//!   configuration, the covered mask, bad-input errors, atomic file
+//!   writing, derived random streams.
 //!
 //! `docs/ARCHITECTURE.md` says what each module may import and why.
 #![deny(missing_docs, missing_debug_implementations)]
@@ -56,6 +65,7 @@ pub mod controller;
 pub mod coverage;
 pub mod export;
 pub mod fault;
+pub mod files;
 pub mod fitness;
 pub mod fuzzy;
 pub mod ga;
@@ -63,23 +73,22 @@ pub mod genome;
 pub mod input;
 pub mod interrupt;
 pub mod irl;
-pub mod islands;
 pub mod maps;
-pub mod measured;
-pub mod output;
 pub mod problem;
 pub mod refine;
+pub mod rules_file;
 pub mod say;
 pub mod seed;
 pub mod sim;
 pub mod study;
+pub mod survey;
 pub mod transport;
 
 pub use config::{Config, ConfigError};
 pub use coverage::CoverageMask;
 pub use fitness::{Evaluator, EvaluatorKind, Fitness, FitnessError};
 pub use genome::{GenomeLayout, ScoredRule};
+pub use irl::rounds::{InProcess, Transport, TransportError};
 pub use irl::{IrlError, LearnState, Learner, Stop};
-pub use islands::{InProcess, Transport, TransportError};
 pub use problem::wall_following::WallFollowing;
 pub use problem::{Problem, Variable};

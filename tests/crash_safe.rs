@@ -17,7 +17,7 @@ mod common;
 
 use common::{BIN, small};
 use fuzzy_irl::irl::checkpoint::Checkpoint;
-use fuzzy_irl::output::RulesFile;
+use fuzzy_irl::rules_file::RulesFile;
 use fuzzy_irl::study::StudyFile;
 
 /// Kills per test (two tests: 50 kills in all).

@@ -403,3 +403,105 @@ fn no_source_file_is_over_700_lines() {
     }
     assert!(seen > 80, "only {seen} files read");
 }
+
+/// Each code-map entry of `docs/ARCHITECTURE.md` (`- **`name`**` or
+/// `- **`name/`**`, under "## Code map") and the modules its "Uses …"
+/// sentence names: `Uses nothing.` or `Uses `a`, `b` and `c`.`.
+fn documented_uses(page: &str) -> BTreeMap<String, Option<BTreeSet<String>>> {
+    let map = page
+        .split("\n## Code map")
+        .nth(1)
+        .and_then(|rest| rest.split("\n## ").next())
+        .expect("docs/ARCHITECTURE.md has a `## Code map` section");
+    let mut out = BTreeMap::new();
+    for entry in map.split("\n- **`").skip(1) {
+        let name_end = entry
+            .find('`')
+            .expect("an entry's name ends with a backtick");
+        let name = entry[..name_end].trim_end_matches('/').to_string();
+        // The entry runs to the next top-level bullet or paragraph.
+        let body = entry.split("\n\n").next().unwrap_or(entry);
+        let flat = body.split_whitespace().collect::<Vec<_>>().join(" ");
+        let Some(uses) = flat.split("Uses ").nth(1) else {
+            out.insert(name, None);
+            continue;
+        };
+        let sentence = uses.split('.').next().unwrap_or_default();
+        let mut names = BTreeSet::new();
+        if !sentence.starts_with("nothing") {
+            for (i, part) in sentence.split('`').enumerate() {
+                if i % 2 == 1 {
+                    names.insert(part.trim_end_matches('/').to_string());
+                }
+            }
+        }
+        out.insert(name, Some(names));
+    }
+    out
+}
+
+#[test]
+fn the_uses_reader_takes_names_and_nothing() {
+    let page = "# A\n\n## Code map\n\nIntro.\n\n- **`a/`**: holds x. Uses `b`, `c/` and\n  `d`. More.\n- **`b`**: y. Uses nothing.\n\n## Next\n- **`z`**: Uses `q`.\n";
+    let got = documented_uses(page);
+    assert_eq!(got.len(), 2, "{got:?}");
+    assert_eq!(
+        got["a"],
+        Some(["b", "c", "d"].iter().map(|s| s.to_string()).collect())
+    );
+    assert_eq!(got["b"], Some(BTreeSet::new()));
+}
+
+/// The code map of `docs/ARCHITECTURE.md` is true: every top-level module
+/// of the library has an entry, and the modules its "Uses" sentence names
+/// are exactly those its code imports (non-test code, as the cycle check
+/// reads it). `src/lib.rs`'s crate-layout comment names every module too.
+#[test]
+fn the_architecture_page_says_what_each_module_uses() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let page = std::fs::read_to_string(root.join("docs/ARCHITECTURE.md")).unwrap();
+    let documented = documented_uses(&page);
+    let sources = library_sources();
+    let g = graphs(&sources);
+    let top: BTreeSet<String> = sources.keys().filter_map(|m| m.first().cloned()).collect();
+    let empty = BTreeSet::new();
+    let mut wrong = Vec::new();
+    for m in &top {
+        let real = g.get(&Vec::new()).and_then(|e| e.get(m)).unwrap_or(&empty);
+        match documented.get(m) {
+            None => wrong.push(format!("`{m}` has no code-map entry (it uses {real:?})")),
+            Some(None) => wrong.push(format!(
+                "`{m}`'s entry has no `Uses …` sentence (it uses {real:?})"
+            )),
+            Some(Some(d)) if d != real => wrong.push(format!(
+                "`{m}`: the page says it uses {d:?}, the code uses {real:?}"
+            )),
+            Some(_) => {}
+        }
+    }
+    for d in documented.keys() {
+        // `cli/` is the binary's, whose modules import the library by name.
+        if !top.contains(d) && d != "cli" {
+            wrong.push(format!("the page has an entry `{d}`, which is no module"));
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "docs/ARCHITECTURE.md:\n{}",
+        wrong.join("\n")
+    );
+
+    let lib = std::fs::read_to_string(root.join("src/lib.rs")).unwrap();
+    let layout = lib
+        .split("//! ## Crate layout")
+        .nth(1)
+        .expect("src/lib.rs has a `## Crate layout` section");
+    let missing: Vec<&String> = top
+        .iter()
+        .filter(|m| !layout.contains(&format!("[`{m}`]")))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "src/lib.rs's crate layout misses {missing:?}"
+    );
+}

@@ -11,8 +11,8 @@
 use fuzzy_irl::config::Config;
 use fuzzy_irl::export::rows::read_rows;
 use fuzzy_irl::irl::checkpoint::Checkpoint;
-use fuzzy_irl::output::RulesFile;
 use fuzzy_irl::refine::RefineCheckpoint;
+use fuzzy_irl::rules_file::RulesFile;
 use fuzzy_irl::sim::Environment;
 use fuzzy_irl::sim::episode::run_episode;
 use fuzzy_irl::study::{StudyFile, StudySpec};

@@ -44,7 +44,7 @@ impl Launched {
         _maps: &[fuzzy_irl::sim::Environment],
         _cache_dir: Option<&std::path::Path>,
         _quiet: bool,
-    ) -> Result<fuzzy_irl::measured::MeasuredTable, Failure> {
+    ) -> Result<fuzzy_irl::survey::MeasuredTable, Failure> {
         Err(usage_msg(
             "--workers: this fuzzy-irl was built without a worker transport".into(),
         ))
@@ -143,7 +143,7 @@ pub(super) fn build_shared_tables(
 pub(super) fn learn_workload(
     config: &fuzzy_irl::Config,
     evaluator: fuzzy_irl::EvaluatorKind,
-    measured: Option<&fuzzy_irl::measured::MeasuredTable>,
+    measured: Option<&fuzzy_irl::survey::MeasuredTable>,
 ) -> fuzzy_irl::transport::messages::Workload {
     fuzzy_irl::transport::messages::Workload::Learn {
         config: Box::new(config.clone()),
@@ -185,7 +185,7 @@ impl TablesFile {
 /// name) no longer runs on this host, whole or half-built (`.tmp`).
 #[cfg(feature = "iceoryx2")]
 fn remove_tables_of_dead_coordinators(dir: &std::path::Path) {
-    fuzzy_irl::output::remove_files_of_dead_processes(dir, tables_file_pid);
+    fuzzy_irl::files::remove_files_of_dead_processes(dir, tables_file_pid);
 }
 
 /// The coordinator pid in the name of a tables file
@@ -550,7 +550,7 @@ impl Launched {
 
     /// Builds the measured table of `config` in `maps` with its
     /// look-aheads on the workers, admitted first, and caches it
-    /// ([`super::measured::table_on_workers`]).
+    /// ([`super::examples::table_on_workers`]).
     pub(super) fn measure(
         &mut self,
         flags: &WorkerFlags,
@@ -558,15 +558,15 @@ impl Launched {
         maps: &[fuzzy_irl::sim::Environment],
         cache_dir: Option<&std::path::Path>,
         quiet: bool,
-    ) -> Result<fuzzy_irl::measured::MeasuredTable, Failure> {
+    ) -> Result<fuzzy_irl::survey::MeasuredTable, Failure> {
         self.admit(flags)?;
         match &mut self.opened {
             Opened::Iceoryx(t) => {
-                super::measured::table_on_workers(t, config, maps, cache_dir, quiet)
+                super::examples::table_on_workers(t, config, maps, cache_dir, quiet)
             }
             #[cfg(feature = "zenoh")]
             Opened::Zenoh(t) => {
-                super::measured::table_on_workers(t, config, maps, cache_dir, quiet)
+                super::examples::table_on_workers(t, config, maps, cache_dir, quiet)
             }
         }
     }

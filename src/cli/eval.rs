@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use fuzzy_irl::export::rows;
 use fuzzy_irl::input::{Limit, read_bytes_limited, read_input};
-use fuzzy_irl::output::RulesFile;
+use fuzzy_irl::rules_file::RulesFile;
 
 use super::export::emit;
 use super::{Failure, conjunction, usage};

@@ -5,7 +5,8 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use fuzzy_irl::export::{Format, Header, export};
-use fuzzy_irl::output::{RulesFile, write_atomic};
+use fuzzy_irl::files::write_atomic;
+use fuzzy_irl::rules_file::RulesFile;
 
 use super::{Failure, conjunction, usage};
 

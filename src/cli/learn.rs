@@ -9,9 +9,10 @@ use anyhow::Context;
 
 use fuzzy_irl::config::DEFAULT_CONFIG_NAME;
 use fuzzy_irl::irl::checkpoint::{CHECKPOINT_FILE, CHECKPOINT_VERSION, Checkpoint};
-use fuzzy_irl::measured::MeasuredProblem;
-use fuzzy_irl::measured::MeasuredTable;
-use fuzzy_irl::output::{ExamplesReport, LearnReport, RulesFile, peak_rss_bytes};
+use fuzzy_irl::irl::report::{ExamplesReport, LearnReport, peak_rss_bytes};
+use fuzzy_irl::rules_file::RulesFile;
+use fuzzy_irl::survey::MeasuredProblem;
+use fuzzy_irl::survey::MeasuredTable;
 use fuzzy_irl::{
     Config, ConfigError, Evaluator, EvaluatorKind, InProcess, LearnState, Learner, Problem, Stop,
     Transport,
@@ -127,7 +128,7 @@ fn load_config(args: &LearnArgs) -> Result<Config, ConfigError> {
         config.validate("--islands")?;
     }
     if let Some(suite) = &args.examples_from {
-        config = super::measured::examples_from(config, suite)?;
+        config = super::examples::examples_from(config, suite)?;
     }
     Ok(config)
 }
@@ -180,7 +181,7 @@ fn run_inner(
     // Check the process flags before anything is written.
     let workers = WorkerFlags::check(&args.procs)?;
     // Without the unvisited cells the examples are not the full grid.
-    args.evaluator = fuzzy_irl::measured::evaluator_kind(&config, args.evaluator);
+    args.evaluator = fuzzy_irl::survey::evaluator_kind(&config, args.evaluator);
     // Island k runs on worker k mod N: with fewer islands than workers
     // some workers idle. The islands are not raised, since K is part of
     // what is learned (another K is another search, with other bytes).
@@ -205,11 +206,11 @@ fn run_inner(
         let (from_flag, cache_dir) = (args.examples_from.is_some(), args.table_cache.as_deref());
         let (problem, measured, measured_with) = match &workers {
             None => {
-                let (p, m) = super::measured::problem(&config, cache_dir, from_flag, args.quiet)?;
+                let (p, m) = super::examples::problem(&config, cache_dir, from_flag, args.quiet)?;
                 (p, m, None)
             }
             Some(flags) => {
-                match super::measured::problem_or_maps(&config, cache_dir, from_flag, args.quiet)? {
+                match super::examples::problem_or_maps(&config, cache_dir, from_flag, args.quiet)? {
                     Ok((p, m)) => (p, m, None),
                     Err(maps) => {
                         let placeholder = learn_workload(&config, args.evaluator, None);
@@ -217,7 +218,7 @@ fn run_inner(
                             super::crew::launch(flags, placeholder, args.threads, args.quiet)?;
                         let table =
                             launched.measure(flags, &config, &maps, cache_dir, args.quiet)?;
-                        let (p, m) = super::measured::problem_with(
+                        let (p, m) = super::examples::problem_with(
                             &config,
                             Some(std::sync::Arc::new(table)),
                         )?;
@@ -228,7 +229,7 @@ fn run_inner(
         };
         std::fs::create_dir_all(&out)
             .with_context(|| format!("cannot create output directory {}", out.display()))?;
-        fuzzy_irl::output::remove_stale_temporaries(&out);
+        fuzzy_irl::files::remove_stale_temporaries(&out);
         // A fresh run checkpoints its empty state before any worker starts
         // (after its measured table, when the workers helped build it):
         // `--resume` then works from the first moment, wherever a kill lands.

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
+use fuzzy_irl::files::write_atomic;
 use fuzzy_irl::maps::{self, GeneratorSettings, MapStyle, Suites, check_solvable};
-use fuzzy_irl::output::write_atomic;
 use fuzzy_irl::sim::Environment;
 use fuzzy_irl::sim::geometry::Vec2;
 use fuzzy_irl::sim::svg::map_svg;

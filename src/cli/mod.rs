@@ -5,10 +5,10 @@
 mod coordinator;
 mod crew;
 mod eval;
+mod examples;
 mod export;
 mod learn;
 mod maps;
-mod measured;
 mod procs;
 mod progress;
 #[cfg(test)]
@@ -26,8 +26,8 @@ use anyhow::Context;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use fuzzy_irl::ConfigError;
+use fuzzy_irl::files::write_atomic;
 use fuzzy_irl::fuzzy::Conjunction;
-use fuzzy_irl::output::write_atomic;
 use fuzzy_irl::transport::supervise::WorkerExe;
 pub use stop::ResumeHint;
 

@@ -8,8 +8,9 @@ use anyhow::Context;
 
 use fuzzy_irl::Config;
 use fuzzy_irl::controller::FuzzyController;
+use fuzzy_irl::files::write_atomic;
 use fuzzy_irl::maps::load_suite;
-use fuzzy_irl::output::{RulesFile, write_atomic};
+use fuzzy_irl::rules_file::RulesFile;
 use fuzzy_irl::sim::batch::{EnvSummary, run_batch, summarize};
 use fuzzy_irl::sim::svg::path_svg;
 use fuzzy_irl::sim::{Environment, Episode, RunMetrics, SimulatorConfig};

@@ -192,7 +192,7 @@ fn fll_of_a_learned_rule_base_reads_back() {
     let mut learner = crate::Learner::new(&eval, crate::InProcess::new(&eval, &config));
     learner.run(|_| Ok(())).unwrap();
     let (inputs, outputs) = (problem.inputs(), problem.outputs());
-    let file = crate::output::RulesFile::new(
+    let file = crate::rules_file::RulesFile::new(
         "wall_following",
         &config,
         &eval,

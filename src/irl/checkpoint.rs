@@ -7,8 +7,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
+use crate::files::write_atomic;
 use crate::irl::LearnState;
-use crate::output::write_atomic;
 
 /// Format version of the checkpoint file (2: the configuration's
 /// `[examples]`).

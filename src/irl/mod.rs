@@ -11,13 +11,15 @@
 //! its best action. So a run ends after at most one round per example.
 
 pub mod checkpoint;
+pub mod report;
+pub mod rounds;
 
 use serde::{Deserialize, Serialize};
 
 use crate::coverage::CoverageMask;
 use crate::fitness::Evaluator;
 use crate::genome::ScoredRule;
-use crate::islands::{RoundStart, Transport, TransportError};
+use crate::irl::rounds::{RoundStart, Transport, TransportError};
 
 /// Errors of the learning loop.
 #[derive(Debug, thiserror::Error)]

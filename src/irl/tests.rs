@@ -2,7 +2,7 @@ use super::*;
 use crate::config::Config;
 use crate::fitness::EvaluatorKind;
 use crate::fitness::tests::small_config;
-use crate::islands::InProcess;
+use crate::irl::rounds::InProcess;
 use crate::problem::toy::Toy;
 use crate::problem::{ExampleSet, Problem, Role, Variable};
 use proptest::prelude::*;

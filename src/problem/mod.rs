@@ -4,9 +4,9 @@
 //! The learner is generic over [`Problem`]; [`wall_following`] is the
 //! paper's application (section 4).
 
-pub mod measured;
 pub mod toy;
 pub mod wall_following;
+pub mod world_table;
 
 use serde::{Deserialize, Serialize};
 

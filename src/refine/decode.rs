@@ -22,8 +22,8 @@
 //! refining a refined rule base starts from that rule base as it drives.
 
 use crate::fuzzy::{FuzzyRule, Trapezoid};
-use crate::output::{InputTerm, RuleRecord, RulesFile};
 use crate::problem::{Role, Variable, next_grid_point};
+use crate::rules_file::{InputTerm, RuleRecord, RulesFile};
 
 /// The term on `v` with core `(b, c)` (grid indices) and feet `w` steps
 /// out: for `w = 0` the IRL term (eqs. 4-5); else `a = b − (1 + w)·p` and
@@ -392,7 +392,7 @@ pub(crate) mod tests {
                     .collect(),
                 outputs: outputs
                     .iter()
-                    .map(|v| crate::output::OutputValue {
+                    .map(|v| crate::rules_file::OutputValue {
                         variable: v.name.clone(),
                         value: v.lower,
                     })
@@ -403,7 +403,7 @@ pub(crate) mod tests {
             })
             .collect();
         RulesFile {
-            format: crate::output::RULES_FORMAT.into(),
+            format: crate::rules_file::RULES_FORMAT.into(),
             problem: "wall-following".into(),
             seed: 1,
             delta: cfg.delta,

@@ -41,8 +41,9 @@ use std::path::Path;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::output::{RulesFile, write_atomic};
+use crate::files::write_atomic;
 use crate::problem::{Role, Variable};
+use crate::rules_file::RulesFile;
 use crate::sim::batch::BatchSetup;
 use decode::{BaseRules, OffGrid, RefineGenome};
 use objectives::{Objectives, SuiteMap, Trial, evaluate, evaluate_raced};

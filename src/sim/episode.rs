@@ -189,7 +189,7 @@ pub fn run_episode(
 
 /// [`run_episode`], showing `observe` the true state and the perception
 /// of every control step before the controller answers it (the visits of
-/// [`crate::measured`]). The run is the same, bit for bit.
+/// [`crate::survey`]). The run is the same, bit for bit.
 pub fn run_episode_observed(
     setup: RunSetup<'_>,
     controller: &mut dyn Controller,

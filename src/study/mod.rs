@@ -15,8 +15,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{Config, ConfigError};
+use crate::files::write_atomic;
 use crate::input::{InputError, read_input};
-use crate::output::write_atomic;
 
 pub mod plot;
 pub mod point;

@@ -18,10 +18,10 @@ use crate::config::{Config, ConfigError};
 use crate::controller::FuzzyController;
 use crate::fitness::{Evaluator, EvaluatorKind, FitnessError};
 use crate::fuzzy::Conjunction;
+use crate::irl::rounds::InProcess;
 use crate::irl::{IrlError, Learner};
-use crate::islands::InProcess;
-use crate::output::RulesFile;
 use crate::problem::Problem;
+use crate::rules_file::RulesFile;
 use crate::sim::batch::run_batch;
 use crate::sim::route::Route;
 use crate::sim::{Environment, RunMetrics};
@@ -33,7 +33,7 @@ pub struct StudyJob {
     /// the point's).
     pub config: Config,
     /// How rules are evaluated (a measured configuration may need `scan`:
-    /// [`crate::measured::evaluator_kind`]).
+    /// [`crate::survey::evaluator_kind`]).
     pub evaluator: EvaluatorKind,
     /// The environments every point is driven in.
     pub envs: Vec<Environment>,
@@ -50,7 +50,7 @@ pub struct StudyJob {
     pub examples_maps: Vec<Environment>,
     /// With `[examples]`: where a point's table is cached (`--table-cache`;
     /// on a worker's host, the same path there), `None` for the default
-    /// folder ([`crate::measured::cache::default_dir`]).
+    /// folder ([`crate::survey::cache::default_dir`]).
     pub table_cache: Option<std::path::PathBuf>,
 }
 
@@ -110,7 +110,7 @@ impl StudyJob {
         mut after_round: impl FnMut() -> Result<(), String>,
     ) -> Result<PointOutcome, StudyError> {
         let config = self.point_config(k)?;
-        let kind = crate::measured::evaluator_kind(&config, self.evaluator);
+        let kind = crate::survey::evaluator_kind(&config, self.evaluator);
         let eval = Evaluator::build_shared(problem.clone(), config.delta, kind)?;
         let began = Instant::now();
         let mut learner = Learner::new(&eval, InProcess::new(&eval, &config));

@@ -9,13 +9,13 @@ use crate::config::Config;
 use crate::coverage::CoverageMask;
 use crate::fitness::EvaluatorKind;
 use crate::ga::archipelago::IslandResult;
-pub use crate::islands::RoundStart;
-use crate::measured::{LookaheadStart, MeasureJob};
-use crate::problem::measured::MeasuredTable;
+pub use crate::irl::rounds::RoundStart;
+use crate::problem::world_table::MeasuredTable;
 use crate::refine::Candidate;
 use crate::refine::RefineJob;
 use crate::refine::objectives::Objectives;
 use crate::study::{PointKey, PointOutcome, StudyJob};
+use crate::survey::{LookaheadStart, MeasureJob};
 
 /// What the workers of a run work on: the two GA stages share the
 /// workers, their admission, their supervision and the channels.

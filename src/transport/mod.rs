@@ -2,7 +2,7 @@
 //!
 //! A [`Transport`] runs one IRL round on all K islands and returns their
 //! results. The coordinator knows nothing else about where islands live:
-//! - [`InProcess`] (in [`crate::islands`], beside the trait) runs them on
+//! - [`InProcess`] (in [`crate::irl::rounds`], beside the trait) runs them on
 //!   the rayon pool of this process;
 //! - [`remote`]: the island model across processes for any backend that
 //!   carries bytes (the coordinator's [`remote::RemoteTransport`], the
@@ -30,6 +30,6 @@ pub mod worker_cli;
 pub mod zenoh;
 
 pub use fallback::Fallback;
-// The learner's side of a round lives in the core (`crate::islands`);
+// The learner's side of a round lives in the core (`crate::irl::rounds`);
 // every backend here implements it.
-pub use crate::islands::{InProcess, RoundStart, Transport, TransportError};
+pub use crate::irl::rounds::{InProcess, RoundStart, Transport, TransportError};

@@ -10,12 +10,12 @@ use std::time::Instant;
 use anyhow::Context;
 
 use fuzzy_irl::maps::{SOLVABLE_MARGIN_M, check_solvable, load_suite};
-use fuzzy_irl::output::RulesFile;
 use fuzzy_irl::refine::objectives::SuiteMap;
 use fuzzy_irl::refine::{
     EvaluationPool, InProcessPool, PassProgress, PassSummary, REFINE_CHECKPOINT_FORMAT,
     RefineCheckpoint, RefineJob, RefineSettings, RefineState, Refiner,
 };
+use fuzzy_irl::rules_file::RulesFile;
 
 use super::{Failure, coordinator_pool, progress_bar, usage, usage_msg};
 
@@ -372,7 +372,7 @@ fn run_pass(
         Some(_) => super::procs::worker_threads(args.threads, args.procs.workers),
     };
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    fuzzy_irl::output::remove_stale_temporaries(&out);
+    fuzzy_irl::files::remove_stale_temporaries(&out);
     let run = Run {
         args,
         job: &job,

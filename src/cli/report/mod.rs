@@ -22,7 +22,7 @@ use anyhow::Context;
 use serde_json::Value;
 
 use super::{Failure, usage_msg};
-use fuzzy_irl::output::write_atomic;
+use fuzzy_irl::files::write_atomic;
 
 /// File name of the page inside its folder.
 pub const REPORT_FILE: &str = "report.html";

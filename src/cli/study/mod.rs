@@ -280,14 +280,14 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
         None => Config::embedded_default()?,
     };
     if let Some(suite) = &args.examples_from {
-        base = super::measured::examples_from(base, suite)?;
+        base = super::examples::examples_from(base, suite)?;
     }
     // A measured table depends on each point's δ and seed (its later
     // rounds drive the controller learned at them): each point builds its
     // own, or reads it from the cache. Its suite is checked before
     // anything is written, and its maps go to the workers.
     let examples_maps = match base.examples {
-        Some(_) => super::measured::suite_maps(&base, args.examples_from.is_some())?.1,
+        Some(_) => super::examples::suite_maps(&base, args.examples_from.is_some())?.1,
         None => Vec::new(),
     };
     let envs = study_envs(&args, &spec, base.simulator.body_radius_m())?;
@@ -319,7 +319,7 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
     pending.sort_by(|a, b| b.delta.total_cmp(&a.delta).then(a.seed.cmp(&b.seed)));
     std::fs::create_dir_all(args.out.join("points"))
         .with_context(|| format!("cannot create {}", args.out.join("points").display()))?;
-    fuzzy_irl::output::remove_stale_temporaries(&args.out);
+    fuzzy_irl::files::remove_stale_temporaries(&args.out);
     if !args.quiet && pending.len() < keys.len() {
         fuzzy_irl::say!(
             "study: {} of {} point(s) already in {}, skipped",

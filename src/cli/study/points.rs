@@ -10,7 +10,8 @@ use std::sync::Arc;
 use anyhow::Context;
 
 use fuzzy_irl::Problem;
-use fuzzy_irl::output::{RulesFile, write_atomic};
+use fuzzy_irl::files::write_atomic;
+use fuzzy_irl::rules_file::RulesFile;
 use fuzzy_irl::study::{PointKey, StudyPoint};
 
 use super::StudyContext;
@@ -85,7 +86,7 @@ fn point_in_process(sh: &StudyContext<'_>, k: PointKey) -> Result<StudyPoint, Fa
     let problem: Arc<dyn Problem + Send + Sync> = match &config.examples {
         None => sh.problem.clone(),
         Some(_) => {
-            crate::cli::measured::problem(&config, sh.table_cache, sh.examples_flag, true)?.0
+            crate::cli::examples::problem(&config, sh.table_cache, sh.examples_flag, true)?.0
         }
     };
     let outcome = sh
@@ -100,7 +101,7 @@ fn point_in_process(sh: &StudyContext<'_>, k: PointKey) -> Result<StudyPoint, Fa
 fn write_rules(sh: &StudyContext<'_>, k: PointKey, rules: &RulesFile) -> Result<(), Failure> {
     let dir = sh.out.join("points").join(k.dir_name());
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    fuzzy_irl::output::remove_stale_temporaries(&dir);
+    fuzzy_irl::files::remove_stale_temporaries(&dir);
     let mut bytes = serde_json::to_vec_pretty(rules).context("cannot encode JSON")?;
     bytes.push(b'\n');
     let path = dir.join("rules.json");

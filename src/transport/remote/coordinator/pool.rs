@@ -5,8 +5,8 @@
 //! [`EvaluationPool`]); a study its points ([`RemoteTransport::farm`]).
 
 use super::*;
-use crate::measured::{LookaheadStart, MeasureJob, follows_controller};
-use crate::output::RulesFile;
+use crate::rules_file::RulesFile;
+use crate::survey::{LookaheadStart, MeasureJob, follows_controller};
 use crate::transport::messages::{Answer, AnswersMsg, Task, TasksMsg};
 
 /// Look-aheads in a worker's share per thread it has: a look-ahead

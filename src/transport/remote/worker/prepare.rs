@@ -3,7 +3,7 @@
 //! islands a start gives this worker ([`islands_of`]).
 
 use super::*;
-use crate::problem::measured::MeasuredTable;
+use crate::problem::world_table::MeasuredTable;
 use std::sync::Arc;
 
 /// Checks a start against the prepared problem; the islands `index` runs.

@@ -8,10 +8,10 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 use super::*;
-use crate::measured::MeasureJob;
 use crate::problem::Problem;
 use crate::refine::RefineJob;
 use crate::study::{PointKey, StudyJob};
+use crate::survey::MeasureJob;
 use crate::transport::messages::Task;
 
 /// The job a worker got ready for.
@@ -187,7 +187,7 @@ impl<L: WorkerLink> Worker<'_, L> {
                 // Only warnings, as a point's table in the study's own
                 // process.
                 let who = self.who.clone();
-                let (table, _) = crate::measured::cache::load_or_build(
+                let (table, _) = crate::survey::cache::load_or_build(
                     &config,
                     &job.examples_maps,
                     job.table_cache.as_deref(),

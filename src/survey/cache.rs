@@ -13,10 +13,10 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
+use crate::files::write_atomic;
 use crate::input::InputError;
-use crate::measured::MeasuredTable;
-use crate::output::write_atomic;
 use crate::sim::Environment;
+use crate::survey::MeasuredTable;
 
 /// Format version of a cached table.
 pub const CACHE_FORMAT: u32 = 1;
@@ -140,7 +140,7 @@ pub enum Found {
 
 /// The measured table of `config` in `maps`: read from the cache in `dir`
 /// (or [`default_dir`]) if it is there, else built
-/// ([`crate::measured::build_table`], `log` hearing its lines) and cached.
+/// ([`crate::survey::build_table`], `log` hearing its lines) and cached.
 /// A cache that cannot be written costs the next run a build, not this
 /// one: `log` hears why.
 pub fn load_or_build(
@@ -148,8 +148,8 @@ pub fn load_or_build(
     maps: &[Environment],
     dir: Option<&Path>,
     log: impl FnMut(String),
-) -> Result<(MeasuredTable, Found), crate::measured::MeasuredError> {
-    let mut pool = crate::measured::OnThreads { config, maps };
+) -> Result<(MeasuredTable, Found), crate::survey::MeasuredError> {
+    let mut pool = crate::survey::OnThreads { config, maps };
     load_or_build_with(config, maps, dir, &mut pool, log)
 }
 
@@ -167,16 +167,16 @@ pub fn load_or_build_with(
     config: &Config,
     maps: &[Environment],
     dir: Option<&Path>,
-    pool: &mut impl crate::measured::LookaheadPool,
+    pool: &mut impl crate::survey::LookaheadPool,
     mut log: impl FnMut(String),
-) -> Result<(MeasuredTable, Found), crate::measured::MeasuredError> {
+) -> Result<(MeasuredTable, Found), crate::survey::MeasuredError> {
     let path = cached_path(dir, config, maps);
     if let Some(p) = &path
         && let Some(t) = load(p, config, maps)?
     {
         return Ok((t, Found::Cached(p.clone())));
     }
-    let table = crate::measured::build_table_with(config, maps, pool, &mut log)?;
+    let table = crate::survey::build_table_with(config, maps, pool, &mut log)?;
     let kept = match path {
         Some(p) => match save(&p, config, maps, &table) {
             Ok(()) => Some(p),

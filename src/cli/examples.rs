@@ -9,14 +9,14 @@ use std::time::Instant;
 use fuzzy_irl::Config;
 use fuzzy_irl::config::ExamplesConfig;
 use fuzzy_irl::maps::load_suite;
-use fuzzy_irl::measured::cache::{self, Found};
-use fuzzy_irl::measured::{LookaheadPool, MeasuredError, MeasuredTable, OnThreads, problem_of};
 use fuzzy_irl::problem::Problem;
 use fuzzy_irl::sim::Environment;
+use fuzzy_irl::survey::cache::{self, Found};
+use fuzzy_irl::survey::{LookaheadPool, MeasuredError, MeasuredTable, OnThreads, problem_of};
 #[cfg(feature = "iceoryx2")]
 use fuzzy_irl::{
-    measured::{LookaheadStart, MeasureJob},
-    output::RulesFile,
+    rules_file::RulesFile,
+    survey::{LookaheadStart, MeasureJob},
     transport::remote::{CoordinatorLink, RemoteError, RemoteTransport},
 };
 

@@ -1,9 +1,6 @@
-//! Output files of a learning run: `rules.json` (the rule base, with the
-//! configuration and seed that made it) and `learn.json` (the run's
-//! figures). Files are written to a temporary name and renamed, so a reader
-//! never sees half a file.
+//! `rules.json`: a rule base with the configuration and seed that made
+//! it, its validation on reading, and the [`RuleBase`] it drives.
 
-use std::io::Write;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -21,72 +18,6 @@ pub const MAX_RULES: usize = 100_000;
 
 /// Format tag of `rules.json`.
 pub const RULES_FORMAT: &str = "fuzzy-irl/rules/1";
-
-/// Writes `bytes` to `path` atomically: a temporary file in the same
-/// directory, flushed to disk, then renamed over `path` (and the
-/// directory flushed): a reader, or a run killed at any instant, sees the
-/// old file or the new one, never part of one.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        let (first, rest) = bytes.split_at(bytes.len() / 2);
-        f.write_all(first)?;
-        crate::fault::stall_if_writing(&name);
-        f.write_all(rest)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)?;
-        // The rename itself reaches the disk with the directory.
-        if let Ok(d) = std::fs::File::open(dir) {
-            let _ = d.sync_all();
-        }
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
-}
-
-/// Removes the temporary files [`write_atomic`] left in `dir` when its
-/// process was killed before the rename (`.NAME.tmp.PID` where no process
-/// PID runs any more), so a killed run leaves nothing half-written behind
-/// once the next run starts there. Errors are ignored: a file that cannot
-/// be removed is harmless, never read.
-pub fn remove_stale_temporaries(dir: &Path) {
-    remove_files_of_dead_processes(dir, |name| {
-        name.strip_prefix('.')
-            .and_then(|n| n.rsplit_once(".tmp."))
-            .and_then(|(_, pid)| pid.parse().ok())
-    });
-}
-
-/// Removes the files in `dir` whose owner, the process id `owner` reads
-/// from a file's name (`None`: not such a file), no longer runs on this
-/// host. Does nothing where that cannot be told (no `/proc`); errors are
-/// ignored.
-pub fn remove_files_of_dead_processes(dir: &Path, owner: impl Fn(&str) -> Option<u32>) {
-    if !Path::new("/proc/self").exists() {
-        return;
-    }
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for entry in entries.flatten() {
-        let pid = owner(&entry.file_name().to_string_lossy());
-        if pid.is_some_and(|p| !Path::new("/proc").join(p.to_string()).exists()) {
-            let _ = std::fs::remove_file(entry.path());
-        }
-    }
-}
 
 /// One input term of a rule: the trapezoid of Fig. 1.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -368,80 +299,6 @@ impl RulesFile {
             conjunction,
         }
     }
-}
-
-/// The content of `learn.json`: the run's figures.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct LearnReport {
-    /// Number of committed rules.
-    pub rules: usize,
-    /// Number of examples.
-    pub examples_total: usize,
-    /// Examples covered by the rules.
-    pub examples_covered: usize,
-    /// Whether every example is covered (false after `--max-rules`).
-    pub complete: bool,
-    /// δ.
-    pub delta: f64,
-    /// Seed.
-    pub seed: u64,
-    /// Number of islands K.
-    pub islands: usize,
-    /// `grid` or `scan`.
-    pub evaluator: String,
-    /// Rule evaluations spent over all islands and rounds.
-    pub rule_evaluations: u64,
-    /// Wall time of the learning rounds, s (including time before a resume).
-    pub wall_s: f64,
-    /// Wall time of the score-table precomputation of this process, s.
-    pub precompute_s: f64,
-    /// Peak resident memory of this process, bytes (0 if unknown).
-    pub peak_rss_bytes: u64,
-    /// Rayon threads of the learning: this process's, or with workers each
-    /// worker's.
-    pub threads: usize,
-    /// Threads the score tables were built on (with workers too: this
-    /// process builds them on every core while the workers wait).
-    pub precompute_threads: usize,
-    /// Whether this run continued from a checkpoint.
-    pub resumed: bool,
-    /// Worker processes (0: islands in this process).
-    pub workers: u32,
-    /// With workers: mean time per round outside the workers' computation
-    /// (messages and wake-ups), s.
-    pub messaging_s_per_round: Option<f64>,
-    /// With `[examples]`: the measured table the examples scored by.
-    #[serde(default)]
-    pub examples: Option<ExamplesReport>,
-}
-
-/// What `learn.json` says of a measured table.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ExamplesReport {
-    /// The suite whose maps were visited.
-    pub from: String,
-    /// Cells of the example grid the visits reached.
-    pub cells: usize,
-    /// Of those, the cells where some action scores other than by the
-    /// forward model.
-    pub cells_changed: usize,
-    /// Control steps recorded by the visits (before the per-cell limit).
-    pub visits_recorded: u64,
-    /// Visits scored by a look-ahead of every action.
-    pub lookaheads: u64,
-}
-
-/// Peak resident set size of this process (`VmHWM`), or 0 where unknown.
-pub fn peak_rss_bytes() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1))
-                .and_then(|kb| kb.parse::<u64>().ok())
-        })
-        .map_or(0, |kb| kb * 1024)
 }
 
 #[cfg(test)]

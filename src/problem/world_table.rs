@@ -1,5 +1,5 @@
 //! A wall-following problem whose examples' scores come from a table
-//! measured in the world ([`crate::measured`] builds it): a visited cell
+//! measured in the world ([`crate::survey`] builds it): a visited cell
 //! of the example grid scores each action by the table, an unvisited one
 //! by the forward model, or is not an example.
 

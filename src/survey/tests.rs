@@ -1,8 +1,8 @@
 use super::*;
 use crate::config::{Continuation, ExamplesConfig, ScoreAt};
 use crate::controller::FuzzyController;
-use crate::measured::lookahead::Lookahead;
 use crate::problem::ActionGrid;
+use crate::survey::lookahead::Lookahead;
 
 /// A corridor round a 4 m × 1 m block, the robot on its north side
 /// heading east with the block on its right; 15 s per run.

@@ -14,7 +14,7 @@ use super::lookahead::{Lookahead, Scratch};
 use crate::config::{Config, Continuation};
 use crate::controller::FuzzyController;
 use crate::fuzzy::Conjunction;
-use crate::output::RulesFile;
+use crate::rules_file::RulesFile;
 use crate::sim::Environment;
 use crate::sim::geometry::{Segment, Vec2};
 use crate::sim::robot::RobotState;

@@ -32,11 +32,11 @@ use std::sync::Arc;
 use crate::config::{Config, ScoreAt};
 use crate::fitness::{Evaluator, EvaluatorKind, FitnessError};
 use crate::fuzzy::{Conjunction, RuleBase};
+use crate::irl::rounds::InProcess;
 use crate::irl::{IrlError, Learner};
-use crate::islands::InProcess;
-use crate::output::RulesFile;
 use crate::problem::Problem;
-pub use crate::problem::measured::{MeasuredProblem, MeasuredTable, Unvisited};
+pub use crate::problem::world_table::{MeasuredProblem, MeasuredTable, Unvisited};
+use crate::rules_file::RulesFile;
 use crate::sim::Environment;
 
 pub use pool::{
