@@ -49,6 +49,8 @@
 //! - [`say`]: stderr lines written whole (processes share a pipe).
 //! - [`interrupt`]: stop signals, and the sections that end cleanly on one.
 //! - [`fault`]: the named fault points of the end-to-end tests.
+//! - [`checkpoint_file`]: the one reader and writer of the bincode state
+//!   files (the learning and refine checkpoints, the world-table cache).
 //! - [`config`], [`coverage`], [`input`], [`files`], [`seed`]:
 //!   configuration, the covered mask, bad-input errors, atomic file
 //!   writing, derived random streams.
@@ -60,6 +62,7 @@
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
+pub mod checkpoint_file;
 pub mod config;
 pub mod controller;
 pub mod coverage;

@@ -160,39 +160,18 @@ fn run_inner(
     made_checkpoint: &std::sync::atomic::AtomicBool,
 ) -> Result<(), Failure> {
     super::check_resume_or_out(args.resume.as_ref(), &args.out)?;
-    let every = args.checkpoint_interval_s;
-    if !(0.0..=MAX_CHECKPOINT_INTERVAL_S).contains(&every) {
-        return Err(usage_msg(format!(
-            "--checkpoint-interval-s: expected seconds from 0 to {MAX_CHECKPOINT_INTERVAL_S}, got {every}"
-        )));
-    }
-    let (config, state, prior_wall_s, out) = match &args.resume {
-        Some(dir) => {
-            let cp = Checkpoint::load(&dir.join(CHECKPOINT_FILE)).map_err(usage)?;
-            (cp.config, Some(cp.state), cp.learn_wall_s, dir.clone())
-        }
-        None => (load_config(&args)?, None, 0.0, args.out.clone()),
-    };
-    if let Some(0) = args.max_rules {
-        return Err(usage_msg(
-            "--max-rules: expected at least 1 rule, got 0".into(),
-        ));
-    }
+    let Start {
+        config,
+        state,
+        prior_wall_s,
+        out,
+    } = Start::of(&args)?;
     // Check the process flags before anything is written.
     let workers = WorkerFlags::check(&args.procs)?;
     // Without the unvisited cells the examples are not the full grid.
     args.evaluator = fuzzy_irl::survey::evaluator_kind(&config, args.evaluator);
-    // Island k runs on worker k mod N: with fewer islands than workers
-    // some workers idle. The islands are not raised, since K is part of
-    // what is learned (another K is another search, with other bytes).
-    let islands = config.islands.count;
-    if workers.is_some() && (args.procs.workers as usize) > islands {
-        fuzzy_irl::say!(
-            "warning: --workers {} with {islands} island(s): island k runs on worker k mod N, so {} worker(s) will idle; give --islands {} (or more) to use them all",
-            args.procs.workers,
-            args.procs.workers as usize - islands,
-            args.procs.workers
-        );
+    if workers.is_some() {
+        warn_idle_workers(&args, config.islands.count);
     }
     // With workers, `--threads` is each worker's: this process builds the
     // score tables on every core, since the workers can only wait for them
@@ -201,32 +180,7 @@ fn run_inner(
     let pool = coordinator_pool(args.threads, workers.is_some())?;
     pool.install(|| {
         // The problem first: a bad suite or cached table writes nothing.
-        // With workers, a measured table not in the cache is built with
-        // their help (its look-aheads farmed): they start first.
-        let (from_flag, cache_dir) = (args.examples_from.is_some(), args.table_cache.as_deref());
-        let (problem, measured, measured_with) = match &workers {
-            None => {
-                let (p, m) = super::examples::problem(&config, cache_dir, from_flag, args.quiet)?;
-                (p, m, None)
-            }
-            Some(flags) => {
-                match super::examples::problem_or_maps(&config, cache_dir, from_flag, args.quiet)? {
-                    Ok((p, m)) => (p, m, None),
-                    Err(maps) => {
-                        let placeholder = learn_workload(&config, args.evaluator, None);
-                        let mut launched =
-                            super::crew::launch(flags, placeholder, args.threads, args.quiet)?;
-                        let table =
-                            launched.measure(flags, &config, &maps, cache_dir, args.quiet)?;
-                        let (p, m) = super::examples::problem_with(
-                            &config,
-                            Some(std::sync::Arc::new(table)),
-                        )?;
-                        (p, m, Some(launched))
-                    }
-                }
-            }
-        };
+        let (problem, measured, measured_with) = problem_for(&args, &config, workers.as_ref())?;
         std::fs::create_dir_all(&out)
             .with_context(|| format!("cannot create output directory {}", out.display()))?;
         fuzzy_irl::files::remove_stale_temporaries(&out);
@@ -279,7 +233,6 @@ fn run_inner(
                 None,
             ),
         };
-        let precompute_s = t0.elapsed().as_secs_f64();
         let setup = LearnSetup {
             args: &args,
             config: &config,
@@ -288,7 +241,7 @@ fn run_inner(
             eval: &eval,
             state,
             prior_wall_s,
-            precompute_s,
+            precompute_s: t0.elapsed().as_secs_f64(),
             out: &out,
         };
         match (workers, launched) {
@@ -297,6 +250,99 @@ fn run_inner(
         }
     })
 }
+
+/// What a learning run starts from: its configuration, the state to go
+/// on from (`None`: a fresh run), the learning time before, and its folder.
+struct Start {
+    config: Config,
+    state: Option<LearnState>,
+    prior_wall_s: f64,
+    out: PathBuf,
+}
+
+impl Start {
+    /// The checkpoint of `--resume`, or the configuration with the flags
+    /// on top; the flags of the rounds checked.
+    fn of(args: &LearnArgs) -> Result<Self, Failure> {
+        let every = args.checkpoint_interval_s;
+        if !(0.0..=MAX_CHECKPOINT_INTERVAL_S).contains(&every) {
+            return Err(usage_msg(format!(
+                "--checkpoint-interval-s: expected seconds from 0 to {MAX_CHECKPOINT_INTERVAL_S}, got {every}"
+            )));
+        }
+        let start = match &args.resume {
+            Some(dir) => {
+                let cp = Checkpoint::load(&dir.join(CHECKPOINT_FILE)).map_err(usage)?;
+                Self {
+                    config: cp.config,
+                    state: Some(cp.state),
+                    prior_wall_s: cp.learn_wall_s,
+                    out: dir.clone(),
+                }
+            }
+            None => Self {
+                config: load_config(args)?,
+                state: None,
+                prior_wall_s: 0.0,
+                out: args.out.clone(),
+            },
+        };
+        if let Some(0) = args.max_rules {
+            return Err(usage_msg(
+                "--max-rules: expected at least 1 rule, got 0".into(),
+            ));
+        }
+        Ok(start)
+    }
+}
+
+/// Island k runs on worker k mod N: with fewer islands than workers some
+/// workers idle, which is said. The islands are not raised, since K is
+/// part of what is learned (another K is another search, with other bytes).
+fn warn_idle_workers(args: &LearnArgs, islands: usize) {
+    let workers = args.procs.workers as usize;
+    if workers > islands {
+        fuzzy_irl::say!(
+            "warning: --workers {workers} with {islands} island(s): island k runs on worker k mod N, so {} worker(s) will idle; give --islands {workers} (or more) to use them all",
+            workers - islands,
+        );
+    }
+}
+
+/// The problem the run learns (with its measured table, if any) and,
+/// with workers, those already started to help build a measured table
+/// that was not in the cache (its look-aheads farmed).
+fn problem_for(
+    args: &LearnArgs,
+    config: &Config,
+    workers: Option<&WorkerFlags>,
+) -> Result<
+    (
+        SharedProblem,
+        Option<std::sync::Arc<MeasuredTable>>,
+        Option<Launched>,
+    ),
+    Failure,
+> {
+    let (from_flag, cache_dir) = (args.examples_from.is_some(), args.table_cache.as_deref());
+    let Some(flags) = workers else {
+        let (p, m) = super::examples::problem(config, cache_dir, from_flag, args.quiet)?;
+        return Ok((p, m, None));
+    };
+    match super::examples::problem_or_maps(config, cache_dir, from_flag, args.quiet)? {
+        Ok((p, m)) => Ok((p, m, None)),
+        Err(maps) => {
+            let placeholder = learn_workload(config, args.evaluator, None);
+            let mut launched = super::crew::launch(flags, placeholder, args.threads, args.quiet)?;
+            let table = launched.measure(flags, config, &maps, cache_dir, args.quiet)?;
+            let (p, m) = super::examples::problem_with(config, Some(std::sync::Arc::new(table)))?;
+            Ok((p, m, Some(launched)))
+        }
+    }
+}
+
+/// A problem every thread of the run shares.
+type SharedProblem = std::sync::Arc<dyn Problem + Send + Sync>;
 
 /// Runs the rounds through `transport`, checkpointing after each rule,
 /// and writes the outputs.

@@ -45,15 +45,32 @@ pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
 
 fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     super::check_out_dir("--out", &args.out)?;
-    let quiet = args.quiet;
-    // Prints a line of the tables unless --quiet.
-    macro_rules! show {
-        ($($t:tt)*) => {
-            if !quiet {
-                println!($($t)*);
-            }
-        };
+    let rules = learn_and_refine(&args)?;
+    if !args.quiet {
+        fuzzy_irl::say!(
+            "driving the four controllers {} in (a), (b), (c) and on the evaluation suite...",
+            super::count(args.runs as u64, "time")
+        );
     }
+    let table2 = drive(&args, &rules, None)?;
+    let evaluation = drive(&args, &rules, Some("evaluation"))?;
+    if !args.quiet {
+        print_table2(&table2);
+        print_robustness(&evaluation);
+        println!("outputs in {}", args.out.display());
+    }
+    Ok(())
+}
+
+/// The rules files of the four controllers, in [`REPRODUCE_SIMULATIONS`]'
+/// order (the baseline's is the IRL one's: it is driven for its
+/// configuration only).
+type Rules = [PathBuf; 4];
+
+/// Learns (from the forward model, then from the table measured in the
+/// training maps) and refines the first: the controllers' rules files.
+fn learn_and_refine(args: &ReproduceArgs) -> Result<Rules, Failure> {
+    let quiet = args.quiet;
     let learn_dir = args.out.join("learn");
     let mut learn_args = learn::default_args(learn_dir.clone(), args.threads);
     learn_args.quiet = quiet;
@@ -95,39 +112,54 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
         );
     }
     refine::run(refine_args)?;
-    let sim = |rules: &PathBuf, baseline: bool, suite: Option<&str>, out: &str| SimulateArgs {
-        rules: Some(rules.clone()),
-        envs: Vec::new(),
-        suites: suite.map(|s| vec![s.to_string()]).unwrap_or_default(),
-        runs: args.runs,
-        seed: 1,
-        out: args.out.join(out),
-        baseline,
-        conjunction: "product".into(),
-        quiet: true,
+    let irl = learn_dir.join("rules.json");
+    Ok([
+        irl.clone(),
+        measured_dir.join("rules.json"),
+        refine_dir.join("rules.json"),
+        irl,
+    ])
+}
+
+/// Drives the four controllers `args.runs` times in (a), (b), (c)
+/// (`suite` `None`) or on `suite`, each into its folder.
+fn drive(
+    args: &ReproduceArgs,
+    rules: &Rules,
+    suite: Option<&str>,
+) -> Result<[MetricsFile; 4], Failure> {
+    let run = |k: usize| {
+        let (label, table2_dir, suite_dir) = REPRODUCE_SIMULATIONS[k];
+        simulate::run(SimulateArgs {
+            rules: Some(rules[k].clone()),
+            envs: Vec::new(),
+            suites: suite.map(|s| vec![s.to_string()]).unwrap_or_default(),
+            runs: args.runs,
+            seed: 1,
+            out: args.out.join(if suite.is_some() {
+                suite_dir
+            } else {
+                table2_dir
+            }),
+            baseline: label == "baseline",
+            conjunction: "product".into(),
+            quiet: true,
+        })
     };
-    let (irl_rules, refined_rules) = (learn_dir.join("rules.json"), refine_dir.join("rules.json"));
-    let measured_rules = measured_dir.join("rules.json");
-    let [irl_dirs, measured_dirs, refined_dirs, baseline_dirs] = REPRODUCE_SIMULATIONS;
-    if !quiet {
-        fuzzy_irl::say!(
-            "driving the four controllers {} in (a), (b), (c) and on the evaluation suite...",
-            super::count(args.runs as u64, "time")
-        );
-    }
-    let irl = simulate::run(sim(&irl_rules, false, None, irl_dirs.1))?;
-    let measured = simulate::run(sim(&measured_rules, false, None, measured_dirs.1))?;
-    let refined = simulate::run(sim(&refined_rules, false, None, refined_dirs.1))?;
-    let baseline = simulate::run(sim(&irl_rules, true, None, baseline_dirs.1))?;
-    show!("");
-    show!(
+    Ok([run(0)?, run(1)?, run(2)?, run(3)?])
+}
+
+/// Table 2: the paper's row and each controller's, per environment.
+fn print_table2(m: &[MetricsFile; 4]) {
+    println!();
+    println!(
         "Table 2 beside the paper (δ = 0.06, 100 rules): IRL here ({} rules), IRL on the table measured in the training maps ({} rules), the first refined on training-side maps ({} rules), proportional baseline; {} each",
-        irl.rule_count,
-        measured.rule_count,
-        refined.rule_count,
-        super::count(irl.runs_per_env as u64, "run")
+        m[0].rule_count,
+        m[1].rule_count,
+        m[2].rule_count,
+        super::count(m[0].runs_per_env as u64, "run")
     );
-    show!(
+    println!(
         "{:<4} {:<10} {:>7} {:>14} {:>15} {:>22} {:>8} {:>10}",
         "env",
         "",
@@ -139,7 +171,7 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
         "completed"
     );
     for (name, paper) in PAPER_TABLE2 {
-        show!(
+        println!(
             "{:<4} {:<10} {:>7.0} {:>14} {:>15.0} {:>22.2} {:>8.0} {:>10}",
             format!("({name})"),
             "paper",
@@ -150,14 +182,9 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
             paper[3],
             "-"
         );
-        for (label, m) in [
-            ("IRL", &irl),
-            ("IRL meas.", &measured),
-            ("refined", &refined),
-            ("baseline", &baseline),
-        ] {
+        for ((label, _, _), m) in REPRODUCE_SIMULATIONS.iter().zip(m) {
             if let Some(e) = m.environments.iter().find(|e| e.env == name) {
-                show!(
+                println!(
                     "{:<4} {label:<10} {:>7.1} {:>14.1} {:>15.1} {:>22.2} {:>8.1} {:>7}/{}",
                     "",
                     e.avg_rd_cm.mean,
@@ -171,18 +198,17 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
             }
         }
     }
-    let evaluation = Some("evaluation");
-    let eval_irl = simulate::run(sim(&irl_rules, false, evaluation, irl_dirs.2))?;
-    let eval_measured = simulate::run(sim(&measured_rules, false, evaluation, measured_dirs.2))?;
-    let eval_refined = simulate::run(sim(&refined_rules, false, evaluation, refined_dirs.2))?;
-    let eval_base = simulate::run(sim(&irl_rules, true, evaluation, baseline_dirs.2))?;
-    show!("");
-    show!(
+}
+
+/// One robustness line per controller over the evaluation suite.
+fn print_robustness(m: &[MetricsFile; 4]) {
+    println!();
+    println!(
         "Robustness on the evaluation suite ({} never used to choose anything, {} each; |RD - ref| per step, ref = min(51 cm, half the passage), averaged over every map):",
-        super::count(eval_irl.environments.len() as u64, "map"),
-        super::count(eval_irl.runs_per_env as u64, "run"),
+        super::count(m[0].environments.len() as u64, "map"),
+        super::count(m[0].runs_per_env as u64, "run"),
     );
-    show!(
+    println!(
         "{:<10} {:>6} {:>10} {:>11} {:>16} {:>22} {:>28}",
         "",
         "rules",
@@ -192,18 +218,9 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
         "slowest map cm/s",
         "worst map velocity change"
     );
-    for (label, m) in [
-        ("IRL", &eval_irl),
-        ("IRL meas.", &eval_measured),
-        ("refined", &eval_refined),
-        ("baseline", &eval_base),
-    ] {
-        if !quiet {
-            robustness_line(label, m);
-        }
+    for ((label, _, _), m) in REPRODUCE_SIMULATIONS.iter().zip(m) {
+        robustness_line(label, m);
     }
-    show!("outputs in {}", args.out.display());
-    Ok(())
 }
 
 fn robustness_line(label: &str, m: &MetricsFile) {

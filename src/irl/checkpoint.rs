@@ -6,8 +6,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::checkpoint_file::{self, Kind};
 use crate::config::Config;
-use crate::files::write_atomic;
 use crate::irl::LearnState;
 
 /// Format version of the checkpoint file (2: the configuration's
@@ -30,87 +30,43 @@ pub struct Checkpoint {
     pub learn_wall_s: f64,
 }
 
-/// Errors reading or writing a checkpoint.
-#[derive(Debug, thiserror::Error)]
-pub enum CheckpointError {
-    /// The file could not be read or written.
-    #[error("{file}: cannot access the checkpoint")]
-    Io {
-        /// The file.
-        file: String,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// The file is not a checkpoint of this version.
-    #[error("{file}: not a fuzzy-irl checkpoint: {message}")]
-    Format {
-        /// The file.
-        file: String,
-        /// What was wrong.
-        message: String,
-    },
-}
+/// Errors reading or writing a checkpoint: the one error of every state
+/// file ([`crate::checkpoint_file`]).
+pub use crate::checkpoint_file::CheckpointError;
+
+/// The learning checkpoint as [`crate::checkpoint_file`] reads it.
+const KIND: Kind<'static, u32> = Kind {
+    what: "a fuzzy-irl checkpoint",
+    format: CHECKPOINT_VERSION,
+    other_format: "",
+};
 
 impl Checkpoint {
     /// Writes the checkpoint atomically.
     pub fn save(&self, path: &Path) -> Result<(), CheckpointError> {
-        let file = path.display().to_string();
-        let bytes =
-            bincode::serde::encode_to_vec(self, bincode::config::standard()).map_err(|e| {
-                CheckpointError::Format {
-                    file: file.clone(),
-                    message: e.to_string(),
-                }
-            })?;
-        write_atomic(path, &bytes).map_err(|source| CheckpointError::Io { file, source })
+        checkpoint_file::write(path, self)
     }
 
     /// Reads and checks a checkpoint.
     pub fn load(path: &Path) -> Result<Self, CheckpointError> {
-        let file = path.display().to_string();
-        let f = std::fs::File::open(path).map_err(|source| CheckpointError::Io {
-            file: file.clone(),
-            source,
-        })?;
-        let bytes = crate::input::read_bytes_limited(f, &file, crate::input::Limit::CHECKPOINT)
-            .map_err(|e| CheckpointError::Format {
-                file: file.clone(),
-                message: e.to_string(),
-            })?;
-        Self::from_bytes(&bytes, &file)
+        let cp: Self = checkpoint_file::read(path, KIND)?;
+        cp.checked(&path.display().to_string())
     }
 
     /// Decodes and checks the bytes of a checkpoint read from `file`.
     pub fn from_bytes(bytes: &[u8], file: &str) -> Result<Self, CheckpointError> {
-        let format = |message: String| CheckpointError::Format {
-            file: file.into(),
-            message,
-        };
-        // The version leads, so an older format is named as such rather
-        // than failing somewhere in its fields.
-        let (version, _): (u32, usize) =
-            bincode::serde::decode_from_slice(bytes, crate::input::bincode_decoding())
-                .map_err(|e| format(e.to_string()))?;
-        if version != CHECKPOINT_VERSION {
-            return Err(format(format!(
-                "version {version}, expected {CHECKPOINT_VERSION}"
-            )));
-        }
-        let (cp, used): (Checkpoint, usize) =
-            bincode::serde::decode_from_slice(bytes, crate::input::bincode_decoding())
-                .map_err(|e| format(e.to_string()))?;
-        if used != bytes.len() {
-            return Err(format(format!("{} trailing bytes", bytes.len() - used)));
-        }
-        if cp.version != CHECKPOINT_VERSION {
-            return Err(format(format!(
-                "version {}, expected {CHECKPOINT_VERSION}",
-                cp.version
-            )));
-        }
-        cp.config
+        let cp: Self = checkpoint_file::decode(bytes, file, KIND)?;
+        cp.checked(file)
+    }
+
+    /// The checkpoint, if its configuration is valid.
+    fn checked(self, file: &str) -> Result<Self, CheckpointError> {
+        self.config
             .validate(file)
-            .map_err(|e| format(format!("its configuration is invalid: {e}")))?;
-        Ok(cp)
+            .map_err(|e| CheckpointError::Format {
+                file: file.into(),
+                message: format!("not a fuzzy-irl checkpoint: its configuration is invalid: {e}"),
+            })?;
+        Ok(self)
     }
 }

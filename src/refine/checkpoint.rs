@@ -86,61 +86,42 @@ pub struct RefineCheckpoint {
     pub passes: PassProgress,
 }
 
+/// The refine checkpoint as [`crate::checkpoint_file`] reads it.
+fn kind() -> crate::checkpoint_file::Kind<'static, String> {
+    crate::checkpoint_file::Kind {
+        what: "a refine checkpoint",
+        format: REFINE_CHECKPOINT_FORMAT.into(),
+        other_format: " (written by another build: refine again without --resume)",
+    }
+}
+
 impl RefineCheckpoint {
     /// Writes it atomically.
     pub fn save(&self, path: &Path) -> Result<(), RefineError> {
-        let err = |message: String| RefineError::Checkpoint {
-            file: path.display().to_string(),
-            message,
-        };
-        let bytes = bincode::serde::encode_to_vec(self, bincode::config::standard())
-            .map_err(|e| err(format!("cannot encode: {e}")))?;
-        write_atomic(path, &bytes).map_err(|e| err(format!("cannot write: {e}")))
+        Ok(crate::checkpoint_file::write(path, self)?)
     }
 
     /// Reads one.
     pub fn load(path: &Path) -> Result<Self, RefineError> {
-        let err = |message: String| RefineError::Checkpoint {
-            file: path.display().to_string(),
-            message,
-        };
-        let f = std::fs::File::open(path).map_err(|e| err(format!("cannot read: {e}")))?;
-        let bytes = crate::input::read_bytes_limited(
-            f,
-            &path.display().to_string(),
-            crate::input::Limit::CHECKPOINT,
-        )
-        .map_err(|e| err(e.to_string()))?;
-        Self::from_bytes(&bytes, &path.display().to_string())
+        let c: Self = crate::checkpoint_file::read(path, kind())?;
+        c.checked(&path.display().to_string())
     }
 
     /// Decodes and checks the bytes of a checkpoint read from `file`.
     pub fn from_bytes(bytes: &[u8], file: &str) -> Result<Self, RefineError> {
-        let err = |message: String| RefineError::Checkpoint {
-            file: file.into(),
-            message,
+        let c: Self = crate::checkpoint_file::decode(bytes, file, kind())?;
+        c.checked(file)
+    }
+
+    /// The checkpoint, if its passes are a place a refinement can be.
+    fn checked(self, file: &str) -> Result<Self, RefineError> {
+        let err = |message: String| {
+            RefineError::Checkpoint(crate::checkpoint_file::CheckpointError::Format {
+                file: file.into(),
+                message,
+            })
         };
-        // The format leads, so an older one is named as such rather than
-        // failing somewhere in its fields.
-        let (format, _): (String, usize) =
-            bincode::serde::decode_from_slice(bytes, crate::input::bincode_decoding())
-                .map_err(|e| err(format!("not a refine checkpoint: {e}")))?;
-        if format != REFINE_CHECKPOINT_FORMAT {
-            let older = if format.starts_with("fuzzy-irl/refine-checkpoint/") {
-                " (written by an older build: refine again without --resume)"
-            } else {
-                ""
-            };
-            return Err(err(format!(
-                "expected format {REFINE_CHECKPOINT_FORMAT:?}, got {format:?}{older}"
-            )));
-        }
-        let (c, used): (Self, usize) =
-            bincode::serde::decode_from_slice(bytes, crate::input::bincode_decoding())
-                .map_err(|e| err(format!("not a refine checkpoint: {e}")))?;
-        if used != bytes.len() {
-            return Err(err(format!("{} trailing bytes", bytes.len() - used)));
-        }
+        let c = self;
         let p = &c.passes;
         let n = c.input.rules.len();
         if p.pass == 0 || p.pass > p.passes || p.done.len() + 1 != p.pass as usize {

@@ -41,7 +41,6 @@ use std::path::Path;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::files::write_atomic;
 use crate::problem::{Role, Variable};
 use crate::rules_file::RulesFile;
 use crate::sim::batch::BatchSetup;
@@ -88,13 +87,8 @@ pub enum RefineError {
     #[error("no worker is left: {0}")]
     NoWorkers(String),
     /// A checkpoint could not be written or read.
-    #[error("{file}: {message}")]
-    Checkpoint {
-        /// The file.
-        file: String,
-        /// What went wrong.
-        message: String,
-    },
+    #[error(transparent)]
+    Checkpoint(#[from] crate::checkpoint_file::CheckpointError),
 }
 
 /// The best and the mean of one generation over all islands.

@@ -13,7 +13,6 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
-use crate::files::write_atomic;
 use crate::input::InputError;
 use crate::sim::Environment;
 use crate::survey::MeasuredTable;
@@ -63,30 +62,14 @@ pub fn load(
     maps: &[Environment],
 ) -> Result<Option<MeasuredTable>, InputError> {
     let file = path.display().to_string();
-    let f = match std::fs::File::open(path) {
-        Ok(f) => f,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(source) => return Err(InputError::Io { file, source }),
+    let kind = crate::checkpoint_file::Kind {
+        what: "a measured table",
+        format: CACHE_FORMAT,
+        other_format: "; delete it to rebuild",
     };
-    let bytes = crate::input::read_bytes_limited(f, &file, crate::input::Limit::CHECKPOINT)?;
-    let parse = |message: String| InputError::Parse {
-        file: file.clone(),
-        message,
+    let Some(cached): Option<CacheFile> = crate::checkpoint_file::read_if_there(path, kind)? else {
+        return Ok(None);
     };
-    let (format, _): (u32, usize) =
-        bincode::serde::decode_from_slice(&bytes, crate::input::bincode_decoding())
-            .map_err(|e| parse(format!("not a measured table: {e}")))?;
-    if format != CACHE_FORMAT {
-        return Err(parse(format!(
-            "a measured table of format {format}, expected {CACHE_FORMAT}; delete it to rebuild"
-        )));
-    }
-    let (cached, used): (CacheFile, usize) =
-        bincode::serde::decode_from_slice(&bytes, crate::input::bincode_decoding())
-            .map_err(|e| parse(format!("not a measured table: {e}")))?;
-    if used != bytes.len() {
-        return Err(parse(format!("{} trailing bytes", bytes.len() - used)));
-    }
     if cached.config != *config {
         return Err(InputError::expected(
             &file,
@@ -123,9 +106,10 @@ pub fn save(
         maps: maps.to_vec(),
         table: table.clone(),
     };
-    let bytes = bincode::serde::encode_to_vec(&file, bincode::config::standard())
-        .map_err(std::io::Error::other)?;
-    write_atomic(path, &bytes)
+    crate::checkpoint_file::write(path, &file).map_err(|e| match e {
+        crate::checkpoint_file::CheckpointError::Io { source, .. } => source,
+        other => std::io::Error::other(other.to_string()),
+    })
 }
 
 /// Where [`load_or_build`] found its table.

@@ -293,6 +293,47 @@ impl Run<'_> {
     }
 }
 
+/// One rule base's objectives on a line, named `name`.
+fn line(name: &str, o: &Objectives) {
+    // Distance and speed are means over the completed runs: none
+    // completed, there is nothing to show.
+    let (rd, v, dv) = if o.completed == 0 {
+        ("-".to_string(), "-".to_string(), "-".to_string())
+    } else {
+        (
+            format!("{:.1}", o.rd_error_cm),
+            format!("{:.1}", o.velocity_cm_s),
+            format!("{:.2}", o.velocity_change_cm_s),
+        )
+    };
+    println!(
+        "{name:<10} {:>4} rules  {:>3}/{} runs completed  {:>2} collisions  |RD - ref| {rd:>5} cm  velocity {v:>5} cm/s  change {dv:>4} cm/s  cost {:.3}",
+        o.rules, o.completed, o.runs, o.collisions, o.cost
+    );
+}
+
+/// The front's points, `·`-separated, the picked one starred.
+fn front_points(front: &[FrontPoint]) -> String {
+    let points: Vec<String> = front
+        .iter()
+        .map(|p| {
+            let o = &p.training;
+            let mut s = format!(
+                "{} rules {}/{} cost {:.2}",
+                o.rules, o.completed, o.runs, o.cost
+            );
+            if let Some(v) = &p.validation {
+                s += &format!(" (validation {}/{})", v.completed, v.runs);
+            }
+            if p.picked {
+                s += " *";
+            }
+            s
+        })
+        .collect();
+    points.join(" · ")
+}
+
 /// Why a pass wrote its input unchanged.
 #[derive(Debug, Clone, Copy)]
 enum Unchanged {
@@ -312,23 +353,6 @@ fn print_summary(
     (unchanged, ended_early): (Option<Unchanged>, Option<&str>),
     out: &Path,
 ) {
-    let line = |name: &str, o: &Objectives| {
-        // Distance and speed are means over the completed runs: none
-        // completed, there is nothing to show.
-        let (rd, v, dv) = if o.completed == 0 {
-            ("-".to_string(), "-".to_string(), "-".to_string())
-        } else {
-            (
-                format!("{:.1}", o.rd_error_cm),
-                format!("{:.1}", o.velocity_cm_s),
-                format!("{:.2}", o.velocity_change_cm_s),
-            )
-        };
-        println!(
-            "{name:<10} {:>4} rules  {:>3}/{} runs completed  {:>2} collisions  |RD - ref| {rd:>5} cm  velocity {v:>5} cm/s  change {dv:>4} cm/s  cost {:.3}",
-            o.rules, o.completed, o.runs, o.collisions, o.cost
-        );
-    };
     let what = if p.pass == 1 {
         "the input".to_string()
     } else {
@@ -365,25 +389,7 @@ fn print_summary(
             line(&format!("restart {i}"), o);
         }
     }
-    let points: Vec<String> = r
-        .front
-        .iter()
-        .map(|p| {
-            let o = &p.training;
-            let mut s = format!(
-                "{} rules {}/{} cost {:.2}",
-                o.rules, o.completed, o.runs, o.cost
-            );
-            if let Some(v) = &p.validation {
-                s += &format!(" (validation {}/{})", v.completed, v.runs);
-            }
-            if p.picked {
-                s += " *";
-            }
-            s
-        })
-        .collect();
-    println!("front of the last generation: {}", points.join(" · "));
+    println!("front of the last generation: {}", front_points(&r.front));
     let in_full = pass.evaluations * u64::from(pass.input.runs);
     let racing = if pass.runs_driven < in_full {
         format!(
