@@ -14,22 +14,6 @@ use super::{Failure, usage_msg};
 #[cfg(not(feature = "iceoryx2"))]
 pub(super) struct TablesFile;
 
-/// Without a worker transport there is nothing to share the tables with.
-#[cfg(not(feature = "iceoryx2"))]
-pub(super) fn build_shared_tables(
-    problem: std::sync::Arc<dyn fuzzy_irl::problem::Problem + Send + Sync>,
-    config: &fuzzy_irl::Config,
-    evaluator: fuzzy_irl::EvaluatorKind,
-    _digest: u64,
-    _flags: &WorkerFlags,
-    _quiet: bool,
-) -> Result<(fuzzy_irl::Evaluator, Option<TablesFile>), fuzzy_irl::fitness::FitnessError> {
-    Ok((
-        fuzzy_irl::Evaluator::build_shared(problem, config.delta, evaluator)?,
-        None,
-    ))
-}
-
 /// Without a worker transport no worker starts.
 #[cfg(not(feature = "iceoryx2"))]
 pub(super) struct Launched;
@@ -101,42 +85,50 @@ pub(super) fn finish_workers(workers: &mut fuzzy_irl::transport::supervise::Work
     }
 }
 
-/// Builds the score tables in the run's tables file, for the workers on
-/// this host to map (`Evaluator::build_into_file`: built in place, so the
-/// host holds them once and nothing is copied), with the file's guard; if
-/// the file cannot be made, says so and builds them in memory (each worker
-/// then builds its own). A bad configuration is the build's error.
-#[cfg(feature = "iceoryx2")]
-pub(super) fn build_shared_tables(
+/// Builds the run's score tables. With workers (`flags`), in the run's
+/// tables file, for the workers on this host to map
+/// (`Evaluator::build_into_file`: built in place, so the host holds them
+/// once and nothing is copied), with the file's guard; if the file cannot
+/// be made, says so and builds them in memory (each worker then builds its
+/// own). Without workers, in memory. A bad configuration is the build's
+/// error.
+pub(super) fn build_tables(
     problem: std::sync::Arc<dyn fuzzy_irl::problem::Problem + Send + Sync>,
     config: &fuzzy_irl::Config,
     evaluator: fuzzy_irl::EvaluatorKind,
     digest: u64,
-    flags: &WorkerFlags,
+    flags: Option<&WorkerFlags>,
     quiet: bool,
 ) -> Result<(fuzzy_irl::Evaluator, Option<TablesFile>), fuzzy_irl::fitness::FitnessError> {
-    use fuzzy_irl::fitness::FitnessError;
-    let path = TablesFile::path(&flags.run_id);
-    match fuzzy_irl::Evaluator::build_into_file(
-        problem.clone(),
-        config.delta,
-        evaluator,
-        &path,
-        digest,
-    ) {
-        Ok(eval) => Ok((eval, Some(TablesFile { path }))),
-        Err(FitnessError::TablesFile { why, .. }) => {
-            if !quiet {
-                fuzzy_irl::say!(
-                    "coordinator: cannot build the score tables in {} ({why}); each worker builds its own",
-                    path.display()
-                );
+    #[cfg(feature = "iceoryx2")]
+    if let Some(flags) = flags {
+        use fuzzy_irl::fitness::FitnessError;
+        let path = TablesFile::path(&flags.run_id);
+        match fuzzy_irl::Evaluator::build_into_file(
+            problem.clone(),
+            config.delta,
+            evaluator,
+            &path,
+            digest,
+        ) {
+            Ok(eval) => return Ok((eval, Some(TablesFile { path }))),
+            Err(FitnessError::TablesFile { why, .. }) => {
+                if !quiet {
+                    fuzzy_irl::say!(
+                        "coordinator: cannot build the score tables in {} ({why}); each worker builds its own",
+                        path.display()
+                    );
+                }
             }
-            let eval = fuzzy_irl::Evaluator::build_shared(problem, config.delta, evaluator)?;
-            Ok((eval, None))
+            Err(e) => return Err(e),
         }
-        Err(e) => Err(e),
     }
+    #[cfg(not(feature = "iceoryx2"))]
+    let _ = (digest, flags, quiet);
+    Ok((
+        fuzzy_irl::Evaluator::build_shared(problem, config.delta, evaluator)?,
+        None,
+    ))
 }
 
 /// The workers' workload of a learning run.

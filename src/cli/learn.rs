@@ -217,22 +217,15 @@ fn run_inner(
         // With workers, the tables are built in a file they map, and this
         // process maps it too.
         let t0 = Instant::now();
-        let (eval, tables) = match &workers {
-            Some(flags) => super::crew::build_shared_tables(
-                problem.clone(),
-                &config,
-                args.evaluator,
-                digest,
-                flags,
-                args.quiet,
-            )
-            .map_err(usage)?,
-            None => (
-                Evaluator::build_shared(problem.clone(), config.delta, args.evaluator)
-                    .map_err(usage)?,
-                None,
-            ),
-        };
+        let (eval, tables) = super::crew::build_tables(
+            problem.clone(),
+            &config,
+            args.evaluator,
+            digest,
+            workers.as_ref(),
+            args.quiet,
+        )
+        .map_err(usage)?;
         let setup = LearnSetup {
             args: &args,
             config: &config,
