@@ -131,6 +131,27 @@ pub(super) fn build_tables(
     ))
 }
 
+/// The run's key: `--key-file`'s (made there, and said, when missing),
+/// or a fresh one for the workers this run starts.
+#[cfg(feature = "zenoh")]
+fn run_key(args: &super::procs::WorkerArgs) -> Result<fuzzy_irl::transport::auth::RunKey, Failure> {
+    use fuzzy_irl::transport::auth::RunKey;
+    Ok(match &args.key_file {
+        Some(path) => {
+            let (key, created) =
+                RunKey::load_or_create(path).map_err(|e| usage_msg(format!("--key-file: {e}")))?;
+            if created {
+                fuzzy_irl::say!(
+                    "coordinator: wrote a new run key to {} (give the workers this file)",
+                    path.display()
+                );
+            }
+            key
+        }
+        None => RunKey::generate().map_err(|e| anyhow::anyhow!(e))?,
+    })
+}
+
 /// The workers' workload of a learning run.
 pub(super) fn learn_workload(
     config: &fuzzy_irl::Config,
@@ -314,96 +335,96 @@ impl Crew {
                 Ok(Launched::new(Opened::Iceoryx(Box::new(transport)), workers))
             }
             #[cfg(feature = "zenoh")]
-            TransportKind::Zenoh => {
-                use fuzzy_irl::transport::zenoh::{
-                    ZenohEndpoint, ZenohTransport, listen_endpoints,
-                };
-                // Where to listen and where local workers connect; `what`
-                // names the source in errors.
-                let endpoints = |given: Option<&str>, what: &str| {
-                    listen_endpoints(given)
-                        .map(|(l, c)| (Some(l), Some(c)))
-                        .map_err(|e| usage_msg(format!("{what}: {e}")))
-                };
-                let (listen, connect) = match (&args.listen, &args.zenoh_config) {
-                    // The file says where to listen: its first TCP endpoint
-                    // is used as `--listen` would be, so the workers started
-                    // here connect to it; without one, they connect where
-                    // the file says.
-                    (None, Some(file)) => {
-                        match fuzzy_irl::transport::zenoh::file_listen_endpoint(file)
-                            .map_err(|e| usage_msg(format!("--zenoh-config: {e}")))?
-                        {
-                            Some(e) => endpoints(
-                                Some(&e),
-                                &format!("--zenoh-config: {}: listen endpoint {e}", file.display()),
-                            )?,
-                            None => (None, None),
-                        }
-                    }
-                    (given, _) => endpoints(given.as_deref(), "--listen")?,
-                };
-                let at = ZenohEndpoint {
-                    endpoint: listen.clone(),
-                    config_file: args.zenoh_config.clone(),
-                };
-                use fuzzy_irl::transport::auth::{KEY_ENV, RunKey};
-                let key = match &args.key_file {
-                    Some(path) => {
-                        let (key, created) = RunKey::load_or_create(path)
-                            .map_err(|e| usage_msg(format!("--key-file: {e}")))?;
-                        if created {
-                            fuzzy_irl::say!(
-                                "coordinator: wrote a new run key to {} (give the workers this file)",
-                                path.display()
-                            );
-                        }
-                        key
-                    }
-                    None => RunKey::generate().map_err(|e| anyhow::anyhow!(e))?,
-                };
-                let envs = [(KEY_ENV, key.to_hex())];
-                let transport =
-                    ZenohTransport::open_zenoh(run_id, &at, key, args.workers, workload, secret)
-                        .context("cannot open the Zenoh session")?;
-                if let Some(l) = &listen
-                    && (!quiet || args.manual)
-                {
-                    fuzzy_irl::say!("coordinator: listening on {l}");
-                }
-                let mut extra = vec!["--transport".to_string(), "zenoh".to_string()];
-                match (&connect, &listen) {
-                    // Workers started by hand may be on other hosts: the
-                    // listen address as they reach it (a wildcard host
-                    // becomes `HOST`, for the user to fill in), and the key.
-                    (Some(_), Some(l)) if args.manual => {
-                        extra.extend(["--connect".to_string(), manual_connect_hint(l)]);
-                    }
-                    (Some(c), _) => extra.extend(["--connect".to_string(), c.clone()]),
-                    _ => {}
-                }
-                if let Some(f) = &args.zenoh_config {
-                    extra.extend(["--zenoh-config".to_string(), f.display().to_string()]);
-                }
-                if let (true, Some(path)) = (args.manual, &args.key_file) {
-                    extra.extend(["--key-file".to_string(), path.display().to_string()]);
-                }
-                let mut transport = transport;
-                let workers = Self::spawn(
-                    flags,
-                    &mut transport,
-                    secret,
-                    threads,
-                    quiet,
-                    (&extra, &envs),
-                )?;
-                Ok(Launched::new(Opened::Zenoh(Box::new(transport)), workers))
-            }
+            TransportKind::Zenoh => Self::launch_zenoh(flags, workload, secret, threads, quiet),
             #[cfg(not(feature = "zenoh"))]
             TransportKind::Zenoh => Err(usage_msg(
                 "--transport zenoh: this fuzzy-irl was built without it".into(),
             )),
         }
+    }
+
+    /// [`Self::launch`] over Zenoh: the coordinator's session listening
+    /// where `--listen` or `--zenoh-config` says, the run's key, and the
+    /// workers started with the flags that reach it.
+    #[cfg(feature = "zenoh")]
+    fn launch_zenoh(
+        flags: &WorkerFlags,
+        workload: fuzzy_irl::transport::messages::Workload,
+        secret: u64,
+        threads: Option<usize>,
+        quiet: bool,
+    ) -> Result<Launched, Failure> {
+        use anyhow::Context;
+        let args = &flags.args;
+        let run_id = &flags.run_id;
+        use fuzzy_irl::transport::zenoh::{ZenohEndpoint, ZenohTransport, listen_endpoints};
+        // Where to listen and where local workers connect; `what`
+        // names the source in errors.
+        let endpoints = |given: Option<&str>, what: &str| {
+            listen_endpoints(given)
+                .map(|(l, c)| (Some(l), Some(c)))
+                .map_err(|e| usage_msg(format!("{what}: {e}")))
+        };
+        let (listen, connect) = match (&args.listen, &args.zenoh_config) {
+            // The file says where to listen: its first TCP endpoint
+            // is used as `--listen` would be, so the workers started
+            // here connect to it; without one, they connect where
+            // the file says.
+            (None, Some(file)) => {
+                match fuzzy_irl::transport::zenoh::file_listen_endpoint(file)
+                    .map_err(|e| usage_msg(format!("--zenoh-config: {e}")))?
+                {
+                    Some(e) => endpoints(
+                        Some(&e),
+                        &format!("--zenoh-config: {}: listen endpoint {e}", file.display()),
+                    )?,
+                    None => (None, None),
+                }
+            }
+            (given, _) => endpoints(given.as_deref(), "--listen")?,
+        };
+        let at = ZenohEndpoint {
+            endpoint: listen.clone(),
+            config_file: args.zenoh_config.clone(),
+        };
+        use fuzzy_irl::transport::auth::KEY_ENV;
+        let key = run_key(args)?;
+        let envs = [(KEY_ENV, key.to_hex())];
+        let transport =
+            ZenohTransport::open_zenoh(run_id, &at, key, args.workers, workload, secret)
+                .context("cannot open the Zenoh session")?;
+        if let Some(l) = &listen
+            && (!quiet || args.manual)
+        {
+            fuzzy_irl::say!("coordinator: listening on {l}");
+        }
+        let mut extra = vec!["--transport".to_string(), "zenoh".to_string()];
+        match (&connect, &listen) {
+            // Workers started by hand may be on other hosts: the
+            // listen address as they reach it (a wildcard host
+            // becomes `HOST`, for the user to fill in), and the key.
+            (Some(_), Some(l)) if args.manual => {
+                extra.extend(["--connect".to_string(), manual_connect_hint(l)]);
+            }
+            (Some(c), _) => extra.extend(["--connect".to_string(), c.clone()]),
+            _ => {}
+        }
+        if let Some(f) = &args.zenoh_config {
+            extra.extend(["--zenoh-config".to_string(), f.display().to_string()]);
+        }
+        if let (true, Some(path)) = (args.manual, &args.key_file) {
+            extra.extend(["--key-file".to_string(), path.display().to_string()]);
+        }
+        let mut transport = transport;
+        let workers = Self::spawn(
+            flags,
+            &mut transport,
+            secret,
+            threads,
+            quiet,
+            (&extra, &envs),
+        )?;
+        Ok(Launched::new(Opened::Zenoh(Box::new(transport)), workers))
     }
 
     /// Starts the workers of an opened `transport`, each started with

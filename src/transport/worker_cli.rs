@@ -84,112 +84,129 @@ pub enum Transport {
 /// is gone; returns the process exit code (0 done, 1 a failure, 2 a usage
 /// error, said on stderr).
 pub fn run(args: WorkerCli) -> u8 {
-    if let Err(e) = check_run_id(&args.run_id) {
-        crate::say!("error: --run-id: {e}");
-        return 2;
+    let (key, secret) = match checked(&args) {
+        Ok(ready) => ready,
+        Err(code) => return code,
+    };
+    let threads = rayon::current_num_threads();
+    let who = args.index.map_or_else(
+        || format!("(pid {})", std::process::id()),
+        |i| i.to_string(),
+    );
+    if !args.quiet {
+        greet(&args, threads);
     }
+    let Some(outcome) = serve_run(&args, key.as_ref(), secret) else {
+        return 2;
+    };
+    let dropped = crate::transport::remote::dropped_in_all();
+    if dropped > 0 {
+        crate::say!("fuzzy-irl-worker {who}: dropped {dropped} bad message(s) in all");
+    }
+    ended(&args, &who, outcome)
+}
+
+/// The run's key (over Zenoh) and secret once every flag is checked and
+/// the thread pool started; else the exit code, the error said.
+fn checked(args: &WorkerCli) -> Result<(Option<Key>, u64), u8> {
+    let usage = |why: String| {
+        crate::say!("error: {why}");
+        2
+    };
+    check_run_id(&args.run_id).map_err(|e| usage(format!("--run-id: {e}")))?;
     if let (Some(index), Some(workers)) = (args.index, args.workers)
         && (workers == 0 || index >= workers)
     {
-        crate::say!(
-            "error: --index: expected 0 <= index < workers, got index {index} of {workers} workers"
-        );
-        return 2;
+        return Err(usage(format!(
+            "--index: expected 0 <= index < workers, got index {index} of {workers} workers"
+        )));
     }
     let ours = crate::transport::messages::PROTOCOL;
     if let Some(theirs) = args.protocol
         && theirs != ours
     {
-        crate::say!(
-            "error: --protocol: this worker speaks protocol {ours}, the coordinator that started it {theirs}: start workers of the same build (--worker-bin)"
-        );
-        return 2;
+        return Err(usage(format!(
+            "--protocol: this worker speaks protocol {ours}, the coordinator that started it {theirs}: start workers of the same build (--worker-bin)"
+        )));
     }
-    if !(args.join_timeout_s.is_finite() && args.join_timeout_s > 0.0) {
-        crate::say!(
-            "error: --join-timeout-s: expected a time > 0, got {}",
-            args.join_timeout_s
-        );
-        return 2;
-    }
-    if !(args.orphan_timeout_s.is_finite() && args.orphan_timeout_s > 0.0) {
-        crate::say!(
-            "error: --orphan-timeout-s: expected a time > 0, got {}",
-            args.orphan_timeout_s
-        );
-        return 2;
-    }
-    let key = match zenoh_key(&args) {
-        Ok(k) => k,
-        Err(why) => {
-            crate::say!("error: {why}");
-            return 2;
+    for (flag, s) in [
+        ("--join-timeout-s", args.join_timeout_s),
+        ("--orphan-timeout-s", args.orphan_timeout_s),
+    ] {
+        if !(s.is_finite() && s > 0.0) {
+            return Err(usage(format!("{flag}: expected a time > 0, got {s}")));
         }
-    };
+    }
+    let key = zenoh_key(args).map_err(usage)?;
     if let Some(n) = args.threads {
         if n == 0 {
-            crate::say!("error: --threads: expected at least 1 thread, got 0");
-            return 2;
+            return Err(usage("--threads: expected at least 1 thread, got 0".into()));
         }
         if let Err(e) = rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build_global()
         {
             crate::say!("error: cannot start {n} threads: {e}");
-            return 1;
+            return Err(1);
         }
     }
-    let threads = rayon::current_num_threads();
     let secret = match std::env::var(SECRET_ENV) {
-        Ok(v) => match v.parse::<u64>() {
-            Ok(s) => s,
-            Err(_) => {
-                crate::say!("error: {SECRET_ENV}: expected an unsigned integer, got {v:?}");
-                return 2;
-            }
-        },
+        Ok(v) => v.parse::<u64>().map_err(|_| {
+            usage(format!(
+                "{SECRET_ENV}: expected an unsigned integer, got {v:?}"
+            ))
+        })?,
         Err(_) => 0,
     };
-    let orphan = Duration::from_secs_f64(args.orphan_timeout_s);
-    let who = args.index.map_or_else(
-        || format!("(pid {})", std::process::id()),
-        |i| i.to_string(),
-    );
-    if !args.quiet {
-        let threads_said = match threads {
-            1 => "1 thread".to_string(),
-            n => format!("{n} threads"),
-        };
-        match (args.index, args.workers) {
-            (Some(i), Some(n)) => crate::say!(
-                "fuzzy-irl-worker {i} of {n} joining run {} (pid {}, {threads_said})",
-                args.run_id,
-                std::process::id()
-            ),
-            // Started by hand, a worker cannot know how many others share
-            // its host: it takes every core unless told.
-            _ if args.threads.is_none() && threads > 1 => crate::say!(
-                "fuzzy-irl-worker asking to join run {} (pid {}, {threads_said}: every core of this host; give each worker --threads N, cores / workers, when several share it)",
-                args.run_id,
-                std::process::id()
-            ),
-            _ => crate::say!(
-                "fuzzy-irl-worker asking to join run {} (pid {}, {threads_said})",
-                args.run_id,
-                std::process::id()
-            ),
-        }
+    Ok((key, secret))
+}
+
+/// The worker's first line: who it is, which run, how many threads.
+fn greet(args: &WorkerCli, threads: usize) {
+    let threads_said = match threads {
+        1 => "1 thread".to_string(),
+        n => format!("{n} threads"),
+    };
+    match (args.index, args.workers) {
+        (Some(i), Some(n)) => crate::say!(
+            "fuzzy-irl-worker {i} of {n} joining run {} (pid {}, {threads_said})",
+            args.run_id,
+            std::process::id()
+        ),
+        // Started by hand, a worker cannot know how many others share
+        // its host: it takes every core unless told.
+        _ if args.threads.is_none() && threads > 1 => crate::say!(
+            "fuzzy-irl-worker asking to join run {} (pid {}, {threads_said}: every core of this host; give each worker --threads N, cores / workers, when several share it)",
+            args.run_id,
+            std::process::id()
+        ),
+        _ => crate::say!(
+            "fuzzy-irl-worker asking to join run {} (pid {}, {threads_said})",
+            args.run_id,
+            std::process::id()
+        ),
     }
+}
+
+/// Joins the run over its transport and serves it to the end; `None`
+/// when the transport cannot be used (a Zenoh run without its key, a
+/// build without Zenoh: said when the flags were checked).
+fn serve_run(
+    args: &WorkerCli,
+    key: Option<&Key>,
+    secret: u64,
+) -> Option<Result<WorkerExit, crate::transport::remote::RemoteError>> {
+    let orphan = Duration::from_secs_f64(args.orphan_timeout_s);
     let join_timeout = Duration::from_secs_f64(args.join_timeout_s);
-    let outcome = match args.transport {
-        Transport::Iceoryx2 => match args.index {
+    match args.transport {
+        Transport::Iceoryx2 => Some(match args.index {
             Some(index) => run_worker(&args.run_id, index, secret, orphan),
             None => join_and_run_worker(&args.run_id, join_timeout, orphan),
-        },
+        }),
         #[cfg(not(feature = "zenoh"))]
         Transport::Zenoh => {
-            let _ = key;
-            return 2;
+            let _ = (key, join_timeout);
+            None
         }
         #[cfg(feature = "zenoh")]
         Transport::Zenoh => {
@@ -198,19 +215,21 @@ pub fn run(args: WorkerCli) -> u8 {
                 endpoint: args.connect.clone(),
                 config_file: args.zenoh_config.clone(),
             };
-            let Some(key) = &key else {
-                return 2;
-            };
-            match args.index {
+            let key = key?;
+            Some(match args.index {
                 Some(index) => z::run_worker(&args.run_id, &at, key, index, secret, orphan),
                 None => z::join_and_run_worker(&args.run_id, &at, key, join_timeout, orphan),
-            }
+            })
         }
-    };
-    let dropped = crate::transport::remote::dropped_in_all();
-    if dropped > 0 {
-        crate::say!("fuzzy-irl-worker {who}: dropped {dropped} bad message(s) in all");
     }
+}
+
+/// Says how the worker `who` ended, and its exit code.
+fn ended(
+    args: &WorkerCli,
+    who: &str,
+    outcome: Result<WorkerExit, crate::transport::remote::RemoteError>,
+) -> u8 {
     match outcome {
         Ok(exit) => {
             if !args.quiet {
@@ -238,10 +257,17 @@ pub fn run(args: WorkerCli) -> u8 {
     }
 }
 
+/// A Zenoh run's key (nothing in a build without Zenoh).
+#[cfg(feature = "zenoh")]
+type Key = RunKey;
+/// A Zenoh run's key (nothing in a build without Zenoh).
+#[cfg(not(feature = "zenoh"))]
+type Key = ();
+
 /// The checked Zenoh flags of `args` and the run's key (`None` over
 /// iceoryx2), or the usage error to say.
 #[cfg(feature = "zenoh")]
-fn zenoh_key(args: &WorkerCli) -> Result<Option<RunKey>, String> {
+fn zenoh_key(args: &WorkerCli) -> Result<Option<Key>, String> {
     if args.transport != Transport::Zenoh {
         if args.connect.is_some() || args.zenoh_config.is_some() || args.key_file.is_some() {
             return Err(
@@ -275,7 +301,7 @@ fn zenoh_key(args: &WorkerCli) -> Result<Option<RunKey>, String> {
 
 /// Without Zenoh, only iceoryx2 workers run.
 #[cfg(not(feature = "zenoh"))]
-fn zenoh_key(args: &WorkerCli) -> Result<Option<()>, String> {
+fn zenoh_key(args: &WorkerCli) -> Result<Option<Key>, String> {
     if args.transport == Transport::Zenoh {
         return Err("--transport zenoh: this build has no Zenoh (cargo feature `zenoh`)".into());
     }
