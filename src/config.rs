@@ -305,14 +305,34 @@ impl Config {
 
     /// Checks every value; `file` names the source in errors.
     pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
-        let bad = |field: &str, expected: String| InputError::expected(file, field, expected);
         if !(self.delta > 0.0 && self.delta <= 1.0) {
-            return Err(bad(
+            return Err(InputError::expected(
+                file,
                 "delta",
                 format!("a value in (0, 1], got {}", self.delta),
             ));
         }
         self.validate_variables(file)?;
+        self.validate_wall_following(file)?;
+        self.validate_forward_model(file)?;
+        self.validate_ga(file)?;
+        if let Err((field, expected)) = self.simulator.check() {
+            return Err(InputError::expected(
+                file,
+                &format!("simulator.{field}"),
+                expected,
+            ));
+        }
+        self.validate_islands(file)?;
+        if let Some(examples) = &self.examples {
+            examples.validate(file)?;
+        }
+        Ok(())
+    }
+
+    /// Checks `[wall_following]`: SF's reference, limits and weights.
+    fn validate_wall_following(&self, file: &str) -> Result<(), ConfigError> {
+        let bad = |field: &str, expected: String| InputError::expected(file, field, expected);
         let wf = &self.wall_following;
         positive(
             file,
@@ -335,6 +355,12 @@ impl Config {
                 format!("a fraction in [0, 1], got {}", wf.corridor_velocity_floor),
             ));
         }
+        Ok(())
+    }
+
+    /// Checks `[forward_model]`.
+    fn validate_forward_model(&self, file: &str) -> Result<(), ConfigError> {
+        let bad = |field: &str, expected: String| InputError::expected(file, field, expected);
         let fm = &self.forward_model;
         positive(file, "forward_model.control_period_s", fm.control_period_s)?;
         if !(fm.horizon_s.is_finite() && fm.horizon_s >= 0.0) {
@@ -352,6 +378,12 @@ impl Config {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// Checks `[ga]`.
+    fn validate_ga(&self, file: &str) -> Result<(), ConfigError> {
+        let bad = |field: &str, expected: String| InputError::expected(file, field, expected);
         let ga = &self.ga;
         if ga.population < 2 {
             return Err(bad(
@@ -394,9 +426,13 @@ impl Config {
                 ),
             ));
         }
-        if let Err((field, expected)) = self.simulator.check() {
-            return Err(bad(&format!("simulator.{field}"), expected));
-        }
+        Ok(())
+    }
+
+    /// Checks `[islands]` (against `[ga]`'s population and elites).
+    fn validate_islands(&self, file: &str) -> Result<(), ConfigError> {
+        let bad = |field: &str, expected: String| InputError::expected(file, field, expected);
+        let ga = &self.ga;
         let isl = &self.islands;
         if isl.count < 1 {
             return Err(bad("islands.count", "at least 1 island, got 0".into()));
@@ -422,9 +458,6 @@ impl Config {
                     isl.migrants
                 ),
             ));
-        }
-        if let Some(examples) = &self.examples {
-            examples.validate(file)?;
         }
         Ok(())
     }

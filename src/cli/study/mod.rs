@@ -275,41 +275,14 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
     // With workers, `--threads` is each worker's: this process only
     // records the points (and drives them if every worker dies).
     let pool = super::coordinator_pool(args.threads, workers.is_some())?;
-    let mut base = match &config_path {
-        Some(p) => Config::load(p)?,
-        None => Config::embedded_default()?,
-    };
-    if let Some(suite) = &args.examples_from {
-        base = super::examples::examples_from(base, suite)?;
-    }
-    // A measured table depends on each point's δ and seed (its later
-    // rounds drive the controller learned at them): each point builds its
-    // own, or reads it from the cache. Its suite is checked before
-    // anything is written, and its maps go to the workers.
-    let examples_maps = match base.examples {
-        Some(_) => super::examples::suite_maps(&base, args.examples_from.is_some())?.1,
-        None => Vec::new(),
-    };
-    let envs = study_envs(&args, &spec, base.simulator.body_radius_m())?;
-    let env_names: Vec<String> = envs.iter().map(|e| e.name.clone()).collect();
-    let keys = spec.points(base.seed);
-    // Every point's configuration is checked before anything is written.
-    let job = StudyJob {
-        routes: super::routes(&envs, &base.simulator),
-        envs,
-        config: base.clone(),
-        evaluator: args.evaluator,
-        runs_per_env: spec.runs_per_env,
-        sim_seed: SIM_SEED,
-        examples_maps,
-        table_cache: args.table_cache.clone(),
-    };
-    for k in &keys {
-        job.point_config(*k).map_err(usage)?;
-    }
+    let (job, keys) = job_of(&args, &spec, config_path.as_deref())?;
+    let (base, env_names) = (
+        &job.config,
+        job.envs.iter().map(|e| e.name.clone()).collect(),
+    );
 
     let json = args.out.join("study.json");
-    let mut study = open_study(&json, &base, spec.runs_per_env, env_names)?;
+    let mut study = open_study(&json, base, spec.runs_per_env, env_names)?;
     study.set_pending(&keys);
     let mut pending: Vec<PointKey> = keys.iter().filter(|k| !study.has(k)).copied().collect();
     // The longest points first (a point's rules, and its time, grow with
@@ -386,6 +359,48 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
         );
     }
     Ok(())
+}
+
+/// The job every point of the study is learned and driven by (the
+/// learner configuration with `--examples-from`, the environments and
+/// their routes), and the points, each one's configuration checked.
+fn job_of(
+    args: &StudyArgs,
+    spec: &StudySpec,
+    config_path: Option<&Path>,
+) -> Result<(StudyJob, Vec<PointKey>), Failure> {
+    let mut base = match config_path {
+        Some(p) => Config::load(p)?,
+        None => Config::embedded_default()?,
+    };
+    if let Some(suite) = &args.examples_from {
+        base = super::examples::examples_from(base, suite)?;
+    }
+    // A measured table depends on each point's δ and seed (its later
+    // rounds drive the controller learned at them): each point builds its
+    // own, or reads it from the cache. Its suite is checked before
+    // anything is written, and its maps go to the workers.
+    let examples_maps = match base.examples {
+        Some(_) => super::examples::suite_maps(&base, args.examples_from.is_some())?.1,
+        None => Vec::new(),
+    };
+    let envs = study_envs(args, spec, base.simulator.body_radius_m())?;
+    let keys = spec.points(base.seed);
+    let job = StudyJob {
+        routes: super::routes(&envs, &base.simulator),
+        envs,
+        config: base,
+        evaluator: args.evaluator,
+        runs_per_env: spec.runs_per_env,
+        sim_seed: SIM_SEED,
+        examples_maps,
+        table_cache: args.table_cache.clone(),
+    };
+    // Every point's configuration is checked before anything is written.
+    for k in &keys {
+        job.point_config(*k).map_err(usage)?;
+    }
+    Ok((job, keys))
 }
 
 /// The study in `json` to resume (checked to be made with the same learner
