@@ -107,7 +107,7 @@ where
         .map_err(|e| format(format!("not {}: {e}", kind.what)))?;
     if tag != kind.format {
         return Err(format(format!(
-            "{} of format {tag}, expected {}{}",
+            "not {} of this build (format {tag}, expected {}){}",
             kind.what, kind.format, kind.other_format
         )));
     }
@@ -172,7 +172,7 @@ mod tests {
         write(&path, &other).unwrap();
         let e = read::<State, u32>(&path, KIND).unwrap_err().to_string();
         assert!(
-            e.ends_with("a test state of format 2, expected 3; delete it"),
+            e.ends_with("not a test state of this build (format 2, expected 3); delete it"),
             "{e}"
         );
         let e = decode::<State, u32>(&[], "f", KIND)
