@@ -310,8 +310,13 @@ fn undo_unstarted(dir: &Path, made_dir: bool, made: &[PathBuf]) {
         } else {
             std::fs::remove_file(f)
         };
+        // A folder that holds something now (a failed point's files) is
+        // left as it is.
         if let Err(e) = gone
-            && e.kind() != std::io::ErrorKind::NotFound
+            && !matches!(
+                e.kind(),
+                std::io::ErrorKind::NotFound | std::io::ErrorKind::DirectoryNotEmpty
+            )
         {
             fuzzy_irl::say!("warning: cannot remove {}: {e}", f.display());
         }
