@@ -247,6 +247,18 @@ impl Environment {
         if self.wall.is_empty() {
             return Err(bad("wall".into(), "expected at least one [[wall]]".into()));
         }
+        self.validate_walls(file)?;
+        self.validate_start(file, body_radius_m)
+    }
+
+    /// Checks every wall's points: enough of them, finite, no segment of
+    /// zero length.
+    fn validate_walls(&self, file: &str) -> Result<(), EnvError> {
+        let bad = |field: String, reason: String| EnvError::Invalid {
+            file: file.into(),
+            field,
+            reason,
+        };
         for (i, w) in self.wall.iter().enumerate() {
             let need = if w.closed { 3 } else { 2 };
             if w.points_m.len() < need {
@@ -279,6 +291,16 @@ impl Environment {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// Checks that the robot's body at the start touches no wall.
+    fn validate_start(&self, file: &str, body_radius_m: f64) -> Result<(), EnvError> {
+        let bad = |field: String, reason: String| EnvError::Invalid {
+            file: file.into(),
+            field,
+            reason,
+        };
         let start = self.start_position();
         for (i, w) in self.wall.iter().enumerate() {
             let single = Environment {
