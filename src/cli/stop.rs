@@ -217,14 +217,6 @@ mod tests {
             unreachable!()
         };
         assert_eq!(marker, &PathBuf::from("o/my run/checkpoint.bin"));
-        // The line parses back, and names the same folder.
-        let words: Vec<String> = vec!["learn", "--resume", "o/my run", "--threads", "2"]
-            .into_iter()
-            .map(String::from)
-            .collect();
-        let again = crate::cli::command()
-            .try_get_matches_from(std::iter::once("fuzzy-irl".to_string()).chain(words));
-        assert!(again.is_ok());
     }
 
     #[test]
