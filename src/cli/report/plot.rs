@@ -47,18 +47,6 @@ fn label(v: f64) -> String {
 /// A plot of `series` with a title and axis labels, `w` × `h` pixels.
 pub(super) fn plot(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> String {
     let (w, h) = (420.0, 260.0);
-    let (left, right, top, bottom) = (56.0, 12.0, 40.0, 44.0);
-    let pts = series
-        .iter()
-        .flat_map(|s| s.points.iter().copied())
-        .filter(|(x, y)| x.is_finite() && y.is_finite());
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for (x, y) in pts {
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
-    }
     let mut svg = String::new();
     let _ = write!(
         svg,
@@ -66,7 +54,7 @@ pub(super) fn plot(title: &str, x_label: &str, y_label: &str, series: &[Series])
         t = esc(title),
         cx = w / 2.0
     );
-    if x0 > x1 {
+    let Some(frame) = Frame::of(series, w, h) else {
         let _ = write!(
             svg,
             r#"<text x="{}" y="{}" class="empty">no data</text></svg>"#,
@@ -74,64 +62,133 @@ pub(super) fn plot(title: &str, x_label: &str, y_label: &str, series: &[Series])
             h / 2.0
         );
         return svg;
-    }
-    if (y1 - y0).abs() < 1e-9 {
-        y0 -= 1.0;
-        y1 += 1.0;
-    }
-    let pad = (y1 - y0) * 0.06;
-    let (y0, y1) = (
-        if y0 >= 0.0 && y0 - pad < 0.0 {
-            0.0
-        } else {
-            y0 - pad
-        },
-        y1 + pad,
-    );
-    if (x1 - x0).abs() < 1e-9 {
-        x0 -= 0.5;
-        x1 += 0.5;
-    }
-    let sx = |x: f64| left + (x - x0) / (x1 - x0) * (w - left - right);
-    let sy = |y: f64| h - bottom - (y - y0) / (y1 - y0) * (h - top - bottom);
-    let _ = write!(
-        svg,
-        r#"<rect x="{left}" y="{top}" width="{}" height="{}" class="frame"/>"#,
-        w - left - right,
-        h - top - bottom
-    );
-    for t in ticks(x0, x1, 6) {
-        let x = sx(t);
-        let _ = write!(
-            svg,
-            r#"<line x1="{x:.1}" y1="{}" x2="{x:.1}" y2="{}" class="grid"/><text x="{x:.1}" y="{}" class="tx">{}</text>"#,
-            top,
-            h - bottom,
-            h - bottom + 14.0,
-            label(t)
-        );
-    }
-    for t in ticks(y0, y1, 5) {
-        let y = sy(t);
-        let _ = write!(
-            svg,
-            r#"<line x1="{left}" y1="{y:.1}" x2="{}" y2="{y:.1}" class="grid"/><text x="{}" y="{:.1}" class="ty">{}</text>"#,
-            w - right,
-            left - 4.0,
-            y + 3.5,
-            label(t)
-        );
-    }
-    let _ = write!(
-        svg,
-        r#"<text x="{}" y="{}" class="ax">{}</text><text transform="translate(14 {}) rotate(-90)" class="ax">{}</text>"#,
-        left + (w - left - right) / 2.0,
-        h - 8.0,
-        esc(x_label),
-        top + (h - top - bottom) / 2.0,
-        esc(y_label)
-    );
+    };
+    frame.axes(&mut svg, x_label, y_label);
     for (k, s) in series.iter().enumerate() {
+        frame.series(&mut svg, k, s);
+    }
+    svg.push_str("</svg>");
+    svg
+}
+
+/// A plot's frame: its size and margins, px, and the ranges it shows.
+struct Frame {
+    w: f64,
+    h: f64,
+    left: f64,
+    right: f64,
+    top: f64,
+    bottom: f64,
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+impl Frame {
+    /// The frame of `series` in a `w` × `h` plot: the points' ranges, the
+    /// y range padded by 6 % (down to 0 when it is close), a flat range
+    /// widened; `None` with no finite point.
+    fn of(series: &[Series], w: f64, h: f64) -> Option<Self> {
+        let pts = series
+            .iter()
+            .flat_map(|s| s.points.iter().copied())
+            .filter(|(x, y)| x.is_finite() && y.is_finite());
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for (x, y) in pts {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+        if x0 > x1 {
+            return None;
+        }
+        if (y1 - y0).abs() < 1e-9 {
+            y0 -= 1.0;
+            y1 += 1.0;
+        }
+        let pad = (y1 - y0) * 0.06;
+        let (y0, y1) = (
+            if y0 >= 0.0 && y0 - pad < 0.0 {
+                0.0
+            } else {
+                y0 - pad
+            },
+            y1 + pad,
+        );
+        if (x1 - x0).abs() < 1e-9 {
+            x0 -= 0.5;
+            x1 += 0.5;
+        }
+        Some(Self {
+            w,
+            h,
+            left: 56.0,
+            right: 12.0,
+            top: 40.0,
+            bottom: 44.0,
+            x: (x0, x1),
+            y: (y0, y1),
+        })
+    }
+
+    /// Pixel column of `x`.
+    fn sx(&self, x: f64) -> f64 {
+        self.left + (x - self.x.0) / (self.x.1 - self.x.0) * (self.w - self.left - self.right)
+    }
+
+    /// Pixel row of `y`.
+    fn sy(&self, y: f64) -> f64 {
+        self.h
+            - self.bottom
+            - (y - self.y.0) / (self.y.1 - self.y.0) * (self.h - self.top - self.bottom)
+    }
+
+    /// The frame, its grid lines with their ticks, and the axis labels.
+    fn axes(&self, svg: &mut String, x_label: &str, y_label: &str) {
+        let (w, h, left, right, top, bottom) =
+            (self.w, self.h, self.left, self.right, self.top, self.bottom);
+        let _ = write!(
+            svg,
+            r#"<rect x="{left}" y="{top}" width="{}" height="{}" class="frame"/>"#,
+            w - left - right,
+            h - top - bottom
+        );
+        for t in ticks(self.x.0, self.x.1, 6) {
+            let x = self.sx(t);
+            let _ = write!(
+                svg,
+                r#"<line x1="{x:.1}" y1="{}" x2="{x:.1}" y2="{}" class="grid"/><text x="{x:.1}" y="{}" class="tx">{}</text>"#,
+                top,
+                h - bottom,
+                h - bottom + 14.0,
+                label(t)
+            );
+        }
+        for t in ticks(self.y.0, self.y.1, 5) {
+            let y = self.sy(t);
+            let _ = write!(
+                svg,
+                r#"<line x1="{left}" y1="{y:.1}" x2="{}" y2="{y:.1}" class="grid"/><text x="{}" y="{:.1}" class="ty">{}</text>"#,
+                w - right,
+                left - 4.0,
+                y + 3.5,
+                label(t)
+            );
+        }
+        let _ = write!(
+            svg,
+            r#"<text x="{}" y="{}" class="ax">{}</text><text transform="translate(14 {}) rotate(-90)" class="ax">{}</text>"#,
+            left + (w - left - right) / 2.0,
+            h - 8.0,
+            esc(x_label),
+            top + (h - top - bottom) / 2.0,
+            esc(y_label)
+        );
+    }
+
+    /// Series `s`, the `k`-th: its line (unless dots), its points, and its
+    /// legend entry in one row above the frame.
+    fn series(&self, svg: &mut String, k: usize, s: &Series) {
         let pts: Vec<(f64, f64)> = s
             .points
             .iter()
@@ -141,7 +198,7 @@ pub(super) fn plot(title: &str, x_label: &str, y_label: &str, series: &[Series])
         if !s.dots && pts.len() > 1 {
             let line: String = pts
                 .iter()
-                .map(|&(x, y)| format!("{:.1},{:.1} ", sx(x), sy(y)))
+                .map(|&(x, y)| format!("{:.1},{:.1} ", self.sx(x), self.sy(y)))
                 .collect();
             let _ = write!(
                 svg,
@@ -154,8 +211,8 @@ pub(super) fn plot(title: &str, x_label: &str, y_label: &str, series: &[Series])
             let _ = write!(
                 svg,
                 r#"<circle cx="{:.1}" cy="{:.1}" r="{}" fill="{}"><title>{}: {} at {}</title></circle>"#,
-                sx(x),
-                sy(y),
+                self.sx(x),
+                self.sy(y),
                 if s.dots { 2.6 } else { 1.8 },
                 s.color,
                 esc(&s.name),
@@ -163,8 +220,7 @@ pub(super) fn plot(title: &str, x_label: &str, y_label: &str, series: &[Series])
                 label(x)
             );
         }
-        // The legend: one row above the frame.
-        let lx = left + 130.0 * k as f64;
+        let lx = self.left + 130.0 * k as f64;
         let _ = write!(
             svg,
             r#"<rect x="{lx}" y="27" width="10" height="3" fill="{}"/><text x="{}" y="31" class="lg">{}</text>"#,
@@ -173,8 +229,6 @@ pub(super) fn plot(title: &str, x_label: &str, y_label: &str, series: &[Series])
             esc(&s.name)
         );
     }
-    svg.push_str("</svg>");
-    svg
 }
 
 /// A map's walls: each a polyline in metres, and whether it is closed.
