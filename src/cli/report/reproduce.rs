@@ -174,8 +174,18 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
         .iter()
         .map(|(_, _, f)| Sim::load(dir, f, page))
         .collect();
+    intro(dir, page, learn.as_ref(), &table2);
+    table2_section(page, &table2);
+    let maps = evaluation_section(page, &eval);
+    trajectories(page, &table2, &eval, &maps);
+    refinement_and_files(dir, page);
+}
+
+/// The page's first paragraph: what was learned and refined, from the
+/// files.
+fn intro(dir: &Path, page: &mut Page, learn: Option<&Value>, table2: &[Sim]) {
     let mut intro = String::from("<p>");
-    if let Some(l) = &learn {
+    if let Some(l) = learn {
         let _ = write!(
             intro,
             "Learned: {} rules at δ = {}, seed {}, {} island(s). ",
@@ -221,8 +231,10 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
         "A run is completed when the robot has gone round the wall it follows and is back at its start, without touching a wall. The evaluation suite and (a), (b), (c) never chose anything.</p>",
     );
     page.body.push_str(&intro);
+}
 
-    // Table 2.
+/// Table 2 beside the paper's.
+fn table2_section(page: &mut Page, table2: &[Sim]) {
     let mut rows = Vec::new();
     for (env, paper) in PAPER_TABLE2 {
         let mut cells = vec![Cell::text(format!("({env})")), Cell::text("paper")];
@@ -235,7 +247,7 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
         }
         cells.extend([Cell::text("-"), Cell::text("-")]);
         rows.push((true, cells));
-        for ((label, _, _), sim) in CONTROLLERS.iter().zip(&table2) {
+        for ((label, _, _), sim) in CONTROLLERS.iter().zip(table2) {
             let mut cells = vec![Cell::text(""), Cell::text(*label)];
             cells.extend(sim.cells(env, true));
             rows.push((false, cells));
@@ -258,8 +270,10 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
             &rows,
         ),
     );
+}
 
-    // The evaluation suite, per map.
+/// The evaluation suite, per map and controller; the maps, in order.
+fn evaluation_section(page: &mut Page, eval: &[Sim]) -> Vec<String> {
     let maps = eval
         .iter()
         .map(Sim::envs)
@@ -276,7 +290,7 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
             .iter()
             .map(|m| {
                 let mut cells = vec![Cell::text(m.clone())];
-                for sim in &eval {
+                for sim in eval {
                     let mut c = sim.cells(m, false);
                     // laps and collisions first, as the header says.
                     c.rotate_right(2);
@@ -296,11 +310,15 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
         );
     }
 
-    // Every trajectory.
-    let all_maps: Vec<(String, &Vec<Sim>)> = ["a", "b", "c"]
+    maps
+}
+
+/// Every trajectory, as a grid of (map, controller).
+fn trajectories(page: &mut Page, table2: &[Sim], eval: &[Sim], maps: &[String]) {
+    let all_maps: Vec<(String, &[Sim])> = ["a", "b", "c"]
         .iter()
-        .map(|m| (m.to_string(), &table2))
-        .chain(maps.iter().map(|m| (m.clone(), &eval)))
+        .map(|m| (m.to_string(), table2))
+        .chain(maps.iter().map(|m| (m.clone(), eval)))
         .collect();
     let mut grid = String::from(
         "<p class=\"legend\"><span>blue: the runs (run 0 dark)</span><span style=\"color:#d62728\">✕ collision</span><span style=\"color:#ff7f0e\">■ ended without completing</span><span style=\"color:#2ca02c\">● start</span></p>",
@@ -337,8 +355,10 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
     }
     grid.push_str("</div>");
     page.section("Every trajectory", &grid);
+}
 
-    // The refinement, and the files.
+/// The refinement's own page, and the files.
+fn refinement_and_files(dir: &Path, page: &mut Page) {
     if page
         .json(&dir.join("refine/refine.json"), "refinement")
         .is_some()
