@@ -65,6 +65,13 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
             ""
         }
     );
+    generations_section(page, &r);
+    results_section(page, &r);
+    kept_rules_section(dir, page, &r);
+}
+
+/// The objectives per generation of the last pass: best and mean.
+fn generations_section(page: &mut Page, r: &Value) {
     let gens: Vec<&Value> = r
         .get("generations")
         .and_then(Value::as_array)
@@ -116,7 +123,10 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
     }
     plots.push_str("</div>");
     page.section("Objectives per generation", &plots);
+}
 
+/// The input, the result and each pass, on the suite.
+fn results_section(page: &mut Page, r: &Value) {
     let mut head = vec!["rule base"];
     head.extend(OBJECTIVES.iter().map(|(_, h, _)| *h));
     head.push("cost");
@@ -136,8 +146,10 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
         "The input and the result, on the suite",
         &table(&head, &rows),
     );
+}
 
-    // The kept rules, from rules.json.
+/// The rules kept, with their trapezoids and outputs, from rules.json.
+fn kept_rules_section(dir: &Path, page: &mut Page, r: &Value) {
     let Some(rules) = page.json(&dir.join("rules.json"), "kept rules") else {
         return;
     };
