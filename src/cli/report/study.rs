@@ -85,9 +85,15 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
             if pending.len() == 1 { "it" } else { "them" }
         ));
     }
+    panels_section(page, &points);
+    points_section(page, &points);
+}
+
+/// Fig. 3's four panels: each seed a dot, the mean over seeds per δ a line.
+fn panels_section(page: &mut Page, points: &[&Value]) {
     // Means per δ, in order.
     let mut by_delta: BTreeMap<u64, Vec<&Value>> = BTreeMap::new();
-    for p in &points {
+    for p in points {
         if let Some(d) = num(p, "delta") {
             by_delta.entry(d.to_bits()).or_default().push(p);
         }
@@ -149,7 +155,10 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
     }
     panels.push_str("</div>");
     page.section("Fig. 3 (panels a–d)", &panels);
+}
 
+/// Every point in a table, and the files.
+fn points_section(page: &mut Page, points: &[&Value]) {
     let rows: Vec<(bool, Vec<Cell>)> = points
         .iter()
         .map(|p| {
