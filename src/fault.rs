@@ -11,10 +11,12 @@
 //! first hello), `worker-prepare` (a worker that received the prepare,
 //! before it answers ready), `worker-between-rounds` (a worker that sent
 //! its results of a round, before it reads the next start),
-//! `worker-mid-point` (a study's worker that learned the first rule of a
-//! point, before the point is done), `worker-mid-lookahead` (a worker
-//! given a share of a measured table's look-aheads, before it drives
-//! them),
+//! `worker-mid-<kind>` (a worker at the first step of a share of a farmed
+//! job of that kind: `worker-mid-study`, a study's worker that learned
+//! the first rule of a point, before the point is done;
+//! `worker-mid-measure`, a worker given a share of a measured table's
+//! look-aheads, before it drives the first; `worker-mid-refine` is not
+//! reached, a rule base having no steps),
 //! `coordinator-hello` (a coordinator that started its workers, before any
 //! says hello), `coordinator-prepare` (a coordinator that sent the
 //! prepare, before the workers' ready), `coordinator-mid-round` (a

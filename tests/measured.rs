@@ -148,7 +148,7 @@ fn workers_build_and_learn_from_the_in_process_measured_table() {
 }
 
 /// A worker SIGKILLed with a share of the table's look-aheads (fault
-/// point `worker-mid-lookahead`): its share is driven by the other, and
+/// point `worker-mid-measure`): its share is driven by the other, and
 /// the table and the rule base are the in-process ones.
 #[cfg(feature = "iceoryx2")]
 #[test]
@@ -174,7 +174,7 @@ fn a_worker_killed_mid_lookahead_does_not_change_the_table() {
         &id,
         &["--examples-from", &maps, "--table-cache", killed_cache],
     );
-    c.env("FUZZY_IRL_FAULT", "worker-mid-lookahead:1");
+    c.env("FUZZY_IRL_FAULT", "worker-mid-measure:1");
     let (guard, lines, log) = spawn_logged(c);
     let pid = wait_for_pids(&lines, "fault: pid ", 1)
         .unwrap_or_else(|e| panic!("worker 1 reaches the fault: {e}"))[0];

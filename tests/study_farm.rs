@@ -85,7 +85,7 @@ fn sixteen_workers_oversubscribed_give_the_in_process_study() {
 }
 
 /// A worker SIGKILLed in the middle of a point (fault point
-/// `worker-mid-point`, after the point's first rule): its point is learned
+/// `worker-mid-study`, after the point's first rule): its point is learned
 /// again by the other worker, and the study is the in-process one.
 #[test]
 fn a_worker_killed_mid_point_costs_its_point_not_the_study() {
@@ -94,7 +94,7 @@ fn a_worker_killed_mid_point_costs_its_point_not_the_study() {
     let out = dir.path().join("killed");
     let id = run_id("studykill");
     let mut c = study(&out, &["--workers", "2", "--run-id", &id]);
-    c.env("FUZZY_IRL_FAULT", "worker-mid-point:1")
+    c.env("FUZZY_IRL_FAULT", "worker-mid-study:1")
         .arg("--worker-bin")
         .arg(worker_bin());
     let (mut guard, lines, log) = spawn_logged(c);

@@ -500,9 +500,15 @@ fn killed_refine_workers_do_not_change_the_result() {
         let log = finish_after_killing(running, which, &out, &id, &clean[..]);
         if which.len() == 1 {
             assert!(log.contains("worker 1 is gone"), "{log}");
-            assert!(!log.contains("now driven in the coordinator"), "{log}");
+            assert!(
+                !log.contains("rule bases left now run in the coordinator"),
+                "{log}"
+            );
         } else {
-            assert!(log.contains("now driven in the coordinator"), "{log}");
+            assert!(
+                log.contains("rule bases left now run in the coordinator"),
+                "{log}"
+            );
         }
     }
 }

@@ -8,17 +8,14 @@ use std::time::Instant;
 
 use fuzzy_irl::Config;
 use fuzzy_irl::config::ExamplesConfig;
+use fuzzy_irl::farm::Farm;
 use fuzzy_irl::maps::load_suite;
 use fuzzy_irl::problem::Problem;
 use fuzzy_irl::sim::Environment;
 use fuzzy_irl::survey::cache::{self, Found};
-use fuzzy_irl::survey::{LookaheadPool, MeasuredError, MeasuredTable, OnThreads, problem_of};
+use fuzzy_irl::survey::{MeasuredError, MeasuredTable, problem_of};
 #[cfg(feature = "iceoryx2")]
-use fuzzy_irl::{
-    rules_file::RulesFile,
-    survey::{LookaheadStart, MeasureJob},
-    transport::remote::{CoordinatorLink, RemoteError, RemoteTransport},
-};
+use fuzzy_irl::transport::remote::{CoordinatorLink, RemoteTransport};
 
 use super::{Failure, usage, usage_msg};
 
@@ -113,25 +110,21 @@ pub(super) fn table(
     quiet: bool,
 ) -> Result<MeasuredTable, Failure> {
     let (_, maps) = suite_maps(config, from_flag)?;
-    let mut pool = OnThreads {
-        config,
-        maps: &maps,
-    };
-    table_with(config, &maps, cache_dir, &mut pool, quiet)
+    table_with(config, &maps, cache_dir, &mut Farm::here(), quiet)
 }
 
 /// The measured table of `config` in `maps`: cached, or built (its
-/// look-aheads driven by `pool`) and cached; says which.
+/// look-aheads driven by `farm`) and cached; says which.
 fn table_with(
     config: &Config,
     maps: &[Environment],
     cache_dir: Option<&Path>,
-    pool: &mut impl LookaheadPool,
+    farm: &mut Farm<'_>,
     quiet: bool,
 ) -> Result<MeasuredTable, Failure> {
     let from = config.examples.as_ref().map_or("", |e| e.from.as_str());
     let t0 = Instant::now();
-    let (table, found) = cache::load_or_build_with(config, maps, cache_dir, pool, |line| {
+    let (table, found) = cache::load_or_build_with(config, maps, cache_dir, farm, |line| {
         if !quiet || line.starts_with("warning") {
             fuzzy_irl::say!("{line}");
         }
@@ -191,49 +184,8 @@ pub(super) fn table_on_workers<L: CoordinatorLink>(
     cache_dir: Option<&Path>,
     quiet: bool,
 ) -> Result<MeasuredTable, Failure> {
-    use fuzzy_irl::transport::messages::Workload;
-    transport.set_workload(Workload::Measure(Box::new(MeasureJob {
-        config: config.clone(),
-        maps: maps.to_vec(),
-        controller: None,
-    })));
     transport.set_tables_file(None);
     transport.set_tables_bytes(None);
-    let mut pool = Farmed {
-        transport,
-        here: OnThreads { config, maps },
-        here_only: false,
-    };
-    table_with(config, maps, cache_dir, &mut pool, quiet)
-}
-
-/// A table's look-aheads on a run's workers, or here once none is left.
-#[cfg(feature = "iceoryx2")]
-struct Farmed<'a, L> {
-    transport: &'a mut RemoteTransport<L>,
-    here: OnThreads<'a>,
-    here_only: bool,
-}
-
-#[cfg(feature = "iceoryx2")]
-impl<L: CoordinatorLink> LookaheadPool for Farmed<'_, L> {
-    fn score(
-        &mut self,
-        controller: &RulesFile,
-        starts: &[LookaheadStart],
-    ) -> Result<Vec<Vec<f32>>, MeasuredError> {
-        if !self.here_only {
-            match self.transport.score_lookaheads(controller, starts) {
-                Ok(scores) => return Ok(scores),
-                Err(RemoteError::NoWorkers) => {
-                    fuzzy_irl::say!(
-                        "coordinator: every worker has died; the look-aheads left run in this process"
-                    );
-                    self.here_only = true;
-                }
-                Err(e) => return Err(MeasuredError::Workers(e.to_string())),
-            }
-        }
-        self.here.score(controller, starts)
-    }
+    let mut farm = Farm::on(transport, |why| fuzzy_irl::say!("coordinator: {why}"));
+    table_with(config, maps, cache_dir, &mut farm, quiet)
 }

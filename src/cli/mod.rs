@@ -147,14 +147,16 @@ impl Cli {
             Command::Learn(args) => learn::run(args),
             Command::Coordinator(args) => coordinator::run(args),
             #[cfg(feature = "iceoryx2")]
-            Command::Worker(args) => match fuzzy_irl::transport::worker_cli::run(args) {
-                0 => Ok(()),
-                code => Err(Failure {
-                    code,
-                    error: anyhow::anyhow!("the worker stopped with exit code {code}"),
-                    said: true,
-                }),
-            },
+            Command::Worker(args) => {
+                match fuzzy_irl::transport::worker_cli::run(args, fuzzy_irl::jobs::prepare) {
+                    0 => Ok(()),
+                    code => Err(Failure {
+                        code,
+                        error: anyhow::anyhow!("the worker stopped with exit code {code}"),
+                        said: true,
+                    }),
+                }
+            }
             Command::Simulate(args) => simulate::run(args).map(|_| ()),
             Command::Reproduce(args) => reproduce::run(args),
             Command::Study(args) => study::run(args),

@@ -24,23 +24,22 @@
 
 mod checkpoint;
 pub mod decode;
+mod job;
 pub mod objectives;
 pub mod pareto;
-mod pool;
 pub mod racing;
 pub mod search;
 mod settings;
 
 pub use checkpoint::{PassProgress, PassSummary, REFINE_CHECKPOINT_FORMAT, RefineCheckpoint};
-pub use pool::{EvaluationPool, FallbackPool, InProcessPool};
 pub use racing::Candidate;
 pub use settings::{Racing, RefineSettings};
 
 use std::path::Path;
 
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::farm::Farm;
 use crate::problem::{Role, Variable};
 use crate::rules_file::RulesFile;
 use crate::sim::batch::BatchSetup;
@@ -80,12 +79,13 @@ pub enum RefineError {
     /// The suite has no map.
     #[error("the suite has no map")]
     EmptySuite,
-    /// The workers that evaluate rule bases failed.
+    /// The rule bases could not be driven (their workers failed, or a
+    /// stop signal).
+    #[error(transparent)]
+    Farm(#[from] crate::farm::FarmError),
+    /// The farm gave another number of answers than rule bases.
     #[error("the workers failed: {0}")]
     Workers(String),
-    /// No worker is left to evaluate on (another pool can take over).
-    #[error("no worker is left: {0}")]
-    NoWorkers(String),
     /// A checkpoint could not be written or read.
     #[error(transparent)]
     Checkpoint(#[from] crate::checkpoint_file::CheckpointError),
@@ -142,20 +142,15 @@ pub struct RefineJob {
 impl RefineJob {
     /// The refiner of this job; `file` names the rules in errors.
     pub fn refiner(&self, file: &str) -> Result<Refiner<'_>, RefineError> {
-        Refiner::new(
-            &self.rules,
-            file,
-            &self.maps,
-            self.rules.config.batch_setup(),
-            self.settings,
-            self.seed,
-        )
+        Refiner::new(self, file)
     }
 }
 
 /// A refinement of one rules file on one suite.
 #[derive(Debug)]
 pub struct Refiner<'a> {
+    /// The job it was built from (what its workers are sent).
+    job: &'a RefineJob,
     base: BaseRules,
     inputs: Vec<Variable>,
     outputs: Vec<Variable>,
@@ -169,16 +164,11 @@ pub struct Refiner<'a> {
 const REFINE_SALT: u64 = 0x7265_6669_6e65;
 
 impl<'a> Refiner<'a> {
-    /// Checks the inputs and prepares the trial. `file` names the rules
-    /// in errors; `setup` is the robot the rules were learned for.
-    pub fn new(
-        rules: &RulesFile,
-        file: &str,
-        suite: &'a [SuiteMap],
-        setup: BatchSetup<'a>,
-        settings: RefineSettings,
-        seed: u64,
-    ) -> Result<Self, RefineError> {
+    /// Checks `job`'s inputs and prepares the trial on the robot its
+    /// rules were learned for. `file` names the rules in errors.
+    fn new(job: &'a RefineJob, file: &str) -> Result<Self, RefineError> {
+        let (rules, suite, settings, seed) = (&job.rules, &job.maps[..], job.settings, job.seed);
+        let setup: BatchSetup<'a> = job.rules.config.batch_setup();
         settings::check_settings(&settings)?;
         if suite.is_empty() {
             return Err(RefineError::EmptySuite);
@@ -206,6 +196,7 @@ impl<'a> Refiner<'a> {
             scales: settings.scales,
         };
         Ok(Self {
+            job,
             base,
             inputs,
             outputs,
@@ -278,10 +269,10 @@ impl<'a> Refiner<'a> {
 
     fn evaluate_all(
         &self,
-        pool: &mut dyn EvaluationPool,
+        farm: &mut Farm<'_>,
         candidates: Vec<Candidate>,
     ) -> Result<Vec<Individual>, RefineError> {
-        let objectives = pool.evaluate(self, &candidates)?;
+        let objectives = farm.map(self.job, self, &candidates)?;
         if objectives.len() != candidates.len() {
             return Err(RefineError::Workers(format!(
                 "{} objectives for {} rule bases",
@@ -334,8 +325,8 @@ impl<'a> Refiner<'a> {
         }
     }
 
-    /// The initial populations, evaluated on `pool`.
-    pub fn init(&self, pool: &mut dyn EvaluationPool) -> Result<RefineState, RefineError> {
+    /// The initial populations, evaluated on `farm`.
+    pub fn init(&self, farm: &mut Farm<'_>) -> Result<RefineState, RefineError> {
         let all = self.settings.islands * self.settings.restarts;
         let genomes: Vec<Vec<RefineGenome>> = (0..all as usize)
             .map(|i| {
@@ -346,7 +337,7 @@ impl<'a> Refiner<'a> {
             .collect();
         let sizes: Vec<usize> = genomes.iter().map(Vec::len).collect();
         let candidates = genomes.into_iter().flatten().map(Candidate::full).collect();
-        let mut flat = self.evaluate_all(pool, candidates)?.into_iter();
+        let mut flat = self.evaluate_all(farm, candidates)?.into_iter();
         let islands: Vec<Vec<Individual>> = sizes
             .iter()
             .map(|&s| flat.by_ref().take(s).collect())
@@ -383,13 +374,9 @@ impl<'a> Refiner<'a> {
                 .budget_spent(earlier + state.runs_driven, self.runs_per_base())
     }
 
-    /// One generation on every island (its children evaluated on `pool`),
+    /// One generation on every island (its children evaluated on `farm`),
     /// then the migration if one is due. On an error `state` is unchanged.
-    pub fn step(
-        &self,
-        state: &mut RefineState,
-        pool: &mut dyn EvaluationPool,
-    ) -> Result<(), RefineError> {
+    pub fn step(&self, state: &mut RefineState, farm: &mut Farm<'_>) -> Result<(), RefineError> {
         let g = state.generation + 1;
         let elitism = match self.settings.selection {
             Selection::Ranked => self.settings.search.elitism,
@@ -426,7 +413,7 @@ impl<'a> Refiner<'a> {
             })
             .collect();
         let n_children = children.len() as u64;
-        let evaluated = self.evaluate_all(pool, children)?;
+        let evaluated = self.evaluate_all(farm, children)?;
         state.evaluations += n_children;
         state.runs_driven += driven(&evaluated);
         let mut evaluated = evaluated.into_iter();

@@ -141,15 +141,13 @@ mod tests {
             stall_s: 5.0,
             ..RefineSettings::default()
         };
-        let refiner = crate::refine::Refiner::new(
-            &rules,
-            "test",
-            &maps,
-            rules.config.batch_setup(),
+        let job = crate::refine::RefineJob {
+            rules,
+            maps,
             settings,
-            3,
-        )
-        .unwrap();
+            seed: 3,
+        };
+        let refiner = job.refiner("test").unwrap();
         let genome = refiner.base().genome(&vec![1; refiner.base().len()]);
         let whole = refiner.evaluate(&genome);
         let failed = whole.runs - whole.completed;

@@ -18,9 +18,11 @@ use crate::config::{Config, ConfigError};
 use crate::files::write_atomic;
 use crate::input::{InputError, read_input};
 
+pub mod job;
 pub mod plot;
 pub mod point;
 
+pub use job::SharedProblem;
 pub use point::{PointOutcome, StudyError, StudyJob};
 
 /// Format tag of `study.json`. Version 2: completed runs go round their

@@ -133,8 +133,7 @@ pub fn load_or_build(
     dir: Option<&Path>,
     log: impl FnMut(String),
 ) -> Result<(MeasuredTable, Found), crate::survey::MeasuredError> {
-    let mut pool = crate::survey::OnThreads { config, maps };
-    load_or_build_with(config, maps, dir, &mut pool, log)
+    load_or_build_with(config, maps, dir, &mut crate::farm::Farm::here(), log)
 }
 
 /// The file in `dir` (or [`default_dir`]) that caches the table of
@@ -145,13 +144,13 @@ pub fn cached_path(dir: Option<&Path>, config: &Config, maps: &[Environment]) ->
         .map(|d| path_in(&d, config, maps))
 }
 
-/// [`load_or_build`] with a build's look-aheads driven by `pool` (a run's
+/// [`load_or_build`] with a build's look-aheads driven by `farm` (a run's
 /// workers).
 pub fn load_or_build_with(
     config: &Config,
     maps: &[Environment],
     dir: Option<&Path>,
-    pool: &mut impl crate::survey::LookaheadPool,
+    farm: &mut crate::farm::Farm<'_>,
     mut log: impl FnMut(String),
 ) -> Result<(MeasuredTable, Found), crate::survey::MeasuredError> {
     let path = cached_path(dir, config, maps);
@@ -160,7 +159,7 @@ pub fn load_or_build_with(
     {
         return Ok((t, Found::Cached(p.clone())));
     }
-    let table = crate::survey::build_table_with(config, maps, pool, &mut log)?;
+    let table = crate::survey::build_table_with(config, maps, farm, &mut log)?;
     let kept = match path {
         Some(p) => match save(&p, config, maps, &table) {
             Ok(()) => Some(p),

@@ -2,6 +2,8 @@
 //! driven in the real map with the simulator's motion model (noise-free),
 //! and scored with SF (eqs. 9–12) on the true state it reaches.
 
+use std::sync::Arc;
+
 use crate::config::ScoreAt;
 use crate::controller::FuzzyController;
 use crate::problem::wall_following::{Prediction, WallFollowing};
@@ -31,9 +33,9 @@ pub fn action_values(outputs: &[Variable]) -> Vec<(f64, f64)> {
 
 /// Everything fixed for the look-aheads in one map.
 #[derive(Debug)]
-pub struct Lookahead<'a> {
-    problem: &'a WallFollowing,
-    walls: &'a [Segment],
+pub struct Lookahead {
+    problem: Arc<WallFollowing>,
+    walls: Vec<Segment>,
     arrays: WallArrays,
     radius_m: f64,
     dt_s: f64,
@@ -61,7 +63,7 @@ pub struct Scratch {
     sides: Vec<Segment>,
 }
 
-impl<'a> Lookahead<'a> {
+impl Lookahead {
     /// The look-ahead of `problem`'s forward-model schedule in the map of
     /// `walls`, for a body of `radius_m`, with right (and left) distances
     /// capped at `rd_cap_m`.
@@ -72,8 +74,8 @@ impl<'a> Lookahead<'a> {
     /// the linear acceleration for all of them (`hold_acceleration`) or the
     /// first only.
     pub fn new(
-        problem: &'a WallFollowing,
-        walls: &'a [Segment],
+        problem: Arc<WallFollowing>,
+        walls: Vec<Segment>,
         radius_m: f64,
         rd_cap_m: f64,
         horizon_s: Option<f64>,
@@ -85,18 +87,19 @@ impl<'a> Lookahead<'a> {
         let steps = ((total_s / dt_s) - 1e-9).ceil().max(1.0) as usize;
         let turn_steps = ((model.turn_s / dt_s) - 1e-9).ceil().max(1.0) as usize;
         let accel_steps = if model.hold_acceleration { steps } else { 1 };
-        let actions = action_values(crate::problem::Problem::outputs(problem));
+        let actions = action_values(crate::problem::Problem::outputs(&*problem));
         let actions_min = actions.iter().map(|a| a.0).fold(0.0, f64::min);
+        let max_velocity_m_s = problem.sf_config().max_velocity_m_s;
         Self {
             problem,
+            arrays: WallArrays::new(&walls),
             walls,
-            arrays: WallArrays::new(walls),
             radius_m,
             dt_s,
             steps,
             turn_steps,
             accel_steps,
-            max_velocity_m_s: problem.sf_config().max_velocity_m_s,
+            max_velocity_m_s,
             rd_cap_m,
             score,
             brake: false,
@@ -266,7 +269,14 @@ mod tests {
         let p = problem();
         // A wall 1 m ahead across the path, the robot at full speed.
         let walls = [wall(1.3, -5.0, 1.3, 5.0), wall(-5.0, -0.8, 5.0, -0.8)];
-        let la = Lookahead::new(&p, &walls, 0.265, 3.0, None, ScoreAt::Horizon);
+        let la = Lookahead::new(
+            Arc::new(p),
+            walls.to_vec(),
+            0.265,
+            3.0,
+            None,
+            ScoreAt::Horizon,
+        );
         let start = RobotState {
             position: Vec2::zeros(),
             heading_rad: 0.0,
@@ -296,7 +306,14 @@ mod tests {
         let p = problem();
         // A wall on the right at 0.51 m from the body's edge.
         let walls = [wall(-50.0, -0.775, 50.0, -0.775)];
-        let la = Lookahead::new(&p, &walls, 0.265, 3.0, None, ScoreAt::Horizon);
+        let la = Lookahead::new(
+            Arc::new(p),
+            walls.to_vec(),
+            0.265,
+            3.0,
+            None,
+            ScoreAt::Horizon,
+        );
         let start = RobotState {
             position: Vec2::zeros(),
             heading_rad: 0.0,

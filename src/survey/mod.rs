@@ -22,14 +22,15 @@
 //! workers are unchanged.
 
 pub mod cache;
+pub mod job;
 pub mod lookahead;
-pub mod pool;
 pub mod visit;
 
 use std::collections::HashMap;
 use std::sync::Arc;
 
 use crate::config::{Config, ScoreAt};
+use crate::farm::{Farm, Job};
 use crate::fitness::{Evaluator, EvaluatorKind, FitnessError};
 use crate::fuzzy::{Conjunction, RuleBase};
 use crate::irl::rounds::InProcess;
@@ -39,10 +40,7 @@ pub use crate::problem::world_table::{MeasuredProblem, MeasuredTable, Unvisited}
 use crate::rules_file::RulesFile;
 use crate::sim::Environment;
 
-pub use pool::{
-    LookaheadPool, LookaheadStart, MeasureJob, OnThreads, controller_of, follows_controller,
-    score_starts,
-};
+pub use job::{LookaheadStart, Lookaheads, MeasureJob, controller_of, follows_controller};
 use visit::Visit;
 
 /// Why a measured table could not be built.
@@ -69,10 +67,10 @@ pub enum MeasuredError {
     /// A cached table could not be read (or is not this one).
     #[error(transparent)]
     Cache(#[from] crate::input::InputError),
-    /// The workers driving the look-aheads failed (their transport's
-    /// message).
-    #[error("the look-aheads on workers: {0}")]
-    Workers(String),
+    /// The look-aheads could not be driven (their workers failed, or a
+    /// stop signal).
+    #[error("the look-aheads: {0}")]
+    Farm(#[from] crate::farm::FarmError),
 }
 
 /// The problem `config` describes, shared: the forward model's, or, with
@@ -141,16 +139,16 @@ pub fn build_table(
     envs: &[Environment],
     log: impl FnMut(String),
 ) -> Result<MeasuredTable, MeasuredError> {
-    let mut pool = OnThreads { config, maps: envs };
-    build_table_with(config, envs, &mut pool, log)
+    build_table_with(config, envs, &mut Farm::here(), log)
 }
 
-/// [`build_table`] with the look-aheads driven by `pool` (a run's workers:
-/// the same bytes). The visits and each round's learning stay here.
+/// [`build_table`] with the look-aheads driven by `farm` (a run's
+/// workers: the same bytes). The visits and each round's learning stay
+/// here.
 pub fn build_table_with(
     config: &Config,
     envs: &[Environment],
-    pool: &mut impl LookaheadPool,
+    farm: &mut Farm<'_>,
     mut log: impl FnMut(String),
 ) -> Result<MeasuredTable, MeasuredError> {
     let ex = config.examples.as_ref().ok_or(MeasuredError::NotMeasured)?;
@@ -210,7 +208,13 @@ pub fn build_table_with(
             })
             .collect();
         let driven = std::time::Instant::now();
-        let new_scores = pool.score(&rules, &starts)?;
+        let job = MeasureJob {
+            config: config.clone(),
+            maps: envs.to_vec(),
+            controller: follows_controller(config).then(|| rules.clone()),
+        };
+        let ready = job.ready().map_err(MeasuredError::Table)?;
+        let new_scores = farm.map(&job, &ready, &starts)?;
         let driven_s = driven.elapsed().as_secs_f64();
         if new_scores.len() != fresh.len() || new_scores.iter().any(|s| s.len() != n_actions) {
             return Err(MeasuredError::Table(format!(

@@ -1,6 +1,7 @@
 use super::*;
 use crate::config::{Continuation, ExamplesConfig, ScoreAt};
 use crate::controller::FuzzyController;
+use crate::farm::Job;
 use crate::problem::ActionGrid;
 use crate::survey::lookahead::Lookahead;
 
@@ -45,7 +46,14 @@ fn the_table_is_the_mean_of_each_cells_look_aheads() {
         let rules = learn_rule_base(Arc::new(base.clone()), &c).unwrap();
         let visits = visit::visit_maps(&c, &envs, &FuzzyController::new(rules).unwrap(), 0);
         let walls = envs[0].segments();
-        let mut la = Lookahead::new(&base, &walls, 0.265, 3.0, ex.horizon_s, score);
+        let mut la = Lookahead::new(
+            Arc::new(base.clone()),
+            walls.clone(),
+            0.265,
+            3.0,
+            ex.horizon_s,
+            score,
+        );
         la.brake = then == Continuation::Brake;
         let actions = lookahead::action_values(base.outputs());
         let grid = ActionGrid::new(base.outputs());
@@ -111,32 +119,6 @@ fn the_table_is_the_same_on_one_thread_and_on_two() {
     assert!(one.visits_recorded > first.visits_recorded);
 }
 
-/// A worker's share: look-aheads driven from a [`MeasureJob`] (as a
-/// worker holds it, the round's rules travelling with it when they are
-/// followed), given in shares of 7, the last first.
-struct Shares(MeasureJob);
-
-impl LookaheadPool for Shares {
-    fn score(
-        &mut self,
-        controller: &RulesFile,
-        starts: &[LookaheadStart],
-    ) -> Result<Vec<Vec<f32>>, MeasuredError> {
-        let ex = self.0.config.examples.as_ref().unwrap();
-        self.0.controller = (ex.then == Continuation::Controller).then(|| controller.clone());
-        self.0.check()?;
-        let mut out = vec![Vec::new(); starts.len()];
-        let order: Vec<usize> = (0..starts.len()).rev().collect();
-        for share in order.chunks(7) {
-            let given: Vec<LookaheadStart> = share.iter().map(|&i| starts[i]).collect();
-            for (&i, scores) in share.iter().zip(self.0.score(&given)?) {
-                out[i] = scores;
-            }
-        }
-        Ok(out)
-    }
-}
-
 /// Look-aheads driven elsewhere, in shares and out of order, give the
 /// table built on this process's threads, byte for byte, also when they
 /// follow each round's controller, which then travels with the job (the
@@ -150,13 +132,13 @@ fn look_aheads_driven_in_shares_elsewhere_give_the_same_table() {
         ex.then = Continuation::Controller;
     }
     let envs = [tiny_map()];
-    let mut shares = Shares(MeasureJob {
-        config: c.clone(),
-        maps: envs.to_vec(),
-        controller: None,
-    });
-    let elsewhere = build_table_with(&c, &envs, &mut shares, |_| {}).unwrap();
+    let mut workers = crate::farm::testing::Elsewhere::new(7);
+    let mut farm = crate::farm::Farm::on(&mut workers, |why| panic!("{why}"));
+    let elsewhere = build_table_with(&c, &envs, &mut farm, |_| {}).unwrap();
+    drop(farm);
     assert_eq!(elsewhere, build_table(&c, &envs, |_| {}).unwrap());
+    // Each round's controller is another job for the workers.
+    assert_eq!(workers.prepared, 2);
 }
 
 /// A job is checked as a worker gets it: no maps, or a controller that
@@ -183,7 +165,13 @@ fn a_measure_job_that_cannot_be_driven_is_refused() {
         heading_rad: 0.0,
         velocity_m_s: 0.0,
     };
-    assert!(job(vec![tiny_map()], None).score(&[far]).is_err());
+    let one_map = job(vec![tiny_map()], None);
+    let ready = one_map.ready().unwrap();
+    let driven = crate::farm::Farm::here().map(&one_map, &ready, &[far]);
+    assert!(
+        matches!(&driven, Err(crate::farm::FarmError::TaskFailed(why)) if why.contains("map 1 of a suite of 1")),
+        "{driven:?}"
+    );
 }
 
 /// Leaving unvisited cells out makes the visited cells the examples, in

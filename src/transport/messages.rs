@@ -7,15 +7,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
 use crate::coverage::CoverageMask;
+pub use crate::farm::{Answer, Payload};
 use crate::fitness::EvaluatorKind;
 use crate::ga::archipelago::IslandResult;
 pub use crate::irl::rounds::RoundStart;
 use crate::problem::world_table::MeasuredTable;
-use crate::refine::Candidate;
-use crate::refine::RefineJob;
-use crate::refine::objectives::Objectives;
-use crate::study::{PointKey, PointOutcome, StudyJob};
-use crate::survey::{LookaheadStart, MeasureJob};
+pub use crate::wire::{WireError as MessageError, decode, encode};
 
 /// What the workers of a run work on: the two GA stages share the
 /// workers, their admission, their supervision and the channels.
@@ -31,18 +28,26 @@ pub enum Workload {
         /// (built once, by the coordinator): a worker needs it for ASF.
         measured: Option<Box<MeasuredTable>>,
     },
-    /// The refine stage: workers drive the rule bases the coordinator's
-    /// islands bred, on the suite.
-    Refine(Box<RefineJob>),
-    /// A δ study: each worker learns and drives whole points, one at a
-    /// time, its islands on its own threads.
-    Study(Box<StudyJob>),
-    /// A measured table's build: workers drive the look-aheads from the
-    /// visits the coordinator recorded.
-    Measure(Box<MeasureJob>),
+    /// A farmed job ([`crate::farm::Job`]: a refinement's rule bases, a
+    /// study's points, a world table's look-aheads), as bytes: the
+    /// worker's [`crate::farm::JobKinds`] gets it ready by its kind.
+    Job {
+        /// [`crate::farm::Job::KIND`].
+        kind: String,
+        /// The job, encoded.
+        spec: Payload,
+    },
 }
 
 impl Workload {
+    /// The workload of a farmed job: its kind and its encoding.
+    pub fn of_job<J: crate::farm::Job>(job: &J) -> Result<Self, MessageError> {
+        Ok(Workload::Job {
+            kind: J::KIND.to_string(),
+            spec: Payload(encode(job)?),
+        })
+    }
+
     /// A digest of the workload (FNV-1a of its encoding), echoed in every
     /// message about it.
     pub fn digest(&self) -> u64 {
@@ -55,50 +60,11 @@ use crate::seed::fnv1a;
 /// The version of these messages, sent in every hello: a coordinator
 /// refuses a worker of another (a binary of another build) at once,
 /// rather than waiting on answers it cannot read. Raised whenever a
-/// message changes (6: a measured table's look-aheads are tasks; 5: work
+/// message changes (7: every farmed job is one opaque workload, its
+/// tasks and answers bytes; 6: a measured table's look-aheads are tasks; 5: work
 /// is handed out as typed tasks, and a study is a workload; 4: a refine batch carries racing bounds; 3: the refine settings say the selection; 2: the
 /// learning workload carries a measured table).
-pub const PROTOCOL: u32 = 6;
-
-/// One piece of work handed to a worker: of the kind its workload does.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub enum Task {
-    /// Drive a rule base on the refinement's suite, within its racing
-    /// bound ([`Workload::Refine`]).
-    Drive(Candidate),
-    /// Learn and drive one point ([`Workload::Study`]).
-    Point(PointKey),
-    /// Drive every action's look-ahead from one visit ([`Workload::Measure`]).
-    Lookahead(LookaheadStart),
-}
-
-/// A worker's answer to one [`Task`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub enum Answer {
-    /// A rule base's objectives.
-    Objectives(Objectives),
-    /// A point's rules and figures.
-    Point(Box<PointOutcome>),
-    /// A look-ahead's score of every action of the output grid.
-    Scores(Vec<f32>),
-    /// The task could not be done, and doing it again would fail the
-    /// same way (a point whose learning or table failed): why. The batch
-    /// ends with this error, as it would in one process.
-    Failed(String),
-}
-
-impl Task {
-    /// Whether `answer` is of the kind this task asks for.
-    pub fn answered_by(&self, answer: &Answer) -> bool {
-        matches!(
-            (self, answer),
-            (Task::Drive(_), Answer::Objectives(_))
-                | (Task::Point(_), Answer::Point(_))
-                | (Task::Lookahead(_), Answer::Scores(_))
-                | (_, Answer::Failed(_))
-        )
-    }
-}
+pub const PROTOCOL: u32 = 7;
 
 /// Tasks for one worker (a share of a batch).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -110,8 +76,8 @@ pub struct TasksMsg {
     pub batch: u64,
     /// [`Workload::digest`] of the prepared workload.
     pub workload: u64,
-    /// `(index in the batch, task)`.
-    pub tasks: Vec<(u32, Task)>,
+    /// `(index in the batch, encoded task)`.
+    pub tasks: Vec<(u32, Payload)>,
     /// The run's secret.
     pub secret: u64,
 }
@@ -281,43 +247,6 @@ pub fn check_run_id(id: &str) -> Result<(), String> {
             "expected 1 to 64 ASCII letters, digits, '-', '_' or '.', got {id:?}"
         ))
     }
-}
-
-/// Errors decoding a message.
-#[derive(Debug, thiserror::Error)]
-pub enum MessageError {
-    /// Not a valid encoding.
-    #[error("undecodable message: {0}")]
-    Decode(String),
-    /// Bytes left over after the message.
-    #[error("{0} trailing bytes after the message")]
-    Trailing(usize),
-    /// A valid message in a form `encode` never writes (a number in more
-    /// bytes than it needs): refused, so each message has one encoding.
-    #[error("a message not in its one canonical encoding")]
-    NotCanonical,
-}
-
-/// Encodes a message with bincode's standard configuration.
-pub fn encode<T: Serialize>(msg: &T) -> Result<Vec<u8>, MessageError> {
-    bincode::serde::encode_to_vec(msg, bincode::config::standard())
-        .map_err(|e| MessageError::Decode(e.to_string()))
-}
-
-/// Decodes a message; the whole slice must be one message, in the one
-/// encoding [`encode`] gives it (bincode's varints also read numbers
-/// written in more bytes than needed; those are refused), so a decoded
-/// message always re-encodes to the bytes it came from.
-pub fn decode<T: Serialize + for<'de> Deserialize<'de>>(bytes: &[u8]) -> Result<T, MessageError> {
-    let (msg, used) = bincode::serde::decode_from_slice(bytes, crate::input::bincode_decoding())
-        .map_err(|e| MessageError::Decode(e.to_string()))?;
-    if used != bytes.len() {
-        return Err(MessageError::Trailing(bytes.len() - used));
-    }
-    if encode(&msg)? != bytes {
-        return Err(MessageError::NotCanonical);
-    }
-    Ok(msg)
 }
 
 #[cfg(test)]

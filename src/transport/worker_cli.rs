@@ -6,6 +6,7 @@
 //! iceoryx2 (or Zenoh: `--transport zenoh`), and exits when the
 //! coordinator says stop or disappears.
 
+use crate::farm::JobKinds;
 use std::time::Duration;
 
 #[cfg(feature = "zenoh")]
@@ -80,10 +81,11 @@ pub enum Transport {
     Zenoh,
 }
 
-/// Runs a worker process with `args` until the coordinator stops it or
-/// is gone; returns the process exit code (0 done, 1 a failure, 2 a usage
-/// error, said on stderr).
-pub fn run(args: WorkerCli) -> u8 {
+/// Runs a worker process with `args`, able to do the farmed jobs of
+/// `jobs` ([`crate::jobs::prepare`] for the library's), until the
+/// coordinator stops it or is gone; returns the process exit code (0
+/// done, 1 a failure, 2 a usage error, said on stderr).
+pub fn run(args: WorkerCli, jobs: JobKinds) -> u8 {
     let (key, secret) = match checked(&args) {
         Ok(ready) => ready,
         Err(code) => return code,
@@ -96,7 +98,7 @@ pub fn run(args: WorkerCli) -> u8 {
     if !args.quiet {
         greet(&args, threads);
     }
-    let Some(outcome) = serve_run(&args, key.as_ref(), secret) else {
+    let Some(outcome) = serve_run(&args, key.as_ref(), secret, jobs) else {
         return 2;
     };
     let dropped = crate::transport::remote::dropped_in_all();
@@ -195,17 +197,18 @@ fn serve_run(
     args: &WorkerCli,
     key: Option<&Key>,
     secret: u64,
+    jobs: JobKinds,
 ) -> Option<Result<WorkerExit, crate::transport::remote::RemoteError>> {
     let orphan = Duration::from_secs_f64(args.orphan_timeout_s);
     let join_timeout = Duration::from_secs_f64(args.join_timeout_s);
     match args.transport {
         Transport::Iceoryx2 => Some(match args.index {
-            Some(index) => run_worker(&args.run_id, index, secret, orphan),
-            None => join_and_run_worker(&args.run_id, join_timeout, orphan),
+            Some(index) => run_worker(&args.run_id, index, secret, orphan, jobs),
+            None => join_and_run_worker(&args.run_id, join_timeout, orphan, jobs),
         }),
         #[cfg(not(feature = "zenoh"))]
         Transport::Zenoh => {
-            let _ = (key, join_timeout);
+            let _ = (key, join_timeout, jobs);
             None
         }
         #[cfg(feature = "zenoh")]
@@ -217,8 +220,8 @@ fn serve_run(
             };
             let key = key?;
             Some(match args.index {
-                Some(index) => z::run_worker(&args.run_id, &at, key, index, secret, orphan),
-                None => z::join_and_run_worker(&args.run_id, &at, key, join_timeout, orphan),
+                Some(index) => z::run_worker(&args.run_id, &at, key, index, secret, orphan, jobs),
+                None => z::join_and_run_worker(&args.run_id, &at, key, join_timeout, orphan, jobs),
             })
         }
     }

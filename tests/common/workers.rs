@@ -81,10 +81,9 @@ pub fn learn_with(out: &Path, workers: u32, test: &str, extra: &[&str]) -> Vec<u
 /// What a coordinator's log (its workers' lines included) says when a
 /// worker did not live to the end of the run: it died, was taken for dead,
 /// was killed, crashed on a fault, or never connected.
-const A_WORKER_DIED: [&str; 7] = [
+const A_WORKER_DIED: [&str; 6] = [
     "is gone",
     "now run in the coordinator",
-    "now driven in the coordinator",
     " ended with ",
     "still running 5 s after the stop",
     "exited with",

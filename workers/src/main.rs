@@ -25,5 +25,8 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    ExitCode::from(worker_cli::run(Args::parse().worker))
+    ExitCode::from(worker_cli::run(
+        Args::parse().worker,
+        fuzzy_irl::jobs::prepare,
+    ))
 }

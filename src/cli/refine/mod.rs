@@ -3,6 +3,7 @@
 //! suite (the training suite by default); writes `rules.json` (same
 //! format as `learn`), `refine.json` and `checkpoint.bin`.
 
+use fuzzy_irl::farm::Farm;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::time::Instant;
@@ -12,8 +13,8 @@ use anyhow::Context;
 use fuzzy_irl::maps::{SOLVABLE_MARGIN_M, check_solvable, load_suite};
 use fuzzy_irl::refine::objectives::SuiteMap;
 use fuzzy_irl::refine::{
-    EvaluationPool, InProcessPool, PassProgress, PassSummary, REFINE_CHECKPOINT_FORMAT,
-    RefineCheckpoint, RefineJob, RefineSettings, RefineState, Refiner,
+    PassProgress, PassSummary, REFINE_CHECKPOINT_FORMAT, RefineCheckpoint, RefineJob,
+    RefineSettings, RefineState, Refiner,
 };
 use fuzzy_irl::rules_file::RulesFile;
 
@@ -389,7 +390,7 @@ fn run_pass(
         pick_maps: pick_maps.as_deref(),
     };
     let done = pool.install(|| match workers {
-        None => run.drive(state.map(|(s, _)| s), &mut InProcessPool),
+        None => run.drive(state.map(|(s, _)| s), &mut Farm::here()),
         Some(flags) => run.with_workers(state.map(|(s, _)| s), &flags),
     })?;
     *generations_run = run.generations_run.into_inner();
@@ -444,10 +445,9 @@ impl Run<'_> {
         state: Option<RefineState>,
         flags: &super::procs::WorkerFlags,
     ) -> Result<Option<PassDone>, Failure> {
-        use fuzzy_irl::refine::FallbackPool;
         use fuzzy_irl::transport::messages::Workload;
 
-        let workload = Workload::Refine(Box::new(self.job.clone()));
+        let workload = Workload::of_job(self.job).map_err(|e| anyhow::anyhow!(e))?;
         let quiet = self.args.quiet;
         let (opened, mut workers) = super::crew::Crew::open(
             flags,
@@ -457,15 +457,16 @@ impl Run<'_> {
             super::crew::OfferedTables::none(),
         )?;
         let result = super::crew::on_transport!(opened, transport => {
-            let mut pool = FallbackPool::new(transport, InProcessPool, |why: &str| {
+            let mut transport = transport;
+            let mut farm = Farm::on(&mut transport, |why: &str| {
                 if !quiet {
-                    fuzzy_irl::say!("coordinator: {why}; the rule bases are now driven in the coordinator");
+                    fuzzy_irl::say!("coordinator: {why}");
                 }
             });
-            let result = self.drive(state, &mut pool);
-            if let Some(t) = pool.first()
-                && let Err(e) = t.stop()
-            {
+            let result = self.drive(state, &mut farm);
+            let on_workers = farm.on_workers();
+            drop(farm);
+            if on_workers && let Err(e) = transport.stop() {
                 fuzzy_irl::say!("warning: could not tell the workers to stop: {e}");
             }
             result
@@ -490,14 +491,14 @@ impl Run<'_> {
     fn drive(
         &self,
         state: Option<RefineState>,
-        pool: &mut dyn EvaluationPool,
+        farm: &mut Farm<'_>,
     ) -> Result<Option<PassDone>, Failure> {
         let (args, refiner, settings) = (self.args, self.refiner, self.job.settings);
         let failed = |e: fuzzy_irl::refine::RefineError| Failure::from(anyhow::anyhow!(e));
         let bar = progress_bar(args.quiet, u64::from(settings.generations), "generations")?;
         let mut state = match state {
             Some(s) => s,
-            None => refiner.init(pool).map_err(failed)?,
+            None => refiner.init(farm).map_err(failed)?,
         };
         self.checkpoint(&state)?;
         bar.set_position(u64::from(state.generation));
@@ -510,7 +511,7 @@ impl Run<'_> {
                 bar.finish_and_clear();
                 return Ok(None);
             }
-            refiner.step(&mut state, pool).map_err(failed)?;
+            refiner.step(&mut state, farm).map_err(failed)?;
             self.generations_run.fetch_add(1, Ordering::Relaxed);
             self.checkpoint(&state)?;
             if let Some(r) = state.history.last() {

@@ -236,10 +236,6 @@ struct StudyContext<'a> {
     /// The problem of a study without `[examples]` (one for all points).
     problem: &'a std::sync::Arc<WallFollowing>,
     out: &'a Path,
-    /// Where measured tables are cached (`--table-cache`).
-    table_cache: Option<&'a Path>,
-    /// Whether `[examples]` came from `--examples-from` (errors name it).
-    examples_flag: bool,
 }
 
 /// Runs the command, then writes its `report.html` (also when it failed
@@ -312,8 +308,6 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
         job: &job,
         problem: &problem,
         out: &args.out,
-        table_cache: args.table_cache.as_deref(),
-        examples_flag: args.examples_from.is_some(),
     };
     let study = Mutex::new(study);
     // Save once at the start, so a new study's files exist from the first

@@ -1,18 +1,21 @@
-//! Where a study's points run: in this process ([`in_process`], as many
-//! at once as the pool has threads) or farmed over worker processes
-//! ([`on_workers`], one point per worker at a time). Either way a point
-//! is [`fuzzy_irl::study::StudyJob::run_point`], so its bytes are the
-//! same, and `finished` hears each one on this thread, which alone
-//! writes the study's files.
+//! Where a study's points run: on the farm of this process's threads
+//! ([`in_process`]) or of worker processes ([`on_workers`], one point per
+//! worker at a time, then this process's threads for the points left
+//! when every worker is gone). Either way a point is the study job's
+//! task ([`fuzzy_irl::study::StudyJob`] as a [`fuzzy_irl::farm::Job`]),
+//! so its bytes are the same, and `finished` hears each one, one at a
+//! time, after its rules are written.
 
+use std::ops::ControlFlow;
 use std::sync::Arc;
 
 use anyhow::Context;
 
 use fuzzy_irl::Problem;
+use fuzzy_irl::farm::{Farm, FarmError};
 use fuzzy_irl::files::write_atomic;
 use fuzzy_irl::rules_file::RulesFile;
-use fuzzy_irl::study::{PointKey, StudyPoint};
+use fuzzy_irl::study::{PointKey, SharedProblem, StudyPoint};
 
 use super::StudyContext;
 use crate::cli::Failure;
@@ -21,80 +24,55 @@ use crate::cli::Failure;
 pub(super) type Finished<'a> = dyn Fn(StudyPoint, usize) -> Result<(), Failure> + Sync + 'a;
 
 /// Runs the `pending` points in this process: as many at once as `pool`
-/// has threads, each on the pool. The points wait in a queue (a
-/// crossbeam channel) that each driver thread takes the next from; their
-/// results come back on another, and this thread tells `finished` of
-/// each as it comes. After the first error no point is started (the
-/// drivers see the stop channel closed), the points under way are still
-/// recorded, and the error is returned.
+/// has threads. After the first error no point is started, the points
+/// under way are still recorded, and the error is returned.
 pub(super) fn in_process(
     pool: &rayon::ThreadPool,
     pending: &[PointKey],
     context: &StudyContext<'_>,
     finished: &Finished<'_>,
 ) -> Result<(), Failure> {
-    use crossbeam_channel::{TryRecvError, unbounded};
-    let (queue_tx, queue) = unbounded::<PointKey>();
-    for k in pending {
-        // The receiver is alive here: the send cannot fail.
-        let _ = queue_tx.send(*k);
-    }
-    drop(queue_tx);
-    let (done_tx, done) = unbounded::<Result<StudyPoint, Failure>>();
-    let (stop_tx, stop) = unbounded::<()>();
-    let drivers = pool.current_num_threads().min(pending.len()).max(1);
-    let mut first_error = None;
-    std::thread::scope(|s| {
-        for _ in 0..drivers {
-            let (queue, stop, done_tx) = (queue.clone(), stop.clone(), done_tx.clone());
-            s.spawn(move || {
-                // The queue is full and closed: taking from it never waits.
-                while matches!(stop.try_recv(), Err(TryRecvError::Empty)) {
-                    let Ok(k) = queue.try_recv() else { break };
-                    let r = pool.install(|| point_in_process(context, k));
-                    // A driver whose point failed stops at once; the others
-                    // when this thread closes the stop channel.
-                    let failed = r.is_err();
-                    if done_tx.send(r).is_err() || failed {
-                        break;
-                    }
-                }
-            });
-        }
-        drop(done_tx);
-        let mut stop_tx = Some(stop_tx);
-        for (n, r) in done.iter().enumerate() {
-            let running = (pending.len() - n - 1).min(drivers);
-            if let Err(e) = r.and_then(|p| finished(p, running)) {
-                first_error.get_or_insert(e);
-                // Closing the stop channel: no driver starts another point.
-                stop_tx = None;
-            }
-        }
-        drop(stop_tx);
-    });
-    match first_error {
-        Some(e) => Err(e),
-        None => Ok(()),
-    }
+    pool.install(|| farm_points(&mut Farm::here(), pending, context, finished))
 }
 
-/// Learns point `k` in this process and drives it.
-fn point_in_process(sh: &StudyContext<'_>, k: PointKey) -> Result<StudyPoint, Failure> {
-    let config = sh.job.point_config(k).map_err(super::usage)?;
-    // With `[examples]`, the point's own measured table (cached).
-    let problem: Arc<dyn Problem + Send + Sync> = match &config.examples {
-        None => sh.problem.clone(),
-        Some(_) => {
-            crate::cli::examples::problem(&config, sh.table_cache, sh.examples_flag, true)?.0
+/// The problem the points share, this process's (`None` with
+/// `[examples]`: each point's own table).
+fn shared(sh: &StudyContext<'_>) -> SharedProblem {
+    SharedProblem(match sh.job.config.examples {
+        Some(_) => None,
+        None => Some(sh.problem.clone() as Arc<dyn Problem + Send + Sync>),
+    })
+}
+
+/// Runs the `pending` points on `farm`, writing each point's rules and
+/// telling `finished` as they come.
+fn farm_points(
+    farm: &mut Farm<'_>,
+    pending: &[PointKey],
+    sh: &StudyContext<'_>,
+    finished: &Finished<'_>,
+) -> Result<(), Failure> {
+    // A failure to record a point ends the farm; it is the error returned.
+    let mut failure: Option<Failure> = None;
+    let farmed = farm.run(sh.job, &shared(sh), pending, |i, outcome, progress| {
+        let done = write_rules(sh, pending[i], &outcome.rules)
+            .and_then(|()| finished(outcome.point, progress.running));
+        match done {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                failure.get_or_insert(e);
+                ControlFlow::Break(())
+            }
         }
-    };
-    let outcome = sh
-        .job
-        .run_point(k, problem, || Ok(()))
-        .map_err(|e| anyhow::anyhow!(e))?;
-    write_rules(sh, k, &outcome.rules)?;
-    Ok(outcome.point)
+    });
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    farmed.map_err(|e| match e {
+        FarmError::Interrupted => anyhow::anyhow!(fuzzy_irl::interrupt::INTERRUPTED).into(),
+        FarmError::Workers(why) => anyhow::anyhow!("the study's workers: {why}").into(),
+        e => anyhow::anyhow!(e).into(),
+    })
 }
 
 /// Writes point `k`'s `points/<point>/rules.json`.
@@ -123,71 +101,34 @@ pub(super) fn on_workers(
     (pool, args): (&rayon::ThreadPool, &super::StudyArgs),
 ) -> Result<(), Failure> {
     use crate::cli::crew::{Crew, OfferedTables, finish_workers, on_transport};
-    use fuzzy_irl::transport::messages::{Answer, Task, Workload};
-    use fuzzy_irl::transport::remote::RemoteError;
+    use fuzzy_irl::transport::messages::Workload;
 
     if pending.is_empty() {
         return Ok(());
     }
     let quiet = args.quiet;
-    let workload = Workload::Study(Box::new(sh.job.clone()));
-    let (opened, mut workers) =
-        Crew::open(flags, workload, args.threads, quiet, OfferedTables::none())?;
-    let tasks: Vec<Task> = pending.iter().map(|k| Task::Point(*k)).collect();
-    let mut recorded = vec![false; pending.len()];
-    // A failure to record a point ends the farm; it is the error returned.
-    let mut failure: Option<Failure> = None;
-    let farmed = on_transport!(opened, transport => {
-        let mut transport = transport;
-        let r = transport.farm(&tasks, |i, answer, progress| {
-            let Answer::Point(outcome) = answer else {
-                return Err(RemoteError::Message("a rule base's objectives for a point".into()));
-            };
-            let k = pending[i as usize];
-            let done = write_rules(sh, k, &outcome.rules)
-                .and_then(|()| finished(outcome.point.clone(), progress.running));
-            match done {
-                Ok(()) => {
-                    recorded[i as usize] = true;
-                    Ok(())
+    let workload = Workload::of_job(sh.job).map_err(|e| anyhow::anyhow!(e))?;
+    // The transport lives on the pool's thread, where the farm falls back.
+    pool.install(|| {
+        let (opened, mut workers) =
+            Crew::open(flags, workload, args.threads, quiet, OfferedTables::none())?;
+        let farmed = on_transport!(opened, transport => {
+            let mut transport = transport;
+            let mut farm = Farm::on(&mut transport, |why: &str| {
+                if !quiet {
+                    fuzzy_irl::say!("coordinator: {why}");
                 }
-                Err(e) => {
-                    failure = Some(e);
-                    Err(RemoteError::Message("a point could not be recorded".into()))
-                }
+            });
+            let r = farm_points(&mut farm, pending, sh, finished);
+            drop(farm);
+            if let Err(e) = transport.stop() {
+                fuzzy_irl::say!("warning: could not tell the workers to stop: {e}");
             }
+            r
         });
-        if let Err(e) = transport.stop() {
-            fuzzy_irl::say!("warning: could not tell the workers to stop: {e}");
-        }
-        r
-    });
-    finish_workers(&mut workers);
-    if let Some(e) = failure {
-        return Err(e);
-    }
-    match farmed {
-        Ok(_) => Ok(()),
-        Err(RemoteError::NoWorkers) => {
-            let left: Vec<PointKey> = pending
-                .iter()
-                .zip(&recorded)
-                .filter(|(_, r)| !**r)
-                .map(|(k, _)| *k)
-                .collect();
-            if !quiet {
-                fuzzy_irl::say!(
-                    "coordinator: every worker is gone; the {} point(s) left run in this process",
-                    left.len()
-                );
-            }
-            in_process(pool, &left, sh, finished)
-        }
-        Err(RemoteError::Interrupted) => {
-            Err(anyhow::anyhow!(fuzzy_irl::interrupt::INTERRUPTED).into())
-        }
-        Err(e) => Err(anyhow::anyhow!("the study's workers: {e}").into()),
-    }
+        finish_workers(&mut workers);
+        farmed
+    })
 }
 
 /// Without a worker transport no worker starts.

@@ -13,6 +13,7 @@ use super::channel::{Access, Opened, Services, node};
 use super::cleanup::{Cleanup, worker_node_name};
 use super::coordinator::coordinator_node_name;
 use super::link::IceoryxLink;
+use crate::farm::JobKinds;
 use crate::transport::remote::worker::{WorkerExit, open_and_join, serve};
 use crate::transport::remote::{RemoteError, WorkerLink};
 
@@ -66,6 +67,7 @@ pub fn join_and_run_worker(
     run_id: &str,
     join_timeout: Duration,
     orphan_timeout: Duration,
+    jobs: JobKinds,
 ) -> Result<WorkerExit, RemoteError> {
     open_and_join(
         |timeout| open(run_id, timeout),
@@ -73,6 +75,7 @@ pub fn join_and_run_worker(
         &format!("the services of run {run_id} (is its coordinator running?)"),
         join_timeout,
         orphan_timeout,
+        jobs,
     )
 }
 
@@ -85,10 +88,11 @@ pub fn run_worker(
     index: u32,
     secret: u64,
     orphan_timeout: Duration,
+    jobs: JobKinds,
 ) -> Result<WorkerExit, RemoteError> {
     crate::fault::stall_if_named("worker-start", Some(index));
     match open(run_id, orphan_timeout)? {
-        Some(link) => serve(&link, index, secret, orphan_timeout),
+        Some(link) => serve(&link, index, secret, orphan_timeout, jobs),
         None => Ok(WorkerExit::CoordinatorGone),
     }
 }

@@ -94,12 +94,15 @@ pub enum RemoteError {
     #[error("superseded by a newer start")]
     Superseded,
     /// A worker could not do a task, and no other would do better (see
-    /// [`crate::transport::messages::Answer::Failed`]).
+    /// [`crate::farm::Answer::Failed`]).
     #[error("a worker could not do its task: {0}")]
     TaskFailed(String),
     /// Every worker of the run is gone.
     #[error("every worker has died")]
     NoWorkers,
+    /// Whoever farmed the batch stopped it (it could not use an answer).
+    #[error("the batch was stopped by its caller")]
+    Stopped,
     /// A stop was asked for (a signal: see [`crate::interrupt`]).
     #[error("{}", crate::interrupt::INTERRUPTED)]
     Interrupted,

@@ -39,6 +39,7 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::{Sample, SampleKind};
 use zenoh::{Config, Session, Wait};
 
+use crate::farm::JobKinds;
 use crate::transport::auth::{RunKey, Seal};
 use crate::transport::messages::Workload;
 use crate::transport::remote::worker::{WorkerExit, open_and_join, serve};
@@ -424,6 +425,7 @@ pub fn join_and_run_worker(
     key: &RunKey,
     join_timeout: Duration,
     orphan_timeout: Duration,
+    jobs: JobKinds,
 ) -> Result<WorkerExit, RemoteError> {
     open_and_join(
         |timeout| open_worker(run_id, at, key, timeout),
@@ -434,6 +436,7 @@ pub fn join_and_run_worker(
         ),
         join_timeout,
         orphan_timeout,
+        jobs,
     )
 }
 
@@ -447,10 +450,11 @@ pub fn run_worker(
     index: u32,
     secret: u64,
     orphan_timeout: Duration,
+    jobs: JobKinds,
 ) -> Result<WorkerExit, RemoteError> {
     crate::fault::stall_if_named("worker-start", Some(index));
     match open_worker(run_id, at, key, orphan_timeout)? {
-        Some(link) => serve(&link, index, secret, orphan_timeout),
+        Some(link) => serve(&link, index, secret, orphan_timeout, jobs),
         None => Ok(WorkerExit::CoordinatorGone),
     }
 }

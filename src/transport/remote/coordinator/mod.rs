@@ -2,23 +2,20 @@
 //! [`RemoteTransport`] admits or waits for the workers and has them get
 //! ready for the run's [`Workload`]. For learning it sends each round's
 //! start, collects the results, notices dead workers and re-runs the round
-//! on the survivors (a [`Transport`]); for refining it hands out the rule
-//! bases of each generation as workers become free, and gives a dead
-//! worker's share to the others (an [`EvaluationPool`]).
+//! on the survivors (a [`Transport`]); for a farmed job it hands out the
+//! tasks of each batch as workers become free, and gives a dead worker's
+//! share to the others (the farm's [`crate::farm::Workers`]).
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use super::{Channel, CoordinatorLink, Every, RemoteError, WorkerId};
 use crate::ga::archipelago::IslandResult;
-use crate::refine::Candidate;
-use crate::refine::objectives::Objectives;
-use crate::refine::{EvaluationPool, RefineError, Refiner};
 use crate::transport::messages::{CoordMsg, PROTOCOL, StartMsg, WorkerMsg, Workload};
 use crate::transport::{RoundStart, Transport, TransportError};
 
 mod pool;
-pub use pool::{FarmProgress, POINT_STALL_FLOOR};
+pub use pool::POINT_STALL_FLOOR;
 
 /// The coordinator's side: runs rounds on worker processes reached
 /// through `L`.

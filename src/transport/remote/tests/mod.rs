@@ -13,6 +13,9 @@ use crate::irl::Learner;
 use crate::transport::InProcess;
 use crate::transport::messages::{WorkerMsg, Workload};
 
+/// The jobs the test workers can do: the library's.
+const JOBS: crate::farm::JobKinds = crate::jobs::prepare;
+
 /// Waiting messages per (channel, endpoint); endpoint 0 is the coordinator.
 type Queues = HashMap<(u8, usize), VecDeque<Vec<u8>>>;
 
@@ -215,7 +218,7 @@ fn spawn_workers<'s>(
     (1..=n)
         .map(|me| {
             let l = endpoint(bus, me);
-            s.spawn(move || worker::serve(&l, me as u32 - 1, secret, Duration::from_secs(30)))
+            s.spawn(move || worker::serve(&l, me as u32 - 1, secret, Duration::from_secs(30), JOBS))
         })
         .collect()
 }
@@ -447,7 +450,7 @@ fn a_start_without_the_secret_is_dropped() {
     coordinator
         .send(Channel::Coord, &crate::transport::messages::CoordMsg::Stop)
         .unwrap();
-    let exit = worker::serve(&worker_link, 0, 2, Duration::from_secs(30)).unwrap();
+    let exit = worker::serve(&worker_link, 0, 2, Duration::from_secs(30), JOBS).unwrap();
     assert_eq!(exit, WorkerExit::Stopped);
     // The worker never said ready.
     assert!(
@@ -473,7 +476,13 @@ fn workers_that_join_by_hello_get_distinct_indices_and_the_same_answer() {
             .map(|me| {
                 let l = link(me);
                 s.spawn(move || {
-                    worker::join(&l, "test", Duration::from_secs(60), Duration::from_secs(30))
+                    worker::join(
+                        &l,
+                        "test",
+                        Duration::from_secs(60),
+                        Duration::from_secs(30),
+                        JOBS,
+                    )
                 })
             })
             .collect();

@@ -2,6 +2,7 @@
 //! lost and forged shares.
 
 use super::*;
+use crate::farm::Farm;
 
 /// Sends the workers a stop when dropped, so a failed assertion inside a
 /// thread scope ends the worker threads instead of hanging the scope.
@@ -43,27 +44,27 @@ fn small_refine_job() -> crate::refine::RefineJob {
 /// rule bases driven by two workers, give the in-process state.
 #[test]
 fn refine_workers_over_bytes_alone_give_the_in_process_state() {
-    use crate::refine::{InProcessPool, RefineState, Refiner};
+    use crate::refine::{RefineState, Refiner};
     let job = small_refine_job();
     let refiner = job.refiner("test").unwrap();
-    let run = |pool: &mut dyn crate::refine::EvaluationPool, r: &Refiner<'_>| -> RefineState {
-        let mut state = r.init(pool).unwrap();
+    let run = |farm: &mut Farm<'_>, r: &Refiner<'_>| -> RefineState {
+        let mut state = r.init(farm).unwrap();
         while !r.done(&state) {
-            r.step(&mut state, pool).unwrap();
+            r.step(&mut state, farm).unwrap();
         }
         state
     };
-    let reference = run(&mut InProcessPool, &refiner);
+    let reference = run(&mut Farm::here(), &refiner);
     let bus = bus(2);
     let secret = 0xfeed;
     let link = |me| endpoint(&bus, me);
     std::thread::scope(|s| {
         let _stop = StopOnDrop(link(0));
         let workers = spawn_workers(s, &bus, 2, secret);
-        let workload = Workload::Refine(Box::new(job.clone()));
+        let workload = Workload::of_job(&job).unwrap();
         let mut transport = RemoteTransport::new(link(0), 2, workload, secret);
         transport.prepare_workers(Duration::from_secs(60)).unwrap();
-        let state = run(&mut transport, &refiner);
+        let state = run(&mut Farm::on(&mut transport, |_| {}), &refiner);
         assert_eq!(state, reference);
         // A learning round on a refining run is refused, not run.
         let start = crate::transport::RoundStart {
@@ -100,17 +101,17 @@ fn shares_taken_for_lost_while_still_driven_do_not_change_the_state() {
 /// coordinator's message `lose_coord_at` to worker 1 (0: none), with the
 /// stall floor `floor`: asserts the in-process state; the bus.
 fn refine_on_two_workers(lose_coord_at: usize, floor: Duration) -> Arc<Bus> {
-    use crate::refine::{InProcessPool, RefineState};
+    use crate::refine::RefineState;
     let job = small_refine_job();
     let refiner = job.refiner("test").unwrap();
-    let run = |pool: &mut dyn crate::refine::EvaluationPool| -> RefineState {
-        let mut state = refiner.init(pool).unwrap();
+    let run = |farm: &mut Farm<'_>| -> RefineState {
+        let mut state = refiner.init(farm).unwrap();
         while !refiner.done(&state) {
-            refiner.step(&mut state, pool).unwrap();
+            refiner.step(&mut state, farm).unwrap();
         }
         state
     };
-    let reference = run(&mut InProcessPool);
+    let reference = run(&mut Farm::here());
     let bus = Arc::new(Bus {
         workers: 2,
         lose_coord_at,
@@ -120,14 +121,14 @@ fn refine_on_two_workers(lose_coord_at: usize, floor: Duration) -> Arc<Bus> {
     std::thread::scope(|s| {
         let _stop = StopOnDrop(endpoint(&bus, 0));
         let workers = spawn_workers(s, &bus, 2, secret);
-        let workload = Workload::Refine(Box::new(job.clone()));
+        let workload = Workload::of_job(&job).unwrap();
         let mut transport = RemoteTransport::new(endpoint(&bus, 0), 2, workload, secret);
         transport.set_stall_floor(floor);
         if floor < Duration::from_millis(10) {
             transport.stall_on_floor_alone();
         }
         transport.prepare_workers(Duration::from_secs(60)).unwrap();
-        assert_eq!(run(&mut transport), reference);
+        assert_eq!(run(&mut Farm::on(&mut transport, |_| {})), reference);
         transport.stop().unwrap();
         join_stopped(workers);
     });
@@ -153,14 +154,16 @@ fn a_worker_gets_its_next_share_without_a_timed_out_wait() {
     std::thread::scope(|s| {
         let _stop = StopOnDrop(endpoint(&bus, 0));
         let l = endpoint(&bus, 1);
-        let w = s.spawn(move || worker::serve(&l, 0, secret, Duration::from_secs(30)));
-        let workload = Workload::Refine(Box::new(job.clone()));
+        let w = s.spawn(move || worker::serve(&l, 0, secret, Duration::from_secs(30), JOBS));
+        let workload = Workload::of_job(&job).unwrap();
         let mut transport = RemoteTransport::new(endpoint(&bus, 0), 1, workload, secret);
         transport.prepare_workers(Duration::from_secs(60)).unwrap();
-        let mut state: RefineState = refiner.init(&mut transport).unwrap();
+        let mut farm = Farm::on(&mut transport, |_| {});
+        let mut state: RefineState = refiner.init(&mut farm).unwrap();
         while !refiner.done(&state) {
-            refiner.step(&mut state, &mut transport).unwrap();
+            refiner.step(&mut state, &mut farm).unwrap();
         }
+        drop(farm);
         transport.stop().unwrap();
         assert_eq!(w.join().unwrap().unwrap(), WorkerExit::Stopped);
     });
@@ -174,26 +177,35 @@ fn a_worker_gets_its_next_share_without_a_timed_out_wait() {
     );
 }
 
-/// A worker drops rule bases that are not for it: a wrong secret, another
-/// refinement, genomes that do not fit; then still answers a good share.
+/// A worker drops rule bases that are not for it (a wrong secret,
+/// another refinement), says a genome that does not fit cannot be
+/// driven, and still answers a good share.
 #[test]
 fn a_worker_drops_forged_rule_bases() {
-    use crate::transport::messages::{Answer, CoordMsg, Task, TasksMsg, WorkerMsg};
+    use crate::farm::{Answer, Payload};
+    use crate::transport::messages::{CoordMsg, TasksMsg, WorkerMsg, encode};
     let job = small_refine_job();
     let refiner = job.refiner("test").unwrap();
-    let workload = Workload::Refine(Box::new(job.clone()));
+    let workload = Workload::of_job(&job).unwrap();
     let digest = workload.digest();
     let good = refiner.base().genome(&vec![1; refiner.base().len()]);
     let bus = bus(1);
     let coordinator = endpoint(&bus, 0);
     let worker_link = endpoint(&bus, 1);
     let secret = 11;
+    // Each share a batch of its own: a worker answers a task it was given
+    // again in the same batch from what it did.
+    let batches = std::cell::Cell::new(0);
     let msg = |secret, workload, genome: Vec<u8>| {
+        batches.set(batches.get() + 1);
         CoordMsg::Tasks(TasksMsg {
             worker: 0,
-            batch: 1,
+            batch: batches.get(),
             workload,
-            tasks: vec![(0, Task::Drive(crate::refine::Candidate::full(genome)))],
+            tasks: vec![(
+                0,
+                Payload(encode(&crate::refine::Candidate::full(genome)).unwrap()),
+            )],
             secret,
         })
     };
@@ -215,21 +227,25 @@ fn a_worker_drops_forged_rule_bases() {
     ] {
         coordinator.send(Channel::Coord, &m).unwrap();
     }
-    let exit = worker::serve(&worker_link, 0, secret, Duration::from_secs(30)).unwrap();
+    let exit = worker::serve(&worker_link, 0, secret, Duration::from_secs(30), JOBS).unwrap();
     assert_eq!(exit, WorkerExit::Stopped);
     let answers: Vec<WorkerMsg> = coordinator.drain(Channel::Result, "test").unwrap();
     let evaluated: Vec<_> = answers
         .iter()
         .filter_map(|m| match m {
-            WorkerMsg::Answers(e) => Some(e),
+            WorkerMsg::Answers(e) => Some(&e.answers),
             _ => None,
         })
         .collect();
-    assert_eq!(evaluated.len(), 1, "{answers:?}");
-    assert_eq!(
-        evaluated[0].answers,
-        vec![(0, Answer::Objectives(refiner.evaluate(&good)))]
-    );
+    assert_eq!(evaluated.len(), 3, "{answers:?}");
+    for misfit in &evaluated[..2] {
+        assert!(
+            matches!(&misfit[..], [(0, Answer::Failed(why))] if why.contains("does not fit")),
+            "{misfit:?}"
+        );
+    }
+    let objectives = encode(&refiner.evaluate(&good)).unwrap();
+    assert_eq!(evaluated[2], &vec![(0, Answer::Done(Payload(objectives)))]);
 }
 
 #[test]

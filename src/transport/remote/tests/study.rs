@@ -3,9 +3,10 @@
 //! to its worker again, which answers from what it did).
 
 use super::*;
+use crate::farm::{Farm, Job};
 use crate::study::{PointKey, PointOutcome, StudyJob};
-use crate::transport::messages::{Answer, Task};
 use refine::StopOnDrop;
+use std::ops::ControlFlow;
 
 /// A study of the coarse-grid configuration in environment (a), one run.
 fn small_study_job() -> StudyJob {
@@ -37,30 +38,26 @@ fn farmed(job: &StudyJob, keys: &[PointKey], lose_result_at: usize) -> Vec<Point
     std::thread::scope(|s| {
         let _stop = StopOnDrop(endpoint(&bus, 0));
         let workers = spawn_workers(s, &bus, 2, secret);
-        let workload = Workload::Study(Box::new(job.clone()));
+        let workload = Workload::of_job(job).unwrap();
         let mut transport = RemoteTransport::new(endpoint(&bus, 0), 2, workload, secret);
         transport.set_stall_floor(Duration::from_millis(300));
         transport.prepare_workers(Duration::from_secs(60)).unwrap();
-        let tasks: Vec<Task> = keys.iter().map(|k| Task::Point(*k)).collect();
         let mut heard = 0;
-        let answers = transport
-            .farm(&tasks, |_, _, progress| {
+        let mut answers = vec![None; keys.len()];
+        let ready = job.ready().unwrap();
+        Farm::on(&mut transport, |why| panic!("{why}"))
+            .run(job, &ready, keys, |i, outcome, progress| {
                 heard += 1;
                 assert_eq!(progress.total, keys.len());
                 assert_eq!(progress.done, heard);
-                Ok(())
+                answers[i] = Some(outcome);
+                ControlFlow::Continue(())
             })
             .unwrap();
         assert_eq!(heard, keys.len(), "each answer heard once");
         transport.stop().unwrap();
         join_stopped(workers);
-        answers
-            .into_iter()
-            .map(|a| match a {
-                Answer::Point(o) => *o,
-                other => panic!("{other:?} for a point"),
-            })
-            .collect()
+        answers.into_iter().map(Option::unwrap).collect()
     })
 }
 

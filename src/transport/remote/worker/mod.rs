@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 
 use super::{Channel, Every, RemoteError, WorkerLink};
 use crate::config::Config;
+use crate::farm::{JobKinds, PreparedJob};
 use crate::fitness::{Evaluator, EvaluatorKind};
 use crate::ga::archipelago::{Emigrants, IslandResult, RoundSpec, run_islands};
 use crate::transport::messages::{
@@ -18,7 +19,7 @@ use crate::transport::messages::{
 mod prepare;
 mod tasks;
 use prepare::{SharedTables, islands_of, prepare};
-use tasks::{Answered, Prepared};
+use tasks::Answered;
 
 /// How often a worker looks whether its coordinator is alive.
 const WATCH_INTERVAL: Duration = Duration::from_millis(200);
@@ -49,6 +50,7 @@ pub fn open_and_join<L: WorkerLink>(
     unreachable: &str,
     join_timeout: Duration,
     orphan_timeout: Duration,
+    jobs: JobKinds,
 ) -> Result<WorkerExit, RemoteError> {
     let began = Instant::now();
     let Some(link) = open(join_timeout)? else {
@@ -58,7 +60,7 @@ pub fn open_and_join<L: WorkerLink>(
         });
     };
     let left = join_timeout.saturating_sub(began.elapsed());
-    join(&link, run, left, orphan_timeout)
+    join(&link, run, left, orphan_timeout, jobs)
 }
 
 /// Joins a run as a worker started by hand: says hello (again every
@@ -71,6 +73,7 @@ pub fn join<L: WorkerLink>(
     run: &str,
     join_timeout: Duration,
     orphan_timeout: Duration,
+    jobs: JobKinds,
 ) -> Result<WorkerExit, RemoteError> {
     let pid = std::process::id();
     let nonce = link.join_nonce().unwrap_or_else(|| join_nonce(pid));
@@ -103,7 +106,7 @@ pub fn join<L: WorkerLink>(
             {
                 crate::say!("fuzzy-irl-worker: admitted as worker {index} of {workers}");
                 // What came after the welcome (e.g. the prepare) is for us too.
-                return Worker::new(link, index, secret, orphan_timeout, batch).serve();
+                return Worker::new(link, (index, secret), orphan_timeout, jobs, batch).serve();
             }
         }
         if began.elapsed() > join_timeout {
@@ -135,14 +138,16 @@ pub(crate) fn join_nonce(pid: u32) -> u64 {
 }
 
 /// Runs worker `index` (whose starts carry `secret`) until the coordinator
-/// stops it or has not been seen alive for `orphan_timeout`.
+/// stops it or has not been seen alive for `orphan_timeout`; it can do
+/// the farmed jobs of `jobs`.
 pub fn serve<L: WorkerLink>(
     link: &L,
     index: u32,
     secret: u64,
     orphan_timeout: Duration,
+    jobs: JobKinds,
 ) -> Result<WorkerExit, RemoteError> {
-    Worker::new(link, index, secret, orphan_timeout, VecDeque::new()).serve()
+    Worker::new(link, (index, secret), orphan_timeout, jobs, VecDeque::new()).serve()
 }
 
 /// Watches whether the run's coordinator is alive, looking at most every
@@ -192,8 +197,10 @@ struct Worker<'l, L> {
     index: u32,
     secret: u64,
     evaluator: CachedEvaluator,
-    /// The prepared refinement or study and its [`Workload::digest`].
-    job: Option<(u64, Prepared)>,
+    /// The jobs it can do.
+    jobs: JobKinds,
+    /// The prepared job and its [`Workload::digest`].
+    job: Option<(u64, Box<dyn PreparedJob>)>,
     /// What this worker answered in the batch it last worked on.
     answered: Answered,
     pending: PendingMigrants,
@@ -231,9 +238,9 @@ impl Said {
 impl<'l, L: WorkerLink> Worker<'l, L> {
     fn new(
         link: &'l L,
-        index: u32,
-        secret: u64,
+        (index, secret): (u32, u64),
         orphan_timeout: Duration,
+        jobs: JobKinds,
         inbox: VecDeque<CoordMsg>,
     ) -> Self {
         crate::fault::mark_worker();
@@ -243,6 +250,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             index,
             secret,
             evaluator: None,
+            jobs,
             job: None,
             answered: Answered::default(),
             pending: HashMap::new(),
@@ -396,25 +404,10 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
                 &self.who,
             ),
             // A repeated prepare of the job held: ready as it is.
-            Workload::Refine(_) | Workload::Study(_) | Workload::Measure(_)
-                if self.job.as_ref().is_some_and(|(d, _)| *d == digest) =>
-            {
-                Ok(())
-            }
-            Workload::Refine(job) => {
-                job.refiner("<coordinator's rules>")
-                    .map_err(|e| RemoteError::Setup(e.to_string()))?;
-                self.job = Some((digest, Prepared::Refine(job)));
-                Ok(())
-            }
-            Workload::Study(job) => {
-                let prepared = Prepared::study(job)?;
+            Workload::Job { .. } if self.job.as_ref().is_some_and(|(d, _)| *d == digest) => Ok(()),
+            Workload::Job { kind, spec } => {
+                let prepared = (self.jobs)(&kind, &spec.0).map_err(RemoteError::Setup)?;
                 self.job = Some((digest, prepared));
-                Ok(())
-            }
-            Workload::Measure(job) => {
-                job.check().map_err(|e| RemoteError::Setup(e.to_string()))?;
-                self.job = Some((digest, Prepared::Measure(job)));
                 Ok(())
             }
         }

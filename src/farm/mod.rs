@@ -1,0 +1,371 @@
+//! Where a job's tasks run: the [`Job`] trait (what a worker is sent to
+//! get ready, its tasks and answers, how one task is run) and the one
+//! [`Farm`] that runs any job on this process's threads, on worker
+//! processes (over whatever implements [`Workers`]: the transport's farm,
+//! over iceoryx2 or Zenoh alike), and on the threads again for the tasks
+//! left when every worker is gone.
+//!
+//! A task's answer is a function of the job and the task alone, so the
+//! answers, and whatever is built from them, have the same bytes wherever
+//! the tasks ran, in any order, with any number of threads or workers.
+//! Refine's rule bases ([`crate::refine::RefineJob`]), a world table's
+//! look-aheads ([`crate::survey::MeasureJob`]) and a study's points
+//! ([`crate::study::StudyJob`]) are the jobs; learning rounds are not (an
+//! island's work waits on its neighbours' migrants), and keep their own
+//! protocol ([`crate::irl::rounds::Transport`]).
+//!
+//! The farm knows no stage: it sees a job through this trait, and a
+//! worker sees it as bytes ([`PreparedJob`]).
+
+use std::ops::ControlFlow;
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use crate::wire::{decode, encode};
+
+#[cfg(test)]
+pub(crate) mod testing;
+mod threads;
+mod worker;
+
+pub use threads::on_threads;
+pub use worker::{JobKinds, PreparedJob, prepare};
+
+/// Work made of independent tasks. The job itself (`Self`) is what a
+/// worker is sent to get ready; [`Job::ready`] is what running its tasks
+/// needs, built from it once per batch (on a worker, once per share).
+pub trait Job: Serialize + DeserializeOwned + Sync {
+    /// Its kind, in a worker's prepare ([`JobKinds`] finds it by this).
+    const KIND: &'static str;
+    /// What its tasks are, in messages ("rule bases", "points").
+    const TASKS: &'static str;
+    /// One task.
+    type Task: Serialize + DeserializeOwned + Sync;
+    /// One task's answer.
+    type Answer: Serialize + DeserializeOwned + Send;
+    /// What running the tasks needs, built from the job (a refinement's
+    /// refiner, a suite's look-aheads).
+    type Ready<'a>: Sync
+    where
+        Self: 'a;
+    /// A thread's buffers, kept from one task to its next.
+    type Scratch: Send;
+
+    /// Checks the job and builds what running its tasks needs: why not, if
+    /// it cannot be done.
+    fn ready(&self) -> Result<Self::Ready<'_>, String>;
+
+    /// A thread's fresh buffers.
+    fn scratch(ready: &Self::Ready<'_>) -> Self::Scratch;
+
+    /// Runs one task. `carry_on` may be asked, between steps of a long
+    /// task, whether to go on (an error: stop, and fail the task with it).
+    /// An error is the task's own failure: running it again would fail
+    /// the same way.
+    fn run(
+        &self,
+        ready: &Self::Ready<'_>,
+        scratch: &mut Self::Scratch,
+        task: &Self::Task,
+        carry_on: &CarryOn<'_>,
+    ) -> Result<Self::Answer, String>;
+
+    /// How its tasks are handed to workers.
+    fn shares(&self) -> Shares;
+}
+
+/// Asked between a long task's steps whether to go on ([`Job::run`]).
+pub type CarryOn<'c> = dyn Fn() -> Result<(), String> + Sync + 'c;
+
+/// How a job's tasks are handed to workers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Shares {
+    /// Short tasks (a rule base's runs, a look-ahead): each worker gets
+    /// this many per thread it has, the next share as soon as it answers;
+    /// a share gone too long without its answer goes back to the queue
+    /// for whoever is free, and a batch has the round timeout.
+    PerThread(u32),
+    /// Long tasks that use every thread of a worker (a study's point): one
+    /// per worker at a time, no batch timeout; a point gone long without
+    /// its answer is asked of the same worker again, which answers it
+    /// from what it did, so a point is never done twice for a stall.
+    OneAtATime,
+}
+
+/// Where a batch stands, told with each answer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Progress {
+    /// Tasks answered.
+    pub done: usize,
+    /// Tasks running now.
+    pub running: usize,
+    /// Tasks in the batch.
+    pub total: usize,
+}
+
+/// An encoded task or answer.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Payload(#[serde(with = "serde_bytes")] pub Vec<u8>);
+
+/// A worker's answer to one task, as sent.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Answer {
+    /// The encoded answer.
+    Done(Payload),
+    /// The task failed, and would fail again the same way: why. The
+    /// batch ends with this error, as it would in one process.
+    Failed(String),
+}
+
+/// A job as the workers get it: its kind, its encoding, how to share it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WireJob {
+    /// [`Job::KIND`].
+    pub kind: &'static str,
+    /// The job, encoded.
+    pub spec: Payload,
+    /// [`Job::shares`].
+    pub shares: Shares,
+}
+
+/// Why a batch on workers ended before all its answers.
+#[derive(Debug, thiserror::Error)]
+pub enum WorkersError {
+    /// Every worker is gone (the farm runs what is left here).
+    #[error("{0}")]
+    NoWorkers(String),
+    /// A stop signal.
+    #[error("{}", crate::interrupt::INTERRUPTED)]
+    Interrupted,
+    /// A task failed on its worker.
+    #[error("{0}")]
+    TaskFailed(String),
+    /// The caller's `on_answer` said stop.
+    #[error("stopped by the caller")]
+    Stopped,
+    /// The workers' transport failed.
+    #[error("{0}")]
+    Transport(String),
+}
+
+/// Worker processes that run a job's encoded tasks: the transport's farm.
+pub trait Workers {
+    /// Has the workers do `tasks` of `job` (getting them ready for it
+    /// first if they are not); `on_answer` hears each answer as it comes,
+    /// with the batch's progress (`Break` ends the batch:
+    /// [`WorkersError::Stopped`]).
+    fn farm(
+        &mut self,
+        job: &WireJob,
+        tasks: &[Payload],
+        on_answer: &mut dyn FnMut(u32, &[u8], Progress) -> ControlFlow<()>,
+    ) -> Result<(), WorkersError>;
+}
+
+/// Why a job's batch did not finish.
+#[derive(Debug, thiserror::Error)]
+pub enum FarmError {
+    /// A task failed (the first to).
+    #[error("{0}")]
+    TaskFailed(String),
+    /// The job could not be got ready.
+    #[error("{0}")]
+    NotReady(String),
+    /// The workers failed in another way than dying.
+    #[error("the workers: {0}")]
+    Workers(String),
+    /// A stop signal.
+    #[error("{}", crate::interrupt::INTERRUPTED)]
+    Interrupted,
+    /// The caller's `on_answer` said stop.
+    #[error("stopped by the caller")]
+    Stopped,
+}
+
+/// Where a run's jobs go: its workers while one is left, then this
+/// process's threads (the current rayon pool).
+pub struct Farm<'f> {
+    workers: Option<&'f mut dyn Workers>,
+    /// Told once, when the farm moves here, why and what is left.
+    on_switch: Box<dyn FnMut(&str) + 'f>,
+}
+
+impl std::fmt::Debug for Farm<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Farm")
+            .field("on_workers", &self.workers.is_some())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Farm<'static> {
+    /// A farm of this process's threads alone.
+    pub fn here() -> Self {
+        Farm {
+            workers: None,
+            on_switch: Box::new(|_| {}),
+        }
+    }
+}
+
+impl<'f> Farm<'f> {
+    /// A farm of `workers`, then of this process's threads once every
+    /// worker is gone; `on_switch` hears then, once, a sentence saying
+    /// why and what is left ("…; the 12 rule bases left now run in the
+    /// coordinator").
+    pub fn on(workers: &'f mut dyn Workers, on_switch: impl FnMut(&str) + 'f) -> Self {
+        Farm {
+            workers: Some(workers),
+            on_switch: Box::new(on_switch),
+        }
+    }
+
+    /// Whether the farm still sends work to workers.
+    pub fn on_workers(&self) -> bool {
+        self.workers.is_some()
+    }
+
+    /// Runs `tasks` of `job` (`ready` is [`Job::ready`]'s, built here
+    /// once); `on_answer` hears each answer as it comes, on one thread at
+    /// a time, with its task's index (`Break` ends the batch:
+    /// [`FarmError::Stopped`]). After a task fails no task is started;
+    /// those under way are still heard, and the failure is returned.
+    pub fn run<J: Job>(
+        &mut self,
+        job: &J,
+        ready: &J::Ready<'_>,
+        tasks: &[J::Task],
+        mut on_answer: impl FnMut(usize, J::Answer, Progress) -> ControlFlow<()> + Send,
+    ) -> Result<(), FarmError> {
+        let mut answered = vec![false; tasks.len()];
+        if let Some(workers) = self.workers.as_mut() {
+            match on_workers(&mut **workers, job, tasks, &mut answered, &mut on_answer) {
+                Err(WorkersError::NoWorkers(why)) => {
+                    let left = answered.iter().filter(|a| !**a).count();
+                    (self.on_switch)(&format!(
+                        "{why}; the {left} {} left now run in the coordinator",
+                        J::TASKS
+                    ));
+                    self.workers = None;
+                }
+                other => return other.map_err(FarmError::from),
+            }
+            if crate::interrupt::requested() {
+                return Err(FarmError::Interrupted);
+            }
+        }
+        let left: Vec<usize> = (0..tasks.len()).filter(|&i| !answered[i]).collect();
+        let mut first_error = None;
+        let mut stopped = false;
+        on_threads(
+            job,
+            ready,
+            tasks,
+            &left,
+            &|| Ok(()),
+            |i, answer, progress| {
+                if stopped {
+                    return ControlFlow::Break(());
+                }
+                match answer {
+                    Ok(a) => {
+                        if on_answer(i, a, progress).is_break() {
+                            stopped = true;
+                            first_error.get_or_insert(FarmError::Stopped);
+                            return ControlFlow::Break(());
+                        }
+                        match first_error {
+                            Some(_) => ControlFlow::Break(()),
+                            None => ControlFlow::Continue(()),
+                        }
+                    }
+                    Err(why) => {
+                        first_error.get_or_insert(FarmError::TaskFailed(why));
+                        ControlFlow::Break(())
+                    }
+                }
+            },
+        );
+        match first_error {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+
+    /// The answers to `tasks` of `job`, in order ([`Self::run`]).
+    pub fn map<J: Job>(
+        &mut self,
+        job: &J,
+        ready: &J::Ready<'_>,
+        tasks: &[J::Task],
+    ) -> Result<Vec<J::Answer>, FarmError> {
+        let mut out: Vec<Option<J::Answer>> =
+            std::iter::repeat_with(|| None).take(tasks.len()).collect();
+        self.run(job, ready, tasks, |i, a, _| {
+            out[i] = Some(a);
+            ControlFlow::Continue(())
+        })?;
+        out.into_iter()
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| FarmError::Workers(format!("some of the {} left unanswered", J::TASKS)))
+    }
+}
+
+impl From<WorkersError> for FarmError {
+    fn from(e: WorkersError) -> Self {
+        match e {
+            WorkersError::NoWorkers(why) | WorkersError::Transport(why) => FarmError::Workers(why),
+            WorkersError::Interrupted => FarmError::Interrupted,
+            WorkersError::TaskFailed(why) => FarmError::TaskFailed(why),
+            WorkersError::Stopped => FarmError::Stopped,
+        }
+    }
+}
+
+/// Runs `tasks` of `job` on `workers`, marking in `answered` each one
+/// heard.
+fn on_workers<J: Job>(
+    workers: &mut dyn Workers,
+    job: &J,
+    tasks: &[J::Task],
+    answered: &mut [bool],
+    on_answer: &mut impl FnMut(usize, J::Answer, Progress) -> ControlFlow<()>,
+) -> Result<(), WorkersError> {
+    let bad = |e: crate::wire::WireError| WorkersError::Transport(e.to_string());
+    let wire = WireJob {
+        kind: J::KIND,
+        spec: Payload(encode(job).map_err(bad)?),
+        shares: job.shares(),
+    };
+    let payloads = tasks
+        .iter()
+        .map(|t| encode(t).map(Payload))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(bad)?;
+    let mut undecodable = None;
+    let r = workers.farm(
+        &wire,
+        &payloads,
+        &mut |i, bytes, progress| match decode::<J::Answer>(bytes) {
+            Ok(a) => {
+                answered[i as usize] = true;
+                on_answer(i as usize, a, progress)
+            }
+            Err(e) => {
+                undecodable = Some(e);
+                ControlFlow::Break(())
+            }
+        },
+    );
+    match undecodable {
+        Some(e) => Err(WorkersError::Transport(format!(
+            "a worker's answer to one of the {}: {e}",
+            J::TASKS
+        ))),
+        None => r,
+    }
+}
+
+#[cfg(test)]
+mod tests;
