@@ -200,11 +200,13 @@ fn point_sizes(out: &Path) -> (u64, u64, f64) {
     // The answer a worker sends for that point: its rules and figures, as
     // bincode (what crosses the link), not JSON.
     let answer_bytes = largest.as_ref().map_or(0, |(_, path)| {
+        use fuzzy_irl::farm::{Answer, Payload};
         use fuzzy_irl::study::{PointOutcome, StudyPoint};
-        use fuzzy_irl::transport::messages::{Answer, encode};
+        use fuzzy_irl::transport::messages::encode;
         let rules = fuzzy_irl::rules_file::RulesFile::load(path).expect("rules.json");
         let point: StudyPoint = serde_json::from_value(points[0].clone()).expect("a point");
-        let answer = Answer::Point(Box::new(PointOutcome { rules, point }));
+        let outcome = encode(&PointOutcome { rules, point }).expect("encodes");
+        let answer = Answer::Done(Payload(outcome));
         encode(&answer).expect("encodes").len() as u64
     });
     (largest.map_or(0, |(n, _)| n), answer_bytes, learn)

@@ -32,10 +32,15 @@
 //! - [`irl`]: the coordinator's IRL loop, checkpoints, `learn.json`, and
 //!   how it runs a round: the [`Transport`] trait and the in-process
 //!   implementation.
+//! - [`farm`]: where a job's tasks run (the [`farm::Job`] trait; one
+//!   farm of this process's threads, of workers, and of the threads again
+//!   for the tasks left when every worker is gone).
+//! - [`jobs`]: the jobs a worker process can do, by kind.
 //! - [`transport`]: the backends across processes and hosts: the
-//!   fallback, the messages, the farm of tasks, local worker processes,
-//!   and the iceoryx2 and Zenoh backends (cargo features; the core does
-//!   not use them).
+//!   fallback, the messages, the workers' side of the farm (tasks as
+//!   bytes), local worker processes, and the iceoryx2 and Zenoh backends
+//!   (cargo features; the core does not use them).
+//! - [`wire`]: the one encoding of what crosses a process boundary.
 //! - [`sim`]: a Nomad 200-like robot with a sonar ring in polygon worlds.
 //! - [`maps`]: procedural maps, their solvability check, and the fixed
 //!   training, validation and evaluation suites.
@@ -45,7 +50,7 @@
 //! - [`survey`]: a world table built by driving the training maps
 //!   (visits and look-aheads), and its cache.
 //! - [`study`]: δ studies and `fig3.svg`.
-//! - [`rules_file`]: `rules.json`.
+//! - [`rules_file`]: the format of `rules.json`.
 //! - [`say`]: stderr lines written whole (processes share a pipe).
 //! - [`interrupt`]: stop signals, and the sections that end cleanly on one.
 //! - [`fault`]: the named fault points of the end-to-end tests.

@@ -281,8 +281,8 @@ fn library_sources() -> BTreeMap<Module, String> {
                 dirs.push(p);
             } else if p.extension().is_some_and(|x| x == "rs") {
                 let m = module_of(&rel);
-                if m.last().is_some_and(|s| s == "tests") {
-                    continue; // test modules in their own file
+                if m.iter().any(|s| s == "tests") {
+                    continue; // test modules in their own files
                 }
                 out.insert(m, std::fs::read_to_string(&p).unwrap());
             }

@@ -149,6 +149,10 @@ pub enum WorkersError {
     Transport(String),
 }
 
+/// What hears each encoded answer of a batch on workers, with its task's
+/// index and the batch's progress (`Break` ends the batch).
+pub type OnAnswer<'a> = dyn FnMut(u32, &[u8], Progress) -> ControlFlow<()> + 'a;
+
 /// Worker processes that run a job's encoded tasks: the transport's farm.
 pub trait Workers {
     /// Has the workers do `tasks` of `job` (getting them ready for it
@@ -159,7 +163,7 @@ pub trait Workers {
         &mut self,
         job: &WireJob,
         tasks: &[Payload],
-        on_answer: &mut dyn FnMut(u32, &[u8], Progress) -> ControlFlow<()>,
+        on_answer: &mut OnAnswer<'_>,
     ) -> Result<(), WorkersError>;
 }
 

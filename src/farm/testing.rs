@@ -1,10 +1,8 @@
 //! Workers for tests: a job's tasks run as a worker process runs them
-//! (got ready from the job's bytes by [`crate::jobs::prepare`], in shares,
-//! answers as bytes), in this process, the last share first.
+//! (got ready from the job's bytes by a [`JobKinds`], in shares, answers
+//! as bytes), in this process, the last share first.
 
-use std::ops::ControlFlow;
-
-use super::{Answer, JobKinds, Payload, Progress, WireJob, Workers, WorkersError};
+use super::{Answer, JobKinds, OnAnswer, Payload, Progress, WireJob, Workers, WorkersError};
 
 /// Runs each batch in shares of `share` tasks, the last first; after
 /// `dies_after` answers (if given), every worker is gone.
@@ -23,14 +21,15 @@ pub(crate) struct Elsewhere {
 }
 
 impl Elsewhere {
-    /// Shares of `share` tasks, workers that never die.
-    pub fn new(share: usize) -> Self {
+    /// Shares of `share` tasks of the jobs of `kinds`, workers that
+    /// never die.
+    pub fn new(share: usize, kinds: JobKinds) -> Self {
         Self {
             share,
             dies_after: None,
             answered: 0,
             prepared: 0,
-            kinds: crate::jobs::prepare,
+            kinds,
             spec: None,
         }
     }
@@ -41,7 +40,7 @@ impl Workers for Elsewhere {
         &mut self,
         job: &WireJob,
         tasks: &[Payload],
-        on_answer: &mut dyn FnMut(u32, &[u8], Progress) -> ControlFlow<()>,
+        on_answer: &mut OnAnswer<'_>,
     ) -> Result<(), WorkersError> {
         if self.spec.as_ref() != Some(&job.spec) {
             self.prepared += 1;

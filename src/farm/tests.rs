@@ -69,8 +69,7 @@ fn kinds(kind: &str, spec: &[u8]) -> Result<Box<dyn PreparedJob>, String> {
 fn elsewhere(share: usize, dies_after: Option<usize>) -> Elsewhere {
     Elsewhere {
         dies_after,
-        kinds,
-        ..Elsewhere::new(share)
+        ..Elsewhere::new(share, kinds)
     }
 }
 

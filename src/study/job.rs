@@ -68,7 +68,7 @@ impl Job for StudyJob {
             Some(p) => p.clone(),
             None => self.point_problem(k).map_err(failed)?,
         };
-        self.run_point(k, problem, || carry_on())
+        self.run_point(k, problem, carry_on)
             .map_err(|e| failed(e.to_string()))
     }
 

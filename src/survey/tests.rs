@@ -132,7 +132,7 @@ fn look_aheads_driven_in_shares_elsewhere_give_the_same_table() {
         ex.then = Continuation::Controller;
     }
     let envs = [tiny_map()];
-    let mut workers = crate::farm::testing::Elsewhere::new(7);
+    let mut workers = crate::farm::testing::Elsewhere::new(7, crate::jobs::prepare);
     let mut farm = crate::farm::Farm::on(&mut workers, |why| panic!("{why}"));
     let elsewhere = build_table_with(&c, &envs, &mut farm, |_| {}).unwrap();
     drop(farm);

@@ -254,7 +254,7 @@ fn table2_section(page: &mut Page, table2: &[Sim]) {
         }
     }
     page.section(
-        &format!("Table 2 beside the paper ({})", runs_of(&table2)),
+        &format!("Table 2 beside the paper ({})", runs_of(table2)),
         &table(
             &[
                 "env",
@@ -304,7 +304,7 @@ fn evaluation_section(page: &mut Page, eval: &[Sim]) -> Vec<String> {
             &format!(
                 "The evaluation suite ({}), per map and controller ({})",
                 crate::cli::count(maps.len() as u64, "map"),
-                runs_of(&eval)
+                runs_of(eval)
             ),
             &table(&head, &rows),
         );

@@ -4,10 +4,8 @@
 //! share handed out again. What the tasks are is the job's business; the
 //! transport sees bytes and the job's [`Shares`].
 
-use std::ops::ControlFlow;
-
 use super::*;
-use crate::farm::{Answer, Payload, Progress, Shares, WireJob, Workers, WorkersError};
+use crate::farm::{Answer, OnAnswer, Payload, Progress, Shares, WireJob, Workers, WorkersError};
 use crate::transport::messages::{AnswersMsg, TasksMsg};
 
 /// One batch of tasks handed out to the workers: each free worker gets
@@ -54,7 +52,7 @@ impl<L: CoordinatorLink> Workers for RemoteTransport<L> {
         &mut self,
         job: &WireJob,
         tasks: &[Payload],
-        on_answer: &mut dyn FnMut(u32, &[u8], Progress) -> ControlFlow<()>,
+        on_answer: &mut OnAnswer<'_>,
     ) -> Result<(), WorkersError> {
         let workload = Workload::Job {
             kind: job.kind.to_string(),
@@ -81,7 +79,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         &mut self,
         shares: Shares,
         tasks: &[Payload],
-        on_answer: &mut dyn FnMut(u32, &[u8], Progress) -> ControlFlow<()>,
+        on_answer: &mut OnAnswer<'_>,
     ) -> Result<(), RemoteError> {
         if !matches!(self.workload, Workload::Job { .. }) {
             return Err(RemoteError::Setup(
@@ -119,7 +117,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         tasks: &[Payload],
         batch: &mut Batch,
         of: BatchOf,
-        on_answer: &mut dyn FnMut(u32, &[u8], Progress) -> ControlFlow<()>,
+        on_answer: &mut OnAnswer<'_>,
     ) -> Result<(), RemoteError> {
         if self.alive().is_empty() {
             return Err(RemoteError::NoWorkers);
@@ -179,7 +177,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         tasks: &[Payload],
         batch: &mut Batch,
         of: BatchOf,
-        on_answer: &mut dyn FnMut(u32, &[u8], Progress) -> ControlFlow<()>,
+        on_answer: &mut OnAnswer<'_>,
     ) -> Result<(), RemoteError> {
         for m in self
             .link
@@ -203,11 +201,10 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 };
                 match &batch.out[i as usize] {
                     Some(Answer::Failed(why)) => return Err(RemoteError::TaskFailed(why.clone())),
-                    Some(Answer::Done(a)) => {
-                        if on_answer(i, &a.0, progress).is_break() {
-                            return Err(RemoteError::Stopped);
-                        }
+                    Some(Answer::Done(a)) if on_answer(i, &a.0, progress).is_break() => {
+                        return Err(RemoteError::Stopped);
                     }
+                    Some(Answer::Done(_)) => {}
                     None => {}
                 }
             }
