@@ -148,97 +148,108 @@ fn room_features<R: Rng + ?Sized>(
     let short = (room.x1 - room.x0).min(room.y1 - room.y0);
     for _ in 0..n {
         let e = room.edge(edges[rng.random_range(0..edges.len())]);
-        match rng.random_range(0..5) {
-            0 => {
-                // A rectangular notch cut into the room.
-                let w = uniform(rng, 0.5, 1.5);
-                let d = uniform(rng, 0.3, 1.0);
-                let u = uniform(rng, 0.8, (e.length_m - w - 0.8).max(0.8));
-                *free = free.difference(&e.poly(&[
-                    [u, -OVERLAP_M],
-                    [u + w, -OVERLAP_M],
-                    [u + w, d],
-                    [u, d],
-                ]));
-                names.push("notch".into());
-            }
-            1 => {
-                // A wedge: a triangle cut into the room, apex 60-120 degrees.
-                let apex = uniform(rng, 60.0, 120.0).to_radians();
-                let w = uniform(rng, 0.6, 1.6);
-                let d = (w / 2.0) / (apex / 2.0).tan();
-                let u = uniform(rng, 0.8, (e.length_m - w - 0.8).max(0.8));
-                *free = free.difference(&e.poly(&[
-                    [u, -OVERLAP_M],
-                    [u + w, -OVERLAP_M],
-                    [u + w, 0.0],
-                    [u + w / 2.0, d],
-                    [u, 0.0],
-                ]));
-                names.push("wedge".into());
-            }
-            2 => {
-                // An alcove (a dead end when narrow), straight or slanted
-                // by up to 30 degrees.
-                let w = uniform(rng, 1.0, 2.5);
-                let depth = uniform(rng, 1.0, 2.5);
-                let slant = if rng.random_bool(0.5) {
-                    depth * uniform(rng, -30.0, 30.0).to_radians().tan()
-                } else {
-                    0.0
-                };
-                let u = uniform(rng, 0.8, (e.length_m - w - 0.8 - slant.abs()).max(0.8));
-                let u = if slant < 0.0 { u - slant } else { u };
-                *free = free.union(&mp(e.poly(&[
-                    [u, OVERLAP_M],
-                    [u + w, OVERLAP_M],
-                    [u + w + slant, -depth],
-                    [u + slant, -depth],
-                ])));
-                names.push(
-                    if slant == 0.0 {
-                        "alcove"
-                    } else {
-                        "slanted alcove"
-                    }
-                    .into(),
-                );
-            }
-            3 => {
-                // A V-shaped alcove, apex 60-100 degrees.
-                let apex = uniform(rng, 60.0, 100.0).to_radians();
-                let w = uniform(rng, 1.6, 3.0);
-                let depth = (w / 2.0) / (apex / 2.0).tan();
-                let u = uniform(rng, 0.8, (e.length_m - w - 0.8).max(0.8));
-                *free = free.union(&mp(e.poly(&[
-                    [u, OVERLAP_M],
-                    [u + w, OVERLAP_M],
-                    [u + w / 2.0, -depth],
-                ])));
-                names.push("V alcove".into());
-            }
-            _ => {
-                // A stub: a thin free-standing wall from the wall into
-                // the room, at 60-120 degrees to it.
-                let angle = uniform(rng, 60.0, 120.0).to_radians();
-                let len = uniform(rng, 1.2, (0.45 * short).clamp(1.2, 3.0));
-                let u = uniform(rng, 1.2, (e.length_m - 1.2).max(1.2));
-                let (cos, sin) = (angle.cos(), angle.sin());
-                let thickness = 0.1;
-                // A point of the stub at height v above the wall, `off`
-                // along the wall from its first side.
-                let at = |off: f64, v: f64| [u + off + v * cos / sin, v];
-                let (side, tip) = (thickness / sin, len * sin);
-                *free = free.difference(&e.poly(&[
-                    at(0.0, -OVERLAP_M),
-                    at(side, -OVERLAP_M),
-                    at(side, tip),
-                    at(0.0, tip),
-                ]));
-                names.push("stub".into());
-            }
-        }
+        let (feature, name) = match rng.random_range(0..5) {
+            0 => notch(rng, &e),
+            1 => wedge(rng, &e),
+            2 => alcove(rng, &e),
+            3 => v_alcove(rng, &e),
+            _ => stub(rng, &e, short),
+        };
+        *free = match feature {
+            Feature::Cut(p) => free.difference(&p),
+            Feature::Added(p) => free.union(&mp(p)),
+        };
+        names.push(name.into());
     }
+}
+
+/// A feature of a room's wall: a shape cut from the free space (into the
+/// room) or added to it (out of the room).
+enum Feature {
+    Cut(Polygon),
+    Added(Polygon),
+}
+
+/// A rectangular notch cut into the room.
+fn notch<R: Rng + ?Sized>(rng: &mut R, e: &EdgeFrame) -> (Feature, &'static str) {
+    let w = uniform(rng, 0.5, 1.5);
+    let d = uniform(rng, 0.3, 1.0);
+    let u = uniform(rng, 0.8, (e.length_m - w - 0.8).max(0.8));
+    let p = e.poly(&[[u, -OVERLAP_M], [u + w, -OVERLAP_M], [u + w, d], [u, d]]);
+    (Feature::Cut(p), "notch")
+}
+
+/// A wedge: a triangle cut into the room, apex 60-120 degrees.
+fn wedge<R: Rng + ?Sized>(rng: &mut R, e: &EdgeFrame) -> (Feature, &'static str) {
+    let apex = uniform(rng, 60.0, 120.0).to_radians();
+    let w = uniform(rng, 0.6, 1.6);
+    let d = (w / 2.0) / (apex / 2.0).tan();
+    let u = uniform(rng, 0.8, (e.length_m - w - 0.8).max(0.8));
+    let p = e.poly(&[
+        [u, -OVERLAP_M],
+        [u + w, -OVERLAP_M],
+        [u + w, 0.0],
+        [u + w / 2.0, d],
+        [u, 0.0],
+    ]);
+    (Feature::Cut(p), "wedge")
+}
+
+/// An alcove (a dead end when narrow), straight or slanted by up to 30
+/// degrees.
+fn alcove<R: Rng + ?Sized>(rng: &mut R, e: &EdgeFrame) -> (Feature, &'static str) {
+    let w = uniform(rng, 1.0, 2.5);
+    let depth = uniform(rng, 1.0, 2.5);
+    let slant = if rng.random_bool(0.5) {
+        depth * uniform(rng, -30.0, 30.0).to_radians().tan()
+    } else {
+        0.0
+    };
+    let u = uniform(rng, 0.8, (e.length_m - w - 0.8 - slant.abs()).max(0.8));
+    let u = if slant < 0.0 { u - slant } else { u };
+    let p = e.poly(&[
+        [u, OVERLAP_M],
+        [u + w, OVERLAP_M],
+        [u + w + slant, -depth],
+        [u + slant, -depth],
+    ]);
+    let name = if slant == 0.0 {
+        "alcove"
+    } else {
+        "slanted alcove"
+    };
+    (Feature::Added(p), name)
+}
+
+/// A V-shaped alcove, apex 60-100 degrees.
+fn v_alcove<R: Rng + ?Sized>(rng: &mut R, e: &EdgeFrame) -> (Feature, &'static str) {
+    let apex = uniform(rng, 60.0, 100.0).to_radians();
+    let w = uniform(rng, 1.6, 3.0);
+    let depth = (w / 2.0) / (apex / 2.0).tan();
+    let u = uniform(rng, 0.8, (e.length_m - w - 0.8).max(0.8));
+    let p = e.poly(&[[u, OVERLAP_M], [u + w, OVERLAP_M], [u + w / 2.0, -depth]]);
+    (Feature::Added(p), "V alcove")
+}
+
+/// A stub: a thin free-standing wall from the wall into the room, at
+/// 60-120 degrees to it, at most 0.45 of the room's `short` side long.
+fn stub<R: Rng + ?Sized>(rng: &mut R, e: &EdgeFrame, short: f64) -> (Feature, &'static str) {
+    let angle = uniform(rng, 60.0, 120.0).to_radians();
+    let len = uniform(rng, 1.2, (0.45 * short).clamp(1.2, 3.0));
+    let u = uniform(rng, 1.2, (e.length_m - 1.2).max(1.2));
+    let (cos, sin) = (angle.cos(), angle.sin());
+    let thickness = 0.1;
+    // A point of the stub at height v above the wall, `off` along the
+    // wall from its first side.
+    let at = |off: f64, v: f64| [u + off + v * cos / sin, v];
+    let (side, tip) = (thickness / sin, len * sin);
+    let p = e.poly(&[
+        at(0.0, -OVERLAP_M),
+        at(side, -OVERLAP_M),
+        at(side, tip),
+        at(0.0, tip),
+    ]);
+    (Feature::Cut(p), "stub")
 }
 
 /// Rooms: one room (6-11 m × 5-8 m) or two joined by a doorway

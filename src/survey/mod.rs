@@ -166,31 +166,7 @@ pub fn build_table_with(
         let visiting = std::time::Instant::now();
         visits.push(visit::visit_maps(config, envs, &controller, round));
         let visited_s = visiting.elapsed().as_secs_f64();
-        // Each cell keeps its visits of lowest priority.
-        let mut all: Vec<(u32, u64, VisitId)> = visits
-            .iter()
-            .enumerate()
-            .flat_map(|(r, per_map)| {
-                per_map.iter().enumerate().flat_map(move |(m, vs)| {
-                    vs.iter()
-                        .enumerate()
-                        .map(move |(i, v)| (v.cell, v.priority, (r as u32, m as u32, i as u32)))
-                })
-            })
-            .collect();
-        let recorded = all.len() as u64;
-        all.sort_unstable();
-        let mut kept: Vec<(u32, VisitId)> = Vec::new();
-        let (mut cell_now, mut in_cell) = (None, 0u32);
-        for &(cell, _, id) in &all {
-            if cell_now != Some(cell) {
-                (cell_now, in_cell) = (Some(cell), 0);
-            }
-            if in_cell < ex.visits_per_cell {
-                kept.push((cell, id));
-            }
-            in_cell += 1;
-        }
+        let (recorded, kept) = kept_visits(&visits, ex.visits_per_cell);
         // Followed by the controller, a look-ahead's value is the round's
         // controller's: every kept visit is scored again.
         if follows_controller(config) {
@@ -226,19 +202,7 @@ pub fn build_table_with(
         scored.extend(fresh.iter().copied().zip(new_scores));
         let mut t = aggregate(&kept, &scored, n_actions, recorded);
         if ex.score == ScoreAt::ForwardModel {
-            // The rows hold the share of safe look-aheads: times the
-            // forward model's SF.
-            let examples = base.examples();
-            let grid = crate::problem::ActionGrid::new(base.outputs());
-            let mut action = vec![0u16; base.outputs().len()];
-            let n = n_actions;
-            for (r, &cell) in t.cells.iter().enumerate() {
-                for a in 0..n {
-                    grid.decode(a, &mut action);
-                    t.scores[r * n + a] *=
-                        base.score_grid(examples.example(cell as usize), &action);
-                }
-            }
+            times_forward_model(&mut t, &base);
         }
         log(format!(
             "examples: round {} of {}: {recorded} visits in all ({visited_s:.1} s), {} cells visited, {} look-aheads ({} new: {driven_s:.1} s)",
@@ -258,6 +222,55 @@ pub fn build_table_with(
     table
         .map(|t| Arc::try_unwrap(t).unwrap_or_else(|t| (*t).clone()))
         .ok_or(MeasuredError::NotMeasured)
+}
+
+/// Every visit of `visits` (by round, map, step) in its cell, and the
+/// kept ones: each cell's `per_cell` of lowest priority, sorted by cell.
+/// Also how many were recorded.
+fn kept_visits(visits: &[Vec<Vec<Visit>>], per_cell: u32) -> (u64, Vec<(u32, VisitId)>) {
+    let mut all: Vec<(u32, u64, VisitId)> = visits
+        .iter()
+        .enumerate()
+        .flat_map(|(r, per_map)| {
+            per_map.iter().enumerate().flat_map(move |(m, vs)| {
+                vs.iter()
+                    .enumerate()
+                    .map(move |(i, v)| (v.cell, v.priority, (r as u32, m as u32, i as u32)))
+            })
+        })
+        .collect();
+    let recorded = all.len() as u64;
+    all.sort_unstable();
+    let mut kept: Vec<(u32, VisitId)> = Vec::new();
+    let (mut cell_now, mut in_cell) = (None, 0u32);
+    for &(cell, _, id) in &all {
+        if cell_now != Some(cell) {
+            (cell_now, in_cell) = (Some(cell), 0);
+        }
+        if in_cell < per_cell {
+            kept.push((cell, id));
+        }
+        in_cell += 1;
+    }
+    (recorded, kept)
+}
+
+/// Multiplies each row of `t` (the share of safe look-aheads) by the
+/// forward model's SF of its cell and action (`score = "forward_model"`).
+fn times_forward_model(
+    t: &mut MeasuredTable,
+    base: &crate::problem::wall_following::WallFollowing,
+) {
+    let examples = base.examples();
+    let grid = crate::problem::ActionGrid::new(base.outputs());
+    let mut action = vec![0u16; base.outputs().len()];
+    let n = t.actions as usize;
+    for (r, &cell) in t.cells.iter().enumerate() {
+        for a in 0..n {
+            grid.decode(a, &mut action);
+            t.scores[r * n + a] *= base.score_grid(examples.example(cell as usize), &action);
+        }
+    }
 }
 
 /// The per-cell means of the kept visits' scores (`kept` sorted by cell).

@@ -394,44 +394,8 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
         let mut attempt = Instant::now();
         let mut resends = 0u32;
         while results.iter().any(Option::is_none) {
-            for m in self
-                .link
-                .drain::<WorkerMsg>(Channel::Result, "coordinator")?
-            {
-                let WorkerMsg::Result(m) = m else { continue };
-                if self.refused(m.worker, "a result") {
-                    continue;
-                }
-                if m.round < start.round {
-                    // A late copy of a past round's result: a start sent
-                    // again has its workers send their results again.
-                    continue;
-                }
-                if m.round != start.round || m.digest != digest {
-                    crate::say!(
-                        "coordinator: dropped a result of worker {} for another start (round {})",
-                        m.worker,
-                        m.round
-                    );
-                    continue;
-                }
-                compute_s = compute_s.max(m.compute_s);
-                for r in m.results {
-                    let ok = r.round == start.round
-                        && r.island < k
-                        && assignment[r.island as usize] == m.worker;
-                    if ok {
-                        let i = r.island as usize;
-                        results[i] = Some(r);
-                    } else {
-                        crate::say!(
-                            "coordinator: dropped a result for island {} from worker {}",
-                            r.island,
-                            m.worker
-                        );
-                    }
-                }
-            }
+            compute_s =
+                compute_s.max(self.take_results(start, (&assignment, digest), &mut results)?);
             if results.iter().all(Option::is_some) {
                 break;
             }
@@ -496,6 +460,58 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
 }
 
 impl<L: CoordinatorLink> RemoteTransport<L> {
+    /// Takes the results of round `start` that came, each from the worker
+    /// `assignment` gives its island and under the start's `digest`, into
+    /// `results`; the longest `compute_s` among them.
+    fn take_results(
+        &mut self,
+        start: &RoundStart,
+        (assignment, digest): (&[u32], u64),
+        results: &mut [Option<IslandResult>],
+    ) -> Result<f64, RemoteError> {
+        let k = results.len() as u32;
+        let mut compute_s = 0.0f64;
+        for m in self
+            .link
+            .drain::<WorkerMsg>(Channel::Result, "coordinator")?
+        {
+            let WorkerMsg::Result(m) = m else { continue };
+            if self.refused(m.worker, "a result") {
+                continue;
+            }
+            if m.round < start.round {
+                // A late copy of a past round's result: a start sent
+                // again has its workers send their results again.
+                continue;
+            }
+            if m.round != start.round || m.digest != digest {
+                crate::say!(
+                    "coordinator: dropped a result of worker {} for another start (round {})",
+                    m.worker,
+                    m.round
+                );
+                continue;
+            }
+            compute_s = compute_s.max(m.compute_s);
+            for r in m.results {
+                let ok = r.round == start.round
+                    && r.island < k
+                    && assignment[r.island as usize] == m.worker;
+                if ok {
+                    let i = r.island as usize;
+                    results[i] = Some(r);
+                } else {
+                    crate::say!(
+                        "coordinator: dropped a result for island {} from worker {}",
+                        r.island,
+                        m.worker
+                    );
+                }
+            }
+        }
+        Ok(compute_s)
+    }
+
     /// Sends the round's start with islands spread over the live workers;
     /// returns the assignment and the start's digest.
     fn send_start(&self, start: &RoundStart) -> Result<(Vec<u32>, u64), RemoteError> {
