@@ -43,7 +43,8 @@ const LEARN_ONLY: [(&str, &str); 6] = [
 
 /// `learn`'s flags as `coordinator` has them.
 fn tailor(cmd: Command) -> Command {
-    cmd.mut_arg("run_id", |a: Arg| {
+    cmd.mut_arg("out", super::resumable_out_in("out/learn"))
+        .mut_arg("run_id", |a: Arg| {
         a.required(true).help(
             "Run id naming the run's iceoryx2 services or Zenoh keys; each worker joins with `fuzzy-irl worker --run-id ID`",
         )
@@ -125,7 +126,7 @@ pub fn run(coordinator: CoordinatorArgs) -> Result<(), Failure> {
         )));
     }
     let out = if coordinator.out_given {
-        args.out.clone()
+        args.run.out.clone()
     } else {
         PathBuf::from("out/study")
     };

@@ -46,23 +46,10 @@ pub struct LearnArgs {
     /// Stop after N committed rules (the run is then reported incomplete) [default: when every example is covered].
     #[arg(long, value_name = "N")]
     pub max_rules: Option<usize>,
-    /// Output directory.
-    #[arg(
-        long,
-        value_name = "DIR",
-        default_value = "out/learn",
-        conflicts_with = "resume"
-    )]
-    pub out: PathBuf,
     /// Continue the run whose checkpoint is in DIR (its configuration, seed
     /// and islands are used; outputs go to DIR).
     #[arg(long, value_name = "DIR")]
     pub resume: Option<PathBuf>,
-    /// Threads; with --workers, each worker's (this process keeps every
-    /// core) [default: one per core; with --workers, cores / N]. The result
-    /// does not depend on it.
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
     /// Worker processes and how to reach them.
     #[command(flatten)]
     pub procs: super::procs::WorkerArgs,
@@ -83,9 +70,9 @@ pub struct LearnArgs {
     /// $XDG_CACHE_HOME/fuzzy-irl, else ~/.cache/fuzzy-irl].
     #[arg(long, value_name = "DIR")]
     pub table_cache: Option<PathBuf>,
-    /// Print only warnings and errors: no progress bar, summary, table or listing.
-    #[arg(long)]
-    pub quiet: bool,
+    /// Where it writes, its threads, how much it says.
+    #[command(flatten)]
+    pub run: super::RunFlags,
 }
 
 /// The default of `--checkpoint-interval-s`. Each checkpoint is flushed
@@ -141,9 +128,9 @@ const MAX_CHECKPOINT_INTERVAL_S: f64 = 86_400.0;
 /// checkpoint, and its folder if it made it.
 pub fn run(args: LearnArgs) -> Result<(), Failure> {
     let fresh = args.resume.is_none();
-    let made_dir = fresh && !args.out.exists();
+    let made_dir = fresh && !args.run.out.exists();
     let made_checkpoint = std::sync::atomic::AtomicBool::new(false);
-    let out = args.out.clone();
+    let out = args.run.out.clone();
     let result = run_inner(args, &made_checkpoint);
     if result.is_err() && made_checkpoint.load(std::sync::atomic::Ordering::Relaxed) {
         let path = out.join(CHECKPOINT_FILE);
@@ -159,7 +146,7 @@ fn run_inner(
     mut args: LearnArgs,
     made_checkpoint: &std::sync::atomic::AtomicBool,
 ) -> Result<(), Failure> {
-    super::check_resume_or_out(args.resume.as_ref(), &args.out)?;
+    super::check_resume_or_out(args.resume.as_ref(), &args.run.out)?;
     let Start {
         config,
         state,
@@ -177,7 +164,7 @@ fn run_inner(
     // score tables on every core, since the workers can only wait for them
     // (on one thread, that wait was most of what two local workers lost
     // against the in-process run).
-    let pool = coordinator_pool(args.threads, workers.is_some())?;
+    let pool = coordinator_pool(args.run.threads, workers.is_some())?;
     pool.install(|| {
         // The problem first: a bad suite or cached table writes nothing.
         let (problem, measured, measured_with) = problem_for(&args, &config, workers.as_ref())?;
@@ -209,8 +196,8 @@ fn run_inner(
             (Some(flags), None) => Some(super::crew::launch(
                 flags,
                 workload,
-                args.threads,
-                args.quiet,
+                args.run.threads,
+                args.run.quiet,
             )?),
             (None, _) => None,
         };
@@ -223,7 +210,7 @@ fn run_inner(
             args.evaluator,
             digest,
             workers.as_ref(),
-            args.quiet,
+            args.run.quiet,
         )
         .map_err(usage)?;
         let setup = LearnSetup {
@@ -277,7 +264,7 @@ impl Start {
                 config: load_config(args)?,
                 state: None,
                 prior_wall_s: 0.0,
-                out: args.out.clone(),
+                out: args.run.out.clone(),
             },
         };
         if let Some(0) = args.max_rules {
@@ -319,15 +306,16 @@ fn problem_for(
 > {
     let (from_flag, cache_dir) = (args.examples_from.is_some(), args.table_cache.as_deref());
     let Some(flags) = workers else {
-        let (p, m) = super::examples::problem(config, cache_dir, from_flag, args.quiet)?;
+        let (p, m) = super::examples::problem(config, cache_dir, from_flag, args.run.quiet)?;
         return Ok((p, m, None));
     };
-    match super::examples::problem_or_maps(config, cache_dir, from_flag, args.quiet)? {
+    match super::examples::problem_or_maps(config, cache_dir, from_flag, args.run.quiet)? {
         Ok((p, m)) => Ok((p, m, None)),
         Err(maps) => {
             let placeholder = learn_workload(config, args.evaluator, None);
-            let mut launched = super::crew::launch(flags, placeholder, args.threads, args.quiet)?;
-            let table = launched.measure(flags, config, &maps, cache_dir, args.quiet)?;
+            let mut launched =
+                super::crew::launch(flags, placeholder, args.run.threads, args.run.quiet)?;
+            let table = launched.measure(flags, config, &maps, cache_dir, args.run.quiet)?;
             let (p, m) = super::examples::problem_with(config, Some(std::sync::Arc::new(table)))?;
             Ok((p, m, Some(launched)))
         }
@@ -347,7 +335,7 @@ pub(super) fn drive<T: Transport>(mut run: LearnSetup<'_>, transport: T) -> Resu
     };
     let mut learner = learner.max_rules(run.args.max_rules);
     let bar = progress_bar(
-        run.args.quiet,
+        run.args.run.quiet,
         run.eval.examples().len() as u64,
         "examples covered",
     )?;
@@ -412,7 +400,7 @@ pub(super) fn drive<T: Transport>(mut run: LearnSetup<'_>, transport: T) -> Resu
         peak_rss_bytes: peak_rss_bytes(),
         threads: match run.args.procs.workers {
             0 => rayon::current_num_threads(),
-            n => super::procs::worker_threads(run.args.threads, n),
+            n => super::procs::worker_threads(run.args.run.threads, n),
         },
         precompute_threads: rayon::current_num_threads(),
         resumed,
@@ -457,7 +445,7 @@ fn write_outputs(
     );
     write_json(&run.out.join("rules.json"), &rules)?;
     write_json(&run.out.join("learn.json"), report)?;
-    if run.args.quiet {
+    if run.args.run.quiet {
         return Ok(());
     }
     let source = if report.resumed {
@@ -499,14 +487,16 @@ pub(super) fn default_args(out: PathBuf, threads: Option<usize>) -> LearnArgs {
         islands: None,
         evaluator: EvaluatorKind::Grid,
         max_rules: None,
-        out,
         resume: None,
-        threads,
         procs: super::procs::WorkerArgs::default(),
         checkpoint_interval_s: DEFAULT_CHECKPOINT_INTERVAL_S,
         examples_from: None,
         table_cache: None,
-        quiet: false,
+        run: super::RunFlags {
+            out,
+            threads,
+            quiet: false,
+        },
     }
 }
 
@@ -549,7 +539,7 @@ pub(super) fn with_workers(
     // Every worker is ready, with the tables mapped: the name can go (the
     // maps stay valid), so a coordinator killed later leaves no file.
     drop(tables);
-    let quiet = args.quiet;
+    let quiet = args.run.quiet;
     let result = on_transport!(opened, transport => {
         let transport = Fallback::new(
             transport,

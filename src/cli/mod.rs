@@ -31,6 +31,36 @@ use fuzzy_irl::fuzzy::Conjunction;
 use fuzzy_irl::transport::supervise::WorkerExe;
 pub use stop::ResumeHint;
 
+/// The flags `learn`, `refine`, `study` and `simulate` share: where a
+/// run writes, on how many threads, how much it says. Each command names
+/// its own default folder ([`out_in`]); `--resume`, whose checkpoint holds
+/// something else for each, stays with `learn` and `refine`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RunFlags {
+    /// Output directory.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Threads; with --workers, each worker's (this process keeps every
+    /// core) [default: one per core; with --workers, cores / N]. The result
+    /// does not depend on it.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Print only warnings and errors: no progress bar, summary, table or listing.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// `--out`'s default for a command: `dir`.
+pub(super) fn out_in(dir: &'static str) -> impl FnOnce(clap::Arg) -> clap::Arg {
+    move |a| a.default_value(dir).required(false)
+}
+
+/// `--out`'s default for a command that resumes: `dir`, and refused
+/// beside `--resume` (the checkpoint's folder is the output's).
+pub(super) fn resumable_out_in(dir: &'static str) -> impl FnOnce(clap::Arg) -> clap::Arg {
+    move |a| out_in(dir)(a).conflicts_with("resume")
+}
+
 /// Learns fuzzy controllers with the Iterative Rule Learning genetic
 /// algorithm of Mucientes et al.
 #[derive(Debug, Parser)]
@@ -43,8 +73,13 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Learn a rule base (writes DIR/rules.json, DIR/learn.json, DIR/checkpoint.bin).
+    #[command(mut_arg("out", resumable_out_in("out/learn")))]
     Learn(learn::LearnArgs),
     /// Drive a learned controller in simulated environments (writes DIR/metrics.json, DIR/paths.json, DIR/<env>.svg).
+    #[command(
+        mut_arg("out", out_in("out/simulate")),
+        mut_arg("threads", |a| a.help("Threads [default: one per core]. The result does not depend on it."))
+    )]
     Simulate(simulate::SimulateArgs),
     /// Learn with workers started by hand: like `learn --workers N --run-id ID`,
     /// but waits for N `fuzzy-irl worker --run-id ID` (on this host or, with
@@ -61,6 +96,7 @@ enum Command {
     Reproduce(reproduce::ReproduceArgs),
     /// Learn and simulate for many δ and seeds (Fig. 3); writes DIR/study.json,
     /// DIR/study.csv, DIR/fig3.svg and DIR/points/; resumes where it stopped.
+    #[command(mut_arg("out", out_in("out/study")))]
     Study(study::StudyArgs),
     /// Write a rule base as fuzzylite FLL, IEC 61131-7 FCL or readable text.
     Export(export::ExportArgs),
@@ -68,6 +104,7 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Make the rules cooperate: select rules and widen their feet, judged in closed
     /// loop on the training suite (writes DIR/rules.json, DIR/refine.json, DIR/checkpoint.bin).
+    #[command(mut_arg("out", resumable_out_in("out/refine")))]
     Refine(refine::RefineArgs),
     /// Write DIR/report.html again from a reproduce, study or refine folder
     /// (also one whose run failed or was stopped): a page of plots and tables.

@@ -73,13 +73,13 @@ fn learn_and_refine(args: &ReproduceArgs) -> Result<Rules, Failure> {
     let quiet = args.quiet;
     let learn_dir = args.out.join("learn");
     let mut learn_args = learn::default_args(learn_dir.clone(), args.threads);
-    learn_args.quiet = quiet;
+    learn_args.run.quiet = quiet;
     learn::run(learn_args)?;
     // The same learning from the table measured in the training maps
     // (built once, then read from the cache).
     let measured_dir = args.out.join("learn-measured");
     let mut measured_args = learn::default_args(measured_dir.clone(), args.threads);
-    measured_args.quiet = quiet;
+    measured_args.run.quiet = quiet;
     measured_args.examples_from = Some("training".into());
     if !quiet {
         fuzzy_irl::say!("learning again from the score table measured in the training maps...");
@@ -95,7 +95,7 @@ fn learn_and_refine(args: &ReproduceArgs) -> Result<Rules, Failure> {
         args.threads,
     );
     refine_args.generations = args.refine_generations;
-    refine_args.quiet = quiet;
+    refine_args.run.quiet = quiet;
     if !quiet {
         let default_budget =
             args.refine_generations == fuzzy_irl::refine::RefineSettings::default().generations;
@@ -136,14 +136,17 @@ fn drive(
             suites: suite.map(|s| vec![s.to_string()]).unwrap_or_default(),
             runs: args.runs,
             seed: 1,
-            out: args.out.join(if suite.is_some() {
-                suite_dir
-            } else {
-                table2_dir
-            }),
             baseline: label == "baseline",
             conjunction: "product".into(),
-            quiet: true,
+            run: super::RunFlags {
+                out: args.out.join(if suite.is_some() {
+                    suite_dir
+                } else {
+                    table2_dir
+                }),
+                threads: args.threads,
+                quiet: true,
+            },
         })
     };
     Ok([run(0)?, run(1)?, run(2)?, run(3)?])

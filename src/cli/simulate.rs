@@ -39,18 +39,15 @@ pub struct SimulateArgs {
     /// Seed of the sonar-noise streams.
     #[arg(long, value_name = "S", default_value_t = 1)]
     pub seed: u64,
-    /// Output directory.
-    #[arg(long, value_name = "DIR", default_value = "out/simulate")]
-    pub out: PathBuf,
     /// Drive the hand-written proportional baseline instead of the rules.
     #[arg(long)]
     pub baseline: bool,
     /// Conjunction of the fuzzy inference.
     #[arg(long, value_name = "product|min", default_value = "product")]
     pub conjunction: String,
-    /// Print only warnings and errors: no progress bar, summary, table or listing.
-    #[arg(long)]
-    pub quiet: bool,
+    /// Where it writes, its threads, how much it says.
+    #[command(flatten)]
+    pub run: super::RunFlags,
 }
 
 /// The content of `metrics.json`.
@@ -130,7 +127,13 @@ impl EnvPaths {
 
 /// Runs `fuzzy-irl simulate`; returns what it wrote to `metrics.json`.
 pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
-    super::check_out_dir("--out", &args.out)?;
+    let pool = super::coordinator_pool(args.run.threads, false)?;
+    pool.install(|| simulate(args))
+}
+
+/// [`run`] on the current pool.
+fn simulate(args: SimulateArgs) -> Result<MetricsFile, Failure> {
+    super::check_out_dir("--out", &args.run.out)?;
     let conjunction = conjunction(&args.conjunction)?;
     if args.runs == 0 {
         return Err(usage(anyhow::anyhow!(
@@ -157,8 +160,8 @@ pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
         ),
         _ => None,
     };
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.run.out)
+        .with_context(|| format!("cannot create output directory {}", args.run.out.display()))?;
     let setup = config.batch_setup();
     let routes = super::routes(&envs, &config.simulator);
     let episodes = match &fuzzy {
@@ -181,7 +184,7 @@ pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
         summaries.push(summarize(&env.name, &runs));
         all.extend(runs);
         if let Some(first) = eps.first() {
-            write_path_svg(&args.out, env, route.as_ref(), first, label, rule_count)?;
+            write_path_svg(&args.run.out, env, route.as_ref(), first, label, rule_count)?;
         }
     }
     let file = MetricsFile {
@@ -193,11 +196,11 @@ pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
         environments: summaries,
         runs: all,
     };
-    write_json(&args.out.join("paths.json"), &paths)?;
-    write_json(&args.out.join("metrics.json"), &file)?;
-    if !args.quiet {
+    write_json(&args.run.out.join("paths.json"), &paths)?;
+    write_json(&args.run.out.join("metrics.json"), &file)?;
+    if !args.run.quiet {
         print_summary(&file);
-        println!("wrote {}", args.out.join("metrics.json").display());
+        println!("wrote {}", args.run.out.join("metrics.json").display());
     }
     Ok(file)
 }

@@ -100,23 +100,10 @@ pub struct RefineArgs {
     /// outputs go to DIR/pass-K/).
     #[arg(long, value_name = "N", conflicts_with = "resume", default_value_t = DEFAULT_PASSES)]
     pub passes: u32,
-    /// Output folder.
-    #[arg(
-        long,
-        value_name = "DIR",
-        default_value = "out/refine",
-        conflicts_with = "resume"
-    )]
-    pub out: PathBuf,
     /// Continue the refinement checkpointed in DIR (its input, suite,
     /// settings and seed are used; outputs go to DIR).
     #[arg(long, value_name = "DIR")]
     pub resume: Option<PathBuf>,
-    /// Threads; with --workers, each worker's (this process keeps every
-    /// core) [default: one per core; with --workers, cores / N]. The result
-    /// does not depend on it.
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
     /// Worker processes that drive the rule bases, and how to reach them.
     #[command(flatten)]
     pub procs: super::procs::WorkerArgs,
@@ -124,9 +111,9 @@ pub struct RefineArgs {
     /// stays; `--resume` goes on). For tests of the resume.
     #[arg(long, value_name = "G", hide = true)]
     pub stop_after: Option<u32>,
-    /// Print only warnings and errors: no progress bar, summary, table or listing.
-    #[arg(long)]
-    pub quiet: bool,
+    /// Where it writes, its threads, how much it says.
+    #[command(flatten)]
+    pub run: super::RunFlags,
 }
 
 /// The suite a refinement is judged on when `--suite` is not given: the
@@ -231,7 +218,7 @@ impl Job {
             rules_name: path.display().to_string(),
             suite: args.suite.clone(),
             settings: s,
-            out: args.out.clone(),
+            out: args.run.out.clone(),
             resumed: None,
             prior_wall_s: 0.0,
         })
@@ -283,14 +270,14 @@ struct PassDone {
 /// Runs the command, then writes its `report.html` (also when it failed
 /// or was stopped, saying so).
 pub fn run(args: RefineArgs) -> Result<(), Failure> {
-    let dir = args.resume.clone().unwrap_or_else(|| args.out.clone());
-    let quiet = args.quiet;
+    let dir = args.resume.clone().unwrap_or_else(|| args.run.out.clone());
+    let quiet = args.run.quiet;
     super::report::after(&dir, super::report::Kind::Refine, quiet, || run_inner(args))
 }
 
 /// Runs `fuzzy-irl refine`: its passes, one after the other.
 fn run_inner(args: RefineArgs) -> Result<(), Failure> {
-    super::check_resume_or_out(args.resume.as_ref(), &args.out)?;
+    super::check_resume_or_out(args.resume.as_ref(), &args.run.out)?;
     let started = Instant::now();
     let mut job = match &args.resume {
         Some(dir) => Job::resume(dir)?,
@@ -330,7 +317,7 @@ fn run_pass(
     let sim = input.config.simulator.clone();
     // `NAME:N` is NAME's maps and more of its seed.
     let named = suite.split(':').next().unwrap_or_default();
-    if named == "evaluation" && !args.quiet {
+    if named == "evaluation" && !args.run.quiet {
         fuzzy_irl::say!(
             "warning: refining on the evaluation suite: what it then reports there measures the set the rules were chosen on"
         );
@@ -339,7 +326,7 @@ fn run_pass(
     // The suite the Pareto front's pick is made on.
     let pick_maps = match settings.selection {
         fuzzy_irl::refine::Selection::Pareto => {
-            if named == "validation" && !args.quiet {
+            if named == "validation" && !args.run.quiet {
                 fuzzy_irl::say!(
                     "warning: refining on the validation suite, where --selection pareto also makes its pick"
                 );
@@ -367,10 +354,10 @@ fn run_pass(
     // With workers, `--threads` is each worker's: the coordinator keeps
     // every core, since it drives the rule bases itself once every worker
     // is gone.
-    let pool = coordinator_pool(args.threads, workers.is_some())?;
+    let pool = coordinator_pool(args.run.threads, workers.is_some())?;
     let threads = match workers {
         None => pool.current_num_threads(),
-        Some(_) => super::procs::worker_threads(args.threads, args.procs.workers),
+        Some(_) => super::procs::worker_threads(args.run.threads, args.procs.workers),
     };
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     fuzzy_irl::files::remove_stale_temporaries(&out);
@@ -448,11 +435,11 @@ impl Run<'_> {
         use fuzzy_irl::transport::messages::Workload;
 
         let workload = Workload::of_job(self.job).map_err(|e| anyhow::anyhow!(e))?;
-        let quiet = self.args.quiet;
+        let quiet = self.args.run.quiet;
         let (opened, mut workers) = super::crew::Crew::open(
             flags,
             workload,
-            self.args.threads,
+            self.args.run.threads,
             quiet,
             super::crew::OfferedTables::none(),
         )?;
@@ -495,7 +482,11 @@ impl Run<'_> {
     ) -> Result<Option<PassDone>, Failure> {
         let (args, refiner, settings) = (self.args, self.refiner, self.job.settings);
         let failed = |e: fuzzy_irl::refine::RefineError| Failure::from(anyhow::anyhow!(e));
-        let bar = progress_bar(args.quiet, u64::from(settings.generations), "generations")?;
+        let bar = progress_bar(
+            args.run.quiet,
+            u64::from(settings.generations),
+            "generations",
+        )?;
         let mut state = match state {
             Some(s) => s,
             None => refiner.init(farm).map_err(failed)?,
@@ -544,12 +535,14 @@ pub fn default_args(rules: PathBuf, out: PathBuf, threads: Option<usize>) -> Ref
         evaluations: d.max_evaluations,
         selection: d.selection,
         racing: d.racing,
-        out,
         resume: None,
-        threads,
         procs: super::procs::WorkerArgs::default(),
         stop_after: None,
         passes: DEFAULT_PASSES,
-        quiet: true,
+        run: super::RunFlags {
+            out,
+            threads,
+            quiet: true,
+        },
     }
 }

@@ -249,7 +249,7 @@ impl Run<'_> {
             }
         };
         write_json(&dir.join("refine.json"), &report)?;
-        if !self.args.quiet {
+        if !self.args.run.quiet {
             let ended_early = (last && p.pass < p.passes).then_some(if kept_input {
                 "it kept its input, so another pass would repeat it"
             } else {

@@ -69,10 +69,6 @@ pub struct StudyArgs {
     /// bytes do not depend on it.
     #[command(flatten)]
     procs: super::procs::WorkerArgs,
-    /// Threads of the study; with --workers, each worker's [default: one
-    /// per core; with --workers, cores / N].
-    #[arg(long, value_name = "N")]
-    threads: Option<usize>,
     /// Learn every point from a score table measured in this suite's maps
     /// (as `learn --examples-from`): each point's own table, since its
     /// later rounds drive the controller learned at the point's δ and
@@ -87,12 +83,10 @@ pub struct StudyArgs {
     /// How rules are evaluated.
     #[arg(long, value_name = "grid|scan", default_value = "grid")]
     evaluator: EvaluatorKind,
-    /// Output directory: study.json, study.csv, fig3.svg, points/.
-    #[arg(long, value_name = "DIR", default_value = "out/study")]
-    out: PathBuf,
-    /// Print only warnings and errors: no progress bar, summary, table or listing.
-    #[arg(long)]
-    quiet: bool,
+    /// Where it writes (study.json, study.csv, fig3.svg, points/), its
+    /// threads, how much it says.
+    #[command(flatten)]
+    run: super::RunFlags,
 }
 
 impl StudyArgs {
@@ -111,12 +105,14 @@ impl StudyArgs {
             envs: None,
             env_files: Vec::new(),
             procs: learn.procs,
-            threads: learn.threads,
             examples_from: learn.examples_from,
             table_cache: learn.table_cache,
             evaluator: learn.evaluator,
-            out,
-            quiet: learn.quiet,
+            run: super::RunFlags {
+                out,
+                threads: learn.run.threads,
+                quiet: learn.run.quiet,
+            },
         }
     }
 }
@@ -241,10 +237,10 @@ struct StudyContext<'a> {
 /// Runs the command, then writes its `report.html` (also when it failed
 /// or was stopped, saying so).
 pub fn run(args: StudyArgs) -> Result<(), Failure> {
-    let dir = args.out.clone();
-    let quiet = args.quiet;
+    let dir = args.run.out.clone();
+    let quiet = args.run.quiet;
     super::report::after(&dir, super::report::Kind::Study, quiet, || {
-        let out = args.out.clone();
+        let out = args.run.out.clone();
         let json = out.join("study.json");
         // What a new study begins with, unless it was there before.
         let made: Vec<PathBuf> = ["study.json", "study.csv", "fig3.svg", "points"]
@@ -265,19 +261,19 @@ pub fn run(args: StudyArgs) -> Result<(), Failure> {
 
 /// Runs `fuzzy-irl study`.
 fn run_inner(args: StudyArgs) -> Result<(), Failure> {
-    super::check_out_dir("--out", &args.out)?;
+    super::check_out_dir("--out", &args.run.out)?;
     let (spec, config_path) = spec(&args)?;
     let workers = super::procs::WorkerFlags::check(&args.procs)?;
     // With workers, `--threads` is each worker's: this process only
     // records the points (and drives them if every worker dies).
-    let pool = super::coordinator_pool(args.threads, workers.is_some())?;
+    let pool = super::coordinator_pool(args.run.threads, workers.is_some())?;
     let (job, keys) = job_of(&args, &spec, config_path.as_deref())?;
     let (base, env_names) = (
         &job.config,
         job.envs.iter().map(|e| e.name.clone()).collect(),
     );
 
-    let json = args.out.join("study.json");
+    let json = args.run.out.join("study.json");
     let mut study = open_study(&json, base, spec.runs_per_env, env_names)?;
     study.set_pending(&keys);
     let mut pending: Vec<PointKey> = keys.iter().filter(|k| !study.has(k)).copied().collect();
@@ -286,10 +282,10 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
     // idles long at the end. The files are in δ order whatever the order
     // the points finish in.
     pending.sort_by(|a, b| b.delta.total_cmp(&a.delta).then(a.seed.cmp(&b.seed)));
-    std::fs::create_dir_all(args.out.join("points"))
-        .with_context(|| format!("cannot create {}", args.out.join("points").display()))?;
-    fuzzy_irl::files::remove_stale_temporaries(&args.out);
-    if !args.quiet && pending.len() < keys.len() {
+    std::fs::create_dir_all(args.run.out.join("points"))
+        .with_context(|| format!("cannot create {}", args.run.out.join("points").display()))?;
+    fuzzy_irl::files::remove_stale_temporaries(&args.run.out);
+    if !args.run.quiet && pending.len() < keys.len() {
         fuzzy_irl::say!(
             "study: {} of {} point(s) already in {}, skipped",
             keys.len() - pending.len(),
@@ -298,7 +294,7 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
         );
     }
 
-    let bar = progress_bar(args.quiet, keys.len() as u64, "points")?;
+    let bar = progress_bar(args.run.quiet, keys.len() as u64, "points")?;
     bar.set_position((keys.len() - pending.len()) as u64);
     bar.reset_eta();
     bar.set_message("starting".into());
@@ -307,12 +303,12 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
     let context = StudyContext {
         job: &job,
         problem: &problem,
-        out: &args.out,
+        out: &args.run.out,
     };
     let study = Mutex::new(study);
     // Save once at the start, so a new study's files exist from the first
     // moment (and an old one's are checked writable).
-    save(&study, &args.out)?;
+    save(&study, &args.run.out)?;
     let finished = |p: StudyPoint, running: usize| -> Result<(), Failure> {
         let others = match running {
             0 => String::new(),
@@ -326,7 +322,7 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
             .lock()
             .map_err(|_| anyhow::anyhow!("a study thread panicked"))?
             .insert(p);
-        save(&study, &args.out)?;
+        save(&study, &args.run.out)?;
         bar.inc(1);
         Ok(())
     };
@@ -343,13 +339,13 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
     let study = study
         .into_inner()
         .map_err(|_| anyhow::anyhow!("a study thread panicked"))?;
-    if !args.quiet {
+    if !args.run.quiet {
         print_table(&study);
         println!(
             "wrote {}, {} and {}",
             json.display(),
-            args.out.join("study.csv").display(),
-            args.out.join("fig3.svg").display()
+            args.run.out.join("study.csv").display(),
+            args.run.out.join("fig3.svg").display()
         );
     }
     Ok(())

@@ -106,12 +106,17 @@ pub(super) fn on_workers(
     if pending.is_empty() {
         return Ok(());
     }
-    let quiet = args.quiet;
+    let quiet = args.run.quiet;
     let workload = Workload::of_job(sh.job).map_err(|e| anyhow::anyhow!(e))?;
     // The transport lives on the pool's thread, where the farm falls back.
     pool.install(|| {
-        let (opened, mut workers) =
-            Crew::open(flags, workload, args.threads, quiet, OfferedTables::none())?;
+        let (opened, mut workers) = Crew::open(
+            flags,
+            workload,
+            args.run.threads,
+            quiet,
+            OfferedTables::none(),
+        )?;
         let farmed = on_transport!(opened, transport => {
             let mut transport = transport;
             let mut farm = Farm::on(&mut transport, |why: &str| {
