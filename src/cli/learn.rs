@@ -296,14 +296,7 @@ fn problem_for(
     args: &LearnArgs,
     config: &Config,
     workers: Option<&WorkerFlags>,
-) -> Result<
-    (
-        SharedProblem,
-        Option<std::sync::Arc<MeasuredTable>>,
-        Option<Launched>,
-    ),
-    Failure,
-> {
+) -> Result<ProblemAndCrew, Failure> {
     let (from_flag, cache_dir) = (args.examples_from.is_some(), args.table_cache.as_deref());
     let Some(flags) = workers else {
         let (p, m) = super::examples::problem(config, cache_dir, from_flag, args.run.quiet)?;
@@ -324,6 +317,14 @@ fn problem_for(
 
 /// A problem every thread of the run shares.
 type SharedProblem = std::sync::Arc<dyn Problem + Send + Sync>;
+
+/// The problem of a run, its measured table, and the workers started to
+/// help measure it.
+type ProblemAndCrew = (
+    SharedProblem,
+    Option<std::sync::Arc<MeasuredTable>>,
+    Option<Launched>,
+);
 
 /// Runs the rounds through `transport`, checkpointing after each rule,
 /// and writes the outputs.
