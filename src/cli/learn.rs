@@ -10,6 +10,7 @@ use anyhow::Context;
 use fuzzy_irl::config::DEFAULT_CONFIG_NAME;
 use fuzzy_irl::irl::checkpoint::{CHECKPOINT_FILE, CHECKPOINT_VERSION, Checkpoint};
 use fuzzy_irl::irl::report::{ExamplesReport, LearnReport, peak_rss_bytes};
+use fuzzy_irl::irl::run::CheckpointedRun;
 use fuzzy_irl::rules_file::RulesFile;
 use fuzzy_irl::survey::MeasuredProblem;
 use fuzzy_irl::survey::MeasuredTable;
@@ -334,7 +335,7 @@ pub(super) fn drive<T: Transport>(mut run: LearnSetup<'_>, transport: T) -> Resu
         Some(s) => Learner::resume(run.eval, transport, s).map_err(usage)?,
         None => Learner::new(run.eval, transport),
     };
-    let mut learner = learner.max_rules(run.args.max_rules);
+    let learner = learner.max_rules(run.args.max_rules);
     let bar = progress_bar(
         run.args.run.quiet,
         run.eval.examples().len() as u64,
@@ -343,49 +344,19 @@ pub(super) fn drive<T: Transport>(mut run: LearnSetup<'_>, transport: T) -> Resu
     bar.set_position(learner.state().covered.covered() as u64);
 
     let checkpoint_path = run.out.join(CHECKPOINT_FILE);
-    let save = |state: &LearnState, learn_wall_s: f64| {
-        Checkpoint {
-            version: CHECKPOINT_VERSION,
-            config: run.config.clone(),
-            state: state.clone(),
-            learn_wall_s,
-        }
-        .save(&checkpoint_path)
-    };
-    // At most one checkpoint per interval during the run; the last
-    // committed rule's state is written after it in any case.
-    let interval = std::time::Duration::from_secs_f64(run.args.checkpoint_interval_s);
-    let mut saved_at = Instant::now();
-    let mut unsaved = false;
-    let t1 = Instant::now();
-    let stop = learner
-        .run(|s| {
-            bar.set_message(format!("round {} · {} rules", s.round, s.rules.len()));
-            bar.set_position(s.covered.covered() as u64);
-            unsaved = saved_at.elapsed() < interval;
-            if !unsaved {
-                save(s, run.prior_wall_s + t1.elapsed().as_secs_f64())
-                    .map_err(|e| e.to_string())?;
-                saved_at = Instant::now();
-            }
-            Ok(())
-        })
-        .context("learning failed");
-    let wall_s = run.prior_wall_s + t1.elapsed().as_secs_f64();
-    bar.finish_and_clear();
-    let (state, mut transport) = learner.into_parts();
-    // Also when the run failed: the state of its last committed rule
-    // resumes like any other.
-    let last = if unsaved {
-        save(&state, wall_s).context("learning failed")
-    } else {
-        Ok(())
-    };
-    if let Err(e) = transport.close() {
-        fuzzy_irl::say!("warning: could not tell the workers to stop: {e}");
+    let learned = CheckpointedRun {
+        config: run.config,
+        path: &checkpoint_path,
+        interval: std::time::Duration::from_secs_f64(run.args.checkpoint_interval_s),
+        prior_wall_s: run.prior_wall_s,
     }
-    let stop = stop?;
-    last?;
+    .run(learner, |s| {
+        bar.set_message(format!("round {} · {} rules", s.round, s.rules.len()));
+        bar.set_position(s.covered.covered() as u64);
+    });
+    bar.finish_and_clear();
+    let (state, transport, wall_s) = (learned.state, learned.transport, learned.wall_s);
+    let stop = learned.stop.context("learning failed")?;
     let report = LearnReport {
         rules: state.rules.len(),
         examples_total: run.eval.examples().len(),

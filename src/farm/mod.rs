@@ -259,6 +259,19 @@ impl<'f> Farm<'f> {
                 return Err(FarmError::Interrupted);
             }
         }
+        // A stop signal that did not end the process (a run that had
+        // workers holds it open for a clean stop) ends the batch here too:
+        // no task is started, and a long one stops at its next step.
+        if crate::interrupt::requested() {
+            return Err(FarmError::Interrupted);
+        }
+        let carry_on = || {
+            if crate::interrupt::requested() {
+                Err(crate::interrupt::INTERRUPTED.to_string())
+            } else {
+                Ok(())
+            }
+        };
         let left: Vec<usize> = (0..tasks.len()).filter(|&i| !answered[i]).collect();
         let mut first_error = None;
         let mut stopped = false;
@@ -267,7 +280,7 @@ impl<'f> Farm<'f> {
             ready,
             tasks,
             &left,
-            &|| Ok(()),
+            &carry_on,
             |i, answer, progress| {
                 if stopped {
                     return ControlFlow::Break(());
@@ -291,6 +304,9 @@ impl<'f> Farm<'f> {
                 }
             },
         );
+        if crate::interrupt::requested() {
+            return Err(FarmError::Interrupted);
+        }
         match first_error {
             Some(e) => Err(e),
             None => Ok(()),

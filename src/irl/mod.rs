@@ -13,6 +13,7 @@
 pub mod checkpoint;
 pub mod report;
 pub mod rounds;
+pub mod run;
 
 use serde::{Deserialize, Serialize};
 

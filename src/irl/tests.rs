@@ -230,3 +230,43 @@ proptest! {
         prop_assert!(l.state().covered.is_complete());
     }
 }
+
+/// A checkpointed run writes, after its last rule, the state it ends
+/// with, whatever its interval; heard after every rule; its wall time
+/// counts the invocations before; and a run that resumes from its
+/// checkpoint at any rule ends with the same state.
+#[test]
+fn a_checkpointed_run_leaves_its_last_state_and_resumes_to_the_same_one() {
+    use crate::irl::checkpoint::Checkpoint;
+    use crate::irl::run::CheckpointedRun;
+    let c = small();
+    let eval = Evaluator::build(c.problem(), c.delta, EvaluatorKind::Grid).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("checkpoint.bin");
+    let whole = learn_all(&c.problem(), &c, EvaluatorKind::Grid);
+    assert!(whole.rules.len() >= 3, "{} rules", whole.rules.len());
+    for interval_s in [0.0, 3600.0] {
+        let run = CheckpointedRun {
+            config: &c,
+            path: &path,
+            interval: std::time::Duration::from_secs_f64(interval_s),
+            prior_wall_s: 5.0,
+        };
+        // Two rules, then stopped by the rule limit.
+        let learner = Learner::new(&eval, InProcess::new(&eval, &c)).max_rules(Some(2));
+        let mut heard = 0;
+        let first = run.run(learner, |_| heard += 1);
+        assert_eq!(first.stop.unwrap(), Stop::MaxRules);
+        assert_eq!(heard, 2);
+        assert!(first.wall_s >= 5.0);
+        let cp = Checkpoint::load(&path).unwrap();
+        assert_eq!(cp.state, first.state, "interval {interval_s} s");
+        assert!(cp.learn_wall_s >= 5.0);
+        // Resumed from it, to the end: the uninterrupted run's state.
+        let resumed = Learner::resume(&eval, InProcess::new(&eval, &c), cp.state).unwrap();
+        let end = run.run(resumed, |_| {});
+        assert_eq!(end.stop.unwrap(), Stop::Complete);
+        assert_eq!(end.state, whole);
+        assert_eq!(Checkpoint::load(&path).unwrap().state, whole);
+    }
+}
