@@ -1,9 +1,11 @@
 //! How the learner runs a round on its islands: the [`Transport`] every
 //! backend implements (in this process, [`InProcess`]; across processes
-//! and hosts, the backends of [`crate::transport`]), its errors, and what
-//! a round starts from ([`RoundStart`]). The core names nothing more of
-//! where islands live.
+//! and hosts, the backends of [`crate::transport`]), its errors, what
+//! a round starts from ([`RoundStart`]), and [`Fallback`], which moves a
+//! run to another transport when the first has no island host left. The
+//! core names nothing more of where islands live.
 
+pub mod fallback;
 pub mod in_process;
 
 use serde::{Deserialize, Serialize};
@@ -11,6 +13,7 @@ use serde::{Deserialize, Serialize};
 use crate::coverage::CoverageMask;
 use crate::ga::archipelago::IslandResult;
 
+pub use fallback::Fallback;
 pub use in_process::InProcess;
 
 /// Starts a round: its number and the covered-example mask.
@@ -40,7 +43,7 @@ pub enum TransportError {
     #[error("transport failure: {0}")]
     Io(String),
     /// No island host is left (every worker is gone); another transport
-    /// can take over the run (see `crate::transport::Fallback`).
+    /// can take over the run (see [`Fallback`]).
     #[error("no island host is left: {0}")]
     Unavailable(String),
 }

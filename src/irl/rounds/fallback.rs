@@ -1,8 +1,8 @@
 //! A transport that falls back to another when the first has no island
 //! host left.
 
+use super::{RoundStart, Transport, TransportError};
 use crate::ga::archipelago::IslandResult;
-use crate::transport::{RoundStart, Transport, TransportError};
 
 /// Runs rounds through `primary` until it reports
 /// [`TransportError::Unavailable`], then through `local` for the rest of
@@ -83,7 +83,7 @@ mod tests {
     use crate::coverage::CoverageMask;
     use crate::fitness::{Evaluator, EvaluatorKind};
     use crate::problem::toy::Toy;
-    use crate::transport::InProcess;
+    use crate::irl::rounds::InProcess;
 
     /// Answers `ok` rounds through the inner transport, then is unavailable.
     struct Dies<T> {
