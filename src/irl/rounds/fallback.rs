@@ -82,8 +82,8 @@ mod tests {
     use super::*;
     use crate::coverage::CoverageMask;
     use crate::fitness::{Evaluator, EvaluatorKind};
-    use crate::problem::toy::Toy;
     use crate::irl::rounds::InProcess;
+    use crate::problem::toy::Toy;
 
     /// Answers `ok` rounds through the inner transport, then is unavailable.
     struct Dies<T> {
