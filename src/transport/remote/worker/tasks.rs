@@ -103,7 +103,14 @@ impl<L: WorkerLink> Worker<'_, L> {
                 let _ = done_tx.send(());
                 r
             });
-            while done.recv_timeout(WATCH_INTERVAL).is_err() && ended.is_none() {
+            // Until the share says it is done (or its thread ended without
+            // saying so: a panic), or this worker is to end.
+            while ended.is_none()
+                && matches!(
+                    done.recv_timeout(WATCH_INTERVAL),
+                    Err(crossbeam_channel::RecvTimeoutError::Timeout)
+                )
+            {
                 ended = self.share_ends();
                 if ended.is_some() {
                     abandon.store(true, Ordering::Release);
