@@ -218,6 +218,29 @@ impl Page {
         }
     }
 
+    /// A JSON file of the folder as the report struct `T` it holds, or
+    /// `None` (noted as missing, or not such a file, with `what` it
+    /// would have shown).
+    pub(super) fn read<T: serde::de::DeserializeOwned>(
+        &mut self,
+        path: &Path,
+        what: &str,
+    ) -> Option<T> {
+        let Ok(bytes) = std::fs::read(path) else {
+            self.notes
+                .push(format!("{} is missing: no {what}.", path.display()));
+            return None;
+        };
+        match serde_json::from_slice(&bytes) {
+            Ok(v) => Some(v),
+            Err(e) => {
+                self.notes
+                    .push(format!("{} cannot be read ({e}): no {what}.", path.display()));
+                None
+            }
+        }
+    }
+
     /// Appends a section with a heading.
     pub(super) fn section(&mut self, heading: &str, html: &str) {
         let _ = write!(

@@ -5,30 +5,33 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use serde_json::Value;
+use fuzzy_irl::study::{StudyFile, StudyPoint};
 
 use super::plot::{Series, plot};
-use super::{Cell, Page, esc, num, table};
+use super::{Cell, Page, esc, table};
 
-/// The four panels: field, axis label, and what the paper reports.
-const PANELS: [(&str, &str, &str); 4] = [
+/// A point's figure a panel shows.
+type Figure = fn(&StudyPoint) -> f64;
+
+/// The four panels: figure, axis label, and what the paper reports.
+const PANELS: [(Figure, &str, &str); 4] = [
     (
-        "rules",
+        |p| p.rules as f64,
         "rules",
         "(a) rules: the paper's rise with δ (100 rules at δ = 0.06)",
     ),
     (
-        "avg_velocity_change_cm_s",
+        |p| p.avg_velocity_change_cm_s,
         "velocity change, cm/s",
         "(b) velocity change: the paper's falls by more than 65 % from the lowest δ to the highest",
     ),
     (
-        "avg_rd_cm",
+        |p| p.avg_rd_cm,
         "right distance, cm",
         "(c) right distance: the paper's varies by about 7 %",
     ),
     (
-        "avg_velocity_cm_s",
+        |p| p.avg_velocity_cm_s,
         "velocity, cm/s",
         "(d) velocity: the paper's varies by about 3 %",
     ),
@@ -37,46 +40,21 @@ const PANELS: [(&str, &str, &str); 4] = [
 /// Builds the page of the `study` folder `dir`.
 pub(super) fn page(dir: &Path, page: &mut Page) {
     page.title = "fuzzy-irl study: Fig. 3, measures against δ".into();
-    let Some(study) = page.json(&dir.join("study.json"), "points") else {
+    let Some(study) = page.read::<StudyFile>(&dir.join("study.json"), "points") else {
         return;
     };
-    let points: Vec<&Value> = study
-        .get("points")
-        .and_then(Value::as_array)
-        .map(|a| a.iter().collect())
-        .unwrap_or_default();
-    let envs = study
-        .get("environments")
-        .and_then(Value::as_array)
-        .map(|a| {
-            a.iter()
-                .filter_map(Value::as_str)
-                .collect::<Vec<_>>()
-                .join(", ")
-        })
-        .unwrap_or_default();
     page.body.push_str(&format!(
         "<p>{} point(s), each a rule base learned at (δ, seed) and driven {} times in each of {}; a point's figures are means over all its runs.</p>",
-        points.len(),
-        study.get("runs_per_env").and_then(Value::as_u64).unwrap_or(0),
-        esc(&envs)
+        study.points.len(),
+        study.runs_per_env,
+        esc(&study.environments.join(", "))
     ));
     // The points asked for and not finished (a stopped study).
     let pending: Vec<String> = study
-        .get("pending")
-        .and_then(Value::as_array)
-        .map(|a| {
-            a.iter()
-                .filter_map(|k| {
-                    Some(format!(
-                        "δ = {}, seed {}",
-                        num(k, "delta")?,
-                        num(k, "seed")?
-                    ))
-                })
-                .collect()
-        })
-        .unwrap_or_default();
+        .pending
+        .iter()
+        .map(|k| format!("δ = {}, seed {}", k.delta, k.seed))
+        .collect();
     if !pending.is_empty() {
         page.notes.push(format!(
             "Not finished: {} ({}); the same study command again learns {} and keeps the finished ones.",
@@ -85,34 +63,27 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
             if pending.len() == 1 { "it" } else { "them" }
         ));
     }
+    let points: Vec<&StudyPoint> = study.points.iter().collect();
     panels_section(page, &points);
     points_section(page, &points);
 }
 
 /// Fig. 3's four panels: each seed a dot, the mean over seeds per δ a line.
-fn panels_section(page: &mut Page, points: &[&Value]) {
+fn panels_section(page: &mut Page, points: &[&StudyPoint]) {
     // Means per δ, in order.
-    let mut by_delta: BTreeMap<u64, Vec<&Value>> = BTreeMap::new();
+    let mut by_delta: BTreeMap<u64, Vec<&StudyPoint>> = BTreeMap::new();
     for p in points {
-        if let Some(d) = num(p, "delta") {
-            by_delta.entry(d.to_bits()).or_default().push(p);
-        }
+        by_delta.entry(p.delta.to_bits()).or_default().push(p);
     }
     let mut deltas: Vec<f64> = by_delta.keys().map(|b| f64::from_bits(*b)).collect();
     deltas.sort_by(f64::total_cmp);
     let mut panels = String::from("<div class=\"plots\">");
-    for (field, axis, paper) in PANELS {
-        let each: Vec<(f64, f64)> = points
-            .iter()
-            .filter_map(|p| Some((num(p, "delta")?, num(p, field)?)))
-            .collect();
+    for (figure, axis, paper) in PANELS {
+        let each: Vec<(f64, f64)> = points.iter().map(|p| (p.delta, figure(p))).collect();
         let means: Vec<(f64, f64)> = deltas
             .iter()
             .filter_map(|d| {
-                let vs: Vec<f64> = by_delta[&d.to_bits()]
-                    .iter()
-                    .filter_map(|p| num(p, field))
-                    .collect();
+                let vs: Vec<f64> = by_delta[&d.to_bits()].iter().map(|p| figure(p)).collect();
                 (!vs.is_empty()).then(|| (*d, vs.iter().sum::<f64>() / vs.len() as f64))
             })
             .collect();
@@ -158,26 +129,23 @@ fn panels_section(page: &mut Page, points: &[&Value]) {
 }
 
 /// Every point in a table, and the files.
-fn points_section(page: &mut Page, points: &[&Value]) {
+fn points_section(page: &mut Page, points: &[&StudyPoint]) {
     let rows: Vec<(bool, Vec<Cell>)> = points
         .iter()
         .map(|p| {
-            let (d, s) = (
-                num(p, "delta").unwrap_or(f64::NAN),
-                num(p, "seed").unwrap_or(f64::NAN),
-            );
+            let (d, s) = (p.delta, p.seed);
             let key = |f: &str| format!("study/{d}/{s}/{f}");
-            let n = |f: &str, dec: usize| Cell::num(num(p, f), dec, key(f));
+            let n = |f: &str, v: f64, dec: usize| Cell::num(Some(v), dec, key(f));
             vec![
                 Cell::text(format!("{d}")),
                 Cell::text(format!("{s}")),
-                n("rules", 0),
-                n("avg_velocity_change_cm_s", 2),
-                n("avg_rd_cm", 1),
-                n("avg_velocity_cm_s", 1),
-                n("completed_runs", 0),
-                n("total_runs", 0),
-                n("collisions", 0),
+                n("rules", p.rules as f64, 0),
+                n("avg_velocity_change_cm_s", p.avg_velocity_change_cm_s, 2),
+                n("avg_rd_cm", p.avg_rd_cm, 1),
+                n("avg_velocity_cm_s", p.avg_velocity_cm_s, 1),
+                n("completed_runs", p.completed_runs as f64, 0),
+                n("total_runs", p.total_runs as f64, 0),
+                n("collisions", f64::from(p.collisions), 0),
             ]
         })
         .map(|c| (false, c))
