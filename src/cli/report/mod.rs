@@ -234,8 +234,10 @@ impl Page {
         match serde_json::from_slice(&bytes) {
             Ok(v) => Some(v),
             Err(e) => {
-                self.notes
-                    .push(format!("{} cannot be read ({e}): no {what}.", path.display()));
+                self.notes.push(format!(
+                    "{} cannot be read ({e}): no {what}.",
+                    path.display()
+                ));
                 None
             }
         }
