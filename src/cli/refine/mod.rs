@@ -21,6 +21,7 @@ use fuzzy_irl::rules_file::RulesFile;
 use super::{Failure, coordinator_pool, progress_bar, usage, usage_msg};
 
 mod outputs;
+pub(crate) use outputs::RefineReport;
 
 /// File name of the refine checkpoint inside its output folder.
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";

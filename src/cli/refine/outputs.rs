@@ -17,8 +17,8 @@ use crate::cli::{Failure, write_json};
 
 /// A point of the front in `refine.json`: its objectives on the suite it
 /// was refined on, and on the validation suite where the pick was made.
-#[derive(Debug, serde::Serialize)]
-pub(super) struct FrontPoint {
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+pub(crate) struct FrontPoint {
     /// On the refining suite.
     #[serde(flatten)]
     pub training: Objectives,
@@ -41,11 +41,11 @@ struct Pick {
 }
 
 /// The content of `refine.json`.
-#[derive(Debug, serde::Serialize)]
-pub(super) struct RefineReport {
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+pub(crate) struct RefineReport {
     /// `fuzzy-irl/refine/3` (3: passes; 2: completed runs go round their
     /// route; 1 counted any return to the start).
-    pub format: &'static str,
+    pub format: String,
     /// The suite that judged the rule bases.
     pub suite: String,
     /// Its maps.
@@ -268,7 +268,7 @@ impl Run<'_> {
     /// The report of this pass, whose input-side fields the caller sets.
     fn report(&self, state: &RefineState, chosen: Objectives, pick: Pick) -> RefineReport {
         RefineReport {
-            format: "fuzzy-irl/refine/3",
+            format: "fuzzy-irl/refine/3".into(),
             suite: self.suite.into(),
             maps: self.map_names.to_vec(),
             seed: self.job.seed,

@@ -4,42 +4,49 @@
 use std::fmt::Write;
 use std::path::Path;
 
-use serde_json::Value;
+use fuzzy_irl::refine::GenerationRecord;
+use fuzzy_irl::refine::objectives::Objectives;
+use fuzzy_irl::rules_file::RulesFile;
 
 use super::plot::{Series, plot};
-use super::{Cell, Page, esc, num, table};
+use super::{Cell, Page, esc, table};
+use crate::cli::refine::RefineReport;
 
-/// The objectives shown, with their decimals.
-const OBJECTIVES: [(&str, &str, usize); 7] = [
-    ("completed", "laps", 0),
-    ("runs", "runs", 0),
-    ("collisions", "collisions", 0),
-    ("rd_error_cm", "|RD − ref| cm", 1),
-    ("velocity_cm_s", "velocity cm/s", 1),
-    ("velocity_change_cm_s", "velocity change cm/s", 2),
-    ("rules", "rules", 0),
+/// An objective's value.
+type Figure = fn(&Objectives) -> f64;
+
+/// The objectives shown: field (the cells' keys), value, heading,
+/// decimals.
+const OBJECTIVES: [(&str, Figure, &str, usize); 7] = [
+    ("completed", |o| f64::from(o.completed), "laps", 0),
+    ("runs", |o| f64::from(o.runs), "runs", 0),
+    ("collisions", |o| f64::from(o.collisions), "collisions", 0),
+    ("rd_error_cm", |o| o.rd_error_cm, "|RD − ref| cm", 1),
+    ("velocity_cm_s", |o| o.velocity_cm_s, "velocity cm/s", 1),
+    (
+        "velocity_change_cm_s",
+        |o| o.velocity_change_cm_s,
+        "velocity change cm/s",
+        2,
+    ),
+    ("rules", |o| f64::from(o.rules), "rules", 0),
 ];
 
 /// The cells of one objectives record `o`, keyed `refine/WHAT/FIELD`.
-fn objective_cells(o: Option<&Value>, what: &str) -> Vec<Cell> {
+fn objective_cells(o: &Objectives, what: &str) -> Vec<Cell> {
     let mut cells = vec![Cell::text(what)];
     // Distance and speed are means over the completed runs: "-" when
     // none completed.
-    let none_completed = o.and_then(|o| num(o, "completed")) == Some(0.0);
-    for (f, _, d) in OBJECTIVES {
+    let none_completed = o.completed == 0;
+    for (f, value, _, d) in OBJECTIVES {
         let over_completed = f.starts_with("rd_") || f.starts_with("velocity");
         cells.push(Cell::num(
-            o.and_then(|o| num(o, f))
-                .filter(|_| !(over_completed && none_completed)),
+            Some(value(o)).filter(|_| !(over_completed && none_completed)),
             d,
             format!("refine/{what}/{f}"),
         ));
     }
-    cells.push(Cell::num(
-        o.and_then(|o| num(o, "cost")),
-        2,
-        format!("refine/{what}/cost"),
-    ));
+    cells.push(Cell::num(Some(o.cost), 2, format!("refine/{what}/cost")));
     cells
 }
 
@@ -48,18 +55,18 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
     if page.title.is_empty() {
         page.title = "fuzzy-irl refine: rule selection and tuning in closed loop".into();
     }
-    let Some(r) = page.json(&dir.join("refine.json"), "objectives") else {
+    let Some(r) = page.read::<RefineReport>(&dir.join("refine.json"), "objectives") else {
         return;
     };
     let _ = write!(
         page.body,
         "<p>Judged on the {} suite ({} maps), seed {}; {} rule bases driven in {:.0} s{}.</p>",
-        esc(r.get("suite").and_then(Value::as_str).unwrap_or("?")),
-        r.get("maps").and_then(Value::as_array).map_or(0, Vec::len),
-        num(&r, "seed").unwrap_or(f64::NAN),
-        num(&r, "evaluations").unwrap_or(f64::NAN),
-        num(&r, "wall_s").unwrap_or(f64::NAN),
-        if r.get("kept_input").and_then(Value::as_bool) == Some(true) {
+        esc(&r.suite),
+        r.maps.len(),
+        r.seed,
+        r.evaluations,
+        r.wall_s,
+        if r.kept_input {
             "; the result is the input, unchanged (no refined rule base completed as many runs, or the best was the input itself)"
         } else {
             ""
@@ -71,53 +78,51 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
 }
 
 /// The objectives per generation of the last pass: best and mean.
-fn generations_section(page: &mut Page, r: &Value) {
-    let gens: Vec<&Value> = r
-        .get("generations")
-        .and_then(Value::as_array)
-        .map(|a| a.iter().collect())
-        .unwrap_or_default();
-    let series = |name: &str, color: &'static str, f: &dyn Fn(&Value) -> Option<f64>| Series {
+fn generations_section(page: &mut Page, r: &RefineReport) {
+    let gens: &[GenerationRecord] = &r.generations;
+    let series = |name: &str, color: &'static str, f: &dyn Fn(&GenerationRecord) -> f64| Series {
         name: name.into(),
         points: gens
             .iter()
-            .filter_map(|g| Some((num(g, "generation")?, f(g)?)))
+            .map(|g| (f64::from(g.generation), f(g)))
             .collect(),
         color,
         dots: false,
     };
-    let best = |f: &'static str| move |g: &Value| g.get("best").and_then(|b| num(b, f));
-    let mut plots = String::from("<div class=\"plots\">");
-    for (title, axis, best_field, mean_field, colors) in [
+    // A plot's best and mean: the best's objective, the population's mean.
+    type Of = fn(&GenerationRecord) -> f64;
+    let plots_of: [(&str, &str, Of, Of, (&'static str, &'static str)); 3] = [
         (
             "laps of the suite's runs",
             "laps",
-            "completed",
-            "mean_completed",
+            |g| f64::from(g.best.completed),
+            |g| g.mean_completed,
             ("#08519c", "#9ecae1"),
         ),
         (
             "cost (among bases with the best laps and collisions)",
             "cost",
-            "cost",
-            "mean_cost",
+            |g| g.best.cost,
+            |g| g.mean_cost,
             ("#a50f15", "#fcae91"),
         ),
         (
             "rules",
             "rules",
-            "rules",
-            "mean_rules",
+            |g| f64::from(g.best.rules),
+            |g| g.mean_rules,
             ("#006d2c", "#a1d99b"),
         ),
-    ] {
+    ];
+    let mut plots = String::from("<div class=\"plots\">");
+    for (title, axis, best, mean, colors) in plots_of {
         plots.push_str(&plot(
             title,
             "generation (last pass)",
             axis,
             &[
-                series("best", colors.0, &best(best_field)),
-                series("population mean", colors.1, &|g| num(g, mean_field)),
+                series("best", colors.0, &best),
+                series("population mean", colors.1, &mean),
             ],
         ));
     }
@@ -126,21 +131,19 @@ fn generations_section(page: &mut Page, r: &Value) {
 }
 
 /// The input, the result and each pass, on the suite.
-fn results_section(page: &mut Page, r: &Value) {
+fn results_section(page: &mut Page, r: &RefineReport) {
     let mut head = vec!["rule base"];
-    head.extend(OBJECTIVES.iter().map(|(_, h, _)| *h));
+    head.extend(OBJECTIVES.iter().map(|(_, _, h, _)| *h));
     head.push("cost");
     let mut rows = vec![
-        (false, objective_cells(r.get("input"), "input")),
-        (false, objective_cells(r.get("chosen"), "chosen")),
+        (false, objective_cells(&r.input, "input")),
+        (false, objective_cells(&r.chosen, "chosen")),
     ];
-    if let Some(passes) = r.get("passes").and_then(Value::as_array) {
-        for (k, p) in passes.iter().enumerate() {
-            rows.push((
-                false,
-                objective_cells(p.get("chosen"), &format!("pass {}", k + 1)),
-            ));
-        }
+    for (k, p) in r.passes.iter().enumerate() {
+        rows.push((
+            false,
+            objective_cells(&p.chosen, &format!("pass {}", k + 1)),
+        ));
     }
     page.section(
         "The input and the result, on the suite",
@@ -149,50 +152,32 @@ fn results_section(page: &mut Page, r: &Value) {
 }
 
 /// The rules kept, with their trapezoids and outputs, from rules.json.
-fn kept_rules_section(dir: &Path, page: &mut Page, r: &Value) {
-    let Some(rules) = page.json(&dir.join("rules.json"), "kept rules") else {
+fn kept_rules_section(dir: &Path, page: &mut Page, r: &RefineReport) {
+    let Some(rules) = page.read::<RulesFile>(&dir.join("rules.json"), "kept rules") else {
         return;
     };
-    let kept: Vec<u64> = r
-        .get("kept")
-        .and_then(Value::as_array)
-        .map(|a| a.iter().filter_map(Value::as_u64).collect())
-        .unwrap_or_default();
-    let vars: Vec<&Value> = rules
-        .get("variables")
-        .and_then(Value::as_array)
-        .map(|a| a.iter().collect())
-        .unwrap_or_default();
-    let inputs: Vec<(&str, f64, f64)> = vars
+    let inputs: Vec<(&str, f64, f64)> = rules
+        .variables
         .iter()
-        .filter(|v| v.get("role").and_then(Value::as_str) == Some("input"))
-        .filter_map(|v| Some((v.get("name")?.as_str()?, num(v, "lower")?, num(v, "upper")?)))
+        .filter(|v| v.role == fuzzy_irl::problem::Role::Input)
+        .map(|v| (v.name.as_str(), v.lower, v.upper))
         .collect();
     let mut head: Vec<String> = vec!["#".into(), "input rule".into(), "FF".into()];
     head.extend(inputs.iter().map(|(n, _, _)| format!("{n} (a b c d)")));
     head.push("outputs".into());
     let rows: Vec<(bool, Vec<Cell>)> = rules
-        .get("rules")
-        .and_then(Value::as_array)
-        .map(|a| a.iter().collect::<Vec<_>>())
-        .unwrap_or_default()
+        .rules
         .iter()
         .enumerate()
         .map(|(i, rule)| {
             let mut cells = vec![
                 Cell::text(format!("{}", i + 1)),
-                Cell::text(kept.get(i).map_or("-".into(), |k| k.to_string())),
-                Cell::num(num(rule, "ff"), 0, format!("refine/rule/{i}/ff")),
+                Cell::text(r.kept.get(i).map_or("-".into(), |k| k.to_string())),
+                Cell::num(Some(f64::from(rule.ff)), 0, format!("refine/rule/{i}/ff")),
             ];
-            let terms = rule.get("inputs").and_then(Value::as_array);
             for (name, lo, hi) in &inputs {
-                let t = terms.and_then(|ts| {
-                    ts.iter()
-                        .find(|t| t.get("variable").and_then(Value::as_str) == Some(name))
-                });
-                let text = match t
-                    .and_then(|t| Some([num(t, "a")?, num(t, "b")?, num(t, "c")?, num(t, "d")?]))
-                {
+                let t = rule.inputs.iter().find(|t| t.variable == *name);
+                let text = match t.map(|t| [t.a, t.b, t.c, t.d]) {
                     Some([a, b, c, d]) if a <= *lo && b <= *lo && c >= *hi && d >= *hi => {
                         "any".into()
                     }
@@ -202,21 +187,11 @@ fn kept_rules_section(dir: &Path, page: &mut Page, r: &Value) {
                 cells.push(Cell::text(text));
             }
             let outs = rule
-                .get("outputs")
-                .and_then(Value::as_array)
-                .map(|o| {
-                    o.iter()
-                        .filter_map(|v| {
-                            Some(format!(
-                                "{} = {}",
-                                v.get("variable")?.as_str()?,
-                                num(v, "value")?
-                            ))
-                        })
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                })
-                .unwrap_or_default();
+                .outputs
+                .iter()
+                .map(|v| format!("{} = {}", v.variable, v.value))
+                .collect::<Vec<_>>()
+                .join(", ");
             cells.push(Cell::text(outs));
             (false, cells)
         })
