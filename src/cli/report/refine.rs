@@ -77,6 +77,16 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
     kept_rules_section(dir, page, &r);
 }
 
+/// A plot of the objectives per generation: title, axis, the best's
+/// objective and the population's mean, their colours.
+type GenerationPlot = (
+    &'static str,
+    &'static str,
+    fn(&GenerationRecord) -> f64,
+    fn(&GenerationRecord) -> f64,
+    (&'static str, &'static str),
+);
+
 /// The objectives per generation of the last pass: best and mean.
 fn generations_section(page: &mut Page, r: &RefineReport) {
     let gens: &[GenerationRecord] = &r.generations;
@@ -89,9 +99,7 @@ fn generations_section(page: &mut Page, r: &RefineReport) {
         color,
         dots: false,
     };
-    // A plot's best and mean: the best's objective, the population's mean.
-    type Of = fn(&GenerationRecord) -> f64;
-    let plots_of: [(&str, &str, Of, Of, (&'static str, &'static str)); 3] = [
+    let plots_of: [GenerationPlot; 3] = [
         (
             "laps of the suite's runs",
             "laps",
