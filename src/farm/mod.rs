@@ -71,8 +71,11 @@ pub trait Job: Serialize + DeserializeOwned + Sync {
         carry_on: &CarryOn<'_>,
     ) -> Result<Self::Answer, String>;
 
-    /// How its tasks are handed to workers.
-    fn shares(&self) -> Shares;
+    /// How its tasks are handed to workers (one per worker thread at a
+    /// time unless the job says otherwise).
+    fn shares(&self) -> Shares {
+        Shares::PerThread(1)
+    }
 }
 
 /// Asked between a long task's steps whether to go on ([`Job::run`]).
