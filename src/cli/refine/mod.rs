@@ -3,13 +3,13 @@
 //! suite (the training suite by default); writes `rules.json` (same
 //! format as `learn`), `refine.json` and `checkpoint.bin`.
 
-use fuzzy_irl::farm::Farm;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use anyhow::Context;
 
+use fuzzy_irl::farm::Farm;
 use fuzzy_irl::maps::{SOLVABLE_MARGIN_M, check_solvable, load_suite};
 use fuzzy_irl::refine::objectives::SuiteMap;
 use fuzzy_irl::refine::{
