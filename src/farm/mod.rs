@@ -258,9 +258,6 @@ impl<'f> Farm<'f> {
                 }
                 other => return other.map_err(FarmError::from),
             }
-            if crate::interrupt::requested() {
-                return Err(FarmError::Interrupted);
-            }
         }
         // A stop signal that did not end the process (a run that had
         // workers holds it open for a clean stop) ends the batch here too:

@@ -257,20 +257,11 @@ mod tests {
         crate::Config::embedded_default().unwrap().problem()
     }
 
-    fn wall(ax: f64, ay: f64, bx: f64, by: f64) -> Segment {
-        Segment {
-            a: Vec2::new(ax, ay),
-            b: Vec2::new(bx, by),
-        }
-    }
-
-    #[test]
-    fn a_look_ahead_into_a_wall_scores_zero() {
-        let p = problem();
-        // A wall 1 m ahead across the path, the robot at full speed.
-        let walls = [wall(1.3, -5.0, 1.3, 5.0), wall(-5.0, -0.8, 5.0, -0.8)];
+    /// The default look-ahead in the map of `walls`, and a start at the
+    /// origin heading along x at full speed.
+    fn at_full_speed(walls: &[Segment]) -> (Lookahead, RobotState) {
         let la = Lookahead::new(
-            Arc::new(p),
+            Arc::new(problem()),
             walls.to_vec(),
             0.265,
             3.0,
@@ -282,6 +273,21 @@ mod tests {
             heading_rad: 0.0,
             velocity_m_s: 0.61,
         };
+        (la, start)
+    }
+
+    fn wall(ax: f64, ay: f64, bx: f64, by: f64) -> Segment {
+        Segment {
+            a: Vec2::new(ax, ay),
+            b: Vec2::new(bx, by),
+        }
+    }
+
+    #[test]
+    fn a_look_ahead_into_a_wall_scores_zero() {
+        // A wall 1 m ahead across the path, the robot at full speed.
+        let walls = [wall(1.3, -5.0, 1.3, 5.0), wall(-5.0, -0.8, 5.0, -0.8)];
+        let (la, start) = at_full_speed(&walls);
         let mut out = vec![f64::NAN; la.actions()];
         la.score_all(&start, &mut Scratch::default(), None, &mut out);
         // Straight on at full speed (a = 0, ω = 0): into the wall.
@@ -303,22 +309,9 @@ mod tests {
 
     #[test]
     fn on_a_straight_wall_the_best_action_holds_the_reference() {
-        let p = problem();
         // A wall on the right at 0.51 m from the body's edge.
         let walls = [wall(-50.0, -0.775, 50.0, -0.775)];
-        let la = Lookahead::new(
-            Arc::new(p),
-            walls.to_vec(),
-            0.265,
-            3.0,
-            None,
-            ScoreAt::Horizon,
-        );
-        let start = RobotState {
-            position: Vec2::zeros(),
-            heading_rad: 0.0,
-            velocity_m_s: 0.61,
-        };
+        let (la, start) = at_full_speed(&walls);
         let mut scratch = Scratch::default();
         let mut out = vec![0.0; la.actions()];
         la.score_all(&start, &mut scratch, None, &mut out);
