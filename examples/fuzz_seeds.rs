@@ -10,7 +10,9 @@ use std::path::Path;
 use fuzzy_irl::config::Config;
 use fuzzy_irl::coverage::CoverageMask;
 use fuzzy_irl::fitness::EvaluatorKind;
-use fuzzy_irl::transport::messages::{CoordMsg, Migration, StartMsg, WorkerMsg, Workload, encode};
+use fuzzy_irl::irl::remote::learn_workload;
+use fuzzy_irl::irl::rounds::RoundStart;
+use fuzzy_irl::transport::messages::{CoordMsg, Migration, Payload, StartMsg, WorkerMsg, encode};
 
 fn write(dir: &Path, name: &str, bytes: &[u8]) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
@@ -20,13 +22,14 @@ fn write(dir: &Path, name: &str, bytes: &[u8]) -> std::io::Result<()> {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus");
     let config = Config::embedded_default()?;
+    let workload = learn_workload(&config, EvaluatorKind::Grid, None)?;
+    let start = RoundStart {
+        round: 3,
+        covered: CoverageMask::new(64),
+    };
     let coord = [
         CoordMsg::Prepare {
-            workload: Workload::Learn {
-                config: Box::new(config.clone()),
-                evaluator: EvaluatorKind::Grid,
-                measured: None,
-            },
+            workload: workload.clone(),
             secret: 7,
             tables_file: Some("/dev/shm/fuzzy-irl-run.tables".into()),
             // The head of a tables file (its magic), as a remote worker
@@ -35,9 +38,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         },
         CoordMsg::Start(Box::new(StartMsg {
             round: 3,
-            covered: CoverageMask::new(64),
-            config,
-            evaluator: EvaluatorKind::Scan,
+            workload: workload.digest(),
+            start: Payload(encode(&start)?),
             workers: vec![0, 1],
             secret: 7,
         })),

@@ -146,19 +146,6 @@ pub fn read_input(path: &Path, limit: Limit) -> Result<(String, String), InputEr
     Ok((file, text))
 }
 
-/// The most bytes a bincode decoder of outside data (a checkpoint, a
-/// transport message) may claim for what it decodes: without a limit a
-/// length prefix of 2^60 makes bincode allocate that much before it finds
-/// the input too short (the fuzz campaign's first find).
-pub const DECODE_LIMIT_BYTES: usize = 256 << 20;
-
-/// The bincode configuration of every decoder of outside data: the
-/// standard encoding (what every encoder writes) with
-/// [`DECODE_LIMIT_BYTES`]; a claim beyond it is a decode error.
-pub fn bincode_decoding() -> bincode::config::Configuration<
-    bincode::config::LittleEndian,
-    bincode::config::Varint,
-    bincode::config::Limit<DECODE_LIMIT_BYTES>,
-> {
-    bincode::config::standard().with_limit::<DECODE_LIMIT_BYTES>()
-}
+// The decoding limit of outside data is the wire's (the transport crate
+// decodes its messages with it, the checkpoints here with the same).
+pub use crate::wire::{DECODE_LIMIT_BYTES, bincode_decoding};

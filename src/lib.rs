@@ -30,17 +30,19 @@
 //! - [`ga`]: operators, islands, the lockstep island driver and the GA
 //!   parameters.
 //! - [`irl`]: the coordinator's IRL loop, checkpoints, `learn.json`, and
-//!   how it runs a round: the [`Transport`] trait and the in-process
-//!   implementation.
+//!   how it runs a round: the [`Transport`] trait, the in-process
+//!   implementation, and the rounds on worker processes (`irl::remote`).
 //! - [`farm`]: where a job's tasks run (the [`farm::Job`] trait; one
 //!   farm of this process's threads, of workers, and of the threads again
 //!   for the tasks left when every worker is gone).
-//! - [`jobs`]: the jobs a worker process can do, by kind.
-//! - [`transport`]: the backends across processes and hosts: the
-//!   fallback, the messages, the workers' side of the farm (tasks as
-//!   bytes), local worker processes, and the iceoryx2 and Zenoh backends
-//!   (cargo features; the core does not use them).
-//! - [`wire`]: the one encoding of what crosses a process boundary.
+//! - [`jobs`]: what a worker process can do: its jobs by kind, and rounds.
+//! - [`transport`]: the workspace crate `fuzzy-irl-transport`, which knows
+//!   no stage: links, membership, the messages, the learning rounds'
+//!   protocol and the farm's wire side over bytes, local worker
+//!   processes, and the iceoryx2 and Zenoh backends (cargo features; the
+//!   core does not use them).
+//! - [`wire`]: the one encoding of what crosses a process boundary (the
+//!   transport crate's).
 //! - [`sim`]: a Nomad 200-like robot with a sonar ring in polygon worlds.
 //! - [`maps`]: procedural maps, their solvability check, and the fixed
 //!   training, validation and evaluation suites.
@@ -54,6 +56,9 @@
 //! - [`say`]: stderr lines written whole (processes share a pipe).
 //! - [`interrupt`]: stop signals, and the sections that end cleanly on one.
 //! - [`fault`]: the named fault points of the end-to-end tests.
+//!
+//!   (These three and [`wire`] are the transport crate's, re-exported:
+//!   every process of a run shares them.)
 //! - [`checkpoint_file`]: the one reader and writer of the bincode state
 //!   files (the learning and refine checkpoints, the world-table cache).
 //! - [`config`], [`coverage`], [`input`], [`files`], [`seed`]:
@@ -73,27 +78,30 @@ pub mod controller;
 pub mod coverage;
 pub mod export;
 pub mod farm;
-pub mod fault;
 pub mod files;
 pub mod fitness;
 pub mod fuzzy;
 pub mod ga;
 pub mod genome;
 pub mod input;
-pub mod interrupt;
 pub mod irl;
 pub mod jobs;
 pub mod maps;
 pub mod problem;
 pub mod refine;
 pub mod rules_file;
-pub mod say;
 pub mod seed;
 pub mod sim;
 pub mod study;
 pub mod survey;
-pub mod transport;
-pub mod wire;
+// The stages on workers over the transport's in-memory backend.
+#[cfg(test)]
+mod tests;
+
+// The transport crate, and the base it shares with every module here:
+// the log line, the fault points, the stop signal and the wire encoding.
+pub use fuzzy_irl_transport as transport;
+pub use fuzzy_irl_transport::{fault, interrupt, say, wire};
 
 pub use config::{Config, ConfigError};
 pub use coverage::CoverageMask;

@@ -23,12 +23,8 @@ pub fn keyed_stream(seed: u64, key: &str, b: u32) -> Xoshiro256PlusPlus {
     Xoshiro256PlusPlus::seed_from_u64(x)
 }
 
-/// FNV-1a of `bytes`: stable across processes, hosts and builds.
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
-}
+// FNV-1a lives with the wire's digests, one function for both.
+pub use crate::wire::fnv1a;
 
 fn splitmix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);

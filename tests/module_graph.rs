@@ -266,8 +266,43 @@ fn binary_sources() -> BTreeMap<Module, String> {
     out
 }
 
+/// The library's modules (`src/` but the binary), and the transport
+/// crate's modules it re-exports at its root (`pub use fuzzy_irl_transport
+/// as transport;`, `pub use fuzzy_irl_transport::{fault, …};`), each as a
+/// module with no source here: a use of them is an edge, and they use
+/// nothing of the library (the crate cannot: it does not depend on it).
 fn library_sources() -> BTreeMap<Module, String> {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut out = sources_under(&Path::new(env!("CARGO_MANIFEST_DIR")).join("src"));
+    for name in transport_reexports(&out[&Vec::new()]) {
+        out.insert(vec![name], String::new());
+    }
+    out
+}
+
+/// The names `lib` re-exports from the transport crate.
+fn transport_reexports(lib: &str) -> Vec<String> {
+    let mut names = Vec::new();
+    for line in lib.lines() {
+        let line = line.trim();
+        if let Some(alias) = line
+            .strip_prefix("pub use fuzzy_irl_transport as ")
+            .and_then(|r| r.strip_suffix(';'))
+        {
+            names.push(alias.to_string());
+        } else if let Some(group) = line
+            .strip_prefix("pub use fuzzy_irl_transport::{")
+            .and_then(|r| r.strip_suffix("};"))
+        {
+            names.extend(group.split(',').map(|n| n.trim().to_string()));
+        }
+    }
+    names
+}
+
+/// The modules of the crate whose sources are in `src` (its `lib.rs` the
+/// root), without the binary (`main.rs`, `cli/`) and test modules.
+fn sources_under(src: &Path) -> BTreeMap<Module, String> {
+    let src = src.to_path_buf();
     let mut out = BTreeMap::new();
     let mut dirs = vec![src.clone()];
     while let Some(d) = dirs.pop() {
@@ -335,6 +370,26 @@ fn the_checker_finds_cycles_and_ignores_containment_and_tests() {
     assert!(cycles(&graphs(&fine)).is_empty());
 }
 
+/// The transport crate's modules do not import each other in a circle
+/// (that it imports nothing of the library, Cargo keeps: it does not
+/// depend on the library).
+#[test]
+fn the_transport_crate_has_no_import_cycles() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let sources = sources_under(&root.join("transport/src"));
+    assert!(sources.len() > 15, "read only {} modules", sources.len());
+    let g = graphs(&sources);
+    assert!(g[&Vec::new()]["remote"].contains("messages"), "{g:?}");
+    let found = cycles(&g);
+    assert!(found.is_empty(), "import cycles: {found:#?}");
+    let lib = std::fs::read_to_string(root.join("src/lib.rs")).unwrap();
+    assert_eq!(
+        transport_reexports(&lib),
+        ["transport", "fault", "interrupt", "say", "wire"],
+        "the library's root re-exports of the transport crate"
+    );
+}
+
 #[test]
 fn the_library_has_no_import_cycles() {
     let sources = library_sources();
@@ -371,6 +426,7 @@ fn no_source_file_is_over_700_lines() {
         "src",
         "tests",
         "benches",
+        "transport/src",
         "workers",
         "fuzz/src",
         "fuzz/fuzz_targets",

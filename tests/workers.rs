@@ -300,7 +300,7 @@ fn a_worker_that_crashes_on_garbage_fails_the_check_that_workers_lived() {
 fn garbage_run(test: &str, fault: Option<&str>) -> (Vec<u8>, Vec<u8>, String) {
     use fuzzy_irl::transport::iceoryx::publish_raw;
     use fuzzy_irl::transport::messages::{CoordMsg, ResultMsg, StartMsg, WorkerMsg};
-    use fuzzy_irl::transport::messages::{Migration, encode};
+    use fuzzy_irl::transport::messages::{Migration, Payload, encode};
     let dir = tempfile::tempdir().unwrap();
     let clean = learn_with(
         &dir.path().join("clean"),
@@ -318,6 +318,9 @@ fn garbage_run(test: &str, fault: Option<&str>) -> (Vec<u8>, Vec<u8>, String) {
     let mut config = fuzzy_irl::Config::load(&small()).unwrap();
     config.islands.count = 3;
     let covered = fuzzy_irl::CoverageMask::new(840);
+    let workload =
+        fuzzy_irl::irl::remote::learn_workload(&config, fuzzy_irl::EvaluatorKind::Grid, None)
+            .unwrap();
     let messages = vec![
         vec![0xff; 7],
         vec![],
@@ -355,9 +358,10 @@ fn garbage_run(test: &str, fault: Option<&str>) -> (Vec<u8>, Vec<u8>, String) {
         .unwrap(),
         encode(&CoordMsg::Start(Box::new(StartMsg {
             round: 5,
-            covered,
-            config,
-            evaluator: fuzzy_irl::EvaluatorKind::Grid,
+            workload: workload.digest(),
+            start: Payload(
+                encode(&fuzzy_irl::irl::rounds::RoundStart { round: 5, covered }).unwrap(),
+            ),
             workers: vec![0, 1, 0],
             secret: 0,
         })))

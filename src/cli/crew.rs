@@ -157,12 +157,9 @@ pub(super) fn learn_workload(
     config: &fuzzy_irl::Config,
     evaluator: fuzzy_irl::EvaluatorKind,
     measured: Option<&fuzzy_irl::survey::MeasuredTable>,
-) -> fuzzy_irl::transport::messages::Workload {
-    fuzzy_irl::transport::messages::Workload::Learn {
-        config: Box::new(config.clone()),
-        evaluator,
-        measured: measured.map(|t| Box::new(t.clone())),
-    }
+) -> Result<fuzzy_irl::transport::messages::Workload, Failure> {
+    fuzzy_irl::irl::remote::learn_workload(config, evaluator, measured)
+        .map_err(|e| anyhow::anyhow!("cannot encode the learning workload: {e}").into())
 }
 
 /// The run's score-tables file (`Evaluator::write_tables_file`), in

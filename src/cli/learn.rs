@@ -187,7 +187,7 @@ fn run_inner(
             made_checkpoint.store(true, std::sync::atomic::Ordering::Relaxed);
         }
         // The workers start (and join) while the tables are built.
-        let workload = learn_workload(&config, args.evaluator, measured.as_deref());
+        let workload = learn_workload(&config, args.evaluator, measured.as_deref())?;
         let digest = workload.digest();
         let launched = match (&workers, measured_with) {
             (Some(_), Some(mut launched)) => {
@@ -306,7 +306,7 @@ fn problem_for(
     match super::examples::problem_or_maps(config, cache_dir, from_flag, args.run.quiet)? {
         Ok((p, m)) => Ok((p, m, None)),
         Err(maps) => {
-            let placeholder = learn_workload(config, args.evaluator, None);
+            let placeholder = learn_workload(config, args.evaluator, None)?;
             let mut launched =
                 super::crew::launch(flags, placeholder, args.run.threads, args.run.quiet)?;
             let table = launched.measure(flags, config, &maps, cache_dir, args.run.quiet)?;
@@ -495,10 +495,10 @@ pub(super) fn with_workers(
     tables: Option<TablesFile>,
 ) -> Result<(), Failure> {
     use fuzzy_irl::InProcess;
-    use fuzzy_irl::transport::Fallback;
+    use fuzzy_irl::irl::rounds::Fallback;
 
     let args = run.args;
-    let workload = learn_workload(run.config, args.evaluator, run.measured.map(|t| &**t));
+    let workload = learn_workload(run.config, args.evaluator, run.measured.map(|t| &**t))?;
     let offered = OfferedTables {
         file: tables.as_ref().map(|t| t.path.display().to_string()),
         bytes: &|| {

@@ -185,7 +185,7 @@ impl Cli {
             Command::Coordinator(args) => coordinator::run(args),
             #[cfg(feature = "iceoryx2")]
             Command::Worker(args) => {
-                match fuzzy_irl::transport::worker_cli::run(args, fuzzy_irl::jobs::prepare) {
+                match fuzzy_irl::transport::worker_cli::run(args, fuzzy_irl::jobs::SKILLS) {
                     0 => Ok(()),
                     code => Err(Failure {
                         code,

@@ -19,8 +19,8 @@
 
 use std::ops::ControlFlow;
 
+use serde::Serialize;
 use serde::de::DeserializeOwned;
-use serde::{Deserialize, Serialize};
 
 use crate::wire::{decode, encode};
 
@@ -30,7 +30,13 @@ mod threads;
 mod worker;
 
 pub use threads::on_threads;
-pub use worker::{JobKinds, PreparedJob, prepare};
+pub use worker::prepare;
+// The farm's wire side (what a worker process is handed, the encoded
+// tasks and answers, the workers' trait) lives in the transport crate.
+pub use crate::transport::farm::{
+    Answer, CarryOn, JobKinds, OnAnswer, Payload, PreparedJob, Progress, Shares, WireJob, Workers,
+    WorkersError,
+};
 
 /// Work made of independent tasks. The job itself (`Self`) is what a
 /// worker is sent to get ready; [`Job::ready`] is what running its tasks
@@ -78,96 +84,15 @@ pub trait Job: Serialize + DeserializeOwned + Sync {
     }
 }
 
-/// Asked between a long task's steps whether to go on ([`Job::run`]).
-pub type CarryOn<'c> = dyn Fn() -> Result<(), String> + Sync + 'c;
-
-/// How a job's tasks are handed to workers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Shares {
-    /// Short tasks (a rule base's runs, a look-ahead): each worker gets
-    /// this many per thread it has, the next share as soon as it answers;
-    /// a share gone too long without its answer goes back to the queue
-    /// for whoever is free, and a batch has the round timeout.
-    PerThread(u32),
-    /// Long tasks that use every thread of a worker (a study's point): one
-    /// per worker at a time, no batch timeout; a point gone long without
-    /// its answer is asked of the same worker again, which answers it
-    /// from what it did, so a point is never done twice for a stall.
-    OneAtATime,
-}
-
-/// Where a batch stands, told with each answer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Progress {
-    /// Tasks answered.
-    pub done: usize,
-    /// Tasks running now.
-    pub running: usize,
-    /// Tasks in the batch.
-    pub total: usize,
-}
-
-/// An encoded task or answer.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Payload(#[serde(with = "serde_bytes")] pub Vec<u8>);
-
-/// A worker's answer to one task, as sent.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Answer {
-    /// The encoded answer.
-    Done(Payload),
-    /// The task failed, and would fail again the same way: why. The
-    /// batch ends with this error, as it would in one process.
-    Failed(String),
-}
-
-/// A job as the workers get it: its kind, its encoding, how to share it.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct WireJob {
-    /// [`Job::KIND`].
-    pub kind: &'static str,
-    /// The job, encoded.
-    pub spec: Payload,
-    /// [`Job::shares`].
-    pub shares: Shares,
-}
-
-/// Why a batch on workers ended before all its answers.
-#[derive(Debug, thiserror::Error)]
-pub enum WorkersError {
-    /// Every worker is gone (the farm runs what is left here).
-    #[error("{0}")]
-    NoWorkers(String),
-    /// A stop signal.
-    #[error("{}", crate::interrupt::INTERRUPTED)]
-    Interrupted,
-    /// A task failed on its worker.
-    #[error("{0}")]
-    TaskFailed(String),
-    /// The caller's `on_answer` said stop.
-    #[error("stopped by the caller")]
-    Stopped,
-    /// The workers' transport failed.
-    #[error("{0}")]
-    Transport(String),
-}
-
-/// What hears each encoded answer of a batch on workers, with its task's
-/// index and the batch's progress (`Break` ends the batch).
-pub type OnAnswer<'a> = dyn FnMut(u32, &[u8], Progress) -> ControlFlow<()> + 'a;
-
-/// Worker processes that run a job's encoded tasks: the transport's farm.
-pub trait Workers {
-    /// Has the workers do `tasks` of `job` (getting them ready for it
-    /// first if they are not); `on_answer` hears each answer as it comes,
-    /// with the batch's progress (`Break` ends the batch:
-    /// [`WorkersError::Stopped`]).
-    fn farm(
-        &mut self,
-        job: &WireJob,
-        tasks: &[Payload],
-        on_answer: &mut OnAnswer<'_>,
-    ) -> Result<(), WorkersError>;
+/// The workers' workload of `job`: its kind and its encoding (what a
+/// coordinator hands its workers to get ready before the first batch).
+pub fn workload_of<J: Job>(
+    job: &J,
+) -> Result<crate::transport::messages::Workload, crate::wire::WireError> {
+    Ok(crate::transport::messages::Workload::Job {
+        kind: J::KIND.to_string(),
+        spec: Payload(encode(job)?),
+    })
 }
 
 /// Why a job's batch did not finish.

@@ -4,29 +4,8 @@
 
 use std::ops::ControlFlow;
 
-use super::{Answer, CarryOn, Job, Payload, on_threads};
+use super::{Answer, CarryOn, Job, Payload, PreparedJob, on_threads};
 use crate::wire::{decode, encode};
-
-/// A job a worker got ready for, seen as bytes in and bytes out.
-pub trait PreparedJob: Send + Sync {
-    /// [`Job::KIND`].
-    fn kind(&self) -> &'static str;
-
-    /// Runs the tasks of a share, `(index in the batch, encoded task)`,
-    /// on this process's threads: each one's answer, or its failure
-    /// ([`Answer::Failed`]). An error is the share's: a task that does not
-    /// decode, or a job that cannot be got ready.
-    fn run_share(
-        &self,
-        tasks: &[(u32, &Payload)],
-        carry_on: &CarryOn<'_>,
-    ) -> Result<Vec<(u32, Answer)>, String>;
-}
-
-/// The jobs a worker can do: the [`PreparedJob`] of a job's kind and
-/// bytes (`Err`: an unknown kind, or a job that does not decode or cannot
-/// be got ready). The library's is [`crate::jobs::prepare`].
-pub type JobKinds = fn(kind: &str, spec: &[u8]) -> Result<Box<dyn PreparedJob>, String>;
 
 /// The job `J` in `spec`, checked ([`Job::ready`]) and ready for shares.
 pub fn prepare<J: Job + Send + 'static>(spec: &[u8]) -> Result<Box<dyn PreparedJob>, String> {

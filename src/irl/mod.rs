@@ -11,6 +11,7 @@
 //! its best action. So a run ends after at most one round per example.
 
 pub mod checkpoint;
+pub mod remote;
 pub mod report;
 pub mod rounds;
 pub mod run;

@@ -27,6 +27,6 @@ struct Args {
 fn main() -> ExitCode {
     ExitCode::from(worker_cli::run(
         Args::parse().worker,
-        fuzzy_irl::jobs::prepare,
+        fuzzy_irl::jobs::SKILLS,
     ))
 }

@@ -433,9 +433,7 @@ impl Run<'_> {
         state: Option<RefineState>,
         flags: &super::procs::WorkerFlags,
     ) -> Result<Option<PassDone>, Failure> {
-        use fuzzy_irl::transport::messages::Workload;
-
-        let workload = Workload::of_job(self.job).map_err(|e| anyhow::anyhow!(e))?;
+        let workload = fuzzy_irl::farm::workload_of(self.job).map_err(|e| anyhow::anyhow!(e))?;
         let quiet = self.args.run.quiet;
         let (opened, mut workers) = super::crew::Crew::open(
             flags,

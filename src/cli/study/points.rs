@@ -101,13 +101,12 @@ pub(super) fn on_workers(
     (pool, args): (&rayon::ThreadPool, &super::StudyArgs),
 ) -> Result<(), Failure> {
     use crate::cli::crew::{Crew, OfferedTables, finish_workers, on_transport};
-    use fuzzy_irl::transport::messages::Workload;
 
     if pending.is_empty() {
         return Ok(());
     }
     let quiet = args.run.quiet;
-    let workload = Workload::of_job(sh.job).map_err(|e| anyhow::anyhow!(e))?;
+    let workload = fuzzy_irl::farm::workload_of(sh.job).map_err(|e| anyhow::anyhow!(e))?;
     // The transport lives on the pool's thread, where the farm falls back.
     pool.install(|| {
         let (opened, mut workers) = Crew::open(

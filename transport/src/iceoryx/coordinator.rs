@@ -7,8 +7,8 @@ use iceoryx2::prelude::*;
 use super::channel::{Access, Opened, Services, node, peers};
 use super::cleanup::{Cleanup, alive_node_names, clean_dead_nodes, worker_node_name};
 use super::link::IceoryxLink;
-use crate::transport::messages::Workload;
-use crate::transport::remote::{CoordinatorLink, RemoteError, RemoteTransport, WorkerId};
+use crate::messages::Workload;
+use crate::remote::{CoordinatorLink, RemoteError, RemoteTransport, WorkerId};
 
 /// The coordinator's side over iceoryx2.
 pub type IceoryxTransport = RemoteTransport<IceoryxLink>;
@@ -69,7 +69,7 @@ impl CoordinatorLink for IceoryxLink {
     fn workers_stopped(&self, workers: &[WorkerId]) -> Vec<bool> {
         workers
             .iter()
-            .map(|w| crate::transport::supervise::process_stopped(w.pid))
+            .map(|w| crate::supervise::process_stopped(w.pid))
             .collect()
     }
 

@@ -1,6 +1,6 @@
 //! [`Wakeups`]: an iceoryx2 listener's wake-ups as a crossbeam channel, so
 //! that a process's wait on a channel is a `select!` over its messages, the
-//! stop signal and a timeout ([`crate::transport::remote::select_arrival`]),
+//! stop signal and a timeout ([`crate::remote::select_arrival`]),
 //! as over Zenoh, instead of a wait on the listener that sees neither.
 //!
 //! The listener blocks on a thread of its own and leaves a token after
@@ -18,7 +18,7 @@ use crossbeam_channel::{Receiver, TrySendError};
 use iceoryx2::port::listener::ListenerWaitError;
 
 use super::{Svc, ice};
-use crate::transport::remote::{Channel, RemoteError, select_arrival};
+use crate::remote::{Channel, RemoteError, select_arrival};
 
 type Listener = iceoryx2::port::listener::Listener<Svc>;
 type Notifier = iceoryx2::port::notifier::Notifier<Svc>;

@@ -2,7 +2,8 @@
 //! [`RemoteTransport`] admits or waits for the workers and has them get
 //! ready for the run's [`Workload`]. For learning it sends each round's
 //! start, collects the results, notices dead workers and re-runs the round
-//! on the survivors (a [`Transport`]); for a farmed job it hands out the
+//! on the survivors ([`RemoteTransport::run_learning_round`]; the library's
+//! learning `Transport`); for a farmed job it hands out the
 //! tasks of each batch as workers become free, and gives a dead worker's
 //! share to the others (the farm's [`crate::farm::Workers`]).
 
@@ -10,9 +11,8 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use super::{Channel, CoordinatorLink, Every, RemoteError, WorkerId};
-use crate::ga::archipelago::IslandResult;
-use crate::transport::messages::{CoordMsg, PROTOCOL, StartMsg, WorkerMsg, Workload};
-use crate::transport::{RoundStart, Transport, TransportError};
+use crate::farm::Payload;
+use crate::messages::{CoordMsg, PROTOCOL, StartMsg, WorkerMsg, Workload};
 
 mod pool;
 pub use pool::POINT_STALL_FLOOR;
@@ -168,9 +168,10 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     }
 
     /// Takes a round or share for stalled after the floor alone, however
-    /// slow earlier ones were (tests of resends of work still under way).
-    #[cfg(test)]
-    pub(crate) fn stall_on_floor_alone(&mut self) {
+    /// slow earlier ones were (tests of resends of work still under way,
+    /// over the `memory` backend).
+    #[cfg(feature = "memory")]
+    pub fn stall_on_floor_alone(&mut self) {
         self.stall.factor = 0;
     }
 
@@ -373,14 +374,33 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     }
 }
 
-impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
-    fn run_round(&mut self, start: &RoundStart) -> Result<Vec<IslandResult>, TransportError> {
-        let Workload::Learn { config, .. } = &self.workload else {
-            return Err(TransportError::Protocol(
-                "a learning round on a run prepared for refining".into(),
+/// A learning round as the transport sees it: its number and its encoded
+/// start ([`StartMsg::start`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Round<'a> {
+    /// The round's number.
+    pub round: u32,
+    /// What it starts from, encoded.
+    pub start: &'a [u8],
+}
+
+impl<L: CoordinatorLink> RemoteTransport<L> {
+    /// Runs learning round `start` on the workers (getting them ready for
+    /// the learning workload first if they are not): island `i`'s encoded
+    /// result at `i`. A worker that dies has its islands' share of the
+    /// round run again on the others; a round with a message lost is sent
+    /// again. Every island's work is a function of the workload and its
+    /// start, so the answer is the same.
+    pub fn run_learning_round(&mut self, start: Round<'_>) -> Result<Vec<Payload>, RemoteError> {
+        let Workload::Learn { islands, .. } = &self.workload else {
+            return Err(RemoteError::Setup(
+                "a learning round on a run prepared for a farmed job".into(),
             ));
         };
-        let k = config.islands.count as u32;
+        let k = *islands;
+        if !self.prepared() {
+            self.prepare_workers(Duration::from_secs(600))?;
+        }
         let began = Instant::now();
         let mut compute_s = 0.0f64;
         if start.round > 0 {
@@ -389,7 +409,7 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
         let (mut assignment, mut digest) = self.send_start(start)?;
         let mut losses = self.link.links_lost();
         crate::fault::stall_if_named("coordinator-mid-round", Some(start.round));
-        let mut results: Vec<Option<IslandResult>> = vec![None; k as usize];
+        let mut results: Vec<Option<Payload>> = vec![None; k as usize];
         let mut check = Every::new(LIVENESS_CHECK);
         let mut attempt = Instant::now();
         let mut resends = 0u32;
@@ -439,8 +459,7 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
                 return Err(RemoteError::Timeout {
                     what: format!("the results of round {}", start.round),
                     seconds: self.round_timeout.as_secs_f64(),
-                }
-                .into());
+                });
             }
             self.await_results(check.next().min(began + self.round_timeout))?;
         }
@@ -450,24 +469,14 @@ impl<L: CoordinatorLink> Transport for RemoteTransport<L> {
         Ok(results.into_iter().flatten().collect())
     }
 
-    fn close(&mut self) -> Result<(), TransportError> {
-        Ok(self.stop()?)
-    }
-
-    fn messaging_s_per_round(&self) -> Option<f64> {
-        Some(self.messaging_per_round_s())
-    }
-}
-
-impl<L: CoordinatorLink> RemoteTransport<L> {
     /// Takes the results of round `start` that came, each from the worker
     /// `assignment` gives its island and under the start's `digest`, into
     /// `results`; the longest `compute_s` among them.
     fn take_results(
         &mut self,
-        start: &RoundStart,
+        start: Round<'_>,
         (assignment, digest): (&[u32], u64),
-        results: &mut [Option<IslandResult>],
+        results: &mut [Option<Payload>],
     ) -> Result<f64, RemoteError> {
         let k = results.len() as u32;
         let mut compute_s = 0.0f64;
@@ -493,17 +502,12 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 continue;
             }
             compute_s = compute_s.max(m.compute_s);
-            for r in m.results {
-                let ok = r.round == start.round
-                    && r.island < k
-                    && assignment[r.island as usize] == m.worker;
-                if ok {
-                    let i = r.island as usize;
-                    results[i] = Some(r);
+            for (island, r) in m.results {
+                if island < k && assignment[island as usize] == m.worker {
+                    results[island as usize] = Some(r);
                 } else {
                     crate::say!(
-                        "coordinator: dropped a result for island {} from worker {}",
-                        r.island,
+                        "coordinator: dropped a result for island {island} from worker {}",
                         m.worker
                     );
                 }
@@ -514,14 +518,10 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
 
     /// Sends the round's start with islands spread over the live workers;
     /// returns the assignment and the start's digest.
-    fn send_start(&self, start: &RoundStart) -> Result<(Vec<u32>, u64), RemoteError> {
-        let Workload::Learn {
-            config, evaluator, ..
-        } = &self.workload
-        else {
+    fn send_start(&self, start: Round<'_>) -> Result<(Vec<u32>, u64), RemoteError> {
+        let Workload::Learn { islands: k, .. } = self.workload else {
             return Err(RemoteError::Setup("not a learning run".into()));
         };
-        let k = config.islands.count as u32;
         let alive = self.alive();
         if alive.is_empty() {
             return Err(RemoteError::NoWorkers);
@@ -529,9 +529,8 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         let workers: Vec<u32> = (0..k).map(|i| alive[i as usize % alive.len()]).collect();
         let msg = StartMsg {
             round: start.round,
-            covered: start.covered.clone(),
-            config: (**config).clone(),
-            evaluator: *evaluator,
+            workload: self.workload_digest,
+            start: Payload(start.start.to_vec()),
             workers: workers.clone(),
             secret: self.secret,
         };

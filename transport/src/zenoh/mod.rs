@@ -1,6 +1,6 @@
 //! The island model across hosts over Zenoh (cargo feature `zenoh`, on by
 //! default): the same generic protocol as iceoryx2
-//! ([`crate::transport::remote`]), carried over TCP.
+//! ([`crate::remote`]), carried over TCP.
 //!
 //! # Shape
 //! A star, as Zenoh's own notes advise since peers stopped relaying for
@@ -19,7 +19,7 @@
 //!   killed (its TCP socket closes), at the lease's end when the link is
 //!   cut. That is how each side sees the other die.
 //!
-//! Every payload is sealed ([`crate::transport::auth`]): an HMAC-SHA256
+//! Every payload is sealed ([`crate::auth`]): an HMAC-SHA256
 //! tag under the run's key, with the sender and a counter; a message
 //! without the right tag, or replayed, is dropped and logged.
 //!
@@ -39,14 +39,14 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::{Sample, SampleKind};
 use zenoh::{Config, Session, Wait};
 
-use crate::farm::JobKinds;
-use crate::transport::auth::{RunKey, Seal};
-use crate::transport::messages::Workload;
-use crate::transport::remote::worker::{WorkerExit, open_and_join, serve};
-use crate::transport::remote::{
+use crate::auth::{RunKey, Seal};
+use crate::messages::Workload;
+use crate::remote::worker::Skills;
+use crate::remote::worker::{WorkerExit, open_and_join, serve};
+use crate::remote::{
     Channel, CoordinatorLink, Link, RemoteError, RemoteTransport, WorkerId, WorkerLink,
 };
-use crate::transport::remote::{DropLine, select_arrival};
+use crate::remote::{DropLine, select_arrival};
 
 mod endpoints;
 use endpoints::session_config;
@@ -226,7 +226,7 @@ impl ZenohLink {
             .wait()
             .map_err(zerr)?;
         let pid = std::process::id();
-        let nonce = crate::transport::remote::worker::join_nonce(pid);
+        let nonce = crate::remote::worker::join_nonce(pid);
         let me = if coordinator {
             "coordinator".to_string()
         } else {
@@ -258,7 +258,7 @@ impl ZenohLink {
         match self.seal.open(channel.name(), bytes) {
             Ok(payload) => Some(payload.to_vec()),
             Err(e) => {
-                match crate::transport::remote::count_drop(&self.dropped) {
+                match crate::remote::count_drop(&self.dropped) {
                     DropLine::Full => crate::say!(
                         "{}: dropped an unauthenticated message on {} ({} bytes): {e}",
                         self.who,
@@ -417,7 +417,7 @@ fn open_worker(
 }
 
 /// Joins run `run_id` over Zenoh as a worker started by hand, connected at
-/// `at` (see [`crate::transport::remote::worker::join`]); waits up to
+/// `at` (see [`crate::remote::worker::join`]); waits up to
 /// `join_timeout` in all for its coordinator.
 pub fn join_and_run_worker(
     run_id: &str,
@@ -425,7 +425,7 @@ pub fn join_and_run_worker(
     key: &RunKey,
     join_timeout: Duration,
     orphan_timeout: Duration,
-    jobs: JobKinds,
+    skills: Skills,
 ) -> Result<WorkerExit, RemoteError> {
     open_and_join(
         |timeout| open_worker(run_id, at, key, timeout),
@@ -436,7 +436,7 @@ pub fn join_and_run_worker(
         ),
         join_timeout,
         orphan_timeout,
-        jobs,
+        skills,
     )
 }
 
@@ -450,11 +450,11 @@ pub fn run_worker(
     index: u32,
     secret: u64,
     orphan_timeout: Duration,
-    jobs: JobKinds,
+    skills: Skills,
 ) -> Result<WorkerExit, RemoteError> {
     crate::fault::stall_if_named("worker-start", Some(index));
     match open_worker(run_id, at, key, orphan_timeout)? {
-        Some(link) => serve(&link, index, secret, orphan_timeout, jobs),
+        Some(link) => serve(&link, index, secret, orphan_timeout, skills),
         None => Ok(WorkerExit::CoordinatorGone),
     }
 }

@@ -61,17 +61,17 @@ fn refine_workers_over_bytes_alone_give_the_in_process_state() {
     std::thread::scope(|s| {
         let _stop = StopOnDrop(link(0));
         let workers = spawn_workers(s, &bus, 2, secret);
-        let workload = Workload::of_job(&job).unwrap();
+        let workload = crate::farm::workload_of(&job).unwrap();
         let mut transport = RemoteTransport::new(link(0), 2, workload, secret);
         transport.prepare_workers(Duration::from_secs(60)).unwrap();
         let state = run(&mut Farm::on(&mut transport, |_| {}), &refiner);
         assert_eq!(state, reference);
         // A learning round on a refining run is refused, not run.
-        let start = crate::transport::RoundStart {
+        let start = crate::irl::rounds::RoundStart {
             round: 0,
             covered: crate::coverage::CoverageMask::new(3),
         };
-        assert!(crate::transport::Transport::run_round(&mut transport, &start).is_err());
+        assert!(crate::Transport::run_round(&mut transport, &start).is_err());
         transport.stop().unwrap();
         join_stopped(workers);
     });
@@ -121,7 +121,7 @@ fn refine_on_two_workers(lose_coord_at: usize, floor: Duration) -> Arc<Bus> {
     std::thread::scope(|s| {
         let _stop = StopOnDrop(endpoint(&bus, 0));
         let workers = spawn_workers(s, &bus, 2, secret);
-        let workload = Workload::of_job(&job).unwrap();
+        let workload = crate::farm::workload_of(&job).unwrap();
         let mut transport = RemoteTransport::new(endpoint(&bus, 0), 2, workload, secret);
         transport.set_stall_floor(floor);
         if floor < Duration::from_millis(10) {
@@ -154,8 +154,8 @@ fn a_worker_gets_its_next_share_without_a_timed_out_wait() {
     std::thread::scope(|s| {
         let _stop = StopOnDrop(endpoint(&bus, 0));
         let l = endpoint(&bus, 1);
-        let w = s.spawn(move || worker::serve(&l, 0, secret, Duration::from_secs(30), JOBS));
-        let workload = Workload::of_job(&job).unwrap();
+        let w = s.spawn(move || worker::serve(&l, 0, secret, Duration::from_secs(30), SKILLS));
+        let workload = crate::farm::workload_of(&job).unwrap();
         let mut transport = RemoteTransport::new(endpoint(&bus, 0), 1, workload, secret);
         transport.prepare_workers(Duration::from_secs(60)).unwrap();
         let mut farm = Farm::on(&mut transport, |_| {});
@@ -186,7 +186,7 @@ fn a_worker_drops_forged_rule_bases() {
     use crate::transport::messages::{CoordMsg, TasksMsg, WorkerMsg, encode};
     let job = small_refine_job();
     let refiner = job.refiner("test").unwrap();
-    let workload = Workload::of_job(&job).unwrap();
+    let workload = crate::farm::workload_of(&job).unwrap();
     let digest = workload.digest();
     let good = refiner.base().genome(&vec![1; refiner.base().len()]);
     let bus = bus(1);
@@ -227,7 +227,7 @@ fn a_worker_drops_forged_rule_bases() {
     ] {
         coordinator.send(Channel::Coord, &m).unwrap();
     }
-    let exit = worker::serve(&worker_link, 0, secret, Duration::from_secs(30), JOBS).unwrap();
+    let exit = worker::serve(&worker_link, 0, secret, Duration::from_secs(30), SKILLS).unwrap();
     assert_eq!(exit, WorkerExit::Stopped);
     let answers: Vec<WorkerMsg> = coordinator.drain(Channel::Result, "test").unwrap();
     let evaluated: Vec<_> = answers
@@ -246,17 +246,4 @@ fn a_worker_drops_forged_rule_bases() {
     }
     let objectives = encode(&refiner.evaluate(&good)).unwrap();
     assert_eq!(evaluated[2], &vec![(0, Answer::Done(Payload(objectives)))]);
-}
-
-#[test]
-fn dropped_messages_are_logged_in_full_then_every_thousandth() {
-    let counter = std::sync::atomic::AtomicU64::new(0);
-    let lines: Vec<(u64, DropLine)> = (1..=3000)
-        .map(|n| (n, count_drop(&counter)))
-        .filter(|(_, l)| *l != DropLine::Quiet)
-        .collect();
-    let mut expected: Vec<(u64, DropLine)> =
-        (1..=DROPS_REPORTED).map(|n| (n, DropLine::Full)).collect();
-    expected.extend([1000, 2000, 3000].map(|n| (n, DropLine::Count(n))));
-    assert_eq!(lines, expected);
 }

@@ -2,12 +2,13 @@
 //! memory (cargo feature `iceoryx2`, on by default).
 //!
 //! The core (problem, GA, IRL) does not use this module: the coordinator
-//! talks to its islands through [`crate::transport::Transport`], which
-//! [`IceoryxTransport`] implements; a worker process runs [`run_worker`]
+//! talks to its islands through the library's `Transport`, which
+//! [`IceoryxTransport`] implements (`fuzzy_irl::irl::remote`); a worker
+//! process runs [`run_worker`]
 //! (or [`join_and_run_worker`] when started by hand).
 //!
 //! # Protocol
-//! The messages are [`crate::transport::messages`]; this backend only
+//! The messages are [`crate::messages`]; this backend only
 //! carries them. Every service name starts with `fuzzy-irl/<run id>/`, so
 //! two runs on one host never see each other's messages. All payloads are
 //! byte slices holding bincode; no heap type lives in shared memory.
@@ -37,7 +38,7 @@
 //!
 //! # Parts
 //! The protocol (rounds, checks, migration routing, dead-worker re-runs) is
-//! [`crate::transport::remote`], shared by every backend; this module only
+//! [`crate::remote`], shared by every backend; this module only
 //! carries its bytes and watches processes.
 //! - [`channel`]: a pub-sub service with its wake-up event, the run's three
 //!   services, node creation and the services' limits (sized per run).
@@ -55,14 +56,14 @@ pub mod link;
 mod wakeups;
 pub mod worker;
 
-use crate::transport::remote::RemoteError;
+use crate::remote::RemoteError;
 
 /// The iceoryx2 service variant of every port here: the thread-safe one,
 /// so that a listener can block on its own thread ([`wakeups`]); its
 /// shared memory is the same as `ipc`'s.
 type Svc = iceoryx2::prelude::ipc_threadsafe::Service;
 
-pub use crate::transport::remote::{MAX_WORKERS, WorkerExit};
+pub use crate::remote::{MAX_WORKERS, WorkerExit};
 pub use channel::{prefix, publish_raw};
 pub use cleanup::{Cleanup, clean_dead_nodes, leftovers};
 pub use coordinator::IceoryxTransport;

@@ -1,5 +1,5 @@
 //! The worker's end of the iceoryx2 transport: opens the run's services
-//! and runs the generic worker loop of [`crate::transport::remote::worker`];
+//! and runs the generic worker loop of [`crate::remote::worker`];
 //! the coordinator counts as alive while its iceoryx2 node is.
 
 use std::time::{Duration, Instant};
@@ -13,9 +13,9 @@ use super::channel::{Access, Opened, Services, node};
 use super::cleanup::{Cleanup, worker_node_name};
 use super::coordinator::coordinator_node_name;
 use super::link::IceoryxLink;
-use crate::farm::JobKinds;
-use crate::transport::remote::worker::{WorkerExit, open_and_join, serve};
-use crate::transport::remote::{RemoteError, WorkerLink};
+use crate::remote::worker::Skills;
+use crate::remote::worker::{WorkerExit, open_and_join, serve};
+use crate::remote::{RemoteError, WorkerLink};
 
 impl WorkerLink for IceoryxLink {
     fn coordinator_alive(&self) -> bool {
@@ -61,13 +61,13 @@ fn open(run_id: &str, timeout: Duration) -> Result<Option<IceoryxLink>, RemoteEr
 }
 
 /// Joins run `run_id` as a worker started by hand (see
-/// [`crate::transport::remote::worker::join`]); waits up to `join_timeout`
+/// [`crate::remote::worker::join`]); waits up to `join_timeout`
 /// in all for its coordinator.
 pub fn join_and_run_worker(
     run_id: &str,
     join_timeout: Duration,
     orphan_timeout: Duration,
-    jobs: JobKinds,
+    skills: Skills,
 ) -> Result<WorkerExit, RemoteError> {
     open_and_join(
         |timeout| open(run_id, timeout),
@@ -75,7 +75,7 @@ pub fn join_and_run_worker(
         &format!("the services of run {run_id} (is its coordinator running?)"),
         join_timeout,
         orphan_timeout,
-        jobs,
+        skills,
     )
 }
 
@@ -88,11 +88,11 @@ pub fn run_worker(
     index: u32,
     secret: u64,
     orphan_timeout: Duration,
-    jobs: JobKinds,
+    skills: Skills,
 ) -> Result<WorkerExit, RemoteError> {
     crate::fault::stall_if_named("worker-start", Some(index));
     match open(run_id, orphan_timeout)? {
-        Some(link) => serve(&link, index, secret, orphan_timeout, jobs),
+        Some(link) => serve(&link, index, secret, orphan_timeout, skills),
         None => Ok(WorkerExit::CoordinatorGone),
     }
 }

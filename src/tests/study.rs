@@ -38,7 +38,7 @@ fn farmed(job: &StudyJob, keys: &[PointKey], lose_result_at: usize) -> Vec<Point
     std::thread::scope(|s| {
         let _stop = StopOnDrop(endpoint(&bus, 0));
         let workers = spawn_workers(s, &bus, 2, secret);
-        let workload = Workload::of_job(job).unwrap();
+        let workload = crate::farm::workload_of(job).unwrap();
         let mut transport = RemoteTransport::new(endpoint(&bus, 0), 2, workload, secret);
         transport.set_stall_floor(Duration::from_millis(300));
         transport.prepare_workers(Duration::from_secs(60)).unwrap();

@@ -12,7 +12,7 @@ use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 
 use super::ice;
 use super::wakeups::Wakeups;
-use crate::transport::remote::{Channel, MAX_WORKERS, RemoteError};
+use crate::remote::{Channel, MAX_WORKERS, RemoteError};
 
 /// Samples a subscriber of a service for `peers` processes can hold
 /// before the oldest is overwritten: 8 per process, from 32 to 256. A

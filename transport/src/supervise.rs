@@ -193,10 +193,7 @@ impl WorkerProcesses {
                 .args(["--index", &i.to_string()])
                 .args(["--workers", &launch.workers.to_string()])
                 .args(["--threads", &launch.threads.to_string()])
-                .args([
-                    "--protocol",
-                    &crate::transport::messages::PROTOCOL.to_string(),
-                ])
+                .args(["--protocol", &crate::messages::PROTOCOL.to_string()])
                 .args(if launch.quiet {
                     &["--quiet"][..]
                 } else {

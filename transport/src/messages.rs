@@ -5,34 +5,28 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::Config;
-use crate::coverage::CoverageMask;
 pub use crate::farm::{Answer, Payload};
-use crate::fitness::EvaluatorKind;
-use crate::ga::archipelago::IslandResult;
-pub use crate::irl::rounds::RoundStart;
-use crate::problem::world_table::MeasuredTable;
+use crate::wire::fnv1a;
 pub use crate::wire::{WireError as MessageError, decode, encode};
 
 /// What the workers of a run work on: the two GA stages share the
 /// workers, their admission, their supervision and the channels.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Workload {
-    /// The IRL stage: islands evolve the next rule each round.
+    /// The IRL stage: islands evolve the next rule each round. The
+    /// worker's [`crate::remote::worker::Skills::learning`] gets it ready.
     Learn {
-        /// The run's configuration.
-        config: Box<Config>,
-        /// The evaluator to use.
-        evaluator: EvaluatorKind,
-        /// With `[examples]`, the measured table the examples score by
-        /// (built once, by the coordinator): a worker needs it for ASF.
-        measured: Option<Box<MeasuredTable>>,
+        /// The islands of each round.
+        islands: u32,
+        /// What the islands work on (the library's configuration,
+        /// evaluator and measured table), encoded.
+        spec: Payload,
     },
-    /// A farmed job ([`crate::farm::Job`]: a refinement's rule bases, a
+    /// A farmed job (the library's `farm::Job`: a refinement's rule bases, a
     /// study's points, a world table's look-aheads), as bytes: the
     /// worker's [`crate::farm::JobKinds`] gets it ready by its kind.
     Job {
-        /// [`crate::farm::Job::KIND`].
+        /// The job's kind.
         kind: String,
         /// The job, encoded.
         spec: Payload,
@@ -40,14 +34,6 @@ pub enum Workload {
 }
 
 impl Workload {
-    /// The workload of a farmed job: its kind and its encoding.
-    pub fn of_job<J: crate::farm::Job>(job: &J) -> Result<Self, MessageError> {
-        Ok(Workload::Job {
-            kind: J::KIND.to_string(),
-            spec: Payload(encode(job)?),
-        })
-    }
-
     /// A digest of the workload (FNV-1a of its encoding), echoed in every
     /// message about it.
     pub fn digest(&self) -> u64 {
@@ -55,16 +41,15 @@ impl Workload {
     }
 }
 
-use crate::seed::fnv1a;
-
 /// The version of these messages, sent in every hello: a coordinator
 /// refuses a worker of another (a binary of another build) at once,
 /// rather than waiting on answers it cannot read. Raised whenever a
-/// message changes (7: every farmed job is one opaque workload, its
+/// message changes (8: a learning workload and its rounds' starts and
+/// results are bytes the transport does not read; 7: every farmed job is one opaque workload, its
 /// tasks and answers bytes; 6: a measured table's look-aheads are tasks; 5: work
 /// is handed out as typed tasks, and a study is a workload; 4: a refine batch carries racing bounds; 3: the refine settings say the selection; 2: the
 /// learning workload carries a measured table).
-pub const PROTOCOL: u32 = 7;
+pub const PROTOCOL: u32 = 8;
 
 /// Tasks for one worker (a share of a batch).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -193,24 +178,23 @@ pub enum WorkerMsg {
 pub struct StartMsg {
     /// Round number.
     pub round: u32,
-    /// Examples covered so far.
-    pub covered: CoverageMask,
-    /// The run's configuration.
-    pub config: Config,
-    /// The evaluator to use.
-    pub evaluator: EvaluatorKind,
+    /// [`Workload::digest`] of the learning workload it is a round of.
+    pub workload: u64,
+    /// What the round starts from (the library's round start: the
+    /// examples covered so far), encoded.
+    pub start: Payload,
     /// `workers[k]` is the worker that runs island `k`.
     pub workers: Vec<u32>,
     /// The run's secret, known to the coordinator and the workers it
-    /// starts (environment variable [`crate::transport::supervise::SECRET_ENV`]); a start without it is
+    /// starts (environment variable [`crate::supervise::SECRET_ENV`]); a start without it is
     /// dropped. Not security, but it keeps a stray or misbehaving process
     /// that publishes plausible messages from driving the workers.
     pub secret: u64,
 }
 
 impl StartMsg {
-    /// A digest of what the round's results depend on (round, mask,
-    /// configuration, evaluator, assignment), echoed in every result, so a
+    /// A digest of what the round's results depend on (round, workload,
+    /// start, assignment), echoed in every result, so a
     /// result computed for another start is never applied.
     pub fn digest(&self) -> u64 {
         fnv1a(&encode(self).unwrap_or_default())
@@ -229,8 +213,8 @@ pub struct ResultMsg {
     /// Seconds the worker spent on the round, from receiving the start to
     /// sending this (evolution, plus waiting for migrants).
     pub compute_s: f64,
-    /// One result per island the worker ran.
-    pub results: Vec<IslandResult>,
+    /// One result per island the worker ran: `(island, encoded result)`.
+    pub results: Vec<(u32, Payload)>,
 }
 
 /// Checks a run id: ASCII letters, digits, `-`, `_`, `.`; 1 to 64 characters.
@@ -266,19 +250,21 @@ mod tests {
 
     #[test]
     fn garbage_and_trailing_bytes_are_rejected() {
-        let mut c = CoverageMask::new(100);
-        c.cover(7);
-        let mut bytes = encode(&RoundStart {
+        let m = Migration {
             round: 3,
-            covered: c,
-        })
-        .unwrap();
+            generation: 1,
+            from: 0,
+            to: 1,
+            tag: 7,
+            genomes: vec![vec![1, 2, 3]],
+        };
+        let mut bytes = encode(&m).unwrap();
         bytes.push(0);
         assert!(matches!(
-            decode::<RoundStart>(&bytes),
+            decode::<Migration>(&bytes),
             Err(MessageError::Trailing(1))
         ));
-        assert!(decode::<RoundStart>(&[0xff; 3]).is_err());
+        assert!(decode::<Migration>(&[0xff; 3]).is_err());
     }
 
     #[test]

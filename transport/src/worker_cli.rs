@@ -6,16 +6,16 @@
 //! iceoryx2 (or Zenoh: `--transport zenoh`), and exits when the
 //! coordinator says stop or disappears.
 
-use crate::farm::JobKinds;
+use crate::remote::worker::Skills;
 use std::time::Duration;
 
 #[cfg(feature = "zenoh")]
-use crate::transport::auth::{KEY_ENV, RunKey};
-use crate::transport::iceoryx::{WorkerExit, join_and_run_worker, run_worker};
-use crate::transport::messages::check_run_id;
-use crate::transport::supervise::SECRET_ENV;
+use crate::auth::{KEY_ENV, RunKey};
+use crate::iceoryx::{WorkerExit, join_and_run_worker, run_worker};
+use crate::messages::check_run_id;
+use crate::supervise::SECRET_ENV;
 #[cfg(feature = "zenoh")]
-use crate::transport::zenoh::{ZenohEndpoint, check_config_file, check_endpoint};
+use crate::zenoh::{ZenohEndpoint, check_config_file, check_endpoint};
 
 /// The exit codes a worker process ends with, for its `--help`.
 pub const EXIT_CODES_HELP: &str = "Exit codes: 0 stopped by the coordinator (or the coordinator is gone), 1 a failure (e.g. no coordinator reachable within --join-timeout-s), 2 a usage error, or refused: reached the run's link but not admitted within --join-timeout-s (another --run-id or --key-file, or the run has its workers).";
@@ -81,11 +81,11 @@ pub enum Transport {
     Zenoh,
 }
 
-/// Runs a worker process with `args`, able to do the farmed jobs of
-/// `jobs` ([`crate::jobs::prepare`] for the library's), until the
+/// Runs a worker process with `args`, able to do the work of
+/// `skills` (`fuzzy_irl::jobs::SKILLS` for the library's), until the
 /// coordinator stops it or is gone; returns the process exit code (0
 /// done, 1 a failure, 2 a usage error, said on stderr).
-pub fn run(args: WorkerCli, jobs: JobKinds) -> u8 {
+pub fn run(args: WorkerCli, skills: Skills) -> u8 {
     let (key, secret) = match checked(&args) {
         Ok(ready) => ready,
         Err(code) => return code,
@@ -98,10 +98,10 @@ pub fn run(args: WorkerCli, jobs: JobKinds) -> u8 {
     if !args.quiet {
         greet(&args, threads);
     }
-    let Some(outcome) = serve_run(&args, key.as_ref(), secret, jobs) else {
+    let Some(outcome) = serve_run(&args, key.as_ref(), secret, skills) else {
         return 2;
     };
-    let dropped = crate::transport::remote::dropped_in_all();
+    let dropped = crate::remote::dropped_in_all();
     if dropped > 0 {
         crate::say!("fuzzy-irl-worker {who}: dropped {dropped} bad message(s) in all");
     }
@@ -123,7 +123,7 @@ fn checked(args: &WorkerCli) -> Result<(Option<Key>, u64), u8> {
             "--index: expected 0 <= index < workers, got index {index} of {workers} workers"
         )));
     }
-    let ours = crate::transport::messages::PROTOCOL;
+    let ours = crate::messages::PROTOCOL;
     if let Some(theirs) = args.protocol
         && theirs != ours
     {
@@ -197,31 +197,33 @@ fn serve_run(
     args: &WorkerCli,
     key: Option<&Key>,
     secret: u64,
-    jobs: JobKinds,
-) -> Option<Result<WorkerExit, crate::transport::remote::RemoteError>> {
+    skills: Skills,
+) -> Option<Result<WorkerExit, crate::remote::RemoteError>> {
     let orphan = Duration::from_secs_f64(args.orphan_timeout_s);
     let join_timeout = Duration::from_secs_f64(args.join_timeout_s);
     match args.transport {
         Transport::Iceoryx2 => Some(match args.index {
-            Some(index) => run_worker(&args.run_id, index, secret, orphan, jobs),
-            None => join_and_run_worker(&args.run_id, join_timeout, orphan, jobs),
+            Some(index) => run_worker(&args.run_id, index, secret, orphan, skills),
+            None => join_and_run_worker(&args.run_id, join_timeout, orphan, skills),
         }),
         #[cfg(not(feature = "zenoh"))]
         Transport::Zenoh => {
-            let _ = (key, join_timeout, jobs);
+            let _ = (key, join_timeout, skills);
             None
         }
         #[cfg(feature = "zenoh")]
         Transport::Zenoh => {
-            use crate::transport::zenoh as z;
+            use crate::zenoh as z;
             let at = ZenohEndpoint {
                 endpoint: args.connect.clone(),
                 config_file: args.zenoh_config.clone(),
             };
             let key = key?;
             Some(match args.index {
-                Some(index) => z::run_worker(&args.run_id, &at, key, index, secret, orphan, jobs),
-                None => z::join_and_run_worker(&args.run_id, &at, key, join_timeout, orphan, jobs),
+                Some(index) => z::run_worker(&args.run_id, &at, key, index, secret, orphan, skills),
+                None => {
+                    z::join_and_run_worker(&args.run_id, &at, key, join_timeout, orphan, skills)
+                }
             })
         }
     }
@@ -231,7 +233,7 @@ fn serve_run(
 fn ended(
     args: &WorkerCli,
     who: &str,
-    outcome: Result<WorkerExit, crate::transport::remote::RemoteError>,
+    outcome: Result<WorkerExit, crate::remote::RemoteError>,
 ) -> u8 {
     match outcome {
         Ok(exit) => {
@@ -247,7 +249,7 @@ fn ended(
         }
         Err(e) => {
             crate::say!("fuzzy-irl-worker {who}: error: {e}");
-            let refused = matches!(e, crate::transport::remote::RemoteError::NotAdmitted { .. });
+            let refused = matches!(e, crate::remote::RemoteError::NotAdmitted { .. });
             if refused && args.transport == Transport::Zenoh {
                 crate::say!(
                     "fuzzy-irl-worker {who}: the coordinator's endpoint answered, but no coordinator of this run admitted the worker: is --run-id the coordinator's, and --key-file its key (a coordinator drops every message sealed under another key)?"

@@ -1,5 +1,5 @@
 //! [`IceoryxLink`]: one process's end of a run's three iceoryx2 services,
-//! the [`Link`] the generic protocol in [`crate::transport::remote`] talks
+//! the [`Link`] the generic protocol in [`crate::remote`] talks
 //! through.
 
 use std::time::Duration;
@@ -10,7 +10,7 @@ use super::Svc;
 
 use super::channel::Services;
 use super::cleanup::Cleanup;
-use crate::transport::remote::{Channel, Link, RemoteError};
+use crate::remote::{Channel, Link, RemoteError};
 
 /// One process's node and its ends of the run's services.
 #[derive(Debug)]

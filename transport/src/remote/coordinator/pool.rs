@@ -6,7 +6,7 @@
 
 use super::*;
 use crate::farm::{Answer, OnAnswer, Payload, Progress, Shares, WireJob, Workers, WorkersError};
-use crate::transport::messages::{AnswersMsg, TasksMsg};
+use crate::messages::{AnswersMsg, TasksMsg};
 
 /// One batch of tasks handed out to the workers: each free worker gets
 /// its share (as many rule bases as it has threads; one study point), the

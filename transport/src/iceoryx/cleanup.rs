@@ -8,7 +8,7 @@ use super::Svc;
 
 use super::channel::prefix;
 use super::ice;
-use crate::transport::remote::RemoteError;
+use crate::remote::RemoteError;
 
 /// What a clean-up of dead iceoryx2 nodes did.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]

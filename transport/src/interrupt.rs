@@ -6,7 +6,7 @@
 //! `/dev/shm` (52 MB with `grid`), its iceoryx2 node and services, its
 //! Zenoh router. While such a process waits or coordinates it holds a
 //! [`Graceful`] guard (a
-//! [`RemoteTransport`](crate::transport::remote::RemoteTransport) holds one), and its loops look at [`requested`] at every turn,
+//! [`RemoteTransport`](crate::remote::RemoteTransport) holds one), and its loops look at [`requested`] at every turn,
 //! return an error saying [`INTERRUPTED`] and let every guard on the way
 //! out clean up. Their waits (over iceoryx2 and Zenoh alike) select on
 //! [`stopped`] beside the messages and the timeout, and so end at the

@@ -1,12 +1,13 @@
 //! The island model across processes, written once for every backend that
 //! carries bytes between a coordinator and its workers: the coordinator's
-//! side ([`RemoteTransport`], a [`crate::transport::Transport`]) and the
-//! worker loop ([`worker::serve`], [`worker::join`]).
+//! side ([`RemoteTransport`]) and the
+//! worker loop ([`worker::serve`], [`worker::join`]), which hands a
+//! round to its [`rounds::PreparedRounds`].
 //!
 //! A backend implements [`Link`] (send, drain and wait on the run's three
 //! channels) and, per role, [`CoordinatorLink`] (how many workers listen,
 //! which are alive) or [`WorkerLink`] (whether the coordinator is alive).
-//! The protocol itself (the [`crate::transport::messages`] types, their
+//! The protocol itself (the [`crate::messages`] types, their
 //! checks, the assignment of islands, migration routing, re-running a round
 //! when a worker dies) lives here, so every backend keeps the same promises.
 //!
@@ -18,20 +19,20 @@
 //! - [`Channel::Result`] (workers → coordinator): hello, ready, results.
 
 pub mod coordinator;
+pub mod rounds;
 pub mod worker;
 
 use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
-use crate::transport::TransportError;
-use crate::transport::messages::{decode, encode};
+use crate::messages::{decode, encode};
 
 pub use coordinator::RemoteTransport;
 pub use worker::WorkerExit;
 
 /// Largest score tables a coordinator sends with its prepare
-/// ([`crate::transport::messages::CoordMsg::Prepare`]) over a transport
+/// ([`crate::messages::CoordMsg::Prepare`]) over a transport
 /// that may reach other hosts (Zenoh), bytes: the `scan` evaluator's 2.7 MB
 /// for the paper's grid go, the `grid` evaluator's 52 MB do not (over a
 /// 1 Gbit/s link they would take longer than a worker takes to build
@@ -118,22 +119,6 @@ pub enum RemoteError {
         /// How long.
         seconds: f64,
     },
-}
-
-impl From<RemoteError> for TransportError {
-    fn from(e: RemoteError) -> Self {
-        match e {
-            RemoteError::Timeout { what, seconds } => TransportError::Timeout { what, seconds },
-            RemoteError::NotAdmitted { run, seconds } => TransportError::Timeout {
-                what: format!("a coordinator of run {run} to admit this worker"),
-                seconds,
-            },
-            RemoteError::NoWorkers => {
-                TransportError::Unavailable(RemoteError::NoWorkers.to_string())
-            }
-            other => TransportError::Io(other.to_string()),
-        }
-    }
 }
 
 /// One process's end of a run's channels.
@@ -252,7 +237,7 @@ pub(crate) fn select_arrival<T>(
 /// Says that an undecodable message was dropped: the first
 /// [`DROPS_REPORTED`] of this process one by one, then every 1000th with
 /// the count, so a flood of garbage cannot flood the log.
-fn report_dropped(who: &str, len: usize, e: &crate::transport::messages::MessageError) {
+fn report_dropped(who: &str, len: usize, e: &crate::messages::MessageError) {
     static DROPPED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     match count_drop(&DROPPED) {
         DropLine::Full => crate::say!("{who}: dropped a bad message ({len} bytes): {e}"),
@@ -360,4 +345,19 @@ pub trait WorkerLink: Link {
 }
 
 #[cfg(test)]
-mod tests;
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dropped_messages_are_logged_in_full_then_every_thousandth() {
+        let counter = std::sync::atomic::AtomicU64::new(0);
+        let lines: Vec<(u64, DropLine)> = (1..=3000)
+            .map(|n| (n, count_drop(&counter)))
+            .filter(|(_, l)| *l != DropLine::Quiet)
+            .collect();
+        let mut expected: Vec<(u64, DropLine)> =
+            (1..=DROPS_REPORTED).map(|n| (n, DropLine::Full)).collect();
+        expected.extend([1000, 2000, 3000].map(|n| (n, DropLine::Count(n))));
+        assert_eq!(lines, expected);
+    }
+}

@@ -7,18 +7,14 @@
 use std::collections::{HashMap, VecDeque};
 use std::time::{Duration, Instant};
 
+use super::rounds::{Emigrants, LearningKind, PreparedRounds, SharedTables};
 use super::{Channel, Every, RemoteError, WorkerLink};
-use crate::config::Config;
-use crate::farm::{JobKinds, PreparedJob};
-use crate::fitness::{Evaluator, EvaluatorKind};
-use crate::ga::archipelago::{Emigrants, IslandResult, RoundSpec, run_islands};
-use crate::transport::messages::{
+use crate::farm::{JobKinds, Payload, PreparedJob};
+use crate::messages::{
     Answer, AnswersMsg, CoordMsg, Migration, ResultMsg, StartMsg, TasksMsg, WorkerMsg, Workload,
 };
 
-mod prepare;
 mod tasks;
-use prepare::{SharedTables, islands_of, prepare};
 use tasks::Answered;
 
 /// How often a worker looks whether its coordinator is alive.
@@ -27,6 +23,16 @@ const WATCH_INTERVAL: Duration = Duration::from_millis(200);
 const POLL: Duration = Duration::from_millis(100);
 /// Longest wait for the migrants of one boundary.
 const MIGRANT_TIMEOUT: Duration = Duration::from_secs(600);
+
+/// What a worker can get ready for: the farmed jobs by their kind, and
+/// the learning rounds. The library's is `fuzzy_irl::jobs::SKILLS`.
+#[derive(Debug, Clone, Copy)]
+pub struct Skills {
+    /// The farmed jobs.
+    pub jobs: JobKinds,
+    /// The learning rounds.
+    pub learning: LearningKind,
+}
 
 /// How a worker ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,7 +56,7 @@ pub fn open_and_join<L: WorkerLink>(
     unreachable: &str,
     join_timeout: Duration,
     orphan_timeout: Duration,
-    jobs: JobKinds,
+    skills: Skills,
 ) -> Result<WorkerExit, RemoteError> {
     let began = Instant::now();
     let Some(link) = open(join_timeout)? else {
@@ -60,7 +66,7 @@ pub fn open_and_join<L: WorkerLink>(
         });
     };
     let left = join_timeout.saturating_sub(began.elapsed());
-    join(&link, run, left, orphan_timeout, jobs)
+    join(&link, run, left, orphan_timeout, skills)
 }
 
 /// Joins a run as a worker started by hand: says hello (again every
@@ -73,7 +79,7 @@ pub fn join<L: WorkerLink>(
     run: &str,
     join_timeout: Duration,
     orphan_timeout: Duration,
-    jobs: JobKinds,
+    skills: Skills,
 ) -> Result<WorkerExit, RemoteError> {
     let pid = std::process::id();
     let nonce = link.join_nonce().unwrap_or_else(|| join_nonce(pid));
@@ -87,7 +93,7 @@ pub fn join<L: WorkerLink>(
                 &WorkerMsg::Hello {
                     pid,
                     nonce,
-                    protocol: crate::transport::messages::PROTOCOL,
+                    protocol: crate::messages::PROTOCOL,
                 },
             )?;
             last_hello = Some(Instant::now());
@@ -106,7 +112,7 @@ pub fn join<L: WorkerLink>(
             {
                 crate::say!("fuzzy-irl-worker: admitted as worker {index} of {workers}");
                 // What came after the welcome (e.g. the prepare) is for us too.
-                return Worker::new(link, (index, secret), orphan_timeout, jobs, batch).serve();
+                return Worker::new(link, (index, secret), orphan_timeout, skills, batch).serve();
             }
         }
         if began.elapsed() > join_timeout {
@@ -139,15 +145,22 @@ pub(crate) fn join_nonce(pid: u32) -> u64 {
 
 /// Runs worker `index` (whose starts carry `secret`) until the coordinator
 /// stops it or has not been seen alive for `orphan_timeout`; it can do
-/// the farmed jobs of `jobs`.
+/// the work of `skills`.
 pub fn serve<L: WorkerLink>(
     link: &L,
     index: u32,
     secret: u64,
     orphan_timeout: Duration,
-    jobs: JobKinds,
+    skills: Skills,
 ) -> Result<WorkerExit, RemoteError> {
-    Worker::new(link, (index, secret), orphan_timeout, jobs, VecDeque::new()).serve()
+    Worker::new(
+        link,
+        (index, secret),
+        orphan_timeout,
+        skills,
+        VecDeque::new(),
+    )
+    .serve()
 }
 
 /// Watches whether the run's coordinator is alive, looking at most every
@@ -177,9 +190,6 @@ impl CoordinatorWatch {
     }
 }
 
-/// The evaluator a worker keeps between rounds, with what it was built for.
-type CachedEvaluator = Option<(Config, EvaluatorKind, Evaluator)>;
-
 /// Migrants received ahead of their boundary, by `(round, generation, to,
 /// tag)`: the tag (the start's digest) is kept until the migrants are
 /// used, so a plausible message with another tag that arrives first for a
@@ -196,9 +206,10 @@ struct Worker<'l, L> {
     who: String,
     index: u32,
     secret: u64,
-    evaluator: CachedEvaluator,
-    /// The jobs it can do.
-    jobs: JobKinds,
+    /// What it can get ready for.
+    skills: Skills,
+    /// The prepared learning workload and its [`Workload::digest`].
+    rounds: Option<(u64, Box<dyn PreparedRounds>)>,
     /// The prepared job and its [`Workload::digest`].
     job: Option<(u64, Box<dyn PreparedJob>)>,
     /// What this worker answered in the batch it last worked on.
@@ -240,7 +251,7 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
         link: &'l L,
         (index, secret): (u32, u64),
         orphan_timeout: Duration,
-        jobs: JobKinds,
+        skills: Skills,
         inbox: VecDeque<CoordMsg>,
     ) -> Self {
         crate::fault::mark_worker();
@@ -249,8 +260,8 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             who: format!("worker {index}"),
             index,
             secret,
-            evaluator: None,
-            jobs,
+            skills,
+            rounds: None,
             job: None,
             answered: Answered::default(),
             pending: HashMap::new(),
@@ -383,8 +394,8 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
         Ok(None)
     }
 
-    /// Gets ready for `workload`: the score tables of a learning run, or
-    /// the checked job of a refinement.
+    /// Gets ready for `workload`: a learning run's (its score tables), or
+    /// a farmed job's. A repeated prepare of what it holds: ready as it is.
     fn prepare_workload(
         &mut self,
         workload: Workload,
@@ -392,21 +403,20 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
     ) -> Result<(), RemoteError> {
         let digest = workload.digest();
         match workload {
-            Workload::Learn {
-                config,
-                evaluator,
-                measured,
-            } => prepare(
-                &mut self.evaluator,
-                &config,
-                evaluator,
-                Some((tables, digest, measured.map(|t| std::sync::Arc::new(*t)))),
-                &self.who,
-            ),
-            // A repeated prepare of the job held: ready as it is.
+            Workload::Learn { .. } if self.rounds.as_ref().is_some_and(|(d, _)| *d == digest) => {
+                Ok(())
+            }
+            Workload::Learn { spec, .. } => {
+                // The old tables go before the new ones are built.
+                self.rounds = None;
+                let prepared = (self.skills.learning)(&spec.0, tables, digest, &self.who)
+                    .map_err(RemoteError::Setup)?;
+                self.rounds = Some((digest, prepared));
+                Ok(())
+            }
             Workload::Job { .. } if self.job.as_ref().is_some_and(|(d, _)| *d == digest) => Ok(()),
             Workload::Job { kind, spec } => {
-                let prepared = (self.jobs)(&kind, &spec.0).map_err(RemoteError::Setup)?;
+                let prepared = (self.skills.jobs)(&kind, &spec.0).map_err(RemoteError::Setup)?;
                 self.job = Some((digest, prepared));
                 Ok(())
             }
@@ -414,23 +424,27 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
     }
 
     /// Runs this worker's islands of the round `start` (of digest `tag`)
-    /// describes.
-    fn run_round(&mut self, start: &StartMsg, tag: u64) -> Result<Vec<IslandResult>, RemoteError> {
-        prepare(
-            &mut self.evaluator,
-            &start.config,
-            start.evaluator,
-            None,
-            &self.who,
-        )?;
-        // The islands borrow the evaluator while each migration boundary
-        // needs `&mut self`: hold it outside `self` for the round.
-        let cached = self.evaluator.take();
-        let result = match &cached {
-            Some((config, _, eval)) => self.run_islands(start, tag, config, eval),
-            None => Err(RemoteError::Setup("no evaluator".into())),
+    /// describes: each one's encoded result.
+    fn run_round(
+        &mut self,
+        start: &StartMsg,
+        tag: u64,
+    ) -> Result<Vec<(u32, Payload)>, RemoteError> {
+        // The islands borrow the prepared workload while each migration
+        // boundary needs `&mut self`: hold it outside `self` for the round.
+        let Some((digest, rounds)) = self.rounds.take() else {
+            return Err(RemoteError::Setup(
+                "a round's start before its workload's prepare".into(),
+            ));
         };
-        self.evaluator = cached;
+        let result = if digest == start.workload {
+            self.run_islands(start, tag, rounds.as_ref())
+        } else {
+            Err(RemoteError::Setup(
+                "a round of another workload than the one prepared".into(),
+            ))
+        };
+        self.rounds = Some((digest, rounds));
         result
     }
 
@@ -438,10 +452,12 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
         &mut self,
         start: &StartMsg,
         tag: u64,
-        config: &Config,
-        eval: &Evaluator,
-    ) -> Result<Vec<IslandResult>, RemoteError> {
-        let mine = islands_of(start, config, eval, self.index)?;
+        rounds: &dyn PreparedRounds,
+    ) -> Result<Vec<(u32, Payload)>, RemoteError> {
+        let k = start.workers.len() as u32;
+        let mine: Vec<u32> = (0..k)
+            .filter(|&i| start.workers[i as usize] == self.index)
+            .collect();
         // This round's migrants under another tag can never be used.
         self.pending.retain(|&(round, _, _, t), _| {
             round > start.round || (round == start.round && t == tag)
@@ -450,22 +466,14 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
             digest: tag,
             ..Said::default()
         };
-        let view = eval.view(&start.covered);
-        let spec = RoundSpec {
-            seed: config.seed,
-            round: start.round,
-            view: &view,
-            ga: &config.ga,
-            islands: &config.islands,
-        };
         let mut boundary = Boundary {
             start,
-            config,
-            eval,
+            k,
+            rounds,
             mine: &mine,
             tag,
         };
-        run_islands(eval, spec, &mine, |generation, out| {
+        rounds.run(&start.start.0, k, &mine, &mut |generation, out| {
             boundary.exchange(self, generation, out)
         })
     }
@@ -474,15 +482,16 @@ impl<'l, L: WorkerLink> Worker<'l, L> {
 /// The migration boundaries of one round on one worker.
 struct Boundary<'a> {
     start: &'a StartMsg,
-    config: &'a Config,
-    eval: &'a Evaluator,
+    /// The islands of the round.
+    k: u32,
+    rounds: &'a dyn PreparedRounds,
     mine: &'a [u32],
     tag: u64,
 }
 
 impl Boundary<'_> {
     fn k(&self) -> u32 {
-        self.config.islands.count as u32
+        self.k
     }
 
     /// Routes the local islands' emigrants (to a local neighbour directly,
@@ -617,7 +626,6 @@ impl Boundary<'_> {
             && m.round <= round.saturating_add(1)
             && (m.round > round || m.tag == self.tag)
             && m.from == (m.to + k - 1) % k
-            && m.genomes.len() <= self.config.ga.population
-            && m.genomes.iter().all(|g| self.eval.layout().is_valid(g))
+            && self.rounds.plausible(&m.genomes)
     }
 }
