@@ -50,8 +50,8 @@ pub struct SimulateArgs {
     pub run: super::RunFlags,
 }
 
-/// The content of `metrics.json`.
-#[derive(Debug, serde::Serialize)]
+/// The content of `metrics.json` (written by `simulate`, read by `report`).
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 pub struct MetricsFile {
     /// `fuzzy` or `baseline`.
     pub controller: String,
@@ -74,16 +74,16 @@ pub const PATHS_FORMAT: &str = "fuzzy-irl/paths/1";
 
 /// The content of `paths.json`: every environment's walls and every run's
 /// path, to the centimetre (what `report.html` draws).
-#[derive(Debug, serde::Serialize)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 pub struct PathsFile {
     /// [`PATHS_FORMAT`].
-    pub format: &'static str,
+    pub format: String,
     /// One entry per environment, in `metrics.json`'s order.
     pub envs: Vec<EnvPaths>,
 }
 
 /// An environment's walls and its runs' paths.
-#[derive(Debug, serde::Serialize)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 pub struct EnvPaths {
     /// The environment's name.
     pub env: String,
@@ -94,7 +94,7 @@ pub struct EnvPaths {
 }
 
 /// One run's path and how it ended.
-#[derive(Debug, serde::Serialize)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 pub struct RunPath {
     /// The run's index.
     pub run: usize,
@@ -175,7 +175,7 @@ fn simulate(args: SimulateArgs) -> Result<MetricsFile, Failure> {
     let mut summaries = Vec::new();
     let mut all = Vec::new();
     let mut paths = PathsFile {
-        format: PATHS_FORMAT,
+        format: PATHS_FORMAT.to_string(),
         envs: Vec::new(),
     };
     for ((env, eps), route) in envs.iter().zip(&episodes).zip(&routes) {

@@ -13,9 +13,18 @@ use rand::Rng;
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stat {
     /// Mean.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub mean: f64,
     /// Population standard deviation.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub std: f64,
+}
+
+/// A number, or NaN for `null`: JSON has no NaN, and serde_json writes
+/// one as `null`, so a statistic of runs that had none (a mean RD over no
+/// readings) reads back as the NaN it was, not as an unreadable file.
+pub fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 impl Stat {
@@ -168,6 +177,20 @@ pub fn run_batch<C: Controller>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_nan_statistic_reads_back_as_nan_and_a_number_as_itself() {
+        let s = Stat {
+            mean: f64::NAN,
+            std: 2.5,
+        };
+        let json = serde_json::to_string(&s).unwrap();
+        assert_eq!(json, r#"{"mean":null,"std":2.5}"#);
+        let back: Stat = serde_json::from_str(&json).unwrap();
+        assert!(back.mean.is_nan());
+        assert_eq!(back.std, 2.5);
+        assert!(serde_json::from_str::<Stat>(r#"{"mean":"x","std":1}"#).is_err());
+    }
 
     #[test]
     fn stats_are_population_mean_and_std() {

@@ -19,7 +19,6 @@ use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use serde_json::Value;
 
 use super::{Failure, usage_msg};
 use fuzzy_irl::files::write_atomic;
@@ -198,26 +197,6 @@ pub(super) struct Page {
 }
 
 impl Page {
-    /// A JSON file of the folder, or `None` (noted as missing, with
-    /// `what` it would have shown).
-    pub(super) fn json(&mut self, path: &Path, what: &str) -> Option<Value> {
-        match std::fs::read(path) {
-            Ok(bytes) => match serde_json::from_slice(&bytes) {
-                Ok(v) => Some(v),
-                Err(e) => {
-                    self.notes
-                        .push(format!("{} is not JSON ({e}): no {what}.", path.display()));
-                    None
-                }
-            },
-            Err(_) => {
-                self.notes
-                    .push(format!("{} is missing: no {what}.", path.display()));
-                None
-            }
-        }
-    }
-
     /// A JSON file of the folder as the report struct `T` it holds, or
     /// `None` (noted as missing, or not such a file, with `what` it
     /// would have shown).
@@ -371,16 +350,4 @@ pub(super) fn table(head: &[&str], rows: &[(bool, Vec<Cell>)]) -> String {
     }
     t.push_str("</tbody></table></div>");
     t
-}
-
-/// `v[field]` as a number.
-pub(super) fn num(v: &Value, field: &str) -> Option<f64> {
-    v.get(field).and_then(Value::as_f64)
-}
-
-/// `v[field].mean` (a `metrics.json` statistic).
-pub(super) fn mean(v: &Value, field: &str) -> Option<f64> {
-    v.get(field)
-        .and_then(|s| s.get("mean"))
-        .and_then(Value::as_f64)
 }

@@ -5,28 +5,31 @@
 use std::fmt::Write;
 use std::path::Path;
 
-use serde_json::Value;
+use fuzzy_irl::irl::report::LearnReport;
+use fuzzy_irl::sim::batch::EnvSummary;
 
 use super::plot::{RunPath, Walls, map};
-use super::{Cell, Page, esc, mean, num, table};
+use super::{Cell, Page, esc, table};
 
+use crate::cli::refine::RefineReport;
+use crate::cli::simulate::{MetricsFile, PathsFile};
 use crate::cli::{PAPER_TABLE2, REPRODUCE_SIMULATIONS as CONTROLLERS};
 
 /// One simulation folder: its `metrics.json` and `paths.json`.
 struct Sim {
     folder: &'static str,
-    metrics: Option<Value>,
-    paths: Option<Value>,
+    metrics: Option<MetricsFile>,
+    paths: Option<PathsFile>,
 }
 
 impl Sim {
     fn load(dir: &Path, folder: &'static str, page: &mut Page) -> Self {
-        let metrics = page.json(
+        let metrics: Option<MetricsFile> = page.read(
             &dir.join(folder).join("metrics.json"),
             &format!("{folder} figures"),
         );
         let paths = metrics.as_ref().and_then(|_| {
-            page.json(
+            page.read(
                 &dir.join(folder).join("paths.json"),
                 &format!("{folder} trajectories"),
             )
@@ -39,35 +42,27 @@ impl Sim {
     }
 
     /// The `environments` entry of `env`.
-    fn env(&self, env: &str) -> Option<&Value> {
+    fn env(&self, env: &str) -> Option<&EnvSummary> {
         self.metrics
             .as_ref()?
-            .get("environments")?
-            .as_array()?
+            .environments
             .iter()
-            .find(|e| e.get("env").and_then(Value::as_str) == Some(env))
+            .find(|e| e.env == env)
     }
 
     /// Environment names, in order.
     fn envs(&self) -> Vec<String> {
-        self.metrics
-            .as_ref()
-            .and_then(|m| m.get("environments"))
-            .and_then(Value::as_array)
-            .map(|a| {
-                a.iter()
-                    .filter_map(|e| e.get("env").and_then(Value::as_str).map(String::from))
-                    .collect()
-            })
-            .unwrap_or_default()
+        self.metrics.as_ref().map_or_else(Vec::new, |m| {
+            m.environments.iter().map(|e| e.env.clone()).collect()
+        })
     }
 
-    fn rules(&self) -> Option<f64> {
-        num(self.metrics.as_ref()?, "rule_count")
+    fn rules(&self) -> Option<usize> {
+        Some(self.metrics.as_ref()?.rule_count)
     }
 
     fn runs_per_env(&self) -> Option<u64> {
-        self.metrics.as_ref()?.get("runs_per_env")?.as_u64()
+        Some(self.metrics.as_ref()?.runs_per_env as u64)
     }
 
     /// The figure cells of `env`: RD, |RD − ref|, velocity, Δv, time, laps,
@@ -75,67 +70,47 @@ impl Sim {
     fn cells(&self, env: &str, with_time: bool) -> Vec<Cell> {
         let e = self.env(env);
         let key = |f: &str| format!("{}/{env}/{f}", self.folder);
-        let stat = |f: &str, d: usize| Cell::num(e.and_then(|e| mean(e, f)), d, key(f));
+        let stat = |f: &str, of: fn(&EnvSummary) -> f64, d: usize| Cell::num(e.map(of), d, key(f));
         let mut cells = vec![
-            stat("avg_rd_cm", 1),
-            stat("rd_error_cm", 1),
-            stat("avg_velocity_cm_s", 1),
-            stat("avg_velocity_change_cm_s", 2),
+            stat("avg_rd_cm", |e| e.avg_rd_cm.mean, 1),
+            stat("rd_error_cm", |e| e.rd_error_cm.mean, 1),
+            stat("avg_velocity_cm_s", |e| e.avg_velocity_cm_s.mean, 1),
+            stat(
+                "avg_velocity_change_cm_s",
+                |e| e.avg_velocity_change_cm_s.mean,
+                2,
+            ),
         ];
         if with_time {
-            cells.push(stat("time_s", 1));
+            cells.push(stat("time_s", |e| e.time_s.mean, 1));
         }
-        let (done, runs) = (
-            e.and_then(|e| num(e, "completed_runs")),
-            e.and_then(|e| num(e, "runs")),
-        );
+        let (done, runs) = (e.map(|e| e.completed_runs as f64), e.map(|e| e.runs as f64));
         let laps = Cell::num(done, 0, key("completed_runs"));
         cells.push(laps.mark(done.zip(runs).map(|(d, r)| d >= r)));
-        let hits = e.and_then(|e| num(e, "collisions"));
+        let hits = e.map(|e| f64::from(e.collisions));
         cells.push(Cell::num(hits, 0, key("collisions")).mark(hits.map(|h| h == 0.0)));
         cells
     }
 
     /// The runs' paths in `env`, and the walls.
     fn paths(&self, env: &str) -> Option<(Walls, Vec<RunPath>)> {
-        let e = self
-            .paths
-            .as_ref()?
-            .get("envs")?
-            .as_array()?
-            .iter()
-            .find(|e| e.get("env").and_then(Value::as_str) == Some(env))?;
-        let pts = |v: &Value, scale: f64| -> Vec<(f64, f64)> {
-            v.as_array()
-                .map(|a| {
-                    a.iter()
-                        .filter_map(|p| {
-                            let p = p.as_array()?;
-                            Some((p.first()?.as_f64()? * scale, p.get(1)?.as_f64()? * scale))
-                        })
-                        .collect()
-                })
-                .unwrap_or_default()
-        };
+        let e = self.paths.as_ref()?.envs.iter().find(|e| e.env == env)?;
         let walls = e
-            .get("walls")?
-            .as_array()?
+            .walls
             .iter()
             .map(|w| {
-                (
-                    pts(w.get("points_m").unwrap_or(&Value::Null), 1.0),
-                    w.get("closed").and_then(Value::as_bool).unwrap_or(false),
-                )
+                let points = w.points_m.iter().map(|p| (p[0], p[1])).collect();
+                (points, w.closed)
             })
             .collect();
+        let cm = |v: i32| f64::from(v) * 0.01;
         let runs = e
-            .get("runs")?
-            .as_array()?
+            .runs
             .iter()
             .map(|r| RunPath {
-                points_m: pts(r.get("points_cm").unwrap_or(&Value::Null), 0.01),
-                completed: r.get("completed").and_then(Value::as_bool).unwrap_or(false),
-                collided: r.get("collided").and_then(Value::as_bool).unwrap_or(false),
+                points_m: r.points_cm.iter().map(|p| (cm(p[0]), cm(p[1]))).collect(),
+                completed: r.completed,
+                collided: r.collided,
             })
             .collect();
         Some((walls, runs))
@@ -165,7 +140,7 @@ fn runs_of(sims: &[Sim]) -> String {
 /// Builds the page of the `reproduce` folder `dir`.
 pub(super) fn page(dir: &Path, page: &mut Page) {
     page.title = "fuzzy-irl reproduce: Table 2 and the evaluation suite".into();
-    let learn = page.json(&dir.join("learn/learn.json"), "learning figures");
+    let learn: Option<LearnReport> = page.read(&dir.join("learn/learn.json"), "learning figures");
     let table2: Vec<Sim> = CONTROLLERS
         .iter()
         .map(|(_, f, _)| Sim::load(dir, f, page))
@@ -183,16 +158,13 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
 
 /// The page's first paragraph: what was learned and refined, from the
 /// files.
-fn intro(dir: &Path, page: &mut Page, learn: Option<&Value>, table2: &[Sim]) {
+fn intro(dir: &Path, page: &mut Page, learn: Option<&LearnReport>, table2: &[Sim]) {
     let mut intro = String::from("<p>");
     if let Some(l) = learn {
         let _ = write!(
             intro,
             "Learned: {} rules at δ = {}, seed {}, {} island(s). ",
-            num(l, "rules").unwrap_or(f64::NAN),
-            num(l, "delta").unwrap_or(f64::NAN),
-            num(l, "seed").unwrap_or(f64::NAN),
-            num(l, "islands").unwrap_or(f64::NAN)
+            l.rules, l.delta, l.seed, l.islands
         );
     }
     let of = |label: &str| CONTROLLERS.iter().position(|c| c.0 == label);
@@ -204,25 +176,18 @@ fn intro(dir: &Path, page: &mut Page, learn: Option<&Value>, table2: &[Sim]) {
     }
     if let Some(r) = of("refined").and_then(|i| table2[i].rules()) {
         let _ = write!(intro, "Refined: {r} rules");
+        // Read again for the section below, which notes a bad file.
         let refined = std::fs::read(dir.join("refine/refine.json"))
             .ok()
-            .and_then(|b| serde_json::from_slice::<Value>(&b).ok());
+            .and_then(|b| serde_json::from_slice::<RefineReport>(&b).ok());
         if let Some(f) = &refined {
-            let maps = f.get("maps").and_then(Value::as_array).map_or(0, Vec::len);
-            let passes = f
-                .get("passes")
-                .and_then(Value::as_array)
-                .map_or(0, Vec::len);
-            let generations = f
-                .get("settings")
-                .and_then(|s| num(s, "generations"))
-                .unwrap_or(f64::NAN);
             let _ = write!(
                 intro,
-                ", judged on {} ({}, {} of {generations} generations)",
-                esc(f.get("suite").and_then(Value::as_str).unwrap_or("?")),
-                crate::cli::count(maps as u64, "map"),
-                crate::cli::count(passes as u64, "pass"),
+                ", judged on {} ({}, {} of {} generations)",
+                esc(&f.suite),
+                crate::cli::count(f.maps.len() as u64, "map"),
+                crate::cli::count(f.passes.len() as u64, "pass"),
+                f.settings.generations,
             );
         }
         intro.push_str(". ");
@@ -360,7 +325,7 @@ fn trajectories(page: &mut Page, table2: &[Sim], eval: &[Sim], maps: &[String]) 
 /// The refinement's own page, and the files.
 fn refinement_and_files(dir: &Path, page: &mut Page) {
     if page
-        .json(&dir.join("refine/refine.json"), "refinement")
+        .read::<RefineReport>(&dir.join("refine/refine.json"), "refinement")
         .is_some()
     {
         let mut sub = Page::default();

@@ -5,50 +5,54 @@
 //! on the survivors ([`RemoteTransport::run_learning_round`]; the library's
 //! learning `Transport`); for a farmed job it hands out the
 //! tasks of each batch as workers become free, and gives a dead worker's
-//! share to the others (the farm's [`crate::farm::Workers`]).
+//! share to the others (the farm's [`crate::farm::Workers`], in `pool`).
+//! Who is in the run (ids, deaths, stops, threads, admission) is
+//! `members`' [`Members`]; what they get ready for is [`Work`].
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use super::{Channel, CoordinatorLink, Every, RemoteError, WorkerId};
 use crate::farm::Payload;
-use crate::messages::{CoordMsg, PROTOCOL, StartMsg, WorkerMsg, Workload};
+use crate::messages::{CoordMsg, StartMsg, WorkerMsg, Workload};
 
+mod members;
 mod pool;
+use members::Members;
 pub use pool::POINT_STALL_FLOOR;
 
-/// The coordinator's side: runs rounds on worker processes reached
-/// through `L`.
+/// The coordinator's side: runs rounds, and farms tasks, on worker
+/// processes reached through `L`.
 #[derive(Debug)]
 pub struct RemoteTransport<L> {
-    link: L,
-    workload: Workload,
-    /// [`Workload::digest`], computed once (the job can be large).
-    workload_digest: u64,
-    /// The digest of the workload every live worker said it is ready for.
-    ready_for: Option<u64>,
-    workers: u32,
-    /// Threads of each worker, from its ready.
-    threads: Vec<u32>,
-    /// Evaluation batches sent (refining).
-    batches: u64,
-    secret: u64,
-    round_timeout: Duration,
-    rounds: u64,
-    messaging_s: f64,
-    dead: Vec<bool>,
-    /// Since when each worker's process has been seen stopped.
-    stopped_since: Vec<Option<Instant>>,
-    ids: Vec<WorkerId>,
-    tables_file: Option<String>,
-    tables: Option<Vec<u8>>,
-    /// When a round (or a worker's share of a batch) is taken for stalled.
+    /// Who is in the run, over which link.
+    members: Members<L>,
+    /// What the workers are to get ready for, and whether they are.
+    work: Work,
+    /// When a round or a share is taken for lost.
     stall: StallWatch,
-    /// The stall floor of a study's points ([`POINT_STALL_FLOOR`] unless
-    /// set).
-    point_stall_floor: Duration,
+    /// Learning rounds run.
+    rounds: u64,
+    /// Their time outside the workers' computation, in all.
+    messaging_s: f64,
+    /// Batches of farmed tasks sent, counting up.
+    batches: u64,
     /// Stop signals are left to this transport's loops while it lives.
     _graceful: crate::interrupt::Graceful,
+}
+
+/// What the workers of a run are to get ready for.
+#[derive(Debug)]
+struct Work {
+    workload: Workload,
+    /// [`Workload::digest`], computed once (the job can be large).
+    digest: u64,
+    /// The digest of the workload every live worker said it is ready for.
+    ready_for: Option<u64>,
+    /// A learning workload's score tables as a file on this host, and as
+    /// bytes (see [`CoordMsg::Prepare`]).
+    tables_file: Option<String>,
+    tables: Option<Vec<u8>>,
 }
 
 /// When a round, or a worker's share of a refining batch, has gone so long
@@ -69,6 +73,10 @@ pub struct RemoteTransport<L> {
 #[derive(Debug, Clone, Copy)]
 struct StallWatch {
     floor: Duration,
+    /// The floor of a study's points ([`POINT_STALL_FLOOR`] unless set).
+    point_floor: Duration,
+    /// The longest a round, or a batch of short tasks, may take.
+    timeout: Duration,
     /// [`STALL_FACTOR`] (tests set 0, so that only the floor counts).
     factor: u32,
     /// The slowest round (or share) answered so far.
@@ -114,49 +122,26 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// on `workload`; its messages carry `secret`.
     pub fn new(link: L, workers: u32, workload: Workload, secret: u64) -> Self {
         Self {
-            link,
-            workload_digest: workload.digest(),
-            ready_for: None,
-            workload,
-            workers,
-            threads: vec![1; workers as usize],
-            batches: 0,
-            secret,
-            round_timeout: Duration::from_secs(600),
-            rounds: 0,
-            messaging_s: 0.0,
-            dead: vec![false; workers as usize],
-            stopped_since: vec![None; workers as usize],
-            ids: Vec::new(),
-            tables_file: None,
-            tables: None,
+            members: Members::new(link, workers, secret),
+            work: Work {
+                digest: workload.digest(),
+                workload,
+                ready_for: None,
+                tables_file: None,
+                tables: None,
+            },
             stall: StallWatch {
                 floor: STALL_FLOOR,
+                point_floor: POINT_STALL_FLOOR,
+                timeout: Duration::from_secs(600),
                 factor: STALL_FACTOR,
                 slowest: Duration::ZERO,
             },
-            point_stall_floor: POINT_STALL_FLOOR,
+            rounds: 0,
+            messaging_s: 0.0,
+            batches: 0,
             _graceful: crate::interrupt::Graceful::enter(),
         }
-    }
-
-    /// Waits for a message on the result channel until `until` at the
-    /// latest (a loop's next check or deadline), unless a stop was asked
-    /// for (then [`RemoteError::Interrupted`]): every wait of the
-    /// coordinator's loops. The backends' waits are a crossbeam `select!`
-    /// over the arrivals, the stop signal and `after` the time left
-    /// ([`super::select_arrival`]), so a loop wakes when a message comes,
-    /// at a stop, or when something of its own is due, never to poll.
-    fn await_results(&self, until: Instant) -> Result<(), RemoteError> {
-        if crate::interrupt::requested() {
-            return Err(RemoteError::Interrupted);
-        }
-        let left = until.saturating_duration_since(Instant::now());
-        self.link.wait(Channel::Result, left)?;
-        if crate::interrupt::requested() {
-            return Err(RemoteError::Interrupted);
-        }
-        Ok(())
     }
 
     /// Sets the least time a round, a share or a study's point goes
@@ -164,7 +149,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// points [`POINT_STALL_FLOOR`], unless set; see [`StallWatch`]).
     pub fn set_stall_floor(&mut self, floor: Duration) {
         self.stall.floor = floor;
-        self.point_stall_floor = floor;
+        self.stall.point_floor = floor;
     }
 
     /// Takes a round or share for stalled after the floor alone, however
@@ -178,33 +163,33 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// Names the file holding the score tables of a learning workload
     /// (see [`CoordMsg::Prepare`]), for the workers' prepare step.
     pub fn set_tables_file(&mut self, path: Option<String>) {
-        self.tables_file = path;
+        self.work.tables_file = path;
     }
 
     /// Gives the bytes of the score tables of a learning workload, sent
     /// with the prepare for workers that cannot map the file (see
     /// [`CoordMsg::Prepare`]).
     pub fn set_tables_bytes(&mut self, bytes: Option<Vec<u8>>) {
-        self.tables = bytes;
+        self.work.tables = bytes;
     }
 
     /// Gives the workers other work: the next [`Self::prepare_workers`]
     /// has them get ready for `workload` (a learning run after its
     /// measured table's build).
     pub fn set_workload(&mut self, workload: Workload) {
-        self.workload_digest = workload.digest();
-        self.workload = workload;
+        self.work.digest = workload.digest();
+        self.work.workload = workload;
     }
 
     /// The backend's end of the channels.
     pub fn link(&self) -> &L {
-        &self.link
+        &self.members.link
     }
 
     /// Records the process ids of the workers started for this run (worker
     /// `i` is `pids[i]`), so their deaths can be noticed.
     pub fn set_worker_pids(&mut self, pids: Vec<u32>) {
-        self.ids = pids
+        self.members.ids = pids
             .into_iter()
             .map(|pid| WorkerId { pid, nonce: None })
             .collect();
@@ -214,74 +199,12 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// [`WorkerMsg::Hello`] with its index, until all have joined or
     /// `timeout` passes. Prints each admission.
     pub fn admit_workers(&mut self, timeout: Duration) -> Result<(), RemoteError> {
-        let began = Instant::now();
-        // A worker is known by the nonce of its hello (process ids repeat
-        // across hosts); worker `i` is the `i`-th distinct nonce.
-        let mut nonces: Vec<u64> = Vec::new();
-        let mut pids: Vec<u32> = Vec::new();
-        while pids.len() < self.workers as usize {
-            for m in self
-                .link
-                .drain::<WorkerMsg>(Channel::Result, "coordinator")?
-            {
-                let WorkerMsg::Hello {
-                    pid,
-                    nonce,
-                    protocol,
-                } = m
-                else {
-                    continue;
-                };
-                if protocol != PROTOCOL {
-                    return Err(RemoteError::Setup(format!(
-                        "worker pid {pid} speaks protocol {protocol}, this coordinator {PROTOCOL}: start workers of the same build (--worker-bin)"
-                    )));
-                }
-                let index = match nonces.iter().position(|&n| n == nonce) {
-                    Some(i) => i as u32,
-                    None if pids.len() < self.workers as usize => {
-                        nonces.push(nonce);
-                        pids.push(pid);
-                        crate::say!("coordinator: worker {} is pid {pid}", pids.len() - 1);
-                        (pids.len() - 1) as u32
-                    }
-                    None => continue,
-                };
-                self.link.send(
-                    Channel::Coord,
-                    &CoordMsg::Welcome {
-                        nonce,
-                        index,
-                        workers: self.workers,
-                        secret: self.secret,
-                    },
-                )?;
-            }
-            if pids.len() == self.workers as usize {
-                break;
-            }
-            if began.elapsed() > timeout {
-                return Err(RemoteError::Timeout {
-                    what: format!("{} worker(s) to join ({} did)", self.workers, pids.len()),
-                    seconds: timeout.as_secs_f64(),
-                });
-            }
-            self.await_results(began + timeout)?;
-        }
-        self.ids = pids
-            .into_iter()
-            .zip(nonces)
-            .map(|(pid, nonce)| WorkerId {
-                pid,
-                nonce: Some(nonce),
-            })
-            .collect();
-        Ok(())
+        self.members.admit(timeout)
     }
 
     /// Workers listening on the run's services now.
     pub fn connected_workers(&self) -> usize {
-        self.link.connected_workers()
+        self.members.link.connected_workers()
     }
 
     /// Mean time per round spent outside the workers' computation: the
@@ -305,23 +228,24 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// workload it holds at once.
     pub fn prepare_workers(&mut self, timeout: Duration) -> Result<(), RemoteError> {
         let prepare = CoordMsg::Prepare {
-            workload: self.workload.clone(),
-            secret: self.secret,
-            tables_file: self.tables_file.clone(),
-            tables: self.tables.clone(),
+            workload: self.work.workload.clone(),
+            secret: self.members.secret,
+            tables_file: self.work.tables_file.clone(),
+            tables: self.work.tables.clone(),
         };
-        self.link.send(Channel::Coord, &prepare)?;
+        self.members.link.send(Channel::Coord, &prepare)?;
         crate::fault::stall_if_named("coordinator-prepare", None);
         let began = Instant::now();
-        let mut ready = vec![false; self.workers as usize];
+        let mut ready = vec![false; self.members.workers as usize];
         let mut check = Every::new(LIVENESS_CHECK);
         let mut last_sent = Instant::now();
         loop {
             if last_sent.elapsed() >= PREPARE_RESEND {
                 last_sent = Instant::now();
-                self.link.send(Channel::Coord, &prepare)?;
+                self.members.link.send(Channel::Coord, &prepare)?;
             }
             for m in self
+                .members
                 .link
                 .drain::<WorkerMsg>(Channel::Result, "coordinator")?
             {
@@ -329,18 +253,18 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     && let Some(r) = ready.get_mut(worker as usize)
                 {
                     *r = true;
-                    self.threads[worker as usize] = threads.clamp(1, 256);
+                    self.members.threads[worker as usize] = threads.clamp(1, 256);
                 }
             }
             // A worker that died while getting ready is not waited for: its
             // islands go to the others from the first round on.
             if check.due() {
-                self.notice_dead_workers();
-                if self.alive().is_empty() {
+                self.members.notice_dead_workers();
+                if self.members.alive().is_empty() {
                     return Err(RemoteError::NoWorkers);
                 }
             }
-            if self.alive().iter().all(|&w| ready[w as usize]) {
+            if self.members.alive().iter().all(|&w| ready[w as usize]) {
                 break;
             }
             if began.elapsed() > timeout {
@@ -348,7 +272,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     what: format!(
                         "the workers to build their score tables ({} of {} ready)",
                         ready.iter().filter(|r| **r).count(),
-                        self.workers
+                        self.members.workers
                     ),
                     seconds: timeout.as_secs_f64(),
                 });
@@ -357,20 +281,20 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 .next()
                 .min(last_sent + PREPARE_RESEND)
                 .min(began + timeout);
-            self.await_results(until)?;
+            self.members.await_results(until)?;
         }
-        self.ready_for = Some(self.workload_digest);
+        self.work.ready_for = Some(self.work.digest);
         Ok(())
     }
 
     /// Whether the workers said they are ready for the workload set now.
     pub fn prepared(&self) -> bool {
-        self.ready_for == Some(self.workload_digest)
+        self.work.ready_for == Some(self.work.digest)
     }
 
     /// Tells every worker to exit.
     pub fn stop(&self) -> Result<(), RemoteError> {
-        self.link.send(Channel::Coord, &CoordMsg::Stop)
+        self.members.link.send(Channel::Coord, &CoordMsg::Stop)
     }
 }
 
@@ -392,7 +316,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// again. Every island's work is a function of the workload and its
     /// start, so the answer is the same.
     pub fn run_learning_round(&mut self, start: Round<'_>) -> Result<Vec<Payload>, RemoteError> {
-        let Workload::Learn { islands, .. } = &self.workload else {
+        let Workload::Learn { islands, .. } = &self.work.workload else {
             return Err(RemoteError::Setup(
                 "a learning round on a run prepared for a farmed job".into(),
             ));
@@ -407,7 +331,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             crate::fault::stall_if_named("coordinator-between-rounds", Some(start.round));
         }
         let (mut assignment, mut digest) = self.send_start(start)?;
-        let mut losses = self.link.links_lost();
+        let mut losses = self.members.link.links_lost();
         crate::fault::stall_if_named("coordinator-mid-round", Some(start.round));
         let mut results: Vec<Option<Payload>> = vec![None; k as usize];
         let mut check = Every::new(LIVENESS_CHECK);
@@ -421,8 +345,8 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             }
             // The stall deadline (seconds) is looked at with the workers.
             if check.due() {
-                let died = self.notice_dead_workers();
-                let lost = self.link.links_lost() != losses;
+                let died = self.members.notice_dead_workers();
+                let lost = self.members.link.links_lost() != losses;
                 if lost && !died {
                     crate::say!(
                         "coordinator: a worker's link went down and came back in round {}; \
@@ -435,7 +359,7 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     // work is a function of (seed, round, island, mask), so the
                     // answer is the same.
                     (assignment, digest) = self.send_start(start)?;
-                    losses = self.link.links_lost();
+                    losses = self.members.link.links_lost();
                     results = vec![None; k as usize];
                     attempt = Instant::now();
                 } else if attempt.elapsed() >= self.stall.deadline(resends) {
@@ -455,13 +379,14 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                     attempt = Instant::now();
                 }
             }
-            if began.elapsed() > self.round_timeout {
+            if began.elapsed() > self.stall.timeout {
                 return Err(RemoteError::Timeout {
                     what: format!("the results of round {}", start.round),
-                    seconds: self.round_timeout.as_secs_f64(),
+                    seconds: self.stall.timeout.as_secs_f64(),
                 });
             }
-            self.await_results(check.next().min(began + self.round_timeout))?;
+            self.members
+                .await_results(check.next().min(began + self.stall.timeout))?;
         }
         self.rounds += 1;
         self.stall.answered(attempt.elapsed());
@@ -481,11 +406,12 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         let k = results.len() as u32;
         let mut compute_s = 0.0f64;
         for m in self
+            .members
             .link
             .drain::<WorkerMsg>(Channel::Result, "coordinator")?
         {
             let WorkerMsg::Result(m) = m else { continue };
-            if self.refused(m.worker, "a result") {
+            if self.members.refused(m.worker, "a result") {
                 continue;
             }
             if m.round < start.round {
@@ -519,92 +445,25 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
     /// Sends the round's start with islands spread over the live workers;
     /// returns the assignment and the start's digest.
     fn send_start(&self, start: Round<'_>) -> Result<(Vec<u32>, u64), RemoteError> {
-        let Workload::Learn { islands: k, .. } = self.workload else {
+        let Workload::Learn { islands: k, .. } = self.work.workload else {
             return Err(RemoteError::Setup("not a learning run".into()));
         };
-        let alive = self.alive();
+        let alive = self.members.alive();
         if alive.is_empty() {
             return Err(RemoteError::NoWorkers);
         }
         let workers: Vec<u32> = (0..k).map(|i| alive[i as usize % alive.len()]).collect();
         let msg = StartMsg {
             round: start.round,
-            workload: self.workload_digest,
+            workload: self.work.digest,
             start: Payload(start.start.to_vec()),
             workers: workers.clone(),
-            secret: self.secret,
+            secret: self.members.secret,
         };
         let digest = msg.digest();
-        self.link
+        self.members
+            .link
             .send(Channel::Coord, &CoordMsg::Start(Box::new(msg)))?;
         Ok((workers, digest))
-    }
-
-    /// The workers not known to be dead.
-    fn alive(&self) -> Vec<u32> {
-        (0..self.workers)
-            .filter(|&w| !self.dead[w as usize])
-            .collect()
-    }
-
-    /// Marks workers whose process is no longer alive, or has been stopped
-    /// for [`STOPPED_LIMIT`], and dismisses them; true if one newly died.
-    fn notice_dead_workers(&mut self) -> bool {
-        let alive = self.link.workers_alive(&self.ids);
-        let stopped = self.link.workers_stopped(&self.ids);
-        let now = Instant::now();
-        let mut newly = false;
-        for w in 0..self.workers {
-            let i = w as usize;
-            if self.dead[i] {
-                continue;
-            }
-            if stopped.get(i) == Some(&true) {
-                let since = *self.stopped_since[i].get_or_insert(now);
-                if now - since >= STOPPED_LIMIT {
-                    crate::say!(
-                        "coordinator: worker {w} has been stopped for {} s; taken for dead, its islands move to the others",
-                        STOPPED_LIMIT.as_secs()
-                    );
-                    self.dead[i] = true;
-                    newly = true;
-                    self.dismiss(w);
-                }
-            } else {
-                self.stopped_since[i] = None;
-            }
-            if !self.dead[i] && alive.get(i) == Some(&false) {
-                crate::say!("coordinator: worker {w} is gone; its islands move to the others");
-                self.dead[i] = true;
-                newly = true;
-            }
-        }
-        if newly {
-            self.link.worker_died();
-        }
-        newly
-    }
-
-    /// Tells worker `w`, taken for dead, to exit (best effort: a process
-    /// that is gone reads nothing).
-    fn dismiss(&self, w: u32) {
-        let m = CoordMsg::Dismiss {
-            worker: w,
-            secret: self.secret,
-        };
-        if let Err(e) = self.link.send(Channel::Coord, &m) {
-            crate::say!("coordinator: could not dismiss worker {w}: {e}");
-        }
-    }
-
-    /// True (and the worker dismissed again) if `w` was taken for dead:
-    /// what it sends is refused.
-    fn refused(&self, w: u32, what: &str) -> bool {
-        if self.dead.get(w as usize) != Some(&true) {
-            return false;
-        }
-        crate::say!("coordinator: refused {what} of worker {w}, taken for dead; dismissed it");
-        self.dismiss(w);
-        true
     }
 }

@@ -58,7 +58,7 @@ impl<L: CoordinatorLink> Workers for RemoteTransport<L> {
             kind: job.kind.to_string(),
             spec: job.spec.clone(),
         };
-        if workload.digest() != self.workload_digest {
+        if workload.digest() != self.work.digest {
             self.set_workload(workload);
         }
         let farmed = self.farm_tasks(job.shares, tasks, on_answer);
@@ -81,14 +81,14 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         tasks: &[Payload],
         on_answer: &mut OnAnswer<'_>,
     ) -> Result<(), RemoteError> {
-        if !matches!(self.workload, Workload::Job { .. }) {
+        if !matches!(self.work.workload, Workload::Job { .. }) {
             return Err(RemoteError::Setup(
                 "tasks on a run prepared for learning".into(),
             ));
         }
         // Every worker died before (getting ready, or in an earlier
         // batch): whoever called falls back at once.
-        if self.alive().is_empty() {
+        if self.members.alive().is_empty() {
             return Err(RemoteError::NoWorkers);
         }
         if !self.prepared() {
@@ -97,15 +97,15 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         self.batches += 1;
         let of = BatchOf {
             id: self.batches,
-            workload: self.workload_digest,
+            workload: self.work.digest,
             shares,
         };
         let began = Instant::now();
         let mut batch = Batch {
             queue: (0..tasks.len() as u32).collect(),
-            busy: vec![Vec::new(); self.workers as usize],
-            sent: vec![(began, 0); self.workers as usize],
-            given: vec![Vec::new(); self.workers as usize],
+            busy: vec![Vec::new(); self.members.workers as usize],
+            sent: vec![(began, 0); self.members.workers as usize],
+            given: vec![Vec::new(); self.members.workers as usize],
             out: vec![None; tasks.len()],
         };
         self.farm_batch(tasks, &mut batch, of, on_answer)
@@ -119,13 +119,13 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         of: BatchOf,
         on_answer: &mut OnAnswer<'_>,
     ) -> Result<(), RemoteError> {
-        if self.alive().is_empty() {
+        if self.members.alive().is_empty() {
             return Err(RemoteError::NoWorkers);
         }
         let long = of.shares == Shares::OneAtATime;
         let began = Instant::now();
         let mut check = Every::new(LIVENESS_CHECK);
-        let mut losses = self.link.links_lost();
+        let mut losses = self.members.link.links_lost();
         loop {
             // Answers first, then the next shares: a worker that just
             // answered gets its next share now, not after the next wait
@@ -137,19 +137,19 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             }
             self.hand_out(batch, tasks, of)?;
             if check.due() {
-                let died = self.notice_dead_workers();
+                let died = self.members.notice_dead_workers();
                 // After a link went down, any share under way may have lost
                 // its request or its answer: every one is handed out again.
-                let lost = self.link.links_lost() != losses;
-                losses = self.link.links_lost();
+                let lost = self.members.link.links_lost() != losses;
+                losses = self.members.link.links_lost();
                 if died || lost {
-                    for w in 0..self.workers as usize {
-                        if self.dead[w] || lost {
+                    for w in 0..self.members.workers as usize {
+                        if self.members.dead[w] || lost {
                             let lost = std::mem::take(&mut batch.busy[w]);
                             batch.queue.extend(lost);
                         }
                     }
-                    if self.alive().is_empty() {
+                    if self.members.alive().is_empty() {
                         return Err(RemoteError::NoWorkers);
                     }
                 }
@@ -159,15 +159,15 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
             self.requeue_stalled(batch, tasks, of)?;
             let mut until = check.next();
             if !long {
-                if began.elapsed() > self.round_timeout {
+                if began.elapsed() > self.stall.timeout {
                     return Err(RemoteError::Timeout {
                         what: format!("the answers of batch {}", of.id),
-                        seconds: self.round_timeout.as_secs_f64(),
+                        seconds: self.stall.timeout.as_secs_f64(),
                     });
                 }
-                until = until.min(began + self.round_timeout);
+                until = until.min(began + self.stall.timeout);
             }
-            self.await_results(until)?;
+            self.members.await_results(until)?;
         }
     }
 
@@ -180,11 +180,12 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         on_answer: &mut OnAnswer<'_>,
     ) -> Result<(), RemoteError> {
         for m in self
+            .members
             .link
             .drain::<WorkerMsg>(Channel::Result, "coordinator")?
         {
             let WorkerMsg::Answers(m) = m else { continue };
-            if self.refused(m.worker, "answers") {
+            if self.members.refused(m.worker, "answers") {
                 continue;
             }
             let w = m.worker as usize;
@@ -220,14 +221,14 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         tasks: &[Payload],
         of: BatchOf,
     ) -> Result<(), RemoteError> {
-        for w in self.alive() {
+        for w in self.members.alive() {
             let wi = w as usize;
             if !batch.busy[wi].is_empty() || batch.queue.is_empty() {
                 continue;
             }
             let share_size = match of.shares {
                 Shares::OneAtATime => 1,
-                Shares::PerThread(n) => self.threads[wi] as usize * n.max(1) as usize,
+                Shares::PerThread(n) => self.members.threads[wi] as usize * n.max(1) as usize,
             };
             let n = share_size.min(batch.queue.len());
             let share: Vec<u32> = batch.queue.drain(..n).collect();
@@ -255,9 +256,11 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
                 .iter()
                 .map(|&i| (i, tasks[i as usize].clone()))
                 .collect(),
-            secret: self.secret,
+            secret: self.members.secret,
         };
-        self.link.send(Channel::Coord, &CoordMsg::Tasks(msg))
+        self.members
+            .link
+            .send(Channel::Coord, &CoordMsg::Tasks(msg))
     }
 
     /// Hands out again each share that has gone past its [`StallWatch`]
@@ -276,13 +279,13 @@ impl<L: CoordinatorLink> RemoteTransport<L> {
         let long = of.shares == Shares::OneAtATime;
         let watch = StallWatch {
             floor: if long {
-                self.point_stall_floor
+                self.stall.point_floor
             } else {
                 self.stall.floor
             },
             ..self.stall
         };
-        for w in 0..self.workers as usize {
+        for w in 0..self.members.workers as usize {
             let (since, resends) = batch.sent[w];
             if batch.busy[w].is_empty() || since.elapsed() < watch.deadline(resends) {
                 continue;
