@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
 use crate::fitness::{Evaluator, EvaluatorKind};
-use crate::ga::archipelago::{IslandResult, RoundSpec, run_islands};
+use crate::ga::archipelago::{IslandResult, run_islands};
 use crate::irl::rounds::{RoundStart, Transport, TransportError};
 use crate::problem::world_table::MeasuredTable;
 use crate::transport::farm::Payload;
@@ -178,13 +178,7 @@ impl PreparedRounds for Islands {
             ));
         }
         let view = self.eval.view(&start.covered);
-        let spec = RoundSpec {
-            seed: self.config.seed,
-            round: start.round,
-            view: &view,
-            ga: &self.config.ga,
-            islands: &self.config.islands,
-        };
+        let spec = crate::irl::rounds::in_process::round_spec(&self.config, start.round, &view);
         let results = run_islands(&self.eval, spec, mine, |generation, out| {
             exchange(generation, out)
         })?;

@@ -13,18 +13,11 @@ use rand::Rng;
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stat {
     /// Mean.
-    #[serde(deserialize_with = "f64_or_nan")]
+    #[serde(deserialize_with = "crate::sim::episode::f64_or_nan")]
     pub mean: f64,
     /// Population standard deviation.
-    #[serde(deserialize_with = "f64_or_nan")]
+    #[serde(deserialize_with = "crate::sim::episode::f64_or_nan")]
     pub std: f64,
-}
-
-/// A number, or NaN for `null`: JSON has no NaN, and serde_json writes
-/// one as `null`, so a statistic of runs that had none (a mean RD over no
-/// readings) reads back as the NaN it was, not as an unreadable file.
-pub fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 impl Stat {

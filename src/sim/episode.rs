@@ -26,23 +26,23 @@ pub struct RunMetrics {
     /// 1 if the run ended in a collision, else 0.
     pub collisions: u32,
     /// Simulated time, s.
-    #[serde(deserialize_with = "crate::sim::batch::f64_or_nan")]
+    #[serde(deserialize_with = "f64_or_nan")]
     pub time_s: f64,
     /// Mean true distance from the body's edge to the nearest wall on the
     /// right, cm (capped at `rd_cap_m` when no wall is near).
-    #[serde(deserialize_with = "crate::sim::batch::f64_or_nan")]
+    #[serde(deserialize_with = "f64_or_nan")]
     pub avg_rd_cm: f64,
     /// Mean over control steps of |RD_t − ref_t|, cm: the paper's
     /// reference, `ref_t = min(reference, (RD_t + LD_t) / 2)`, half the
     /// passage where it is narrower than twice the reference (Section 3),
     /// from the true distances ([`side_distances`]).
-    #[serde(default, deserialize_with = "crate::sim::batch::f64_or_nan")]
+    #[serde(default, deserialize_with = "f64_or_nan")]
     pub rd_error_cm: f64,
     /// Mean velocity, cm/s.
-    #[serde(deserialize_with = "crate::sim::batch::f64_or_nan")]
+    #[serde(deserialize_with = "f64_or_nan")]
     pub avg_velocity_cm_s: f64,
     /// Mean |v_k − v_(k−1)| over consecutive control iterations, cm/s.
-    #[serde(deserialize_with = "crate::sim::batch::f64_or_nan")]
+    #[serde(deserialize_with = "f64_or_nan")]
     pub avg_velocity_change_cm_s: f64,
     /// Control iterations.
     pub steps: usize,
@@ -56,6 +56,13 @@ pub struct RunMetrics {
     /// ([`crate::sim::route`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub route_share: Option<f64>,
+}
+
+/// A number, or NaN for `null`: JSON has no NaN, and serde_json writes
+/// one as `null`, so a statistic of runs that had none (a mean RD over no
+/// readings) reads back as the NaN it was, not as an unreadable file.
+pub fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// A robot that stays this close to one point for `stall_s` has stalled, m.
