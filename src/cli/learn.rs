@@ -23,7 +23,7 @@ use super::crew::{Launched, TablesFile, learn_workload};
 #[cfg(feature = "iceoryx2")]
 use super::crew::{OfferedTables, finish_workers, on_transport};
 use super::procs::WorkerFlags;
-use super::{Failure, coordinator_pool, progress_bar, usage, usage_msg, write_json};
+use super::{Failure, progress_bar, run_thread_pool, usage, usage_msg, write_json};
 
 /// The flags of `learn` and `coordinator`.
 #[derive(Debug, Clone, clap::Args)]
@@ -165,7 +165,7 @@ fn run_inner(
     // score tables on every core, since the workers can only wait for them
     // (on one thread, that wait was most of what two local workers lost
     // against the in-process run).
-    let pool = coordinator_pool(args.run.threads, workers.is_some())?;
+    let pool = run_thread_pool(args.run.threads, workers.is_some())?;
     pool.install(|| {
         // The problem first: a bad suite or cached table writes nothing.
         let (problem, measured, measured_with) = problem_for(&args, &config, workers.as_ref())?;

@@ -305,11 +305,11 @@ fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
     Ok(pool.build().context("cannot start the thread pool")?)
 }
 
-/// The pool of a process that may have worker processes: with workers,
-/// `--threads` is each worker's and this process keeps every core (it
-/// builds what the workers wait for, and drives when they are gone);
-/// without, `--threads` is its own. `--threads 0` is refused either way.
-fn coordinator_pool(
+/// The thread pool of a run's own process, which may have worker
+/// processes: with workers, `--threads` is each worker's and this process
+/// keeps every core (it builds what the workers wait for, and drives when
+/// they are gone); without, `--threads` is its own. `--threads 0` is refused either way.
+fn run_thread_pool(
     threads: Option<usize>,
     with_workers: bool,
 ) -> Result<rayon::ThreadPool, Failure> {

@@ -127,7 +127,7 @@ impl EnvPaths {
 
 /// Runs `fuzzy-irl simulate`; returns what it wrote to `metrics.json`.
 pub fn run(args: SimulateArgs) -> Result<MetricsFile, Failure> {
-    let pool = super::coordinator_pool(args.run.threads, false)?;
+    let pool = super::run_thread_pool(args.run.threads, false)?;
     pool.install(|| simulate(args))
 }
 

@@ -18,7 +18,7 @@ use fuzzy_irl::refine::{
 };
 use fuzzy_irl::rules_file::RulesFile;
 
-use super::{Failure, coordinator_pool, progress_bar, usage, usage_msg};
+use super::{Failure, progress_bar, run_thread_pool, usage, usage_msg};
 
 mod outputs;
 pub(crate) use outputs::RefineReport;
@@ -355,7 +355,7 @@ fn run_pass(
     // With workers, `--threads` is each worker's: the coordinator keeps
     // every core, since it drives the rule bases itself once every worker
     // is gone.
-    let pool = coordinator_pool(args.run.threads, workers.is_some())?;
+    let pool = run_thread_pool(args.run.threads, workers.is_some())?;
     let threads = match workers {
         None => pool.current_num_threads(),
         Some(_) => super::procs::worker_threads(args.run.threads, args.procs.workers),

@@ -266,7 +266,7 @@ fn run_inner(args: StudyArgs) -> Result<(), Failure> {
     let workers = super::procs::WorkerFlags::check(&args.procs)?;
     // With workers, `--threads` is each worker's: this process only
     // records the points (and drives them if every worker dies).
-    let pool = super::coordinator_pool(args.run.threads, workers.is_some())?;
+    let pool = super::run_thread_pool(args.run.threads, workers.is_some())?;
     let (job, keys) = job_of(&args, &spec, config_path.as_deref())?;
     let (base, env_names) = (
         &job.config,

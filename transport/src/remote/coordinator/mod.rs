@@ -5,7 +5,7 @@
 //! on the survivors ([`RemoteTransport::run_learning_round`]; the library's
 //! learning `Transport`); for a farmed job it hands out the
 //! tasks of each batch as workers become free, and gives a dead worker's
-//! share to the others (the farm's [`crate::farm::Workers`], in `pool`).
+//! share to the others (the farm's [`crate::farm::Workers`], in `tasks`).
 //! Who is in the run (ids, deaths, stops, threads, admission) is
 //! `members`' [`Members`]; what they get ready for is [`Work`].
 
@@ -17,9 +17,9 @@ use crate::farm::Payload;
 use crate::messages::{CoordMsg, StartMsg, WorkerMsg, Workload};
 
 mod members;
-mod pool;
+mod tasks;
 use members::Members;
-pub use pool::POINT_STALL_FLOOR;
+pub use tasks::POINT_STALL_FLOOR;
 
 /// The coordinator's side: runs rounds, and farms tasks, on worker
 /// processes reached through `L`.
