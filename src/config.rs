@@ -22,6 +22,7 @@ use crate::problem::world_table::{MeasuredProblem, MeasuredTable};
 use crate::problem::{Role, Variable};
 use crate::sim::SimulatorConfig;
 use crate::sim::batch::BatchSetup;
+use crate::sim::inputs::Quantity;
 
 /// The embedded default configuration (the paper's setting).
 pub const DEFAULT_CONFIG_TOML: &str = include_str!("../configs/wall_following.toml");
@@ -478,6 +479,37 @@ impl Config {
                 ));
             }
         }
+        for (i, v) in self.variables.iter().enumerate() {
+            // The paper's six are checked by role below.
+            if v.role != Role::Input || WALL_FOLLOWING_VARIABLES.iter().any(|(n, _)| *n == v.name) {
+                continue;
+            }
+            let field = format!("variables[{i}].name");
+            match Quantity::named(&v.name) {
+                None => {
+                    return Err(bad(
+                        field,
+                        format!(
+                            "an input named after a perceived quantity ({}), got `{}`",
+                            Quantity::names(),
+                            v.name
+                        ),
+                    ));
+                }
+                // FD and LD are perceived (a rule file may read them), but
+                // the forward model and the survey score the paper's four.
+                Some(Quantity::Fd | Quantity::Ld) => {
+                    return Err(bad(
+                        field,
+                        format!(
+                            "an input learning can score (RD, DQ, orientation, LV); `{}` is perceived, but no stage scores its examples yet",
+                            v.name
+                        ),
+                    ));
+                }
+                Some(_) => {}
+            }
+        }
         for (name, role) in WALL_FOLLOWING_VARIABLES {
             match self.variables.iter().position(|v| v.name == name) {
                 None => {
@@ -557,6 +589,24 @@ mod tests {
         let mut c = Config::embedded_default().unwrap();
         edit(&mut c);
         c.validate("test.toml")
+    }
+
+    #[test]
+    fn an_input_must_name_a_quantity_learning_can_score() {
+        let message = |e: ConfigError| e.to_string();
+        let e = with(|c| c.variables[1].name = "speed".into()).unwrap_err();
+        let m = message(e);
+        assert!(
+            m.contains("variables[1].name") && m.contains("RD, DQ, orientation, LV, FD, LD"),
+            "{m}"
+        );
+        for perceived in ["FD", "LD"] {
+            let m = message(with(|c| c.variables[1].name = perceived.into()).unwrap_err());
+            assert!(
+                m.contains("variables[1].name") && m.contains("no stage scores its examples yet"),
+                "{m}"
+            );
+        }
     }
 
     #[test]

@@ -3,57 +3,50 @@
 
 use crate::fuzzy::RuleBase;
 use crate::fuzzy::index::FiringIndex;
+use crate::sim::inputs::InputReader;
 use crate::sim::{Command, Controller, Perception};
 
-/// The learned controller: inference over a rule base on (RD, DQ,
-/// orientation, LV), clamped to their universes (a wall not seen reads as
-/// the far end of RD's universe). When no rule fires it keeps the velocity
-/// and heading (zero acceleration and turn) and reports the fallback.
+/// The learned controller: inference over a rule base on the perceived
+/// quantities its inputs name (RD, DQ, orientation, LV; FD, LD: see
+/// [`crate::sim::inputs`]), read as [`InputReader`] reads them (a wall not
+/// seen reads as the far end of its distance's universe). When no rule
+/// fires it keeps the velocity and heading (zero acceleration and turn)
+/// and reports the fallback.
 #[derive(Debug, Clone)]
 pub struct FuzzyController {
     rule_base: RuleBase,
     /// Which rules can fire where (the same outputs as `infer`, faster);
     /// `None`: every rule is tried ([`FuzzyController::unindexed`]).
     index: Option<FiringIndex>,
-    /// Positions of RD, DQ, orientation, LV among the inputs.
-    input_pos: [usize; 4],
+    /// How the inputs read a perception.
+    reader: InputReader,
     /// Positions of linear acceleration and angular velocity among the outputs.
     output_pos: [usize; 2],
-    rd_max_m: f64,
-    dq_max: f64,
     x: Vec<f64>,
     y: Vec<f64>,
 }
 
 impl FuzzyController {
-    /// A controller over `rule_base`, whose variables must carry the
-    /// wall-following names (RD, DQ, orientation, LV, linear_acceleration,
-    /// angular_velocity); `None` if one is missing.
+    /// A controller over `rule_base`, whose inputs must each name a
+    /// perceived quantity ([`crate::sim::inputs::Quantity`]) and whose
+    /// outputs must be `linear_acceleration` and `angular_velocity`; `None`
+    /// otherwise.
     pub fn new(rule_base: RuleBase) -> Option<Self> {
         let find =
             |vars: &[crate::problem::Variable], n: &str| vars.iter().position(|v| v.name == n);
-        let i = &rule_base.inputs;
+        let reader =
+            InputReader::new(rule_base.inputs.iter().map(|v| (v.name.as_str(), v.upper))).ok()?;
         let o = &rule_base.outputs;
-        let input_pos = [
-            find(i, "RD")?,
-            find(i, "DQ")?,
-            find(i, "orientation")?,
-            find(i, "LV")?,
-        ];
         let output_pos = [
             find(o, "linear_acceleration")?,
             find(o, "angular_velocity")?,
         ];
-        let rd_max_m = i[input_pos[0]].upper;
-        let dq_max = i[input_pos[1]].upper;
-        let (ni, no) = (i.len(), o.len());
+        let (ni, no) = (rule_base.inputs.len(), o.len());
         Some(Self {
             index: Some(FiringIndex::new(&rule_base)),
             rule_base,
-            input_pos,
+            reader,
             output_pos,
-            rd_max_m,
-            dq_max,
             x: vec![0.0; ni],
             y: vec![0.0; no],
         })
@@ -62,6 +55,11 @@ impl FuzzyController {
     /// The rule base.
     pub fn rule_base(&self) -> &RuleBase {
         &self.rule_base
+    }
+
+    /// How its inputs read a perception.
+    pub fn reader(&self) -> &InputReader {
+        &self.reader
     }
 
     /// The same controller trying every rule at every step
@@ -75,11 +73,7 @@ impl FuzzyController {
 
 impl Controller for FuzzyController {
     fn command(&mut self, p: &Perception) -> Command {
-        let [rd, dq, or, lv] = self.input_pos;
-        self.x[rd] = p.rd_m.min(self.rd_max_m);
-        self.x[dq] = p.dq(self.dq_max);
-        self.x[or] = p.orientation_tenths_deg;
-        self.x[lv] = p.lv_m_s;
+        self.reader.read(p, &mut self.x);
         let fired = match &mut self.index {
             Some(index) => index.infer(&self.rule_base, &self.x, &mut self.y),
             None => self.rule_base.infer(&self.x, &mut self.y),
@@ -160,6 +154,7 @@ mod tests {
         Perception {
             rd_m,
             ld_m: f64::INFINITY,
+            fd_m: f64::INFINITY,
             orientation_tenths_deg,
             lv_m_s: 0.3,
             right_fitted: true,
@@ -218,10 +213,32 @@ mod tests {
     }
 
     #[test]
-    fn fuzzy_controller_needs_the_wall_following_variables() {
+    fn fuzzy_controller_needs_perceived_inputs_and_the_two_outputs() {
+        let rb = one_rule_controller().rule_base().clone();
+        let mut ld = rb.clone();
+        // LD is perceived: a rule base may read it in DQ's place.
+        ld.inputs[1].name = "LD".into();
+        assert!(FuzzyController::new(ld).is_some());
+        let mut unknown = rb.clone();
+        unknown.inputs[1].name = "speed".into();
+        assert!(FuzzyController::new(unknown).is_none());
+        let mut output = rb;
+        output.outputs[0].name = "linear_velocity".into();
+        assert!(FuzzyController::new(output).is_none());
+    }
+
+    #[test]
+    fn an_input_reads_its_own_quantity_wherever_it_stands() {
+        // The rule fires for RD in [0, 1]; with RD and FD swapped in the
+        // rule base, it fires on FD instead.
         let mut rb = one_rule_controller().rule_base().clone();
-        rb.inputs[1].name = "LD".into();
-        assert!(FuzzyController::new(rb).is_none());
+        rb.inputs[0].name = "FD".into();
+        let mut c = FuzzyController::new(rb).unwrap();
+        let mut p = perception(0.5, 0.0);
+        assert!(c.command(&p).fallback, "FD unseen: the far end, no rule");
+        p.fd_m = 0.5;
+        p.rd_m = f64::INFINITY;
+        assert!(!c.command(&p).fallback, "FD 0.5 m fires the rule");
     }
 
     #[test]

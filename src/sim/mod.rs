@@ -7,6 +7,7 @@ pub mod batch;
 pub mod environment;
 pub mod episode;
 pub mod geometry;
+pub mod inputs;
 pub mod perception;
 pub mod robot;
 pub mod route;

@@ -126,6 +126,9 @@ pub struct Perception {
     pub rd_m: f64,
     /// Left-hand distance, m (`INFINITY` when nothing is seen).
     pub ld_m: f64,
+    /// Front distance FD, m: the nearest echo of the sonars ahead
+    /// ([`crate::sim::inputs::Quantity::Fd`]; `INFINITY` when none).
+    pub fd_m: f64,
     /// Orientation to the right wall, tenths of a degree (positive: approaching).
     pub orientation_tenths_deg: f64,
     /// Linear velocity (odometry), m/s.
@@ -157,6 +160,9 @@ pub struct Perceiver {
     /// Per sensor, the unit vectors of its cone's edges (axis minus and
     /// plus the half beam).
     edges: Vec<(Vec2, Vec2)>,
+    /// The sensors whose axes are within
+    /// [`crate::sim::inputs::FRONT_HALF_ANGLE_DEG`] of the heading: FD's.
+    front: Vec<usize>,
 }
 
 impl Perceiver {
@@ -182,6 +188,12 @@ impl Perceiver {
                 .map(|k| {
                     let a = sonar.sensor_angle_rad(k);
                     Vec2::new(a.cos(), a.sin())
+                })
+                .collect(),
+            front: (0..sonar.count)
+                .filter(|&k| {
+                    sonar.sensor_angle_rad(k).abs()
+                        <= crate::sim::inputs::FRONT_HALF_ANGLE_DEG.to_radians() + 1e-9
                 })
                 .collect(),
             body_radius_m,
@@ -324,9 +336,15 @@ impl Perceiver {
     pub fn perceive(&self, readings: &[Option<f64>], velocity_m_s: f64) -> Perception {
         let right = self.side(readings, true);
         let left = self.side(readings, false);
+        let fd_m = self
+            .front
+            .iter()
+            .filter_map(|&k| readings.get(k).copied().flatten())
+            .fold(f64::INFINITY, f64::min);
         Perception {
             rd_m: right.distance_m,
             ld_m: left.distance_m,
+            fd_m,
             orientation_tenths_deg: right.orientation_rad.to_degrees() * 10.0,
             lv_m_s: velocity_m_s,
             right_fitted: right.fitted,
@@ -443,6 +461,39 @@ mod tests {
             // On the left, at most the same wall far behind.
             assert!(p.ld_m > 3.0, "heading {heading}: {p:?}");
         }
+    }
+
+    /// A wall across the way at `x_m` ahead of the centre.
+    fn across(x_m: f64) -> Segment {
+        Segment {
+            a: Vec2::new(x_m, -30.0),
+            b: Vec2::new(x_m, 30.0),
+        }
+    }
+
+    #[test]
+    fn the_front_distance_is_the_nearest_echo_of_the_sonars_ahead() {
+        // Straight ahead at 1 m: sensor 0 on the heading sees it at 1 − R.
+        let p = perceive(&[across(1.0)], 0.0, 0.0);
+        assert!((p.fd_m - (1.0 - R)).abs() < 1e-9, "{p:?}");
+        // Nothing ahead (a wall behind only).
+        let p = perceive(&[across(-1.0)], 0.0, 0.0);
+        assert_eq!(p.fd_m, f64::INFINITY, "{p:?}");
+        // A wall beside the robot, parallel to the heading, enters the
+        // front cone obliquely: farther than it is to the side.
+        let p = perceive(&[wall(-0.8)], 0.0, 0.0);
+        assert!(p.fd_m.is_finite() && p.fd_m > p.rd_m + 0.5, "{p:?}");
+        // Heading 30° off the wall's normal: sensor 15 (−22.5°) points 7.5°
+        // off the normal, its cone holds the normal, and its echo comes
+        // along it from where the sensor sits on the body's edge (to the
+        // sonar model's spacing of rays in a cone).
+        let p = perceive(&[across(1.0)], 30.0, 0.0);
+        let expected = 1.0 - R * 7.5f64.to_radians().cos();
+        assert!((p.fd_m - expected).abs() < 1e-3, "{p:?} vs {expected}");
+        // A wall 60° off the heading is outside the front cone (±35°
+        // with the beams): whatever is seen is no nearer than at 30°.
+        let p = perceive(&[across(1.0)], 60.0, 0.0);
+        assert!(p.fd_m > expected + 0.05, "{p:?}");
     }
 
     #[test]

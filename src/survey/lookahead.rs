@@ -190,6 +190,9 @@ impl Lookahead {
                     let cmd = c.command(&Perception {
                         rd_m: far(g.rd_m),
                         ld_m: far(g.ld_m),
+                        // The survey scores the paper's four inputs
+                        // (`Config::validate`); FD is not read.
+                        fd_m: f64::INFINITY,
                         orientation_tenths_deg: g.orientation_rad * TENTHS_DEG_PER_RAD,
                         lv_m_s: robot.velocity_m_s,
                         right_fitted: true,

@@ -11,6 +11,7 @@ use crate::controller::FuzzyController;
 use crate::problem::Variable;
 use crate::seed;
 use crate::sim::episode::run_episode_observed;
+use crate::sim::inputs::InputReader;
 use crate::sim::robot::RobotState;
 use crate::sim::{Command, Controller, Environment, Perception};
 
@@ -32,48 +33,42 @@ pub struct Visit {
 }
 
 /// Maps a perception to its cell of the example grid: the controller's
-/// own inputs (RD capped at its universe, DQ of eq. 8, orientation, LV),
-/// each at its nearest grid point.
+/// own inputs, read as it reads them ([`InputReader`]: RD capped at its
+/// universe, DQ of eq. 8, orientation, LV), each at its nearest grid point.
 #[derive(Debug, Clone)]
 pub struct CellOf {
     inputs: Vec<Variable>,
-    /// Positions of RD, DQ, orientation, LV among the inputs.
-    pos: [usize; 4],
+    reader: InputReader,
     /// Row-major strides of the inputs' grid.
     strides: Vec<usize>,
+    /// The input vector, reused.
+    x: Vec<f64>,
 }
 
 impl CellOf {
-    /// The map of `config`'s inputs.
-    pub fn new(config: &Config) -> Self {
-        let inputs = config.inputs();
-        let find = |n: &str| inputs.iter().position(|v| v.name == n).unwrap_or(0);
-        let pos = [find("RD"), find("DQ"), find("orientation"), find("LV")];
+    /// The map of `inputs` (the configuration's, in grid order), read by
+    /// `reader` (the controller's, over the same inputs).
+    pub fn new(inputs: Vec<Variable>, reader: InputReader) -> Self {
         let mut strides = vec![1usize; inputs.len()];
         for j in (0..inputs.len().saturating_sub(1)).rev() {
             strides[j] = strides[j + 1] * inputs[j + 1].steps();
         }
         Self {
+            x: vec![0.0; inputs.len()],
             inputs,
-            pos,
+            reader,
             strides,
         }
     }
 
     /// The cell of `p`.
-    pub fn cell(&self, p: &Perception) -> u32 {
-        let [rd, dq, or, lv] = self.pos;
-        let rd_max = self.inputs[rd].upper;
-        let dq_max = self.inputs[dq].upper;
-        let values = [
-            (rd, p.rd_m.min(rd_max)),
-            (dq, p.dq(dq_max)),
-            (or, p.orientation_tenths_deg),
-            (lv, p.lv_m_s),
-        ];
-        values
+    pub fn cell(&mut self, p: &Perception) -> u32 {
+        self.reader.read(p, &mut self.x);
+        self.x
             .iter()
-            .map(|&(j, x)| usize::from(self.inputs[j].nearest_index(x)) * self.strides[j])
+            .zip(&self.inputs)
+            .zip(&self.strides)
+            .map(|((&x, v), &stride)| usize::from(v.nearest_index(x)) * stride)
             .sum::<usize>() as u32
     }
 }
@@ -145,7 +140,7 @@ pub fn visit_maps(
         return vec![Vec::new(); envs.len()];
     };
     let actions = super::lookahead::action_values(&config.outputs());
-    let cells = CellOf::new(config);
+    let cells = CellOf::new(config.inputs(), controller.reader().clone());
     let mut setup = config.batch_setup();
     setup.stall_s = Some(VISIT_STALL_S);
     let runs = examples.runs_per_map;
@@ -171,6 +166,7 @@ pub fn visit_maps(
                 actions: &actions,
             };
             let mut visits = Vec::new();
+            let mut cells = cells.clone();
             run_episode_observed(
                 setup.run_setup(env, None),
                 &mut c,
