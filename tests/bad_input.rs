@@ -10,6 +10,9 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 mod common;
+// The learner configurations' cases.
+#[path = "bad_input/configs.rs"]
+mod configs;
 
 use common::{BIN, small, small_rules};
 
@@ -88,128 +91,8 @@ fn cases(dir: &Path) -> Vec<Case> {
         needles,
     };
     use Content::{Bytes, None, Text};
-    vec![
-        // Learner configurations.
-        c(
-            "empty config",
-            ("c.toml", Text(String::new())),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["c.toml", "missing field"],
-        ),
-        c(
-            "config not TOML",
-            ("c.toml", Text("[[[".into())),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["c.toml"],
-        ),
-        c(
-            "config not UTF-8",
-            ("c.toml", Bytes(vec![0xff, 0xfe, 0x00])),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["c.toml", "UTF-8"],
-        ),
-        c(
-            "delta a string",
-            ("c.toml", config_with("delta = 0.5", "delta = \"high\"")),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["c.toml", "delta"],
-        ),
-        c(
-            "delta NaN",
-            ("c.toml", config_with("delta = 0.5", "delta = nan")),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["c.toml", "delta", "NaN"],
-        ),
-        c(
-            "delta infinite",
-            ("c.toml", config_with("delta = 0.5", "delta = inf")),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["c.toml", "delta", "inf"],
-        ),
-        c(
-            "delta negative",
-            ("c.toml", config_with("delta = 0.5", "delta = -0.1")),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["c.toml", "delta"],
-        ),
-        c(
-            "population huge",
-            (
-                "c.toml",
-                config_with("population = 300", "population = 1000000000"),
-            ),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["ga.population", "1000000"],
-        ),
-        c(
-            "generations huge",
-            (
-                "c.toml",
-                config_with("generations = 50", "generations = 4000000000"),
-            ),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["ga.generations", "100000"],
-        ),
-        c(
-            "mutation probability 1.5",
-            (
-                "c.toml",
-                config_with("mutation_probability = 0.4", "mutation_probability = 1.5"),
-            ),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["ga.mutation_probability"],
-        ),
-        c(
-            "precision zero",
-            ("c.toml", config_with("precision = 0.6", "precision = 0.0")),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["variables[0].precision"],
-        ),
-        c(
-            "precision tiny (a huge grid)",
-            (
-                "c.toml",
-                config_with("precision = 0.6", "precision = 0.000001"),
-            ),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["variables[0].precision", "65535"],
-        ),
-        c(
-            "upper below lower",
-            ("c.toml", config_with("upper = 3.0", "upper = -3.0")),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["variables[0]"],
-        ),
-        c(
-            "islands huge",
-            ("c.toml", config_with("\ncount = 1", "\ncount = 1000000")),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["islands.count", "4096"],
-        ),
-        c(
-            "unknown topology",
-            (
-                "c.toml",
-                config_with("topology = \"ring\"", "topology = \"star\""),
-            ),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["c.toml", "star"],
-        ),
-        c(
-            "config over 1 MiB",
-            (
-                "c.toml",
-                Text(format!("{}\n#{}\n", small_config(), "x".repeat(2 << 20))),
-            ),
-            &["learn", "--config", "{F}", "--out", "{O}"],
-            &["c.toml", "1 MiB limit"],
-        ),
-        c(
-            "config missing",
-            ("unused", None),
-            &["learn", "--config", "{D}/absent.toml", "--out", "{O}"],
-            &["absent.toml"],
-        ),
+    let mut all = configs::cases();
+    all.extend(vec![
         // Study files.
         c(
             "study without deltas",
@@ -620,12 +503,13 @@ fn cases(dir: &Path) -> Vec<Case> {
             ],
             &["max"],
         ),
-    ]
+    ]);
+    all
 }
 
 /// How many cases the table holds: docs/dev/testing.md says the same
 /// number (checked below).
-const CASES: usize = 66;
+const CASES: usize = 69;
 
 #[test]
 fn the_testing_docs_give_the_number_of_cases() {
