@@ -192,6 +192,24 @@ impl RulesFile {
             v.check()
                 .map_err(|(f, e)| bad(format!("variables[{i}].{f}"), format!("expected {e}")))?;
         }
+        // The file names its inputs: they are its own configuration's, in
+        // its order (a rule base of other inputs reads other quantities).
+        if self.variables != self.config.variables {
+            let names = |vs: &[Variable]| {
+                vs.iter()
+                    .map(|v| v.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            return Err(bad(
+                "variables".into(),
+                format!(
+                    "expected the variables of the file's own `config` ({}), with their universes and precisions, got {}",
+                    names(&self.config.variables),
+                    names(&self.variables)
+                ),
+            ));
+        }
         let inputs = Variable::of_role(&self.variables, Role::Input);
         let outputs = Variable::of_role(&self.variables, Role::Output);
         if inputs.is_empty() || outputs.is_empty() {
@@ -362,5 +380,27 @@ mod tests {
         let mut f = file();
         f.rules[0].outputs[0].variable = "speed".into();
         assert_eq!(field(&f), "rules[0].outputs[0]");
+    }
+
+    #[test]
+    fn a_file_whose_inputs_are_not_its_configurations_is_refused() {
+        // One input fewer than the configuration has (its rules' terms
+        // too), and the configuration's inputs in another universe.
+        let mut fewer = file();
+        fewer.variables.remove(1);
+        for r in &mut fewer.rules {
+            r.inputs.remove(1);
+        }
+        let mut wider = file();
+        wider.variables[0].upper += wider.variables[0].precision;
+        for f in [fewer, wider] {
+            match f.validate("r.json") {
+                Err(RulesError::Invalid { field, reason, .. }) => {
+                    assert_eq!(field, "variables");
+                    assert!(reason.contains("RD, DQ, orientation, LV"), "{reason}");
+                }
+                other => panic!("expected Invalid, got {other:?}"),
+            }
+        }
     }
 }

@@ -252,6 +252,12 @@ fn cases(dir: &Path) -> Vec<Case> {
             &["r.json"],
         ),
         c(
+            "rules whose inputs are not its configuration's",
+            ("r.json", rules_with("\"upper\": 3.0,", "\"upper\": 3.6,")),
+            &["simulate", "--rules", "{F}", "--out", "{O}"],
+            &["r.json", "variables", "own `config`"],
+        ),
+        c(
             "rules with a shoulder outside the universe",
             ("r.json", rules_with("\"b\": ", "\"b\": -99.0, \"_b\": ")),
             &["simulate", "--rules", "{F}", "--out", "{O}"],
@@ -509,7 +515,7 @@ fn cases(dir: &Path) -> Vec<Case> {
 
 /// How many cases the table holds: docs/dev/testing.md says the same
 /// number (checked below).
-const CASES: usize = 69;
+const CASES: usize = 70;
 
 #[test]
 fn the_testing_docs_give_the_number_of_cases() {
