@@ -276,8 +276,10 @@ fn bad_input_exits_2_and_writes_nothing() {
             "not_rules.json",
         ),
         (
+            // Its variables are not its own configuration's: refused when
+            // the file is read, at the field.
             vec!["--rules", other_problem.to_str().unwrap()],
-            "wall-following variables",
+            "field `variables`",
         ),
         (
             vec!["--resume", dir.path().to_str().unwrap()],

@@ -1,8 +1,9 @@
 //! The worker's side of the island model across processes: join the run
-//! (when started by hand), get ready for the run's workload, then either
-//! run the islands of each learning round and exchange migrants with the
-//! other workers, or drive the rule bases a refinement sends; exit when
-//! told or when the coordinator is gone.
+//! (when started by hand), get ready for the run's workload (with its
+//! [`Skills`]), then either run its islands of each learning round and
+//! exchange migrants with the other workers, or run the shares of a
+//! farmed job's tasks it is sent; exit when told or when the coordinator
+//! is gone.
 
 use std::collections::{HashMap, VecDeque};
 use std::time::{Duration, Instant};
