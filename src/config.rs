@@ -594,8 +594,7 @@ mod tests {
     #[test]
     fn an_input_must_name_a_quantity_learning_can_score() {
         let message = |e: ConfigError| e.to_string();
-        let e = with(|c| c.variables[1].name = "speed".into()).unwrap_err();
-        let m = message(e);
+        let m = message(with(|c| c.variables[1].name = "speed".into()).unwrap_err());
         assert!(
             m.contains("variables[1].name") && m.contains("RD, DQ, orientation, LV, FD, LD"),
             "{m}"

@@ -229,8 +229,8 @@ mod tests {
 
     #[test]
     fn an_input_reads_its_own_quantity_wherever_it_stands() {
-        // The rule fires for RD in [0, 1]; with RD and FD swapped in the
-        // rule base, it fires on FD instead.
+        // The rule fires for RD in [0, 1]; with the rule base's RD input
+        // renamed FD, it fires on FD instead, and RD is not read.
         let mut rb = one_rule_controller().rule_base().clone();
         rb.inputs[0].name = "FD".into();
         let mut c = FuzzyController::new(rb).unwrap();
