@@ -228,66 +228,8 @@ impl RulesFile {
             ));
         }
         for (r, rule) in self.rules.iter().enumerate() {
-            if rule.inputs.len() != inputs.len() {
-                return Err(bad(
-                    format!("rules[{r}].inputs"),
-                    format!("expected {} terms, got {}", inputs.len(), rule.inputs.len()),
-                ));
-            }
-            for (j, (t, v)) in rule.inputs.iter().zip(&inputs).enumerate() {
-                let field = format!("rules[{r}].inputs[{j}]");
-                if t.variable != v.name {
-                    return Err(bad(
-                        field,
-                        format!("expected variable `{}`, got `{}`", v.name, t.variable),
-                    ));
-                }
-                // The feet may lie beyond the universe (a refined rule's
-                // widened term); the shoulders may not.
-                let ordered = [t.a, t.b, t.c, t.d].iter().all(|x| x.is_finite())
-                    && t.a <= t.b
-                    && v.lower <= t.b
-                    && t.b <= t.c
-                    && t.c <= v.upper
-                    && t.c <= t.d;
-                if !ordered {
-                    return Err(bad(
-                        field,
-                        format!(
-                            "expected a <= b <= c <= d with lower <= b and c <= upper in [{}, {}], got a={} b={} c={} d={}",
-                            v.lower, v.upper, t.a, t.b, t.c, t.d
-                        ),
-                    ));
-                }
-            }
-            if rule.outputs.len() != outputs.len() {
-                return Err(bad(
-                    format!("rules[{r}].outputs"),
-                    format!(
-                        "expected {} values, got {}",
-                        outputs.len(),
-                        rule.outputs.len()
-                    ),
-                ));
-            }
-            for (k, (o, v)) in rule.outputs.iter().zip(&outputs).enumerate() {
-                let field = format!("rules[{r}].outputs[{k}]");
-                if o.variable != v.name {
-                    return Err(bad(
-                        field,
-                        format!("expected variable `{}`, got `{}`", v.name, o.variable),
-                    ));
-                }
-                if !(o.value.is_finite() && v.lower <= o.value && o.value <= v.upper) {
-                    return Err(bad(
-                        field,
-                        format!(
-                            "expected a value in [{}, {}], got {}",
-                            v.lower, v.upper, o.value
-                        ),
-                    ));
-                }
-            }
+            check_rule(r, rule, (&inputs, &outputs))
+                .map_err(|(field, reason)| bad(field, reason))?;
         }
         Ok(())
     }
@@ -317,6 +259,77 @@ impl RulesFile {
             conjunction,
         }
     }
+}
+
+/// Checks rule `r` against the file's `inputs` and `outputs`: its terms'
+/// variables and order, its values in their universes; `Err(field,
+/// reason)`.
+fn check_rule(
+    r: usize,
+    rule: &RuleRecord,
+    (inputs, outputs): (&[Variable], &[Variable]),
+) -> Result<(), (String, String)> {
+    if rule.inputs.len() != inputs.len() {
+        return Err((
+            format!("rules[{r}].inputs"),
+            format!("expected {} terms, got {}", inputs.len(), rule.inputs.len()),
+        ));
+    }
+    for (j, (t, v)) in rule.inputs.iter().zip(inputs).enumerate() {
+        let field = format!("rules[{r}].inputs[{j}]");
+        if t.variable != v.name {
+            return Err((
+                field,
+                format!("expected variable `{}`, got `{}`", v.name, t.variable),
+            ));
+        }
+        // The feet may lie beyond the universe (a refined rule's
+        // widened term); the shoulders may not.
+        let ordered = [t.a, t.b, t.c, t.d].iter().all(|x| x.is_finite())
+            && t.a <= t.b
+            && v.lower <= t.b
+            && t.b <= t.c
+            && t.c <= v.upper
+            && t.c <= t.d;
+        if !ordered {
+            return Err((
+                field,
+                format!(
+                    "expected a <= b <= c <= d with lower <= b and c <= upper in [{}, {}], got a={} b={} c={} d={}",
+                    v.lower, v.upper, t.a, t.b, t.c, t.d
+                ),
+            ));
+        }
+    }
+    if rule.outputs.len() != outputs.len() {
+        return Err((
+            format!("rules[{r}].outputs"),
+            format!(
+                "expected {} values, got {}",
+                outputs.len(),
+                rule.outputs.len()
+            ),
+        ));
+    }
+    for (k, (o, v)) in rule.outputs.iter().zip(outputs).enumerate() {
+        let field = format!("rules[{r}].outputs[{k}]");
+        if o.variable != v.name {
+            return Err((
+                field,
+                format!("expected variable `{}`, got `{}`", v.name, o.variable),
+            ));
+        }
+        if !(o.value.is_finite() && v.lower <= o.value && o.value <= v.upper) {
+            return Err((
+                field,
+                format!(
+                    "expected a value in [{}, {}], got {}",
+                    v.lower, v.upper, o.value
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
