@@ -8,9 +8,12 @@ mod common;
 use std::path::PathBuf;
 use std::process::Command;
 
+#[cfg(feature = "zenoh")]
 use std::time::Duration;
 
-use common::{BIN, Guard};
+use common::BIN;
+#[cfg(feature = "zenoh")]
+use common::Guard;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
