@@ -89,9 +89,18 @@ pub trait Job: Serialize + DeserializeOwned + Sync {
 pub fn workload_of<J: Job>(
     job: &J,
 ) -> Result<crate::transport::messages::Workload, crate::wire::WireError> {
-    Ok(crate::transport::messages::Workload::Job {
-        kind: J::KIND.to_string(),
+    Ok(crate::transport::messages::Workload::of_job(&wire_job(
+        job,
+    )?))
+}
+
+/// `job` as the workers get it: its kind, its encoding, how its tasks
+/// are shared.
+fn wire_job<J: Job>(job: &J) -> Result<WireJob, crate::wire::WireError> {
+    Ok(WireJob {
+        kind: J::KIND,
         spec: Payload(encode(job)?),
+        shares: job.shares(),
     })
 }
 
@@ -278,11 +287,7 @@ fn on_workers<J: Job>(
     on_answer: &mut impl FnMut(usize, J::Answer, Progress) -> ControlFlow<()>,
 ) -> Result<(), WorkersError> {
     let bad = |e: crate::wire::WireError| WorkersError::Transport(e.to_string());
-    let wire = WireJob {
-        kind: J::KIND,
-        spec: Payload(encode(job).map_err(bad)?),
-        shares: job.shares(),
-    };
+    let wire = wire_job(job).map_err(bad)?;
     let payloads = tasks
         .iter()
         .map(|t| encode(t).map(Payload))

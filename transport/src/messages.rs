@@ -34,6 +34,15 @@ pub enum Workload {
 }
 
 impl Workload {
+    /// The workload of a farmed job as the workers get it: its kind and
+    /// its encoding.
+    pub fn of_job(job: &crate::farm::WireJob) -> Self {
+        Workload::Job {
+            kind: job.kind.to_string(),
+            spec: job.spec.clone(),
+        }
+    }
+
     /// A digest of the workload (FNV-1a of its encoding), echoed in every
     /// message about it.
     pub fn digest(&self) -> u64 {

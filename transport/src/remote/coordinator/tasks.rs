@@ -54,10 +54,7 @@ impl<L: CoordinatorLink> Workers for RemoteTransport<L> {
         tasks: &[Payload],
         on_answer: &mut OnAnswer<'_>,
     ) -> Result<(), WorkersError> {
-        let workload = Workload::Job {
-            kind: job.kind.to_string(),
-            spec: job.spec.clone(),
-        };
+        let workload = Workload::of_job(job);
         if workload.digest() != self.work.digest {
             self.set_workload(workload);
         }
