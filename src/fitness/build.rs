@@ -27,7 +27,7 @@ fn check_shape(
         if !examples.is_full_grid() {
             return Err(FitnessError::NotAGrid);
         }
-        if n_ex > usize::from(u16::MAX) {
+        if n_ex > GRID_MAX_EXAMPLES {
             return Err(FitnessError::TooManyExamples(n_ex));
         }
         if n_inputs > grid::MAX_INPUTS {

@@ -15,7 +15,7 @@ use crate::fitness::{Fitness, Judge, KeySlots};
 use crate::problem::next_grid_point;
 
 /// Most input variables the corner arrays are sized for.
-pub(super) const MAX_INPUTS: usize = 6;
+pub(crate) const MAX_INPUTS: usize = 6;
 
 /// Wrapping integer cells of a summed-area table.
 trait Cell: Copy + Default + Send + Sync {

@@ -24,6 +24,10 @@ mod grid;
 mod scan;
 mod shared;
 
+/// The most examples the `grid` evaluator's 16-bit count tables hold;
+/// a larger grid is learned with `scan`.
+pub const GRID_MAX_EXAMPLES: usize = u16::MAX as usize;
+
 use std::fmt;
 use std::str::FromStr;
 use std::sync::Arc;

@@ -64,7 +64,42 @@ impl ScanTables {
         self.pass.as_slice()[action * self.words + l / 64] >> (l % 64) & 1 == 1
     }
 
+    /// FF and validity of `genes` (action `action`) against `covered`:
+    /// on a full grid, over the genome's index box, run by run of
+    /// consecutive examples, 64 bits at a time; otherwise example by example.
+    /// The same answer either way.
     pub(super) fn fitness(
+        &self,
+        examples: &ExampleSet,
+        layout: &GenomeLayout,
+        covered: &CoverageMask,
+        genes: &[u16],
+        action: usize,
+    ) -> Fitness {
+        if !examples.is_full_grid() {
+            return self.fitness_by_example(examples, layout, covered, genes, action);
+        }
+        let pass = &self.pass.as_slice()[action * self.words..(action + 1) * self.words];
+        let cover = covered.words();
+        let mut ff = 0u32;
+        let valid = box_runs(examples.dims(), layout, genes, |start, len| {
+            word_masks(start, start + len, |w, mask| {
+                ff += (!cover[w] & mask).count_ones();
+                pass[w] & mask == mask
+            })
+        });
+        if valid {
+            Fitness { valid: true, ff }
+        } else {
+            Fitness {
+                valid: false,
+                ff: 0,
+            }
+        }
+    }
+
+    /// [`Self::fitness`] by testing every example (any example set).
+    pub(super) fn fitness_by_example(
         &self,
         examples: &ExampleSet,
         layout: &GenomeLayout,
@@ -86,4 +121,84 @@ impl ScanTables {
         }
         Fitness { valid: true, ff }
     }
+}
+
+/// Calls `run(start, len)` for each maximal run of consecutive examples
+/// in the genome's index box on the full grid of `dims` (row-major), in
+/// increasing order, until it returns false; returns whether none did.
+fn box_runs(
+    dims: &[usize],
+    layout: &GenomeLayout,
+    genes: &[u16],
+    mut run: impl FnMut(usize, usize) -> bool,
+) -> bool {
+    let n = dims.len();
+    if n == 0 {
+        return true;
+    }
+    let mut lo = [0usize; crate::fitness::grid::MAX_INPUTS];
+    let mut hi = [0usize; crate::fitness::grid::MAX_INPUTS];
+    for (j, &d) in dims.iter().enumerate() {
+        let (b, c) = layout.input_range(genes, j);
+        let c = usize::from(c).min(d.saturating_sub(1));
+        if usize::from(b) > c {
+            return true;
+        }
+        (lo[j], hi[j]) = (usize::from(b), c);
+    }
+    // The trailing dimensions the box spans whole merge into one run.
+    let mut inner = n - 1;
+    let mut run_len = hi[inner] + 1 - lo[inner];
+    let mut stride = dims[inner];
+    while inner > 0 && lo[inner] == 0 && hi[inner] + 1 == dims[inner] {
+        inner -= 1;
+        run_len = (hi[inner] + 1 - lo[inner]) * stride;
+        stride *= dims[inner];
+    }
+    // Row-major strides; the outer dimensions are walked with a cursor.
+    let mut strides = [1usize; crate::fitness::grid::MAX_INPUTS];
+    for j in (0..n - 1).rev() {
+        strides[j] = strides[j + 1] * dims[j + 1];
+    }
+    let mut cursor = lo;
+    loop {
+        let start: usize = (0..=inner).map(|j| cursor[j] * strides[j]).sum();
+        if !run(start, run_len) {
+            return false;
+        }
+        // Next outer cell (dimensions before `inner`), odometer-wise.
+        let mut j = inner;
+        loop {
+            if j == 0 {
+                return true;
+            }
+            j -= 1;
+            if cursor[j] < hi[j] {
+                cursor[j] += 1;
+                break;
+            }
+            cursor[j] = lo[j];
+        }
+    }
+}
+
+/// Calls `f(word, mask)` for each 64-bit word that examples
+/// `start..end` touch, with the mask of their bits in it, until it
+/// returns false; returns whether none did.
+fn word_masks(start: usize, end: usize, mut f: impl FnMut(usize, u64) -> bool) -> bool {
+    let mut l = start;
+    while l < end {
+        let (w, bit) = (l / 64, l % 64);
+        let bits = (end - l).min(64 - bit);
+        let mask = if bits == 64 {
+            u64::MAX
+        } else {
+            ((1u64 << bits) - 1) << bit
+        };
+        if !f(w, mask) {
+            return false;
+        }
+        l += bits;
+    }
+    true
 }

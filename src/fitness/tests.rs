@@ -396,3 +396,53 @@ fn tables_built_in_place_in_a_file_are_the_written_file_and_the_same_evaluator()
         }
     }
 }
+
+/// `scan` on a full grid walks the genome's box in runs of consecutive
+/// examples, 64 bits at a time: the answer of testing every example, on
+/// random boxes (whole dimensions among them, so runs merge) and masks,
+/// on a five-input grid (FD in DQ's place beside it: the paper's grid
+/// with one more distance) too.
+#[test]
+fn scan_by_runs_is_scan_by_example() {
+    let mut five = small_config();
+    let mut fd = five.variables[0].clone();
+    fd.name = "FD".into();
+    five.variables.insert(2, fd);
+    five.validate("five").unwrap();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+    for config in [small_config(), five] {
+        let eval = Evaluator::build(config.problem(), 0.3, EvaluatorKind::Scan).unwrap();
+        let Tables::Scan(scan) = &eval.tables else {
+            panic!("scan")
+        };
+        let layout = eval.layout();
+        let steps: Vec<usize> = config.variables.iter().map(|v| v.steps()).collect();
+        let n = eval.examples().len();
+        let mut valid = 0;
+        for t in 0..400 {
+            let mask = random_mask(n, [0.0, 0.3, 0.9][t % 3], &mut rng);
+            let mut genes = random_genome(layout, &steps, &mut rng);
+            // Some dimensions whole, some a point; every other box small.
+            let point = t % 2 == 1;
+            for j in 0..layout.n_inputs() {
+                match rng.random_range(0..if point { 2 } else { 4 }) {
+                    0 if point => genes[2 * j + 1] = genes[2 * j],
+                    1 if point => {
+                        genes[2 * j + 1] = genes[2 * j].saturating_add(1).min(steps[j] as u16 - 1)
+                    }
+                    0 => (genes[2 * j], genes[2 * j + 1]) = (0, steps[j] as u16 - 1),
+                    1 => genes[2 * j + 1] = genes[2 * j],
+                    _ => {}
+                }
+            }
+            let action = eval.action_of(&genes);
+            let by_runs = scan.fitness(eval.examples(), layout, &mask, &genes, action);
+            let one_by_one =
+                scan.fitness_by_example(eval.examples(), layout, &mask, &genes, action);
+            assert_eq!(by_runs, one_by_one, "genes {genes:?}");
+            valid += usize::from(by_runs.valid);
+        }
+        // Both answers are exercised.
+        assert!((20..380).contains(&valid), "{valid} valid of 400");
+    }
+}

@@ -179,6 +179,41 @@ pub fn side_geometry_nearest(
     (sides, nearest_m)
 }
 
+/// True distance from the body's edge to the nearest wall point within
+/// `half_cone_rad` of the heading (seen from the robot's centre), m;
+/// `INFINITY` when no wall enters the cone. Noise-free: the walls, not the
+/// sonar. A segment's nearest point within a cone is its nearest point
+/// overall when that lies inside the cone, else where it crosses one of
+/// the cone's two edges.
+pub fn front_distance_m(
+    walls: &[Segment],
+    robot: &RobotState,
+    radius_m: f64,
+    half_cone_rad: f64,
+) -> f64 {
+    let heading = crate::sim::geometry::unit(robot.heading_rad);
+    let edges = [
+        crate::sim::geometry::unit(robot.heading_rad - half_cone_rad),
+        crate::sim::geometry::unit(robot.heading_rad + half_cone_rad),
+    ];
+    let cos_half = half_cone_rad.cos();
+    let mut nearest = f64::INFINITY;
+    for w in walls {
+        let d = w.closest_point(&robot.position) - robot.position;
+        let n = d.norm();
+        if n > 0.0 && heading.dot(&d) >= cos_half * n {
+            nearest = nearest.min(n);
+            continue;
+        }
+        for e in &edges {
+            if let Some(t) = w.ray_hit(&robot.position, e) {
+                nearest = nearest.min(t);
+            }
+        }
+    }
+    (nearest - radius_m).max(0.0)
+}
+
 /// The paper's reference at a step (Section 3): `reference_m`, or half
 /// the passage, `(rd + ld) / 2`, where the passage is narrower than twice
 /// the reference.
@@ -311,6 +346,38 @@ mod tests {
                 fallback: false,
             }
         }
+    }
+
+    /// The true FD: a wall straight ahead at a known distance, none, one
+    /// at 30° off the heading (inside the ±35° cone: its nearest point),
+    /// one beside the robot that enters the cone only at its edge.
+    #[test]
+    fn the_true_front_distance_is_the_nearest_wall_point_in_the_cone() {
+        use crate::sim::geometry::Vec2;
+        let seg = |ax: f64, ay: f64, bx: f64, by: f64| Segment {
+            a: Vec2::new(ax, ay),
+            b: Vec2::new(bx, by),
+        };
+        let at = |heading_deg: f64| RobotState {
+            position: Vec2::zeros(),
+            heading_rad: heading_deg.to_radians(),
+            velocity_m_s: 0.0,
+        };
+        let (r, cone) = (0.265, 35f64.to_radians());
+        let ahead = [seg(1.5, -5.0, 1.5, 5.0)];
+        assert!((front_distance_m(&ahead, &at(0.0), r, cone) - (1.5 - r)).abs() < 1e-12);
+        assert_eq!(front_distance_m(&ahead, &at(180.0), r, cone), f64::INFINITY);
+        assert_eq!(front_distance_m(&[], &at(0.0), r, cone), f64::INFINITY);
+        // Heading 30° off the wall's normal: the nearest point is 30° off
+        // the heading, inside the cone.
+        assert!((front_distance_m(&ahead, &at(30.0), r, cone) - (1.5 - r)).abs() < 1e-12);
+        // At 60°, only the cone's edge (25° off the normal) reaches it.
+        let edge = 1.5 / 25f64.to_radians().cos() - r;
+        assert!((front_distance_m(&ahead, &at(60.0), r, cone) - edge).abs() < 1e-12);
+        // A wall along the robot's right, 0.5 m off: seen at the cone's edge.
+        let beside = [seg(-5.0, -0.5, 5.0, -0.5)];
+        let edge = 0.5 / 35f64.to_radians().sin() - r;
+        assert!((front_distance_m(&beside, &at(0.0), r, cone) - edge).abs() < 1e-12);
     }
 
     /// A straight corridor `width_m` wide (walls y = 0 and y = width),

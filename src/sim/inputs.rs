@@ -38,6 +38,12 @@ pub enum Quantity {
 /// from the heading, degrees.
 pub const FRONT_HALF_ANGLE_DEG: f64 = 22.5;
 
+/// The half-angle of the cone FD sees with `sonar`'s beams: the front
+/// sonars' axes and half a beam beyond, rad (35° on the default ring).
+pub fn front_cone_half_rad(sonar: &crate::sim::sonar::SonarConfig) -> f64 {
+    (FRONT_HALF_ANGLE_DEG + sonar.beam_width_deg / 2.0).to_radians()
+}
+
 impl Quantity {
     /// Every quantity, in the order of the documentation.
     pub const ALL: [Quantity; 6] = [

@@ -161,6 +161,8 @@ impl Job for MeasureJob {
                     ex.score,
                 );
                 l.brake = ex.then == Continuation::Brake;
+                l.front_half_cone_rad =
+                    crate::sim::inputs::front_cone_half_rad(&self.config.simulator.sonar);
                 l
             })
             .collect();

@@ -8,7 +8,7 @@ use crate::config::ScoreAt;
 use crate::controller::FuzzyController;
 use crate::problem::wall_following::{Prediction, WallFollowing};
 use crate::problem::{ActionGrid, Variable};
-use crate::sim::episode::{side_geometry, step_reference_m};
+use crate::sim::episode::{front_distance_m, side_geometry, step_reference_m};
 use crate::sim::geometry::{Segment, WallArrays};
 use crate::sim::robot::RobotState;
 use crate::sim::{Controller, Perception};
@@ -48,6 +48,9 @@ pub struct Lookahead {
     score: ScoreAt,
     /// After the action's turn, brake at `hardest_brake_m_s2`.
     pub brake: bool,
+    /// The cone of a followed controller's FD, rad either side of the
+    /// heading ([`crate::sim::inputs::front_cone_half_rad`]).
+    pub front_half_cone_rad: f64,
     /// The output grid's lowest linear acceleration, m/s².
     hardest_brake_m_s2: f64,
     /// (linear acceleration, angular velocity) of every action, in the
@@ -103,6 +106,7 @@ impl Lookahead {
             rd_cap_m,
             score,
             brake: false,
+            front_half_cone_rad: 35f64.to_radians(),
             hardest_brake_m_s2: actions_min,
             actions,
         }
@@ -190,9 +194,12 @@ impl Lookahead {
                     let cmd = c.command(&Perception {
                         rd_m: far(g.rd_m),
                         ld_m: far(g.ld_m),
-                        // The survey scores the paper's four inputs
-                        // (`Config::validate`); FD is not read.
-                        fd_m: f64::INFINITY,
+                        fd_m: front_distance_m(
+                            sides,
+                            &robot,
+                            self.radius_m,
+                            self.front_half_cone_rad,
+                        ),
                         orientation_tenths_deg: g.orientation_rad * TENTHS_DEG_PER_RAD,
                         lv_m_s: robot.velocity_m_s,
                         right_fitted: true,

@@ -83,10 +83,18 @@ pub fn problem_of(
 }
 
 /// The evaluator kind a problem of `config` needs: `scan` when unvisited
-/// cells are left out (the examples are not the full grid), else `kind`.
+/// cells are left out (the examples are not the full grid) or when the
+/// grid has more examples than the `grid` evaluator's tables hold (65,535:
+/// a five-input grid), else `kind`.
 pub fn evaluator_kind(config: &Config, kind: EvaluatorKind) -> EvaluatorKind {
+    let examples: usize = config
+        .inputs()
+        .iter()
+        .map(crate::problem::Variable::steps)
+        .product();
     match &config.examples {
         Some(ex) if ex.unvisited == Unvisited::Omit => EvaluatorKind::Scan,
+        _ if examples > crate::fitness::GRID_MAX_EXAMPLES => EvaluatorKind::Scan,
         _ => kind,
     }
 }
@@ -106,7 +114,8 @@ pub fn learn_rules_file(
     problem: Arc<dyn Problem + Send + Sync>,
     config: &Config,
 ) -> Result<RulesFile, MeasuredError> {
-    let kind = if problem.examples().is_full_grid() {
+    let examples = problem.examples();
+    let kind = if examples.is_full_grid() && examples.len() <= crate::fitness::GRID_MAX_EXAMPLES {
         EvaluatorKind::Grid
     } else {
         EvaluatorKind::Scan

@@ -110,10 +110,13 @@ pub(super) fn cases() -> Vec<Case> {
             &["c.toml", "variables[1].name", "`speed`", "FD, LD"],
         ),
         c(
-            "a perceived input no stage scores yet",
-            ("c.toml", config_with("name = \"DQ\"", "name = \"FD\"")),
+            "both DQ and LD (DQ is LD / RD)",
+            (
+                "c.toml",
+                config_with("name = \"orientation\"", "name = \"LD\""),
+            ),
             &["learn", "--config", "{F}", "--out", "{O}"],
-            &["c.toml", "variables[1].name", "`FD`"],
+            &["c.toml", "variables[2].name", "not both"],
         ),
         c(
             "a duplicated input",

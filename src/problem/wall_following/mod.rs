@@ -36,11 +36,11 @@
 
 use std::sync::OnceLock;
 
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::problem::{ExampleSet, Problem, Role, Variable};
 
+mod motion;
 mod rows;
 use rows::{MotionRows, sf_row};
 
@@ -78,7 +78,11 @@ pub struct WallFollowingConfig {
 }
 
 /// Parameters of the forward model (docs/method.md, "The forward model").
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+///
+/// Written to a text format (TOML, JSON) without `front_horizon_s` when
+/// it is unset, so a four-input configuration's `rules.json` has the bytes
+/// it had before FD; a binary format (bincode) always carries every field.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ForwardModelConfig {
     /// Control period: how long the rule's angular velocity is applied, s.
@@ -102,6 +106,34 @@ pub struct ForwardModelConfig {
     /// colliding action wherever some action avoids the wall.
     #[serde(default)]
     pub collision_scores_zero: bool,
+    /// With FD among the inputs: how long the path is checked against the
+    /// wall ahead, s (from the start of the look-ahead; `None`: the whole
+    /// look-ahead). The wall ahead is a concave corner: perpendicular to
+    /// the right wall, FD from the body's edge, reached when the body's
+    /// displacement along the wall within this time exceeds FD.
+    #[serde(default)]
+    pub front_horizon_s: Option<f64>,
+}
+
+impl Serialize for ForwardModelConfig {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let text_without_front = serializer.is_human_readable() && self.front_horizon_s.is_none();
+        let fields = if text_without_front { 6 } else { 7 };
+        let mut s = serializer.serialize_struct("ForwardModelConfig", fields)?;
+        s.serialize_field("control_period_s", &self.control_period_s)?;
+        s.serialize_field("horizon_s", &self.horizon_s)?;
+        s.serialize_field("hold_acceleration", &self.hold_acceleration)?;
+        s.serialize_field("turn_s", &self.turn_s)?;
+        s.serialize_field("turn_until_parallel", &self.turn_until_parallel)?;
+        s.serialize_field("collision_scores_zero", &self.collision_scores_zero)?;
+        if text_without_front {
+            s.skip_field("front_horizon_s")?;
+        } else {
+            s.serialize_field("front_horizon_s", &self.front_horizon_s)?;
+        }
+        s.end()
+    }
 }
 
 /// The wall-following problem of the paper.
@@ -112,50 +144,46 @@ pub struct WallFollowing {
     examples: ExampleSet,
     sf: WallFollowingConfig,
     model: ForwardModelConfig,
-    /// Positions of RD, DQ, orientation, LV among the inputs.
-    input_pos: [usize; 4],
+    /// Where each quantity the model reads sits among the inputs.
+    axes: Axes,
     /// Positions of linear acceleration, angular velocity among the outputs.
     output_pos: [usize; 2],
     /// The motions of the grid, built on first use: a process that only
     /// reads score tables computed elsewhere (a worker mapping its
     /// coordinator's tables) never builds them.
     motion_cache: OnceLock<MotionCache>,
-    /// Grid steps of (orientation, LV, acceleration, angular velocity).
+    /// Grid steps of (orientation, LV, acceleration, angular velocity); 1
+    /// for an orientation or LV that is not an input.
     motion_steps: [usize; 4],
-    /// [`Situation`] of every grid (RD, DQ), row-major.
+    /// [`Situation`] of every grid (RD, DQ or LD, FD), row-major.
     situations: Vec<Situation>,
-    /// Grid steps of (RD, DQ).
-    situation_steps: [usize; 2],
+    /// Grid steps of (RD, DQ or LD, FD); 1 for one that is not an input.
+    situation_steps: [usize; 3],
 }
 
-/// Every grid motion with its orientation term.
-#[derive(Debug, Clone)]
-struct MotionCache {
-    /// [`Motion`] of every grid (orientation, LV, acceleration, angular
-    /// velocity), row-major in that order.
-    motions: Vec<Motion>,
-    /// [`WallFollowing::orientation_term`] of every motion, in the same order.
-    orientation_terms: Vec<f64>,
+pub use motion::Motion;
+use motion::MotionCache;
+
+/// Positions among the inputs of the quantities the forward model reads
+/// (`None`: not an input; the model then holds it at its nominal value,
+/// [`WallFollowing::nominal`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Axes {
+    rd: usize,
+    dq: Option<usize>,
+    orientation: Option<usize>,
+    lv: Option<usize>,
+    fd: Option<usize>,
+    ld: Option<usize>,
 }
 
-/// How the robot moves over the look-ahead, relative to a straight wall on
-/// its right: lateral displacement towards that wall (positive: closer).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Motion {
-    /// Lateral displacement at the end, m.
-    pub lateral_end_m: f64,
-    /// Largest lateral displacement along the path (closest to the right wall), m.
-    pub lateral_max_m: f64,
-    /// Smallest lateral displacement along the path (closest to the left wall), m.
-    pub lateral_min_m: f64,
-    /// Velocity at the end, m/s.
-    pub velocity_end_m_s: f64,
-    /// Heading relative to the wall at the end, rad (positive: approaching).
-    pub theta_end_rad: f64,
-}
+/// The precisions of Table 1 that normalise SF's orientation and velocity
+/// terms (eqs. 11–12) when orientation or LV is not an input.
+const TABLE1_PRECISION_ORIENTATION: f64 = 50.0;
+const TABLE1_PRECISION_LV: f64 = 0.125;
 
 /// The part of a prediction that depends on the situation's distances
-/// alone (RD, DQ), shared by every action.
+/// alone (RD, DQ or LD, FD), shared by every action.
 #[derive(Debug, Clone, Copy)]
 struct Situation {
     rd_m: f64,
@@ -164,6 +192,10 @@ struct Situation {
     left_wall: bool,
     reference_m: f64,
     target_velocity_m_s: f64,
+    /// The wall ahead's distance from the body's edge, m.
+    fd_m: f64,
+    /// Whether there is a wall ahead (FD below its upper end).
+    front_wall: bool,
 }
 
 /// The state the forward model predicts.
@@ -184,8 +216,10 @@ pub struct Prediction {
 }
 
 impl WallFollowing {
-    /// Builds the problem from validated variables (the six of
-    /// [`WALL_FOLLOWING_VARIABLES`]), SF parameters and forward model.
+    /// Builds the problem from validated variables (inputs named after
+    /// perceived quantities, RD among them, not both DQ and LD; the two
+    /// outputs of [`WALL_FOLLOWING_VARIABLES`]), SF parameters and
+    /// forward model.
     pub fn new(
         variables: &[Variable],
         sf: &WallFollowingConfig,
@@ -193,14 +227,16 @@ impl WallFollowing {
     ) -> Self {
         let inputs = Variable::of_role(variables, Role::Input);
         let outputs = Variable::of_role(variables, Role::Output);
-        let pos =
-            |vars: &[Variable], name: &str| vars.iter().position(|v| v.name == name).unwrap_or(0);
-        let input_pos = [
-            pos(&inputs, "RD"),
-            pos(&inputs, "DQ"),
-            pos(&inputs, "orientation"),
-            pos(&inputs, "LV"),
-        ];
+        let find = |vars: &[Variable], name: &str| vars.iter().position(|v| v.name == name);
+        let pos = |vars: &[Variable], name: &str| find(vars, name).unwrap_or(0);
+        let axes = Axes {
+            rd: pos(&inputs, "RD"),
+            dq: find(&inputs, "DQ"),
+            orientation: find(&inputs, "orientation"),
+            lv: find(&inputs, "LV"),
+            fd: find(&inputs, "FD"),
+            ld: find(&inputs, "LD"),
+        };
         let output_pos = [
             pos(&outputs, "linear_acceleration"),
             pos(&outputs, "angular_velocity"),
@@ -212,225 +248,67 @@ impl WallFollowing {
             examples,
             sf: sf.clone(),
             model: model.clone(),
-            input_pos,
+            axes,
             output_pos,
             motion_cache: OnceLock::new(),
             motion_steps: [0; 4],
             situations: Vec::new(),
-            situation_steps: [0; 2],
+            situation_steps: [0; 3],
         };
-        p.motion_steps = p.motion_vars().map(Variable::steps);
-        let (rd, dq) = (&p.inputs[p.input_pos[0]], &p.inputs[p.input_pos[1]]);
-        p.situation_steps = [rd.steps(), dq.steps()];
-        p.situations = (0..rd.steps() as u16)
-            .flat_map(|i| (0..dq.steps() as u16).map(move |j| (i, j)))
-            .map(|(i, j)| p.situation(rd.value(i), dq.value(j)))
-            .collect();
+        p.motion_steps = p
+            .motion_steps_vars()
+            .map(|(v, _)| v.map_or(1, Variable::steps));
+        let values = |pos: Option<usize>| -> Vec<f64> {
+            match pos {
+                Some(j) => {
+                    let v = &p.inputs[j];
+                    (0..v.steps() as u16).map(|i| v.value(i)).collect()
+                }
+                None => vec![f64::INFINITY],
+            }
+        };
+        let rd = values(Some(p.axes.rd));
+        let left = values(p.axes.dq.or(p.axes.ld));
+        let fd = values(p.axes.fd);
+        p.situation_steps = [rd.len(), left.len(), fd.len()];
+        let mut situations = Vec::with_capacity(rd.len() * left.len() * fd.len());
+        for &r in &rd {
+            for &l in &left {
+                for &f in &fd {
+                    situations.push(p.situation_of(r, l, f));
+                }
+            }
+        }
+        p.situations = situations;
         p
     }
 
-    /// The motion cache: built by [`Problem::prepare_scoring`] on every
-    /// core, or here, on this thread, on first use.
-    fn motions(&self) -> &MotionCache {
-        self.motion_cache
-            .get_or_init(|| self.build_motion_cache(false))
-    }
-
-    /// Every grid motion, row-major over (orientation, LV, acceleration,
-    /// angular velocity), on every core if `parallel` (each motion is a
-    /// pure function of its four values; the same bits either way).
-    fn build_motion_cache(&self, parallel: bool) -> MotionCache {
-        let vars = self.motion_vars();
-        let steps = self.motion_steps;
-        let values: Vec<Vec<f64>> = vars
-            .iter()
-            .zip(steps)
-            .map(|(v, n)| (0..n as u16).map(|i| v.value(i)).collect())
-            .collect();
-        let total: usize = steps.iter().product();
-        let sine = |k: usize| {
-            let (i, l) = (k / steps[3], k % steps[3]);
-            self.heading_sines(values[0][i] / TENTHS_DEG_PER_RAD, values[3][l])
-        };
-        let n_sines = steps[0] * steps[3];
-        let sines: Vec<Vec<f64>> = if parallel {
-            (0..n_sines).into_par_iter().map(sine).collect()
-        } else {
-            (0..n_sines).map(sine).collect()
-        };
-        // Velocity profiles per (LV, acceleration), few and cheap.
-        let profiles: Vec<(Vec<f64>, f64)> = (0..steps[1] * steps[2])
-            .map(|k| self.velocity_profile(values[1][k / steps[2]], values[2][k % steps[2]]))
-            .collect();
-        let motion = |mut k: usize| {
-            let mut idx = [0usize; 4];
-            for d in (0..4).rev() {
-                idx[d] = k % steps[d];
-                k /= steps[d];
-            }
-            let (velocities, v_end) = &profiles[idx[1] * steps[2] + idx[2]];
-            self.integrate_profile(
-                values[0][idx[0]] / TENTHS_DEG_PER_RAD,
-                values[3][idx[3]],
-                velocities,
-                *v_end,
-                &sines[idx[0] * steps[3] + idx[3]],
-            )
-        };
-        let motions: Vec<Motion> = if parallel {
-            (0..total).into_par_iter().map(motion).collect()
-        } else {
-            (0..total).map(motion).collect()
-        };
-        let orientation_terms = motions
-            .iter()
-            .map(|m| self.orientation_term(m.theta_end_rad * TENTHS_DEG_PER_RAD))
-            .collect();
-        MotionCache {
-            motions,
-            orientation_terms,
-        }
-    }
-
-    /// The variables a [`Motion`] depends on: orientation, LV, linear
-    /// acceleration, angular velocity.
-    fn motion_vars(&self) -> [&Variable; 4] {
+    /// The variables of a [`Motion`] (orientation, LV, linear
+    /// acceleration, angular velocity), each with its nominal value (the
+    /// one the model holds when it is not an input).
+    fn motion_steps_vars(&self) -> [(Option<&Variable>, f64); 4] {
+        let input = |p: Option<usize>| p.map(|j| &self.inputs[j]);
+        let (or0, lv0) = self.nominal();
         [
-            &self.inputs[self.input_pos[2]],
-            &self.inputs[self.input_pos[3]],
-            &self.outputs[self.output_pos[0]],
-            &self.outputs[self.output_pos[1]],
+            (input(self.axes.orientation), or0),
+            (input(self.axes.lv), lv0),
+            (Some(&self.outputs[self.output_pos[0]]), 0.0),
+            (Some(&self.outputs[self.output_pos[1]]), 0.0),
         ]
     }
 
-    /// The cached motion when all four values lie exactly on their grids.
-    fn cached_motion(&self, values: [f64; 4]) -> Option<&Motion> {
-        let mut index = 0usize;
-        for (var, x) in self.motion_vars().into_iter().zip(values) {
-            let i = var.nearest_index(x);
-            if var.value(i) != x {
-                return None;
-            }
-            index = index * var.steps() + usize::from(i);
-        }
-        self.motions().motions.get(index)
-    }
-
-    /// The motion part of the prediction, which does not depend on RD or DQ:
-    /// heading `θ(t) = θ₀ − ω·min(t, turn_s)`, velocity
-    /// `v(t) = clamp(v₀ + a·t, 0, v_max)` (with `hold_acceleration`; else `a`
-    /// acts for one control period only), integrated with the midpoint rule
-    /// in steps of at most 50 ms over `control_period_s + horizon_s`.
-    pub fn motion(
-        &self,
-        theta0_rad: f64,
-        v0_m_s: f64,
-        accel_m_s2: f64,
-        omega_rad_s: f64,
-    ) -> Motion {
-        let sines = self.heading_sines(theta0_rad, omega_rad_s);
-        self.integrate(theta0_rad, v0_m_s, accel_m_s2, omega_rad_s, &sines)
-    }
-
-    /// The look-ahead `control_period_s + horizon_s`, its number of
-    /// midpoint steps (at most 50 ms each) and their length.
-    fn integration_steps(&self) -> (f64, usize, f64) {
-        let total = self.model.control_period_s + self.model.horizon_s;
-        let n = (total / 0.05).ceil().max(1.0) as usize;
-        (total, n, total / n as f64)
-    }
-
-    /// The heading at time `t` of a turn at `omega_rad_s` from `theta0_rad`.
-    fn heading_at(&self, theta0_rad: f64, omega_rad_s: f64, t: f64) -> f64 {
-        let (total, _, _) = self.integration_steps();
-        let turn = self.model.turn_s.min(total);
-        let aligning = self.model.turn_until_parallel && theta0_rad * omega_rad_s > 0.0;
-        if aligning {
-            // Turning towards parallel: stop there.
-            let th = theta0_rad - omega_rad_s * t;
-            if theta0_rad > 0.0 {
-                th.max(0.0)
-            } else {
-                th.min(0.0)
-            }
-        } else {
-            theta0_rad - omega_rad_s * t.min(turn)
-        }
-    }
-
-    /// The sine of the heading at every midpoint of the integration: it
-    /// depends on (θ₀, ω) alone, so the motion cache shares it across every
-    /// (LV, acceleration).
-    fn heading_sines(&self, theta0_rad: f64, omega_rad_s: f64) -> Vec<f64> {
-        let (_, n, dt) = self.integration_steps();
-        (0..n)
-            .map(|i| {
-                let tm = (i as f64 + 0.5) * dt;
-                self.heading_at(theta0_rad, omega_rad_s, tm).sin()
-            })
-            .collect()
-    }
-
-    /// The motion, integrated over the midpoints with the heading's sines.
-    fn integrate(
-        &self,
-        theta0_rad: f64,
-        v0_m_s: f64,
-        accel_m_s2: f64,
-        omega_rad_s: f64,
-        sines: &[f64],
-    ) -> Motion {
-        let (velocities, v_end) = self.velocity_profile(v0_m_s, accel_m_s2);
-        self.integrate_profile(theta0_rad, omega_rad_s, &velocities, v_end, sines)
-    }
-
-    /// The velocity at every midpoint of the integration and at its end,
-    /// from `v0_m_s` under `accel_m_s2`: it depends on (LV, acceleration)
-    /// alone, so the motion cache shares it across every (θ₀, ω).
-    fn velocity_profile(&self, v0_m_s: f64, accel_m_s2: f64) -> (Vec<f64>, f64) {
-        let vmax = self.sf.max_velocity_m_s;
-        let t_ctrl = self.model.control_period_s;
-        let (total, n, dt) = self.integration_steps();
-        let accel_until = if self.model.hold_acceleration {
-            total
-        } else {
-            t_ctrl
-        };
-        let v0 = v0_m_s.clamp(0.0, vmax);
-        let velocity = |t: f64| (v0 + accel_m_s2 * t.min(accel_until)).clamp(0.0, vmax);
-        let midpoints = (0..n).map(|i| velocity((i as f64 + 0.5) * dt)).collect();
-        (midpoints, velocity(total))
-    }
-
-    /// The motion from the velocity profile (`velocities` at the
-    /// midpoints, `v_end` at the end) and the heading's `sines`.
-    fn integrate_profile(
-        &self,
-        theta0_rad: f64,
-        omega_rad_s: f64,
-        velocities: &[f64],
-        v_end: f64,
-        sines: &[f64],
-    ) -> Motion {
-        let (total, _, dt) = self.integration_steps();
-        let (mut lateral, mut max, mut min) = (0.0f64, 0.0f64, 0.0f64);
-        for (&v, &sin) in velocities.iter().zip(sines) {
-            lateral += v * sin * dt;
-            max = max.max(lateral);
-            min = min.min(lateral);
-        }
-        Motion {
-            lateral_end_m: lateral,
-            lateral_max_m: max,
-            lateral_min_m: min,
-            velocity_end_m_s: v_end,
-            theta_end_rad: self.heading_at(theta0_rad, omega_rad_s, total),
-        }
+    /// The nominal situation's orientation (parallel to the wall) and
+    /// velocity (the maximum): what the model holds when orientation or LV
+    /// is not an input. Without DQ or LD there is no wall on the left;
+    /// without FD none ahead.
+    pub fn nominal(&self) -> (f64, f64) {
+        (0.0, self.sf.max_velocity_m_s)
     }
 
     /// The forward model's prediction for the situation
     /// (`rd_m`, `dq`, `orientation_tenths_deg`, `lv_m_s`) and the action
-    /// (`accel_m_s2`, `omega_rad_s`).
+    /// (`accel_m_s2`, `omega_rad_s`), with no wall ahead. `dq` is LD, m,
+    /// when the configuration reads LD instead of DQ.
     pub fn predict(
         &self,
         rd_m: f64,
@@ -446,22 +324,28 @@ impl WallFollowing {
             accel_m_s2,
             omega_rad_s,
         );
-        self.predict_with(rd_m, dq, &m)
+        self.predict_with(rd_m, dq, f64::INFINITY, &m)
     }
 
-    /// The prediction from a situation's distances and a computed motion.
-    pub fn predict_with(&self, rd_m: f64, dq: f64, m: &Motion) -> Prediction {
-        self.predict_in(&self.situation(rd_m, dq), m)
+    /// The prediction from a situation's distances (RD, DQ or LD as the
+    /// configuration reads it, FD: `INFINITY` for no wall ahead) and a
+    /// computed motion.
+    pub fn predict_with(&self, rd_m: f64, dq: f64, fd_m: f64, m: &Motion) -> Prediction {
+        self.predict_in(&self.situation_of(rd_m, dq, fd_m), m)
     }
 
     /// What the prediction needs of a situation's distances, whatever the
-    /// action: the left wall, the corridor rule's reference and target.
-    fn situation(&self, rd_m: f64, dq: f64) -> Situation {
-        let dq_var = &self.inputs[self.input_pos[1]];
-        let left_wall = dq < dq_var.upper;
-        let ld_m = dq * rd_m;
+    /// action: the left wall (from DQ, from LD, or none), the corridor
+    /// rule's reference and target, the wall ahead.
+    fn situation_of(&self, rd_m: f64, left: f64, fd_m: f64) -> Situation {
+        let (ld_m, left_wall) = match (self.axes.dq, self.axes.ld) {
+            (Some(j), _) => (left * rd_m, left < self.inputs[j].upper),
+            (None, Some(j)) => (left, left < self.inputs[j].upper),
+            (None, None) => (f64::INFINITY, false),
+        };
         let width_m = rd_m + ld_m;
         let (reference_m, target_velocity_m_s) = self.targets(width_m, left_wall);
+        let front_wall = self.axes.fd.is_some_and(|j| fd_m < self.inputs[j].upper);
         Situation {
             rd_m,
             ld_m,
@@ -469,6 +353,8 @@ impl WallFollowing {
             left_wall,
             reference_m,
             target_velocity_m_s,
+            fd_m,
+            front_wall,
         }
     }
 
@@ -510,6 +396,10 @@ impl WallFollowing {
             rd = s.width_m;
             v = 0.0;
             collided = true;
+        } else if s.front_wall && s.fd_m - m.forward_m < 0.0 {
+            // Stopped at the wall ahead; RD as the path would have it.
+            v = 0.0;
+            collided = true;
         }
         Prediction {
             rd_m: rd,
@@ -529,8 +419,20 @@ impl WallFollowing {
     /// The orientation term `a3` of eq. (12), which depends on the motion
     /// alone (cached per motion in `orientation_terms`).
     fn orientation_term(&self, orientation_tenths_deg: f64) -> f64 {
-        let p_or = self.inputs[self.input_pos[2]].precision;
+        let p_or = self
+            .axes
+            .orientation
+            .map_or(TABLE1_PRECISION_ORIENTATION, |j| self.inputs[j].precision);
         self.sf.orientation_weight * orientation_tenths_deg.abs() / p_or
+    }
+
+    /// The precisions that normalise SF's distance and velocity terms.
+    fn precisions_rd_lv(&self) -> (f64, f64) {
+        let p_lv = self
+            .axes
+            .lv
+            .map_or(TABLE1_PRECISION_LV, |j| self.inputs[j].precision);
+        (self.inputs[self.axes.rd].precision, p_lv)
     }
 
     /// SF of a predicted state whose orientation term is `a3`.
@@ -538,8 +440,7 @@ impl WallFollowing {
         if p.collided && self.model.collision_scores_zero {
             return 0.0;
         }
-        let p_rd = self.inputs[self.input_pos[0]].precision;
-        let p_lv = self.inputs[self.input_pos[3]].precision;
+        let (p_rd, p_lv) = self.precisions_rd_lv();
         let a1 = self.sf.distance_weight * (p.rd_m - p.reference_m).abs() / p_rd;
         let a2 = self.sf.velocity_weight * (p.target_velocity_m_s - p.velocity_m_s).abs() / p_lv;
         1.0 / (a1 + a2 + a3 + 1.0)
@@ -559,16 +460,12 @@ impl Problem for WallFollowing {
     }
 
     /// One action on the whole grid: per (orientation, LV) the cached
-    /// motion once, then every (RD, DQ) situation against it.
+    /// motion once, then every (RD, DQ or LD, FD) situation against it.
     fn score_examples(&self, action: &[u16], out: &mut [f64]) {
         let [n_or, n_lv, n_acc, n_om] = self.motion_steps;
-        let [n_rd, n_dq] = self.situation_steps;
+        let [n_rd, n_left, n_fd] = self.situation_steps;
         let [ia, iw] = self.output_pos.map(|p| usize::from(action[p]));
-        let dims = self.examples.dims();
-        let full = self.examples.is_full_grid()
-            && out.len() == self.examples.len()
-            && dims.len() == 4
-            && self.input_pos.map(|p| dims[p]) == [n_rd, n_dq, n_or, n_lv];
+        let full = self.examples.is_full_grid() && out.len() == self.examples.len();
         if !(full && ia < n_acc && iw < n_om) {
             let ex = &self.examples;
             for (l, o) in out.iter_mut().enumerate() {
@@ -576,30 +473,47 @@ impl Problem for WallFollowing {
             }
             return;
         }
-        // Row-major strides of the example grid, per input position.
-        let mut strides = [1usize; 4];
-        for j in (0..3).rev() {
+        // Row-major strides of the example grid, per quantity (0 for one
+        // that is not an input: it has one value).
+        let dims = self.examples.dims();
+        let mut strides = vec![1usize; dims.len()];
+        for j in (0..dims.len().saturating_sub(1)).rev() {
             strides[j] = strides[j + 1] * dims[j + 1];
         }
-        let [s_rd, s_dq, s_or, s_lv] = self.input_pos.map(|p| strides[p]);
-        let rows = MotionRows::of_action(self.motions(), self.motion_steps, ia, iw);
+        let stride = |p: Option<usize>| p.map_or(0, |j| strides[j]);
+        let axes = self.axes;
+        let (s_rd, s_left, s_fd) = (
+            stride(Some(axes.rd)),
+            stride(axes.dq.or(axes.ld)),
+            stride(axes.fd),
+        );
+        let (s_or, s_lv) = (stride(axes.orientation), stride(axes.lv));
+        let rows =
+            MotionRows::of_action(self.motions(), self.motion_steps, ia, iw, axes.fd.is_some());
         let consts = self.row_constants();
         let n_m = n_or * n_lv;
-        // With the grid in its natural order a situation's row is one run
-        // of the output; otherwise it goes through a scratch row.
-        let contiguous = s_lv == 1 && s_or == n_lv;
+        // A motion's place in a situation's run of the output: with
+        // orientation and LV the last two inputs, in that order, a
+        // situation's row is one run of the output; otherwise it goes
+        // through a scratch row.
+        let offsets: Vec<usize> = (0..n_m)
+            .map(|m| (m / n_lv) * s_or + (m % n_lv) * s_lv)
+            .collect();
+        let contiguous = offsets.iter().enumerate().all(|(m, &o)| o == m);
         let mut row = vec![0.0; if contiguous { 0 } else { n_m }];
+        let mut k = 0;
         for ir in 0..n_rd {
-            for iq in 0..n_dq {
-                let situation = &self.situations[ir * n_dq + iq];
-                let base = ir * s_rd + iq * s_dq;
-                if contiguous {
-                    sf_row(situation, &rows, &consts, &mut out[base..base + n_m]);
-                } else {
-                    sf_row(situation, &rows, &consts, &mut row);
-                    for io in 0..n_or {
-                        for il in 0..n_lv {
-                            out[base + io * s_or + il * s_lv] = row[io * n_lv + il];
+            for iq in 0..n_left {
+                for jf in 0..n_fd {
+                    let situation = &self.situations[k];
+                    k += 1;
+                    let base = ir * s_rd + iq * s_left + jf * s_fd;
+                    if contiguous {
+                        sf_row(situation, &rows, &consts, &mut out[base..base + n_m]);
+                    } else {
+                        sf_row(situation, &rows, &consts, &mut row);
+                        for (&o, &x) in offsets.iter().zip(&row) {
+                            out[base + o] = x;
                         }
                     }
                 }
@@ -624,11 +538,22 @@ impl Problem for WallFollowing {
     }
 
     fn score(&self, inputs: &[f64], outputs: &[f64]) -> f64 {
-        let [rd, dq, or, lv] = self.input_pos.map(|i| inputs[i]);
+        let axes = self.axes;
+        let at = |p: Option<usize>, nominal: f64| p.map_or(nominal, |j| inputs[j]);
+        let (or0, lv0) = self.nominal();
+        let rd = inputs[axes.rd];
+        let left = at(axes.dq.or(axes.ld), f64::INFINITY);
+        let fd = at(axes.fd, f64::INFINITY);
+        let (or, lv) = (at(axes.orientation, or0), at(axes.lv, lv0));
         let [acc, omega] = self.output_pos.map(|i| outputs[i]);
         let p = match self.cached_motion([or, lv, acc, omega]) {
-            Some(m) => self.predict_with(rd, dq, m),
-            None => self.predict(rd, dq, or, lv, acc, omega),
+            Some(m) => self.predict_with(rd, left, fd, m),
+            None => self.predict_with(
+                rd,
+                left,
+                fd,
+                &self.motion(or / TENTHS_DEG_PER_RAD, lv, acc, omega),
+            ),
         };
         self.score_prediction(&p)
     }

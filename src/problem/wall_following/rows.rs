@@ -13,12 +13,20 @@ pub(super) struct MotionRows {
     lateral_min_m: Vec<f64>,
     velocity_end_m_s: Vec<f64>,
     orientation_terms: Vec<f64>,
+    /// Empty unless FD is an input.
+    forward_m: Vec<f64>,
 }
 
 impl MotionRows {
     /// The motions of action (`ia`, `iw`) from `cache`, whose grid steps
     /// are `steps` (orientation, LV, acceleration, angular velocity).
-    pub(super) fn of_action(cache: &MotionCache, steps: [usize; 4], ia: usize, iw: usize) -> Self {
+    pub(super) fn of_action(
+        cache: &MotionCache,
+        steps: [usize; 4],
+        ia: usize,
+        iw: usize,
+        front: bool,
+    ) -> Self {
         let [n_or, n_lv, n_acc, n_om] = steps;
         let index = |k: usize| (k * n_acc + ia) * n_om + iw;
         let field = |f: fn(&Motion) -> f64| -> Vec<f64> {
@@ -34,6 +42,11 @@ impl MotionRows {
             orientation_terms: (0..n_or * n_lv)
                 .map(|k| cache.orientation_terms[index(k)])
                 .collect(),
+            forward_m: if front {
+                field(|m| m.forward_m)
+            } else {
+                Vec::new()
+            },
         }
     }
 }
@@ -55,30 +68,42 @@ pub(super) struct RowConstants {
 /// IEEE arithmetic rounds each operation the same at any width (and Rust
 /// never fuses a multiply and an add), so the bits do not depend on it.
 pub(super) fn sf_row(situation: &Situation, rows: &MotionRows, k: &RowConstants, out: &mut [f64]) {
+    let ahead = !rows.forward_m.is_empty();
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the processor has AVX2, checked just above.
-        unsafe { sf_row_avx2(situation, rows, k, out) };
+        unsafe {
+            if ahead {
+                sf_row_avx2::<true>(situation, rows, k, out)
+            } else {
+                sf_row_avx2::<false>(situation, rows, k, out)
+            }
+        };
         return;
     }
-    sf_row_portable(situation, rows, k, out);
+    if ahead {
+        sf_row_portable::<true>(situation, rows, k, out)
+    } else {
+        sf_row_portable::<false>(situation, rows, k, out)
+    }
 }
 
 /// [`sf_row`] compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-pub(super) fn sf_row_avx2(
+pub(super) fn sf_row_avx2<const AHEAD: bool>(
     situation: &Situation,
     rows: &MotionRows,
     k: &RowConstants,
     out: &mut [f64],
 ) {
-    sf_row_portable(situation, rows, k, out);
+    sf_row_portable::<AHEAD>(situation, rows, k, out);
 }
 
-/// The body of [`sf_row`], inlined into each compiled form.
+/// The body of [`sf_row`], inlined into each compiled form; with `AHEAD`
+/// a path also collides with the wall ahead.
 #[inline(always)]
-pub(super) fn sf_row_portable(
+pub(super) fn sf_row_portable<const AHEAD: bool>(
     situation: &Situation,
     rows: &MotionRows,
     k: &RowConstants,
@@ -92,12 +117,14 @@ pub(super) fn sf_row_portable(
         &rows.lateral_min_m[..n],
     );
     let (v_end, a3) = (&rows.velocity_end_m_s[..n], &rows.orientation_terms[..n]);
+    let forward = if AHEAD { &rows.forward_m[..n] } else { &[][..] };
     for j in 0..n {
         // Every load unconditional, every branch a select.
         let (straight, v_free) = (s.rd_m - end[j], v_end[j]);
         let hits_right = s.rd_m - max[j] < 0.0;
         let hits_left = s.left_wall & (s.ld_m + min[j] < 0.0);
-        let collided = hits_right | hits_left;
+        let hits_ahead = AHEAD && (s.front_wall & (s.fd_m - forward[j] < 0.0));
+        let collided = hits_right | hits_left | hits_ahead;
         let rd = select(hits_right, 0.0, select(hits_left, s.width_m, straight));
         let v = select(collided, 0.0, v_free);
         let a1 = k.distance_weight * (rd - s.reference_m).abs() / k.precision_rd;
@@ -119,8 +146,8 @@ impl WallFollowing {
         RowConstants {
             distance_weight: self.sf.distance_weight,
             velocity_weight: self.sf.velocity_weight,
-            precision_rd: self.inputs[self.input_pos[0]].precision,
-            precision_lv: self.inputs[self.input_pos[3]].precision,
+            precision_rd: self.precisions_rd_lv().0,
+            precision_lv: self.precisions_rd_lv().1,
             zero_on_collision: self.model.collision_scores_zero,
         }
     }
@@ -130,11 +157,15 @@ impl WallFollowing {
     /// computes from the same grid values).
     pub(super) fn score_indices(&self, example: &[u16], action: &[u16]) -> f64 {
         let [n_or, n_lv, n_acc, n_om] = self.motion_steps;
-        let [n_rd, n_dq] = self.situation_steps;
-        let [ir, iq, io, il] = self.input_pos.map(|p| usize::from(example[p]));
+        let [n_rd, n_left, n_fd] = self.situation_steps;
+        let axes = self.axes;
+        let at = |p: Option<usize>| p.map_or(0, |j| usize::from(example[j]));
+        let (ir, iq, jf) = (at(Some(axes.rd)), at(axes.dq.or(axes.ld)), at(axes.fd));
+        let (io, il) = (at(axes.orientation), at(axes.lv));
         let [ia, iw] = self.output_pos.map(|p| usize::from(action[p]));
-        if ir < n_rd && iq < n_dq && io < n_or && il < n_lv && ia < n_acc && iw < n_om {
-            let situation = &self.situations[ir * n_dq + iq];
+        let on_grid = ir < n_rd && iq < n_left && jf < n_fd;
+        if on_grid && io < n_or && il < n_lv && ia < n_acc && iw < n_om {
+            let situation = &self.situations[(ir * n_left + iq) * n_fd + jf];
             let m = ((io * n_lv + il) * n_acc + ia) * n_om + iw;
             let cache = self.motions();
             self.score_with(
@@ -142,16 +173,17 @@ impl WallFollowing {
                 cache.orientation_terms[m],
             )
         } else {
-            let value = |vars: &[Variable], i: usize, pos: usize| vars[pos].value(i as u16);
-            let p = self.predict(
-                value(&self.inputs, ir, self.input_pos[0]),
-                value(&self.inputs, iq, self.input_pos[1]),
-                value(&self.inputs, io, self.input_pos[2]),
-                value(&self.inputs, il, self.input_pos[3]),
-                value(&self.outputs, ia, self.output_pos[0]),
-                value(&self.outputs, iw, self.output_pos[1]),
-            );
-            self.score_prediction(&p)
+            let values: Vec<f64> = example
+                .iter()
+                .zip(&self.inputs)
+                .map(|(&i, v)| v.value(i))
+                .collect();
+            let outputs: Vec<f64> = action
+                .iter()
+                .zip(&self.outputs)
+                .map(|(&i, v)| v.value(i))
+                .collect();
+            self.score(&values, &outputs)
         }
     }
 }

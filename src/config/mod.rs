@@ -24,8 +24,10 @@ use crate::sim::SimulatorConfig;
 use crate::sim::batch::BatchSetup;
 use crate::sim::inputs::Quantity;
 
+mod examples;
+
 /// The embedded default configuration (the paper's setting).
-pub const DEFAULT_CONFIG_TOML: &str = include_str!("../configs/wall_following.toml");
+pub const DEFAULT_CONFIG_TOML: &str = include_str!("../../configs/wall_following.toml");
 
 /// Name under which the embedded default is reported in messages.
 pub const DEFAULT_CONFIG_NAME: &str = "<embedded configs/wall_following.toml>";
@@ -66,159 +68,7 @@ pub struct Config {
     pub examples: Option<ExamplesConfig>,
 }
 
-/// The `[examples]` section: a score table measured in a suite's maps
-/// (docs/method.md, "Examples measured in the world").
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ExamplesConfig {
-    /// The suite whose maps are visited: `training`, `validation`,
-    /// `evaluation`, a folder of maps or one map file.
-    pub from: String,
-    /// Rounds of visits: the first drives the forward model's rule base,
-    /// each later one the rule base learned from the table so far
-    /// (DAgger); every round's visits are kept.
-    #[serde(default = "default_visit_rounds")]
-    pub rounds: u32,
-    /// Runs per map and round, each with its own sonar noise and
-    /// exploration.
-    #[serde(default = "default_runs_per_map")]
-    pub runs_per_map: u32,
-    /// The probability, per control step, that the behaviour controller's
-    /// action is replaced by a uniformly drawn action of the output grid
-    /// (held for `exploration_steps`).
-    #[serde(default = "default_exploration")]
-    pub exploration: f64,
-    /// How many control steps an exploring action is held.
-    #[serde(default = "default_exploration_steps")]
-    pub exploration_steps: u32,
-    /// The most visits a cell keeps (those of lowest seeded priority):
-    /// bounds the look-ahead's cost where the robot dwells.
-    #[serde(default = "default_visits_per_cell")]
-    pub visits_per_cell: u32,
-    /// What an unvisited cell scores.
-    #[serde(default)]
-    pub unvisited: Unvisited,
-    /// The look-ahead after the control period, s (`None`: the forward
-    /// model's `horizon_s`).
-    #[serde(default = "default_lookahead_horizon_s")]
-    pub horizon_s: Option<f64>,
-    /// What drives the look-ahead once the action's schedule is over.
-    #[serde(default = "default_continuation")]
-    pub then: Continuation,
-    /// Where SF is taken along a look-ahead.
-    #[serde(default = "default_score_at")]
-    pub score: ScoreAt,
-}
-
-/// Where a look-ahead's SF is taken.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ScoreAt {
-    /// At the horizon only (the forward model's).
-    Horizon,
-    /// The mean over the look-ahead's control steps.
-    Path,
-    /// The forward model's SF of the visited cell, where the look-ahead in
-    /// the map does not touch a wall (0 where it does): the measured world
-    /// says only which actions are safe.
-    ForwardModel,
-}
-
-/// What drives a look-ahead after the scored action's schedule.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Continuation {
-    /// The action's own schedule to the end (the forward model's: the turn
-    /// for `turn_s`, then straight on).
-    Action,
-    /// The round's behaviour controller (without exploration), fed the
-    /// true situation: the action's value to the controller that will
-    /// follow it.
-    Controller,
-    /// Braking as hard as the output grid allows, straight on: with
-    /// `score = "forward_model"`, an action is unsafe only where even a
-    /// stop right after it does not avoid the wall.
-    Brake,
-}
-
-fn default_visit_rounds() -> u32 {
-    3
-}
-fn default_runs_per_map() -> u32 {
-    2
-}
-fn default_exploration() -> f64 {
-    0.1
-}
-fn default_exploration_steps() -> u32 {
-    2
-}
-fn default_visits_per_cell() -> u32 {
-    4
-}
-// The defaults below won on `validation` (docs/experiments/measured-table.md).
-fn default_lookahead_horizon_s() -> Option<f64> {
-    Some(2.0)
-}
-fn default_continuation() -> Continuation {
-    Continuation::Action
-}
-fn default_score_at() -> ScoreAt {
-    ScoreAt::ForwardModel
-}
-
-impl ExamplesConfig {
-    /// The defaults, visiting `from`.
-    pub fn from_suite(from: &str) -> Self {
-        Self {
-            from: from.to_string(),
-            rounds: default_visit_rounds(),
-            runs_per_map: default_runs_per_map(),
-            exploration: default_exploration(),
-            exploration_steps: default_exploration_steps(),
-            visits_per_cell: default_visits_per_cell(),
-            unvisited: Unvisited::default(),
-            horizon_s: default_lookahead_horizon_s(),
-            then: default_continuation(),
-            score: default_score_at(),
-        }
-    }
-
-    /// Checks every value; `file` names the source in errors.
-    fn validate(&self, file: &str) -> Result<(), ConfigError> {
-        let bad = |field: &str, expected: String| {
-            InputError::expected(file, &format!("examples.{field}"), expected)
-        };
-        if self.from.trim().is_empty() {
-            return Err(bad("from", "a suite's name or a path to maps".into()));
-        }
-        for (field, n, max) in [
-            ("rounds", self.rounds, 100),
-            ("runs_per_map", self.runs_per_map, 1000),
-            ("exploration_steps", self.exploration_steps, 1000),
-            ("visits_per_cell", self.visits_per_cell, 1000),
-        ] {
-            if !(1..=max).contains(&n) {
-                return Err(bad(field, format!("a whole number in 1..={max}, got {n}")));
-            }
-        }
-        if let Some(h) = self.horizon_s
-            && !(h.is_finite() && (0.0..=60.0).contains(&h))
-        {
-            return Err(bad(
-                "horizon_s",
-                format!("a duration in [0, 60] s, got {h}"),
-            ));
-        }
-        if !(0.0..=1.0).contains(&self.exploration) {
-            return Err(bad(
-                "exploration",
-                format!("a probability in [0, 1], got {}", self.exploration),
-            ));
-        }
-        Ok(())
-    }
-}
+pub use examples::{Continuation, ExamplesConfig, ScoreAt};
 
 impl Config {
     /// Parses and validates a TOML text; `file` names it in errors.
@@ -370,6 +220,14 @@ impl Config {
                 format!("a finite duration >= 0, got {}", fm.horizon_s),
             ));
         }
+        if let Some(h) = fm.front_horizon_s
+            && !(h.is_finite() && h >= 0.0)
+        {
+            return Err(bad(
+                "forward_model.front_horizon_s",
+                format!("a finite duration >= 0, got {h}"),
+            ));
+        }
         if !(fm.turn_s.is_finite() && fm.turn_s >= fm.control_period_s) {
             return Err(bad(
                 "forward_model.turn_s",
@@ -480,60 +338,23 @@ impl Config {
             }
         }
         for (i, v) in self.variables.iter().enumerate() {
-            // The paper's six are checked by role below.
-            if v.role != Role::Input || WALL_FOLLOWING_VARIABLES.iter().any(|(n, _)| *n == v.name) {
-                continue;
-            }
-            let field = format!("variables[{i}].name");
-            match Quantity::named(&v.name) {
-                None => {
-                    return Err(bad(
-                        field,
-                        format!(
-                            "an input named after a perceived quantity ({}), got `{}`",
-                            Quantity::names(),
-                            v.name
-                        ),
-                    ));
-                }
-                // FD and LD are perceived (a rule file may read them), but
-                // the forward model and the survey score the paper's four.
-                Some(Quantity::Fd | Quantity::Ld) => {
-                    return Err(bad(
-                        field,
-                        format!(
-                            "an input learning can score (RD, DQ, orientation, LV); `{}` is perceived, but no stage scores its examples yet",
-                            v.name
-                        ),
-                    ));
-                }
-                Some(_) => {}
-            }
+            self.check_role(i, v)
+                .map_err(|(field, expected)| bad(field, expected))?;
         }
         for (name, role) in WALL_FOLLOWING_VARIABLES {
-            match self.variables.iter().position(|v| v.name == name) {
-                None => {
-                    return Err(bad(
-                        "variables".into(),
-                        format!("a variable named `{name}` with role {role:?}"),
-                    ));
-                }
-                Some(i) if self.variables[i].role != role => {
-                    return Err(bad(
-                        format!("variables[{i}].role"),
-                        format!("role {role:?} for `{name}`"),
-                    ));
-                }
-                Some(_) => {}
+            let needed = role == Role::Output || name == "RD";
+            if needed && !self.variables.iter().any(|v| v.name == name) {
+                return Err(bad(
+                    "variables".into(),
+                    format!("a variable named `{name}` with role {role:?}"),
+                ));
             }
         }
-        if self.variables.len() != WALL_FOLLOWING_VARIABLES.len() {
+        let named = |n: &str| self.variables.iter().position(|v| v.name == n);
+        if let (Some(_), Some(i)) = (named("DQ"), named("LD")) {
             return Err(bad(
-                "variables".into(),
-                format!(
-                    "exactly the six wall-following variables (RD, DQ, orientation, LV, linear_acceleration, angular_velocity), got {}",
-                    self.variables.len()
-                ),
+                format!("variables[{i}].name"),
+                "DQ or LD as an input, not both (DQ is LD / RD)".into(),
             ));
         }
         let examples: usize = self.inputs().iter().map(Variable::steps).product();
@@ -547,6 +368,42 @@ impl Config {
             ));
         }
         Ok(())
+    }
+}
+
+impl Config {
+    /// Checks variable `i`'s name against its role: an input names a
+    /// perceived quantity ([`Quantity`]), an output is the linear
+    /// acceleration or the angular velocity.
+    fn check_role(&self, i: usize, v: &Variable) -> Result<(), (String, String)> {
+        let outputs = ["linear_acceleration", "angular_velocity"];
+        let is_output = outputs.contains(&v.name.as_str());
+        match v.role {
+            Role::Input if is_output => Err((
+                format!("variables[{i}].role"),
+                format!("role Output for `{}`", v.name),
+            )),
+            Role::Input if Quantity::named(&v.name).is_none() => Err((
+                format!("variables[{i}].name"),
+                format!(
+                    "an input named after a perceived quantity ({}), got `{}`",
+                    Quantity::names(),
+                    v.name
+                ),
+            )),
+            Role::Output if Quantity::named(&v.name).is_some() => Err((
+                format!("variables[{i}].role"),
+                format!("role Input for `{}`", v.name),
+            )),
+            Role::Output if !is_output => Err((
+                format!("variables[{i}].name"),
+                format!(
+                    "an output named linear_acceleration or angular_velocity, got `{}`",
+                    v.name
+                ),
+            )),
+            _ => Ok(()),
+        }
     }
 }
 
@@ -592,20 +449,40 @@ mod tests {
     }
 
     #[test]
-    fn an_input_must_name_a_quantity_learning_can_score() {
+    fn an_input_must_name_a_perceived_quantity() {
         let message = |e: ConfigError| e.to_string();
         let m = message(with(|c| c.variables[1].name = "speed".into()).unwrap_err());
         assert!(
             m.contains("variables[1].name") && m.contains("RD, DQ, orientation, LV, FD, LD"),
             "{m}"
         );
-        for perceived in ["FD", "LD"] {
-            let m = message(with(|c| c.variables[1].name = perceived.into()).unwrap_err());
-            assert!(
-                m.contains("variables[1].name") && m.contains("no stage scores its examples yet"),
-                "{m}"
-            );
-        }
+        // FD in DQ's place: five perceived inputs of the paper's grid.
+        with(|c| c.variables[1].name = "FD".into()).unwrap();
+        // LD with DQ: one of them.
+        let m = message(
+            with(|c| {
+                let mut ld = c.variables[1].clone();
+                ld.name = "LD".into();
+                c.variables.insert(2, ld);
+            })
+            .unwrap_err(),
+        );
+        assert!(
+            m.contains("variables[2].name") && m.contains("not both"),
+            "{m}"
+        );
+        // RD is what SF scores; an output cannot be an input.
+        let m = message(
+            with(|c| {
+                c.variables.remove(0);
+            })
+            .unwrap_err(),
+        );
+        assert!(m.contains("`RD`"), "{m}");
+        let m = message(with(|c| c.variables[4].role = Role::Input).unwrap_err());
+        assert!(m.contains("variables[4].role"), "{m}");
+        // N from 1: RD alone.
+        with(|c| c.variables.drain(1..4).for_each(drop)).unwrap();
     }
 
     #[test]
