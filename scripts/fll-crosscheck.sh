@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Cross-checks `fuzzy-irl export --format fll` against fuzzylite itself:
-# installs pyfuzzylite 8 in a throw-away virtual environment, learns a rule
-# base with the default config (or takes RULES=path/to/rules.json), exports
+# installs pyfuzzylite 8 in a throw-away virtual environment, learns rule
+# bases with the default config and configs/front.toml (or takes
+# RULES=path/to/rules.json), exports
 # it to FLL with each conjunction, and compares fuzzylite's outputs with
 # `fuzzy-irl eval` on N random inputs (default 5000). Exit 0 when every
 # output agrees to within 1e-9 wherever a rule fires.
@@ -26,12 +27,14 @@ case $target_dir in /*) ;; *) target_dir="$PWD/$target_dir" ;; esac
 bin="$target_dir/release/fuzzy-irl"
 rule_bases=${RULES:-}
 if [ -z "$rule_bases" ]; then
-  # A complete rule base, and the first 30 rules of one (inputs where no
-  # rule fires must give 0 in fuzzylite too).
-  echo "fll-crosscheck: learning rule bases with the default config"
+  # A complete rule base, the first 30 rules of one (inputs where no rule
+  # fires must give 0 in fuzzylite too), and the first 200 rules of a
+  # five-input one (configs/front.toml: the paper's four and FD).
+  echo "fll-crosscheck: learning rule bases with the default config and configs/front.toml"
   "$bin" learn --quiet --out "$work/full"
   "$bin" learn --quiet --delta 0.5 --max-rules 30 --out "$work/partial"
-  rule_bases="$work/full/rules.json $work/partial/rules.json"
+  "$bin" learn --quiet --config "$root/configs/front.toml" --max-rules 200 --out "$work/five"
+  rule_bases="$work/full/rules.json $work/partial/rules.json $work/five/rules.json"
 fi
 for rules in $rule_bases; do
   echo "fll-crosscheck: $rules"
