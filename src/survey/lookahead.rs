@@ -10,6 +10,7 @@ use crate::problem::wall_following::{Prediction, WallFollowing};
 use crate::problem::{ActionGrid, Variable};
 use crate::sim::episode::{front_distance_m, side_geometry, step_reference_m};
 use crate::sim::geometry::{Segment, WallArrays};
+use crate::sim::inputs::Quantity;
 use crate::sim::robot::RobotState;
 use crate::sim::{Controller, Perception};
 
@@ -194,12 +195,12 @@ impl Lookahead {
                     let cmd = c.command(&Perception {
                         rd_m: far(g.rd_m),
                         ld_m: far(g.ld_m),
-                        fd_m: front_distance_m(
-                            sides,
-                            &robot,
-                            self.radius_m,
-                            self.front_half_cone_rad,
-                        ),
+                        // The walls ahead only for a controller that reads them.
+                        fd_m: if c.reader().quantities().any(|q| q == Quantity::Fd) {
+                            front_distance_m(sides, &robot, self.radius_m, self.front_half_cone_rad)
+                        } else {
+                            f64::INFINITY
+                        },
                         orientation_tenths_deg: g.orientation_rad * TENTHS_DEG_PER_RAD,
                         lv_m_s: robot.velocity_m_s,
                         right_fitted: true,
