@@ -143,11 +143,12 @@ fn select(c: bool, a: f64, b: f64) -> f64 {
 impl WallFollowing {
     /// The constants [`sf_row`] reads.
     pub(super) fn row_constants(&self) -> RowConstants {
+        let (precision_rd, precision_lv) = self.precisions_rd_lv();
         RowConstants {
             distance_weight: self.sf.distance_weight,
             velocity_weight: self.sf.velocity_weight,
-            precision_rd: self.precisions_rd_lv().0,
-            precision_lv: self.precisions_rd_lv().1,
+            precision_rd,
+            precision_lv,
             zero_on_collision: self.model.collision_scores_zero,
         }
     }
