@@ -586,3 +586,75 @@ fn every_malformed_input_exits_2_naming_what_was_expected_and_writes_nothing() {
         );
     }
 }
+
+/// A learning checkpoint whose state is of another configuration than the
+/// one it carries (issue 43: a four-input run's rules under a five-input
+/// configuration, five-input rules under a four-input one, a coverage mask
+/// of another grid): `learn --resume` exits 2 naming the file and the
+/// field, and leaves the folder as it was.
+#[test]
+fn a_checkpoint_of_another_configuration_is_refused_naming_the_field() {
+    use fuzzy_irl::config::Config;
+    use fuzzy_irl::coverage::CoverageMask;
+    use fuzzy_irl::irl::checkpoint::Checkpoint;
+
+    let dir = tempfile::tempdir().expect("a temp dir");
+    small_rules(dir.path());
+    let bytes = std::fs::read(dir.path().join("learn/checkpoint.bin")).expect("checkpoint");
+    let four = Checkpoint::from_bytes(&bytes, "checkpoint.bin").expect("a good checkpoint");
+    assert!(!four.state.rules.is_empty(), "the small run committed rules");
+    let front = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/front.toml");
+    let five_config = Config::load(&front).expect("configs/front.toml");
+
+    let mut under_five = four.clone();
+    under_five.config = five_config;
+    let mut five_rules = four.clone();
+    for r in &mut five_rules.state.rules {
+        r.genes.splice(4..4, [0, 9]);
+    }
+    let mut other_mask = four.clone();
+    other_mask.state.rules.clear();
+    other_mask.state.covered = CoverageMask::new(four.state.covered.len() + 1);
+
+    let cases: [(&str, Checkpoint, &[&str]); 3] = [
+        (
+            "four-input rules under a five-input configuration",
+            under_five,
+            &["state.rules[0].genes", "5 inputs", "another configuration"],
+        ),
+        (
+            "five-input rules under a four-input configuration",
+            five_rules,
+            &["state.rules[0].genes", "4 inputs", "got 14 genes"],
+        ),
+        (
+            "a coverage mask of another grid",
+            other_mask,
+            &["state.covered", "another configuration"],
+        ),
+    ];
+    for (i, (what, cp, needles)) in cases.into_iter().enumerate() {
+        let ck = dir.path().join(format!("ck{i}"));
+        std::fs::create_dir_all(&ck).expect("mkdir");
+        let path = ck.join("checkpoint.bin");
+        cp.save(&path).expect("writes");
+        let before = std::fs::read(&path).expect("reads");
+        let o = Command::new(BIN)
+            .args(["learn", "--quiet", "--resume", ck.to_str().expect("utf-8")])
+            .stdin(Stdio::null())
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{what}: {err}");
+        assert!(err.contains("checkpoint.bin"), "{what}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{what}: the message lacks `{n}`: {err}");
+        }
+        let left: Vec<_> = std::fs::read_dir(&ck)
+            .expect("lists")
+            .map(|e| e.expect("entry").file_name())
+            .collect();
+        assert_eq!(left, ["checkpoint.bin"], "{what}: something was written");
+        assert_eq!(std::fs::read(&path).expect("reads"), before, "{what}");
+    }
+}

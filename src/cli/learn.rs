@@ -332,7 +332,18 @@ type ProblemAndCrew = (
 pub(super) fn drive<T: Transport>(mut run: LearnSetup<'_>, transport: T) -> Result<(), Failure> {
     let resumed = run.state.is_some();
     let learner = match run.state.take() {
-        Some(s) => Learner::resume(run.eval, transport, s).map_err(usage)?,
+        Some(s) => Learner::resume(run.eval, transport, s).map_err(|e| {
+            let file = run
+                .args
+                .resume
+                .as_deref()
+                .unwrap_or(Path::new("."))
+                .join(CHECKPOINT_FILE);
+            usage_msg(format!(
+                "{}: {e}: a checkpoint of another configuration or problem",
+                file.display()
+            ))
+        })?,
         None => Learner::new(run.eval, transport),
     };
     let learner = learner.max_rules(run.args.max_rules);

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::checkpoint_file::{self, Kind};
 use crate::config::Config;
+use crate::genome::GenomeLayout;
 use crate::irl::LearnState;
 
 /// Format version of the checkpoint file (2: the configuration's
@@ -59,14 +60,37 @@ impl Checkpoint {
         cp.checked(file)
     }
 
-    /// The checkpoint, if its configuration is valid.
+    /// The checkpoint, if its configuration is valid and its rules are
+    /// rules of that configuration (a state spliced from a run of another
+    /// configuration, say four inputs under five, is refused here, naming
+    /// the rule; the coverage mask is checked against the problem built,
+    /// by [`crate::irl::Learner::resume`]).
     fn checked(self, file: &str) -> Result<Self, CheckpointError> {
-        self.config
-            .validate(file)
-            .map_err(|e| CheckpointError::Format {
-                file: file.into(),
-                message: format!("not a fuzzy-irl checkpoint: its configuration is invalid: {e}"),
-            })?;
+        let format = |message: String| CheckpointError::Format {
+            file: file.into(),
+            message,
+        };
+        self.config.validate(file).map_err(|e| {
+            format(format!(
+                "not a fuzzy-irl checkpoint: its configuration is invalid: {e}"
+            ))
+        })?;
+        let layout = GenomeLayout::new(&self.config.inputs(), &self.config.outputs());
+        if let Some((i, r)) = self
+            .state
+            .rules
+            .iter()
+            .enumerate()
+            .find(|(_, r)| !layout.is_valid(&r.genes))
+        {
+            return Err(format(format!(
+                "state.rules[{i}].genes: expected a rule of the checkpoint's configuration ({} inputs, {} genes on its grid), got {} genes {:?}: a checkpoint of another configuration",
+                layout.n_inputs(),
+                layout.genes(),
+                r.genes.len(),
+                r.genes
+            )));
+        }
         Ok(self)
     }
 }

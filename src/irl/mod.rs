@@ -102,7 +102,7 @@ impl<'a, T: Transport> Learner<'a, T> {
     pub fn resume(eval: &'a Evaluator, transport: T, state: LearnState) -> Result<Self, IrlError> {
         if state.covered.len() != eval.examples().len() {
             return Err(IrlError::Mismatch(format!(
-                "the saved mask has {} examples, the problem {}",
+                "state.covered: the saved mask has {} examples, the problem {}",
                 state.covered.len(),
                 eval.examples().len()
             )));
@@ -113,7 +113,7 @@ impl<'a, T: Transport> Learner<'a, T> {
             .find(|r| !eval.layout().is_valid(&r.genes))
         {
             return Err(IrlError::Mismatch(format!(
-                "a saved rule's genome {:?} does not fit the problem's grid",
+                "state.rules: a saved rule's genome {:?} does not fit the problem's grid",
                 bad.genes
             )));
         }
