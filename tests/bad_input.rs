@@ -602,7 +602,10 @@ fn a_checkpoint_of_another_configuration_is_refused_naming_the_field() {
     small_rules(dir.path());
     let bytes = std::fs::read(dir.path().join("learn/checkpoint.bin")).expect("checkpoint");
     let four = Checkpoint::from_bytes(&bytes, "checkpoint.bin").expect("a good checkpoint");
-    assert!(!four.state.rules.is_empty(), "the small run committed rules");
+    assert!(
+        !four.state.rules.is_empty(),
+        "the small run committed rules"
+    );
     let front = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/front.toml");
     let five_config = Config::load(&front).expect("configs/front.toml");
 

@@ -527,8 +527,53 @@ fn a_tiny_reproduce_says_the_counts_of_what_ran() {
 
     // The terminal says the same.
     assert!(
-        stdout.contains("proportional baseline; 1 run each"),
+        stdout.contains("baseline: proportional;") && stdout.contains("; 1 run each"),
         "{stdout}"
+    );
+    // The five-input controllers beside the paper's four-input ones, in
+    // the tables, in reproduce.json and on the page.
+    let manifest = json(&out.join("reproduce.json"));
+    let labels: Vec<&str> = common::array_at(&manifest, "controllers")
+        .iter()
+        .map(|c| c["label"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        labels,
+        [
+            "IRL",
+            "IRL meas.",
+            "refined",
+            "baseline",
+            "IRL +FD",
+            "refined +FD"
+        ]
+    );
+    let front = json(&out.join("learn-front/rules.json"));
+    let inputs: Vec<&str> = common::array_at(&front, "variables")
+        .iter()
+        .filter(|v| v["role"] == "input")
+        .map(|v| v["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(inputs, ["RD", "DQ", "FD", "orientation", "LV"]);
+    for label in ["IRL +FD", "refined +FD"] {
+        assert!(
+            stdout.contains(&format!("\n{label} ")),
+            "no robustness line of {label}: {stdout}"
+        );
+        assert!(
+            html.contains(&format!("<div class=\"h\">{label}</div>")),
+            "no trajectory column of {label}"
+        );
+    }
+    assert!(
+        stdout.contains("IRL +FD ") && stdout.contains("(RD, DQ, FD, orientation, LV)"),
+        "{stdout}"
+    );
+    let front_eval = json(&out.join("evaluation-refined-front/metrics.json"));
+    assert_eq!(
+        common::array_at(&front_eval, "environments").len(),
+        maps,
+        "the five-input refined controller on the whole evaluation suite"
     );
     assert!(
         stdout.contains(&format!("Robustness on the evaluation suite ({maps} maps never used to choose anything, 1 run each;")),

@@ -31,6 +31,10 @@ pub struct LearnArgs {
     /// Configuration file (TOML) [default: the embedded configs/wall_following.toml].
     #[arg(long, value_name = "PATH", conflicts_with = "resume")]
     pub config: Option<PathBuf>,
+    /// An embedded configuration (its name and text) in place of
+    /// `config` (set by `reproduce`, not a flag).
+    #[arg(skip)]
+    pub preset: Option<(&'static str, &'static str)>,
     /// δ of condition (3), in (0, 1] [default: the configuration's `delta`, 0.2 in the embedded one].
     #[arg(long, value_name = "D", conflicts_with = "resume")]
     pub delta: Option<f64>,
@@ -100,9 +104,10 @@ pub(super) struct LearnSetup<'a> {
 /// Loads the configuration and applies command-line overrides; each
 /// override is validated under its flag's name.
 fn load_config(args: &LearnArgs) -> Result<Config, ConfigError> {
-    let mut config = match &args.config {
-        Some(p) => Config::load(p)?,
-        None => Config::embedded_default()?,
+    let mut config = match (&args.config, args.preset) {
+        (Some(p), _) => Config::load(p)?,
+        (None, Some((name, text))) => Config::from_toml_str(text, name)?,
+        (None, None) => Config::embedded_default()?,
     };
     if let Some(d) = args.delta {
         config.delta = d;
@@ -465,6 +470,7 @@ fn write_outputs(
 pub(super) fn default_args(out: PathBuf, threads: Option<usize>) -> LearnArgs {
     LearnArgs {
         config: None,
+        preset: None,
         delta: None,
         seed: None,
         islands: None,

@@ -91,8 +91,9 @@ enum Command {
     /// same code as the standalone `fuzzy-irl-worker`.
     #[cfg(feature = "iceoryx2")]
     Worker(fuzzy_irl::transport::worker_cli::WorkerCli),
-    /// Learn with the default config, simulate 10 runs per shipped environment,
-    /// and print a table shaped like the paper's Table 2.
+    /// Learn with the default config (and the five-input configs/front.toml),
+    /// refine, simulate 10 runs per shipped environment and on the evaluation
+    /// suite, and print a table shaped like the paper's Table 2.
     Reproduce(reproduce::ReproduceArgs),
     /// Learn and simulate for many δ and seeds (Fig. 3); writes DIR/study.json,
     /// DIR/study.csv, DIR/fig3.svg and DIR/points/; resumes where it stopped.

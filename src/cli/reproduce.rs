@@ -1,22 +1,33 @@
 //! `fuzzy-irl reproduce`: learn with the default config, learn again from
 //! the score table measured in the training maps, refine the first rules
-//! on the training suite (two passes), drive the learned ones, the refined
-//! and the baseline controllers in the shipped environments (Table 2) and
-//! on the evaluation suite (one robustness line per controller).
+//! on the training suite (two passes), learn and refine the five-input
+//! configuration (`configs/front.toml`, embedded), drive the learned ones,
+//! the refined and the baseline controllers in the shipped environments
+//! (Table 2) and on the evaluation suite (one robustness line per
+//! controller). With `--config FILE`, that configuration's IRL and refined
+//! controllers and the baseline. What it drives is written first, to
+//! `reproduce.json`.
 
 use std::path::PathBuf;
 
+use fuzzy_irl::config::{Config, FRONT_CONFIG_NAME, FRONT_CONFIG_TOML};
 use fuzzy_irl::sim::batch::EnvSummary;
 
 use super::simulate::{self, MetricsFile, SimulateArgs};
-use super::{Failure, PAPER_TABLE2, REPRODUCE_SIMULATIONS, learn, refine};
+use super::{Failure, PAPER_TABLE2, REPRODUCE_SIMULATIONS, learn, refine, usage, write_json};
 
 #[derive(Debug, clap::Args)]
 pub struct ReproduceArgs {
-    /// Output directory (learn/, refine/, one folder per simulation, and
-    /// report.html inside).
+    /// Output directory (learn/, refine/, one folder per simulation,
+    /// reproduce.json and report.html inside).
     #[arg(long, value_name = "DIR", default_value = "out/reproduce")]
     out: PathBuf,
+    /// Reproduce this configuration's controllers only (IRL, refined and
+    /// the baseline) [default: the paper's four inputs (embedded
+    /// configs/wall_following.toml, also from the measured table) and the
+    /// five of the embedded configs/front.toml].
+    #[arg(long, value_name = "PATH")]
+    config: Option<PathBuf>,
     /// Worker threads [default: one per core].
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
@@ -33,6 +44,64 @@ pub struct ReproduceArgs {
     quiet: bool,
 }
 
+/// The format of `reproduce.json`.
+pub const REPRODUCE_FORMAT: &str = "fuzzy-irl/reproduce/1";
+
+/// `reproduce.json`: what a `reproduce` folder holds, written before the
+/// first step, so that its page says what ran (and what was to run, if
+/// it stopped).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Manifest {
+    /// [`REPRODUCE_FORMAT`].
+    pub format: String,
+    /// The controllers, in the order of the tables.
+    pub controllers: Vec<Driven>,
+}
+
+/// One controller `reproduce` drives.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Driven {
+    /// Its label in the tables (`IRL`, `refined +FD`, ...).
+    pub label: String,
+    /// The configuration it was learned with.
+    pub config: String,
+    /// Its input variables, in order.
+    pub inputs: Vec<String>,
+    /// Its rules file, relative to the folder (the baseline's is the
+    /// one whose simulator settings it is driven with).
+    pub rules: String,
+    /// Whether it is the proportional baseline.
+    pub baseline: bool,
+    /// Its folder of (a), (b), (c).
+    pub table2: String,
+    /// Its folder of the evaluation suite.
+    pub evaluation: String,
+}
+
+impl Manifest {
+    /// What the four controllers of a folder without `reproduce.json`
+    /// (written before there was one) were.
+    pub fn legacy() -> Self {
+        let inputs = ["RD", "DQ", "orientation", "LV"].map(String::from).to_vec();
+        let controllers = REPRODUCE_SIMULATIONS
+            .iter()
+            .map(|(label, table2, evaluation)| Driven {
+                label: (*label).into(),
+                config: fuzzy_irl::config::DEFAULT_CONFIG_NAME.into(),
+                inputs: inputs.clone(),
+                rules: String::new(),
+                baseline: *label == "baseline",
+                table2: (*table2).into(),
+                evaluation: (*evaluation).into(),
+            })
+            .collect();
+        Self {
+            format: REPRODUCE_FORMAT.into(),
+            controllers,
+        }
+    }
+}
+
 /// Runs the command, then writes its `report.html` (also when it failed
 /// or was stopped, saying so).
 pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
@@ -45,53 +114,189 @@ pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
 
 fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     super::check_out_dir("--out", &args.out)?;
-    let rules = learn_and_refine(&args)?;
+    let plan = Plan::of(&args)?;
+    std::fs::create_dir_all(&args.out).map_err(|e| {
+        super::usage_msg(format!(
+            "--out {}: cannot create it: {e}",
+            args.out.display()
+        ))
+    })?;
+    write_json(&args.out.join("reproduce.json"), &plan.manifest)?;
+    for l in &plan.learned {
+        learn_and_refine(&args, l)?;
+    }
+    let controllers = &plan.manifest.controllers;
     if !args.quiet {
         fuzzy_irl::say!(
-            "driving the four controllers {} in (a), (b), (c) and on the evaluation suite...",
+            "driving the {} controllers {} in (a), (b), (c) and on the evaluation suite...",
+            controllers.len(),
             super::count(args.runs as u64, "time")
         );
     }
-    let table2 = drive(&args, &rules, None)?;
-    let evaluation = drive(&args, &rules, Some("evaluation"))?;
+    let table2 = drive(&args, controllers, None)?;
+    let evaluation = drive(&args, controllers, Some("evaluation"))?;
     if !args.quiet {
-        print_table2(&table2);
-        print_robustness(&evaluation);
+        print_table2(controllers, &table2);
+        print_robustness(controllers, &evaluation);
         println!("outputs in {}", args.out.display());
     }
     Ok(())
 }
 
-/// The rules files of the four controllers, in [`REPRODUCE_SIMULATIONS`]'
-/// order (the baseline's is the IRL one's: it is driven for its
-/// configuration only).
-type Rules = [PathBuf; 4];
+/// One configuration `reproduce` learns and refines.
+struct Learned {
+    /// The configuration file, or `None` for the embedded default.
+    config: Option<PathBuf>,
+    /// An embedded configuration instead: its name and text.
+    preset: Option<(&'static str, &'static str)>,
+    /// Also learn from the table measured in the training maps.
+    measured: bool,
+    /// The folders' suffix (`""`, `-front`) and the labels' (`""`, ` +FD`).
+    suffix: &'static str,
+    label: &'static str,
+}
 
-/// Learns (from the forward model, then from the table measured in the
-/// training maps) and refines the first: the controllers' rules files.
-fn learn_and_refine(args: &ReproduceArgs) -> Result<Rules, Failure> {
-    let quiet = args.quiet;
-    let learn_dir = args.out.join("learn");
-    let mut learn_args = learn::default_args(learn_dir.clone(), args.threads);
-    learn_args.run.quiet = quiet;
-    learn::run(learn_args)?;
-    // The same learning from the table measured in the training maps
-    // (built once, then read from the cache).
-    let measured_dir = args.out.join("learn-measured");
-    let mut measured_args = learn::default_args(measured_dir.clone(), args.threads);
-    measured_args.run.quiet = quiet;
-    measured_args.examples_from = Some("training".into());
-    if !quiet {
-        fuzzy_irl::say!("learning again from the score table measured in the training maps...");
+/// What a `reproduce` learns, refines and drives.
+struct Plan {
+    learned: Vec<Learned>,
+    manifest: Manifest,
+}
+
+impl Plan {
+    /// The default's (the paper's four inputs, from the forward model and
+    /// the measured table, then the five of `configs/front.toml`), or
+    /// `--config`'s alone; every configuration read and checked before
+    /// anything is written.
+    fn of(args: &ReproduceArgs) -> Result<Self, Failure> {
+        let learned = match &args.config {
+            Some(path) => vec![Learned {
+                config: Some(path.clone()),
+                preset: None,
+                measured: false,
+                suffix: "",
+                label: "",
+            }],
+            None => vec![
+                Learned {
+                    config: None,
+                    preset: None,
+                    measured: true,
+                    suffix: "",
+                    label: "",
+                },
+                Learned {
+                    config: None,
+                    preset: Some((FRONT_CONFIG_NAME, FRONT_CONFIG_TOML)),
+                    measured: false,
+                    suffix: "-front",
+                    label: " +FD",
+                },
+            ],
+        };
+        let mut controllers = Vec::new();
+        for l in &learned {
+            let (name, config) = match (&l.config, l.preset) {
+                (Some(p), _) => (p.display().to_string(), Config::load(p).map_err(usage)?),
+                (None, Some((name, text))) => (
+                    name.to_string(),
+                    Config::from_toml_str(text, name).map_err(usage)?,
+                ),
+                (None, None) => (
+                    fuzzy_irl::config::DEFAULT_CONFIG_NAME.to_string(),
+                    Config::embedded_default().map_err(usage)?,
+                ),
+            };
+            let inputs: Vec<String> = config.inputs().iter().map(|v| v.name.clone()).collect();
+            let s = l.suffix;
+            let entry =
+                |label: &str, rules: String, baseline: bool, table2: String, evaluation: String| {
+                    Driven {
+                        label: format!("{label}{}", l.label),
+                        config: name.clone(),
+                        inputs: inputs.clone(),
+                        rules,
+                        baseline,
+                        table2,
+                        evaluation,
+                    }
+                };
+            controllers.push(entry(
+                "IRL",
+                format!("learn{s}/rules.json"),
+                false,
+                format!("simulate{s}"),
+                format!("evaluation{s}"),
+            ));
+            if l.measured {
+                controllers.push(entry(
+                    "IRL meas.",
+                    format!("learn-measured{s}/rules.json"),
+                    false,
+                    format!("simulate-measured{s}"),
+                    format!("evaluation-measured{s}"),
+                ));
+            }
+            controllers.push(entry(
+                "refined",
+                format!("refine{s}/rules.json"),
+                false,
+                format!("simulate-refined{s}"),
+                format!("evaluation-refined{s}"),
+            ));
+            if s.is_empty() {
+                controllers.push(entry(
+                    "baseline",
+                    format!("learn{s}/rules.json"),
+                    true,
+                    "baseline".into(),
+                    "evaluation-baseline".into(),
+                ));
+            }
+        }
+        // The baseline after the paper's controllers, the five-input ones last.
+        Ok(Self {
+            learned,
+            manifest: Manifest {
+                format: REPRODUCE_FORMAT.into(),
+                controllers,
+            },
+        })
     }
-    learn::run(measured_args)?;
+}
+
+/// Learns one configuration (from the forward model, then, if asked, from
+/// the table measured in the training maps) and refines the first.
+fn learn_and_refine(args: &ReproduceArgs, l: &Learned) -> Result<(), Failure> {
+    let quiet = args.quiet;
+    let s = l.suffix;
+    let learn_dir = args.out.join(format!("learn{s}"));
+    let learn_args = |dir: PathBuf| {
+        let mut a = learn::default_args(dir, args.threads);
+        a.config.clone_from(&l.config);
+        a.preset = l.preset;
+        a.run.quiet = quiet;
+        a
+    };
+    if !quiet && let Some((name, _)) = l.preset {
+        fuzzy_irl::say!("learning with {name}...");
+    }
+    learn::run(learn_args(learn_dir.clone()))?;
+    if l.measured {
+        // The same learning from the table measured in the training maps
+        // (built once, then read from the cache).
+        let mut measured_args = learn_args(args.out.join(format!("learn-measured{s}")));
+        measured_args.examples_from = Some("training".into());
+        if !quiet {
+            fuzzy_irl::say!("learning again from the score table measured in the training maps...");
+        }
+        learn::run(measured_args)?;
+    }
     // `refine`'s defaults: up to two passes, the second refining the
     // first's rule base (docs/method.md, "Refine"); its own summary says
     // how many ran, and why no more.
-    let refine_dir = args.out.join("refine");
     let mut refine_args = refine::default_args(
         learn_dir.join("rules.json"),
-        refine_dir.clone(),
+        args.out.join(format!("refine{s}")),
         args.threads,
     );
     refine_args.generations = args.refine_generations;
@@ -100,7 +305,8 @@ fn learn_and_refine(args: &ReproduceArgs) -> Result<Rules, Failure> {
         let default_budget =
             args.refine_generations == fuzzy_irl::refine::RefineSettings::default().generations;
         fuzzy_irl::say!(
-            "refining on {} (up to {} of {} each{})...",
+            "refining {} on {} (up to {} of {} each{})...",
+            learn_dir.join("rules.json").display(),
             refine_args.suite,
             super::count(refine_args.passes, "pass"),
             super::count(refine_args.generations, "generation"),
@@ -111,59 +317,84 @@ fn learn_and_refine(args: &ReproduceArgs) -> Result<Rules, Failure> {
             }
         );
     }
-    refine::run(refine_args)?;
-    let irl = learn_dir.join("rules.json");
-    Ok([
-        irl.clone(),
-        measured_dir.join("rules.json"),
-        refine_dir.join("rules.json"),
-        irl,
-    ])
+    refine::run(refine_args)
 }
 
-/// Drives the four controllers `args.runs` times in (a), (b), (c)
-/// (`suite` `None`) or on `suite`, each into its folder.
+/// Drives the controllers `args.runs` times in (a), (b), (c) (`suite`
+/// `None`) or on `suite`, each into its folder.
 fn drive(
     args: &ReproduceArgs,
-    rules: &Rules,
+    controllers: &[Driven],
     suite: Option<&str>,
-) -> Result<[MetricsFile; 4], Failure> {
-    let run = |k: usize| {
-        let (label, table2_dir, suite_dir) = REPRODUCE_SIMULATIONS[k];
-        simulate::run(SimulateArgs {
-            rules: Some(rules[k].clone()),
-            envs: Vec::new(),
-            suites: suite.map(|s| vec![s.to_string()]).unwrap_or_default(),
-            runs: args.runs,
-            seed: 1,
-            baseline: label == "baseline",
-            conjunction: "product".into(),
-            run: super::RunFlags {
-                out: args.out.join(if suite.is_some() {
-                    suite_dir
-                } else {
-                    table2_dir
-                }),
-                threads: args.threads,
-                quiet: true,
-            },
+) -> Result<Vec<MetricsFile>, Failure> {
+    controllers
+        .iter()
+        .map(|c| {
+            simulate::run(SimulateArgs {
+                rules: Some(args.out.join(&c.rules)),
+                envs: Vec::new(),
+                suites: suite.map(|s| vec![s.to_string()]).unwrap_or_default(),
+                runs: args.runs,
+                seed: 1,
+                baseline: c.baseline,
+                conjunction: "product".into(),
+                run: super::RunFlags {
+                    out: args.out.join(if suite.is_some() {
+                        &c.evaluation
+                    } else {
+                        &c.table2
+                    }),
+                    threads: args.threads,
+                    quiet: true,
+                },
+            })
         })
-    };
-    Ok([run(0)?, run(1)?, run(2)?, run(3)?])
+        .collect()
+}
+
+/// The width of the label column.
+fn label_width(controllers: &[Driven]) -> usize {
+    controllers
+        .iter()
+        .map(|c| c.label.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(10)
+}
+
+/// What a table's heading says of the controllers: each label, its rule
+/// count and, where they are not the paper's, its inputs.
+fn listing(controllers: &[Driven], m: &[MetricsFile]) -> String {
+    let parts: Vec<String> = controllers
+        .iter()
+        .zip(m)
+        .map(|(c, m)| {
+            if c.baseline {
+                format!("{}: proportional", c.label)
+            } else {
+                format!(
+                    "{} {} rules ({})",
+                    c.label,
+                    m.rule_count,
+                    c.inputs.join(", ")
+                )
+            }
+        })
+        .collect();
+    parts.join("; ")
 }
 
 /// Table 2: the paper's row and each controller's, per environment.
-fn print_table2(m: &[MetricsFile; 4]) {
+fn print_table2(controllers: &[Driven], m: &[MetricsFile]) {
+    let w = label_width(controllers);
     println!();
     println!(
-        "Table 2 beside the paper (δ = 0.06, 100 rules): IRL here ({} rules), IRL on the table measured in the training maps ({} rules), the first refined on training-side maps ({} rules), proportional baseline; {} each",
-        m[0].rule_count,
-        m[1].rule_count,
-        m[2].rule_count,
-        super::count(m[0].runs_per_env as u64, "run")
+        "Table 2 beside the paper (δ = 0.06, 100 rules; the refined ones refined on training-side maps): {}; {} each",
+        listing(controllers, m),
+        super::count(m.first().map_or(0, |m| m.runs_per_env) as u64, "run")
     );
     println!(
-        "{:<4} {:<10} {:>7} {:>14} {:>15} {:>22} {:>8} {:>10}",
+        "{:<4} {:<w$} {:>7} {:>14} {:>15} {:>22} {:>8} {:>10}",
         "env",
         "",
         "RD cm",
@@ -175,7 +406,7 @@ fn print_table2(m: &[MetricsFile; 4]) {
     );
     for (name, paper) in PAPER_TABLE2 {
         println!(
-            "{:<4} {:<10} {:>7.0} {:>14} {:>15.0} {:>22.2} {:>8.0} {:>10}",
+            "{:<4} {:<w$} {:>7.0} {:>14} {:>15.0} {:>22.2} {:>8.0} {:>10}",
             format!("({name})"),
             "paper",
             paper[0],
@@ -185,11 +416,12 @@ fn print_table2(m: &[MetricsFile; 4]) {
             paper[3],
             "-"
         );
-        for ((label, _, _), m) in REPRODUCE_SIMULATIONS.iter().zip(m) {
+        for (c, m) in controllers.iter().zip(m) {
             if let Some(e) = m.environments.iter().find(|e| e.env == name) {
                 println!(
-                    "{:<4} {label:<10} {:>7.1} {:>14.1} {:>15.1} {:>22.2} {:>8.1} {:>7}/{}",
+                    "{:<4} {:<w$} {:>7.1} {:>14.1} {:>15.1} {:>22.2} {:>8.1} {:>7}/{}",
                     "",
+                    c.label,
                     e.avg_rd_cm.mean,
                     e.rd_error_cm.mean,
                     e.avg_velocity_cm_s.mean,
@@ -204,15 +436,16 @@ fn print_table2(m: &[MetricsFile; 4]) {
 }
 
 /// One robustness line per controller over the evaluation suite.
-fn print_robustness(m: &[MetricsFile; 4]) {
+fn print_robustness(controllers: &[Driven], m: &[MetricsFile]) {
+    let w = label_width(controllers);
     println!();
     println!(
         "Robustness on the evaluation suite ({} never used to choose anything, {} each; |RD - ref| per step, ref = min(51 cm, half the passage), averaged over every map):",
-        super::count(m[0].environments.len() as u64, "map"),
-        super::count(m[0].runs_per_env as u64, "run"),
+        super::count(m.first().map_or(0, |m| m.environments.len()) as u64, "map"),
+        super::count(m.first().map_or(0, |m| m.runs_per_env) as u64, "run"),
     );
     println!(
-        "{:<10} {:>6} {:>10} {:>11} {:>16} {:>22} {:>28}",
+        "{:<w$} {:>6} {:>10} {:>11} {:>16} {:>22} {:>28}",
         "",
         "rules",
         "completed",
@@ -221,12 +454,13 @@ fn print_robustness(m: &[MetricsFile; 4]) {
         "slowest map cm/s",
         "worst map velocity change"
     );
-    for ((label, _, _), m) in REPRODUCE_SIMULATIONS.iter().zip(m) {
-        robustness_line(label, m);
+    for (c, m) in controllers.iter().zip(m) {
+        robustness_line(c, w, m);
     }
 }
 
-fn robustness_line(label: &str, m: &MetricsFile) {
+fn robustness_line(c: &Driven, w: usize, m: &MetricsFile) {
+    let label = &c.label;
     let envs: &[EnvSummary] = &m.environments;
     let completed: usize = envs.iter().map(|e| e.completed_runs).sum();
     let runs: usize = envs.iter().map(|e| e.runs).sum();
@@ -242,13 +476,13 @@ fn robustness_line(label: &str, m: &MetricsFile) {
             .mean
             .total_cmp(&b.avg_velocity_change_cm_s.mean)
     });
-    let rules = if label == "baseline" {
+    let rules = if c.baseline {
         "-".to_string()
     } else {
         m.rule_count.to_string()
     };
     println!(
-        "{label:<10} {rules:>6} {:>6}/{:<3} {collisions:>11} {rd:>16.1} {:>22} {:>28}",
+        "{label:<w$} {rules:>6} {:>6}/{:<3} {collisions:>11} {rd:>16.1} {:>22} {:>28}",
         completed,
         runs,
         slowest.map_or("-".into(), |e| format!(

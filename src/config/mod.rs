@@ -32,6 +32,14 @@ pub const DEFAULT_CONFIG_TOML: &str = include_str!("../../configs/wall_following
 /// Name under which the embedded default is reported in messages.
 pub const DEFAULT_CONFIG_NAME: &str = "<embedded configs/wall_following.toml>";
 
+/// The embedded five-input configuration `configs/front.toml` (the
+/// paper's four inputs and FD; docs/method.md, "Inputs beyond the
+/// paper's four"), which `reproduce` learns beside the default.
+pub const FRONT_CONFIG_TOML: &str = include_str!("../../configs/front.toml");
+
+/// Name under which the embedded five-input configuration is reported.
+pub const FRONT_CONFIG_NAME: &str = "<embedded configs/front.toml>";
+
 /// A configuration error: which file, which field, what was expected.
 pub type ConfigError = InputError;
 

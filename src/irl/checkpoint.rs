@@ -11,9 +11,9 @@ use crate::config::Config;
 use crate::genome::GenomeLayout;
 use crate::irl::LearnState;
 
-/// Format version of the checkpoint file (2: the configuration's
-/// `[examples]`).
-pub const CHECKPOINT_VERSION: u32 = 2;
+/// Format version of the checkpoint file (3: the forward model's
+/// `front_horizon_s`; 2: the configuration's `[examples]`).
+pub const CHECKPOINT_VERSION: u32 = 3;
 
 /// File name of the checkpoint inside a run directory.
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";

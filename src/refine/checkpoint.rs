@@ -4,14 +4,15 @@
 
 use super::*;
 
-/// Format tag of a refine checkpoint. Version 6: the settings say the
+/// Format tag of a refine checkpoint. Version 7: the input's
+/// configuration says the forward model's `front_horizon_s`. Version 6: the settings say the
 /// racing and the restarts, the state and the passes the runs driven. Version 5: the settings say the
 /// selection and the state the floor of completed runs. Version 4: the
 /// learner's config holds `[examples]`. Version 3: it says which pass of how
 /// many it is ([`PassProgress`]). Version 2: runs complete by going round
 /// their route (`sim::route`); a version-1 checkpoint holds objectives
 /// counted the old way. Older ones are refused rather than resumed.
-pub const REFINE_CHECKPOINT_FORMAT: &str = "fuzzy-irl/refine-checkpoint/6";
+pub const REFINE_CHECKPOINT_FORMAT: &str = "fuzzy-irl/refine-checkpoint/7";
 
 /// What one pass of a refinement came to (pass `k + 1` refines pass `k`'s
 /// rule base with the same settings and seed).

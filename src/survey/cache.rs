@@ -17,8 +17,11 @@ use crate::input::InputError;
 use crate::sim::Environment;
 use crate::survey::MeasuredTable;
 
-/// Format version of a cached table.
-pub const CACHE_FORMAT: u32 = 1;
+/// Format version of a cached table (2: the configuration says the
+/// forward model's `front_horizon_s`). It is part of a table's file name,
+/// so a build of another format neither reads nor overwrites the files of
+/// this one: each builds its own.
+pub const CACHE_FORMAT: u32 = 2;
 
 /// The environment variable that names the cache folder.
 pub const CACHE_ENV: &str = "FUZZY_IRL_CACHE";
@@ -48,7 +51,7 @@ pub fn default_dir() -> Option<PathBuf> {
 
 /// The file in `dir` that holds the table of `config` in `maps`.
 pub fn path_in(dir: &Path, config: &Config, maps: &[Environment]) -> PathBuf {
-    let json = serde_json::to_string(&(config, maps)).unwrap_or_default();
+    let json = serde_json::to_string(&(CACHE_FORMAT, config, maps)).unwrap_or_default();
     let key = crate::seed::fnv1a(json.as_bytes());
     dir.join(format!("examples-{key:016x}.bin"))
 }

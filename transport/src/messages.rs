@@ -53,12 +53,13 @@ impl Workload {
 /// The version of these messages, sent in every hello: a coordinator
 /// refuses a worker of another (a binary of another build) at once,
 /// rather than waiting on answers it cannot read. Raised whenever a
-/// message changes (8: a learning workload and its rounds' starts and
+/// message changes (9: the library's job specifications carry the forward
+/// model's `front_horizon_s`; 8: a learning workload and its rounds' starts and
 /// results are bytes the transport does not read; 7: every farmed job is one opaque workload, its
 /// tasks and answers bytes; 6: a measured table's look-aheads are tasks; 5: work
 /// is handed out as typed tasks, and a study is a workload; 4: a refine batch carries racing bounds; 3: the refine settings say the selection; 2: the
 /// learning workload carries a measured table).
-pub const PROTOCOL: u32 = 8;
+pub const PROTOCOL: u32 = 9;
 
 /// Tasks for one worker (a share of a batch).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

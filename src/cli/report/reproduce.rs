@@ -11,19 +11,20 @@ use fuzzy_irl::sim::batch::EnvSummary;
 use super::plot::{RunPath, Walls, map};
 use super::{Cell, Page, esc, table};
 
+use crate::cli::PAPER_TABLE2;
 use crate::cli::refine::RefineReport;
+use crate::cli::reproduce::{Driven, Manifest};
 use crate::cli::simulate::{MetricsFile, PathsFile};
-use crate::cli::{PAPER_TABLE2, REPRODUCE_SIMULATIONS as CONTROLLERS};
 
 /// One simulation folder: its `metrics.json` and `paths.json`.
 struct Sim {
-    folder: &'static str,
+    folder: String,
     metrics: Option<MetricsFile>,
     paths: Option<PathsFile>,
 }
 
 impl Sim {
-    fn load(dir: &Path, folder: &'static str, page: &mut Page) -> Self {
+    fn load(dir: &Path, folder: &str, page: &mut Page) -> Self {
         let metrics: Option<MetricsFile> = page.read(
             &dir.join(folder).join("metrics.json"),
             &format!("{folder} figures"),
@@ -35,7 +36,7 @@ impl Sim {
             )
         });
         Self {
-            folder,
+            folder: folder.to_string(),
             metrics,
             paths,
         }
@@ -119,11 +120,11 @@ impl Sim {
 
 /// What a heading says of the runs behind `sims`, from their files: `N
 /// runs per environment`, or each controller's count where they differ.
-fn runs_of(sims: &[Sim]) -> String {
-    let each: Vec<(&str, u64)> = CONTROLLERS
+fn runs_of(controllers: &[Driven], sims: &[Sim]) -> String {
+    let each: Vec<(&str, u64)> = controllers
         .iter()
         .zip(sims)
-        .filter_map(|((label, _, _), s)| Some((*label, s.runs_per_env()?)))
+        .filter_map(|(c, s)| Some((c.label.as_str(), s.runs_per_env()?)))
         .collect();
     match each.first() {
         None => "no runs yet".into(),
@@ -137,28 +138,42 @@ fn runs_of(sims: &[Sim]) -> String {
     }
 }
 
-/// Builds the page of the `reproduce` folder `dir`.
+/// Builds the page of the `reproduce` folder `dir`: the controllers
+/// `reproduce.json` lists (the four of a folder written before it).
 pub(super) fn page(dir: &Path, page: &mut Page) {
     page.title = "fuzzy-irl reproduce: Table 2 and the evaluation suite".into();
+    let manifest = if dir.join("reproduce.json").is_file() {
+        page.read::<Manifest>(&dir.join("reproduce.json"), "what was to run")
+            .unwrap_or_else(Manifest::legacy)
+    } else {
+        Manifest::legacy()
+    };
+    let controllers = &manifest.controllers;
     let learn: Option<LearnReport> = page.read(&dir.join("learn/learn.json"), "learning figures");
-    let table2: Vec<Sim> = CONTROLLERS
+    let table2: Vec<Sim> = controllers
         .iter()
-        .map(|(_, f, _)| Sim::load(dir, f, page))
+        .map(|c| Sim::load(dir, &c.table2, page))
         .collect();
-    let eval: Vec<Sim> = CONTROLLERS
+    let eval: Vec<Sim> = controllers
         .iter()
-        .map(|(_, _, f)| Sim::load(dir, f, page))
+        .map(|c| Sim::load(dir, &c.evaluation, page))
         .collect();
-    intro(dir, page, learn.as_ref(), &table2);
-    table2_section(page, &table2);
-    let maps = evaluation_section(page, &eval);
-    trajectories(page, &table2, &eval, &maps);
-    refinement_and_files(dir, page);
+    intro(dir, page, learn.as_ref(), controllers, &table2);
+    table2_section(page, controllers, &table2);
+    let maps = evaluation_section(page, controllers, &eval);
+    trajectories(page, controllers, &table2, &eval, &maps);
+    refinement_and_files(dir, page, controllers);
 }
 
 /// The page's first paragraph: what was learned and refined, from the
 /// files.
-fn intro(dir: &Path, page: &mut Page, learn: Option<&LearnReport>, table2: &[Sim]) {
+fn intro(
+    dir: &Path,
+    page: &mut Page,
+    learn: Option<&LearnReport>,
+    controllers: &[Driven],
+    table2: &[Sim],
+) {
     let mut intro = String::from("<p>");
     if let Some(l) = learn {
         let _ = write!(
@@ -167,7 +182,7 @@ fn intro(dir: &Path, page: &mut Page, learn: Option<&LearnReport>, table2: &[Sim
             l.rules, l.delta, l.seed, l.islands
         );
     }
-    let of = |label: &str| CONTROLLERS.iter().position(|c| c.0 == label);
+    let of = |label: &str| controllers.iter().position(|c| c.label == label);
     if let Some(r) = of("IRL meas.").and_then(|i| table2[i].rules()) {
         let _ = write!(
             intro,
@@ -192,6 +207,23 @@ fn intro(dir: &Path, page: &mut Page, learn: Option<&LearnReport>, table2: &[Sim
         }
         intro.push_str(". ");
     }
+    // Each configuration and its inputs.
+    let mut configs: Vec<(&str, &[String], Vec<&str>)> = Vec::new();
+    for c in controllers.iter().filter(|c| !c.baseline) {
+        match configs.iter_mut().find(|(name, _, _)| *name == c.config) {
+            Some((_, _, labels)) => labels.push(&c.label),
+            None => configs.push((&c.config, &c.inputs, vec![&c.label])),
+        }
+    }
+    for (name, inputs, labels) in &configs {
+        let _ = write!(
+            intro,
+            "{}: {} ({}). ",
+            labels.join(", "),
+            esc(name),
+            esc(&inputs.join(", "))
+        );
+    }
     intro.push_str(
         "A run is completed when the robot has gone round the wall it follows and is back at its start, without touching a wall. The evaluation suite and (a), (b), (c) never chose anything.</p>",
     );
@@ -199,7 +231,7 @@ fn intro(dir: &Path, page: &mut Page, learn: Option<&LearnReport>, table2: &[Sim
 }
 
 /// Table 2 beside the paper's.
-fn table2_section(page: &mut Page, table2: &[Sim]) {
+fn table2_section(page: &mut Page, controllers: &[Driven], table2: &[Sim]) {
     let mut rows = Vec::new();
     for (env, paper) in PAPER_TABLE2 {
         let mut cells = vec![Cell::text(format!("({env})")), Cell::text("paper")];
@@ -212,14 +244,17 @@ fn table2_section(page: &mut Page, table2: &[Sim]) {
         }
         cells.extend([Cell::text("-"), Cell::text("-")]);
         rows.push((true, cells));
-        for ((label, _, _), sim) in CONTROLLERS.iter().zip(table2) {
-            let mut cells = vec![Cell::text(""), Cell::text(*label)];
+        for (c, sim) in controllers.iter().zip(table2) {
+            let mut cells = vec![Cell::text(""), Cell::text(c.label.clone())];
             cells.extend(sim.cells(env, true));
             rows.push((false, cells));
         }
     }
     page.section(
-        &format!("Table 2 beside the paper ({})", runs_of(table2)),
+        &format!(
+            "Table 2 beside the paper ({})",
+            runs_of(controllers, table2)
+        ),
         &table(
             &[
                 "env",
@@ -238,7 +273,7 @@ fn table2_section(page: &mut Page, table2: &[Sim]) {
 }
 
 /// The evaluation suite, per map and controller; the maps, in order.
-fn evaluation_section(page: &mut Page, eval: &[Sim]) -> Vec<String> {
+fn evaluation_section(page: &mut Page, controllers: &[Driven], eval: &[Sim]) -> Vec<String> {
     let maps = eval
         .iter()
         .map(Sim::envs)
@@ -246,9 +281,9 @@ fn evaluation_section(page: &mut Page, eval: &[Sim]) -> Vec<String> {
         .unwrap_or_default();
     if !maps.is_empty() {
         let mut head = vec!["map".to_string()];
-        for (label, _, _) in CONTROLLERS {
+        for c in controllers {
             for f in ["laps", "coll.", "RD cm", "|RD−ref| cm", "v cm/s", "Δv cm/s"] {
-                head.push(format!("{label} {f}"));
+                head.push(format!("{} {f}", c.label));
             }
         }
         let rows: Vec<(bool, Vec<Cell>)> = maps
@@ -269,7 +304,7 @@ fn evaluation_section(page: &mut Page, eval: &[Sim]) -> Vec<String> {
             &format!(
                 "The evaluation suite ({}), per map and controller ({})",
                 crate::cli::count(maps.len() as u64, "map"),
-                runs_of(eval)
+                runs_of(controllers, eval)
             ),
             &table(&head, &rows),
         );
@@ -279,7 +314,13 @@ fn evaluation_section(page: &mut Page, eval: &[Sim]) -> Vec<String> {
 }
 
 /// Every trajectory, as a grid of (map, controller).
-fn trajectories(page: &mut Page, table2: &[Sim], eval: &[Sim], maps: &[String]) {
+fn trajectories(
+    page: &mut Page,
+    controllers: &[Driven],
+    table2: &[Sim],
+    eval: &[Sim],
+    maps: &[String],
+) {
     let all_maps: Vec<(String, &[Sim])> = ["a", "b", "c"]
         .iter()
         .map(|m| (m.to_string(), table2))
@@ -289,18 +330,19 @@ fn trajectories(page: &mut Page, table2: &[Sim], eval: &[Sim], maps: &[String]) 
         "<p class=\"legend\"><span>blue: the runs (run 0 dark)</span><span style=\"color:#d62728\">✕ collision</span><span style=\"color:#ff7f0e\">■ ended without completing</span><span style=\"color:#2ca02c\">● start</span></p>",
     );
     // A column per controller, within a 1280 px window.
-    let map_px = (1120.0 / CONTROLLERS.len() as f64).min(300.0);
+    let map_px = (1120.0 / controllers.len().max(1) as f64).min(300.0);
     let _ = write!(
         grid,
         "<div class=\"grid\" style=\"grid-template-columns:70px repeat({},1fr)\"><div></div>",
-        CONTROLLERS.len()
+        controllers.len()
     );
-    for (label, _, _) in CONTROLLERS {
-        let _ = write!(grid, "<div class=\"h\">{label}</div>");
+    for c in controllers {
+        let _ = write!(grid, "<div class=\"h\">{}</div>", esc(&c.label));
     }
     for (m, sims) in &all_maps {
         let _ = write!(grid, "<div class=\"h\">{}</div>", esc(m));
-        for ((label, _, _), sim) in CONTROLLERS.iter().zip(sims.iter()) {
+        for (c, sim) in controllers.iter().zip(sims.iter()) {
+            let label = &c.label;
             grid.push_str("<div class=\"cell\">");
             match sim.paths(m) {
                 Some((walls, runs)) => {
@@ -322,26 +364,65 @@ fn trajectories(page: &mut Page, table2: &[Sim], eval: &[Sim], maps: &[String]) 
     page.section("Every trajectory", &grid);
 }
 
-/// The refinement's own page, and the files.
-fn refinement_and_files(dir: &Path, page: &mut Page) {
-    if page
-        .read::<RefineReport>(&dir.join("refine/refine.json"), "refinement")
-        .is_some()
+/// The refinements' own pages, and the files.
+fn refinement_and_files(dir: &Path, page: &mut Page, controllers: &[Driven]) {
+    // One refinement per configuration: `refine/`, `refine-front/`, ...
+    let mut refines: Vec<(&str, &str)> = Vec::new();
+    for c in controllers
+        .iter()
+        .filter(|c| c.label.starts_with("refined"))
     {
-        let mut sub = Page::default();
-        super::refine::page(&dir.join("refine"), &mut sub);
-        page.notes.extend(sub.notes);
-        page.section("The refinement", &sub.body);
+        if let Some(folder) = c.rules.strip_suffix("/rules.json") {
+            refines.push((folder, &c.config));
+        }
     }
-    let files = [
-        "learn/rules.json",
-        "learn/learn.json",
-        "refine/rules.json",
-        "refine/refine.json",
-    ]
-    .iter()
-    .filter(|f| dir.join(f).is_file())
-    .map(|f| format!("<li><a href=\"{f}\">{f}</a></li>"))
-    .collect::<String>();
+    if refines.is_empty() {
+        refines.push(("refine", ""));
+    }
+    let several = refines.len() > 1;
+    for (folder, config) in &refines {
+        if page
+            .read::<RefineReport>(&dir.join(folder).join("refine.json"), "refinement")
+            .is_some()
+        {
+            let mut sub = Page::default();
+            super::refine::page(&dir.join(folder), &mut sub);
+            page.notes.extend(sub.notes);
+            let heading = if several {
+                format!("The refinement of {}", esc(config))
+            } else {
+                "The refinement".to_string()
+            };
+            page.section(&heading, &sub.body);
+        }
+    }
+    let mut files: Vec<String> = vec!["reproduce.json".into()];
+    for c in controllers.iter().filter(|c| !c.baseline) {
+        let folder = c.rules.strip_suffix("/rules.json").unwrap_or(&c.rules);
+        for f in ["rules.json", "learn.json", "refine.json"] {
+            let f = format!("{folder}/{f}");
+            if !files.contains(&f) {
+                files.push(f);
+            }
+        }
+    }
+    if !controllers
+        .iter()
+        .any(|c| !c.baseline && !c.rules.is_empty())
+    {
+        for f in [
+            "learn/rules.json",
+            "learn/learn.json",
+            "refine/rules.json",
+            "refine/refine.json",
+        ] {
+            files.push(f.into());
+        }
+    }
+    let files = files
+        .iter()
+        .filter(|f| dir.join(f).is_file())
+        .map(|f| format!("<li><a href=\"{f}\">{f}</a></li>"))
+        .collect::<String>();
     page.section("Files", &format!("<ul>{files}</ul>"));
 }
