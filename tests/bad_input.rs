@@ -515,7 +515,7 @@ fn cases(dir: &Path) -> Vec<Case> {
 
 /// How many cases the table holds: docs/dev/testing.md says the same
 /// number (checked below).
-const CASES: usize = 70;
+const CASES: usize = 71;
 
 #[test]
 fn the_testing_docs_give_the_number_of_cases() {

@@ -154,5 +154,11 @@ pub(super) fn cases() -> Vec<Case> {
             &["learn", "--config", "{D}/absent.toml", "--out", "{O}"],
             &["absent.toml"],
         ),
+        c(
+            "reproduce with a config of a duplicated input",
+            ("c.toml", config_with("name = \"DQ\"", "name = \"RD\"")),
+            &["reproduce", "--config", "{F}", "--out", "{O}"],
+            &["c.toml", "variables[1].name", "twice"],
+        ),
     ]
 }
