@@ -13,8 +13,16 @@ package wraps the Rust library (PyO3); nothing is computed twice.
     >>> readings = c.sonar.readings(m, m.start)
     >>> c.perceive(readings, 0.0)          # {'RD': ..., 'DQ': ..., ...}
     >>> c.act(readings, 0.0)               # (linear_acceleration, angular_velocity)
+
+With Gymnasium installed, importing the package registers
+``fuzzy_irl/WallFollowing-v0`` (``fuzzy_irl.gym.WallFollowingEnv``).
 """
 
-from ._native import Controller, Map, Sonar, load_map, __version__
+from ._native import Controller, Map, Run, Sonar, load_map, __version__
 
-__all__ = ["Controller", "Map", "Sonar", "load_map", "__version__"]
+__all__ = ["Controller", "Map", "Run", "Sonar", "load_map", "__version__"]
+
+try:  # The Gymnasium environment, when Gymnasium is installed.
+    from . import gym as _gym  # noqa: F401  (registers fuzzy_irl/WallFollowing-v0)
+except ImportError:  # pragma: no cover - gymnasium is optional
+    pass

@@ -23,6 +23,7 @@ use fuzzy_irl::sim::{Controller as _, Environment, Perception, SimulatorConfig, 
 
 mod checks;
 mod env;
+mod run;
 
 use checks::{finite, readings_of};
 
@@ -96,6 +97,11 @@ impl Controller {
     /// The simulator's configuration the rules were learned with.
     pub(crate) fn simulator(&self) -> &SimulatorConfig {
         &self.sim
+    }
+
+    /// The configuration the rules were learned with.
+    pub(crate) fn config(&self) -> &fuzzy_irl::config::Config {
+        &self.file.config
     }
 }
 
@@ -409,6 +415,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Controller>()?;
     m.add_class::<Sonar>()?;
     m.add_class::<Map>()?;
+    m.add_class::<run::Run>()?;
     m.add_function(wrap_pyfunction!(load_map, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -1,9 +1,11 @@
-//! One run of a controller in an environment, and its metrics.
+//! One run of a controller in an environment, and its metrics; a run
+//! stepped from outside, one control step at a time ([`Stepper`]).
 
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
+use crate::sim::Command;
 use crate::sim::geometry::{Segment, Vec2, WallArrays};
 use crate::sim::perception::{Perceiver, Perception};
 use crate::sim::robot::RobotState;
@@ -243,90 +245,249 @@ pub fn run_episode_observed(
     seed: u64,
     mut observe: impl FnMut(&RobotState, &Perception),
 ) -> Episode {
-    let sim = setup.sim;
-    let radius = sim.body_radius_m();
-    let walls = setup.env.segments();
-    let arrays = WallArrays::new(&walls);
-    let ring = SonarRing::new(&sim.sonar, radius);
-    let perceiver = Perceiver::new(&sim.perception, &sim.sonar, radius);
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-    let start = setup.env.start_position();
-    let mut robot = RobotState {
-        position: start,
-        heading_rad: setup.env.start.heading_deg.to_radians(),
-        velocity_m_s: 0.0,
-    };
-    let dt = setup.control_period_s;
-    let max_steps = (setup.env.max_time_s / dt).ceil() as usize;
-    let mut readings = Vec::with_capacity(sim.sonar.count);
-    let mut sonar_scratch = SonarScratch::default();
-    let mut path = vec![start];
-    let (mut sum_rd, mut sum_rd_error, mut sum_v, mut sum_dv) = (0.0, 0.0, 0.0, 0.0);
-    let (mut steps, mut no_rule, mut left_start) = (0usize, 0usize, false);
-    let (mut completed, mut collided, mut stalled) = (false, false, false);
-    let stall_steps = setup.stall_s.map(|s| (s / dt).ceil() as usize);
-    let (mut anchor, mut anchor_step) = (start, 0usize);
-    let mut route = setup.route.map(Route::progress);
-    while steps < max_steps {
-        ring.read_arrays(&arrays, &robot, &mut rng, &mut readings, &mut sonar_scratch);
-        let p = perceiver.perceive(&readings, robot.velocity_m_s);
-        observe(&robot, &p);
+    let mut stepper = Stepper::new(setup, seed);
+    while !stepper.over() {
+        let p = stepper.sense();
+        observe(stepper.robot(), &p);
         let cmd = controller.command(&p);
-        no_rule += usize::from(cmd.fallback);
-        let v_before = robot.velocity_m_s;
-        robot.step(cmd.accel_m_s2, cmd.omega_rad_s, dt, setup.max_velocity_m_s);
-        steps += 1;
-        path.push(robot.position);
-        sum_v += robot.velocity_m_s;
-        sum_dv += (robot.velocity_m_s - v_before).abs();
-        let (sides, nearest_m) = side_geometry_nearest(&walls, &robot, radius, setup.rd_cap_m);
-        let (rd, ld) = (sides.rd_m, sides.ld_m);
-        sum_rd += rd;
-        sum_rd_error += (rd - step_reference_m(rd, ld, setup.reference_m)).abs();
-        // `robot.collides(&walls, radius)`, from the same pass.
-        if nearest_m < radius {
-            collided = true;
-            break;
-        }
-        if let Some(r) = &mut route {
-            r.visit(robot.position, robot.heading_rad);
-        }
-        let from_start = (robot.position - start).norm();
-        left_start |= from_start > sim.leave_distance_m;
-        if left_start
-            && from_start < sim.return_distance_m
-            && route.as_ref().is_none_or(RouteProgress::lapped)
-        {
-            completed = true;
-            break;
-        }
-        if let Some(limit) = stall_steps {
-            if (robot.position - anchor).norm() > STALL_RADIUS_M {
-                (anchor, anchor_step) = (robot.position, steps);
-            } else if steps - anchor_step >= limit {
-                stalled = true;
-                break;
-            }
+        stepper.apply(&cmd);
+    }
+    stepper.finish(run)
+}
+
+// One run a control step at a time: the loop [`run_episode`] drives, for
+// a caller that chooses each command itself (the Python package's
+// Gymnasium environment). A run stepped with a controller's commands is
+// that controller's run, bit for bit: it is the same code.
+
+/// What one control step came to, measured on the walls (not the sonar).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutcome {
+    /// The true distances and orientation after the step.
+    pub sides: SideGeometry,
+    /// The reference in force after the step: the configured distance, or
+    /// half a narrower passage, m.
+    pub reference_m: f64,
+}
+
+/// A run in progress: the robot, its sonar and their noise stream, and
+/// the sums its metrics are made of. It owns everything it reads.
+#[derive(Debug, Clone)]
+pub struct Stepper {
+    env_name: String,
+    walls: Vec<Segment>,
+    arrays: WallArrays,
+    ring: SonarRing,
+    perceiver: Perceiver,
+    rng: Xoshiro256PlusPlus,
+    robot: RobotState,
+    start: Vec2,
+    dt: f64,
+    max_steps: usize,
+    max_velocity_m_s: f64,
+    rd_cap_m: f64,
+    reference_m: f64,
+    radius_m: f64,
+    leave_distance_m: f64,
+    return_distance_m: f64,
+    readings: Vec<Option<f64>>,
+    scratch: SonarScratch,
+    path: Vec<Vec2>,
+    sum_rd: f64,
+    sum_rd_error: f64,
+    sum_v: f64,
+    sum_dv: f64,
+    steps: usize,
+    no_rule: usize,
+    left_start: bool,
+    completed: bool,
+    collided: bool,
+    stalled: bool,
+    stall_steps: Option<usize>,
+    anchor: Vec2,
+    anchor_step: usize,
+    route: Option<RouteProgress>,
+}
+
+impl Stepper {
+    /// The run of `setup` from its start at rest, the sonar noise stream
+    /// seeded by `seed`.
+    pub fn new(setup: RunSetup<'_>, seed: u64) -> Self {
+        let sim = setup.sim;
+        let radius_m = sim.body_radius_m();
+        let walls = setup.env.segments();
+        let start = setup.env.start_position();
+        let dt = setup.control_period_s;
+        Self {
+            env_name: setup.env.name.clone(),
+            arrays: WallArrays::new(&walls),
+            walls,
+            ring: SonarRing::new(&sim.sonar, radius_m),
+            perceiver: Perceiver::new(&sim.perception, &sim.sonar, radius_m),
+            rng: Xoshiro256PlusPlus::seed_from_u64(seed),
+            robot: RobotState {
+                position: start,
+                heading_rad: setup.env.start.heading_deg.to_radians(),
+                velocity_m_s: 0.0,
+            },
+            start,
+            dt,
+            max_steps: (setup.env.max_time_s / dt).ceil() as usize,
+            max_velocity_m_s: setup.max_velocity_m_s,
+            rd_cap_m: setup.rd_cap_m,
+            reference_m: setup.reference_m,
+            radius_m,
+            leave_distance_m: sim.leave_distance_m,
+            return_distance_m: sim.return_distance_m,
+            readings: Vec::with_capacity(sim.sonar.count),
+            scratch: SonarScratch::default(),
+            path: vec![start],
+            sum_rd: 0.0,
+            sum_rd_error: 0.0,
+            sum_v: 0.0,
+            sum_dv: 0.0,
+            steps: 0,
+            no_rule: 0,
+            left_start: false,
+            completed: false,
+            collided: false,
+            stalled: false,
+            stall_steps: setup.stall_s.map(|s| (s / dt).ceil() as usize),
+            anchor: start,
+            anchor_step: 0,
+            route: setup.route.map(|r| r.progress()),
         }
     }
-    let n = steps.max(1) as f64;
-    Episode {
-        metrics: RunMetrics {
-            env: setup.env.name.clone(),
+
+    /// Whether the run is over: completed, collided, stalled or out of time.
+    pub fn over(&self) -> bool {
+        self.completed || self.collided || self.stalled || self.steps >= self.max_steps
+    }
+
+    /// Whether it ended by a collision.
+    pub fn collided(&self) -> bool {
+        self.collided
+    }
+
+    /// Whether it ended by a completed lap.
+    pub fn completed(&self) -> bool {
+        self.completed
+    }
+
+    /// Whether it ran out of time (neither completed nor collided).
+    pub fn timed_out(&self) -> bool {
+        !self.completed && !self.collided && !self.stalled && self.steps >= self.max_steps
+    }
+
+    /// Control steps done.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// The robot's true state.
+    pub fn robot(&self) -> &RobotState {
+        &self.robot
+    }
+
+    /// The last readings [`Stepper::sense`] took.
+    pub fn readings(&self) -> &[Option<f64>] {
+        &self.readings
+    }
+
+    /// Reads the sonar (drawing this step's noise) and perceives: once
+    /// per step, before [`Stepper::apply`].
+    pub fn sense(&mut self) -> Perception {
+        self.ring.read_arrays(
+            &self.arrays,
+            &self.robot,
+            &mut self.rng,
+            &mut self.readings,
+            &mut self.scratch,
+        );
+        self.perceiver
+            .perceive(&self.readings, self.robot.velocity_m_s)
+    }
+
+    /// Moves the robot by `cmd` for one control period and judges where
+    /// it is: a collision, a lap, a stall.
+    pub fn apply(&mut self, cmd: &Command) -> StepOutcome {
+        self.no_rule += usize::from(cmd.fallback);
+        let v_before = self.robot.velocity_m_s;
+        self.robot.step(
+            cmd.accel_m_s2,
+            cmd.omega_rad_s,
+            self.dt,
+            self.max_velocity_m_s,
+        );
+        self.steps += 1;
+        self.path.push(self.robot.position);
+        self.sum_v += self.robot.velocity_m_s;
+        self.sum_dv += (self.robot.velocity_m_s - v_before).abs();
+        let (sides, nearest_m) =
+            side_geometry_nearest(&self.walls, &self.robot, self.radius_m, self.rd_cap_m);
+        let (rd, ld) = (sides.rd_m, sides.ld_m);
+        let reference_m = step_reference_m(rd, ld, self.reference_m);
+        self.sum_rd += rd;
+        self.sum_rd_error += (rd - reference_m).abs();
+        let outcome = StepOutcome { sides, reference_m };
+        // `robot.collides(&walls, radius)`, from the same pass.
+        if nearest_m < self.radius_m {
+            self.collided = true;
+            return outcome;
+        }
+        if let Some(r) = &mut self.route {
+            r.visit(self.robot.position, self.robot.heading_rad);
+        }
+        let from_start = (self.robot.position - self.start).norm();
+        self.left_start |= from_start > self.leave_distance_m;
+        if self.left_start
+            && from_start < self.return_distance_m
+            && self.route.as_ref().is_none_or(RouteProgress::lapped)
+        {
+            self.completed = true;
+            return outcome;
+        }
+        if let Some(limit) = self.stall_steps {
+            if (self.robot.position - self.anchor).norm() > STALL_RADIUS_M {
+                (self.anchor, self.anchor_step) = (self.robot.position, self.steps);
+            } else if self.steps - self.anchor_step >= limit {
+                self.stalled = true;
+            }
+        }
+        outcome
+    }
+
+    /// The run's metrics so far, as run `run`.
+    pub fn metrics(&self, run: usize) -> RunMetrics {
+        let n = self.steps.max(1) as f64;
+        RunMetrics {
+            env: self.env_name.clone(),
             run,
-            completed,
-            collisions: u32::from(collided),
-            time_s: steps as f64 * dt,
-            avg_rd_cm: 100.0 * sum_rd / n,
-            rd_error_cm: 100.0 * sum_rd_error / n,
-            avg_velocity_cm_s: 100.0 * sum_v / n,
-            avg_velocity_change_cm_s: 100.0 * sum_dv / n,
-            steps,
-            no_rule_steps: no_rule,
-            stalled,
-            route_share: route.as_ref().map(RouteProgress::share),
-        },
-        path,
+            completed: self.completed,
+            collisions: u32::from(self.collided),
+            time_s: self.steps as f64 * self.dt,
+            avg_rd_cm: 100.0 * self.sum_rd / n,
+            rd_error_cm: 100.0 * self.sum_rd_error / n,
+            avg_velocity_cm_s: 100.0 * self.sum_v / n,
+            avg_velocity_change_cm_s: 100.0 * self.sum_dv / n,
+            steps: self.steps,
+            no_rule_steps: self.no_rule,
+            stalled: self.stalled,
+            route_share: self.route.as_ref().map(RouteProgress::share),
+        }
+    }
+
+    /// The path so far, one point per control step (the start first).
+    pub fn path(&self) -> &[Vec2] {
+        &self.path
+    }
+
+    /// The run as run `run`: its metrics and path.
+    pub fn finish(self, run: usize) -> Episode {
+        Episode {
+            metrics: self.metrics(run),
+            path: self.path,
+        }
     }
 }
 

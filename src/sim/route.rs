@@ -82,10 +82,11 @@ impl Route {
         Self { checkpoints }
     }
 
-    /// Nothing passed yet, for one run.
-    pub fn progress(&self) -> RouteProgress<'_> {
+    /// Nothing passed yet, for one run (which holds its own copy of the
+    /// route, so that a run stepped from outside owns everything it reads).
+    pub fn progress(&self) -> RouteProgress {
         RouteProgress {
-            route: self,
+            route: self.clone(),
             passed: vec![false; self.checkpoints.len()],
             count: 0,
             min_cos: PASS_HEADING_DEG.to_radians().cos(),
@@ -95,15 +96,15 @@ impl Route {
 
 /// Which checkpoints one run has passed.
 #[derive(Debug, Clone)]
-pub struct RouteProgress<'a> {
-    route: &'a Route,
+pub struct RouteProgress {
+    route: Route,
     passed: Vec<bool>,
     count: usize,
     /// cos [`PASS_HEADING_DEG`].
     min_cos: f64,
 }
 
-impl RouteProgress<'_> {
+impl RouteProgress {
     /// Marks the checkpoints a robot at `at` heading `heading_rad` passes.
     pub fn visit(&mut self, at: Vec2, heading_rad: f64) {
         let (s, c) = heading_rad.sin_cos();
