@@ -86,3 +86,26 @@ def test_bad_actions_and_maps_raise():
         WallFollowingEnv(render_mode="human")
     with pytest.raises(RuntimeError, match="reset"):
         WallFollowingEnv(map="a").step(np.zeros(2))
+
+
+def test_perceive_is_the_simulators_perception_over_a_run(example_rules):
+    """Over a whole run, `Controller.perceive` on the environment's raw
+    readings gives the inputs the simulator's own perception gave (the
+    environment's `info["perceived"]`, read as the controller reads it:
+    distances capped at their universe's upper end, DQ = LD / RD)."""
+    c = fuzzy_irl.Controller.from_file(example_rules)
+    upper = {v["name"]: v["upper"] for v in c.inputs}
+    env = WallFollowingEnv(map="b", noise_seed=2, rules=str(example_rules))
+    obs, info = env.reset()
+    steps = 0
+    while True:
+        got = c.perceive(info["readings"], info["velocity"])
+        p = info["perceived"]
+        rd = min(p["RD"], upper["RD"])
+        dq = upper["DQ"] if not math.isfinite(p["LD"]) or p["RD"] <= 1e-9 else min(max(p["LD"] / p["RD"], 0.0), upper["DQ"])
+        assert got == {"RD": rd, "DQ": dq, "orientation": p["orientation"], "LV": p["LV"]}, steps
+        obs, reward, terminated, truncated, info = env.step(np.array(c.act(info["readings"], info["velocity"])))
+        steps += 1
+        if terminated or truncated:
+            break
+    assert steps > 100
