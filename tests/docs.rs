@@ -311,3 +311,79 @@ fn the_example_rule_base_drives_and_exports() {
         .unwrap();
     assert!(o.status.success() && !o.stdout.is_empty());
 }
+
+/// docs/method.md's worked example of the perception ("The perception,
+/// exactly") is the code's: the library's noise-free sonar on the
+/// example's walls gives its readings, and the perception its RD,
+/// orientation, LD and FD, to the digits printed.
+#[test]
+fn the_perception_worked_example_is_the_code() {
+    use fuzzy_irl::sim::SimulatorConfig;
+    use fuzzy_irl::sim::geometry::{Segment, Vec2};
+    use fuzzy_irl::sim::perception::Perceiver;
+    use fuzzy_irl::sim::robot::RobotState;
+    use fuzzy_irl::sim::sonar::SonarRing;
+    use rand::SeedableRng;
+
+    let text = std::fs::read_to_string(root().join("docs/method.md")).unwrap();
+    let start = text
+        .find("```text perception-example\n")
+        .expect("docs/method.md has the perception's worked example");
+    let block = &text[start..];
+    let block = &block[block.find('\n').unwrap() + 1..block[3..].find("```").unwrap() + 3];
+    let field = |name: &str| -> Vec<f64> {
+        let line = block
+            .lines()
+            .find_map(|l| l.strip_prefix(&format!("{name}: ")))
+            .unwrap_or_else(|| panic!("the example has no `{name}:` line"));
+        line.replace([';', ','], " ")
+            .split_whitespace()
+            .filter_map(|w| w.parse().ok())
+            .collect()
+    };
+    let walls: Vec<Segment> = field("walls")
+        .chunks(4)
+        .map(|c| Segment {
+            a: Vec2::new(c[0], c[1]),
+            b: Vec2::new(c[2], c[3]),
+        })
+        .collect();
+    let pose = field("pose");
+    let velocity = field("velocity")[0];
+    let mut sim = SimulatorConfig::default();
+    sim.sonar.noise_sd_m = 0.0;
+    let ring = SonarRing::new(&sim.sonar, sim.body_radius_m());
+    let robot = RobotState {
+        position: Vec2::new(pose[0], pose[1]),
+        heading_rad: pose[2].to_radians(),
+        velocity_m_s: velocity,
+    };
+    let mut readings = Vec::new();
+    ring.read(
+        &walls,
+        &robot,
+        &mut rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0),
+        &mut readings,
+    );
+    let want = field("readings");
+    assert_eq!(readings.len(), want.len());
+    for (k, (r, w)) in readings.iter().zip(&want).enumerate() {
+        let r = r.expect("every sensor has an echo in the example");
+        assert!((r - w).abs() <= 5e-5, "sensor {k}: {r} against {w}");
+    }
+    let p = Perceiver::new(&sim.perception, &sim.sonar, sim.body_radius_m())
+        .perceive(&readings, velocity);
+    let right = block.lines().find(|l| l.starts_with("right: ")).unwrap();
+    assert_eq!(right.contains("fitted"), p.right_fitted, "{right}");
+    let [rd, orientation] = field("right")[..] else {
+        panic!("`right:` gives RD and the orientation")
+    };
+    assert!((p.rd_m - rd).abs() <= 5e-5, "RD {}", p.rd_m);
+    assert!(
+        (p.orientation_tenths_deg - orientation).abs() <= 5e-3,
+        "orientation {}",
+        p.orientation_tenths_deg
+    );
+    assert!((p.ld_m - field("LD")[0]).abs() <= 5e-5, "LD {}", p.ld_m);
+    assert!((p.fd_m - field("FD")[0]).abs() <= 5e-5, "FD {}", p.fd_m);
+}

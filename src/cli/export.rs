@@ -63,6 +63,11 @@ pub fn run(args: ExportArgs) -> Result<(), Failure> {
             file.examples_covered,
             file.examples_total
         ),
+        perception: fuzzy_irl::sim::perception::summary(
+            &file.config.simulator,
+            file.config.forward_model.control_period_s,
+            file.config.wall_following.max_velocity_m_s,
+        ),
     };
     let text = export(&file.rule_base(conjunction), &header, format);
     emit(&text, args.output.as_ref())

@@ -39,6 +39,13 @@ fn points(t: &Trapezoid) -> String {
 pub fn write(db: &Database, header: &Header) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "(* {} *)", header.description.replace("*)", "* )"));
+    if !header.perception.is_empty() {
+        let _ = writeln!(s, "(*");
+        for line in &header.perception {
+            let _ = writeln!(s, "   {}", line.replace("*)", "* )"));
+        }
+        let _ = writeln!(s, "*)");
+    }
     let _ = writeln!(s, "FUNCTION_BLOCK {}", identifier(&header.name));
     let inputs: Vec<&Variable> = db.inputs.iter().map(|l| &l.variable).collect();
     let outputs: Vec<&Variable> = db.outputs.iter().map(|o| &o.variable).collect();

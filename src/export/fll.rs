@@ -20,6 +20,9 @@ use crate::fuzzy::Conjunction;
 /// The FLL text of `db`.
 pub fn write(db: &Database, header: &Header) -> String {
     let mut s = String::new();
+    for line in &header.perception {
+        let _ = writeln!(s, "# {}", one_line(line));
+    }
     let _ = writeln!(s, "Engine: {}", identifier(&header.name));
     let _ = writeln!(s, "description: {}", one_line(&header.description));
     for (j, l) in db.inputs.iter().enumerate() {

@@ -243,6 +243,10 @@ pub struct Header {
     pub name: String,
     /// What the rule base is (problem, δ, seed, rules).
     pub description: String,
+    /// How the inputs are computed from the sensors, one line each
+    /// ([`crate::sim::perception::summary`]); written as comments at the
+    /// top of the FLL and FCL files (none: no comment).
+    pub perception: Vec<String>,
 }
 
 /// Writes `rb` in `format`.

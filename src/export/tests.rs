@@ -49,6 +49,7 @@ fn header() -> Header {
     Header {
         name: "wall_following".into(),
         description: "sample rule base".into(),
+        perception: vec!["first line".into(), "a second, with *) in it".into()],
     }
 }
 
@@ -266,4 +267,33 @@ fn identifiers_are_made_safe() {
     assert_eq!(identifier("linear acceleration"), "linear_acceleration");
     assert_eq!(identifier("2x"), "_2x");
     assert_eq!(identifier(""), "_");
+}
+
+/// The header's perception lines open the FLL file as `#` comments and
+/// the FCL file as one comment block, which a `*)` in a line cannot close.
+#[test]
+fn the_perception_summary_heads_both_files_as_comments() {
+    let rb = sample();
+    let fll = export(&rb, &header(), Format::Fll);
+    let mut lines = fll.lines();
+    assert_eq!(lines.next(), Some("# first line"));
+    assert_eq!(lines.next(), Some("# a second, with *) in it"));
+    assert!(lines.next().is_some_and(|l| l.starts_with("Engine: ")));
+    let fcl = export(&rb, &header(), Format::Fcl);
+    let block = &fcl[fcl.find("(*\n").expect("a comment block")..];
+    let end = block.find("\n*)\n").expect("closed");
+    assert!(block[..end].contains("first line"));
+    assert!(!block[3..end].contains("*)"), "{block}");
+    let summary =
+        crate::sim::perception::summary(&crate::sim::SimulatorConfig::default(), 0.25, 0.61);
+    let all = summary.join("\n");
+    for needle in [
+        "TENTHS OF A DEGREE",
+        "14, 13, 12, 11, 10",
+        "0, 15, 14, 13, 12, 11, 10, 9",
+        "a tie: the first in that order",
+        "0.265 m",
+    ] {
+        assert!(all.contains(needle), "the summary lacks {needle:?}: {all}");
+    }
 }

@@ -352,6 +352,63 @@ impl Perceiver {
     }
 }
 
+/// How the inputs are computed from the sonar ring of `sim`, one line
+/// each, for the headers of the FLL and FCL exports: the rules of
+/// docs/method.md's "The perception, exactly", with this configuration's
+/// sensors and values.
+pub fn summary(
+    sim: &crate::sim::SimulatorConfig,
+    control_period_s: f64,
+    max_velocity_m_s: f64,
+) -> Vec<String> {
+    let (s, c) = (&sim.sonar, &sim.perception);
+    let list = |v: &[usize]| {
+        v.iter()
+            .map(usize::to_string)
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let front: Vec<usize> = (0..s.count)
+        .filter(|&k| {
+            s.sensor_angle_rad(k).abs()
+                <= crate::sim::inputs::FRONT_HALF_ANGLE_DEG.to_radians() + 1e-9
+        })
+        .collect();
+    vec![
+        "Perception (fuzzy-irl docs/method.md, \"The perception, exactly\"); the Python package fuzzy_irl computes it.".into(),
+        format!(
+            "Ring: {} sonars, sensor k's axis at k * {} deg counter-clockwise from the heading (0 ahead), on the body's edge {} m from the centre; ranges in m from there; each a {} deg cone of {} rays, nearest hit; {}..{} m, no echo beyond.",
+            s.count,
+            s.spacing_deg,
+            sim.body_radius_m(),
+            s.beam_width_deg,
+            s.rays_per_beam,
+            s.min_range_m,
+            s.max_range_m
+        ),
+        format!(
+            "RD, orientation: a total-least-squares line through the echoes of sensors {} (at least {}), placed on the beam axes, then 3 times re-placed along the ray of each cone nearest the line's normal and refitted; accepted if every point is within {} m and no echo of sensors {} is nearer than the line by more than that. RD = line distance - {} m; orientation = the line's angle to the heading, positive approaching, in TENTHS OF A DEGREE.",
+            list(&c.right_line_sensors),
+            c.min_line_points,
+            c.line_tolerance_m,
+            list(&c.right_check_sensors),
+            sim.body_radius_m()
+        ),
+        format!(
+            "Otherwise RD = the nearest echo of sensors {} (a tie: the first in that order) and orientation = 90 deg - |that sensor's angle|; no echo: RD at its universe's top, orientation 0.",
+            list(&c.right_sensors)
+        ),
+        format!(
+            "LD: the same fit on sensors {} (no check), else their nearest echo. DQ = LD / RD in [0, DQ's top] (the top without LD). FD = the nearest echo of sensors {}. Distances capped at their universe's top; LV = odometry, m/s.",
+            list(&c.left_line_sensors),
+            list(&front)
+        ),
+        format!(
+            "Command: (linear acceleration m/s^2, angular velocity rad/s, counter-clockwise) for {control_period_s} s: v = clamp(v + a * {control_period_s}, 0, {max_velocity_m_s}), then the arc; no rule fired: (0, 0)."
+        ),
+    ]
+}
+
 /// A least-squares line through points.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LineFit {
