@@ -323,6 +323,20 @@ fn cases(dir: &Path) -> Vec<Case> {
             &["refine", "--resume", "{D}/rk"],
             &["checkpoint.bin"],
         ),
+        c(
+            "simulate with an unknown perception",
+            ("unused", None),
+            &[
+                "simulate",
+                "--rules",
+                "{R}",
+                "--perception",
+                "sideways",
+                "--out",
+                "{O}",
+            ],
+            &["--perception", "ties-by-index", "sideways"],
+        ),
         // eval's CSV rows.
         c(
             "rows of the wrong width",
@@ -515,7 +529,7 @@ fn cases(dir: &Path) -> Vec<Case> {
 
 /// How many cases the table holds: docs/dev/testing.md says the same
 /// number (checked below).
-const CASES: usize = 71;
+const CASES: usize = 72;
 
 #[test]
 fn the_testing_docs_give_the_number_of_cases() {

@@ -575,6 +575,32 @@ fn a_tiny_reproduce_says_the_counts_of_what_ran() {
         maps,
         "the five-input refined controller on the whole evaluation suite"
     );
+    // Every controller also under each other reading of the perception.
+    let variants: Vec<&str> = common::array_at(&manifest, "perception_variants")
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert_eq!(
+        variants,
+        [
+            "standard",
+            "ties-by-index",
+            "cone-from-centre",
+            "axis-points"
+        ]
+    );
+    let tied = json(&out.join("evaluation-refined-front-ties-by-index/metrics.json"));
+    assert_eq!(common::at(&tied, "perception"), "ties-by-index");
+    assert!(
+        stdout.contains("Evaluation laps (collisions) under each reading of the perception"),
+        "{stdout}"
+    );
+    assert!(
+        h.contains(
+            &"The evaluation suite under each reading of the perception (simulate --perception)"
+        ),
+        "{h:?}"
+    );
     assert!(
         stdout.contains(&format!("Robustness on the evaluation suite ({maps} maps never used to choose anything, 1 run each;")),
         "{stdout}"

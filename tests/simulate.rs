@@ -209,3 +209,45 @@ fn bad_environments_and_rules_exit_2_naming_the_problem() {
     assert_eq!(o.status.code(), Some(2));
     assert!(!out.exists());
 }
+
+/// `--perception`: `standard` is the default, to the byte; each other
+/// reading is said in `metrics.json` and changes the runs of the shipped
+/// example rule base on the evaluation suite (the refined controller
+/// holds itself where the fallback's tie-break decides its orientation).
+#[test]
+fn perception_variants_are_named_in_the_metrics_and_change_the_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let rules =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/refined-rules.json");
+    let sim = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec![
+            "simulate",
+            "--quiet",
+            "--rules",
+            rules.to_str().unwrap(),
+            "--suite",
+            "evaluation:4",
+            "--runs",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        ok(&args);
+        std::fs::read_to_string(out.join("metrics.json")).unwrap()
+    };
+    let plain = sim("plain", &[]);
+    assert_eq!(sim("standard", &["--perception", "standard"]), plain);
+    assert!(!plain.contains("\"perception\""));
+    for v in ["ties-by-index", "cone-from-centre", "axis-points"] {
+        let m = sim(v, &["--perception", v]);
+        let j: serde_json::Value = serde_json::from_str(&m).unwrap();
+        assert_eq!(j["perception"], v);
+        assert_ne!(
+            j["runs"],
+            json(&dir.path().join("plain/metrics.json"))["runs"],
+            "{v}"
+        );
+    }
+}

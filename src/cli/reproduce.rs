@@ -12,6 +12,7 @@ use std::path::PathBuf;
 
 use fuzzy_irl::config::{Config, FRONT_CONFIG_NAME, FRONT_CONFIG_TOML};
 use fuzzy_irl::sim::batch::EnvSummary;
+use fuzzy_irl::sim::perception::PerceptionVariant;
 
 use super::simulate::{self, MetricsFile, SimulateArgs};
 use super::{Failure, PAPER_TABLE2, REPRODUCE_SIMULATIONS, learn, refine, usage, write_json};
@@ -56,6 +57,11 @@ pub struct Manifest {
     pub format: String,
     /// The controllers, in the order of the tables.
     pub controllers: Vec<Driven>,
+    /// The readings of the perception each is also driven under on the
+    /// evaluation suite, `standard` first (each in the folder
+    /// `<evaluation>-<variant>`).
+    #[serde(default)]
+    pub perception_variants: Vec<String>,
 }
 
 /// One controller `reproduce` drives.
@@ -98,6 +104,7 @@ impl Manifest {
         Self {
             format: REPRODUCE_FORMAT.into(),
             controllers,
+            perception_variants: Vec::new(),
         }
     }
 }
@@ -136,8 +143,27 @@ fn run_inner(args: ReproduceArgs) -> Result<(), Failure> {
     let table2 = drive(&args, controllers, None)?;
     let evaluation = drive(&args, controllers, Some("evaluation"))?;
     if !args.quiet {
+        fuzzy_irl::say!(
+            "driving them on the evaluation suite again under each other reading of the perception ({})...",
+            plan.manifest
+                .perception_variants
+                .iter()
+                .skip(1)
+                .cloned()
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    if !args.quiet {
         print_table2(controllers, &table2);
         print_robustness(controllers, &evaluation);
+    }
+    let mut variants = vec![(PerceptionVariant::Standard, evaluation)];
+    for v in PerceptionVariant::ALL.into_iter().skip(1) {
+        variants.push((v, drive_reading(&args, controllers, Some("evaluation"), v)?));
+    }
+    if !args.quiet {
+        print_variants(controllers, &variants);
         println!("outputs in {}", args.out.display());
     }
     Ok(())
@@ -259,6 +285,10 @@ impl Plan {
             manifest: Manifest {
                 format: REPRODUCE_FORMAT.into(),
                 controllers,
+                perception_variants: PerceptionVariant::ALL
+                    .iter()
+                    .map(|v| v.name().to_string())
+                    .collect(),
             },
         })
     }
@@ -327,6 +357,25 @@ fn drive(
     controllers: &[Driven],
     suite: Option<&str>,
 ) -> Result<Vec<MetricsFile>, Failure> {
+    drive_reading(args, controllers, suite, PerceptionVariant::Standard)
+}
+
+/// The folder of a controller's evaluation under `variant`.
+pub fn variant_folder(evaluation: &str, variant: PerceptionVariant) -> String {
+    match variant {
+        PerceptionVariant::Standard => evaluation.to_string(),
+        v => format!("{evaluation}-{}", v.name()),
+    }
+}
+
+/// [`drive`] with the sonar read as `perception` does (its folders
+/// [`variant_folder`]).
+fn drive_reading(
+    args: &ReproduceArgs,
+    controllers: &[Driven],
+    suite: Option<&str>,
+    perception: PerceptionVariant,
+) -> Result<Vec<MetricsFile>, Failure> {
     controllers
         .iter()
         .map(|c| {
@@ -338,11 +387,12 @@ fn drive(
                 seed: 1,
                 baseline: c.baseline,
                 conjunction: "product".into(),
+                perception,
                 run: super::RunFlags {
                     out: args.out.join(if suite.is_some() {
-                        &c.evaluation
+                        variant_folder(&c.evaluation, perception)
                     } else {
-                        &c.table2
+                        c.table2.clone()
                     }),
                     threads: args.threads,
                     quiet: true,
@@ -382,6 +432,32 @@ fn listing(controllers: &[Driven], m: &[MetricsFile]) -> String {
         })
         .collect();
     parts.join("; ")
+}
+
+/// Each controller's evaluation laps (and collisions) under each reading
+/// of the perception.
+fn print_variants(controllers: &[Driven], variants: &[(PerceptionVariant, Vec<MetricsFile>)]) {
+    let w = label_width(controllers);
+    println!();
+    println!(
+        "Evaluation laps (collisions) under each reading of the perception (simulate --perception; docs/method.md, \"The perception, exactly\"):"
+    );
+    let mut head = format!("{:<w$}", "");
+    for (v, _) in variants {
+        head.push_str(&format!(" {:>18}", v.name()));
+    }
+    println!("{head}");
+    for (i, c) in controllers.iter().enumerate() {
+        let mut line = format!("{:<w$}", c.label);
+        for (_, m) in variants {
+            let envs = &m[i].environments;
+            let done: usize = envs.iter().map(|e| e.completed_runs).sum();
+            let runs: usize = envs.iter().map(|e| e.runs).sum();
+            let hits: u32 = envs.iter().map(|e| e.collisions).sum();
+            line.push_str(&format!(" {:>18}", format!("{done}/{runs} ({hits})")));
+        }
+        println!("{line}");
+    }
 }
 
 /// Table 2: the paper's row and each controller's, per environment.

@@ -12,6 +12,7 @@ use fuzzy_irl::files::write_atomic;
 use fuzzy_irl::maps::load_suite;
 use fuzzy_irl::rules_file::RulesFile;
 use fuzzy_irl::sim::batch::{EnvSummary, run_batch, summarize};
+use fuzzy_irl::sim::perception::PerceptionVariant;
 use fuzzy_irl::sim::svg::path_svg;
 use fuzzy_irl::sim::{Environment, Episode, RunMetrics, SimulatorConfig};
 
@@ -45,9 +46,29 @@ pub struct SimulateArgs {
     /// Conjunction of the fuzzy inference.
     #[arg(long, value_name = "product|min", default_value = "product")]
     pub conjunction: String,
+    /// Read the sonar another way than the project's perception, to see
+    /// whether a controller only works under one reading of it:
+    /// `ties-by-index` (the nearest-sensor fallback breaks ties by sensor
+    /// number), `cone-from-centre` (each cone cast from the robot's centre,
+    /// the range less the body's radius), `axis-points` (echoes on the beam
+    /// axes, no re-placement); docs/method.md, "The perception, exactly".
+    #[arg(long, value_name = "VARIANT", default_value = "standard", value_parser = perception_variant)]
+    pub perception: PerceptionVariant,
     /// Where it writes, its threads, how much it says.
     #[command(flatten)]
     pub run: super::RunFlags,
+}
+
+/// Parses `--perception`.
+fn perception_variant(s: &str) -> Result<PerceptionVariant, String> {
+    PerceptionVariant::named(s).ok_or_else(|| {
+        let names: Vec<&str> = PerceptionVariant::ALL.iter().map(|v| v.name()).collect();
+        format!("expected one of {}, got `{s}`", names.join(", "))
+    })
+}
+
+fn is_standard(v: &PerceptionVariant) -> bool {
+    *v == PerceptionVariant::Standard
 }
 
 /// The content of `metrics.json` (written by `simulate`, read by `report`).
@@ -63,6 +84,9 @@ pub struct MetricsFile {
     pub runs_per_env: usize,
     /// Seed of the noise streams.
     pub seed: u64,
+    /// How the sonar was read, when not as the project's perception does.
+    #[serde(default, skip_serializing_if = "is_standard")]
+    pub perception: PerceptionVariant,
     /// Per environment: mean and standard deviation over its runs.
     pub environments: Vec<EnvSummary>,
     /// Every run.
@@ -162,7 +186,10 @@ fn simulate(args: SimulateArgs) -> Result<MetricsFile, Failure> {
     };
     std::fs::create_dir_all(&args.run.out)
         .with_context(|| format!("cannot create output directory {}", args.run.out.display()))?;
-    let setup = config.batch_setup();
+    let setup = fuzzy_irl::sim::batch::BatchSetup {
+        perception: args.perception,
+        ..config.batch_setup()
+    };
     let routes = super::routes(&envs, &config.simulator);
     let episodes = match &fuzzy {
         Some(f) => run_batch(&envs, &routes, setup, args.runs, args.seed, || f.clone()),
@@ -193,6 +220,7 @@ fn simulate(args: SimulateArgs) -> Result<MetricsFile, Failure> {
         rule_count,
         runs_per_env: args.runs,
         seed: args.seed,
+        perception: args.perception,
         environments: summaries,
         runs: all,
     };

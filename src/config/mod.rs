@@ -149,6 +149,7 @@ impl Config {
                 .map_or(3.0, |v| v.upper),
             reference_m: self.wall_following.reference_distance_m,
             stall_s: None,
+            perception: crate::sim::perception::PerceptionVariant::Standard,
         }
     }
 

@@ -487,6 +487,7 @@ closed = false
             reference_m: 0.51,
             stall_s: None,
             route: None,
+            perception: crate::sim::perception::PerceptionVariant::Standard,
         };
         // Without a route, coming back counts as completed.
         let ep = crate::sim::run_episode(setup, &mut UTurn { step: 0 }, 0, 1);

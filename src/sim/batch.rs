@@ -109,6 +109,8 @@ pub struct BatchSetup<'a> {
     pub reference_m: f64,
     /// See [`RunSetup::stall_s`].
     pub stall_s: Option<f64>,
+    /// See [`RunSetup::perception`].
+    pub perception: crate::sim::perception::PerceptionVariant,
 }
 
 impl<'a> BatchSetup<'a> {
@@ -123,6 +125,7 @@ impl<'a> BatchSetup<'a> {
             rd_cap_m: self.rd_cap_m,
             reference_m: self.reference_m,
             stall_s: self.stall_s,
+            perception: self.perception,
         }
     }
 }

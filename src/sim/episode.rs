@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::sim::Command;
 use crate::sim::geometry::{Segment, Vec2, WallArrays};
-use crate::sim::perception::{Perceiver, Perception};
+use crate::sim::perception::{Perceiver, Perception, PerceptionVariant};
 use crate::sim::robot::RobotState;
 use crate::sim::route::{Route, RouteProgress};
 use crate::sim::sonar::{SonarRing, SonarScratch};
@@ -101,6 +101,9 @@ pub struct RunSetup<'a> {
     /// The way round the followed wall; `None`: a run completes on coming
     /// back near its start, whichever way it went.
     pub route: Option<&'a Route>,
+    /// How the sonar is read ([`PerceptionVariant::Standard`]: the
+    /// project's perception).
+    pub perception: PerceptionVariant,
 }
 
 /// True distances from the body's edge to the nearest wall point on the
@@ -307,6 +310,8 @@ pub struct Stepper {
     anchor: Vec2,
     anchor_step: usize,
     route: Option<RouteProgress>,
+    variant: PerceptionVariant,
+    min_range_m: f64,
 }
 
 impl Stepper {
@@ -322,8 +327,20 @@ impl Stepper {
             env_name: setup.env.name.clone(),
             arrays: WallArrays::new(&walls),
             walls,
-            ring: SonarRing::new(&sim.sonar, radius_m),
-            perceiver: Perceiver::new(&sim.perception, &sim.sonar, radius_m),
+            // Cast from the centre, the ranges then less the radius
+            // (`sense`).
+            ring: SonarRing::new(
+                &sim.sonar,
+                if setup.perception == PerceptionVariant::ConeFromCentre {
+                    0.0
+                } else {
+                    radius_m
+                },
+            ),
+            perceiver: Perceiver::new(&sim.perception, &sim.sonar, radius_m)
+                .with_variant(setup.perception),
+            variant: setup.perception,
+            min_range_m: sim.sonar.min_range_m,
             rng: Xoshiro256PlusPlus::seed_from_u64(seed),
             robot: RobotState {
                 position: start,
@@ -404,6 +421,12 @@ impl Stepper {
             &mut self.readings,
             &mut self.scratch,
         );
+        if self.variant == PerceptionVariant::ConeFromCentre {
+            let (radius, min) = (self.radius_m, self.min_range_m);
+            for r in self.readings.iter_mut().flatten() {
+                *r = (*r - radius).max(min);
+            }
+        }
         self.perceiver
             .perceive(&self.readings, self.robot.velocity_m_s)
     }
@@ -564,6 +587,7 @@ mod tests {
             reference_m: 0.51,
             stall_s: None,
             route: None,
+            perception: PerceptionVariant::Standard,
         };
         let ep = run_episode(setup, &mut Still, 0, 1);
         assert_eq!(ep.metrics.steps, 8);

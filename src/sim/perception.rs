@@ -107,6 +107,53 @@ impl PerceptionConfig {
     }
 }
 
+/// A reading of the perception other than the project's, to show how a
+/// controller fares when its user reads the sonar another way
+/// (`simulate --perception`; docs/method.md, "The perception, exactly").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PerceptionVariant {
+    /// The project's perception.
+    #[default]
+    Standard,
+    /// The nearest-sensor fallback breaks a tie by the lower sensor
+    /// number instead of the sensor lists' order.
+    TiesByIndex,
+    /// Each sonar's cone is cast from the robot's centre, its range then
+    /// less the body's radius (a ring emulated from a centre-mounted
+    /// lidar), instead of from the sensor on the body's edge.
+    ConeFromCentre,
+    /// The line fits place every echo on its beam's axis, with no
+    /// re-placement along the cone, and the check sensors test along
+    /// their axes.
+    AxisPoints,
+}
+
+impl PerceptionVariant {
+    /// Every variant, the project's first.
+    pub const ALL: [PerceptionVariant; 4] = [
+        PerceptionVariant::Standard,
+        PerceptionVariant::TiesByIndex,
+        PerceptionVariant::ConeFromCentre,
+        PerceptionVariant::AxisPoints,
+    ];
+
+    /// Its name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            PerceptionVariant::Standard => "standard",
+            PerceptionVariant::TiesByIndex => "ties-by-index",
+            PerceptionVariant::ConeFromCentre => "cone-from-centre",
+            PerceptionVariant::AxisPoints => "axis-points",
+        }
+    }
+
+    /// The variant named `name`.
+    pub fn named(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|v| v.name() == name)
+    }
+}
+
 /// What one side's sensors say.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SideEstimate {
@@ -163,6 +210,8 @@ pub struct Perceiver {
     /// The sensors whose axes are within
     /// [`crate::sim::inputs::FRONT_HALF_ANGLE_DEG`] of the heading: FD's.
     front: Vec<usize>,
+    /// How it reads the echoes.
+    variant: PerceptionVariant,
 }
 
 impl Perceiver {
@@ -198,7 +247,17 @@ impl Perceiver {
                 .collect(),
             body_radius_m,
             half_beam_rad,
+            variant: PerceptionVariant::Standard,
         }
+    }
+
+    /// The same perceiver reading the echoes as `variant` does
+    /// ([`PerceptionVariant::ConeFromCentre`] changes the readings, not
+    /// the perceiver: see [`crate::sim::sonar::SonarRing`]).
+    #[must_use]
+    pub fn with_variant(mut self, variant: PerceptionVariant) -> Self {
+        self.variant = variant;
+        self
     }
 
     /// One side's estimate from `readings` (one per sensor). `right` selects
@@ -242,7 +301,15 @@ impl Perceiver {
                 };
             }
         }
-        match echoes.iter().min_by(|a, b| a.1.total_cmp(&b.1)) {
+        let nearest = if self.variant == PerceptionVariant::TiesByIndex {
+            echoes
+                .iter()
+                .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+        } else {
+            // A tie goes to the first in the list's order.
+            echoes.iter().min_by(|a, b| a.1.total_cmp(&b.1))
+        };
+        match nearest {
             Some(&(k, r)) => {
                 // A sensor at angle phi sees the wall it faces: 90 degrees minus
                 // its angle from the heading is how steeply it is approached
@@ -290,7 +357,11 @@ impl Perceiver {
         if n.dot(&fit.point) < 0.0 {
             n = -n;
         }
-        let u = self.ray_towards(k, n.y.atan2(n.x));
+        let u = if self.variant == PerceptionVariant::AxisPoints {
+            self.axes[k]
+        } else {
+            self.ray_towards(k, n.y.atan2(n.x))
+        };
         // The echo, placed along that ray, is on the robot's side of the
         // line by more than the tolerance (measured across the line, so a
         // grazing beam's long range does not magnify small angle errors).
@@ -320,7 +391,12 @@ impl Perceiver {
         let mut fit = fit_line(&points, f64::INFINITY)?;
         // Which side of the robot the echoes are on.
         let centroid_side = points.iter().fold(Vec2::zeros(), |a, p| a + p);
-        for _ in 0..3 {
+        let refits = if self.variant == PerceptionVariant::AxisPoints {
+            0
+        } else {
+            3
+        };
+        for _ in 0..refits {
             // The normal from the robot's centre towards the line.
             let mut n = Vec2::new(-fit.direction.y, fit.direction.x);
             if n.dot(&centroid_side) < 0.0 {
@@ -671,5 +747,57 @@ mod tests {
         let mut bent = pts.clone();
         bent[4].y += 0.5;
         assert!(fit_line(&bent, 0.05).is_none());
+    }
+
+    /// The three other readings of the perception, each on the case that
+    /// tells it: a tie in the fallback, an oblique wall's fit.
+    #[test]
+    fn each_variant_changes_what_it_says_and_nothing_else() {
+        let sonar = SonarConfig::default();
+        let p = Perceiver::new(&PerceptionConfig::default(), &sonar, R);
+        let ties = p.clone().with_variant(PerceptionVariant::TiesByIndex);
+        // No fit (two right echoes), sensors 15 and 12 tie at 0.15 m: the
+        // list order (0, 15, 14, ...) takes 15 (67.5°), by index 12 (0°).
+        let mut r = vec![None; 16];
+        r[15] = Some(0.15);
+        r[12] = Some(0.15);
+        let (a, b) = (p.perceive(&r, 0.0), ties.perceive(&r, 0.0));
+        assert!(!a.right_fitted && a.rd_m == b.rd_m);
+        assert!((a.orientation_tenths_deg - 675.0).abs() < 1e-9, "{a:?}");
+        assert!(b.orientation_tenths_deg.abs() < 1e-9, "{b:?}");
+        // Without a tie the two agree.
+        r[12] = Some(0.2);
+        assert_eq!(p.perceive(&r, 0.0), ties.perceive(&r, 0.0));
+        // A straight wall approached at 20°: the re-placement recovers the
+        // distance; echoes left on the axes do not.
+        let robot = RobotState {
+            position: Vec2::zeros(),
+            heading_rad: (-20f64).to_radians(),
+            velocity_m_s: 0.0,
+        };
+        let mut readings = Vec::new();
+        let mut quiet = sonar.clone();
+        quiet.noise_sd_m = 0.0;
+        SonarRing::new(&quiet, R).read(
+            &[wall(-0.8)],
+            &robot,
+            &mut Xoshiro256PlusPlus::seed_from_u64(1),
+            &mut readings,
+        );
+        let placed = p.perceive(&readings, 0.0);
+        let axis = p
+            .clone()
+            .with_variant(PerceptionVariant::AxisPoints)
+            .perceive(&readings, 0.0);
+        assert!((placed.rd_m - (0.8 - R)).abs() < 0.01, "{placed:?}");
+        assert!(
+            (axis.rd_m - placed.rd_m).abs() > 0.01 || !axis.right_fitted,
+            "{axis:?} against {placed:?}"
+        );
+        assert_eq!(
+            PerceptionVariant::named("cone-from-centre"),
+            Some(PerceptionVariant::ConeFromCentre)
+        );
+        assert_eq!(PerceptionVariant::named("nosuch"), None);
     }
 }

@@ -13,8 +13,9 @@ use super::{Cell, Page, esc, table};
 
 use crate::cli::PAPER_TABLE2;
 use crate::cli::refine::RefineReport;
-use crate::cli::reproduce::{Driven, Manifest};
+use crate::cli::reproduce::{Driven, Manifest, variant_folder};
 use crate::cli::simulate::{MetricsFile, PathsFile};
+use fuzzy_irl::sim::perception::PerceptionVariant;
 
 /// One simulation folder: its `metrics.json` and `paths.json`.
 struct Sim {
@@ -161,6 +162,7 @@ pub(super) fn page(dir: &Path, page: &mut Page) {
     intro(dir, page, learn.as_ref(), controllers, &table2);
     table2_section(page, controllers, &table2);
     let maps = evaluation_section(page, controllers, &eval);
+    variants_section(dir, page, &manifest);
     trajectories(page, controllers, &table2, &eval, &maps);
     refinement_and_files(dir, page, controllers);
 }
@@ -311,6 +313,52 @@ fn evaluation_section(page: &mut Page, controllers: &[Driven], eval: &[Sim]) -> 
     }
 
     maps
+}
+
+/// Each controller's evaluation laps and collisions under each reading
+/// of the perception `reproduce` drove it with.
+fn variants_section(dir: &Path, page: &mut Page, manifest: &Manifest) {
+    let variants: Vec<PerceptionVariant> = manifest
+        .perception_variants
+        .iter()
+        .filter_map(|n| PerceptionVariant::named(n))
+        .collect();
+    if variants.len() < 2 {
+        return;
+    }
+    let mut head = vec!["controller".to_string()];
+    for v in &variants {
+        head.push(format!("{} laps", v.name()));
+        head.push(format!("{} coll.", v.name()));
+    }
+    let rows: Vec<(bool, Vec<Cell>)> = manifest
+        .controllers
+        .iter()
+        .map(|c| {
+            let mut cells = vec![Cell::text(c.label.clone())];
+            for &v in &variants {
+                let folder = variant_folder(&c.evaluation, v);
+                let sim = Sim::load(dir, &folder, page);
+                let envs = sim.metrics.as_ref().map(|m| &m.environments);
+                let done = envs.map(|e| e.iter().map(|e| e.completed_runs as f64).sum::<f64>());
+                let runs = envs.map(|e| e.iter().map(|e| e.runs as f64).sum::<f64>());
+                let hits = envs.map(|e| e.iter().map(|e| f64::from(e.collisions)).sum::<f64>());
+                cells.push(
+                    Cell::num(done, 0, format!("{folder}/completed_runs"))
+                        .mark(done.zip(runs).map(|(d, r)| d >= r)),
+                );
+                cells.push(
+                    Cell::num(hits, 0, format!("{folder}/collisions")).mark(hits.map(|h| h == 0.0)),
+                );
+            }
+            (false, cells)
+        })
+        .collect();
+    let head: Vec<&str> = head.iter().map(String::as_str).collect();
+    page.section(
+        "The evaluation suite under each reading of the perception (simulate --perception)",
+        &table(&head, &rows),
+    );
 }
 
 /// Every trajectory, as a grid of (map, controller).
