@@ -12,7 +12,7 @@ venv=${FUZZY_IRL_VENV:-$root/target/python-venv}
 if [ ! -x "$venv/bin/python" ]; then
     python3 -m venv "$venv"
 fi
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "pytest>=7" "gymnasium>=1.0,<2" "numpy>=1.24"
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "pytest>=7" "gymnasium>=1.0,<2" "numpy>=1.24" "ir-sim>=2.10,<3"
 # The extension builds into the project's target/ (release), so it shares
 # the dependencies the workspace built with the same flags.
 CARGO_TARGET_DIR="$root/target" "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps ./python
