@@ -46,6 +46,15 @@ fn variable_dict<'py>(py: Python<'py>, v: &Variable) -> PyResult<Bound<'py, PyDi
     Ok(d)
 }
 
+/// Variables as a list of [`variable_dict`]s.
+fn variable_list<'py>(py: Python<'py>, vars: &[Variable]) -> PyResult<Bound<'py, PyList>> {
+    let dicts: Vec<_> = vars
+        .iter()
+        .map(|v| variable_dict(py, v))
+        .collect::<PyResult<_>>()?;
+    PyList::new(py, dicts)
+}
+
 /// A learned rule base with the perception it was learned for: the
 /// project's controller, step for step the simulator's.
 #[pyclass(module = "fuzzy_irl._native")]
@@ -129,27 +138,13 @@ impl Controller {
     /// `lower`, `upper`, `precision`.
     #[getter]
     fn inputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-        let vars: Vec<_> = self
-            .controller
-            .rule_base()
-            .inputs
-            .iter()
-            .map(|v| variable_dict(py, v))
-            .collect::<PyResult<_>>()?;
-        PyList::new(py, vars)
+        variable_list(py, &self.controller.rule_base().inputs)
     }
 
     /// The output variables, in order (as `inputs`).
     #[getter]
     fn outputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-        let vars: Vec<_> = self
-            .controller
-            .rule_base()
-            .outputs
-            .iter()
-            .map(|v| variable_dict(py, v))
-            .collect::<PyResult<_>>()?;
-        PyList::new(py, vars)
+        variable_list(py, &self.controller.rule_base().outputs)
     }
 
     /// The sonar ring the rules were learned with.
