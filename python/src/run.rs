@@ -85,11 +85,12 @@ impl Run {
         let route = fuzzy_irl::maps::route_of(&env, &config.simulator).ok();
         let bounds = output_bounds(&config.variables)?;
         let problem = config.problem();
-        let mut run = Self {
-            stepper: Stepper::new(
-                config.batch_setup().run_setup(&env, route.as_ref()),
-                run_seed(noise_seed, &env.name, run),
-            ),
+        let stepper = Stepper::new(
+            config.batch_setup().run_setup(&env, route.as_ref()),
+            run_seed(noise_seed, &env.name, run),
+        );
+        Ok(Self {
+            stepper,
             config,
             problem,
             env,
@@ -97,9 +98,7 @@ impl Run {
             noise_seed,
             run,
             bounds,
-        };
-        run.stepper = run.stepper();
-        Ok(run)
+        })
     }
 
     /// Starts the run again (the same noise) and senses: a dict of
