@@ -29,6 +29,8 @@ velocity, and saves a picture of the walls and the path.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import math
 import os
 import pathlib
@@ -74,12 +76,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--picture", default="irsim.png", help="where the picture goes")
     args = ap.parse_args(argv)
 
-    os.environ.setdefault("MPLBACKEND", "Agg")  # headless: no window toolkit
-    import irsim  # after the arguments: --help works without IR-SIM
+    # After the arguments (--help works without IR-SIM). Headless: IR-SIM
+    # prints each window toolkit it fails to load on import; hushed.
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    with contextlib.redirect_stdout(io.StringIO()):
+        import irsim
 
     c = fuzzy_irl.Controller.from_file(args.rules)
     sonar = c.sonar
-    env = irsim.make(args.world, display=False, disable_all_plot=True, log_level="WARNING")
+    env = irsim.make(args.world, display=False, disable_all_plot=True, log_level="ERROR")
     dt = env.step_time
     if abs(dt - c.control_period_s) > 1e-9:
         print(f"{args.world}: world.step_time {dt} s is not the rules' control period {c.control_period_s} s", file=sys.stderr)
