@@ -148,7 +148,6 @@ impl Run {
             reference_m: outcome.reference_m,
             target_velocity_m_s,
         });
-        let over = self.stepper.over();
         // The readings where the step ended (a run that is over senses
         // once more: its metrics and path do not depend on it).
         let d = self.observe(py)?;
@@ -157,10 +156,7 @@ impl Run {
             "terminated",
             self.stepper.collided() || self.stepper.completed(),
         )?;
-        d.set_item(
-            "truncated",
-            over && !self.stepper.collided() && !self.stepper.completed(),
-        )?;
+        d.set_item("truncated", self.stepper.timed_out())?;
         d.set_item("collided", self.stepper.collided())?;
         d.set_item("completed", self.stepper.completed())?;
         d.set_item("rd_m", s.rd_m)?;
