@@ -148,6 +148,14 @@ pub struct Fitness {
     pub ff: u32,
 }
 
+impl Fitness {
+    /// A rule some example in its box rejects.
+    pub const INVALID: Fitness = Fitness {
+        valid: false,
+        ff: 0,
+    };
+}
+
 /// Per-example facts computed before learning.
 #[derive(Debug, Clone)]
 pub struct ScoreTable {

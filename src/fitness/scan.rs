@@ -91,10 +91,7 @@ impl ScanTables {
         if valid {
             Fitness { valid: true, ff }
         } else {
-            Fitness {
-                valid: false,
-                ff: 0,
-            }
+            Fitness::INVALID
         }
     }
 
@@ -111,10 +108,7 @@ impl ScanTables {
         for l in 0..self.n_ex {
             if layout.fires_on(genes, examples.example(l)) {
                 if !self.accepts(action, l) {
-                    return Fitness {
-                        valid: false,
-                        ff: 0,
-                    };
+                    return Fitness::INVALID;
                 }
                 ff += u32::from(!covered.is_covered(l));
             }
